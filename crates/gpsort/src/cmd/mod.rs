@@ -1,0 +1,44 @@
+//! One module per subcommand; shared set-up (logging, progress bars) lives here.
+
+pub mod codebook;
+pub mod dataset;
+pub mod encode;
+pub mod eval;
+pub mod evaluate;
+pub mod features;
+pub mod info;
+pub mod predict;
+pub mod scene;
+pub mod segment;
+pub mod train;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Route `tracing` to stderr; `-v` raises the level, `RUST_LOG` overrides it.
+pub fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => "warn",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+}
+
+#[allow(dead_code)] // used by the subcommands that show progress as they land
+/// A progress bar on stderr in gpsort's style; hidden when stderr is not a terminal.
+pub fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} ({elapsed}, eta {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
