@@ -6,6 +6,8 @@
 //! descriptors or classes: it holds points and moves them between memory and files.
 
 mod cloud;
+pub mod filter;
+pub mod io;
 pub mod kdtree;
 
 pub use cloud::{
