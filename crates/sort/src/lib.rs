@@ -1,6 +1,23 @@
 //! The interactive sorting loop of the paper's Algorithm 1 and its policies (single-shot, random,
-//! GP-IPM threshold, fused evidence, information gain), and the experiments that regenerate the
-//! paper's tables.
+//! GP-IPM threshold, fused evidence, information gain), and the statistics of the experiments
+//! that regenerate the paper's tables.
 //!
-//! It composes the perception crates and drives the world through its action interface; it knows
-//! nothing about file formats or how results are drawn.
+//! The loop meets the rest of the system through two traits: [`Perception`] turns a depth
+//! observation into detections with class beliefs, and [`Table`] is the world it acts on (the
+//! simulated table, or a robot). It knows nothing about file formats or how results are drawn,
+//! and policies never see ground truth: only the episode log and the score do.
+
+pub mod belief;
+pub mod episode;
+pub mod experiment;
+pub mod perception;
+pub mod policy;
+pub mod stats;
+pub mod table;
+pub mod tracker;
+
+pub use belief::Belief;
+pub use episode::{Episode, EpisodeConfig, Outcome, Step, run_episode};
+pub use perception::{Detection, Perception};
+pub use policy::{Decision, Policy, PolicyKind, ViewModel};
+pub use table::{Bin, Table};

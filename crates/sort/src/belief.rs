@@ -1,0 +1,165 @@
+//! A class belief: a probability vector with the uncertainty measures the policies decide on.
+
+use serde::Serialize;
+
+/// Probabilities below this are clamped when taking logs, so that one confident wrong view
+/// cannot veto a class forever when views are fused.
+const LOG_FLOOR: f64 = 1e-6;
+
+/// What the classifier believes about one object view (or, fused, about one object).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Belief {
+    /// Class probabilities, summing to 1.
+    pub proba: Vec<f64>,
+    /// Latent (pre-softmax) predictive variance when the classifier has one (a GP does);
+    /// large means "I have not seen anything like this".
+    pub latent_var: Option<f64>,
+    /// How many views were fused into this belief.
+    pub views: usize,
+}
+
+impl Belief {
+    /// A single-view belief. Non-finite or negative entries are treated as 0 and the vector is
+    /// renormalised; an all-zero vector becomes uniform.
+    pub fn new(proba: Vec<f64>, latent_var: Option<f64>) -> Self {
+        Belief {
+            proba: normalised(proba),
+            latent_var,
+            views: 1,
+        }
+    }
+
+    /// The uniform belief over `n` classes (no evidence).
+    pub fn uniform(n: usize) -> Self {
+        Belief {
+            proba: vec![1.0 / n as f64; n],
+            latent_var: None,
+            views: 0,
+        }
+    }
+
+    /// Number of classes.
+    pub fn classes(&self) -> usize {
+        self.proba.len()
+    }
+
+    /// The most probable class and its probability (ties: the lowest index).
+    pub fn best(&self) -> (usize, f64) {
+        self.proba
+            .iter()
+            .copied()
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |b, (i, p)| if p > b.1 { (i, p) } else { b },
+            )
+    }
+
+    /// Shannon entropy in nats.
+    pub fn entropy(&self) -> f64 {
+        entropy(&self.proba)
+    }
+
+    /// Gap between the two most probable classes.
+    pub fn margin(&self) -> f64 {
+        let mut p = self.proba.clone();
+        p.sort_by(|a, b| b.total_cmp(a));
+        p[0] - p.get(1).copied().unwrap_or(0.0)
+    }
+
+    /// Combine two beliefs about the same object from independent views: with a uniform class
+    /// prior, p(c | v₁, v₂) ∝ p(c | v₁) · p(c | v₂). Latent variances combine as precisions.
+    pub fn fuse(&self, other: &Belief) -> Belief {
+        assert_eq!(
+            self.classes(),
+            other.classes(),
+            "beliefs over different classes"
+        );
+        let log: Vec<f64> = self
+            .proba
+            .iter()
+            .zip(&other.proba)
+            .map(|(a, b)| a.max(LOG_FLOOR).ln() + b.max(LOG_FLOOR).ln())
+            .collect();
+        let latent_var = match (self.latent_var, other.latent_var) {
+            (Some(a), Some(b)) if a > 0.0 && b > 0.0 => Some(1.0 / (1.0 / a + 1.0 / b)),
+            (a, b) => a.or(b),
+        };
+        Belief {
+            proba: softmax(&log),
+            latent_var,
+            views: self.views + other.views,
+        }
+    }
+}
+
+/// Shannon entropy (nats) of a probability vector.
+pub fn entropy(p: &[f64]) -> f64 {
+    -p.iter()
+        .filter(|&&x| x > 0.0)
+        .map(|x| x * x.ln())
+        .sum::<f64>()
+}
+
+fn softmax(log: &[f64]) -> Vec<f64> {
+    let m = log.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    normalised(log.iter().map(|l| (l - m).exp()).collect())
+}
+
+fn normalised(mut p: Vec<f64>) -> Vec<f64> {
+    for x in &mut p {
+        if !x.is_finite() || *x < 0.0 {
+            *x = 0.0;
+        }
+    }
+    let s: f64 = p.iter().sum();
+    if s > 0.0 {
+        p.iter_mut().for_each(|x| *x /= s);
+    } else {
+        let n = p.len() as f64;
+        p.iter_mut().for_each(|x| *x = 1.0 / n);
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fusing_agreeing_views_sharpens_and_disagreeing_views_flatten() {
+        let a = Belief::new(vec![0.6, 0.3, 0.1], Some(2.0));
+        let b = Belief::new(vec![0.6, 0.3, 0.1], Some(2.0));
+        let f = a.fuse(&b);
+        // (0.36, 0.09, 0.01) / 0.46
+        assert!((f.proba[0] - 0.36 / 0.46).abs() < 1e-12);
+        assert!(f.entropy() < a.entropy());
+        assert_eq!(f.views, 2);
+        assert_eq!(f.latent_var, Some(1.0));
+        let c = Belief::new(vec![0.1, 0.3, 0.6], None);
+        let g = a.fuse(&c);
+        assert!((g.proba[0] - g.proba[2]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn uniform_is_the_identity_of_fusion_and_has_maximal_entropy() {
+        let u = Belief::uniform(4);
+        let a = Belief::new(vec![0.7, 0.1, 0.1, 0.1], None);
+        let f = u.fuse(&a);
+        for (x, y) in f.proba.iter().zip(&a.proba) {
+            assert!((x - y).abs() < 1e-12);
+        }
+        assert!((u.entropy() - 4f64.ln()).abs() < 1e-12);
+        assert!(a.entropy() < u.entropy());
+    }
+
+    #[test]
+    fn garbage_probabilities_are_cleaned() {
+        let b = Belief::new(vec![f64::NAN, -1.0, 2.0], None);
+        assert_eq!(b.proba, vec![0.0, 0.0, 1.0]);
+        assert_eq!(b.best(), (2, 1.0));
+        let z = Belief::new(vec![0.0, 0.0], None);
+        assert_eq!(z.proba, vec![0.5, 0.5]);
+        assert!((Belief::new(vec![0.5, 0.3, 0.2], None).margin() - 0.2).abs() < 1e-12);
+    }
+}

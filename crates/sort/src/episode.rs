@@ -1,0 +1,297 @@
+//! One episode of Algorithm 1: observe, decide, act, observe again, until the table is clear or
+//! the step budget is spent. Every step is logged with the truth beside it.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::perception::BoxError;
+use crate::table::ObjectKey;
+use crate::tracker::Tracker;
+use crate::{Bin, Decision, Perception, Policy, Table};
+
+/// Loop settings.
+#[derive(Clone, Debug)]
+pub struct EpisodeConfig {
+    /// Actions (picks and moves) allowed in the episode.
+    pub max_actions: usize,
+    /// Tracking gate: a detection continues a track whose centroid is within this (metres).
+    pub track_gate: f32,
+    /// Seed of every random choice in the episode (policy order, move targets).
+    pub seed: u64,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig {
+            max_actions: 60,
+            track_gate: 0.04,
+            seed: 0,
+        }
+    }
+}
+
+/// A failure that ends an episode.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The table could not be observed or acted on.
+    #[error("table: {0}")]
+    Table(#[source] BoxError),
+    /// Perception failed on an observation.
+    #[error("perception: {0}")]
+    Perception(#[source] BoxError),
+}
+
+/// What one tracked object looked like in an observation, with the truth for the log.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeenObject {
+    /// Track id.
+    pub track: usize,
+    /// Points in the detection.
+    pub points: usize,
+    /// Centroid of the detection.
+    pub centroid: [f32; 3],
+    /// This view's class probabilities.
+    pub proba: Vec<f64>,
+    /// All views fused.
+    pub fused: Vec<f64>,
+    /// The physical object a grasp here would take, and its true class (`None`: phantom, or
+    /// not of a trained class).
+    pub truth: Option<(ObjectKey, Option<usize>)>,
+}
+
+/// One logged step.
+#[derive(Clone, Debug, Serialize)]
+pub struct Step {
+    /// Step number from 0.
+    pub index: usize,
+    /// The objects seen, if the loop observed before this decision.
+    pub observation: Option<Vec<SeenObject>>,
+    /// The decision and its reason.
+    pub decision: Decision,
+    /// The object acted on and its true class.
+    pub acted_on: Option<(ObjectKey, Option<usize>)>,
+    /// What happened (e.g. "binned correctly", "no free space").
+    pub result: String,
+}
+
+/// How an episode ended up.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Outcome {
+    /// Objects on the table at the start.
+    pub objects: usize,
+    /// Objects that ended in the right bin (their class, or unknown for untrained classes).
+    pub correct: usize,
+    /// Objects binned anywhere but their right bin (a known object in the unknown bin counts
+    /// here too).
+    pub wrong: usize,
+    /// Objects put in the unknown bin.
+    pub unknown: usize,
+    /// Objects left on the table.
+    pub left: usize,
+    /// Picks made (including of phantoms).
+    pub picks: usize,
+    /// Moves made.
+    pub moves: usize,
+    /// Observations taken.
+    pub observations: usize,
+    /// Per true class: (objects, correctly binned).
+    pub per_class: Vec<(usize, usize)>,
+}
+
+/// A finished episode: its outcome and every step.
+#[derive(Clone, Debug, Serialize)]
+pub struct Episode {
+    /// The policy that ran.
+    pub policy: String,
+    /// The seed of the episode.
+    pub seed: u64,
+    /// The result.
+    pub outcome: Outcome,
+    /// The log.
+    pub steps: Vec<Step>,
+}
+
+/// Run one episode of `policy` on `table`.
+pub fn run_episode(
+    table: &mut impl Table,
+    perception: &mut impl Perception,
+    policy: &Policy,
+    config: &EpisodeConfig,
+) -> Result<Episode, Error> {
+    let classes = perception.classes().len();
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut tracker = Tracker::new(config.track_gate);
+    let initial = table.objects_on_table();
+    let mut outcome = Outcome {
+        objects: initial.len(),
+        per_class: vec![(0, 0); classes],
+        ..Outcome::default()
+    };
+    for &o in &initial {
+        if let Some(c) = table.truth(o).filter(|&c| c < classes) {
+            outcome.per_class[c].0 += 1;
+        }
+    }
+    let mut steps = Vec::new();
+    let mut must_observe = true;
+    let mut binned: Vec<(ObjectKey, Bin)> = Vec::new();
+    while outcome.picks + outcome.moves < config.max_actions {
+        let observation = if must_observe {
+            let cloud = table.observe().map_err(Error::Table)?;
+            let detections = perception.perceive(&cloud).map_err(Error::Perception)?;
+            outcome.observations += 1;
+            tracker.update(detections);
+            Some(
+                tracker
+                    .tracks()
+                    .iter()
+                    .map(|t| SeenObject {
+                        track: t.id,
+                        points: t.detection.pixels.len(),
+                        centroid: t.detection.centroid,
+                        proba: t.latest.proba.clone(),
+                        fused: t.fused.proba.clone(),
+                        truth: table.resolve(&t.detection).map(|k| (k, table.truth(k))),
+                    })
+                    .collect::<Vec<_>>(),
+            )
+        } else {
+            None
+        };
+        // Resolve targets now, against the observation the decision is based on.
+        let decision = policy.decide(tracker.tracks(), &mut rng);
+        // `bin` is `Some` for a pick, `None` for a move.
+        let (track_id, bin, target) = match &decision {
+            Decision::Stop => {
+                steps.push(Step {
+                    index: steps.len(),
+                    observation,
+                    decision,
+                    acted_on: None,
+                    result: "table clear".into(),
+                });
+                break;
+            }
+            Decision::Bin { track, bin, .. } => {
+                (*track, Some(*bin), resolve(&tracker, table, *track))
+            }
+            Decision::Move { track, .. } => (*track, None, resolve(&tracker, table, *track)),
+        };
+        let acted_on = target.map(|k| (k, table.truth(k)));
+        let result = match (bin, target) {
+            (Some(bin), Some(key)) => {
+                table.pick(key, bin).map_err(Error::Table)?;
+                outcome.picks += 1;
+                tracker.remove(track_id);
+                binned.push((key, bin));
+                must_observe = policy.observes_after_pick();
+                judge(table.truth(key), bin, classes).describe().to_string()
+            }
+            (None, Some(key)) => {
+                outcome.moves += 1;
+                let seed = config.seed ^ (steps.len() as u64 + 1).wrapping_mul(0x9E37_79B9);
+                match table.move_to_clear_spot(key, seed).map_err(Error::Table)? {
+                    Some(to) => {
+                        tracker.moved(track_id, to);
+                        must_observe = true;
+                        "moved to a clear spot".to_string()
+                    }
+                    None => {
+                        tracker.mark_immovable(track_id);
+                        must_observe = false;
+                        "no free space: left where it is".to_string()
+                    }
+                }
+            }
+            (_, None) => {
+                // A grasp at nothing: count the wasted action and look again.
+                if bin.is_some() {
+                    outcome.picks += 1;
+                } else {
+                    outcome.moves += 1;
+                }
+                tracker.remove(track_id);
+                must_observe = true;
+                "nothing there to take (phantom segment)".to_string()
+            }
+        };
+        steps.push(Step {
+            index: steps.len(),
+            observation,
+            decision,
+            acted_on,
+            result,
+        });
+        if table.objects_on_table().is_empty() && tracker.tracks().is_empty() {
+            break;
+        }
+        if !must_observe && tracker.tracks().is_empty() {
+            // A single-shot plan is used up; what it missed stays on the table.
+            break;
+        }
+    }
+    score(&mut outcome, table, &binned, classes);
+    Ok(Episode {
+        policy: policy.kind.to_string(),
+        seed: config.seed,
+        outcome,
+        steps,
+    })
+}
+
+fn resolve(tracker: &Tracker, table: &impl Table, track: usize) -> Option<ObjectKey> {
+    let t = tracker.get(track).expect("policies choose existing tracks");
+    table.resolve(&t.detection)
+}
+
+/// Whether a bin was the right one for an object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Verdict {
+    Correct,
+    UnknownCorrect,
+    KnownToUnknown,
+    Wrong,
+}
+
+impl Verdict {
+    fn is_correct(self) -> bool {
+        matches!(self, Verdict::Correct | Verdict::UnknownCorrect)
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Verdict::Correct => "binned correctly",
+            Verdict::UnknownCorrect => "unknown object to the unknown bin: correct",
+            Verdict::KnownToUnknown => "known object to the unknown bin",
+            Verdict::Wrong => "binned wrongly",
+        }
+    }
+}
+
+fn judge(truth: Option<usize>, bin: Bin, classes: usize) -> Verdict {
+    match (truth.filter(|&c| c < classes), bin) {
+        (Some(c), Bin::Class(b)) if c == b => Verdict::Correct,
+        (None, Bin::Unknown) => Verdict::UnknownCorrect,
+        (Some(_), Bin::Unknown) => Verdict::KnownToUnknown,
+        _ => Verdict::Wrong,
+    }
+}
+
+fn score(outcome: &mut Outcome, table: &impl Table, binned: &[(ObjectKey, Bin)], classes: usize) {
+    for &(key, bin) in binned {
+        let truth = table.truth(key).filter(|&c| c < classes);
+        if judge(truth, bin, classes).is_correct() {
+            outcome.correct += 1;
+            if let Some(c) = truth {
+                outcome.per_class[c].1 += 1;
+            }
+        } else {
+            outcome.wrong += 1;
+        }
+        if bin == Bin::Unknown {
+            outcome.unknown += 1;
+        }
+    }
+    outcome.left = table.objects_on_table().len();
+}

@@ -1,0 +1,461 @@
+//! Policies: given the tracked objects and their beliefs, what to do next.
+//!
+//! Every policy sees only beliefs and geometry, never ground truth.
+
+use std::fmt;
+use std::str::FromStr;
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use crate::belief::entropy;
+use crate::tracker::Track;
+use crate::{Belief, Bin};
+
+/// The policies by name.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PolicyKind {
+    /// Classify once, bin every object by its most probable class, no interaction.
+    SingleShot,
+    /// Objects in random order, each binned by its most probable class at that moment.
+    Random,
+    /// The paper's Algorithm 1: bin the most confident object if its confidence exceeds `tau`,
+    /// otherwise move the least confident one to a clear spot and look again.
+    GpIpm {
+        /// Confidence threshold τ.
+        tau: f64,
+    },
+    /// As GP-IPM, but the views of each tracked object are fused, so a second look adds to the
+    /// first instead of replacing it.
+    Fused {
+        /// Confidence threshold τ on the fused belief.
+        tau: f64,
+    },
+    /// Decide between binning and each possible move by the expected value of another look,
+    /// predicted with a [`ViewModel`]: a move is made when the expected gain in the chance of
+    /// binning correctly exceeds `min_gain` per unit of action cost.
+    InfoGain {
+        /// Smallest expected gain in correct-binning probability per unit cost worth a move.
+        min_gain: f64,
+    },
+}
+
+impl PolicyKind {
+    /// Every policy with its default parameters, in report order.
+    pub fn all() -> Vec<PolicyKind> {
+        vec![
+            PolicyKind::SingleShot,
+            PolicyKind::Random,
+            PolicyKind::GpIpm { tau: 0.7 },
+            PolicyKind::Fused { tau: 0.7 },
+            PolicyKind::InfoGain { min_gain: 0.02 },
+        ]
+    }
+
+    /// The policy's name, as parsed.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PolicyKind::SingleShot => "single-shot",
+            PolicyKind::Random => "random",
+            PolicyKind::GpIpm { .. } => "gp-ipm",
+            PolicyKind::Fused { .. } => "fused",
+            PolicyKind::InfoGain { .. } => "info-gain",
+        }
+    }
+}
+
+impl fmt::Display for PolicyKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PolicyKind::GpIpm { tau } | PolicyKind::Fused { tau } => {
+                write!(f, "{}:{tau}", self.name())
+            }
+            PolicyKind::InfoGain { min_gain } => write!(f, "{}:{min_gain}", self.name()),
+            _ => f.write_str(self.name()),
+        }
+    }
+}
+
+/// A policy name that is not one of ours, or a bad parameter.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "unknown policy {0:?}: expected single-shot, random, gp-ipm[:TAU], fused[:TAU] or info-gain[:GAIN]"
+)]
+pub struct UnknownPolicy(String);
+
+impl FromStr for PolicyKind {
+    type Err = UnknownPolicy;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (name, param) = match s.split_once(':') {
+            Some((n, p)) => (n, Some(p)),
+            None => (s, None),
+        };
+        let value = |default: f64| -> Result<f64, UnknownPolicy> {
+            match param {
+                None => Ok(default),
+                Some(p) => p
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && *v >= 0.0)
+                    .ok_or_else(|| UnknownPolicy(s.to_string())),
+            }
+        };
+        let kind = match name {
+            "single-shot" if param.is_none() => PolicyKind::SingleShot,
+            "random" if param.is_none() => PolicyKind::Random,
+            "gp-ipm" => PolicyKind::GpIpm { tau: value(0.7)? },
+            "fused" => PolicyKind::Fused { tau: value(0.7)? },
+            "info-gain" => PolicyKind::InfoGain {
+                min_gain: value(0.02)?,
+            },
+            _ => return Err(UnknownPolicy(s.to_string())),
+        };
+        Ok(kind)
+    }
+}
+
+/// How a new view of an object of class `c` tends to be classified: `p[c][k]` is the chance a
+/// single view of a class-`c` object comes out as class `k` (the row-normalised confusion
+/// matrix of held-out views). The info-gain policy predicts the value of a look with it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewModel {
+    /// Row-stochastic matrix, true class × predicted class.
+    pub p: Vec<Vec<f64>>,
+}
+
+impl ViewModel {
+    /// From confusion counts (true × predicted), with add-one smoothing so that no outcome is
+    /// ever impossible.
+    pub fn from_confusion(counts: &[Vec<usize>]) -> Self {
+        let p = counts
+            .iter()
+            .map(|row| {
+                let total: usize = row.iter().sum::<usize>() + row.len();
+                row.iter().map(|&c| (c + 1) as f64 / total as f64).collect()
+            })
+            .collect();
+        ViewModel { p }
+    }
+
+    /// A symmetric model: a view is right with probability `accuracy`, otherwise uniformly
+    /// wrong.
+    pub fn symmetric(classes: usize, accuracy: f64) -> Self {
+        let wrong = (1.0 - accuracy) / (classes.saturating_sub(1).max(1)) as f64;
+        let p = (0..classes)
+            .map(|c| {
+                (0..classes)
+                    .map(|k| if k == c { accuracy } else { wrong })
+                    .collect()
+            })
+            .collect();
+        ViewModel { p }
+    }
+
+    /// Expected value of one more view of an object believed to be `belief`:
+    /// `(expected entropy reduction in nats, expected gain in max-probability)`.
+    pub fn value_of_a_look(&self, belief: &Belief) -> (f64, f64) {
+        let prior = &belief.proba;
+        let c_n = prior.len();
+        let (h0, a0) = (entropy(prior), belief.best().1);
+        let (mut h1, mut a1) = (0.0, 0.0);
+        for k in 0..c_n {
+            let joint: Vec<f64> = (0..c_n).map(|c| prior[c] * self.p[c][k]).collect();
+            let pk: f64 = joint.iter().sum();
+            if pk <= 0.0 {
+                continue;
+            }
+            let post: Vec<f64> = joint.iter().map(|j| j / pk).collect();
+            h1 += pk * entropy(&post);
+            a1 += pk * post.iter().copied().fold(0.0, f64::max);
+        }
+        (h0 - h1, a1 - a0)
+    }
+}
+
+/// What to do next.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Decision {
+    /// Put the object of a track into a bin.
+    Bin {
+        /// Track id.
+        track: usize,
+        /// The bin.
+        bin: Bin,
+        /// Why, for the log.
+        reason: String,
+    },
+    /// Move the object of a track to a clear spot and look again.
+    Move {
+        /// Track id.
+        track: usize,
+        /// Why, for the log.
+        reason: String,
+    },
+    /// Nothing left to do.
+    Stop,
+}
+
+/// A policy with its shared settings.
+#[derive(Clone, Debug)]
+pub struct Policy {
+    /// Which policy.
+    pub kind: PolicyKind,
+    /// Moves allowed per object before it must be decided.
+    pub max_moves: usize,
+    /// When an object must be decided and its confidence is below this, it goes to the
+    /// unknown bin instead of a class bin (`None`: always a class bin).
+    pub unknown_below: Option<f64>,
+    /// Cost of a move (with its extra observation) relative to a pick.
+    pub move_cost: f64,
+    /// The view model for the info-gain policy.
+    pub view_model: ViewModel,
+}
+
+impl Policy {
+    /// A policy with default settings over `classes` classes.
+    pub fn new(kind: PolicyKind, classes: usize) -> Self {
+        Policy {
+            kind,
+            max_moves: 2,
+            unknown_below: None,
+            move_cost: 1.5,
+            view_model: ViewModel::symmetric(classes, 0.8),
+        }
+    }
+
+    /// Whether the loop should observe the table again after a pick. Single-shot plans
+    /// everything from its first look.
+    pub fn observes_after_pick(&self) -> bool {
+        !matches!(self.kind, PolicyKind::SingleShot)
+    }
+
+    /// Choose the next action for the current tracks.
+    pub fn decide(&self, tracks: &[Track], rng: &mut impl rand::Rng) -> Decision {
+        if tracks.is_empty() {
+            return Decision::Stop;
+        }
+        match self.kind {
+            PolicyKind::SingleShot => {
+                let t = most_confident(tracks, |t| &t.latest);
+                self.bin(t, &t.latest, "single shot: most probable class".into())
+            }
+            PolicyKind::Random => {
+                let t = &tracks[rng.random_range(0..tracks.len())];
+                self.bin(t, &t.latest, "random order: most probable class now".into())
+            }
+            PolicyKind::GpIpm { tau } => self.threshold(tracks, tau, |t| &t.latest),
+            PolicyKind::Fused { tau } => self.threshold(tracks, tau, |t| &t.fused),
+            PolicyKind::InfoGain { min_gain } => self.info_gain(tracks, min_gain),
+        }
+    }
+
+    fn movable<'a>(&self, tracks: &'a [Track]) -> impl Iterator<Item = &'a Track> + 'a {
+        let max = self.max_moves;
+        tracks.iter().filter(move |t| !t.immovable && t.moves < max)
+    }
+
+    fn threshold(&self, tracks: &[Track], tau: f64, view: impl Fn(&Track) -> &Belief) -> Decision {
+        let best = most_confident(tracks, &view);
+        let conf = view(best).best().1;
+        if conf > tau {
+            return self.bin(best, view(best), format!("confidence {conf:.3} > τ {tau}"));
+        }
+        let least = self.movable(tracks).min_by(|a, b| {
+            view(a)
+                .best()
+                .1
+                .total_cmp(&view(b).best().1)
+                .then(a.id.cmp(&b.id))
+        });
+        match least {
+            Some(t) => Decision::Move {
+                track: t.id,
+                reason: format!(
+                    "no confidence above τ {tau}; least confident {:.3}",
+                    view(t).best().1
+                ),
+            },
+            None => self.decide_anyway(best, view(best), tau),
+        }
+    }
+
+    fn info_gain(&self, tracks: &[Track], min_gain: f64) -> Decision {
+        let vm = &self.view_model;
+        let candidate = self
+            .movable(tracks)
+            .map(|t| (t, vm.value_of_a_look(&t.fused)))
+            .max_by(|a, b| a.1.0.total_cmp(&b.1.0).then(b.0.id.cmp(&a.0.id)));
+        if let Some((t, (dh, da))) = candidate
+            && da / self.move_cost > min_gain
+        {
+            return Decision::Move {
+                track: t.id,
+                reason: format!(
+                    "a look is worth {dh:.3} nats, +{da:.3} chance of a correct bin (cost {})",
+                    self.move_cost
+                ),
+            };
+        }
+        let best = most_confident(tracks, |t| &t.fused);
+        let conf = best.fused.best().1;
+        if self.must_decide(best) {
+            return self.decide_anyway(best, &best.fused, 0.0);
+        }
+        self.bin(
+            best,
+            &best.fused,
+            format!("no look worth its cost; most confident {conf:.3}"),
+        )
+    }
+
+    fn must_decide(&self, t: &Track) -> bool {
+        t.immovable || t.moves >= self.max_moves
+    }
+
+    /// Bin an object that has used up its moves (or cannot be moved): its class, or the unknown
+    /// bin if it is still below `unknown_below`.
+    fn decide_anyway(&self, t: &Track, belief: &Belief, tau: f64) -> Decision {
+        let (class, conf) = belief.best();
+        match self.unknown_below {
+            Some(floor) if conf < floor => Decision::Bin {
+                track: t.id,
+                bin: Bin::Unknown,
+                reason: format!("still unsure ({conf:.3} < {floor}) after {} moves", t.moves),
+            },
+            _ => Decision::Bin {
+                track: t.id,
+                bin: Bin::Class(class),
+                reason: format!(
+                    "out of moves: best guess {conf:.3}{}",
+                    if tau > 0.0 {
+                        format!(" ≤ τ {tau}")
+                    } else {
+                        String::new()
+                    }
+                ),
+            },
+        }
+    }
+
+    fn bin(&self, t: &Track, belief: &Belief, reason: String) -> Decision {
+        Decision::Bin {
+            track: t.id,
+            bin: Bin::Class(belief.best().0),
+            reason,
+        }
+    }
+}
+
+fn most_confident(tracks: &[Track], view: impl Fn(&Track) -> &Belief) -> &Track {
+    tracks
+        .iter()
+        .max_by(|a, b| {
+            view(a)
+                .best()
+                .1
+                .total_cmp(&view(b).best().1)
+                .then(b.id.cmp(&a.id))
+        })
+        .expect("tracks is not empty")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Detection;
+    use rand::SeedableRng;
+
+    fn track(id: usize, p: Vec<f64>, moves: usize) -> Track {
+        let b = Belief::new(p, None);
+        Track {
+            id,
+            detection: Detection {
+                pixels: vec![],
+                centroid: [0.0; 3],
+                belief: b.clone(),
+            },
+            latest: b.clone(),
+            fused: b.clone(),
+            poses: vec![b],
+            new_pose: false,
+            moves,
+            immovable: false,
+        }
+    }
+
+    #[test]
+    fn names_parse_and_print_back() {
+        for k in PolicyKind::all() {
+            assert_eq!(k.to_string().parse::<PolicyKind>().unwrap(), k);
+        }
+        assert_eq!(
+            "gp-ipm".parse::<PolicyKind>().unwrap(),
+            PolicyKind::GpIpm { tau: 0.7 }
+        );
+        assert!("gp-ipm:x".parse::<PolicyKind>().is_err());
+        assert!("greedy".parse::<PolicyKind>().is_err());
+        assert!("random:3".parse::<PolicyKind>().is_err());
+    }
+
+    #[test]
+    fn gp_ipm_bins_above_tau_and_moves_the_least_confident_below() {
+        let p = Policy::new(PolicyKind::GpIpm { tau: 0.7 }, 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let ts = vec![track(0, vec![0.8, 0.2], 0), track(1, vec![0.55, 0.45], 0)];
+        assert!(matches!(
+            p.decide(&ts, &mut rng),
+            Decision::Bin {
+                track: 0,
+                bin: Bin::Class(0),
+                ..
+            }
+        ));
+        let ts = vec![track(0, vec![0.3, 0.7], 0), track(1, vec![0.55, 0.45], 0)];
+        assert!(matches!(
+            p.decide(&ts, &mut rng),
+            Decision::Move { track: 1, .. }
+        ));
+        // Out of moves: decide anyway, or the unknown bin when asked for one.
+        let ts = vec![track(0, vec![0.4, 0.6], 2)];
+        assert!(matches!(
+            p.decide(&ts, &mut rng),
+            Decision::Bin {
+                bin: Bin::Class(1),
+                ..
+            }
+        ));
+        let strict = Policy {
+            unknown_below: Some(0.65),
+            ..p
+        };
+        assert!(matches!(
+            strict.decide(&ts, &mut rng),
+            Decision::Bin {
+                bin: Bin::Unknown,
+                ..
+            }
+        ));
+        assert_eq!(strict.decide(&[], &mut rng), Decision::Stop);
+    }
+
+    #[test]
+    fn a_look_is_worth_most_for_an_unsure_object_and_nothing_for_a_blind_sensor() {
+        let vm = ViewModel::symmetric(3, 0.8);
+        let (dh_unsure, da_unsure) = vm.value_of_a_look(&Belief::new(vec![0.4, 0.35, 0.25], None));
+        let (dh_sure, da_sure) = vm.value_of_a_look(&Belief::new(vec![0.98, 0.01, 0.01], None));
+        assert!(dh_unsure > dh_sure && da_unsure > da_sure);
+        assert!(da_unsure > 0.1);
+        let blind = ViewModel::symmetric(3, 1.0 / 3.0);
+        let (dh, da) = blind.value_of_a_look(&Belief::new(vec![0.4, 0.35, 0.25], None));
+        assert!(dh.abs() < 1e-12 && da.abs() < 1e-12);
+    }
+
+    #[test]
+    fn confusion_counts_are_smoothed_rows() {
+        let vm = ViewModel::from_confusion(&[vec![8, 0], vec![1, 9]]);
+        assert!((vm.p[0][0] - 0.9).abs() < 1e-12);
+        assert!((vm.p[0][1] - 0.1).abs() < 1e-12);
+        assert!((vm.p[1].iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,133 @@
+//! Summaries with uncertainty: means with Student-t confidence intervals, paired differences,
+//! and Wilson intervals for proportions.
+
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+
+/// A mean with its two-sided confidence interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Interval {
+    /// Point estimate.
+    pub mean: f64,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Number of samples behind it.
+    pub n: usize,
+}
+
+impl Interval {
+    /// Whether the interval excludes `value`.
+    pub fn excludes(&self, value: f64) -> bool {
+        value < self.lo || value > self.hi
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:.3} [{:.3}, {:.3}]", self.mean, self.lo, self.hi)
+    }
+}
+
+/// Mean of `xs` with a Student-t interval at `level` (e.g. 0.95). One sample gives a
+/// zero-width interval; none gives NaN.
+pub fn mean_ci(xs: &[f64], level: f64) -> Interval {
+    let n = xs.len();
+    if n == 0 {
+        return Interval {
+            mean: f64::NAN,
+            lo: f64::NAN,
+            hi: f64::NAN,
+            n,
+        };
+    }
+    let mean = xs.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return Interval {
+            mean,
+            lo: mean,
+            hi: mean,
+            n,
+        };
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+        .expect("n > 1 gives a valid t distribution")
+        .inverse_cdf(0.5 + level / 2.0);
+    let half = t * (var / n as f64).sqrt();
+    Interval {
+        mean,
+        lo: mean - half,
+        hi: mean + half,
+        n,
+    }
+}
+
+/// Mean of the paired differences `a[i] − b[i]` with its interval: the right comparison of two
+/// policies run on the same scenes.
+pub fn paired_diff_ci(a: &[f64], b: &[f64], level: f64) -> Interval {
+    assert_eq!(a.len(), b.len(), "paired samples");
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    mean_ci(&d, level)
+}
+
+/// Wilson score interval for `successes` out of `n`.
+pub fn wilson(successes: usize, n: usize, level: f64) -> Interval {
+    if n == 0 {
+        return Interval {
+            mean: f64::NAN,
+            lo: f64::NAN,
+            hi: f64::NAN,
+            n,
+        };
+    }
+    let z = Normal::new(0.0, 1.0)
+        .expect("standard normal")
+        .inverse_cdf(0.5 + level / 2.0);
+    let (nf, p) = (n as f64, successes as f64 / n as f64);
+    let denom = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / denom;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / denom;
+    Interval {
+        mean: p,
+        lo: (centre - half).max(0.0),
+        hi: (centre + half).min(1.0),
+        n,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_interval_matches_the_textbook() {
+        // n = 5, mean 3, sd = sqrt(2.5); t(0.975, 4) = 2.776445.
+        let ci = mean_ci(&[1.0, 2.0, 3.0, 4.0, 5.0], 0.95);
+        assert!((ci.mean - 3.0).abs() < 1e-12);
+        let half = 2.776_445 * (2.5f64 / 5.0).sqrt();
+        assert!((ci.hi - 3.0 - half).abs() < 1e-5);
+        assert!(ci.excludes(0.5) && !ci.excludes(3.5));
+        assert_eq!(mean_ci(&[2.0], 0.95).lo, 2.0);
+        assert!(mean_ci(&[], 0.95).mean.is_nan());
+    }
+
+    #[test]
+    fn wilson_matches_a_known_value() {
+        // 12 of 14 (the paper's GP-IPM result): Wilson 95% = [0.601, 0.960].
+        let ci = wilson(12, 14, 0.95);
+        assert!((ci.lo - 0.6006).abs() < 1e-3, "{ci}");
+        assert!((ci.hi - 0.9599).abs() < 1e-3, "{ci}");
+        assert!(wilson(0, 10, 0.95).lo.abs() < 1e-12);
+    }
+
+    #[test]
+    fn paired_differences_cancel_the_shared_scene_effect() {
+        let a = [0.9, 0.5, 0.7, 0.95, 0.6];
+        let b: Vec<f64> = a.iter().map(|x| x - 0.1).collect();
+        let d = paired_diff_ci(&a, &b, 0.95);
+        assert!((d.mean - 0.1).abs() < 1e-12 && (d.hi - d.lo) < 1e-9);
+        assert!(mean_ci(&b, 0.95).hi - mean_ci(&b, 0.95).lo > 0.2);
+    }
+}

@@ -1,0 +1,191 @@
+//! Keeping track of which detection is which object across observations, from geometry alone
+//! (no ground truth): nearest centroid within a gate, with a moved object expected at the spot
+//! it was moved to.
+
+use gpsort_cloud::Point;
+use serde::Serialize;
+
+use crate::{Belief, Detection};
+
+/// One object followed across observations.
+#[derive(Clone, Debug, Serialize)]
+pub struct Track {
+    /// Stable id within an episode.
+    pub id: usize,
+    /// The latest detection of this object.
+    pub detection: Detection,
+    /// The latest view's belief alone.
+    pub latest: Belief,
+    /// The views of this object fused, one per pose it was seen in.
+    pub fused: Belief,
+    /// The latest belief from each pose: re-observing an object that has not moved gives a
+    /// nearly identical view, not independent evidence, so it replaces that pose's belief
+    /// instead of being fused again.
+    pub poses: Vec<Belief>,
+    /// Whether the object was moved since the last observation.
+    pub new_pose: bool,
+    /// How often the loop has moved it.
+    pub moves: usize,
+    /// True once a move failed for lack of space.
+    pub immovable: bool,
+}
+
+/// Associates detections with tracks.
+#[derive(Clone, Debug)]
+pub struct Tracker {
+    tracks: Vec<Track>,
+    next_id: usize,
+    gate: f32,
+}
+
+fn dist2(a: &Point, b: &Point) -> f32 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
+impl Tracker {
+    /// A tracker matching detections to tracks whose centroid is within `gate` metres.
+    pub fn new(gate: f32) -> Self {
+        Tracker {
+            tracks: Vec::new(),
+            next_id: 0,
+            gate,
+        }
+    }
+
+    /// The current tracks, one per object in the latest observation.
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    /// Look up a track by id.
+    pub fn get(&self, id: usize) -> Option<&Track> {
+        self.tracks.iter().find(|t| t.id == id)
+    }
+
+    /// Replace the tracks by the detections of a new observation. Each detection continues the
+    /// nearest unclaimed track within the gate (closest pairs first) and fuses its belief into
+    /// that track's; the rest start new tracks. Tracks seen in no detection are dropped.
+    pub fn update(&mut self, detections: Vec<Detection>) {
+        let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
+        for (d, det) in detections.iter().enumerate() {
+            for (t, track) in self.tracks.iter().enumerate() {
+                let e = dist2(&det.centroid, &track.detection.centroid);
+                if e <= self.gate * self.gate {
+                    pairs.push((e, d, t));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut det_track = vec![None; detections.len()];
+        let mut claimed = vec![false; self.tracks.len()];
+        for (_, d, t) in pairs {
+            if det_track[d].is_none() && !claimed[t] {
+                det_track[d] = Some(t);
+                claimed[t] = true;
+            }
+        }
+        let old = std::mem::take(&mut self.tracks);
+        for (det, t) in detections.into_iter().zip(det_track) {
+            let track = match t {
+                Some(t) => {
+                    let prev = &old[t];
+                    let mut poses = prev.poses.clone();
+                    if prev.new_pose || poses.is_empty() {
+                        poses.push(det.belief.clone());
+                    } else {
+                        *poses.last_mut().expect("not empty") = det.belief.clone();
+                    }
+                    Track {
+                        id: prev.id,
+                        fused: fuse_all(&poses),
+                        poses,
+                        new_pose: false,
+                        latest: det.belief.clone(),
+                        detection: det,
+                        moves: prev.moves,
+                        immovable: prev.immovable,
+                    }
+                }
+                None => {
+                    self.next_id += 1;
+                    Track {
+                        id: self.next_id - 1,
+                        fused: det.belief.clone(),
+                        poses: vec![det.belief.clone()],
+                        new_pose: false,
+                        latest: det.belief.clone(),
+                        detection: det,
+                        moves: 0,
+                        immovable: false,
+                    }
+                }
+            };
+            self.tracks.push(track);
+        }
+    }
+
+    /// Forget a track (its object was picked).
+    pub fn remove(&mut self, id: usize) {
+        self.tracks.retain(|t| t.id != id);
+    }
+
+    /// Record that a track's object was moved to `to`, so the next observation finds it there.
+    pub fn moved(&mut self, id: usize, to: Point) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.moves += 1;
+            t.new_pose = true;
+            t.detection.centroid = to;
+        }
+    }
+
+    /// Record that a track's object could not be moved.
+    pub fn mark_immovable(&mut self, id: usize) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.immovable = true;
+        }
+    }
+}
+
+fn fuse_all(poses: &[Belief]) -> Belief {
+    let (first, rest) = poses.split_first().expect("a track has a view");
+    rest.iter().fold(first.clone(), |f, b| f.fuse(b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn det(c: Point, p0: f64) -> Detection {
+        Detection {
+            pixels: vec![],
+            centroid: c,
+            belief: Belief::new(vec![p0, 1.0 - p0], None),
+        }
+    }
+
+    #[test]
+    fn tracks_follow_objects_and_moves_and_fuse_views() {
+        let mut tr = Tracker::new(0.03);
+        tr.update(vec![det([0.0, 0.0, 1.0], 0.6), det([0.2, 0.0, 1.0], 0.3)]);
+        assert_eq!(tr.tracks().len(), 2);
+        let (a, b) = (tr.tracks()[0].id, tr.tracks()[1].id);
+        tr.moved(b, [0.5, 0.1, 1.0]);
+        // Next observation: a jittered, b at its new spot, listed in the other order.
+        tr.update(vec![det([0.49, 0.1, 1.0], 0.2), det([0.01, 0.0, 1.0], 0.6)]);
+        let ta = tr.get(a).unwrap();
+        let tb = tr.get(b).unwrap();
+        assert_eq!(tb.moves, 1);
+        assert_eq!(tb.fused.views, 2);
+        assert!(tb.fused.proba[1] > tb.latest.proba[1]);
+        assert_eq!(ta.fused.views, 1, "an unmoved object is one view, however often seen");
+        assert!((ta.fused.proba[0] - 0.6).abs() < 1e-12);
+        // Seeing an unmoved object again replaces its view rather than fusing it twice.
+        tr.update(vec![det([0.49, 0.1, 1.0], 0.2), det([0.01, 0.0, 1.0], 0.6)]);
+        assert_eq!(tr.get(a).unwrap().fused.views, 1);
+        assert_eq!(tr.get(b).unwrap().fused.views, 2);
+        // An object that vanished is dropped; a new one gets a new id.
+        tr.update(vec![det([0.9, 0.0, 1.0], 0.5)]);
+        assert_eq!(tr.tracks().len(), 1);
+        assert!(tr.tracks()[0].id > b.max(a));
+    }
+}
