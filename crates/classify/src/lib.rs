@@ -4,3 +4,25 @@
 //!
 //! This crate knows nothing about point clouds, descriptors or robots: a sample is a `&[f64]`
 //! and a label is a class index.
+
+pub mod binary;
+pub mod dataset;
+pub mod error;
+pub mod gp;
+pub mod kernel;
+pub mod laplace;
+pub mod likelihood;
+pub mod metrics;
+pub mod model;
+pub mod linalg;
+pub mod optimize;
+pub mod predict;
+pub mod svm;
+
+pub use error::{ClassifyError, Result};
+pub use faer::{Mat, MatRef, Par};
+pub use dataset::{ClassMap, Dataset};
+pub use gp::{GpClassifier, GpOptions, Prediction};
+pub use model::{Classifier, Model, SavedModel};
+pub use predict::ProbabilityMethod;
+pub use svm::{Svm, SvmOptions};

@@ -3,3 +3,25 @@
 //!
 //! Input is a [`gpsort_cloud::Cloud`] of one object; output is plain `f32` vectors. This crate
 //! knows nothing about how objects were segmented, about classifiers or about the world.
+//!
+//! The pipeline a caller runs per object view: [`describe`] (normals from the cloud or by
+//! [`estimate_normals`], then [`fpfh`]) gives [`Descriptors`]; a [`Codebook`] trained once with
+//! [`Codebook::train`] on descriptors sampled from training views turns them, through an
+//! [`Encoder`], into one L2-normalised code per view. Work runs on the current rayon pool.
+
+mod codebook;
+mod eigen;
+mod encode;
+mod error;
+mod fpfh;
+mod grid;
+mod normals;
+mod organized;
+pub mod pair;
+
+pub use codebook::{Algorithm, Codebook, KMeansParams, TrainReport};
+pub use encode::Encoder;
+pub use error::{Error, Result};
+pub use fpfh::{Descriptors, FPFH_LEN, FpfhParams, FpfhReport, FpfhVariant, describe, fpfh};
+pub use normals::{Neighbourhood, NormalParams, estimate_normals};
+pub use organized::{OrganizedParams, organized_normals};

@@ -3,3 +3,36 @@
 //! Input is a [`gpsort_cloud::Cloud`]; output is a per-point labelling (table, objects, nothing)
 //! plus the plane and per-object geometry. This crate knows nothing about descriptors, classes,
 //! simulation or the sorting loop: it sees points, never what they mean.
+//!
+//! [`segment`] composes the stages with [`Params::default`]; each stage is also usable alone:
+//! pass-through and voxel grid live in [`gpsort_cloud::filter`], then [`fit_plane`] (seeded
+//! RANSAC with an iteration budget, optional axis constraint and least-squares refit),
+//! [`Hull`] (2-D convex hull in a [`TableFrame`]), [`prism_mask`], [`euclidean_clusters`] /
+//! [`organized_euclidean_clusters`], and the convexity split ([`organized_convex_segments`],
+//! [`convex_segments`]) that separates stacked and touching objects. [`eval`] scores labels
+//! against ground truth.
+
+mod cluster;
+mod convex;
+pub mod eval;
+mod geom;
+mod hull;
+mod interior;
+mod normals;
+mod pipeline;
+mod plane;
+mod prism;
+
+pub use cluster::{
+    ClusterParams, euclidean_clusters, euclidean_clusters_with, organized_euclidean_clusters,
+};
+pub use convex::{ConvexParams, convex_segments, organized_convex_segments};
+pub use geom::Plane;
+pub use hull::{Hull, TableFrame};
+pub use normals::{NormalParams, knn_normals, organized_normals, pixel_normal};
+pub use pipeline::{
+    Error, LABEL_FIRST_OBJECT, LABEL_NONE, LABEL_TABLE, Method, Object, Params, Segmentation,
+    Table, Timings, segment,
+};
+pub use plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane, refit_plane};
+pub use prism::prism_mask;

@@ -38,6 +38,9 @@ pub struct Tracker {
     gate: f32,
 }
 
+/// How much wider the gate is for an object the loop has just moved.
+const MOVED_GATE_FACTOR: f32 = 3.0;
+
 fn dist2(a: &Point, b: &Point) -> f32 {
     (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
 }
@@ -70,7 +73,15 @@ impl Tracker {
         for (d, det) in detections.iter().enumerate() {
             for (t, track) in self.tracks.iter().enumerate() {
                 let e = dist2(&det.centroid, &track.detection.centroid);
-                if e <= self.gate * self.gate {
+                // A moved object is expected where it was put, but what the sensor sees of it
+                // from there (hence its centroid) is not known in advance: a wider gate. The
+                // spot was chosen clear of everything else, so nothing else is near.
+                let gate = if track.new_pose {
+                    MOVED_GATE_FACTOR * self.gate
+                } else {
+                    self.gate
+                };
+                if e <= gate * gate {
                     pairs.push((e, d, t));
                 }
             }
@@ -177,7 +188,10 @@ mod tests {
         assert_eq!(tb.moves, 1);
         assert_eq!(tb.fused.views, 2);
         assert!(tb.fused.proba[1] > tb.latest.proba[1]);
-        assert_eq!(ta.fused.views, 1, "an unmoved object is one view, however often seen");
+        assert_eq!(
+            ta.fused.views, 1,
+            "an unmoved object is one view, however often seen"
+        );
         assert!((ta.fused.proba[0] - 0.6).abs() < 1e-12);
         // Seeing an unmoved object again replaces its view rather than fusing it twice.
         tr.update(vec![det([0.49, 0.1, 1.0], 0.2), det([0.01, 0.0, 1.0], 0.6)]);

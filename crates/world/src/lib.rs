@@ -4,3 +4,31 @@
 //!
 //! Output is a [`gpsort_cloud::Cloud`] like a real sensor's plus labels. This crate knows nothing
 //! about segmentation, descriptors, classifiers or policies: it is the world, not the robot.
+//!
+//! Start with [`World::new`] (a scene from a library of [`ObjectModel`]s, from
+//! [`procedural::library`] and/or [`load_library`]), look with [`World::observe`] and act with
+//! [`World::pick`] and [`World::move_to_clear_spot`]. [`capture::capture`] is the training
+//! capture protocol; [`realism::measure`] compares simulated and real scenes.
+
+pub mod capture;
+pub mod load;
+pub mod mesh;
+pub mod model;
+pub mod procedural;
+pub mod realism;
+pub mod sensor;
+pub mod truth;
+pub mod world;
+
+pub use load::{LoadedMesh, MeshError, MeshOptions, MeshWarning, load_mesh};
+pub use mesh::{Mesh, UpAxis};
+pub use model::{Category, Library, ModelError, ObjectModel, Origin, Surface, load_library};
+pub use sensor::{Camera, Frame, Intrinsics, NoiseModel, RenderItem, render};
+pub use truth::{GroundTruth, ObjectTruth, Observation, PoseTruth};
+pub use world::{
+    ActionError, Arrangement, Placement, SceneError, SceneSpec, SettleReport, Status, TableSpec,
+    World, WorldObject, object_label, object_of_label,
+};
+
+/// Re-exported so callers can build poses and cameras without naming the physics crates.
+pub use rapier3d::math::{Pose, Rotation as Quat, Vec3};

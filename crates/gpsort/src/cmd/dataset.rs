@@ -1,12 +1,108 @@
-//! `gpsort dataset`: capture a training dataset in simulation.
+//! `gpsort dataset`: the paper's training capture in simulation — each object alone on the
+//! table, turned in 20° steps at one or more camera elevations, each view cut to the object's
+//! points and written as PCD, with an index CSV (file, category, instance, view, split).
 
-use anyhow::bail;
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use gpsort_cloud::io::{PcdEncoding, write_pcd};
+use gpsort_world::capture::{CaptureSpec, IndexRow, capture, split_instances, write_index};
 
 /// Arguments of `gpsort dataset`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Mesh directory laid out as <category>/<file> (optional `meshes.tsv` manifest).
+    #[arg(long)]
+    pub meshes: Option<PathBuf>,
+    /// Procedural instances per category added to the meshes (default 0 with --meshes, 4
+    /// without).
+    #[arg(long)]
+    pub procedural: Option<usize>,
+    /// Output directory: <category>/<instance>/view_NNN.pcd and index.csv.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Camera elevations above the table, degrees, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "30")]
+    pub elevations: Vec<f32>,
+    /// Turntable step, degrees (20 gives 18 views per elevation).
+    #[arg(long, default_value_t = 20.0)]
+    pub yaw_step: f32,
+    /// Camera distance from the object, metres.
+    #[arg(long, default_value_t = 0.9)]
+    pub distance: f32,
+    /// Fraction of each category's instances held out as unknown.
+    #[arg(long, default_value_t = 0.3)]
+    pub unknown_fraction: f32,
+    /// Seed of every random choice (procedural shapes, sensor noise, split).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
 
 /// Run `gpsort dataset`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    bail!("`gpsort dataset` is not built yet (issue #6)")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    eprintln!("gpsort dataset: seed {}", args.seed);
+    if args.elevations.is_empty() || args.elevations.iter().any(|e| !(0.0..=90.0).contains(e)) {
+        bail!("--elevations must be degrees between 0 and 90");
+    }
+    if !(args.yaw_step > 0.0 && args.yaw_step <= 360.0) {
+        bail!("--yaw-step must be in (0, 360]");
+    }
+    let lib = super::scene::library(args.meshes.as_deref(), args.procedural, args.seed)?;
+    let spec = CaptureSpec {
+        elevations_deg: args.elevations.clone(),
+        yaw_step_deg: args.yaw_step,
+        distance: args.distance,
+        ..CaptureSpec::default()
+    };
+    let pairs: Vec<(String, String)> = lib
+        .iter()
+        .map(|m| (m.category.clone(), m.instance.clone()))
+        .collect();
+    let split = split_instances(&pairs, args.unknown_fraction, args.seed);
+    let bar = super::progress((lib.len() * spec.views_per_object()) as u64, "capturing");
+    let mut rows = Vec::new();
+    for (k, model) in lib.iter().enumerate() {
+        let dir_name = model.instance.replace(['/', '\\'], "_");
+        let rel_dir = PathBuf::from(&model.category).join(&dir_name);
+        let dir = args.out.join(&rel_dir);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut failure = None;
+        capture(model.clone(), &spec, args.seed.wrapping_add(k as u64), |view| {
+            if failure.is_some() {
+                return;
+            }
+            let name = format!("view_{:03}.pcd", view.view);
+            if let Err(e) = write_pcd(&dir.join(&name), &view.cloud, PcdEncoding::Binary) {
+                failure = Some(e);
+                return;
+            }
+            rows.push(IndexRow {
+                file: rel_dir.join(&name).to_string_lossy().into_owned(),
+                category: model.category.clone(),
+                instance: model.instance.clone(),
+                view: view.view,
+                yaw_deg: view.yaw_deg,
+                elevation_deg: view.elevation_deg,
+                points: view.cloud.valid_count(),
+                split: split[&model.instance],
+            });
+            bar.inc(1);
+        })
+        .with_context(|| format!("capturing {}", model.instance))?;
+        if let Some(e) = failure {
+            return Err(e.into());
+        }
+    }
+    bar.finish_and_clear();
+    let index = args.out.join("index.csv");
+    write_index(&index, &rows)?;
+    let unknown = split.values().filter(|s| **s == gpsort_world::capture::Split::Unknown).count();
+    println!(
+        "{}: {} views of {} instances ({} held out as unknown)",
+        index.display(),
+        rows.len(),
+        lib.len(),
+        unknown
+    );
+    Ok(())
 }

@@ -1,12 +1,187 @@
-//! `gpsort info`: describe point-cloud files.
+//! `gpsort info`: describe point-cloud files the way `pdal info` or `pcl_viewer` do: format,
+//! layout, fields, valid and invalid points, bounds of the valid points, viewpoint.
+
+use std::path::{Path, PathBuf};
 
 use anyhow::bail;
+use gpsort_cloud::io::{self, FileInfo, Format};
+use gpsort_cloud::{Cloud, Viewpoint};
+use serde::Serialize;
 
 /// Arguments of `gpsort info`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// PCD or PLY files.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Print one JSON array (one object per file) instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What `gpsort info` says about one file.
+#[derive(Serialize)]
+struct Report {
+    file: String,
+    format: String,
+    encoding: String,
+    width: usize,
+    height: usize,
+    organized: bool,
+    points: usize,
+    valid: usize,
+    invalid: usize,
+    fields: Vec<FieldReport>,
+    /// Per-point channels as gpsort sees them (colour, normals, labels, ...).
+    channels: Vec<String>,
+    bounds: Option<Bounds>,
+    viewpoint: Viewpoint,
+}
+
+#[derive(Serialize)]
+struct FieldReport {
+    name: String,
+    /// PCD-style TYPE letter and SIZE, e.g. `F4`.
+    #[serde(rename = "type")]
+    kind: String,
+    count: usize,
+}
+
+#[derive(Serialize)]
+struct Bounds {
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
+    let (format, encoding) = match &info.format {
+        Format::Pcd { encoding, .. } => ("PCD", encoding.keyword()),
+        Format::Ply { encoding } => ("PLY", encoding.keyword()),
+    };
+    let fields = info
+        .fields
+        .iter()
+        .map(|f| FieldReport {
+            name: f.name.clone(),
+            kind: format!("{}{}", io::pcd::type_letter(f.scalar), f.scalar.size()),
+            count: f.count,
+        })
+        .collect();
+    let mut channels = vec!["xyz".to_owned()];
+    if cloud.rgba().is_some() {
+        channels.push(format!("colour ({:?})", cloud.rgb_storage()));
+    }
+    if let Some(n) = cloud.normals() {
+        let valid = n.valid.iter().filter(|&&v| v).count();
+        let curv = if n.curvature.is_some() { " and curvature" } else { "" };
+        channels.push(format!("normals{curv} ({valid} valid)"));
+    }
+    if let Some(l) = cloud.labels() {
+        let mut distinct = l.to_vec();
+        distinct.sort_unstable();
+        distinct.dedup();
+        channels.push(format!("labels ({} distinct)", distinct.len()));
+    }
+    if cloud.intensity().is_some() {
+        channels.push("intensity".into());
+    }
+    for e in cloud.extra_fields() {
+        channels.push(format!("extra `{}`", e.name));
+    }
+    Report {
+        file: path.display().to_string(),
+        format: format.into(),
+        encoding: info.format.to_string(),
+        width: cloud.width(),
+        height: cloud.height(),
+        organized: cloud.is_organized(),
+        points: cloud.len(),
+        valid: cloud.valid_count(),
+        invalid: cloud.len() - cloud.valid_count(),
+        fields,
+        channels,
+        bounds: cloud.bounds().map(|(min, max)| Bounds { min, max }),
+        viewpoint: cloud.viewpoint(),
+    }
+}
+
+fn print_text(r: &Report) {
+    let pct = |n: usize| {
+        if r.points == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / r.points as f64
+        }
+    };
+    println!("{}", r.file);
+    println!("  format     {}", r.encoding);
+    let layout = if r.organized { "organized" } else { "unorganized" };
+    println!("  size       {} x {} ({layout}, {} points)", r.width, r.height, r.points);
+    let fields: Vec<String> = r
+        .fields
+        .iter()
+        .map(|f| {
+            let count = if f.count > 1 { format!("x{}", f.count) } else { String::new() };
+            format!("{} {}{count}", f.name, f.kind)
+        })
+        .collect();
+    println!("  fields     {}", fields.join(", "));
+    println!("  channels   {}", r.channels.join(", "));
+    println!("  valid      {} ({:.2} %)", r.valid, pct(r.valid));
+    println!("  invalid    {} ({:.2} %)", r.invalid, pct(r.invalid));
+    match &r.bounds {
+        Some(b) => {
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                let extent = b.max[k] - b.min[k];
+                println!(
+                    "  {axis}          [{}, {}]  extent {}",
+                    b.min[k], b.max[k], extent
+                );
+            }
+        }
+        None => println!("  bounds     none (no valid points)"),
+    }
+    let v = &r.viewpoint;
+    println!(
+        "  viewpoint  origin ({}, {}, {})  orientation wxyz ({}, {}, {}, {})",
+        v.origin[0],
+        v.origin[1],
+        v.origin[2],
+        v.orientation[0],
+        v.orientation[1],
+        v.orientation[2],
+        v.orientation[3]
+    );
+}
 
 /// Run `gpsort info`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    bail!("`gpsort info` is not built yet (issue #2)")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut reports = Vec::new();
+    let mut failed = 0;
+    for (i, path) in args.files.iter().enumerate() {
+        match io::read_with_info(path) {
+            Ok((cloud, info)) => {
+                let r = report(path, &cloud, &info);
+                if !args.json {
+                    if i > 0 {
+                        println!();
+                    }
+                    print_text(&r);
+                }
+                reports.push(r);
+            }
+            Err(e) => {
+                // Report every unreadable file, then fail once at the end.
+                eprintln!("gpsort: error: {e}");
+                failed += 1;
+            }
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&reports)?);
+    }
+    if failed > 0 {
+        bail!("{failed} of {} files could not be read", args.files.len());
+    }
+    Ok(())
 }

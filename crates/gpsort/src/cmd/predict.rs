@@ -1,12 +1,83 @@
-//! `gpsort predict`: predict class probabilities.
+//! `gpsort predict`: class probabilities (and GP uncertainty) for every row of a feature CSV.
 
-use anyhow::bail;
+use super::train::parallelism;
+use anyhow::Context;
+use gpsort_classify::metrics::argmax;
+use gpsort_classify::predict::entropy;
+use gpsort_classify::{Classifier, Dataset, Model, ProbabilityMethod, SavedModel};
+use std::fmt::Write as _;
+use std::path::PathBuf;
 
 /// Arguments of `gpsort predict`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Model written by `gpsort train`.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// CSV with the same columns as the training file (the label column may hold anything).
+    #[arg(long)]
+    pub features: PathBuf,
+    /// Output CSV: input label, predicted class, one probability per class, entropy, latent
+    /// variance (GP only).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// GP probability method (mc, gh, meanfield, plugin); default: the one stored in the model.
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Monte Carlo draws for `--method mc`.
+    #[arg(long, default_value_t = 2000)]
+    pub draws: usize,
+    /// Seed of the Monte Carlo draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Threads for the dense linear algebra.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+/// Probabilities (and, for the GP, latent variances) of a loaded model on `x`.
+pub fn probabilities(
+    saved: &mut SavedModel,
+    x: gpsort_classify::MatRef<'_, f64>,
+    method: Option<&str>,
+    draws: usize,
+    seed: u64,
+) -> anyhow::Result<(gpsort_classify::Mat<f64>, Option<Vec<f64>>)> {
+    Ok(match &mut saved.model {
+        Model::Gp(gp) => {
+            if let Some(m) = method {
+                gp.method = ProbabilityMethod::parse(m, draws, seed, 10)?;
+            }
+            eprintln!("predict: GP probabilities by {:?}", gp.method);
+            let p = gp.predict(x, gp.method)?;
+            (p.proba, Some(p.latent_var))
+        }
+        Model::Svm(svm) => (Classifier::predict_proba(svm, x)?, None),
+    })
+}
 
 /// Run `gpsort predict`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    bail!("`gpsort predict` is not built yet (issue #5)")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut saved = SavedModel::load(&args.model, parallelism(args.threads))?;
+    let data = Dataset::read(&args.features)?;
+    let (proba, latent) = probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
+        .with_context(|| format!("predicting {}", args.features.display()))?;
+    let names = &saved.classes.names;
+    let mut out = String::from("label,predicted");
+    for n in names {
+        write!(out, ",p_{n}")?;
+    }
+    out.push_str(",entropy,latent_var\n");
+    for i in 0..proba.nrows() {
+        let p: Vec<f64> = (0..proba.ncols()).map(|k| proba[(i, k)]).collect();
+        write!(out, "{},{}", data.labels[i], names[argmax(&p)])?;
+        for v in &p {
+            write!(out, ",{v}")?;
+        }
+        let lv = latent.as_ref().map_or(String::new(), |l| l[i].to_string());
+        writeln!(out, ",{},{lv}", entropy(&p))?;
+    }
+    gpsort_classify::model::write_atomic(&args.out, out.as_bytes())?;
+    eprintln!("predict: {} rows -> {}", proba.nrows(), args.out.display());
+    Ok(())
 }

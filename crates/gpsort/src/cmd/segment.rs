@@ -1,12 +1,261 @@
-//! `gpsort segment`: segment a table-top scene.
+//! `gpsort segment`: segment a table-top scene into table and objects.
 
-use anyhow::bail;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use gpsort_cloud::Cloud;
+use gpsort_cloud::filter::{Axis, PassThrough};
+use gpsort_cloud::io::{self, PcdEncoding};
+use gpsort_segment::{AxisConstraint, Method, Params, Segmentation};
+use serde::Serialize;
+
+/// How objects are split.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Proximity and local convexity: splits stacked and touching objects (default).
+    Convex,
+    /// Euclidean clustering only (the paper's and PCL's pipeline).
+    Euclidean,
+}
+
+/// Segmentation settings shared by `gpsort segment` and `gpsort eval segmentation`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct SegmentParams {
+    /// Seed of the RANSAC sampler.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// How objects are split.
+    #[arg(long, value_enum, default_value_t = MethodArg::Convex)]
+    pub method: MethodArg,
+    /// Table inlier distance, metres.
+    #[arg(long, default_value_t = 0.01)]
+    pub distance: f32,
+    /// RANSAC hypotheses at most.
+    #[arg(long, default_value_t = 1000)]
+    pub max_iterations: usize,
+    /// Constrain the table normal to this axis (sensor frame), e.g. `0,-1,0` for a Kinect
+    /// held level (image up is -y); rejects walls.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub axis: Option<[f32; 3]>,
+    /// Largest angle between table normal and `--axis`, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub max_angle: f32,
+    /// Keep points with depth (z) from this many metres.
+    #[arg(long, default_value_t = 0.3)]
+    pub z_min: f32,
+    /// Keep points with depth (z) up to this many metres.
+    #[arg(long, default_value_t = 2.0)]
+    pub z_max: f32,
+    /// Down-sample with a voxel grid of this leaf size (metres) first.
+    #[arg(long)]
+    pub voxel: Option<f32>,
+    /// Objects start this high above the table, metres (default: the distance threshold).
+    #[arg(long)]
+    pub min_height: Option<f32>,
+    /// Objects end this high above the table, metres.
+    #[arg(long, default_value_t = 0.5)]
+    pub max_height: f32,
+    /// Euclidean cluster tolerance, metres.
+    #[arg(long, default_value_t = 0.02)]
+    pub tolerance: f32,
+    /// Smallest object, points.
+    #[arg(long, default_value_t = 100)]
+    pub min_size: usize,
+    /// Largest object, points.
+    #[arg(long, default_value_t = 300_000)]
+    pub max_size: usize,
+}
+
+fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f32>().map_err(|e| format!("`{t}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    <[f32; 3]>::try_from(v)
+        .map_err(|_| format!("expected three comma-separated numbers, got `{s}`"))
+}
+
+impl SegmentParams {
+    /// The library parameters these flags describe.
+    pub fn to_params(&self) -> Params {
+        let mut p = match self.method {
+            MethodArg::Convex => Params::default(),
+            MethodArg::Euclidean => Params::euclidean_baseline(),
+        };
+        p.ransac.seed = self.seed;
+        p.ransac.distance = self.distance;
+        p.ransac.max_iterations = self.max_iterations;
+        p.ransac.axis = self.axis.map(|axis| AxisConstraint {
+            axis,
+            max_angle_deg: self.max_angle,
+        });
+        p.pass_through = Some(PassThrough::new(Axis::Z, self.z_min, self.z_max));
+        p.voxel = self.voxel;
+        p.min_height = self.min_height.unwrap_or(self.distance);
+        p.max_height = self.max_height;
+        p.cluster.tolerance = self.tolerance;
+        p.cluster.min_size = self.min_size;
+        p.cluster.max_size = self.max_size;
+        p.method = match self.method {
+            MethodArg::Convex => Method::Convex,
+            MethodArg::Euclidean => Method::Euclidean,
+        };
+        p
+    }
+}
 
 /// Arguments of `gpsort segment`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Input cloud (PCD or PLY), ideally organized as the sensor gave it.
+    pub input: PathBuf,
+    /// Write the labels here: a PCD with the input's width and height and fields
+    /// `x y z label` (0 nothing, 1 table, 2, 3, … objects by decreasing size).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the plane, table and objects as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Segment this many times and report the median time per stage (for benchmarks).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    #[command(flatten)]
+    pub params: SegmentParams,
+}
+
+/// JSON description of a segmentation.
+#[derive(Serialize)]
+struct Report<'a> {
+    input: &'a Path,
+    seed: u64,
+    width: usize,
+    height: usize,
+    plane: [f32; 4],
+    table_inliers: usize,
+    objects: Vec<ObjectReport>,
+    timings_ms: TimingsMs,
+}
+
+#[derive(Serialize)]
+struct ObjectReport {
+    id: u32,
+    points: usize,
+    centroid: [f32; 3],
+    height: f32,
+    extents: [f32; 3],
+}
+
+/// Stage times in milliseconds.
+#[derive(Serialize)]
+pub struct TimingsMs {
+    filter: f64,
+    plane: f64,
+    prism: f64,
+    normals: f64,
+    cluster: f64,
+    total: f64,
+}
+
+impl From<&gpsort_segment::Timings> for TimingsMs {
+    fn from(t: &gpsort_segment::Timings) -> Self {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        TimingsMs {
+            filter: ms(t.filter),
+            plane: ms(t.plane),
+            prism: ms(t.prism),
+            normals: ms(t.normals),
+            cluster: ms(t.cluster),
+            total: ms(t.total),
+        }
+    }
+}
+
+/// The label cloud: the input's grid and coordinates, fields `x y z label`.
+pub fn label_cloud(input: &Cloud, labels: &[u32]) -> Cloud {
+    let mut out = if input.is_organized() {
+        Cloud::organized(input.width(), input.height(), input.xyz_raw().to_vec())
+    } else {
+        Cloud::from_points(input.xyz_raw().to_vec())
+    };
+    out.set_viewpoint(input.viewpoint());
+    out.set_labels(labels.to_vec());
+    out
+}
 
 /// Run `gpsort segment`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    bail!("`gpsort segment` is not built yet (issue #3)")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    let cloud = io::read(&args.input)?;
+    let params = args.params.to_params();
+    eprintln!("gpsort segment: seed {}", params.ransac.seed);
+    let mut runs: Vec<Segmentation> = Vec::new();
+    for _ in 0..args.repeat {
+        let seg = gpsort_segment::segment(&cloud, &params)
+            .with_context(|| format!("segmenting {}", args.input.display()))?;
+        runs.push(seg);
+    }
+    if args.repeat > 1 {
+        runs.sort_by_key(|s| s.timings.total);
+    }
+    let seg = runs.swap_remove(runs.len() / 2);
+    if args.repeat > 1 {
+        let t = TimingsMs::from(&seg.timings);
+        eprintln!(
+            "median of {} runs: total {:.2} ms (filter {:.2}, plane {:.2}, prism {:.2}, normals {:.2}, cluster {:.2})",
+            args.repeat, t.total, t.filter, t.plane, t.prism, t.normals, t.cluster
+        );
+    }
+    if let Some(out) = &args.out {
+        io::write_pcd(out, &label_cloud(&cloud, &seg.labels), PcdEncoding::Binary)?;
+    }
+    if args.json {
+        let report = Report {
+            input: &args.input,
+            seed: seg.seed,
+            width: seg.width,
+            height: seg.height,
+            plane: seg.table.plane.coefficients(),
+            table_inliers: seg.table.inliers,
+            objects: seg
+                .objects
+                .iter()
+                .map(|o| ObjectReport {
+                    id: o.label,
+                    points: o.indices.len(),
+                    centroid: o.centroid,
+                    height: o.height,
+                    extents: o.extents(),
+                })
+                .collect(),
+            timings_ms: TimingsMs::from(&seg.timings),
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else if args.out.is_none() {
+        let p = seg.table.plane.coefficients();
+        println!(
+            "table: plane {:.4} {:.4} {:.4} {:.4}, {} points; {} objects",
+            p[0],
+            p[1],
+            p[2],
+            p[3],
+            seg.table.inliers,
+            seg.objects.len()
+        );
+        for o in &seg.objects {
+            let e = o.extents();
+            println!(
+                "  object {}: {} points, height {:.3} m, extents {:.3} x {:.3} x {:.3} m",
+                o.label,
+                o.indices.len(),
+                o.height,
+                e[0],
+                e[1],
+                e[2]
+            );
+        }
+    }
+    Ok(())
 }

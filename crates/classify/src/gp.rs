@@ -1,0 +1,410 @@
+//! The Gaussian-process classifier: hyper-parameters by L-BFGS on log q (with restarts and
+//! warm-started Newton), the Laplace fit at the optimum, and predictions with uncertainty.
+//! Two classes use the binary logistic model (the special case); more use the softmax one.
+
+use crate::binary::{BinaryMode, find_mode_binary, gradient_binary, latent_binary, proba_binary};
+use crate::error::{Result, invalid};
+use crate::kernel::RbfKernel;
+use crate::laplace::{Factors, NewtonOptions, factorize, find_mode, gradient, one_hot};
+use crate::optimize::{LbfgsOptions, minimize_box};
+use crate::predict::{
+    LatentMoments, ProbabilityMethod, class_probabilities, entropy, latent_moments, normal_draws,
+};
+use faer::{Mat, MatRef, Par};
+use rand::{RngExt, SeedableRng};
+use std::cell::RefCell;
+
+/// Settings of [`GpClassifier::fit`].
+#[derive(Clone, Debug)]
+pub struct GpOptions {
+    /// One length-scale per feature (ARD) instead of one shared.
+    pub ard: bool,
+    /// Fixed `[log α, log β…]`: skip the optimisation.
+    pub theta: Option<Vec<f64>>,
+    /// Optimiser start (default: α = 1, β = median pairwise distance).
+    pub start: Option<Vec<f64>>,
+    /// Extra optimiser starts drawn at random (seeded) around the default start.
+    pub restarts: usize,
+    /// Seed of every random choice (restarts, subset).
+    pub seed: u64,
+    /// Box on every log-parameter.
+    pub bounds: (f64, f64),
+    /// L-BFGS settings.
+    pub lbfgs: LbfgsOptions,
+    /// Newton settings of the final fit (the optimiser loosens `tol_f` to 1e-5).
+    pub newton: NewtonOptions,
+    /// Train on a seeded, class-stratified subset of this many points (the "subset of data"
+    /// approximation for large training sets); `None` uses all points.
+    pub subset: Option<usize>,
+}
+
+impl Default for GpOptions {
+    fn default() -> Self {
+        Self {
+            ard: false,
+            theta: None,
+            start: None,
+            restarts: 0,
+            seed: 0,
+            bounds: (-10.0, 10.0),
+            lbfgs: LbfgsOptions::default(),
+            newton: NewtonOptions::default(),
+            subset: None,
+        }
+    }
+}
+
+/// One optimiser evaluation, reported to the observer of [`GpClassifier::fit_observed`].
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// Which start (0 = the default one).
+    pub start: usize,
+    /// Evaluations so far in this start.
+    pub evaluation: usize,
+    /// log q at this evaluation (NaN when it failed).
+    pub logq: f64,
+}
+
+/// What the optimiser did.
+#[derive(Clone, Debug, Default)]
+pub struct FitReport {
+    /// log q at the returned hyper-parameters.
+    pub logq: f64,
+    /// Objective evaluations over all starts (each one a Newton mode search plus a gradient).
+    pub evaluations: usize,
+    /// Number of starts.
+    pub starts: usize,
+    /// Why the best start stopped.
+    pub message: String,
+    /// Gradient of log q at the optimum.
+    pub grad: Vec<f64>,
+}
+
+/// Predictions at m test points.
+#[derive(Clone, Debug)]
+pub struct Prediction {
+    /// Latent means (m×C; m×1 for the binary model, whose single latent is the log-odds of
+    /// class 1).
+    pub mean: Mat<f64>,
+    /// Latent covariances (C×C, or 1×1 for the binary model), one per point.
+    pub cov: Vec<Mat<f64>>,
+    /// Class probabilities (m×C).
+    pub proba: Mat<f64>,
+    /// Predictive entropy of `proba`, in nats.
+    pub entropy: Vec<f64>,
+    /// Mean latent variance trace(Σ*)/dim: how far the point is from the training data.
+    pub latent_var: Vec<f64>,
+}
+
+enum Fitted {
+    Multi { a: Mat<f64>, factors: Factors },
+    Binary(BinaryMode),
+}
+
+/// A trained Laplace GP classifier.
+pub struct GpClassifier {
+    kernel: RbfKernel,
+    x: Mat<f64>,
+    y: Vec<usize>,
+    classes: usize,
+    f_hat: Mat<f64>,
+    fitted: Fitted,
+    logq: f64,
+    /// Probability method used by [`crate::Classifier::predict_proba`].
+    pub method: ProbabilityMethod,
+    par: Par,
+}
+
+fn binary_targets(y: &[usize]) -> Vec<f64> {
+    y.iter().map(|&l| if l == 1 { 1.0 } else { -1.0 }).collect()
+}
+
+/// Default start: α = 1 and β = median pairwise distance of (up to 200) training points.
+pub fn default_theta(x: MatRef<'_, f64>, ard: bool) -> Vec<f64> {
+    let n = x.nrows().min(200);
+    let mut d = Vec::new();
+    for i in 0..n {
+        for j in 0..i {
+            let s: f64 = (0..x.ncols()).map(|k| (x[(i, k)] - x[(j, k)]).powi(2)).sum();
+            d.push(s.sqrt());
+        }
+    }
+    d.sort_by(f64::total_cmp);
+    let med = d.get(d.len() / 2).copied().filter(|v| *v > 0.0).unwrap_or(1.0);
+    let p = if ard { x.ncols() } else { 1 };
+    let mut theta = vec![0.0];
+    theta.extend(std::iter::repeat_n(med.ln(), p));
+    theta
+}
+
+/// A seeded class-stratified subset of `m` row indices.
+pub fn stratified_subset(y: &[usize], classes: usize, m: usize, seed: u64) -> Vec<usize> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut idx: Vec<usize> = (0..y.len()).collect();
+    for i in (1..idx.len()).rev() {
+        let j = rng.random_range(0..=i);
+        idx.swap(i, j);
+    }
+    let n = y.len();
+    let mut take = Vec::new();
+    for c in 0..classes {
+        let members: Vec<usize> = idx.iter().copied().filter(|&i| y[i] == c).collect();
+        let quota = ((members.len() * m) as f64 / n as f64).round() as usize;
+        take.extend(members.into_iter().take(quota.max(1)));
+    }
+    take.sort_unstable();
+    take
+}
+
+impl GpClassifier {
+    /// Fit to rows `x` with labels `y` in 0..classes.
+    pub fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &GpOptions, par: Par) -> Result<(Self, FitReport)> {
+        Self::fit_observed(x, y, classes, opts, par, &mut |_| {})
+    }
+
+    /// [`GpClassifier::fit`], calling `observe` after every optimiser evaluation (for progress).
+    pub fn fit_observed(
+        x: MatRef<'_, f64>,
+        y: &[usize],
+        classes: usize,
+        opts: &GpOptions,
+        par: Par,
+        observe: &mut dyn FnMut(&Evaluation),
+    ) -> Result<(Self, FitReport)> {
+        validate(x, y, classes)?;
+        if let Some(m) = opts.subset.filter(|&m| m < x.nrows()) {
+            let idx = stratified_subset(y, classes, m, opts.seed);
+            tracing::info!(subset = idx.len(), of = x.nrows(), "subset-of-data approximation");
+            let xs = Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)]);
+            let ys: Vec<usize> = idx.iter().map(|&i| y[i]).collect();
+            let sub = GpOptions { subset: None, ..opts.clone() };
+            return Self::fit_observed(xs.as_ref(), &ys, classes, &sub, par, observe);
+        }
+        let mut newton = opts.newton;
+        newton.par = par;
+        let (theta, mut report) = match &opts.theta {
+            Some(t) => (RbfKernel::from_theta(t.clone(), x.ncols())?.theta, FitReport::default()),
+            None => optimise(x, y, classes, opts, &newton, observe)?,
+        };
+        let kernel = RbfKernel::from_theta(theta, x.ncols())?;
+        let model = Self::at(kernel, x.to_owned(), y.to_vec(), classes, None, &newton)?;
+        report.logq = model.logq;
+        Ok((model, report))
+    }
+
+    /// The Laplace fit at a given kernel (optionally warm-started from a latent mode f̂).
+    pub fn at(kernel: RbfKernel, x: Mat<f64>, y: Vec<usize>, classes: usize, f_start: Option<&Mat<f64>>, newton: &NewtonOptions) -> Result<Self> {
+        validate(x.as_ref(), &y, classes)?;
+        kernel.check_dim(x.ncols())?;
+        let par = newton.par;
+        let k = kernel.gram(x.as_ref(), par);
+        let (fitted, f_hat, logq) = if classes == 2 {
+            let m = find_mode_binary(k.as_ref(), &binary_targets(&y), newton)?;
+            let f = Mat::from_fn(m.f.len(), 1, |i, _| m.f[i]);
+            let lq = m.logq;
+            (Fitted::Binary(m), f, lq)
+        } else {
+            let warm = f_start.map(|f| {
+                // a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
+                let pi = crate::laplace::softmax_rows(f.as_ref());
+                &one_hot(&y, classes) - &pi
+            });
+            let mut m = find_mode(k.as_ref(), &y, classes, warm.as_ref().map(|a| a.as_ref()), newton)?;
+            let factors = m.factors.take().expect("factors at the mode");
+            (Fitted::Multi { a: m.a, factors }, m.f, m.logq)
+        };
+        Ok(Self { kernel, x, y, classes, f_hat, fitted, logq, method: ProbabilityMethod::default(), par })
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> &RbfKernel {
+        &self.kernel
+    }
+    /// Training rows.
+    pub fn train_x(&self) -> MatRef<'_, f64> {
+        self.x.as_ref()
+    }
+    /// Training labels.
+    pub fn train_y(&self) -> &[usize] {
+        &self.y
+    }
+    /// Number of classes.
+    pub fn classes(&self) -> usize {
+        self.classes
+    }
+    /// The latent mode f̂ (n×C, or n×1 for two classes).
+    pub fn f_hat(&self) -> &Mat<f64> {
+        &self.f_hat
+    }
+    /// log q at the fitted hyper-parameters.
+    pub fn logq(&self) -> f64 {
+        self.logq
+    }
+
+    /// Latent moments and class probabilities at the rows of `z` by `method`.
+    pub fn predict(&self, z: MatRef<'_, f64>, method: ProbabilityMethod) -> Result<Prediction> {
+        if z.ncols() != self.x.ncols() {
+            return Err(invalid(format!("model expects {} features, got {}", self.x.ncols(), z.ncols())));
+        }
+        let ks = self.kernel.cross(self.x.as_ref(), z, self.par);
+        let m = z.nrows();
+        let c = self.classes;
+        let mut proba = Mat::<f64>::zeros(m, c);
+        let (mean, cov) = match &self.fitted {
+            Fitted::Binary(bm) => {
+                let (mu, var) = latent_binary(ks.as_ref(), self.kernel.variance(), bm, self.par);
+                let nodes = match method {
+                    ProbabilityMethod::GaussHermite { nodes } => nodes,
+                    _ => 64,
+                };
+                for j in 0..m {
+                    let p1 = match method {
+                        ProbabilityMethod::PlugIn => crate::likelihood::sigmoid(mu[j]),
+                        _ => proba_binary(mu[j], var[j], nodes)?,
+                    };
+                    proba[(j, 0)] = 1.0 - p1;
+                    proba[(j, 1)] = p1;
+                }
+                let mean = Mat::from_fn(m, 1, |j, _| mu[j]);
+                let cov = var.iter().map(|&v| Mat::from_fn(1, 1, |_, _| v)).collect();
+                (mean, cov)
+            }
+            Fitted::Multi { a, factors } => {
+                let LatentMoments { mean, cov } = latent_moments(ks.as_ref(), self.kernel.variance(), a.as_ref(), factors, self.par);
+                let draws = match method {
+                    ProbabilityMethod::MonteCarlo { draws, seed } => Some(normal_draws(draws, c, seed)),
+                    _ => None,
+                };
+                for j in 0..m {
+                    let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
+                    let p = class_probabilities(&mu, cov[j].as_ref(), method, draws.as_ref())?;
+                    for k in 0..c {
+                        proba[(j, k)] = p[k];
+                    }
+                }
+                (mean, cov)
+            }
+        };
+        let entropy = (0..m).map(|j| entropy(&(0..c).map(|k| proba[(j, k)]).collect::<Vec<_>>())).collect();
+        let latent_var = cov.iter().map(|s| (0..s.nrows()).map(|k| s[(k, k)]).sum::<f64>() / s.nrows() as f64).collect();
+        Ok(Prediction { mean, cov, proba, entropy, latent_var })
+    }
+}
+
+fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
+    if x.nrows() != y.len() || x.nrows() == 0 {
+        return Err(invalid(format!("{} rows but {} labels", x.nrows(), y.len())));
+    }
+    if classes < 2 {
+        return Err(invalid("need at least two classes"));
+    }
+    if let Some(&l) = y.iter().find(|&&l| l >= classes) {
+        return Err(invalid(format!("label {l} out of range 0..{classes}")));
+    }
+    if (0..x.ncols()).any(|j| x.col(j).iter().any(|v| !v.is_finite())) {
+        return Err(invalid("features must be finite"));
+    }
+    Ok(())
+}
+
+/// −log q and its gradient at θ, warm-starting Newton from the previous evaluation.
+fn objective(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    theta: &[f64],
+    warm: &RefCell<Option<Mat<f64>>>,
+    newton: &NewtonOptions,
+) -> Result<(f64, Vec<f64>)> {
+    let kernel = RbfKernel::from_theta(theta.to_vec(), x.ncols())?;
+    let k = kernel.gram(x, newton.par);
+    let (lq, g) = if classes == 2 {
+        let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
+        (m.logq, gradient_binary(x, &kernel, k.as_ref(), &m, newton.par))
+    } else {
+        let start = warm.borrow();
+        let mut m = find_mode(k.as_ref(), y, classes, start.as_ref().map(|a| a.as_ref()), newton)?;
+        drop(start);
+        let g = gradient(x, &kernel, k.as_ref(), &mut m, newton.par)?;
+        *warm.borrow_mut() = Some(m.a);
+        (m.logq, g)
+    };
+    tracing::debug!(?theta, logq = lq, "objective");
+    Ok((-lq, g.into_iter().map(|v| -v).collect()))
+}
+
+fn optimise(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    opts: &GpOptions,
+    newton: &NewtonOptions,
+    observe: &mut dyn FnMut(&Evaluation),
+) -> Result<(Vec<f64>, FitReport)> {
+    let t0 = match &opts.start {
+        Some(t) => RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
+        None => default_theta(x, opts.ard),
+    };
+    let mut starts = vec![t0.clone()];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    for _ in 0..opts.restarts {
+        starts.push(t0.iter().map(|v| v + rng.random_range(-2.0..2.0)).collect());
+    }
+    let p = t0.len();
+    let lo = vec![opts.bounds.0; p];
+    let hi = vec![opts.bounds.1; p];
+    let loose = NewtonOptions { tol_f: newton.tol_f.max(1e-5), ..*newton };
+    let mut best: Option<(Vec<f64>, f64, Vec<f64>, &'static str)> = None;
+    let mut evaluations = 0;
+    for (s, start) in starts.iter().enumerate() {
+        let warm = RefCell::new(None);
+        let mut count = 0;
+        let res = minimize_box(
+            |t| {
+                let r = objective(x, y, classes, t, &warm, &loose);
+                count += 1;
+                observe(&Evaluation { start: s, evaluation: count, logq: r.as_ref().map_or(f64::NAN, |v| -v.0) });
+                r
+            },
+            start,
+            &lo,
+            &hi,
+            &opts.lbfgs,
+        );
+        match res {
+            Ok(m) => {
+                evaluations += m.evaluations;
+                tracing::info!(start = s, logq = -m.fx, evaluations = m.evaluations, message = m.message, "optimiser start done");
+                if best.as_ref().is_none_or(|b| m.fx < b.1) {
+                    best = Some((m.x, m.fx, m.grad, m.message));
+                }
+            }
+            Err(e) => tracing::warn!(start = s, "optimiser start failed: {e}"),
+        }
+    }
+    let (theta, fx, grad, message) = best.ok_or_else(|| invalid("every optimiser start failed"))?;
+    Ok((theta, FitReport { logq: -fx, evaluations, starts: starts.len(), message: message.to_string(), grad: grad.into_iter().map(|v| -v).collect() }))
+}
+
+impl GpClassifier {
+    /// Recompute the factors from a stored mode (used when loading a model file).
+    pub fn from_mode(kernel: RbfKernel, x: Mat<f64>, y: Vec<usize>, classes: usize, f_hat: Mat<f64>, par: Par) -> Result<Self> {
+        validate(x.as_ref(), &y, classes)?;
+        kernel.check_dim(x.ncols())?;
+        let newton = NewtonOptions { par, ..Default::default() };
+        let expect = if classes == 2 { 1 } else { classes };
+        if f_hat.nrows() != x.nrows() || f_hat.ncols() != expect {
+            return Err(invalid("stored mode does not match the training data"));
+        }
+        if classes == 2 {
+            // The binary fit is cheap (one factorisation per step); refit from scratch.
+            return Self::at(kernel, x, y, classes, None, &newton);
+        }
+        let k = kernel.gram(x.as_ref(), par);
+        let pi = crate::laplace::softmax_rows(f_hat.as_ref());
+        let factors = factorize(k.as_ref(), pi.as_ref(), par)?;
+        let a = &one_hot(&y, classes) - &pi;
+        let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y) - factors.sum_z - factors.sum_log_diag_m;
+        Ok(Self { kernel, x, y, classes, f_hat, fitted: Fitted::Multi { a, factors }, logq, method: ProbabilityMethod::default(), par })
+    }
+}

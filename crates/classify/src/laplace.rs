@@ -1,0 +1,406 @@
+//! Multi-class Laplace approximation with the softmax likelihood (GPML §3.5, Algorithm 3.3,
+//! and the gradient of §5.5.2), the latent vector stored as an n×C matrix (column c = class c).
+//!
+//! Cost model (n training points, C classes): every Newton step factorises C matrices
+//! I + D_c^½ K D_c^½ and forms E_c explicitly (n³ flops each: Cholesky n³/3, triangular inverse
+//! n³/3, triangular product n³/3), then M = chol(Σ_c E_c) (n³/3): (C + ⅓) n³ per step. The
+//! gradient costs another 5 C n³ (see [`gradient`]). Everything else is O(C n²).
+
+use crate::error::{ClassifyError, Result, invalid};
+use crate::kernel::RbfKernel;
+use crate::likelihood::{log_sum_exp, softmax_into};
+use crate::linalg::{
+    chol_solve_in_place, cholesky_in_place, gemm, inverse_from_cholesky, solve_lower_in_place,
+    sum_log_diag, symmetrize_from_lower,
+};
+use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatRef, Par};
+
+/// Convergence and safety settings of Newton's method.
+#[derive(Clone, Copy, Debug)]
+pub struct NewtonOptions {
+    /// Largest number of Newton steps.
+    pub max_iter: usize,
+    /// Stop when |ΔΨ| ≤ `tol_psi`·max(1, |Ψ|) ...
+    pub tol_psi: f64,
+    /// ... and max |Δf| ≤ `tol_f`.
+    pub tol_f: f64,
+    /// Largest number of step halvings when a step lowers Ψ.
+    pub max_halvings: usize,
+    /// Parallelism of the dense kernels.
+    pub par: Par,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self { max_iter: 100, tol_psi: 1e-12, tol_f: 1e-6, max_halvings: 30, par: Par::Seq }
+    }
+}
+
+/// The block quantities of Algorithm 3.3 at one latent vector.
+pub struct Factors {
+    /// E_c = D_c^½ (I + D_c^½ K D_c^½)⁻¹ D_c^½, one n×n matrix per class.
+    pub e: Vec<Mat<f64>>,
+    /// Lower Cholesky factor of Σ_c E_c.
+    pub m: Mat<f64>,
+    /// Σ_c Σ_i log L_c,ii.
+    pub sum_z: f64,
+    /// Σ_i log M_ii.
+    pub sum_log_diag_m: f64,
+}
+
+/// The Laplace approximation at the mode.
+pub struct LaplaceMode {
+    /// Mode f̂ (n×C).
+    pub f: Mat<f64>,
+    /// a = K⁻¹ f̂ = y − π̂ (n×C).
+    pub a: Mat<f64>,
+    /// Softmax probabilities at the mode (n×C).
+    pub pi: Mat<f64>,
+    /// Ψ(f̂) = −½ aᵀf̂ + yᵀf̂ − Σ_i log Σ_c exp f̂_i^c.
+    pub psi: f64,
+    /// The exact approximate log marginal likelihood (GPML eq. 3.44).
+    pub logq: f64,
+    /// Newton steps taken.
+    pub iterations: usize,
+    /// Factors at f̂ (taken by [`gradient`], which consumes them).
+    pub factors: Option<Factors>,
+}
+
+impl LaplaceMode {
+    /// log q as Algorithm 3.3 line 16 prints it (without −Σ log M_ii); for comparison only.
+    pub fn logq_book(&self) -> f64 {
+        self.factors.as_ref().map_or(f64::NAN, |fa| self.psi - fa.sum_z)
+    }
+}
+
+/// One-hot matrix of labels.
+pub fn one_hot(y: &[usize], classes: usize) -> Mat<f64> {
+    Mat::from_fn(y.len(), classes, |i, c| if y[i] == c { 1.0 } else { 0.0 })
+}
+
+/// Row-wise softmax of an n×C latent matrix.
+pub fn softmax_rows(f: MatRef<'_, f64>) -> Mat<f64> {
+    let (n, c) = (f.nrows(), f.ncols());
+    let mut pi = Mat::<f64>::zeros(n, c);
+    let mut row = vec![0.0; c];
+    let mut out = vec![0.0; c];
+    for i in 0..n {
+        for k in 0..c {
+            row[k] = f[(i, k)];
+        }
+        softmax_into(&row, &mut out);
+        for k in 0..c {
+            pi[(i, k)] = out[k];
+        }
+    }
+    pi
+}
+
+/// Ψ(f) = −½ aᵀf + yᵀf − Σ_i log Σ_c exp f_i^c, with f = K a.
+pub fn psi(f: MatRef<'_, f64>, a: MatRef<'_, f64>, y: &[usize]) -> f64 {
+    let c = f.ncols();
+    let mut s = 0.0;
+    let mut row = vec![0.0; c];
+    for i in 0..f.nrows() {
+        for k in 0..c {
+            row[k] = f[(i, k)];
+            s -= 0.5 * a[(i, k)] * f[(i, k)];
+        }
+        s += row[y[i]] - log_sum_exp(&row);
+    }
+    s
+}
+
+/// E_c, M and the log-determinant pieces at softmax probabilities `pi`.
+pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Factors> {
+    let n = k.nrows();
+    let classes = pi.ncols();
+    let mut e = Vec::with_capacity(classes);
+    let mut sum_z = 0.0;
+    let mut g = Mat::<f64>::zeros(n, n);
+    for c in 0..classes {
+        let sd: Vec<f64> = (0..n).map(|i| pi[(i, c)].sqrt()).collect();
+        let mut b = Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * k[(i, j)]);
+        for i in 0..n {
+            b[(i, i)] += 1.0;
+        }
+        cholesky_in_place(b.as_mut(), "I + D_c^1/2 K D_c^1/2", par)?;
+        sum_z += sum_log_diag(b.as_ref());
+        let mut ec = inverse_from_cholesky(b.as_ref(), par);
+        drop(b);
+        for j in 0..n {
+            for i in 0..n {
+                let v = sd[i] * sd[j] * ec[(i, j)];
+                ec[(i, j)] = v;
+                g[(i, j)] += v;
+            }
+        }
+        e.push(ec);
+    }
+    cholesky_in_place(g.as_mut(), "sum_c E_c", par)?;
+    let sum_log_diag_m = sum_log_diag(g.as_ref());
+    Ok(Factors { e, m: g, sum_z, sum_log_diag_m })
+}
+
+/// Newton's method for the mode of the softmax Laplace approximation (Algorithm 3.3), from
+/// f = K a0 when `warm` is given and better than f = 0, else from f = 0.
+///
+/// A step that lowers Ψ is halved (up to `max_halvings` times). When the iteration budget runs
+/// out, [`ClassifyError::NotConverged`] is returned.
+pub fn find_mode(
+    k: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    warm: Option<MatRef<'_, f64>>,
+    opts: &NewtonOptions,
+) -> Result<LaplaceMode> {
+    let n = k.nrows();
+    if y.len() != n || k.ncols() != n {
+        return Err(invalid(format!("{} labels for a {}×{} kernel", y.len(), n, k.ncols())));
+    }
+    if classes < 2 || y.iter().any(|&l| l >= classes) {
+        return Err(invalid(format!("labels must lie in 0..{classes} with at least 2 classes")));
+    }
+    let par = opts.par;
+    let ymat = one_hot(y, classes);
+    let mut a = Mat::<f64>::zeros(n, classes);
+    let mut f = Mat::<f64>::zeros(n, classes);
+    let mut cur = psi(f.as_ref(), a.as_ref(), y);
+    if let Some(a0) = warm {
+        let mut f0 = Mat::<f64>::zeros(n, classes);
+        gemm(f0.as_mut(), false, k, a0, 1.0, par);
+        let p0 = psi(f0.as_ref(), a0, y);
+        if p0 > cur {
+            a = a0.to_owned();
+            f = f0;
+            cur = p0;
+        }
+    }
+    let (mut dpsi, mut df) = (f64::INFINITY, f64::INFINITY);
+    for iter in 0..=opts.max_iter {
+        let pi = softmax_rows(f.as_ref());
+        let factors = factorize(k, pi.as_ref(), par)?;
+        if iter > 0 && dpsi.abs() <= opts.tol_psi * cur.abs().max(1.0) && df <= opts.tol_f {
+            let logq = cur - factors.sum_z - factors.sum_log_diag_m;
+            let a_hat = &ymat - &pi;
+            return Ok(LaplaceMode {
+                f,
+                a: a_hat,
+                pi,
+                psi: cur,
+                logq,
+                iterations: iter,
+                factors: Some(factors),
+            });
+        }
+        if iter == opts.max_iter {
+            break;
+        }
+        let (a_new, f_new) = newton_target(k, &ymat, f.as_ref(), pi.as_ref(), &factors, par);
+        drop(factors);
+        let (mut a_try, mut f_try) = (a_new, f_new);
+        let mut p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
+        let mut halvings = 0;
+        while p_try < cur - 1e-14 * cur.abs().max(1.0) && halvings < opts.max_halvings {
+            a_try = (&a_try + &a) * 0.5;
+            f_try = (&f_try + &f) * 0.5;
+            p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
+            halvings += 1;
+        }
+        if halvings > 0 {
+            tracing::debug!(iter, halvings, "Newton step halved");
+        }
+        df = (0..classes)
+            .flat_map(|c| (0..n).map(move |i| (c, i)))
+            .map(|(c, i)| (f_try[(i, c)] - f[(i, c)]).abs())
+            .fold(0.0, f64::max);
+        dpsi = p_try - cur;
+        a = a_try;
+        f = f_try;
+        cur = p_try;
+    }
+    Err(ClassifyError::NotConverged { iterations: opts.max_iter, dpsi, df })
+}
+
+/// The Newton update of Algorithm 3.3 (lines 10–13): returns (a, f = K a).
+fn newton_target(
+    k: MatRef<'_, f64>,
+    ymat: &Mat<f64>,
+    f: MatRef<'_, f64>,
+    pi: MatRef<'_, f64>,
+    fa: &Factors,
+    par: Par,
+) -> (Mat<f64>, Mat<f64>) {
+    let (n, classes) = (f.nrows(), f.ncols());
+    // b = (D − ΠΠᵀ) f + y − π
+    let mut b = Mat::<f64>::zeros(n, classes);
+    for i in 0..n {
+        let pf: f64 = (0..classes).map(|c| pi[(i, c)] * f[(i, c)]).sum();
+        for c in 0..classes {
+            b[(i, c)] = pi[(i, c)] * (f[(i, c)] - pf) + ymat[(i, c)] - pi[(i, c)];
+        }
+    }
+    let mut kb = Mat::<f64>::zeros(n, classes);
+    gemm(kb.as_mut(), false, k, b.as_ref(), 1.0, par);
+    // c = E K b
+    let mut cv = Mat::<f64>::zeros(n, classes);
+    for c in 0..classes {
+        gemm(cv.col_mut(c).as_mat_mut(), false, fa.e[c].as_ref(), kb.col(c).as_mat(), 1.0, par);
+    }
+    // a = b − c + E R M⁻ᵀ M⁻¹ Rᵀ c
+    let mut r = Mat::from_fn(n, 1, |i, _| (0..classes).map(|c| cv[(i, c)]).sum::<f64>());
+    chol_solve_in_place(fa.m.as_ref(), r.as_mut(), par);
+    let mut a = &b - &cv;
+    for c in 0..classes {
+        gemm(a.col_mut(c).as_mat_mut(), true, fa.e[c].as_ref(), r.as_ref(), 1.0, par);
+    }
+    let mut fnew = Mat::<f64>::zeros(n, classes);
+    gemm(fnew.as_mut(), false, k, a.as_ref(), 1.0, par);
+    (a, fnew)
+}
+
+/// Analytic gradient of log q with respect to the kernel log-parameters, including the
+/// implicit term through the mode (GPML §5.5.2). Consumes the factors (E_c is overwritten).
+///
+/// With Q = (K̃ + W⁻¹)⁻¹ = E − E R G⁻¹ Rᵀ E (G = Σ_c E_c = M Mᵀ) and Σ = (K̃⁻¹ + W)⁻¹:
+/// explicit = ½ Σ_c a_cᵀ ∂K a_c − ½ tr(S ∂K), S = Σ_c Q_cc; implicit = rᵀ ∂K̃ a with
+/// s = ∂(−½ log|B|)/∂f̂ (from the C×C diagonal blocks of Σ) and r = s − Q K̃ s.
+/// Cost: per class M⁻¹E_c (n³), Y_cᵀY_c (n³), Y_c K (2n³), M (Y_c K) (n³).
+pub fn gradient(
+    x: MatRef<'_, f64>,
+    kernel: &RbfKernel,
+    k: MatRef<'_, f64>,
+    mode: &mut LaplaceMode,
+    par: Par,
+) -> Result<Vec<f64>> {
+    let fa = mode
+        .factors
+        .take()
+        .ok_or_else(|| invalid("gradient needs the factors at the mode"))?;
+    let Factors { e, m, .. } = fa;
+    let n = k.nrows();
+    let classes = mode.a.ncols();
+    let pi = &mode.pi;
+    // Y_c = M⁻¹ E_c and S = Σ_c (E_c − Y_cᵀ Y_c) (lower triangle, then symmetrised).
+    let mut s = Mat::<f64>::zeros(n, n);
+    let mut y = Vec::with_capacity(classes);
+    for mut yc in e {
+        s += &yc;
+        solve_lower_in_place(m.as_ref(), yc.as_mut(), par);
+        tri_matmul(
+            s.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            yc.transpose(),
+            BlockStructure::Rectangular,
+            yc.as_ref(),
+            BlockStructure::Rectangular,
+            -1.0,
+            par,
+        );
+        y.push(yc);
+    }
+    symmetrize_from_lower(s.as_mut());
+    // Diagonal C×C blocks of Σ: Σ_i[a,b] = δ_ab (K_ii − (K E_a K)_ii) + (Z_a)_{:,i}·(Z_b)_{:,i},
+    // Z_a = Y_a K, computed by column blocks so only C·n·block extra memory is needed.
+    let mut sig = vec![0.0; n * classes * classes];
+    let block = 256.min(n.max(1));
+    let mut z: Vec<Mat<f64>> = (0..classes).map(|_| Mat::zeros(n, block)).collect();
+    let mut fk = Mat::<f64>::zeros(n, block);
+    let mut j0 = 0;
+    while j0 < n {
+        let w = block.min(n - j0);
+        let kj = k.subcols(j0, w);
+        for c in 0..classes {
+            let mut zc = z[c].subcols_mut(0, w);
+            gemm(zc.rb_mut(), false, y[c].as_ref(), kj, 1.0, par);
+            let mut fc = fk.subcols_mut(0, w);
+            tri_matmul(
+                fc.rb_mut(),
+                BlockStructure::Rectangular,
+                Accum::Replace,
+                m.as_ref(),
+                BlockStructure::TriangularLower,
+                zc.rb(),
+                BlockStructure::Rectangular,
+                1.0,
+                par,
+            );
+            for jj in 0..w {
+                let i = j0 + jj;
+                let kek: f64 = (0..n).map(|r| kj[(r, jj)] * fc[(r, jj)]).sum();
+                sig[(i * classes + c) * classes + c] += k[(i, i)] - kek;
+            }
+        }
+        for a in 0..classes {
+            for b in a..classes {
+                for jj in 0..w {
+                    let i = j0 + jj;
+                    let dot: f64 = (0..n).map(|r| z[a][(r, jj)] * z[b][(r, jj)]).sum();
+                    sig[(i * classes + a) * classes + b] += dot;
+                    if b != a {
+                        sig[(i * classes + b) * classes + a] += dot;
+                    }
+                }
+            }
+        }
+        j0 += w;
+    }
+    drop(z);
+    drop(fk);
+    // s_ic = −½ π_c [Σ_cc − Σ_a Σ_aa π_a − 2 (Σ π)_c + 2 πᵀΣπ]
+    let mut sv = Mat::<f64>::zeros(n, classes);
+    for i in 0..n {
+        let blk = &sig[i * classes * classes..(i + 1) * classes * classes];
+        let p: Vec<f64> = (0..classes).map(|c| pi[(i, c)]).collect();
+        let t: f64 = (0..classes).map(|c| blk[c * classes + c] * p[c]).sum();
+        let u: Vec<f64> =
+            (0..classes).map(|c| (0..classes).map(|b| blk[c * classes + b] * p[b]).sum()).collect();
+        let v: f64 = (0..classes).map(|c| p[c] * u[c]).sum();
+        for c in 0..classes {
+            sv[(i, c)] = -0.5 * p[c] * (blk[c * classes + c] - t - 2.0 * u[c] + 2.0 * v);
+        }
+    }
+    // r = s − Q K̃ s, with E_c v = M (Y_c v).
+    let mut ks = Mat::<f64>::zeros(n, classes);
+    gemm(ks.as_mut(), false, k, sv.as_ref(), 1.0, par);
+    let apply_e = |c: usize, v: MatRef<'_, f64>| -> Mat<f64> {
+        let mut t = Mat::<f64>::zeros(n, 1);
+        gemm(t.as_mut(), false, y[c].as_ref(), v, 1.0, par);
+        let mut out = Mat::<f64>::zeros(n, 1);
+        tri_matmul(
+            out.as_mut(),
+            BlockStructure::Rectangular,
+            Accum::Replace,
+            m.as_ref(),
+            BlockStructure::TriangularLower,
+            t.as_ref(),
+            BlockStructure::Rectangular,
+            1.0,
+            par,
+        );
+        out
+    };
+    let ek: Vec<Mat<f64>> = (0..classes).map(|c| apply_e(c, ks.col(c).as_mat())).collect();
+    let mut h = Mat::from_fn(n, 1, |i, _| ek.iter().map(|v| v[(i, 0)]).sum::<f64>());
+    chol_solve_in_place(m.as_ref(), h.as_mut(), par);
+    let mut r = sv;
+    for c in 0..classes {
+        let eh = apply_e(c, h.as_ref());
+        for i in 0..n {
+            r[(i, c)] -= ek[c][(i, 0)] - eh[(i, 0)];
+        }
+    }
+    drop(y);
+    drop(m);
+    // Ω = ½ A Aᵀ − ½ S + R Aᵀ  (only its symmetric part matters).
+    let mut omega = s;
+    omega *= -0.5;
+    let mut half_a = mode.a.clone();
+    half_a *= 0.5;
+    half_a += &r;
+    gemm(omega.as_mut(), true, half_a.as_ref(), mode.a.transpose(), 1.0, par);
+    Ok(kernel.grad_contract(x, k, omega.as_ref(), par))
+}

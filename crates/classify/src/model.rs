@@ -1,0 +1,216 @@
+//! Model files: an 8-byte magic, a format version, the payload length and its CRC-32, then
+//! the postcard-encoded model. Written atomically (temporary file in the same directory, then
+//! rename); a foreign, truncated, corrupt or newer file is refused with a message saying which.
+
+use crate::dataset::ClassMap;
+use crate::error::{ClassifyError, Result};
+use crate::gp::GpClassifier;
+use crate::kernel::RbfKernel;
+use crate::predict::ProbabilityMethod;
+use crate::svm::Svm;
+use faer::{Mat, MatRef, Par};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+/// First bytes of every model file.
+pub const MAGIC: &[u8; 8] = b"GPSORTCM";
+/// Format version written by this build (and the newest it reads).
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8 + 4;
+
+/// Class probabilities for feature rows: what the sorting policies need from any classifier.
+pub trait Classifier {
+    /// Number of classes.
+    fn n_classes(&self) -> usize;
+    /// Probabilities (m×C) at the rows of `x`.
+    fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+}
+
+impl Classifier for GpClassifier {
+    fn n_classes(&self) -> usize {
+        self.classes()
+    }
+    fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        Ok(self.predict(x, self.method)?.proba)
+    }
+}
+
+impl Classifier for Svm {
+    fn n_classes(&self) -> usize {
+        self.classes
+    }
+    fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        Svm::predict_proba(self, x)
+    }
+}
+
+/// A trained classifier of either kind.
+pub enum Model {
+    /// Laplace GP classifier.
+    Gp(GpClassifier),
+    /// One-vs-one SVM.
+    Svm(Svm),
+}
+
+impl Classifier for Model {
+    fn n_classes(&self) -> usize {
+        match self {
+            Model::Gp(m) => m.n_classes(),
+            Model::Svm(m) => m.n_classes(),
+        }
+    }
+    fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        match self {
+            Model::Gp(m) => Classifier::predict_proba(m, x),
+            Model::Svm(m) => Classifier::predict_proba(m, x),
+        }
+    }
+}
+
+/// A model with the names of its classes, as stored in a file.
+pub struct SavedModel {
+    /// Class names, index = class.
+    pub classes: ClassMap,
+    /// The classifier.
+    pub model: Model,
+}
+
+#[derive(Serialize, Deserialize)]
+struct GpState {
+    theta: Vec<f64>,
+    n: usize,
+    d: usize,
+    x: Vec<f64>,
+    y: Vec<usize>,
+    classes: usize,
+    f_cols: usize,
+    f_hat: Vec<f64>,
+    method: ProbabilityMethod,
+}
+
+#[derive(Serialize, Deserialize)]
+enum Payload {
+    Gp(GpState),
+    Svm(Svm),
+}
+
+#[derive(Serialize, Deserialize)]
+struct FileBody {
+    classes: ClassMap,
+    payload: Payload,
+}
+
+fn flat(m: MatRef<'_, f64>) -> Vec<f64> {
+    (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+}
+
+/// Write `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io = |source| ClassifyError::Io { path: path.to_path_buf(), source };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+impl SavedModel {
+    /// Encode to the file format.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let payload = match &self.model {
+            Model::Gp(g) => Payload::Gp(GpState {
+                theta: g.kernel().theta.clone(),
+                n: g.train_x().nrows(),
+                d: g.train_x().ncols(),
+                x: flat(g.train_x()),
+                y: g.train_y().to_vec(),
+                classes: g.classes(),
+                f_cols: g.f_hat().ncols(),
+                f_hat: flat(g.f_hat().as_ref()),
+                method: g.method,
+            }),
+            Model::Svm(s) => Payload::Svm(s.clone()),
+        };
+        let body = postcard::to_stdvec(&FileBody { classes: self.classes.clone(), payload })
+            .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
+        let mut out = Vec::with_capacity(HEADER + body.len());
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+        out.extend_from_slice(&body);
+        Ok(out)
+    }
+
+    /// Save atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        write_atomic(path, &self.to_bytes()?)
+    }
+
+    /// Decode, naming `path` in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path, par: Par) -> Result<Self> {
+        let refuse = |msg: String| ClassifyError::Model { path: path.to_path_buf(), msg };
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(refuse("not a gpsort model file (wrong magic bytes)".into()));
+        }
+        if bytes.len() < HEADER {
+            return Err(refuse(format!("truncated: {} bytes, shorter than the header", bytes.len())));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version > FORMAT_VERSION {
+            return Err(refuse(format!(
+                "written by a newer gpsort (model format v{version}; this build reads up to v{FORMAT_VERSION})"
+            )));
+        }
+        if version == 0 {
+            return Err(refuse("invalid model format version 0".into()));
+        }
+        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        let crc = u32::from_le_bytes(bytes[20..24].try_into().expect("4 bytes"));
+        let body = &bytes[HEADER..];
+        if (body.len() as u64) < len {
+            return Err(refuse(format!("truncated: header announces {len} bytes of model, file has {}", body.len())));
+        }
+        if (body.len() as u64) > len {
+            return Err(refuse(format!("corrupt: {} bytes of trailing data", body.len() as u64 - len)));
+        }
+        if crc32fast::hash(body) != crc {
+            return Err(refuse("corrupt: checksum mismatch".into()));
+        }
+        let file: FileBody = postcard::from_bytes(body).map_err(|e| refuse(format!("corrupt: {e}")))?;
+        let bad = |what: &str| refuse(format!("corrupt: inconsistent {what}"));
+        let model = match file.payload {
+            Payload::Gp(s) => {
+                if s.x.len() != s.n * s.d || s.y.len() != s.n || s.f_hat.len() != s.n * s.f_cols {
+                    return Err(bad("GP sizes"));
+                }
+                let x = Mat::from_fn(s.n, s.d, |i, j| s.x[i * s.d + j]);
+                let f = Mat::from_fn(s.n, s.f_cols, |i, j| s.f_hat[i * s.f_cols + j]);
+                let kernel = RbfKernel::from_theta(s.theta, s.d).map_err(|_| bad("kernel"))?;
+                let mut g = GpClassifier::from_mode(kernel, x, s.y, s.classes, f, par)
+                    .map_err(|e| refuse(format!("cannot rebuild the GP: {e}")))?;
+                g.method = s.method;
+                Model::Gp(g)
+            }
+            Payload::Svm(s) => {
+                let pairs = s.classes * s.classes.saturating_sub(1) / 2;
+                if s.machines.len() != pairs || s.machines.iter().any(|m| m.sv.iter().any(|v| v.len() != s.dim) || m.sv.len() != m.coef.len()) {
+                    return Err(bad("SVM sizes"));
+                }
+                Model::Svm(s)
+            }
+        };
+        if file.classes.names.len() != model.n_classes() {
+            return Err(bad("class names"));
+        }
+        Ok(Self { classes: file.classes, model })
+    }
+
+    /// Load from a file.
+    pub fn load(path: &Path, par: Par) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|source| ClassifyError::Io { path: path.to_path_buf(), source })?;
+        Self::from_bytes(&bytes, path, par)
+    }
+}

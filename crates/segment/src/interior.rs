@@ -1,0 +1,123 @@
+//! Giving the inside of open containers back to them.
+//!
+//! The convexity test cuts a bowl or a mug at its rim: the outer wall is convex, the inner
+//! wall concave, so they come out as two segments, where the object is one. A segment is
+//! taken for the inside of its neighbour when (1) it touches the neighbour in the image,
+//! (2) it is smaller, (3) it does not rise above the neighbour's top (a box stacked on another
+//! does), and (4) it is concave as a whole: its normals point towards its own centroid on
+//! average (flat faces give about 0, the faces of a box seen from outside a negative value).
+
+use gpsort_cloud::{Cloud, Normals};
+
+use crate::cluster::{DisjointSets, forward_neighbours};
+use crate::convex::ConvexParams;
+use crate::geom::{dist2, dot, normalize, sub};
+use crate::hull::TableFrame;
+
+/// Least mean `n · (centroid − p) / |centroid − p|` of an inside.
+const CONCAVITY: f32 = 0.15;
+/// Grid contacts needed between an inside and its container.
+const CONTACTS: usize = 10;
+/// How far an inside may rise above its container's top, metres.
+const ABOVE_TOP: f32 = 0.015;
+
+/// Merge inside segments into their containers; clusters stay ordered by decreasing size.
+pub(crate) fn merge_interiors(
+    cloud: &Cloud,
+    clusters: Vec<Vec<u32>>,
+    normals: &Normals,
+    frame: &TableFrame,
+    params: &ConvexParams,
+) -> Vec<Vec<u32>> {
+    let k = clusters.len();
+    if k < 2 {
+        return clusters;
+    }
+    let xyz = cloud.xyz_raw();
+    let mut seg_of = vec![u32::MAX; cloud.len()];
+    for (s, c) in clusters.iter().enumerate() {
+        for &i in c {
+            seg_of[i as usize] = s as u32;
+        }
+    }
+    // Top height and concavity of each segment.
+    let top: Vec<f32> = clusters
+        .iter()
+        .map(|c| {
+            c.iter()
+                .map(|&i| frame.to_local(xyz[i as usize])[2])
+                .fold(f32::NEG_INFINITY, f32::max)
+        })
+        .collect();
+    let concavity: Vec<f32> = clusters
+        .iter()
+        .map(|c| {
+            let mut m = crate::geom::Moments::new(xyz[c[0] as usize]);
+            for &i in c {
+                m.add(xyz[i as usize]);
+            }
+            let centre = m.mean();
+            let (mut sum, mut n) = (0.0f32, 0usize);
+            for &i in c {
+                let i = i as usize;
+                if !normals.valid[i] {
+                    continue;
+                }
+                if let Some(d) = normalize(sub(centre, xyz[i])) {
+                    sum += dot(normals.normal[i], d);
+                    n += 1;
+                }
+            }
+            if n == 0 { 0.0 } else { sum / n as f32 }
+        })
+        .collect();
+    // Contacts between segments on the grid.
+    let (w, h) = (cloud.width(), cloud.height());
+    let mut contacts = vec![0usize; k * k];
+    for row in 0..h {
+        for col in 0..w {
+            let i = row * w + col;
+            let a = seg_of[i];
+            if a == u32::MAX {
+                continue;
+            }
+            let t = 3.0 * (params.tolerance + params.tolerance_per_m2 * xyz[i][2] * xyz[i][2]);
+            for j in forward_neighbours(w, h, row, col) {
+                let b = seg_of[j];
+                if b != u32::MAX && b != a && dist2(xyz[i], xyz[j]) <= t * t {
+                    let (lo, hi) = (a.min(b) as usize, a.max(b) as usize);
+                    contacts[lo * k + hi] += 1;
+                }
+            }
+        }
+    }
+    // Clusters are by decreasing size: for inside b, the container is an earlier a.
+    let mut sets = DisjointSets::new(k);
+    for b in 1..k {
+        if concavity[b] < CONCAVITY {
+            continue;
+        }
+        let best = (0..b)
+            .filter(|&a| contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP)
+            .max_by_key(|&a| (contacts[a * k + b], std::cmp::Reverse(a)));
+        if let Some(a) = best {
+            tracing::debug!(
+                inside = b,
+                container = a,
+                "merging the inside of a container"
+            );
+            sets.union(a as u32, b as u32);
+        }
+    }
+    let mut merged: Vec<Vec<u32>> = vec![Vec::new(); k];
+    for (s, c) in clusters.into_iter().enumerate() {
+        let r = sets.find(s as u32) as usize;
+        merged[r].extend(c);
+    }
+    merged.retain(|c| !c.is_empty());
+    for c in &mut merged {
+        c.sort_unstable();
+    }
+    merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
+    merged
+}

@@ -1,0 +1,114 @@
+//! The perception of the paper, end to end: segment the table top, describe each object view
+//! with FPFH, encode it against the codebook, classify the code.
+
+use gpsort_cloud::Cloud;
+use gpsort_cloud::filter::voxel_grid;
+use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
+use gpsort_segment::{Params as SegmentParams, segment};
+
+use crate::Belief;
+use crate::perception::{BoxError, Detection, Perception};
+
+/// Anything that turns one view's code into a class belief (the GP, the SVM, …).
+pub trait ViewClassifier {
+    /// Class names, in the order of the belief's probabilities.
+    fn classes(&self) -> &[String];
+
+    /// Belief about one view from its code.
+    fn classify(&self, code: &[f32]) -> Result<Belief, BoxError>;
+}
+
+/// Turns an object's points into its Bag-of-Words code.
+#[derive(Clone, Debug)]
+pub struct Describer {
+    /// FPFH (and normal) parameters.
+    pub fpfh: FpfhParams,
+    /// Voxel leaf (metres) applied to each object view before description; `None` keeps the
+    /// sensor's resolution.
+    pub voxel: Option<f32>,
+    /// The codebook.
+    pub codebook: Codebook,
+    /// The encoder.
+    pub encoder: Encoder,
+}
+
+/// Why an object view has no code.
+#[derive(Debug, thiserror::Error)]
+pub enum DescribeError {
+    /// Too few valid descriptors to encode.
+    #[error("object view has {0} valid descriptors; need at least 1")]
+    NoDescriptors(usize),
+    /// A descriptor stage failed.
+    #[error(transparent)]
+    Features(#[from] gpsort_features::Error),
+    /// The voxel grid failed.
+    #[error(transparent)]
+    Voxel(#[from] gpsort_cloud::filter::VoxelError),
+}
+
+impl Describer {
+    /// The FPFH rows of an object view, flattened (after the optional voxel grid).
+    pub fn descriptors(&self, object: &Cloud) -> Result<Vec<f32>, DescribeError> {
+        let d = match self.voxel {
+            Some(leaf) => describe(&voxel_grid(object, [leaf; 3], 0)?.cloud, &self.fpfh)?,
+            None => describe(object, &self.fpfh)?,
+        };
+        if d.valid_count() == 0 {
+            return Err(DescribeError::NoDescriptors(0));
+        }
+        Ok(d.valid_rows().flatten().copied().collect())
+    }
+
+    /// The code of an object view.
+    pub fn code(&self, object: &Cloud) -> Result<Vec<f32>, DescribeError> {
+        let rows = self.descriptors(object)?;
+        Ok(self.encoder.encode(&self.codebook, &rows)?)
+    }
+}
+
+/// Segmentation, description and classification in one [`Perception`].
+pub struct Pipeline<C> {
+    /// Segmentation parameters.
+    pub segment: SegmentParams,
+    /// Description and encoding.
+    pub describer: Describer,
+    /// The classifier.
+    pub classifier: C,
+    /// Objects with fewer points than this are ignored (sensor debris).
+    pub min_points: usize,
+}
+
+impl<C: ViewClassifier> Perception for Pipeline<C> {
+    fn classes(&self) -> &[String] {
+        self.classifier.classes()
+    }
+
+    fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
+        let seg = match segment(cloud, &self.segment) {
+            Ok(s) => s,
+            // An empty table is an answer, not a failure.
+            Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok(Vec::new()),
+            Err(e) => return Err(e.into()),
+        };
+        let mut out = Vec::with_capacity(seg.objects.len());
+        for obj in seg
+            .objects
+            .iter()
+            .filter(|o| o.indices.len() >= self.min_points)
+        {
+            let view = cloud.select(obj.indices.clone()).cloud;
+            let belief = match self.describer.code(&view) {
+                Ok(code) => self.classifier.classify(&code)?,
+                // A view too thin to describe is still an object to sort: no evidence.
+                Err(DescribeError::NoDescriptors(_)) => Belief::uniform(self.classes().len()),
+                Err(e) => return Err(e.into()),
+            };
+            out.push(Detection {
+                pixels: obj.indices.clone(),
+                centroid: obj.centroid,
+                belief,
+            });
+        }
+        Ok(out)
+    }
+}

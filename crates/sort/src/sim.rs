@@ -1,0 +1,120 @@
+//! The simulated table top as the loop's [`Table`]: observations reach perception with the
+//! ground truth stripped off, and actions are resolved to the world's objects through the
+//! truth that perception never sees.
+
+use gpsort_cloud::{Cloud, Point};
+use gpsort_world::{Camera, Observation, World, object_of_label};
+
+use crate::perception::{BoxError, Detection};
+use crate::table::{Bin, ObjectKey, Table};
+
+/// Bin number the world records for the unknown bin.
+pub const UNKNOWN_BIN: u32 = u32::MAX;
+
+/// A [`World`] seen through one camera, with its categories mapped to the classifier's classes.
+pub struct SimTable {
+    world: World,
+    camera: Camera,
+    classes: Vec<String>,
+    last_labels: Vec<u32>,
+    /// Keep every observation (cloud with truth) for pictures and replays.
+    pub keep_observations: bool,
+    /// The observations kept, in order.
+    pub observations: Vec<Observation>,
+}
+
+impl SimTable {
+    /// Wrap `world`, observed by `camera`; `classes` are the classifier's class names, which a
+    /// model's category must equal to count as that class.
+    pub fn new(world: World, camera: Camera, classes: Vec<String>) -> Self {
+        SimTable {
+            world,
+            camera,
+            classes,
+            last_labels: Vec::new(),
+            keep_observations: false,
+            observations: Vec::new(),
+        }
+    }
+
+    /// The world, for inspection.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+}
+
+impl Table for SimTable {
+    fn observe(&mut self) -> Result<Cloud, BoxError> {
+        let obs = self.world.observe(&self.camera);
+        let mut cloud = obs.cloud.clone();
+        self.last_labels = cloud.labels().map(<[u32]>::to_vec).unwrap_or_default();
+        cloud.clear_labels();
+        if self.keep_observations {
+            self.observations.push(obs);
+        }
+        Ok(cloud)
+    }
+
+    fn resolve(&self, detection: &Detection) -> Option<ObjectKey> {
+        let mut votes: Vec<(u32, usize)> = Vec::new();
+        for &i in &detection.pixels {
+            let Some(id) = self
+                .last_labels
+                .get(i as usize)
+                .and_then(|&l| object_of_label(l))
+            else {
+                continue;
+            };
+            match votes.iter_mut().find(|(k, _)| *k == id) {
+                Some((_, n)) => *n += 1,
+                None => votes.push((id, 1)),
+            }
+        }
+        let on_table = self.world.on_table();
+        votes
+            .into_iter()
+            .filter(|(id, _)| on_table.contains(id))
+            .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+            .map(|(id, _)| id)
+    }
+
+    fn pick(&mut self, object: ObjectKey, bin: Bin) -> Result<(), BoxError> {
+        let bin = match bin {
+            Bin::Class(c) => c as u32,
+            Bin::Unknown => UNKNOWN_BIN,
+        };
+        self.world.pick(object, bin)?;
+        Ok(())
+    }
+
+    fn move_to_clear_spot(
+        &mut self,
+        object: ObjectKey,
+        seed: u64,
+    ) -> Result<Option<Point>, BoxError> {
+        let Some(placed) = self.world.move_to_clear_spot(object, seed)? else {
+            return Ok(None);
+        };
+        // Expect the object's middle, not its base, where the sensor will see it.
+        let half = self
+            .world
+            .object(object)
+            .map_or(0.0, |o| o.model.height() / 2.0);
+        let p = placed.position;
+        Ok(Some(self.camera.to_camera([p[0], p[1], p[2] + half])))
+    }
+
+    fn objects_on_table(&self) -> Vec<ObjectKey> {
+        self.world.on_table()
+    }
+
+    fn truth(&self, object: ObjectKey) -> Option<usize> {
+        let o = self.world.object(object)?;
+        self.classes.iter().position(|c| *c == o.model.category)
+    }
+}

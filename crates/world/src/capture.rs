@@ -1,0 +1,238 @@
+//! The paper's training capture in simulation: each object alone on the table, turned in 20°
+//! steps (18 views per camera elevation), each view cut to the object's points with the
+//! ground-truth labels; and the split of instances into known and unknown.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use gpsort_cloud::Cloud;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use crate::model::ObjectModel;
+use crate::sensor::{Camera, Intrinsics, NoiseModel};
+use crate::world::{Arrangement, SceneError, SceneSpec, TableSpec, World};
+
+/// How views are taken.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaptureSpec {
+    /// Camera elevations above the table, degrees.
+    pub elevations_deg: Vec<f32>,
+    /// Turntable step, degrees (20 gives the paper's 18 views per elevation).
+    pub yaw_step_deg: f32,
+    /// Camera distance from the object's centre, metres.
+    pub distance: f32,
+    /// Sensor intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Sensor error model.
+    pub noise: NoiseModel,
+}
+
+impl Default for CaptureSpec {
+    fn default() -> Self {
+        CaptureSpec {
+            elevations_deg: vec![30.0],
+            yaw_step_deg: 20.0,
+            distance: 0.9,
+            intrinsics: Intrinsics::default(),
+            noise: NoiseModel::kinect(),
+        }
+    }
+}
+
+impl CaptureSpec {
+    /// Turntable yaws, degrees.
+    pub fn yaws_deg(&self) -> Vec<f32> {
+        let n = (360.0 / self.yaw_step_deg.max(1.0)).round().max(1.0) as usize;
+        (0..n).map(|k| k as f32 * 360.0 / n as f32).collect()
+    }
+
+    /// Views per object.
+    pub fn views_per_object(&self) -> usize {
+        self.yaws_deg().len() * self.elevations_deg.len()
+    }
+}
+
+/// One captured view of one object.
+#[derive(Clone, Debug)]
+pub struct CapturedView {
+    /// View number within the object, elevation-major.
+    pub view: usize,
+    /// Turntable yaw, degrees.
+    pub yaw_deg: f32,
+    /// Camera elevation, degrees.
+    pub elevation_deg: f32,
+    /// The object's points (unorganized, camera frame), with rgb and labels.
+    pub cloud: Cloud,
+}
+
+/// Capture every view of `model` alone on the table, calling `sink` with each view as it is
+/// made (so a caller can write and drop it). Deterministic for a seed.
+pub fn capture(
+    model: Arc<ObjectModel>,
+    spec: &CaptureSpec,
+    seed: u64,
+    mut sink: impl FnMut(CapturedView),
+) -> Result<(), SceneError> {
+    let scene = SceneSpec {
+        objects: 1,
+        arrangement: Arrangement::Uncluttered,
+        edge_clutter: false,
+        table: TableSpec::default(),
+        noise: spec.noise,
+        gap: 0.02,
+    };
+    let height = model.height();
+    let (mut world, _) = World::with_models(scene, vec![model], seed)?;
+    let mut view = 0;
+    for &elev in &spec.elevations_deg {
+        for yaw in spec.yaws_deg() {
+            world
+                .place_upright(0, 0.0, 0.0, yaw.to_radians())
+                .map_err(|e| SceneError::Spec(e.to_string()))?;
+            let cam = Camera::orbit(
+                spec.intrinsics,
+                [0.0, 0.0, height / 2.0],
+                spec.distance,
+                elev.to_radians(),
+                0.0,
+            );
+            let obs = world.observe_with_seed(&cam, seed.wrapping_mul(7919).wrapping_add(view as u64));
+            let label = world.objects()[0].label();
+            let idx: Vec<u32> = obs
+                .cloud
+                .labels()
+                .unwrap_or(&[])
+                .iter()
+                .enumerate()
+                .filter(|(i, l)| **l == label && obs.cloud.is_valid(*i))
+                .map(|(i, _)| i as u32)
+                .collect();
+            sink(CapturedView {
+                view,
+                yaw_deg: yaw,
+                elevation_deg: elev,
+                cloud: obs.cloud.select(idx).cloud,
+            });
+            view += 1;
+        }
+    }
+    Ok(())
+}
+
+/// Whether an instance is seen in training.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// In the training set.
+    Known,
+    /// Held out: an unseen instance of a known category.
+    Unknown,
+}
+
+/// Split instances per category: a seeded shuffle, the first `round(fraction · n)` of each
+/// category unknown, but always at least one known instance per category (and one unknown
+/// when the category has two or more and `fraction > 0`).
+pub fn split_instances(
+    instances: &[(String, String)],
+    unknown_fraction: f32,
+    seed: u64,
+) -> BTreeMap<String, Split> {
+    let mut by_cat: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for (c, i) in instances {
+        by_cat.entry(c.as_str()).or_default().push(i.as_str());
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = BTreeMap::new();
+    for (_, mut list) in by_cat {
+        list.sort_unstable();
+        list.dedup();
+        list.shuffle(&mut rng);
+        let n = list.len();
+        let mut unknown = (unknown_fraction.clamp(0.0, 1.0) * n as f32).round() as usize;
+        if unknown_fraction > 0.0 && n >= 2 {
+            unknown = unknown.max(1);
+        }
+        unknown = unknown.min(n.saturating_sub(1));
+        for (k, inst) in list.into_iter().enumerate() {
+            let s = if k < unknown { Split::Unknown } else { Split::Known };
+            out.insert(inst.to_string(), s);
+        }
+    }
+    out
+}
+
+/// One row of a dataset index (`index.csv`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IndexRow {
+    /// View file, relative to the index.
+    pub file: String,
+    /// Category.
+    pub category: String,
+    /// Instance id.
+    pub instance: String,
+    /// View number within the instance.
+    pub view: usize,
+    /// Turntable yaw, degrees.
+    pub yaw_deg: f32,
+    /// Camera elevation, degrees.
+    pub elevation_deg: f32,
+    /// Object points in the view.
+    pub points: usize,
+    /// Known or unknown instance.
+    pub split: Split,
+}
+
+/// Write index rows as CSV with a header, atomically.
+pub fn write_index(path: &std::path::Path, rows: &[IndexRow]) -> Result<(), crate::truth::WriteError> {
+    let err = |e: csv::Error| crate::truth::WriteError {
+        path: path.to_owned(),
+        source: std::io::Error::other(e),
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(err)?;
+    }
+    let bytes = w.into_inner().map_err(|e| crate::truth::WriteError {
+        path: path.to_owned(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    crate::truth::write_atomic(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_keeps_a_known_instance_per_category_and_is_seeded() {
+        let inst: Vec<(String, String)> = [("a", 5), ("b", 1), ("c", 2)]
+            .iter()
+            .flat_map(|(c, n)| (0..*n).map(move |k| (c.to_string(), format!("{c}{k}"))))
+            .collect();
+        let s = split_instances(&inst, 0.4, 7);
+        let count = |c: &str, want: Split| {
+            s.iter()
+                .filter(|(k, v)| k.starts_with(c) && **v == want)
+                .count()
+        };
+        assert_eq!(count("a", Split::Unknown), 2);
+        assert_eq!(count("b", Split::Unknown), 0);
+        assert_eq!(count("c", Split::Unknown), 1);
+        assert_eq!(s, split_instances(&inst, 0.4, 7));
+        let differs = (0..20).any(|seed| split_instances(&inst, 0.4, seed) != s);
+        assert!(differs, "the seed must matter");
+    }
+
+    #[test]
+    fn yaw_steps_of_twenty_degrees_give_eighteen_views() {
+        let spec = CaptureSpec {
+            elevations_deg: vec![20.0, 45.0],
+            ..Default::default()
+        };
+        assert_eq!(spec.yaws_deg().len(), 18);
+        assert_eq!(spec.yaws_deg()[1], 20.0);
+        assert_eq!(spec.views_per_object(), 36);
+    }
+}
