@@ -88,6 +88,20 @@ impl Hull {
         (0..v.len()).all(|i| turn(v[i], v[(i + 1) % v.len()], p) >= 0.0)
     }
 
+    /// Whether `p` lies inside the polygon at least `margin` from every edge (a negative
+    /// margin grows the polygon).
+    pub fn contains_inset(&self, p: [f32; 2], margin: f32) -> bool {
+        let v = &self.vertices;
+        if v.len() < 3 {
+            return false;
+        }
+        (0..v.len()).all(|i| {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            let len = ((b[0] - a[0]) as f64).hypot((b[1] - a[1]) as f64);
+            turn(a, b, p) >= margin as f64 * len
+        })
+    }
+
     /// Enclosed area (shoelace formula).
     pub fn area(&self) -> f64 {
         let v = &self.vertices;
@@ -174,6 +188,9 @@ mod tests {
         assert!(h.contains([0.5, 0.5]));
         assert!(h.contains([1.0, 0.5]), "boundary counts as inside");
         assert!(!h.contains([1.01, 0.5]));
+        assert!(h.contains_inset([0.5, 0.5], 0.4));
+        assert!(!h.contains_inset([0.95, 0.5], 0.1));
+        assert!(h.contains_inset([1.05, 0.5], -0.1));
     }
 
     #[test]

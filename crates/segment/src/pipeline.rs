@@ -50,6 +50,10 @@ pub struct Params {
     pub min_height: f32,
     /// Upper end of the prism.
     pub max_height: f32,
+    /// Candidates must project at least this far inside the hull, metres: a wall or a box
+    /// side rising from the table's edge shares a line of points with the table plane, which
+    /// puts the hull's edge right under it (0 is PCL's behaviour).
+    pub hull_margin: f32,
     /// When the best plane has a parallel plane with enough support below it (within
     /// `max_height`) that extends around it, the best plane is an object's top and the lower
     /// one is the table: look for it (at most this many steps down; 0 disables).
@@ -81,6 +85,7 @@ impl Default for Params {
             min_table_points: 1000,
             min_height: ransac.distance,
             max_height: 0.5,
+            hull_margin: 0.01,
             table_below_steps: 2,
             method: Method::Convex,
             cluster: ClusterParams::default(),
@@ -100,6 +105,7 @@ impl Params {
             base_recovery_deg: None,
             table_below_steps: 0,
             merge_interiors: false,
+            hull_margin: 0.0,
             ..Params::default()
         }
     }
@@ -362,7 +368,14 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
         })
         .collect();
     let hull = Hull::of(&uv);
-    let mut candidate = prism_mask(cloud, &frame, &hull, params.min_height, params.max_height);
+    let mut candidate = prism_mask(
+        cloud,
+        &frame,
+        &hull,
+        params.min_height,
+        params.max_height,
+        params.hull_margin,
+    );
     for (i, c) in candidate.iter_mut().enumerate() {
         *c = *c && mask[i] && labels[i] != LABEL_TABLE;
     }

@@ -6,18 +6,21 @@ use gpsort_cloud::Cloud;
 use crate::hull::{Hull, TableFrame};
 
 /// One flag per point of `cloud`: valid, `min_height < height <= max_height` above the
-/// frame's plane (towards the sensor), and inside `hull` once projected.
+/// frame's plane (towards the sensor), and inside `hull` once projected, at least `margin`
+/// from its edges (0 for PCL's behaviour).
 pub fn prism_mask(
     cloud: &Cloud,
     frame: &TableFrame,
     hull: &Hull,
     min_height: f32,
     max_height: f32,
+    margin: f32,
 ) -> Vec<bool> {
     let mut mask = vec![false; cloud.len()];
     for (i, p) in cloud.valid_points() {
         let l = frame.to_local(p);
-        mask[i] = l[2] > min_height && l[2] <= max_height && hull.contains([l[0], l[1]]);
+        mask[i] =
+            l[2] > min_height && l[2] <= max_height && hull.contains_inset([l[0], l[1]], margin);
     }
     mask
 }
@@ -46,7 +49,7 @@ mod tests {
             [0.1, 0.499, 1.1], // inside the band
             [f32::NAN, 0.4, 1.0],
         ]);
-        let m = prism_mask(&c, &frame, &hull, 0.01, 0.5);
+        let m = prism_mask(&c, &frame, &hull, 0.01, 0.5, 0.0);
         assert_eq!(m, vec![true, false, false, false, false, false]);
     }
 }

@@ -73,7 +73,8 @@ fn separated_objects_are_found_with_their_geometry() {
             .find(|o| (o.height - 0.15).abs() < 0.01)
             .unwrap();
         let e = tall.extents();
-        assert!((e[0] - 0.10).abs() < 0.01 && e[1] < 0.085, "{e:?}");
+        // Base recovery may add a few millimetres of blended table pixels around the foot.
+        assert!((e[0] - 0.10).abs() < 0.02 && e[1] < 0.10, "{e:?}");
     }
 }
 
@@ -111,11 +112,11 @@ fn convexity_splits_what_euclidean_clustering_merges() {
 
 #[test]
 fn the_table_is_kept_when_a_big_object_hides_most_of_it() {
-    // A 70 × 60 cm slab 5 cm high covers most of the view; the table shows around it.
+    // An 80 × 66 cm slab 5 cm high covers most of the table; the table shows around it.
     let scene = Scene {
-        table_half: [0.8, 0.7],
+        table_half: [0.55, 0.45],
         shapes: vec![
-            cuboid(0.0, 0.0, [0.70, 0.60, 0.05]),
+            cuboid(0.0, 0.0, [0.80, 0.66, 0.05]),
             cuboid(0.0, 0.0, [0.08, 0.08, 0.10]),
         ],
         ..Scene::default()

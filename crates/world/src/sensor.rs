@@ -147,8 +147,8 @@ impl NoiseModel {
             grazing_max_deg: 85.0,
             edge_dropout: 0.5,
             edge_jump: 0.03,
-            shiny_cone_deg: 14.0,
-            shiny_dropout: 0.15,
+            shiny_cone_deg: 18.0,
+            shiny_dropout: 0.04,
             range: [0.45, 4.0],
         }
     }

@@ -536,7 +536,9 @@ impl World {
                 })
             });
             snapshot = now;
-            if calm {
+            // At least two windows, so that a slow start (a tall object beginning to tip) is
+            // not mistaken for rest.
+            if calm && report.steps >= 2 * window {
                 report.settled = true;
                 break;
             }
