@@ -8,6 +8,7 @@
 //! and policies never see ground truth: only the episode log and the score do.
 
 pub mod belief;
+pub mod classifier;
 pub mod episode;
 pub mod experiment;
 pub mod perception;
@@ -17,6 +18,7 @@ pub mod sim;
 pub mod stats;
 pub mod table;
 pub mod tracker;
+pub mod training;
 
 pub use belief::Belief;
 pub use episode::{Episode, EpisodeConfig, Outcome, Step, run_episode};

@@ -49,9 +49,18 @@ pub enum DescribeError {
 impl Describer {
     /// The FPFH rows of an object view, flattened (after the optional voxel grid).
     pub fn descriptors(&self, object: &Cloud) -> Result<Vec<f32>, DescribeError> {
-        let d = match self.voxel {
-            Some(leaf) => describe(&voxel_grid(object, [leaf; 3], 0)?.cloud, &self.fpfh)?,
-            None => describe(object, &self.fpfh)?,
+        Self::rows_of(object, &self.fpfh, self.voxel)
+    }
+
+    /// The valid FPFH rows of `object`, flattened, after an optional voxel grid.
+    pub fn rows_of(
+        object: &Cloud,
+        fpfh: &FpfhParams,
+        voxel: Option<f32>,
+    ) -> Result<Vec<f32>, DescribeError> {
+        let d = match voxel {
+            Some(leaf) => describe(&voxel_grid(object, [leaf; 3], 0)?.cloud, fpfh)?,
+            None => describe(object, fpfh)?,
         };
         if d.valid_count() == 0 {
             return Err(DescribeError::NoDescriptors(0));
