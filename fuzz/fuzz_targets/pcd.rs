@@ -12,7 +12,11 @@ fuzz_target!(|data: &[u8]| {
     let Ok((cloud, _)) = pcd::parse(data, path) else {
         return;
     };
-    for enc in [PcdEncoding::Ascii, PcdEncoding::Binary, PcdEncoding::BinaryCompressed] {
+    for enc in [
+        PcdEncoding::Ascii,
+        PcdEncoding::Binary,
+        PcdEncoding::BinaryCompressed,
+    ] {
         let bytes = pcd::to_bytes(&cloud, enc);
         let (back, _) = pcd::parse(&bytes, path).expect("gpsort reads what it writes");
         assert_eq!(back.len(), cloud.len());

@@ -12,7 +12,11 @@ fuzz_target!(|data: &[u8]| {
     let Ok((cloud, _)) = ply::parse(data, path) else {
         return;
     };
-    for enc in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+    for enc in [
+        PlyEncoding::Ascii,
+        PlyEncoding::BinaryLittleEndian,
+        PlyEncoding::BinaryBigEndian,
+    ] {
         // Clouds with 64-bit integer fields cannot be PLY; the reader never makes them.
         let bytes = ply::to_bytes(&cloud, enc, path).expect("PLY-read clouds are writable");
         let (back, _) = ply::parse(&bytes, path).expect("gpsort reads what it writes");

@@ -92,7 +92,10 @@ pub struct Prediction {
     pub proba: Mat<f64>,
     /// Predictive entropy of `proba`, in nats.
     pub entropy: Vec<f64>,
-    /// Mean latent variance trace(Σ*)/dim: how far the point is from the training data.
+    /// Mean latent variance in the directions the likelihood can see: for the softmax model
+    /// trace(PΣ*P)/(C−1) with P = I − 11ᵀ/C (adding a constant to every class changes no
+    /// probability, and that direction keeps its prior variance), for the binary model Var[f*].
+    /// Large values mean "far from the training data".
     pub latent_var: Vec<f64>,
 }
 
@@ -110,6 +113,8 @@ pub struct GpClassifier {
     f_hat: Mat<f64>,
     fitted: Fitted,
     logq: f64,
+    newton_steps: usize,
+    prepared: crate::kernel::PreparedRows,
     /// Probability method used by [`crate::Classifier::predict_proba`].
     pub method: ProbabilityMethod,
     par: Par,
@@ -198,11 +203,11 @@ impl GpClassifier {
         kernel.check_dim(x.ncols())?;
         let par = newton.par;
         let k = kernel.gram(x.as_ref(), par);
-        let (fitted, f_hat, logq) = if classes == 2 {
+        let (fitted, f_hat, logq, newton_steps) = if classes == 2 {
             let m = find_mode_binary(k.as_ref(), &binary_targets(&y), newton)?;
             let f = Mat::from_fn(m.f.len(), 1, |i, _| m.f[i]);
-            let lq = m.logq;
-            (Fitted::Binary(m), f, lq)
+            let (lq, it) = (m.logq, m.iterations);
+            (Fitted::Binary(m), f, lq, it)
         } else {
             let warm = f_start.map(|f| {
                 // a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
@@ -211,9 +216,10 @@ impl GpClassifier {
             });
             let mut m = find_mode(k.as_ref(), &y, classes, warm.as_ref().map(|a| a.as_ref()), newton)?;
             let factors = m.factors.take().expect("factors at the mode");
-            (Fitted::Multi { a: m.a, factors }, m.f, m.logq)
+            (Fitted::Multi { a: m.a, factors }, m.f, m.logq, m.iterations)
         };
-        Ok(Self { kernel, x, y, classes, f_hat, fitted, logq, method: ProbabilityMethod::default(), par })
+        let prepared = kernel.prepare(x.as_ref());
+        Ok(Self { kernel, x, y, classes, f_hat, fitted, logq, newton_steps, prepared, method: ProbabilityMethod::default(), par })
     }
 
     /// The kernel.
@@ -236,6 +242,10 @@ impl GpClassifier {
     pub fn f_hat(&self) -> &Mat<f64> {
         &self.f_hat
     }
+    /// Newton steps of the final Laplace fit (0 when rebuilt from a stored mode).
+    pub fn newton_steps(&self) -> usize {
+        self.newton_steps
+    }
     /// log q at the fitted hyper-parameters.
     pub fn logq(&self) -> f64 {
         self.logq
@@ -246,7 +256,7 @@ impl GpClassifier {
         if z.ncols() != self.x.ncols() {
             return Err(invalid(format!("model expects {} features, got {}", self.x.ncols(), z.ncols())));
         }
-        let ks = self.kernel.cross(self.x.as_ref(), z, self.par);
+        let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
         let m = z.nrows();
         let c = self.classes;
         let mut proba = Mat::<f64>::zeros(m, c);
@@ -286,9 +296,20 @@ impl GpClassifier {
             }
         };
         let entropy = (0..m).map(|j| entropy(&(0..c).map(|k| proba[(j, k)]).collect::<Vec<_>>())).collect();
-        let latent_var = cov.iter().map(|s| (0..s.nrows()).map(|k| s[(k, k)]).sum::<f64>() / s.nrows() as f64).collect();
+        let latent_var = cov.iter().map(contrast_variance).collect();
         Ok(Prediction { mean, cov, proba, entropy, latent_var })
     }
+}
+
+/// trace(PΣP)/(C−1), P = I − 11ᵀ/C; Σ itself for a 1×1 covariance.
+fn contrast_variance(s: &Mat<f64>) -> f64 {
+    let c = s.nrows();
+    if c == 1 {
+        return s[(0, 0)];
+    }
+    let trace: f64 = (0..c).map(|k| s[(k, k)]).sum();
+    let total: f64 = (0..c).flat_map(|a| (0..c).map(move |b| (a, b))).map(|(a, b)| s[(a, b)]).sum();
+    (trace - total / c as f64) / (c - 1) as f64
 }
 
 fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
@@ -405,6 +426,7 @@ impl GpClassifier {
         let factors = factorize(k.as_ref(), pi.as_ref(), par)?;
         let a = &one_hot(&y, classes) - &pi;
         let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y) - factors.sum_z - factors.sum_log_diag_m;
-        Ok(Self { kernel, x, y, classes, f_hat, fitted: Fitted::Multi { a, factors }, logq, method: ProbabilityMethod::default(), par })
+        let prepared = kernel.prepare(x.as_ref());
+        Ok(Self { kernel, x, y, classes, f_hat, fitted: Fitted::Multi { a, factors }, logq, newton_steps: 0, prepared, method: ProbabilityMethod::default(), par })
     }
 }

@@ -115,6 +115,31 @@ impl RbfKernel {
         self.matrix(x, z, &column_means(x), par)
     }
 
+    /// Scaled, centred training rows and their squared norms, so that prediction does not
+    /// redo them for every query.
+    pub fn prepare(&self, x: MatRef<'_, f64>) -> PreparedRows {
+        let shift = column_means(x);
+        let scaled = self.scaled(x, &shift);
+        let norms = (0..scaled.nrows()).map(|i| scaled.row(i).squared_norm_l2()).collect();
+        PreparedRows { shift, scaled, norms }
+    }
+
+    /// [`RbfKernel::cross`] from prepared training rows.
+    pub fn cross_prepared(&self, prep: &PreparedRows, z: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+        let sb = self.scaled(z, &prep.shift);
+        let nb: Vec<f64> = (0..sb.nrows()).map(|i| sb.row(i).squared_norm_l2()).collect();
+        let mut k = Mat::<f64>::zeros(prep.scaled.nrows(), sb.nrows());
+        gemm(k.as_mut(), false, prep.scaled.as_ref(), sb.transpose(), -2.0, par);
+        let var = self.variance();
+        for j in 0..k.ncols() {
+            for i in 0..k.nrows() {
+                let d2 = (k[(i, j)] + prep.norms[i] + nb[j]).max(0.0);
+                k[(i, j)] = var * (-0.5 * d2).exp();
+            }
+        }
+        k
+    }
+
     /// Σ_ik Ω_ik ∂K_ik/∂θ_j for every log-parameter j, given the Gram matrix `k` of `x`.
     ///
     /// With P = Ω∘K and centred x: ∂/∂log α gives 2 Σ P; ∂/∂log β_j gives
@@ -153,6 +178,14 @@ impl RbfKernel {
         }
         g
     }
+}
+
+/// Training rows prepared by [`RbfKernel::prepare`].
+#[derive(Clone, Debug)]
+pub struct PreparedRows {
+    shift: Vec<f64>,
+    scaled: Mat<f64>,
+    norms: Vec<f64>,
 }
 
 /// Mean of every column.

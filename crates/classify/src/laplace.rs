@@ -14,7 +14,6 @@ use crate::linalg::{
     sum_log_diag, symmetrize_from_lower,
 };
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
-use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatRef, Par};
 
 /// Convergence and safety settings of Newton's method.
@@ -267,7 +266,10 @@ fn newton_target(
 /// With Q = (K̃ + W⁻¹)⁻¹ = E − E R G⁻¹ Rᵀ E (G = Σ_c E_c = M Mᵀ) and Σ = (K̃⁻¹ + W)⁻¹:
 /// explicit = ½ Σ_c a_cᵀ ∂K a_c − ½ tr(S ∂K), S = Σ_c Q_cc; implicit = rᵀ ∂K̃ a with
 /// s = ∂(−½ log|B|)/∂f̂ (from the C×C diagonal blocks of Σ) and r = s − Q K̃ s.
-/// Cost: per class M⁻¹E_c (n³), Y_cᵀY_c (n³), Y_c K (2n³), M (Y_c K) (n³).
+///
+/// The diagonal blocks of Σ use E_c K = I − E_c D_c⁻¹ (from E_c = (K + D_c⁻¹)⁻¹), so that
+/// M⁻¹ E_c K = M⁻¹ − Y_c D_c⁻¹ with Y_c = M⁻¹ E_c needs no n³ product with K.
+/// Cost: M⁻¹ (n³/3), per class Y_c (n³) and Y_cᵀ Y_c (n³): (2C + ⅓) n³.
 pub fn gradient(
     x: MatRef<'_, f64>,
     kernel: &RbfKernel,
@@ -283,6 +285,21 @@ pub fn gradient(
     let n = k.nrows();
     let classes = mode.a.ncols();
     let pi = &mode.pi;
+    // Diagonal blocks of Σ: Σ_i[a,b] = δ_ab (K − K E_a K)_ii + (Z_a)_{:,i}·(Z_b)_{:,i},
+    // Z_a = M⁻¹ E_a K. With E_a K = I − E_a D_a⁻¹: (K − K E_a K)_ii = (d_ai − E_a,ii) / d_ai².
+    // Where π is tiny the identity cancels badly; those columns are computed directly.
+    const TINY: f64 = 1e-10;
+    let mut sig = vec![0.0; n * classes * classes];
+    for (c, ec) in e.iter().enumerate() {
+        for i in 0..n {
+            let d = pi[(i, c)];
+            if d >= TINY {
+                sig[(i * classes + c) * classes + c] = (d - ec[(i, i)]) / (d * d);
+            }
+        }
+    }
+    let mut minv = Mat::<f64>::zeros(n, n);
+    faer::linalg::triangular_inverse::invert_lower_triangular(minv.as_mut(), m.as_ref(), par);
     // Y_c = M⁻¹ E_c and S = Σ_c (E_c − Y_cᵀ Y_c) (lower triangle, then symmetrised).
     let mut s = Mat::<f64>::zeros(n, n);
     let mut y = Vec::with_capacity(classes);
@@ -303,53 +320,40 @@ pub fn gradient(
         y.push(yc);
     }
     symmetrize_from_lower(s.as_mut());
-    // Diagonal C×C blocks of Σ: Σ_i[a,b] = δ_ab (K_ii − (K E_a K)_ii) + (Z_a)_{:,i}·(Z_b)_{:,i},
-    // Z_a = Y_a K, computed by column blocks so only C·n·block extra memory is needed.
-    let mut sig = vec![0.0; n * classes * classes];
-    let block = 256.min(n.max(1));
-    let mut z: Vec<Mat<f64>> = (0..classes).map(|_| Mat::zeros(n, block)).collect();
-    let mut fk = Mat::<f64>::zeros(n, block);
-    let mut j0 = 0;
-    while j0 < n {
-        let w = block.min(n - j0);
-        let kj = k.subcols(j0, w);
+    let mut zi = vec![0.0; n * classes];
+    for i in 0..n {
         for c in 0..classes {
-            let mut zc = z[c].subcols_mut(0, w);
-            gemm(zc.rb_mut(), false, y[c].as_ref(), kj, 1.0, par);
-            let mut fc = fk.subcols_mut(0, w);
-            tri_matmul(
-                fc.rb_mut(),
-                BlockStructure::Rectangular,
-                Accum::Replace,
-                m.as_ref(),
-                BlockStructure::TriangularLower,
-                zc.rb(),
-                BlockStructure::Rectangular,
-                1.0,
-                par,
-            );
-            for jj in 0..w {
-                let i = j0 + jj;
-                let kek: f64 = (0..n).map(|r| kj[(r, jj)] * fc[(r, jj)]).sum();
-                sig[(i * classes + c) * classes + c] += k[(i, i)] - kek;
+            let d = pi[(i, c)];
+            let z = &mut zi[c * n..(c + 1) * n];
+            if d >= TINY {
+                let yc = y[c].col(i);
+                for r in 0..n {
+                    z[r] = minv[(r, i)] - yc[r] / d;
+                }
+            } else {
+                // Z_c e_i = Y_c K e_i; (K E_c K)_ii = K_iᵀ M (Y_c K_i).
+                let mut zc = Mat::<f64>::zeros(n, 1);
+                gemm(zc.as_mut(), false, y[c].as_ref(), k.subcols(i, 1), 1.0, par);
+                let mut ekc = Mat::<f64>::zeros(n, 1);
+                gemm(ekc.as_mut(), false, m.as_ref(), zc.as_ref(), 1.0, par);
+                let kek: f64 = (0..n).map(|r| k[(r, i)] * ekc[(r, 0)]).sum();
+                sig[(i * classes + c) * classes + c] = k[(i, i)] - kek;
+                for r in 0..n {
+                    z[r] = zc[(r, 0)];
+                }
             }
         }
         for a in 0..classes {
             for b in a..classes {
-                for jj in 0..w {
-                    let i = j0 + jj;
-                    let dot: f64 = (0..n).map(|r| z[a][(r, jj)] * z[b][(r, jj)]).sum();
-                    sig[(i * classes + a) * classes + b] += dot;
-                    if b != a {
-                        sig[(i * classes + b) * classes + a] += dot;
-                    }
+                let dot: f64 = (0..n).map(|r| zi[a * n + r] * zi[b * n + r]).sum();
+                sig[(i * classes + a) * classes + b] += dot;
+                if b != a {
+                    sig[(i * classes + b) * classes + a] += dot;
                 }
             }
         }
-        j0 += w;
     }
-    drop(z);
-    drop(fk);
+    drop(minv);
     // s_ic = −½ π_c [Σ_cc − Σ_a Σ_aa π_a − 2 (Σ π)_c + 2 πᵀΣπ]
     let mut sv = Mat::<f64>::zeros(n, classes);
     for i in 0..n {

@@ -4,15 +4,21 @@
 mod common;
 
 use gpsort_cloud::Cloud;
-use gpsort_cloud::io::{self, Error, depth_png};
 use gpsort_cloud::io::depth_png::Intrinsics;
+use gpsort_cloud::io::{self, Error, depth_png};
 
 const K: Intrinsics = Intrinsics::KINECT_V1;
 
 #[test]
 fn pixels_unproject_by_the_pinhole_equations() {
     // 3×2 image; the centre pixel of a camera whose principal point is (1, 0.5).
-    let k = Intrinsics { fx: 2.0, fy: 4.0, cx: 1.0, cy: 0.5, depth_scale: 1000.0 };
+    let k = Intrinsics {
+        fx: 2.0,
+        fy: 4.0,
+        cx: 1.0,
+        cy: 0.5,
+        depth_scale: 1000.0,
+    };
     let c = depth_png::from_depth(3, 2, &[0, 1000, 2000, 500, 0, 65535], &k);
     assert_eq!((c.width(), c.height()), (3, 2));
     assert_eq!(c.valid_count(), 4);
@@ -26,12 +32,23 @@ fn pixels_unproject_by_the_pinhole_equations() {
 #[test]
 fn png_to_cloud_to_png_is_exact() {
     let (w, h) = (64, 48);
-    let depth: Vec<u16> = (0..w * h).map(|i| if i % 7 == 0 { 0 } else { (i * 37 % 65535 + 1) as u16 }).collect();
+    let depth: Vec<u16> = (0..w * h)
+        .map(|i| {
+            if i % 7 == 0 {
+                0
+            } else {
+                (i * 37 % 65535 + 1) as u16
+            }
+        })
+        .collect();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("depth.png");
     std::fs::write(&path, depth_png::encode(w, h, &depth, &path).unwrap()).unwrap();
     let cloud = depth_png::read(&path, &K).unwrap();
-    assert_eq!(cloud.valid_count(), depth.iter().filter(|&&d| d != 0).count());
+    assert_eq!(
+        cloud.valid_count(),
+        depth.iter().filter(|&&d| d != 0).count()
+    );
     let out = dir.path().join("again.png");
     depth_png::write(&out, &cloud, &K).unwrap();
     let (w2, h2, again) = depth_png::decode(&std::fs::read(&out).unwrap(), &out).unwrap();
@@ -57,7 +74,10 @@ fn real_kinect_scene_survives_a_depth_image() {
         }
     }
     assert!(worst.iter().all(|&w| w < 1e-6), "{worst:?}");
-    eprintln!("learn0 through a depth PNG: worst |dx| {} |dy| {} |dz| {} m", worst[0], worst[1], worst[2]);
+    eprintln!(
+        "learn0 through a depth PNG: worst |dx| {} |dy| {} |dz| {} m",
+        worst[0], worst[1], worst[2]
+    );
 }
 
 #[test]
@@ -92,10 +112,23 @@ fn bad_depth_input_and_unwritable_clouds() {
     let bad = Intrinsics { fx: 0.0, ..K };
     assert!(matches!(depth_png::read(&p, &bad), Err(Error::Png { .. })));
     let flat = Cloud::from_points(vec![[0.0, 0.0, 1.0]; 4]);
-    assert!(matches!(depth_png::write(&p, &flat, &K), Err(Error::Unwritable { .. })));
+    assert!(matches!(
+        depth_png::write(&p, &flat, &K),
+        Err(Error::Unwritable { .. })
+    ));
     let far = Cloud::organized(2, 2, vec![[0.0, 0.0, 70.0]; 4]);
-    assert!(matches!(depth_png::write(&p, &far, &K), Err(Error::Unwritable { .. })));
+    assert!(matches!(
+        depth_png::write(&p, &far, &K),
+        Err(Error::Unwritable { .. })
+    ));
     let behind = Cloud::organized(2, 2, vec![[0.0, 0.0, -1.0]; 4]);
-    assert!(matches!(depth_png::write(&p, &behind, &K), Err(Error::Unwritable { .. })));
-    assert_eq!(std::fs::read(&p).unwrap(), good, "a failed write leaves the file alone");
+    assert!(matches!(
+        depth_png::write(&p, &behind, &K),
+        Err(Error::Unwritable { .. })
+    ));
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        good,
+        "a failed write leaves the file alone"
+    );
 }

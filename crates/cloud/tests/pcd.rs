@@ -5,8 +5,8 @@ mod common;
 
 use std::path::Path;
 
-use gpsort_cloud::io::{self, PcdEncoding, pcd};
 use common::{assert_same, assert_same_data, every_channel_cloud};
+use gpsort_cloud::io::{self, PcdEncoding, pcd};
 use gpsort_cloud::{Cloud, RgbStorage, Rgba, Viewpoint};
 
 const ENCODINGS: [PcdEncoding; 3] = [
@@ -41,7 +41,8 @@ fn real_mosd_scene_has_the_counts_of_its_summary() {
 
 #[test]
 fn real_ascii_file_with_crlf_and_old_version_reads() {
-    let (cloud, info) = io::read_with_info(&common::data("min_cut_segmentation_tutorial.pcd")).unwrap();
+    let (cloud, info) =
+        io::read_with_info(&common::data("min_cut_segmentation_tutorial.pcd")).unwrap();
     assert_eq!(info.format.to_string(), "PCD v.7 ascii");
     assert_eq!((cloud.width(), cloud.height()), (9311, 1));
     assert_eq!(cloud.valid_count(), 9311);
@@ -52,14 +53,22 @@ fn real_ascii_file_with_crlf_and_old_version_reads() {
 
 #[test]
 fn real_files_round_trip_bit_exactly_through_every_encoding() {
-    for name in ["learn0.pcd", "milk.pcd", "min_cut_segmentation_tutorial.pcd"] {
+    for name in [
+        "learn0.pcd",
+        "milk.pcd",
+        "min_cut_segmentation_tutorial.pcd",
+    ] {
         let original = io::read(&common::data(name)).unwrap();
         let reference = pcd::to_bytes(&original, PcdEncoding::Binary);
         for enc in ENCODINGS {
             let back = reparse(&pcd::to_bytes(&original, enc));
             assert_same(&original, &back);
             // Re-encoding what was read gives the very same binary file.
-            assert_eq!(pcd::to_bytes(&back, PcdEncoding::Binary), reference, "{name} {enc:?}");
+            assert_eq!(
+                pcd::to_bytes(&back, PcdEncoding::Binary),
+                reference,
+                "{name} {enc:?}"
+            );
             for enc2 in ENCODINGS {
                 let twice = reparse(&pcd::to_bytes(&back, enc2));
                 assert_eq!(pcd::to_bytes(&twice, PcdEncoding::Binary), reference);
@@ -111,11 +120,17 @@ fn write_is_atomic_and_readable_from_disk() {
     let written = std::fs::read(&path).unwrap();
     assert!(written.windows(22).any(|w| w == b"DATA binary_compressed"));
     // Only the final file is left: the temporary was renamed, not copied.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names, ["scene.pcd"]);
     // A failed write leaves the existing file alone.
     let bad = dir.path().join("missing-dir/scene.pcd");
-    assert!(matches!(io::write_pcd(&bad, &c, PcdEncoding::Binary), Err(io::Error::Io { .. })));
+    assert!(matches!(
+        io::write_pcd(&bad, &c, PcdEncoding::Binary),
+        Err(io::Error::Io { .. })
+    ));
     assert_eq!(std::fs::read(&path).unwrap(), written);
 }
 

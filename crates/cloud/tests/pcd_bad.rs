@@ -19,7 +19,9 @@ fn header_error(bytes: &[u8]) -> (usize, HeaderProblem) {
     match parse(bytes) {
         Err(e @ Error::Header { .. }) => {
             let text = e.to_string();
-            let Error::Header { line, problem, .. } = e else { unreachable!() };
+            let Error::Header { line, problem, .. } = e else {
+                unreachable!()
+            };
             assert!(text.starts_with(&format!("{NAME}:{line}: ")), "{text}");
             (line, problem)
         }
@@ -31,7 +33,9 @@ fn data_error(bytes: &[u8]) -> DataProblem {
     match parse(bytes) {
         Err(e @ Error::Data { .. }) => {
             assert!(e.to_string().starts_with(NAME), "{e}");
-            let Error::Data { problem, .. } = e else { unreachable!() };
+            let Error::Data { problem, .. } = e else {
+                unreachable!()
+            };
             problem
         }
         other => panic!("expected a data error, got {other:?}"),
@@ -98,9 +102,15 @@ fn unknown_type_zero_count_and_list_lengths_name_their_line() {
     assert!(matches!(problem, HeaderProblem::UnknownType { ref kind, .. } if kind == "Q"));
     // F of size 2 does not exist in PCD either.
     let text = header("x y z", "F F F", "1", "ascii").replace("SIZE 4 4 4", "SIZE 4 4 2");
-    assert!(matches!(header_error(text.as_bytes()), (5, HeaderProblem::UnknownType { .. })));
+    assert!(matches!(
+        header_error(text.as_bytes()),
+        (5, HeaderProblem::UnknownType { .. })
+    ));
     let text = header("x y z", "F F F", "1", "ascii").replace("COUNT 1 1 1", "COUNT 1 0 1");
-    assert!(matches!(header_error(text.as_bytes()), (6, HeaderProblem::Zero(_))));
+    assert!(matches!(
+        header_error(text.as_bytes()),
+        (6, HeaderProblem::Zero(_))
+    ));
     let text = header("x y z", "F F F", "1", "ascii").replace("SIZE 4 4 4", "SIZE 4 4");
     assert_eq!(
         header_error(text.as_bytes()),
@@ -114,15 +124,30 @@ fn unknown_type_zero_count_and_list_lengths_name_their_line() {
         )
     );
     let text = header("x y z", "F F F", "1", "ascii").replace("WIDTH 1", "WIDTH -1");
-    assert!(matches!(header_error(text.as_bytes()), (7, HeaderProblem::BadValue { .. })));
+    assert!(matches!(
+        header_error(text.as_bytes()),
+        (7, HeaderProblem::BadValue { .. })
+    ));
     let text = header("x y z", "F F F", "1", "ascii").replace("VERSION 0.7", "VERSION 0.7\nFOO 3");
-    assert_eq!(header_error(text.as_bytes()), (3, HeaderProblem::UnknownKeyword("FOO".into())));
+    assert_eq!(
+        header_error(text.as_bytes()),
+        (3, HeaderProblem::UnknownKeyword("FOO".into()))
+    );
     let text = header("x y z", "F F F", "1", "ascii").replace("DATA ascii", "DATA zip");
-    assert_eq!(header_error(text.as_bytes()), (11, HeaderProblem::UnknownEncoding("zip".into())));
+    assert_eq!(
+        header_error(text.as_bytes()),
+        (11, HeaderProblem::UnknownEncoding("zip".into()))
+    );
     let text = header("x y z", "F F F", "1", "ascii").replace("DATA ascii\n", "");
-    assert_eq!(header_error(text.as_bytes()).1, HeaderProblem::Missing("DATA"));
+    assert_eq!(
+        header_error(text.as_bytes()).1,
+        HeaderProblem::Missing("DATA")
+    );
     let text = header("x y z", "F F F", "1", "ascii").replace("FIELDS x y z\n", "");
-    assert_eq!(header_error(text.as_bytes()).1, HeaderProblem::Missing("FIELDS"));
+    assert_eq!(
+        header_error(text.as_bytes()).1,
+        HeaderProblem::Missing("FIELDS")
+    );
 }
 
 #[test]
@@ -141,18 +166,41 @@ fn enormous_counts_are_refused_before_allocating() {
     // A million points claimed by a few bytes: binary is refused by exact size, compressed by
     // LZF's largest expansion, text by running out of lines.
     let text = header("x y z", "F F F", "1000000", "binary") + "0123456789";
-    assert!(matches!(data_error(text.as_bytes()), DataProblem::Truncated { expected: 12_000_000, .. }));
+    assert!(matches!(
+        data_error(text.as_bytes()),
+        DataProblem::Truncated {
+            expected: 12_000_000,
+            ..
+        }
+    ));
     let text = header("x y z", "F F F", "1000000", "binary_compressed") + "0123456789";
-    assert!(matches!(header_error(text.as_bytes()), (10, HeaderProblem::TooLarge { .. })));
+    assert!(matches!(
+        header_error(text.as_bytes()),
+        (10, HeaderProblem::TooLarge { .. })
+    ));
     let text = header("x y z", "F F F", "1000000", "ascii") + "1 2 3\n";
-    assert!(matches!(data_error(text.as_bytes()), DataProblem::PointCount { found: 1, .. }));
+    assert!(matches!(
+        data_error(text.as_bytes()),
+        DataProblem::PointCount { found: 1, .. }
+    ));
     let text = header("x y z", "F F F", "18446744073709551615", "binary")
         .replace("HEIGHT 1", "HEIGHT 18446744073709551615");
-    assert!(matches!(header_error(text.as_bytes()).1, HeaderProblem::PointsMismatch { .. }));
-    let text = header("x y z", "F F F", "1", "binary").replace("COUNT 1 1 1", "COUNT 1 1 4000000000");
-    assert!(matches!(header_error(text.as_bytes()), (6, HeaderProblem::Other(_))));
-    let text = header("x y z", "F F F", "0", "binary").replace("COUNT 1 1 1", "COUNT 1 1 18446744073709551615");
-    assert!(matches!(header_error(text.as_bytes()).1, HeaderProblem::Other(_)));
+    assert!(matches!(
+        header_error(text.as_bytes()).1,
+        HeaderProblem::PointsMismatch { .. }
+    ));
+    let text =
+        header("x y z", "F F F", "1", "binary").replace("COUNT 1 1 1", "COUNT 1 1 4000000000");
+    assert!(matches!(
+        header_error(text.as_bytes()),
+        (6, HeaderProblem::Other(_))
+    ));
+    let text = header("x y z", "F F F", "0", "binary")
+        .replace("COUNT 1 1 1", "COUNT 1 1 18446744073709551615");
+    assert!(matches!(
+        header_error(text.as_bytes()).1,
+        HeaderProblem::Other(_)
+    ));
 }
 
 #[test]
@@ -190,17 +238,32 @@ fn text_data_shorter_longer_or_wrong() {
         }
     );
     let problem = data_error(format!("{h}1 2 3\n4 5 6\n7 8 9\n").as_bytes());
-    assert!(matches!(problem, DataProblem::Line { line: 14, .. }), "{problem:?}");
+    assert!(
+        matches!(problem, DataProblem::Line { line: 14, .. }),
+        "{problem:?}"
+    );
     let problem = data_error(format!("{h}1 2 3\n4 five 6\n").as_bytes());
-    assert!(matches!(problem, DataProblem::Line { line: 13, .. }), "{problem:?}");
+    assert!(
+        matches!(problem, DataProblem::Line { line: 13, .. }),
+        "{problem:?}"
+    );
     let problem = data_error(format!("{h}1 2 3\n4 5\n").as_bytes());
-    assert!(matches!(problem, DataProblem::Line { line: 13, .. }), "{problem:?}");
+    assert!(
+        matches!(problem, DataProblem::Line { line: 13, .. }),
+        "{problem:?}"
+    );
     let problem = data_error(format!("{h}1 2 3\n4 5 6 7\n").as_bytes());
-    assert!(matches!(problem, DataProblem::Line { line: 13, .. }), "{problem:?}");
+    assert!(
+        matches!(problem, DataProblem::Line { line: 13, .. }),
+        "{problem:?}"
+    );
     // An integer field refuses a value out of its range.
     let h = header("x y z label", "F F F U", "1", "ascii").replace("SIZE 4 4 4 4", "SIZE 4 4 4 1");
     let problem = data_error(format!("{h}1 2 3 256\n").as_bytes());
-    assert!(matches!(problem, DataProblem::Line { line: 12, .. }), "{problem:?}");
+    assert!(
+        matches!(problem, DataProblem::Line { line: 12, .. }),
+        "{problem:?}"
+    );
 }
 
 fn compressed_milk() -> Vec<u8> {
@@ -220,18 +283,27 @@ fn compressed_data_that_lies_about_its_sizes() {
     // Compressed size larger than the file.
     let mut b = good.clone();
     b[at..at + 4].copy_from_slice(&(claimed + 100_000).to_le_bytes());
-    assert!(matches!(data_error(&b), DataProblem::CompressedTooLarge { .. }));
+    assert!(matches!(
+        data_error(&b),
+        DataProblem::CompressedTooLarge { .. }
+    ));
     // The file cut inside the compressed bytes.
     assert!(matches!(
         data_error(&good[..at + 8 + claimed as usize / 2]),
         DataProblem::CompressedTooLarge { .. }
     ));
     // Cut inside the 8-byte size prefix.
-    assert!(matches!(data_error(&good[..at + 5]), DataProblem::Truncated { .. }));
+    assert!(matches!(
+        data_error(&good[..at + 5]),
+        DataProblem::Truncated { .. }
+    ));
     // Uncompressed size not what POINTS × point size gives.
     let mut b = good.clone();
     b[at + 4..at + 8].copy_from_slice(&7u32.to_le_bytes());
-    assert!(matches!(data_error(&b), DataProblem::UncompressedSize { found: 7, .. }));
+    assert!(matches!(
+        data_error(&b),
+        DataProblem::UncompressedSize { found: 7, .. }
+    ));
     // Non-zero bytes after the data are not PCL's page padding.
     let mut b = good.clone();
     b.extend_from_slice(b"tail");

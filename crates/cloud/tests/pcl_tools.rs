@@ -43,9 +43,16 @@ fn pcl_convert(input: &Path, output: &Path, encoding: PcdEncoding) {
         .arg("17")
         .output()
         .expect("run pcl_convert_pcd_ascii_binary");
-    let log = String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && output.is_file(), "{TOOL} failed: {log}");
-    assert!(!log.contains("ERROR") && !log.contains("Error"), "{TOOL} complained: {log}");
+    let log =
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && output.is_file(),
+        "{TOOL} failed: {log}"
+    );
+    assert!(
+        !log.contains("ERROR") && !log.contains("Error"),
+        "{TOOL} complained: {log}"
+    );
 }
 
 const ENCODINGS: [PcdEncoding; 3] = [
@@ -76,7 +83,9 @@ fn pcl_reads_what_gpsort_writes() {
             let src = dir.path().join(format!("{name}_{ours:?}.pcd"));
             io::write_pcd(&src, cloud, ours).unwrap();
             for theirs in ENCODINGS {
-                let dst = dir.path().join(format!("{name}_{ours:?}_pcl_{theirs:?}.pcd"));
+                let dst = dir
+                    .path()
+                    .join(format!("{name}_{ours:?}_pcl_{theirs:?}.pcd"));
                 pcl_convert(&src, &dst, theirs);
                 let back = io::read(&dst).unwrap_or_else(|e| panic!("{e}"));
                 if theirs == PcdEncoding::Ascii || ours == PcdEncoding::Ascii {

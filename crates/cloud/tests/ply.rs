@@ -41,18 +41,41 @@ fn every_channel_ply_cloud(storage: RgbStorage) -> Cloud {
     let (w, h) = (3, 2);
     let n = w * h;
     let pts = (0..n)
-        .map(|i| if i == 4 { [f32::NAN; 3] } else { [i as f32 * 0.1, -1e-40, 1.0 / 3.0] })
+        .map(|i| {
+            if i == 4 {
+                [f32::NAN; 3]
+            } else {
+                [i as f32 * 0.1, -1e-40, 1.0 / 3.0]
+            }
+        })
         .collect();
     let mut c = Cloud::organized(w, h, pts);
-    let alpha = if storage == RgbStorage::U32Rgba { 17 } else { 255 };
+    let alpha = if storage == RgbStorage::U32Rgba {
+        17
+    } else {
+        255
+    };
     c.set_rgba(
-        (0..n).map(|i| Rgba { r: i as u8, g: 200, b: 255 - i as u8, a: alpha }).collect(),
+        (0..n)
+            .map(|i| Rgba {
+                r: i as u8,
+                g: 200,
+                b: 255 - i as u8,
+                a: alpha,
+            })
+            .collect(),
         storage,
     );
     let valid: Vec<bool> = (0..n).map(|i| i != 2).collect();
     c.set_normals(Normals {
-        normal: (0..n).map(|i| if valid[i] { [0.6, 0.0, 0.8] } else { [0.0; 3] }).collect(),
-        curvature: Some((0..n).map(|i| if valid[i] { 0.01 * i as f32 } else { 0.0 }).collect()),
+        normal: (0..n)
+            .map(|i| if valid[i] { [0.6, 0.0, 0.8] } else { [0.0; 3] })
+            .collect(),
+        curvature: Some(
+            (0..n)
+                .map(|i| if valid[i] { 0.01 * i as f32 } else { 0.0 })
+                .collect(),
+        ),
         valid,
     });
     c.set_intensity((0..n).map(|i| i as f32 * 3.5).collect());
@@ -61,7 +84,9 @@ fn every_channel_ply_cloud(storage: RgbStorage) -> Cloud {
         name: "time".into(),
         scalar: ScalarType::F64,
         count: 1,
-        data: (0..n).flat_map(|i| (1e9 + i as f64 / 7.0).to_le_bytes()).collect(),
+        data: (0..n)
+            .flat_map(|i| (1e9 + i as f64 / 7.0).to_le_bytes())
+            .collect(),
     });
     c.push_extra_field(ExtraField {
         name: "ring".into(),
@@ -91,7 +116,10 @@ fn every_channel_round_trips_through_every_encoding() {
         };
         let (le, be) = (body(&encoded[1]), body(&encoded[2]));
         assert_eq!(le.len(), be.len());
-        assert_eq!(le[..4].iter().rev().collect::<Vec<_>>(), be[..4].iter().collect::<Vec<_>>());
+        assert_eq!(
+            le[..4].iter().rev().collect::<Vec<_>>(),
+            be[..4].iter().collect::<Vec<_>>()
+        );
         assert_ne!(le, be);
     }
 }
@@ -147,37 +175,72 @@ fn bad_ply_input_gets_typed_errors() {
         other => panic!("expected a data error, got {other:?}"),
     };
     assert!(matches!(parse(b""), Err(Error::Empty { .. })));
-    assert!(matches!(head_err(b"plx\nformat ascii 1.0\nend_header\n"), (1, HeaderProblem::BadValue { .. })));
-    assert!(matches!(head_err(b"ply\nformat ascii 2.0\nend_header\n"), (2, HeaderProblem::BadValue { .. })));
-    assert_eq!(head_err(b"ply\nformat ascii 1.0\nelement vertex 1\n"), (3, HeaderProblem::Missing("end_header")));
-    assert_eq!(head_err(b"ply\nelement vertex 0\nend_header\n").1, HeaderProblem::Missing("format"));
+    assert!(matches!(
+        head_err(b"plx\nformat ascii 1.0\nend_header\n"),
+        (1, HeaderProblem::BadValue { .. })
+    ));
+    assert!(matches!(
+        head_err(b"ply\nformat ascii 2.0\nend_header\n"),
+        (2, HeaderProblem::BadValue { .. })
+    ));
+    assert_eq!(
+        head_err(b"ply\nformat ascii 1.0\nelement vertex 1\n"),
+        (3, HeaderProblem::Missing("end_header"))
+    );
+    assert_eq!(
+        head_err(b"ply\nelement vertex 0\nend_header\n").1,
+        HeaderProblem::Missing("format")
+    );
     let h = header("element vertex 1\nproperty quad x\n");
-    assert!(matches!(head_err(h.as_bytes()), (4, HeaderProblem::UnknownType { .. })));
+    assert!(matches!(
+        head_err(h.as_bytes()),
+        (4, HeaderProblem::UnknownType { .. })
+    ));
     let h = header("property float x\n");
-    assert!(matches!(head_err(h.as_bytes()), (3, HeaderProblem::Other(_))));
+    assert!(matches!(
+        head_err(h.as_bytes()),
+        (3, HeaderProblem::Other(_))
+    ));
     // Four billion vertices in a few bytes: refused at the element line, nothing allocated.
     let h = header("element vertex 4000000000\nproperty float x\n") + "abcd";
-    assert!(matches!(head_err(h.as_bytes()), (3, HeaderProblem::TooLarge { .. })));
+    assert!(matches!(
+        head_err(h.as_bytes()),
+        (3, HeaderProblem::TooLarge { .. })
+    ));
     let h = header("element vertex 18446744073709551615\nproperty float x\n");
-    assert!(matches!(head_err(h.as_bytes()), (3, HeaderProblem::TooLarge { .. })));
+    assert!(matches!(
+        head_err(h.as_bytes()),
+        (3, HeaderProblem::TooLarge { .. })
+    ));
 
     let h = header("element vertex 2\nproperty float x\nproperty float y\nproperty float z\n");
     let mut b = h.into_bytes();
     b.extend((0..6).flat_map(|i| (i as f32).to_le_bytes()));
     assert_eq!(parse(&b).unwrap().len(), 2);
-    assert!(matches!(data_err(&b[..b.len() - 1]), DataProblem::Truncated { .. }));
+    assert!(matches!(
+        data_err(&b[..b.len() - 1]),
+        DataProblem::Truncated { .. }
+    ));
     let mut long = b.clone();
     long.push(0);
-    assert!(matches!(data_err(&long), DataProblem::Trailing { extra: 1, .. }));
+    assert!(matches!(
+        data_err(&long),
+        DataProblem::Trailing { extra: 1, .. }
+    ));
 
     // A face list longer than the file.
-    let mut b = header("element vertex 0\nproperty float x\nelement face 1\nproperty list uchar int v\n").into_bytes();
+    let mut b =
+        header("element vertex 0\nproperty float x\nelement face 1\nproperty list uchar int v\n")
+            .into_bytes();
     b.extend_from_slice(&[200, 1, 0, 0, 0]);
     assert!(matches!(data_err(&b), DataProblem::Truncated { .. }));
     // A negative list length.
     let mut b = header("element face 1\nproperty list char int v\n").into_bytes();
     b.push(0xff);
-    assert!(matches!(data_err(&b), DataProblem::Truncated { .. } | DataProblem::Line { .. }));
+    assert!(matches!(
+        data_err(&b),
+        DataProblem::Truncated { .. } | DataProblem::Line { .. }
+    ));
 
     let text = b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty uchar y\nend_header\n1 2\n3 300\n";
     assert!(matches!(data_err(text), DataProblem::Line { line: 8, .. }));

@@ -36,14 +36,22 @@ fn mosd_learn_scenes_match_their_summary() {
             }
         );
         assert_eq!((cloud.width(), cloud.height()), (640, 480), "{}", row[file]);
-        assert_eq!(cloud.valid_count(), row[valid].parse::<usize>().unwrap(), "{}", row[file]);
+        assert_eq!(
+            cloud.valid_count(),
+            row[valid].parse::<usize>().unwrap(),
+            "{}",
+            row[file]
+        );
         let labels = cloud.labels().expect("label field");
         let zero = labels.iter().filter(|&&l| l == 0).count();
         assert_eq!(zero, row[label0].parse::<usize>().unwrap(), "{}", row[file]);
         let invalid_labelled = (0..cloud.len())
             .filter(|&i| !cloud.is_valid(i) && labels[i] != 0)
             .count();
-        assert_eq!(invalid_labelled, row[nan_labelled].parse::<usize>().unwrap());
+        assert_eq!(
+            invalid_labelled,
+            row[nan_labelled].parse::<usize>().unwrap()
+        );
         assert_eq!(cloud.rgb_storage(), gpsort_cloud::RgbStorage::U32Rgba);
         seen += 1;
     }
@@ -60,7 +68,10 @@ fn pcl_tutorial_scenes_read_with_their_header_counts() {
     let expect: HashMap<&str, (usize, usize, bool)> = [
         ("table_scene_mug_stereo_textured.pcd", (640, 480, true)),
         ("correspondence_grouping/milk.pcd", (12575, 1, true)),
-        ("correspondence_grouping/milk_cartoon_all_small_clorox.pcd", (640, 480, true)),
+        (
+            "correspondence_grouping/milk_cartoon_all_small_clorox.pcd",
+            (640, 480, true),
+        ),
         ("region_growing_rgb_tutorial.pcd", (640, 480, true)),
         ("region_growing_tutorial.pcd", (108104, 1, true)),
         ("min_cut_segmentation_tutorial.pcd", (9311, 1, false)),

@@ -103,7 +103,7 @@ struct FileV1 {
 }
 
 fn check_rows(data: &[f32], dim: usize) -> Result<usize> {
-    if dim == 0 || data.len() % dim != 0 {
+    if dim == 0 || !data.len().is_multiple_of(dim) {
         return Err(Error::Dimension {
             expected: dim,
             got: data.len() % dim.max(1),
@@ -167,6 +167,7 @@ impl Codebook {
     }
 
     /// Squared distances from `x` to every word, into `out` (length `k`).
+    #[inline(always)]
     pub fn distances(&self, x: &[f32], out: &mut [f32]) {
         assert_eq!(x.len(), self.dim, "descriptor width");
         assert_eq!(out.len(), self.k, "one distance per word");
@@ -184,6 +185,7 @@ impl Codebook {
     }
 
     /// Nearest word to `x` and its squared distance (ties go to the lower index).
+    #[inline(always)]
     pub fn nearest(&self, x: &[f32], scratch: &mut Vec<f32>) -> (usize, f32) {
         scratch.resize(self.k, 0.0);
         self.distances(x, scratch);
@@ -241,19 +243,42 @@ impl Codebook {
             seed: params.seed,
             algorithm: params.algorithm,
         });
-        tracing::info!(k = params.k, n, iterations, converged, inertia, "codebook trained");
+        tracing::info!(
+            k = params.k,
+            n,
+            iterations,
+            converged,
+            inertia,
+            "codebook trained"
+        );
         Ok(cb)
     }
 
     /// Nearest word and squared distance for every row of `data`.
     pub fn assign(&self, data: &[f32]) -> (Vec<u32>, Vec<f32>) {
-        data.par_chunks_exact(self.dim)
-            .with_min_len(64)
-            .map_init(Vec::new, |s, x| {
-                let (i, d) = self.nearest(x, s);
-                (i as u32, d)
+        // Blocks of rows, each on the widest vector unit the CPU has.
+        let blocks: Vec<(Vec<u32>, Vec<f32>)> = data
+            .par_chunks(self.dim * 256)
+            .map(|block| {
+                pulp::Arch::new().dispatch(|| {
+                    let mut s = Vec::new();
+                    block
+                        .chunks_exact(self.dim)
+                        .map(|x| {
+                            let (i, d) = self.nearest(x, &mut s);
+                            (i as u32, d)
+                        })
+                        .unzip()
+                })
             })
-            .unzip()
+            .collect();
+        let mut labels = Vec::with_capacity(data.len() / self.dim);
+        let mut dists = Vec::with_capacity(data.len() / self.dim);
+        for (l, d) in blocks {
+            labels.extend(l);
+            dists.extend(d);
+        }
+        (labels, dists)
     }
 
     /// Write the codebook as versioned JSON, atomically (temporary file, then rename).
@@ -264,7 +289,11 @@ impl Codebook {
             k: self.k,
             dim: self.dim,
             report: self.report,
-            words: self.words.chunks_exact(self.dim).map(<[f32]>::to_vec).collect(),
+            words: self
+                .words
+                .chunks_exact(self.dim)
+                .map(<[f32]>::to_vec)
+                .collect(),
         };
         let io = |source| Error::Io {
             path: path.to_owned(),
@@ -509,7 +538,11 @@ mod tests {
 
     /// Three tight blobs in 4-D.
     fn blobs(n: usize, seed: u64) -> (Vec<f32>, Vec<[f32; 4]>) {
-        let centres = vec![[0.0, 0.0, 0.0, 0.0], [10.0, 0.0, 5.0, 0.0], [0.0, 10.0, 0.0, 5.0]];
+        let centres = vec![
+            [0.0, 0.0, 0.0, 0.0],
+            [10.0, 0.0, 5.0, 0.0],
+            [0.0, 10.0, 0.0, 5.0],
+        ];
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut data = Vec::new();
         for i in 0..n {

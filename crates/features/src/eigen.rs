@@ -90,7 +90,11 @@ pub(crate) fn smallest_eigen(m: &Mat3) -> (f32, [f32; 3]) {
     for (k, row) in s.iter_mut().enumerate() {
         row[k] -= r[0];
     }
-    let rows = [cross(&s[0], &s[1]), cross(&s[0], &s[2]), cross(&s[1], &s[2])];
+    let rows = [
+        cross(&s[0], &s[1]),
+        cross(&s[0], &s[2]),
+        cross(&s[1], &s[2]),
+    ];
     let len = rows.map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
     // Eigen's maxCoeff(&index) keeps the first maximum.
     let mut best = 0;

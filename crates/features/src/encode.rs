@@ -44,14 +44,8 @@ impl std::str::FromStr for Encoder {
         match s.to_ascii_lowercase().as_str() {
             "hard-max" => Ok(Encoder::HardMax),
             "hard-sum" => Ok(Encoder::HardSum),
-            "llc-max" | "llc" => Ok(Encoder::LlcMax {
-                knn: 5,
-                beta: 1e-4,
-            }),
-            "llc-sum" => Ok(Encoder::LlcSum {
-                knn: 5,
-                beta: 1e-4,
-            }),
+            "llc-max" | "llc" => Ok(Encoder::LlcMax { knn: 5, beta: 1e-4 }),
+            "llc-sum" => Ok(Encoder::LlcSum { knn: 5, beta: 1e-4 }),
             _ => Err(Error::UnknownEncoder(s.to_string())),
         }
     }
@@ -69,6 +63,7 @@ impl std::fmt::Display for Encoder {
 }
 
 /// Indices of the `n` smallest values, smallest first (ties to the lower index).
+#[inline(always)]
 fn smallest(d: &[f32], n: usize, out: &mut Vec<usize>) {
     out.clear();
     for (i, &v) in d.iter().enumerate() {
@@ -91,7 +86,7 @@ fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
         for k in 0..j {
             s -= a[j * m + k] * a[j * m + k];
         }
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return None;
         }
         let l = s.sqrt();
@@ -121,18 +116,14 @@ fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
 }
 
 /// LLC weights of `x` on the words `near` (sum to 1).
+#[inline(always)]
 fn llc_weights(cb: &Codebook, x: &[f32], near: &[usize], beta: f64) -> Vec<f64> {
     let m = near.len();
     let dim = cb.dim();
     // z_i = word_i - x; C = Z Zᵀ.
     let z: Vec<f64> = near
         .iter()
-        .flat_map(|&w| {
-            cb.word(w)
-                .iter()
-                .zip(x)
-                .map(|(&c, &v)| c as f64 - v as f64)
-        })
+        .flat_map(|&w| cb.word(w).iter().zip(x).map(|(&c, &v)| c as f64 - v as f64))
         .collect();
     let mut c = vec![0.0f64; m * m];
     for i in 0..m {
@@ -143,7 +134,11 @@ fn llc_weights(cb: &Codebook, x: &[f32], near: &[usize], beta: f64) -> Vec<f64> 
         }
     }
     let trace: f64 = (0..m).map(|i| c[i * m + i]).sum();
-    let reg = if trace > 0.0 { beta * trace } else { beta.max(1e-12) };
+    let reg = if trace > 0.0 {
+        beta * trace
+    } else {
+        beta.max(1e-12)
+    };
     for i in 0..m {
         c[i * m + i] += reg;
     }
@@ -161,8 +156,14 @@ fn llc_weights(cb: &Codebook, x: &[f32], near: &[usize], beta: f64) -> Vec<f64> 
 impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
     pub fn encode(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
+        // On the widest vector unit the CPU has; the work inside is inlined into it.
+        pulp::Arch::new().dispatch(|| self.encode_inner(codebook, rows))
+    }
+
+    #[inline(always)]
+    fn encode_inner(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
         let dim = codebook.dim();
-        if rows.len() % dim != 0 {
+        if !rows.len().is_multiple_of(dim) {
             return Err(Error::Dimension {
                 expected: dim,
                 got: rows.len() % dim,
@@ -185,10 +186,12 @@ impl Encoder {
                     }
                 }
                 Encoder::LlcMax { knn, beta } | Encoder::LlcSum { knn, beta } => {
-                    if knn == 0 || knn > k.min(16) || !(beta > 0.0) {
+                    if knn == 0 || knn > k.min(16) || beta.is_nan() || beta <= 0.0 {
                         return Err(Error::BadParameter {
                             name: "llc",
-                            why: format!("need 1 <= knn <= min(k, 16) and beta > 0, got {knn}, {beta}"),
+                            why: format!(
+                                "need 1 <= knn <= min(k, 16) and beta > 0, got {knn}, {beta}"
+                            ),
                         });
                     }
                     codebook.distances(x, &mut dist);
@@ -281,7 +284,10 @@ mod tests {
             let e: Encoder = name.parse().unwrap();
             assert_eq!(e.to_string(), name);
         }
-        assert!(matches!("bow".parse::<Encoder>(), Err(Error::UnknownEncoder(_))));
+        assert!(matches!(
+            "bow".parse::<Encoder>(),
+            Err(Error::UnknownEncoder(_))
+        ));
         let cb = grid_codebook();
         assert!(matches!(
             Encoder::HardMax.encode(&cb, &[1.0, 2.0, 3.0]),

@@ -66,7 +66,9 @@ pub enum Error {
         why: String,
     },
     /// A codebook written by a format version this build does not know.
-    #[error("{path}: codebook format version {found} is not supported (this build reads {supported})")]
+    #[error(
+        "{path}: codebook format version {found} is not supported (this build reads {supported})"
+    )]
     UnknownVersion {
         /// The file.
         path: PathBuf,

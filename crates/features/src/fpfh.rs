@@ -243,7 +243,9 @@ struct SlabCounts {
 }
 
 /// The SPFH pass over one slab: every unordered neighbour pair once, from its lower end, its
-/// bins added to both ends.
+/// bins added to both ends. Inlined into a runtime-dispatched caller so the lane arithmetic
+/// uses the widest vector unit the CPU has (same IEEE operations, same results).
+#[inline(always)]
 fn spfh_slab(grid: &Grid, nrm: &[Point], slab: Slab, keep_limit: usize) -> SlabCounts {
     let Slab { lo, hi, a, b } = slab;
     let mut bins = vec![[0u32; FPFH_LEN]; b - a];
@@ -347,6 +349,7 @@ struct SlabSums {
 /// The weighting pass over one slab: for each pair (p, q) at non-zero distance, SPFH(q)·w
 /// goes to p and SPFH(p)·w to q (the weight is symmetric), with `w = 1/d²` (PCL, Open3D) or
 /// `1/d` (the paper).
+#[inline(always)]
 fn weight_slab(
     grid: &Grid,
     spfh: &[[f32; ROW]],
@@ -443,7 +446,11 @@ fn finish(
             }
             for f in 0..FPFH_LEN {
                 let b = block[f / BINS];
-                out[f] = if b != 0.0 { (v[f] * 100.0 / b) as f32 } else { 0.0 };
+                out[f] = if b != 0.0 {
+                    (v[f] * 100.0 / b) as f32
+                } else {
+                    0.0
+                };
             }
         }
     }
@@ -467,7 +474,9 @@ pub(crate) fn fpfh_points(
     let keep_limit = KEEP_PAIRS / slabs.len().max(1);
     let counts: Vec<SlabCounts> = slabs
         .par_iter()
-        .map(|&slab| spfh_slab(&grid, &sorted_nrm, slab, keep_limit))
+        .map(|&slab| {
+            pulp::Arch::new().dispatch(|| spfh_slab(&grid, &sorted_nrm, slab, keep_limit))
+        })
         .collect();
     let mut bins = vec![[0u32; FPFH_LEN]; n];
     let mut k = vec![0u32; n];
@@ -489,7 +498,10 @@ pub(crate) fn fpfh_points(
     let partial: Vec<SlabSums> = slabs
         .par_iter()
         .zip(&counts)
-        .map(|(&slab, c)| weight_slab(&grid, &spfh, &sums, slab, c.later.as_ref(), variant))
+        .map(|(&slab, c)| {
+            pulp::Arch::new()
+                .dispatch(|| weight_slab(&grid, &spfh, &sums, slab, c.later.as_ref(), variant))
+        })
         .collect();
     drop(counts);
     let mut acc = vec![[0.0f32; ROW]; n];

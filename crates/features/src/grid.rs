@@ -225,7 +225,13 @@ mod tests {
         let mut s = 7u64;
         // A flat, elongated cloud with duplicates: the shapes real clusters have.
         let mut pts: Vec<Point> = (0..3000)
-            .map(|_| [lcg(&mut s) * 0.4, lcg(&mut s) * 0.1, 0.8 + lcg(&mut s) * 0.02])
+            .map(|_| {
+                [
+                    lcg(&mut s) * 0.4,
+                    lcg(&mut s) * 0.1,
+                    0.8 + lcg(&mut s) * 0.02,
+                ]
+            })
             .collect();
         pts.extend_from_within(0..40);
         let r = 0.013;

@@ -122,6 +122,8 @@ mod tests {
                 assert!(d > 0.9999, "({c},{r}) {v:?}");
             }
         }
-        assert!(organized_normals(&Cloud::from_points(vec![[0.0; 3]]), &Default::default()).is_err());
+        assert!(
+            organized_normals(&Cloud::from_points(vec![[0.0; 3]]), &Default::default()).is_err()
+        );
     }
 }

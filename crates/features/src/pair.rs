@@ -48,13 +48,13 @@ fn swaps(a1: f32, a2: f32) -> bool {
 
 /// `(f1, f2, f3)` of the pair (p1 with normal n1, p2 with normal n2), or `None` where PCL's
 /// `computePairFeatures` returns false (coincident points, or `d × u = 0`).
-#[inline]
+#[inline(always)]
 pub fn pair_features(p1: &Point, n1: &Point, p2: &Point, n2: &Point) -> Option<[f32; 3]> {
     pair_features_raw(p1, n1, p2, n2).map(|r| r.features())
 }
 
 /// [`pair_features`] before the final `atan2`.
-#[inline]
+#[inline(always)]
 pub fn pair_features_raw(p1: &Point, n1: &Point, p2: &Point, n2: &Point) -> Option<RawFeatures> {
     let mut d = [p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]];
     let f4 = dot4(&d, &d).sqrt();
@@ -117,7 +117,7 @@ fn frame_features(d: &Point, u: &Point, n2: &Point, f3: f32) -> Option<RawFeatur
 /// orders keep their own source), and a zero component of `q − p` (PCL's `-(p − q)` is `-0`
 /// where `q − p` is `+0`) when `w · n2` is exactly zero, the one place a signed zero can
 /// change a bin (`atan2(±0, x < 0) = ±π`).
-#[inline]
+#[inline(always)]
 pub fn pair_features_both(
     p: &Point,
     np: &Point,
@@ -242,7 +242,6 @@ pub fn bins(f: Option<[f32; 3]>) -> [u8; 3] {
     ]
 }
 
-
 /// Pairs evaluated together by [`bins_lanes`].
 pub const LANES: usize = 8;
 
@@ -271,7 +270,7 @@ fn atan01_coarse(z: f32) -> f32 {
 /// ([`pair_features_both`], [`bins_raw`]) when anything is delicate: coincident points, a
 /// near-tie of the swap test, `d × u = 0`, a zero `atan2` argument, an angle within 5·10⁻⁵ of a
 /// bin edge, or a non-finite value. Those are rare (well under 1% of pairs on real clusters).
-#[inline]
+#[inline(always)]
 pub fn bins_lanes(p: &Point, np: &Point, l: &Lanes) -> ([[u8; LANES]; 3], [bool; LANES]) {
     use std::f32::consts::{FRAC_PI_2, PI};
     let mut out = [[0u8; LANES]; 3];
@@ -285,7 +284,8 @@ pub fn bins_lanes(p: &Point, np: &Point, l: &Lanes) -> ([[u8; LANES]; 3], [bool;
         let a2 = dot4(&nq, &d) / f4;
         let (fa1, fa2) = (a1.abs(), a2.abs());
         let swap = fa2 - fa1 > 1e-6;
-        let near = !((fa2 - fa1).abs() > 1e-6);
+        // NaN counts as near: it must take the exact path.
+        let near = (fa2 - fa1).abs().is_nan() || (fa2 - fa1).abs() <= 1e-6;
         let sel = |a: f32, b: f32| if swap { a } else { b };
         let u = [sel(nq[0], np[0]), sel(nq[1], np[1]), sel(nq[2], np[2])];
         let m = [sel(np[0], nq[0]), sel(np[1], nq[1]), sel(np[2], nq[2])];
@@ -402,8 +402,18 @@ mod tests {
                 norm([r(), r(), r()]),
             ));
         }
-        cases.push(([0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.01, 0.0, 1.0], [0.0, 0.0, 1.0]));
-        cases.push(([0.0, 0.0, 1.0], [0.0, 0.6, 0.8], [0.0, 0.01, 1.0], [0.0, -0.6, 0.8]));
+        cases.push((
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0],
+            [0.01, 0.0, 1.0],
+            [0.0, 0.0, 1.0],
+        ));
+        cases.push((
+            [0.0, 0.0, 1.0],
+            [0.0, 0.6, 0.8],
+            [0.0, 0.01, 1.0],
+            [0.0, -0.6, 0.8],
+        ));
         for (p, np, q, nq) in cases {
             let (a, b) = pair_features_both(&p, &np, &q, &nq);
             let bits = |f: Option<[f32; 3]>| f.map(|v| v.map(f32::to_bits));
@@ -432,7 +442,10 @@ mod tests {
                 } else if i == 5 {
                     ([p[0] + 0.01, p[1], p[2]], np) // zero components, equal normals
                 } else {
-                    ([r() * 0.05, r() * 0.05, 1.0 + r() * 0.05], norm([r(), r(), -1.0]))
+                    (
+                        [r() * 0.05, r() * 0.05, 1.0 + r() * 0.05],
+                        norm([r(), r(), -1.0]),
+                    )
                 };
                 for k in 0..3 {
                     l.q[k][i] = q[k];
@@ -474,13 +487,22 @@ mod tests {
         let mut checked = 0;
         for i in 0..200_000 {
             let t = -std::f64::consts::PI + i as f64 * (2.0 * std::f64::consts::PI / 200_000.0);
-            for (y, x) in [(t.sin() as f32, t.cos() as f32), (t.sin() as f32 * 3e-3, t.cos() as f32 * 3e-3)] {
+            for (y, x) in [
+                (t.sin() as f32, t.cos() as f32),
+                (t.sin() as f32 * 3e-3, t.cos() as f32 * 3e-3),
+            ] {
                 let want = bins(Some([y.atan2(x), 0.0, 0.0]))[0];
                 assert_eq!(f1_bin(y, x), want, "y={y:e} x={x:e}");
                 checked += 1;
             }
         }
-        for (y, x) in [(0.0, -1.0), (-0.0, -1.0), (0.0, 1.0), (1.0, 0.0), (f32::NAN, 1.0)] {
+        for (y, x) in [
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (f32::NAN, 1.0),
+        ] {
             assert_eq!(f1_bin(y, x), bins(Some([f32::atan2(y, x), 0.0, 0.0]))[0]);
         }
         assert!(checked > 0);

@@ -37,7 +37,10 @@ fn fpfh_equals_pcl_given_the_same_points_normals_and_radius() {
         within_all += within * r.points.len() as f64;
         total += r.points.len();
     }
-    eprintln!("all clusters: {:.4}% of {total} points within 1e-3", 100.0 * within_all / total as f64);
+    eprintln!(
+        "all clusters: {:.4}% of {total} points within 1e-3",
+        100.0 * within_all / total as f64
+    );
 }
 
 #[test]
@@ -76,5 +79,26 @@ fn pca_normals_match_pcl_closely() {
         assert!(q(0.999) < 1e-5, "{name}");
         assert!(q(1.0) < 1e-4, "{name}");
         assert!(curv_diff < 1e-5, "{name}");
+    }
+}
+
+#[test]
+fn end_to_end_with_gpsort_normals_is_close_to_pcl() {
+    // Both pipelines from the same points: gpsort normals + gpsort FPFH against PCL normals +
+    // PCL FPFH. Normals agree to ~1e-7 rad, and FPFH bins amplify that at bin edges: this
+    // measures by how much, it is not the equality claim (that one is given the same normals).
+    for name in CLUSTERS {
+        let r = reference(name);
+        let cloud = gpsort_cloud::Cloud::from_points(r.points.clone());
+        let n = estimate_normals(&cloud, &NormalParams::radius(0.01)).unwrap();
+        let d = fpfh(&cloud, &n, 0.025, FpfhVariant::Pcl).unwrap();
+        let (median, mean, within, worst) = agreement(&d.values, &r.fpfh, 1e-3);
+        let (_, _, within2, _) = agreement(&d.values, &r.fpfh, 1e-2);
+        eprintln!(
+            "{name} end to end: median rel L1 {median:.2e}, mean {mean:.2e}, within 1e-3 {:.2}%, within 1e-2 {:.2}%, worst {worst:.2e}",
+            within * 100.0,
+            within2 * 100.0
+        );
+        assert!(median < 1e-5 && mean < 1e-2 && within2 > 0.8, "{name}");
     }
 }

@@ -15,7 +15,9 @@ use gpsort_features::{
 fn patch(n: usize, seed: u64) -> (Vec<Point>, Vec<Point>) {
     let mut s = seed;
     let mut r = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((s >> 40) as f32) / (1u64 << 24) as f32
     };
     let mut pts: Vec<Point> = (0..n)
@@ -84,7 +86,11 @@ fn naive(pts: &[Point], nrm: &[Point], radius: f64, variant: FpfhVariant) -> Vec
             for b in 0..3 {
                 let s: f64 = v[b * 11..b * 11 + 11].iter().sum();
                 for f in b * 11..b * 11 + 11 {
-                    out[f] = if s > 0.0 { (v[f] * 100.0 / s) as f32 } else { 0.0 };
+                    out[f] = if s > 0.0 {
+                        (v[f] * 100.0 / s) as f32
+                    } else {
+                        0.0
+                    };
                     if variant == FpfhVariant::Open3d {
                         out[f] += spfh[i][f];
                     }
@@ -111,10 +117,18 @@ fn every_variant_equals_its_definition() {
         eprintln!("{variant}: median rel L1 {median:.1e}, within 1e-3 {within}, worst {worst:.1e}");
         assert_eq!(within, 1.0, "{variant}: worst bin difference {worst}");
         let block = |v: &[f32; 33], b: usize| v[b * 11..b * 11 + 11].iter().sum::<f32>();
-        let target = if variant == FpfhVariant::Open3d { 200.0 } else { 100.0 };
+        let target = if variant == FpfhVariant::Open3d {
+            200.0
+        } else {
+            100.0
+        };
         for v in &d.values {
             for b in 0..3 {
-                assert!((block(v, b) - target).abs() < 0.02, "{variant}: {}", block(v, b));
+                assert!(
+                    (block(v, b) - target).abs() < 0.02,
+                    "{variant}: {}",
+                    block(v, b)
+                );
             }
         }
     }
@@ -130,7 +144,9 @@ fn open3d_variant_matches_open3d() {
     let bytes = std::fs::read(common::data_dir().join("v5_learn0_obj2.open3d.fpfh")).unwrap();
     let theirs: Vec<[f32; 33]> = bytes
         .chunks_exact(33 * 4)
-        .map(|c| std::array::from_fn(|i| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap())))
+        .map(|c| {
+            std::array::from_fn(|i| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()))
+        })
         .collect();
     let cloud = r.cloud_with_normals();
     let d = fpfh(&cloud, cloud.normals().unwrap(), 0.025, FpfhVariant::Open3d).unwrap();
@@ -150,7 +166,10 @@ fn degenerate_input_has_defined_results() {
     // Zero, negative and NaN radius.
     let one = Cloud::from_points(vec![[0.0, 0.0, 1.0]]);
     for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        assert!(matches!(describe(&one, &FpfhParams::new(r)), Err(Error::BadRadius(_))));
+        assert!(matches!(
+            describe(&one, &FpfhParams::new(r)),
+            Err(Error::BadRadius(_))
+        ));
     }
     // One point: no normal, no descriptor, no error.
     let d = describe(&one, &FpfhParams::new(0.025)).unwrap();
@@ -223,6 +242,9 @@ fn organized_normals_are_close_to_pca_on_a_synthetic_scan() {
     }
     angles.sort_by(f32::total_cmp);
     let med = angles[angles.len() / 2];
-    eprintln!("organized vs PCA on a sphere: {} points, median {med:.3} deg", angles.len());
+    eprintln!(
+        "organized vs PCA on a sphere: {} points, median {med:.3} deg",
+        angles.len()
+    );
     assert!(angles.len() > 3000 && med < 1.0);
 }

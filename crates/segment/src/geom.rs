@@ -212,7 +212,7 @@ pub(crate) fn smallest_eigenvector(m: [f64; 6]) -> Option<(Point, f32)> {
         .max_by(|a, b| n2(a).total_cmp(&n2(b)))
         .expect("three candidates");
     let len = n2(best).sqrt();
-    if !(len > 1e-20) {
+    if len.is_nan() || len <= 1e-20 {
         return None;
     }
     let v = [

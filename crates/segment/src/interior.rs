@@ -6,10 +6,12 @@
 //! (2) it is smaller, (3) it does not rise above the neighbour's top (a box stacked on another
 //! does), and (4) it is concave as a whole: its normals point towards its own centroid on
 //! average (flat faces give about 0, the faces of a box seen from outside a negative value).
+//! A segment much smaller than a neighbour it touches and not above it (a handle, a rim piece)
+//! is given to that neighbour too.
 
 use gpsort_cloud::{Cloud, Normals};
 
-use crate::cluster::{DisjointSets, forward_neighbours};
+use crate::cluster::DisjointSets;
 use crate::convex::ConvexParams;
 use crate::geom::{dist2, dot, normalize, sub};
 use crate::hull::TableFrame;
@@ -19,7 +21,12 @@ const CONCAVITY: f32 = 0.15;
 /// Grid contacts needed between an inside and its container.
 const CONTACTS: usize = 10;
 /// How far an inside may rise above its container's top, metres.
-const ABOVE_TOP: f32 = 0.015;
+const ABOVE_TOP: f32 = 0.03;
+/// Contact window half-width, pixels.
+const CONTACT_PX: isize = 3;
+/// A segment this much smaller than a neighbour it touches, and not above its top, is an
+/// appendage of it (a handle, a rim, a lid) whatever its shape.
+const APPENDAGE: f32 = 0.15;
 
 /// Merge inside segments into their containers; clusters stay ordered by decreasing size.
 pub(crate) fn merge_interiors(
@@ -71,34 +78,63 @@ pub(crate) fn merge_interiors(
             if n == 0 { 0.0 } else { sum / n as f32 }
         })
         .collect();
-    // Contacts between segments on the grid.
-    let (w, h) = (cloud.width(), cloud.height());
+    // Contacts between segments on the grid: pairs of pixels at most CONTACT_PX apart (a rim
+    // or a crease between two segments is a few pixels wide, absorbed by neither).
+    let (w, h) = (cloud.width() as isize, cloud.height() as isize);
     let mut contacts = vec![0usize; k * k];
+    let r = CONTACT_PX;
     for row in 0..h {
         for col in 0..w {
-            let i = row * w + col;
+            let i = (row * w + col) as usize;
             let a = seg_of[i];
             if a == u32::MAX {
                 continue;
             }
             let t = 3.0 * (params.tolerance + params.tolerance_per_m2 * xyz[i][2] * xyz[i][2]);
-            for j in forward_neighbours(w, h, row, col) {
-                let b = seg_of[j];
-                if b != u32::MAX && b != a && dist2(xyz[i], xyz[j]) <= t * t {
-                    let (lo, hi) = (a.min(b) as usize, a.max(b) as usize);
-                    contacts[lo * k + hi] += 1;
+            // Forward half of the window, so that each pair of pixels is seen once.
+            for dr in 0..=r {
+                for dc in -r..=r {
+                    if dr == 0 && dc <= 0 {
+                        continue;
+                    }
+                    let (rr, cc) = (row + dr, col + dc);
+                    if rr >= h || cc < 0 || cc >= w {
+                        continue;
+                    }
+                    let j = (rr * w + cc) as usize;
+                    let b = seg_of[j];
+                    if b != u32::MAX && b != a && dist2(xyz[i], xyz[j]) <= t * t {
+                        let (lo, hi) = (a.min(b) as usize, a.max(b) as usize);
+                        contacts[lo * k + hi] += 1;
+                    }
                 }
             }
         }
     }
-    // Clusters are by decreasing size: for inside b, the container is an earlier a.
+    if std::env::var_os("SEG_DEBUG").is_some() {
+        for s in 0..k {
+            let best: Vec<(usize, usize)> = (0..k)
+                .filter(|&a| a != s)
+                .map(|a| (a, contacts[a.min(s) * k + a.max(s)]))
+                .filter(|x| x.1 > 0)
+                .collect();
+            eprintln!(
+                "seg {s} n {} top {:.3} conc {:.3} contacts {:?}",
+                clusters[s].len(),
+                top[s],
+                concavity[s],
+                best
+            );
+        }
+    }
     let mut sets = DisjointSets::new(k);
     for b in 1..k {
-        if concavity[b] < CONCAVITY {
-            continue;
-        }
+        let size = clusters[b].len() as f32;
         let best = (0..b)
-            .filter(|&a| contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP)
+            .filter(|&a| {
+                let part = concavity[b] >= CONCAVITY || size < APPENDAGE * clusters[a].len() as f32;
+                part && contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP
+            })
             .max_by_key(|&a| (contacts[a * k + b], std::cmp::Reverse(a)));
         if let Some(a) = best {
             tracing::debug!(

@@ -9,8 +9,10 @@
 //! RANSAC with an iteration budget, optional axis constraint and least-squares refit),
 //! [`Hull`] (2-D convex hull in a [`TableFrame`]), [`prism_mask`], [`euclidean_clusters`] /
 //! [`organized_euclidean_clusters`], and the convexity split ([`organized_convex_segments`],
-//! [`convex_segments`]) that separates stacked and touching objects. [`eval`] scores labels
-//! against ground truth.
+//! [`convex_segments`]) that separates stacked and touching objects, followed on organized
+//! clouds by giving open containers their insides back and joining the parts of occluded
+//! objects. [`eval`] scores labels against ground truth (overlap P/R/F after Hungarian
+//! matching, as on OSD). Design and measurements: `docs/segment.md`.
 
 mod cluster;
 mod convex;
@@ -19,6 +21,7 @@ mod geom;
 mod hull;
 mod interior;
 mod normals;
+mod occlusion;
 mod pipeline;
 mod plane;
 mod prism;

@@ -6,6 +6,7 @@
 //! belong to the features crate.
 
 use gpsort_cloud::{Cloud, KdTree, Neighbour, Normals, Point};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::geom::{Moments, dot};
@@ -50,20 +51,27 @@ pub fn organized_normals(cloud: &Cloud, mask: &[bool], params: &NormalParams) ->
         curvature: Some(vec![0.0; n]),
         valid: vec![false; n],
     };
-    for row in 0..h {
-        for col in 0..w {
-            let i = row * w + col;
-            if !mask[i] {
-                continue;
-            }
-            if let Some((normal, curv)) = pixel_normal(cloud, i, params) {
-                out.normal[i] = normal;
-                out.valid[i] = true;
-                if let Some(c) = out.curvature.as_mut() {
-                    c[i] = curv;
-                }
-            }
-        }
+    // Rows in parallel: every pixel's normal depends on the input only, so the result is the
+    // same on any number of threads.
+    let rows: Vec<Vec<(usize, Point, f32)>> = (0..h)
+        .into_par_iter()
+        .map(|row| {
+            (0..w)
+                .filter_map(|col| {
+                    let i = row * w + col;
+                    if !mask[i] {
+                        return None;
+                    }
+                    pixel_normal(cloud, i, params).map(|(n, c)| (i, n, c))
+                })
+                .collect()
+        })
+        .collect();
+    let curvature = out.curvature.as_mut().expect("allocated above");
+    for (i, n, c) in rows.into_iter().flatten() {
+        out.normal[i] = n;
+        out.valid[i] = true;
+        curvature[i] = c;
     }
     out
 }

@@ -73,6 +73,9 @@ pub struct Params {
     /// mug's inner wall, cut from the outside at the rim by the convexity test) back to the
     /// container. See `interior.rs`.
     pub merge_interiors: bool,
+    /// Convex method on organized clouds: join the two parts of an object cut by a nearer
+    /// one (see `occlusion.rs`).
+    pub merge_occluded: bool,
 }
 
 impl Default for Params {
@@ -93,6 +96,7 @@ impl Default for Params {
             normals: NormalParams::default(),
             base_recovery_deg: Some(45.0),
             merge_interiors: true,
+            merge_occluded: true,
         }
     }
 }
@@ -105,6 +109,7 @@ impl Params {
             base_recovery_deg: None,
             table_below_steps: 0,
             merge_interiors: false,
+            merge_occluded: false,
             hull_margin: 0.0,
             ..Params::default()
         }
@@ -133,7 +138,7 @@ impl Params {
             return bad("voxel leaf must be positive");
         }
         if let Some(f) = &self.pass_through
-            && !(f.min <= f.max)
+            && (f.min.is_nan() || f.max.is_nan() || f.min > f.max)
         {
             return bad("pass-through limits must satisfy min <= max");
         }
@@ -347,7 +352,10 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
         .collect();
     let xyz = cloud.xyz_raw();
     let pts: Vec<Point> = index.iter().map(|&i| xyz[i as usize]).collect();
-    let (fit, ransac_iterations) = find_table(&pts, params)?;
+    let (mut fit, ransac_iterations) = find_table(&pts, params)?;
+    if cloud.is_organized() {
+        fit.inliers = connected_table(cloud, &index, &fit.inliers, params);
+    }
     let plane = fit.plane;
     timings.plane = t.elapsed();
 
@@ -440,15 +448,29 @@ fn cluster(
             remap(c, &idx)
         }
         (Method::Convex, true) => {
+            let before: Vec<bool> = candidate.to_vec();
             if let Some(deg) = params.base_recovery_deg {
                 recover_bases(cloud, candidate, labels, frame, params, deg);
             }
-            let normals = organized_normals(cloud, candidate, &params.normals);
+            let mut normals = organized_normals(cloud, candidate, &params.normals);
+            // Recovered base pixels carry normals blended with the table's, which look like
+            // a concave crease: they join no one by the convexity rule and are absorbed by the
+            // object they touch instead.
+            for (i, &was) in before.iter().enumerate() {
+                if candidate[i] && !was {
+                    normals.valid[i] = false;
+                }
+            }
             timings.normals = t.elapsed();
             let t = Instant::now();
             let c = organized_convex_segments(cloud, candidate, &normals, &params.convex, min, max);
             let c = if params.merge_interiors {
                 crate::interior::merge_interiors(cloud, c, &normals, frame, &params.convex)
+            } else {
+                c
+            };
+            let c = if params.merge_occluded {
+                crate::occlusion::merge_occluded(cloud, c, labels, frame)
             } else {
                 c
             };
@@ -587,6 +609,52 @@ fn find_table(pts: &[Point], params: &Params) -> Result<(PlaneFit, usize), Error
         };
     }
     Ok((fit, iterations))
+}
+
+/// The table inliers that form the table on the image grid: 8-connected pieces of at least a
+/// tenth of the largest. A wall or a box side meets the table plane in a line of inliers that
+/// is not connected to the table, and would otherwise stretch the hull under the wall.
+fn connected_table(cloud: &Cloud, index: &[u32], inliers: &[u32], params: &Params) -> Vec<u32> {
+    use crate::cluster::{DisjointSets, forward_neighbours};
+    let (w, h) = (cloud.width(), cloud.height());
+    let mut is_in = vec![false; cloud.len()];
+    for &j in inliers {
+        is_in[index[j as usize] as usize] = true;
+    }
+    let xyz = cloud.xyz_raw();
+    let mut sets = DisjointSets::new(cloud.len());
+    for row in 0..h {
+        for col in 0..w {
+            let i = row * w + col;
+            if !is_in[i] {
+                continue;
+            }
+            let t = 3.0
+                * (params.convex.tolerance + params.convex.tolerance_per_m2 * xyz[i][2].powi(2));
+            for j in forward_neighbours(w, h, row, col) {
+                if is_in[j] && crate::geom::dist2(xyz[i], xyz[j]) <= t * t {
+                    sets.union(i as u32, j as u32);
+                }
+            }
+        }
+    }
+    let largest = inliers
+        .iter()
+        .map(|&j| sets.set_size(index[j as usize]))
+        .max()
+        .unwrap_or(0);
+    let keep: Vec<u32> = inliers
+        .iter()
+        .copied()
+        .filter(|&j| sets.set_size(index[j as usize]) * 10 >= largest)
+        .collect();
+    if keep.len() < inliers.len() {
+        tracing::debug!(
+            dropped = inliers.len() - keep.len(),
+            "table inliers off the table"
+        );
+    }
+    keep
 }
 
 fn mean(pts: &[Point], idx: &[u32]) -> Point {

@@ -143,6 +143,13 @@ pub fn fit_plane(points: &[Point], params: &RansacParams) -> Option<PlaneFit> {
             plane = refit.facing([0.0; 3]);
             inliers = select(points, &plane, threshold);
         }
+        // A hypothesis that met the constraint only by cutting a thin slice out of a wall
+        // turns into the wall when refitted: that is no plane of the kind asked for.
+        if let Some(axis) = &params.axis
+            && !axis.accepts(plane.normal)
+        {
+            return None;
+        }
     }
     Some(PlaneFit {
         plane,

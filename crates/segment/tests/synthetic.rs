@@ -177,12 +177,14 @@ fn an_axis_constraint_rejects_a_wall_that_outnumbers_the_table() {
     // Only the wall in view: no table, and the error says so.
     let wall_only = Scene {
         table_half: [0.0, 0.0],
+        shapes: Vec::new(),
         ..scene
     };
     let (cloud, _) = wall_only.render();
     match segment(&cloud, &p) {
         Err(Error::NoTable { constrained, .. }) => assert!(constrained),
-        other => panic!("expected NoTable, got {other:?}"),
+        Err(e) => panic!("expected NoTable, got {e}"),
+        Ok(s) => panic!("expected NoTable, got a plane {:?}", s.table.plane),
     }
 }
 
@@ -295,8 +297,10 @@ fn bad_input_gets_typed_answers() {
         segment(&Cloud::from_points(ball), &Params::default()),
         Err(Error::NoTable { .. })
     ));
-    let mut p = Params::default();
-    p.max_height = 0.0;
+    let p = Params {
+        max_height: 0.0,
+        ..Params::default()
+    };
     assert!(matches!(segment(&nan, &p), Err(Error::BadParams(_))));
     // A bare table: a table and no objects.
     let (cloud, _) = Scene::default().render();

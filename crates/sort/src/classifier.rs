@@ -6,31 +6,16 @@ use crate::Belief;
 use crate::perception::BoxError;
 use crate::pipeline::ViewClassifier;
 
-/// A saved GP or SVM model with its class names.
-pub struct ModelClassifier {
-    model: SavedModel,
-}
-
-impl ModelClassifier {
-    /// Wrap a model.
-    pub fn new(model: SavedModel) -> Self {
-        ModelClassifier { model }
-    }
-
-    /// The wrapped model.
-    pub fn model(&self) -> &SavedModel {
-        &self.model
-    }
-}
-
-impl ViewClassifier for ModelClassifier {
+/// A saved GP or SVM classifies one view's code: the GP with its latent variance, the SVM
+/// with pairwise-coupled probabilities.
+impl ViewClassifier for SavedModel {
     fn classes(&self) -> &[String] {
-        &self.model.classes.names
+        &self.classes.names
     }
 
     fn classify(&self, code: &[f32]) -> Result<Belief, BoxError> {
         let row: Vec<f64> = code.iter().map(|&v| v as f64).collect();
-        match &self.model.model {
+        match &self.model {
             Model::Gp(gp) => {
                 let x = Mat::from_fn(1, row.len(), |_, j| row[j]);
                 let p = gp.predict(x.as_ref(), gp.method)?;

@@ -8,12 +8,14 @@
 //! and policies never see ground truth: only the episode log and the score do.
 
 pub mod belief;
+pub mod bundle;
 pub mod classifier;
 pub mod episode;
 pub mod experiment;
 pub mod perception;
 pub mod pipeline;
 pub mod policy;
+pub mod recognition;
 pub mod sim;
 pub mod stats;
 pub mod table;

@@ -121,3 +121,13 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
         Ok(out)
     }
 }
+
+impl<T: ViewClassifier + ?Sized> ViewClassifier for &T {
+    fn classes(&self) -> &[String] {
+        (**self).classes()
+    }
+
+    fn classify(&self, code: &[f32]) -> Result<Belief, BoxError> {
+        (**self).classify(code)
+    }
+}

@@ -98,7 +98,8 @@ pub fn capture(
                 elev.to_radians(),
                 0.0,
             );
-            let obs = world.observe_with_seed(&cam, seed.wrapping_mul(7919).wrapping_add(view as u64));
+            let obs =
+                world.observe_with_seed(&cam, seed.wrapping_mul(7919).wrapping_add(view as u64));
             let label = world.objects()[0].label();
             let idx: Vec<u32> = obs
                 .cloud
@@ -156,7 +157,11 @@ pub fn split_instances(
         }
         unknown = unknown.min(n.saturating_sub(1));
         for (k, inst) in list.into_iter().enumerate() {
-            let s = if k < unknown { Split::Unknown } else { Split::Known };
+            let s = if k < unknown {
+                Split::Unknown
+            } else {
+                Split::Known
+            };
             out.insert(inst.to_string(), s);
         }
     }
@@ -185,7 +190,10 @@ pub struct IndexRow {
 }
 
 /// Write index rows as CSV with a header, atomically.
-pub fn write_index(path: &std::path::Path, rows: &[IndexRow]) -> Result<(), crate::truth::WriteError> {
+pub fn write_index(
+    path: &std::path::Path,
+    rows: &[IndexRow],
+) -> Result<(), crate::truth::WriteError> {
     let err = |e: csv::Error| crate::truth::WriteError {
         path: path.to_owned(),
         source: std::io::Error::other(e),

@@ -209,7 +209,10 @@ pub fn build(
             path: path.to_owned(),
         });
     }
-    if let Some(i) = vertices.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+    if let Some(i) = vertices
+        .iter()
+        .position(|v| v.iter().any(|c| !c.is_finite()))
+    {
         return Err(malformed(format!("vertex {i} is not finite")));
     }
     let n = vertices.len() as u32;
@@ -285,10 +288,9 @@ fn read_obj(reader: &mut impl std::io::BufRead) -> Result<Raw, String> {
         ..Default::default()
     };
     // Materials are not needed (geometry only) and their files are usually absent.
-    let (models, _materials) = tobj::load_obj_buf(reader, &options, |_| {
-        Err(tobj::LoadError::OpenFileFailed)
-    })
-    .map_err(|e| e.to_string())?;
+    let (models, _materials) =
+        tobj::load_obj_buf(reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| e.to_string())?;
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for m in models {
@@ -364,7 +366,8 @@ mod tests {
         p
     }
 
-    const TETRA_OBJ: &str = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+    const TETRA_OBJ: &str =
+        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
 
     #[test]
     fn obj_ply_and_stl_of_one_tetrahedron_agree() {
@@ -425,8 +428,11 @@ mod tests {
         .unwrap();
         assert!((ok.mesh.extents()[0] - 0.12).abs() < 1e-6);
 
-        let e = load_mesh(&write(dir.path(), "e.obj", b"# nothing\n"), &MeshOptions::default())
-            .unwrap_err();
+        let e = load_mesh(
+            &write(dir.path(), "e.obj", b"# nothing\n"),
+            &MeshOptions::default(),
+        )
+        .unwrap_err();
         assert!(matches!(e, MeshError::Empty { .. }), "{e}");
         let e = load_mesh(
             &write(dir.path(), "g.ply", b"ply\nformat nonsense\n"),
@@ -434,11 +440,17 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(e, MeshError::Parse { .. }), "{e}");
-        let e = load_mesh(&write(dir.path(), "g.stl", b"\x00\x01"), &MeshOptions::default())
-            .unwrap_err();
+        let e = load_mesh(
+            &write(dir.path(), "g.stl", b"\x00\x01"),
+            &MeshOptions::default(),
+        )
+        .unwrap_err();
         assert!(matches!(e, MeshError::Parse { .. }), "{e}");
-        let e = load_mesh(&write(dir.path(), "x.dae", b"<x/>"), &MeshOptions::default())
-            .unwrap_err();
+        let e = load_mesh(
+            &write(dir.path(), "x.dae", b"<x/>"),
+            &MeshOptions::default(),
+        )
+        .unwrap_err();
         assert!(matches!(e, MeshError::UnknownFormat { .. }), "{e}");
         let bad_index = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 9\n";
         let e = load_mesh(
@@ -454,12 +466,17 @@ mod tests {
             &MeshOptions::default(),
         )
         .unwrap();
-        assert!(m.warnings.contains(&MeshWarning::DegenerateFaces { removed: 1 }));
         assert!(
             m.warnings
-                .iter()
-                .any(|w| matches!(w, MeshWarning::NotWatertight { boundary_edges: 3, .. }))
+                .contains(&MeshWarning::DegenerateFaces { removed: 1 })
         );
+        assert!(m.warnings.iter().any(|w| matches!(
+            w,
+            MeshWarning::NotWatertight {
+                boundary_edges: 3,
+                ..
+            }
+        )));
     }
 
     #[test]

@@ -52,20 +52,25 @@ impl Mesh {
     pub fn append(&mut self, other: &Mesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
-        self.triangles.extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
+        self.triangles
+            .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
         self.part.extend_from_slice(&other.part);
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` for a mesh without vertices.
     pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
         let first = *self.vertices.first()?;
-        Some(self.vertices.iter().fold((first, first), |(mut lo, mut hi), v| {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
-            (lo, hi)
-        }))
+        Some(
+            self.vertices
+                .iter()
+                .fold((first, first), |(mut lo, mut hi), v| {
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(v[k]);
+                        hi[k] = hi[k].max(v[k]);
+                    }
+                    (lo, hi)
+                }),
+        )
     }
 
     /// Size along each axis.
@@ -221,7 +226,11 @@ impl std::str::FromStr for UpAxis {
             "-x" => UpAxis::NegX,
             "-y" => UpAxis::NegY,
             "-z" => UpAxis::NegZ,
-            other => return Err(format!("up axis must be one of x y z -x -y -z, got {other:?}")),
+            other => {
+                return Err(format!(
+                    "up axis must be one of x y z -x -y -z, got {other:?}"
+                ));
+            }
         })
     }
 }
@@ -298,7 +307,8 @@ mod tests {
         let mut soup = Mesh::new();
         for t in &c.triangles {
             let base = soup.vertices.len() as u32;
-            soup.vertices.extend(t.iter().map(|&i| c.vertices[i as usize]));
+            soup.vertices
+                .extend(t.iter().map(|&i| c.vertices[i as usize]));
             soup.triangles.push([base, base + 1, base + 2]);
             soup.part.push(0);
         }

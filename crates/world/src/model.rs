@@ -138,7 +138,8 @@ impl ObjectModel {
             return Err(bvh_err("mesh is empty".into()));
         }
         let verts: Vec<Vec3> = mesh.vertices.iter().map(|v| Vec3::from_array(*v)).collect();
-        let shape = TriMesh::new(verts, mesh.triangles.clone()).map_err(|e| bvh_err(e.to_string()))?;
+        let shape =
+            TriMesh::new(verts, mesh.triangles.clone()).map_err(|e| bvh_err(e.to_string()))?;
         let hulls = if hulls.is_empty() {
             vec![subsample(&mesh.vertices, 4000)]
         } else {
@@ -222,7 +223,8 @@ pub fn parse_manifest(path: &Path, text: &str) -> Result<Vec<ManifestEntry>, Mod
     let cols: Vec<&str> = header.split('\t').map(str::trim).collect();
     let col = |name: &str| cols.iter().position(|c| *c == name);
     let file_col = col("file").ok_or_else(|| bad(1, "header has no `file` column".into()))?;
-    let (scale_col, up_col, rgb_col, shiny_col) = (col("scale"), col("up"), col("rgb"), col("shiny"));
+    let (scale_col, up_col, rgb_col, shiny_col) =
+        (col("scale"), col("up"), col("rgb"), col("shiny"));
     let mut out = Vec::new();
     for (i, line) in lines {
         let f: Vec<&str> = line.split('\t').map(str::trim).collect();
@@ -241,7 +243,12 @@ pub fn parse_manifest(path: &Path, text: &str) -> Result<Vec<ManifestEntry>, Mod
             s => match nums(s).map_err(|e| bad(i + 1, format!("scale {e}")))?[..] {
                 [k] if k.is_finite() && k != 0.0 => [k; 3],
                 [x, y, z] if [x, y, z].iter().all(|k| k.is_finite() && *k != 0.0) => [x, y, z],
-                _ => return Err(bad(i + 1, format!("scale {s:?} is not one or three numbers"))),
+                _ => {
+                    return Err(bad(
+                        i + 1,
+                        format!("scale {s:?} is not one or three numbers"),
+                    ));
+                }
             },
         };
         let up: UpAxis = get(up_col).parse().map_err(|e| bad(i + 1, e))?;
@@ -319,17 +326,22 @@ pub fn load_library(dir: &Path) -> Result<Library, ModelError> {
             .map_err(|e| lib_err(&cat_dir, e.to_string()))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
-                p.extension()
-                    .and_then(|e| e.to_str())
-                    .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "obj" | "stl" | "ply"))
+                p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                    matches!(e.to_ascii_lowercase().as_str(), "obj" | "stl" | "ply")
+                })
             })
             .collect();
         files.sort();
         for path in files {
-            let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or_default();
             let rel = format!(
                 "{category}/{}",
-                path.file_name().and_then(|s| s.to_str()).unwrap_or_default()
+                path.file_name()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or_default()
             );
             let entry = manifest.iter().find(|e| e.file == rel);
             let options = entry.map(|e| e.options).unwrap_or_default();
@@ -372,9 +384,9 @@ pub fn load_library(dir: &Path) -> Result<Library, ModelError> {
 
 /// A stable, mid-saturation colour for a file mesh without one (hash of the instance id).
 fn default_colour(instance: &str) -> [u8; 3] {
-    let h = instance
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    let h = instance.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    });
     [
         60 + (h & 0x7f) as u8,
         60 + ((h >> 8) & 0x7f) as u8,
@@ -431,7 +443,11 @@ mod tests {
         assert!((lib.models[0].height() - 0.1).abs() < 1e-6);
         assert_eq!(lib.skipped.len(), 2);
         let names: Vec<String> = lib.skipped.iter().map(|s| s.error.to_string()).collect();
-        assert!(names.iter().any(|n| n.contains("raw_cm.obj") && n.contains("centimetres")));
+        assert!(
+            names
+                .iter()
+                .any(|n| n.contains("raw_cm.obj") && n.contains("centimetres"))
+        );
         assert!(names.iter().any(|n| n.contains("broken.ply")));
         assert!(load_library(&d.join("missing")).is_err());
     }

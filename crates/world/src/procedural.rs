@@ -127,8 +127,19 @@ fn bottle<R: RngExt>(rng: &mut R) -> Parts {
     p.push((cap_r, neck_top, 1));
     p.push((cap_r, neck_top + cap, 1));
     p.push((0.0, neck_top + cap, 1));
-    let body_colour = pick(rng, &[[235, 140, 20], [240, 200, 40], [120, 180, 60], [200, 40, 50]]);
-    let cap_colour = pick(rng, &[[240, 240, 240], [30, 80, 180], [200, 30, 30], [40, 140, 40]]);
+    let body_colour = pick(
+        rng,
+        &[
+            [235, 140, 20],
+            [240, 200, 40],
+            [120, 180, 60],
+            [200, 40, 50],
+        ],
+    );
+    let cap_colour = pick(
+        rng,
+        &[[240, 240, 240], [30, 80, 180], [200, 30, 30], [40, 140, 40]],
+    );
     let surfaces = vec![
         Surface {
             rgb: body_colour,
@@ -181,7 +192,9 @@ fn milk_carton<R: RngExt>(rng: &mut R) -> Parts {
         [7, 4, 8],
     ];
     // The roof slopes (triangles 10..14) take the second surface (printed top).
-    let part = (0..t.len()).map(|i| u8::from((10..14).contains(&i))).collect();
+    let part = (0..t.len())
+        .map(|i| u8::from((10..14).contains(&i)))
+        .collect();
     let mut mesh = Mesh {
         vertices: v.clone(),
         triangles: t,
@@ -200,7 +213,10 @@ fn milk_carton<R: RngExt>(rng: &mut R) -> Parts {
             shiny: false,
         },
         Surface {
-            rgb: pick(rng, &[[40, 90, 200], [210, 40, 40], [40, 160, 70], [240, 180, 30]]),
+            rgb: pick(
+                rng,
+                &[[40, 90, 200], [210, 40, 40], [40, 160, 70], [240, 180, 30]],
+            ),
             shiny: false,
         },
     ];
@@ -246,7 +262,13 @@ fn bowl<R: RngExt>(rng: &mut R) -> Parts {
     let surfaces = vec![Surface {
         rgb: pick(
             rng,
-            &[[245, 245, 240], [230, 220, 190], [60, 110, 190], [90, 160, 90], [200, 70, 60]],
+            &[
+                [245, 245, 240],
+                [230, 220, 190],
+                [60, 110, 190],
+                [90, 160, 90],
+                [200, 70, 60],
+            ],
         ),
         shiny: rng.random_bool(0.6),
     }];
@@ -288,10 +310,19 @@ fn mug<R: RngExt>(rng: &mut R) -> Parts {
     mesh.append(&handle);
     let colour = pick(
         rng,
-        &[[245, 245, 240], [30, 60, 140], [180, 30, 40], [40, 40, 40], [230, 190, 60]],
+        &[
+            [245, 245, 240],
+            [30, 60, 140],
+            [180, 30, 40],
+            [40, 40, 40],
+            [230, 190, 60],
+        ],
     );
     let shiny = rng.random_bool(0.5);
-    let surfaces = vec![Surface { rgb: colour, shiny }, Surface { rgb: colour, shiny }];
+    let surfaces = vec![
+        Surface { rgb: colour, shiny },
+        Surface { rgb: colour, shiny },
+    ];
     let body_hull = hull_of_profile(&p[..3]);
     (mesh, surfaces, vec![body_hull, handle_hull])
 }
@@ -318,7 +349,13 @@ fn juice_box<R: RngExt>(rng: &mut R) -> Parts {
         Surface {
             rgb: pick(
                 rng,
-                &[[250, 150, 30], [230, 50, 60], [60, 170, 70], [250, 220, 60], [120, 60, 160]],
+                &[
+                    [250, 150, 30],
+                    [230, 50, 60],
+                    [60, 170, 70],
+                    [250, 220, 60],
+                    [120, 60, 160],
+                ],
             ),
             shiny: false,
         },
@@ -370,7 +407,12 @@ fn sweep_tube(path: &[[f32; 3]], r: f32, around: usize, part: u8) -> Mesh {
     let ring = |i: usize, j: usize| (i * around + j % around) as u32;
     for i in 0..n - 1 {
         for j in 0..around {
-            let (a, b, c, d) = (ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j));
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i, j + 1),
+                ring(i + 1, j + 1),
+                ring(i + 1, j),
+            );
             m.triangles.push([a, b, c]);
             m.triangles.push([a, c, d]);
         }

@@ -301,9 +301,7 @@ mod tests {
         for v in 0..h {
             for u in 0..w {
                 let want = (0..h).any(|vv| {
-                    (0..w).any(|uu| {
-                        m[vv * w + uu] && uu.abs_diff(u) <= 1 && vv.abs_diff(v) <= 1
-                    })
+                    (0..w).any(|uu| m[vv * w + uu] && uu.abs_diff(u) <= 1 && vv.abs_diff(v) <= 1)
                 });
                 assert_eq!(d[v * w + u], want, "({u}, {v})");
             }

@@ -100,7 +100,9 @@ impl Camera {
 
     /// A world point in the camera frame.
     pub fn to_camera(&self, p: [f32; 3]) -> [f32; 3] {
-        self.pose.inverse_transform_point(Vec3::from_array(p)).to_array()
+        self.pose
+            .inverse_transform_point(Vec3::from_array(p))
+            .to_array()
     }
 }
 
@@ -145,7 +147,7 @@ impl NoiseModel {
             baseline_m: 0.075,
             grazing_start_deg: 72.0,
             grazing_max_deg: 85.0,
-            edge_dropout: 0.5,
+            edge_dropout: 0.1,
             edge_jump: 0.03,
             shiny_cone_deg: 18.0,
             shiny_dropout: 0.04,
@@ -232,7 +234,13 @@ impl Frame {
         }
         let mut cloud = Cloud::organized(self.width, self.height, pts);
         let labels = (0..cloud.len())
-            .map(|i| if cloud.is_valid(i) { self.hit_label[i] } else { 0 })
+            .map(|i| {
+                if cloud.is_valid(i) {
+                    self.hit_label[i]
+                } else {
+                    0
+                }
+            })
             .collect();
         cloud.set_labels(labels);
         cloud.set_rgba(self.rgb.clone(), RgbStorage::FloatRgb);
@@ -352,7 +360,9 @@ fn convex_hull_2d(mut p: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
             Box::new(p.iter().rev())
         };
         for &q in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
                 hull.pop();
             }
             hull.push(q);
@@ -438,7 +448,9 @@ fn blocks(it: &RenderItem, origin: Vec3, dir: Vec3, max_toi: f32) -> bool {
     if let Some((lo, hi)) = it.model.exact_box {
         return cast_box(lo, hi, o, d, max_toi).is_some();
     }
-    it.model.shape.intersects_local_ray(&Ray::new(o, d), max_toi)
+    it.model
+        .shape
+        .intersects_local_ray(&Ray::new(o, d), max_toi)
 }
 
 /// Whether the pattern from a projector at camera-frame (`b`, 0, 0) reaches camera-frame point
@@ -469,7 +481,14 @@ fn shadowed(
         let s0 = (1.0 - bx.z[1] / pc.z).max(0.0);
         let s1 = 1.0 - bx.z[0] / pc.z;
         let (ua, ub) = if s1 >= 1.0 {
-            (u_at(s0), if b > 0.0 { f32::INFINITY } else { f32::NEG_INFINITY })
+            (
+                u_at(s0),
+                if b > 0.0 {
+                    f32::INFINITY
+                } else {
+                    f32::NEG_INFINITY
+                },
+            )
         } else {
             (u_at(s0), u_at(s1))
         };
@@ -493,7 +512,9 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
     let boxes: Vec<ScreenBox> = items.iter().map(|it| screen_box(it, camera)).collect();
     let origin = camera.pose.translation;
     let rot = camera.pose.rotation;
-    let projector = camera.pose.transform_point(Vec3::new(noise.baseline_m, 0.0, 0.0));
+    let projector = camera
+        .pose
+        .transform_point(Vec3::new(noise.baseline_m, 0.0, 0.0));
     let light = origin;
     let grazing_start = noise.grazing_start_deg.to_radians();
     let grazing_max = noise.grazing_max_deg.to_radians();
@@ -532,7 +553,8 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
                 let uf = col as f32 + ju;
                 let d_cam = Vec3::new((uf - k.cx) / k.fx, (row as f32 + jv - k.cy) / k.fy, 1.0);
                 let dir = rot * d_cam;
-                let Some((item, toi, normal, tri)) = cast(items, &boxes, &in_row, row, uf, origin, dir)
+                let Some((item, toi, normal, tri)) =
+                    cast(items, &boxes, &in_row, row, uf, origin, dir)
                 else {
                     continue;
                 };
@@ -562,13 +584,24 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
                 if keep && surface.shiny {
                     let to_proj = (projector - p).normalize();
                     let half = (to_proj + to_cam).normalize();
-                    keep = n.dot(half).abs() < cos_shiny && rng.random::<f32>() >= noise.shiny_dropout;
+                    keep =
+                        n.dot(half).abs() < cos_shiny && rng.random::<f32>() >= noise.shiny_dropout;
                 }
                 // Projector shadow: the pattern must reach the point.
                 if keep && noise.baseline_m != 0.0 {
                     let to_proj = projector - p;
                     keep = n.dot(to_proj) * n.dot(to_cam) > 0.0
-                        && !shadowed(items, &boxes, &in_row, row, &k, noise.baseline_m, d_cam * toi, p, projector);
+                        && !shadowed(
+                            items,
+                            &boxes,
+                            &in_row,
+                            row,
+                            &k,
+                            noise.baseline_m,
+                            d_cam * toi,
+                            p,
+                            projector,
+                        );
                 }
                 if !keep {
                     continue;
@@ -581,9 +614,14 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
                     disparity += g * sigma * disparity * disparity / bf;
                 }
                 if noise.disparity_step_px > 0.0 {
-                    disparity = (disparity / noise.disparity_step_px).round() * noise.disparity_step_px;
+                    disparity =
+                        (disparity / noise.disparity_step_px).round() * noise.disparity_step_px;
                 }
-                s.depth = if disparity > 0.0 { bf / disparity } else { f32::NAN };
+                s.depth = if disparity > 0.0 {
+                    bf / disparity
+                } else {
+                    f32::NAN
+                };
                 if sigma == 0.0 && noise.disparity_step_px == 0.0 {
                     s.depth = z_true;
                 }
@@ -606,27 +644,33 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
 fn drop_edges(frame: &mut Frame, noise: &NoiseModel, seed: u64) {
     let (w, h) = (frame.width, frame.height);
     let d = frame.depth.clone();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xed6e_d6e0);
-    for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
-            let z = d[i];
-            if !z.is_finite() {
-                continue;
-            }
-            let jump = [(0i64, 1i64), (1, 0), (0, -1), (-1, 0)].iter().any(|&(du, dv)| {
-                let (uu, vv) = (u as i64 + du, v as i64 + dv);
-                if uu < 0 || vv < 0 || uu >= w as i64 || vv >= h as i64 {
-                    return false;
+    frame
+        .depth
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, out)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xed6e_d6e0);
+            rng.set_stream(v as u64);
+            for (u, px) in out.iter_mut().enumerate() {
+                let z = d[v * w + u];
+                if !z.is_finite() {
+                    continue;
                 }
-                let zn = d[vv as usize * w + uu as usize];
-                // A neighbour lost to a shadow or a miss counts as a discontinuity too, so
-                // holes grow a ragged rim as in real images.
-                !zn.is_finite() || (zn - z).abs() > noise.edge_jump * z
-            });
-            if jump && rng.random::<f32>() < noise.edge_dropout {
-                frame.depth[i] = f32::NAN;
+                let jump = [(0i64, 1i64), (1, 0), (0, -1), (-1, 0)]
+                    .iter()
+                    .any(|&(du, dv)| {
+                        let (uu, vv) = (u as i64 + du, v as i64 + dv);
+                        if uu < 0 || vv < 0 || uu >= w as i64 || vv >= h as i64 {
+                            return false;
+                        }
+                        let zn = d[vv as usize * w + uu as usize];
+                        // A neighbour lost to a shadow or a miss counts as a discontinuity too, so
+                        // holes grow a ragged rim as in real images.
+                        !zn.is_finite() || (zn - z).abs() > noise.edge_jump * z
+                    });
+                if jump && rng.random::<f32>() < noise.edge_dropout {
+                    *px = f32::NAN;
+                }
             }
-        }
-    }
+        });
 }

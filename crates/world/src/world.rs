@@ -29,7 +29,11 @@ pub const fn object_label(id: u32) -> u32 {
 
 /// The object id of an mOSD label, if it is an object's.
 pub const fn object_of_label(label: u32) -> Option<u32> {
-    if label >= 20 { Some(label / 10 - 2) } else { None }
+    if label >= 20 {
+        Some(label / 10 - 2)
+    } else {
+        None
+    }
 }
 
 /// How objects are arranged.
@@ -287,7 +291,8 @@ impl World {
             for (model, pose) in edge_clutter(&spec.table, &mut rng) {
                 let he = model.mesh.extents().map(|e| e / 2.0);
                 physics.insert(
-                    RigidBodyBuilder::fixed().pose(pose * Pose::from_translation(Vec3::new(0.0, 0.0, he[2]))),
+                    RigidBodyBuilder::fixed()
+                        .pose(pose * Pose::from_translation(Vec3::new(0.0, 0.0, he[2]))),
                     ColliderBuilder::cuboid(he[0], he[1], he[2]),
                 );
                 statics.push(RenderItem {
@@ -304,7 +309,12 @@ impl World {
                 let mut order: Vec<usize> = (0..radii.len()).collect();
                 order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]));
                 let sorted: Vec<f32> = order.iter().map(|&i| radii[i]).collect();
-                let whole = [-sx / 2.0 + 0.04, -sy / 2.0 + 0.04, sx / 2.0 - 0.04, sy / 2.0 - 0.04];
+                let whole = [
+                    -sx / 2.0 + 0.04,
+                    -sy / 2.0 + 0.04,
+                    sx / 2.0 - 0.04,
+                    sy / 2.0 - 0.04,
+                ];
                 let mut spots = Vec::new();
                 for region in [placement_region(&spec.table), whole] {
                     spots = scatter_apart(&sorted, &region, spec.gap, &mut rng);
@@ -394,7 +404,10 @@ impl World {
     pub fn observe(&mut self, camera: &Camera) -> Observation {
         let frame = self.frames;
         self.frames += 1;
-        self.observe_with_seed(camera, self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ frame)
+        self.observe_with_seed(
+            camera,
+            self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ frame,
+        )
     }
 
     /// Observe with `camera` and an explicit noise seed (no state changes).
@@ -411,7 +424,22 @@ impl World {
         }
         let frame = render(&items, camera, &self.spec.noise, noise_seed);
         let cloud = frame.to_cloud(&camera.intrinsics);
-        let labels = cloud.labels().unwrap_or(&[]);
+        // Pixel counts per object id, in one pass over the image.
+        let n = self.objects.len();
+        let (mut hits, mut valid) = (vec![0usize; n], vec![0usize; n]);
+        let count = |counts: &mut [usize], label: u32| {
+            if let Some(id) = object_of_label(label).filter(|&id| (id as usize) < n)
+                && label % 10 == 0
+            {
+                counts[id as usize] += 1;
+            }
+        };
+        for &l in &frame.hit_label {
+            count(&mut hits, l);
+        }
+        for &l in cloud.labels().unwrap_or(&[]) {
+            count(&mut valid, l);
+        }
         let objects = self
             .objects
             .iter()
@@ -425,8 +453,8 @@ impl World {
                     status: o.status,
                     pose_world: PoseTruth::from_pose(&o.pose),
                     pose_camera: PoseTruth::from_pose(&(camera.pose.inverse() * o.pose)),
-                    hit_pixels: frame.hit_label.iter().filter(|&&h| h == l).count(),
-                    valid_points: labels.iter().filter(|&&h| h == l).count(),
+                    hit_pixels: hits[o.id as usize],
+                    valid_points: valid[o.id as usize],
                 }
             })
             .collect();
@@ -478,7 +506,10 @@ impl World {
         while y <= region[3] - radius {
             let mut x = region[0] + radius;
             while x <= region[2] - radius {
-                if others.iter().all(|r| circle_clear_of_rect(x, y, radius + gap, r)) {
+                if others
+                    .iter()
+                    .all(|r| circle_clear_of_rect(x, y, radius + gap, r))
+                {
                     free.push((x, y));
                 }
                 x += step;
@@ -553,7 +584,10 @@ impl World {
             tracing::warn!("objects fell off the table: {:?}", report.fell_off);
         }
         if !report.settled {
-            tracing::debug!("settling stopped at the step limit ({} steps)", report.steps);
+            tracing::debug!(
+                "settling stopped at the step limit ({} steps)",
+                report.steps
+            );
         }
         report
     }
@@ -596,10 +630,20 @@ impl World {
 
     /// The xy bounds `[x0, y0, x1, y1]` of a body's colliders.
     fn footprint(&self, body: RigidBodyHandle) -> [f32; 4] {
-        let mut r = [f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+        let mut r = [
+            f32::INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NEG_INFINITY,
+        ];
         for &c in self.physics.bodies[body].colliders() {
             let a = self.physics.colliders[c].compute_aabb();
-            r = [r[0].min(a.mins.x), r[1].min(a.mins.y), r[2].max(a.maxs.x), r[3].max(a.maxs.y)];
+            r = [
+                r[0].min(a.mins.x),
+                r[1].min(a.mins.y),
+                r[2].max(a.maxs.x),
+                r[3].max(a.maxs.y),
+            ];
         }
         r
     }
@@ -616,7 +660,13 @@ impl World {
 /// The camera placement of [`World::default_camera`].
 pub fn default_camera() -> Camera {
     let elevation = 40f32.to_radians();
-    Camera::orbit(Intrinsics::default(), [0.0; 3], 0.59 / elevation.sin(), elevation, 0.0)
+    Camera::orbit(
+        Intrinsics::default(),
+        [0.0; 3],
+        0.59 / elevation.sin(),
+        elevation,
+        0.0,
+    )
 }
 
 fn upright(x: f32, y: f32, yaw: f32) -> Pose {
@@ -655,9 +705,18 @@ fn edge_clutter(table: &TableSpec, rng: &mut ChaCha8Rng) -> Vec<(Arc<ObjectModel
                 rng.random_range(40..220u8),
             ];
             let (x, y) = match k % 3 {
-                0 => (rng.random_range(-sx * 0.4..sx * 0.4), sy / 2.0 - size[1] / 2.0 - 0.01),
-                1 => (-sx / 2.0 + size[0] / 2.0 + 0.01, rng.random_range(0.0..sy * 0.4)),
-                _ => (sx / 2.0 - size[0] / 2.0 - 0.01, rng.random_range(0.0..sy * 0.4)),
+                0 => (
+                    rng.random_range(-sx * 0.4..sx * 0.4),
+                    sy / 2.0 - size[1] / 2.0 - 0.01,
+                ),
+                1 => (
+                    -sx / 2.0 + size[0] / 2.0 + 0.01,
+                    rng.random_range(0.0..sy * 0.4),
+                ),
+                _ => (
+                    sx / 2.0 - size[0] / 2.0 - 0.01,
+                    rng.random_range(0.0..sy * 0.4),
+                ),
             };
             let model = static_box(
                 "clutter",
@@ -681,7 +740,12 @@ fn placement_region(table: &TableSpec) -> [f32; 4] {
 }
 
 /// Random sequential placement of discs with the given radii, `gap` apart, inside `region`.
-fn scatter_apart(radii: &[f32], region: &[f32; 4], gap: f32, rng: &mut ChaCha8Rng) -> Vec<(f32, f32)> {
+fn scatter_apart(
+    radii: &[f32],
+    region: &[f32; 4],
+    gap: f32,
+    rng: &mut ChaCha8Rng,
+) -> Vec<(f32, f32)> {
     let mut placed: Vec<(f32, f32, f32)> = Vec::new();
     for &r in radii {
         let mut ok = None;
@@ -733,9 +797,18 @@ fn heap(models: &[Arc<ObjectModel>], table: &TableSpec, rng: &mut ChaCha8Rng) ->
         };
         let rot = yaw * tilt;
         // Bounds of the rotated hull points.
-        let pts: Vec<Vec3> = m.hulls.iter().flatten().map(|p| rot * Vec3::from_array(*p)).collect();
-        let lo = pts.iter().fold(Vec3::splat(f32::INFINITY), |a, p| a.min(*p));
-        let hi = pts.iter().fold(Vec3::splat(f32::NEG_INFINITY), |a, p| a.max(*p));
+        let pts: Vec<Vec3> = m
+            .hulls
+            .iter()
+            .flatten()
+            .map(|p| rot * Vec3::from_array(*p))
+            .collect();
+        let lo = pts
+            .iter()
+            .fold(Vec3::splat(f32::INFINITY), |a, p| a.min(*p));
+        let hi = pts
+            .iter()
+            .fold(Vec3::splat(f32::NEG_INFINITY), |a, p| a.max(*p));
         let r = 0.5 * (hi.x - lo.x).max(hi.y - lo.y);
         let a = rng.random_range(0.0..std::f32::consts::TAU);
         let d = spread * rng.random::<f32>().sqrt();

@@ -41,7 +41,9 @@ impl Intrinsics {
     fn check(&self) -> Result<(), String> {
         let positive = |v: f32| v.is_finite() && v > 0.0;
         if !(positive(self.fx) && positive(self.fy) && positive(self.depth_scale)) {
-            return Err(format!("focal lengths and depth scale must be positive: {self:?}"));
+            return Err(format!(
+                "focal lengths and depth scale must be positive: {self:?}"
+            ));
         }
         if !(self.cx.is_finite() && self.cy.is_finite()) {
             return Err(format!("principal point must be finite: {self:?}"));
@@ -73,7 +75,10 @@ pub fn from_depth(width: usize, height: usize, depth: &[u16], k: &Intrinsics) ->
     let points = depth
         .iter()
         .enumerate()
-        .map(|(i, &d)| k.unproject(i % width, i / width, d).unwrap_or([f32::NAN; 3]))
+        .map(|(i, &d)| {
+            k.unproject(i % width, i / width, d)
+                .unwrap_or([f32::NAN; 3])
+        })
         .collect();
     Cloud::organized(width, height, points)
 }
@@ -126,12 +131,18 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<(usize, usize, Vec<u16>), Err
         .output_buffer_size()
         .ok_or_else(|| err("image too large".into()))?;
     let mut buf = vec![0u8; size];
-    let frame = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
+    let frame = reader
+        .next_frame(&mut buf)
+        .map_err(|e| err(e.to_string()))?;
     let row = frame.line_size;
     // PNG stores 16-bit samples big-endian.
     let mut depth = Vec::with_capacity(w * h);
     for r in buf[..frame.buffer_size()].chunks_exact(row).take(h) {
-        depth.extend(r[..2 * w].chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]])));
+        depth.extend(
+            r[..2 * w]
+                .chunks_exact(2)
+                .map(|b| u16::from_be_bytes([b[0], b[1]])),
+        );
     }
     Ok((w, h, depth))
 }
@@ -152,7 +163,9 @@ pub fn encode(width: usize, height: usize, depth: &[u16], path: &Path) -> Result
     encoder.set_depth(png::BitDepth::Sixteen);
     let mut writer = encoder.write_header().map_err(|e| err(e.to_string()))?;
     let be: Vec<u8> = depth.iter().flat_map(|d| d.to_be_bytes()).collect();
-    writer.write_image_data(&be).map_err(|e| err(e.to_string()))?;
+    writer
+        .write_image_data(&be)
+        .map_err(|e| err(e.to_string()))?;
     writer.finish().map_err(|e| err(e.to_string()))?;
     Ok(out)
 }

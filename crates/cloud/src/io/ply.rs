@@ -210,7 +210,12 @@ pub fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, Error> {
                     ["ascii", "1.0"] => PlyEncoding::Ascii,
                     ["binary_little_endian", "1.0"] => PlyEncoding::BinaryLittleEndian,
                     ["binary_big_endian", "1.0"] => PlyEncoding::BinaryBigEndian,
-                    _ => return Err(bad("format", "ascii, binary_little_endian or binary_big_endian, version 1.0")),
+                    _ => {
+                        return Err(bad(
+                            "format",
+                            "ascii, binary_little_endian or binary_big_endian, version 1.0",
+                        ));
+                    }
                 });
             }
             Some("element") => {
@@ -231,7 +236,10 @@ pub fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, Error> {
             }
             Some("property") => {
                 let Some(element) = elements.last_mut() else {
-                    return Err(err(line, HeaderProblem::Other("property before any element".into())));
+                    return Err(err(
+                        line,
+                        HeaderProblem::Other("property before any element".into()),
+                    ));
                 };
                 let ty = |t: &str| {
                     scalar_type(t).ok_or_else(|| {
@@ -261,12 +269,18 @@ pub fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, Error> {
                         name: name.to_owned(),
                         scalar: ty(t)?,
                     },
-                    _ => return Err(bad("property", "`property TYPE NAME` or `property list T T NAME`")),
+                    _ => {
+                        return Err(bad(
+                            "property",
+                            "`property TYPE NAME` or `property list T T NAME`",
+                        ));
+                    }
                 };
                 element.properties.push(property);
             }
             Some("end_header") => {
-                let encoding = encoding.ok_or_else(|| err(line, HeaderProblem::Missing("format")))?;
+                let encoding =
+                    encoding.ok_or_else(|| err(line, HeaderProblem::Missing("format")))?;
                 let header = Header {
                     encoding,
                     elements,
@@ -341,7 +355,11 @@ impl<'a> Reader<'a> {
             self.pos += 1;
         }
         let start = self.pos;
-        while self.data.get(self.pos).is_some_and(|b| !b.is_ascii_whitespace()) {
+        while self
+            .data
+            .get(self.pos)
+            .is_some_and(|b| !b.is_ascii_whitespace())
+        {
             self.pos += 1;
         }
         if start == self.pos {
@@ -358,7 +376,10 @@ impl<'a> Reader<'a> {
             PlyEncoding::Ascii => {
                 let t = self.token()?;
                 text::parse_value(t, scalar, out).ok_or_else(|| {
-                    self.problem(format!("`{}` is not a {scalar:?}", t.chars().take(40).collect::<String>()))
+                    self.problem(format!(
+                        "`{}` is not a {scalar:?}",
+                        t.chars().take(40).collect::<String>()
+                    ))
                 })
             }
             binary => {
@@ -400,7 +421,9 @@ impl<'a> Reader<'a> {
                 Ok(())
             }
             _ => {
-                let bytes = n.checked_mul(item.size()).ok_or_else(|| self.problem(String::new()))?;
+                let bytes = n
+                    .checked_mul(item.size())
+                    .ok_or_else(|| self.problem(String::new()))?;
                 if self.data.len() - self.pos < bytes {
                     return Err(DataProblem::Truncated {
                         expected: (self.pos + bytes) as u64,
@@ -441,7 +464,12 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<(Cloud, Header), Error> {
     for (k, e) in header.elements.iter().enumerate() {
         let is_vertex = e.name == "vertex" && columns.is_none();
         if !is_vertex && e.count > 0 {
-            tracing::debug!("{}: skipping {} {} elements", path.display(), e.count, e.name);
+            tracing::debug!(
+                "{}: skipping {} {} elements",
+                path.display(),
+                e.count,
+                e.name
+            );
         }
         let mut cols: Vec<Vec<u8>> = vec![Vec::new(); e.properties.len()];
         for _ in 0..e.count {
@@ -553,7 +581,13 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
             }
         };
         // The first property of a role wins; later ones are carried as extras.
-        roles.push(if r != Role::Extra && r != Role::Skip && roles.contains(&r) { Role::Extra } else { r });
+        roles.push(
+            if r != Role::Extra && r != Role::Skip && roles.contains(&r) {
+                Role::Extra
+            } else {
+                r
+            },
+        );
     }
     let scalar_of = |i: usize| match &e.properties[i] {
         Property::Scalar { scalar, .. } => *scalar,
@@ -571,7 +605,11 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
     let channel = |k| find(&roles, Role::Colour(k)).map(|i| as_u8(&cols[i], scalar_of(i)));
     if let (Some(r), Some(g), Some(b)) = (channel(0), channel(1), channel(2)) {
         let a = channel(3);
-        let storage = if a.is_some() { RgbStorage::U32Rgba } else { RgbStorage::FloatRgb };
+        let storage = if a.is_some() {
+            RgbStorage::U32Rgba
+        } else {
+            RgbStorage::FloatRgb
+        };
         let rgba = (0..n)
             .map(|i| Rgba {
                 r: r[i],
@@ -592,7 +630,8 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
 
     let normal = |k| find(&roles, Role::Normal(k)).map(|i| as_f32(&cols[i], scalar_of(i)));
     if let (Some(nx), Some(ny), Some(nz)) = (normal(0), normal(1), normal(2)) {
-        let mut curvature = find(&roles, Role::Curvature).map(|i| as_f32(&cols[i], ScalarType::F32));
+        let mut curvature =
+            find(&roles, Role::Curvature).map(|i| as_f32(&cols[i], ScalarType::F32));
         let mut normals = Vec::with_capacity(n);
         let mut valid = Vec::with_capacity(n);
         for i in 0..n {
@@ -610,7 +649,12 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
             valid,
         });
     } else {
-        for r in [Role::Normal(0), Role::Normal(1), Role::Normal(2), Role::Curvature] {
+        for r in [
+            Role::Normal(0),
+            Role::Normal(1),
+            Role::Normal(2),
+            Role::Curvature,
+        ] {
             if let Some(i) = find(&roles, r) {
                 roles[i] = Role::Extra;
             }
@@ -621,7 +665,12 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
     }
     if let Some(i) = find(&roles, Role::Label) {
         let s = scalar_of(i);
-        cloud.set_labels(cols[i].chunks_exact(s.size()).map(|b| text::value_f64(s, b) as u32).collect());
+        cloud.set_labels(
+            cols[i]
+                .chunks_exact(s.size())
+                .map(|b| text::value_f64(s, b) as u32)
+                .collect(),
+        );
     }
     for (i, p) in e.properties.iter().enumerate() {
         if let (Role::Extra, Property::Scalar { name, scalar }) = (roles[i], p) {
@@ -657,16 +706,26 @@ fn columns(cloud: &Cloud, path: &Path) -> Result<Vec<Column>, Error> {
         .collect();
     if let Some(nm) = cloud.normals() {
         for (k, name) in ["nx", "ny", "nz"].iter().enumerate() {
-            let mut it = nm.normal.iter().zip(&nm.valid).map(|(v, &ok)| if ok { v[k] } else { f32::NAN });
+            let mut it = nm
+                .normal
+                .iter()
+                .zip(&nm.valid)
+                .map(|(v, &ok)| if ok { v[k] } else { f32::NAN });
             out.push(f32s(name, &mut it));
         }
         if let Some(c) = &nm.curvature {
-            let mut it = c.iter().zip(&nm.valid).map(|(&v, &ok)| if ok { v } else { f32::NAN });
+            let mut it = c
+                .iter()
+                .zip(&nm.valid)
+                .map(|(&v, &ok)| if ok { v } else { f32::NAN });
             out.push(f32s("curvature", &mut it));
         }
     }
     if let Some(rgba) = cloud.rgba() {
-        let alpha = matches!(cloud.rgb_storage(), RgbStorage::U32Rgba | RgbStorage::FloatRgba);
+        let alpha = matches!(
+            cloud.rgb_storage(),
+            RgbStorage::U32Rgba | RgbStorage::FloatRgba
+        );
         let names = ["red", "green", "blue", "alpha"];
         for (k, name) in names.iter().enumerate().take(if alpha { 4 } else { 3 }) {
             out.push(Column {
@@ -696,8 +755,16 @@ fn columns(cloud: &Cloud, path: &Path) -> Result<Vec<Column>, Error> {
         let s = e.scalar.size();
         for k in 0..e.count {
             // PLY properties are scalars: a field of COUNT n becomes name_0 … name_{n-1}.
-            let name = if e.count == 1 { e.name.clone() } else { format!("{}_{k}", e.name) };
-            let data = e.data.chunks_exact(e.stride()).flat_map(|p| p[k * s..(k + 1) * s].to_vec()).collect();
+            let name = if e.count == 1 {
+                e.name.clone()
+            } else {
+                format!("{}_{k}", e.name)
+            };
+            let data = e
+                .data
+                .chunks_exact(e.stride())
+                .flat_map(|p| p[k * s..(k + 1) * s].to_vec())
+                .collect();
             out.push(Column {
                 name,
                 scalar: e.scalar,
@@ -711,13 +778,21 @@ fn columns(cloud: &Cloud, path: &Path) -> Result<Vec<Column>, Error> {
 /// The bytes of a PLY file holding `cloud`'s points (invalid ones as NaN, so the grid survives).
 pub fn to_bytes(cloud: &Cloud, encoding: PlyEncoding, path: &Path) -> Result<Vec<u8>, Error> {
     let cols = columns(cloud, path)?;
-    let mut h = format!("ply\nformat {} 1.0\ncomment written by gpsort\n", encoding.keyword());
+    let mut h = format!(
+        "ply\nformat {} 1.0\ncomment written by gpsort\n",
+        encoding.keyword()
+    );
     if cloud.is_organized() {
         let _ = writeln!(h, "obj_info organized {} {}", cloud.width(), cloud.height());
     }
     let _ = writeln!(h, "element vertex {}", cloud.len());
     for c in &cols {
-        let _ = writeln!(h, "property {} {}", type_name(c.scalar).unwrap_or("double"), c.name);
+        let _ = writeln!(
+            h,
+            "property {} {}",
+            type_name(c.scalar).unwrap_or("double"),
+            c.name
+        );
     }
     h.push_str("end_header\n");
     let mut out = h.into_bytes();

@@ -79,7 +79,11 @@ pub fn every_channel_cloud() -> Cloud {
     let normal = (0..n)
         .map(|i| if valid[i] { [0.0, 0.6, -0.8] } else { [0.0; 3] })
         .collect();
-    let curvature = Some((0..n).map(|i| if valid[i] { i as f32 / 97.0 } else { 0.0 }).collect());
+    let curvature = Some(
+        (0..n)
+            .map(|i| if valid[i] { i as f32 / 97.0 } else { 0.0 })
+            .collect(),
+    );
     c.set_normals(Normals {
         normal,
         curvature,
@@ -91,13 +95,17 @@ pub fn every_channel_cloud() -> Cloud {
         name: "fpfh".into(),
         scalar: ScalarType::F32,
         count: 3,
-        data: (0..n * 3).flat_map(|i| (i as f32 / 7.0).to_le_bytes()).collect(),
+        data: (0..n * 3)
+            .flat_map(|i| (i as f32 / 7.0).to_le_bytes())
+            .collect(),
     });
     c.push_extra_field(ExtraField {
         name: "timestamp".into(),
         scalar: ScalarType::F64,
         count: 1,
-        data: (0..n).flat_map(|i| (1.7e9 + i as f64 / 3.0).to_le_bytes()).collect(),
+        data: (0..n)
+            .flat_map(|i| (1.7e9 + i as f64 / 3.0).to_le_bytes())
+            .collect(),
     });
     c.push_extra_field(ExtraField {
         name: "ring".into(),
@@ -115,7 +123,9 @@ pub fn every_channel_cloud() -> Cloud {
         name: "id".into(),
         scalar: ScalarType::U64,
         count: 1,
-        data: (0..n as u64).flat_map(|i| (u64::MAX - i).to_le_bytes()).collect(),
+        data: (0..n as u64)
+            .flat_map(|i| (u64::MAX - i).to_le_bytes())
+            .collect(),
     });
     c.set_viewpoint(Viewpoint {
         origin: [0.1, -2.0, 3.5],
@@ -123,4 +133,3 @@ pub fn every_channel_cloud() -> Cloud {
     });
     c
 }
-

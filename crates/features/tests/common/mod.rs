@@ -37,8 +37,15 @@ pub fn reference(name: &str) -> Reference {
     let col = |n: &str| fields.iter().position(|f| f == n);
     let (mut points, mut normals, mut curvature) = (Vec::new(), Vec::new(), Vec::new());
     for line in lines {
-        let v: Vec<f32> = line.split_whitespace().map(|t| t.parse().unwrap()).collect();
-        points.push([v[col("x").unwrap()], v[col("y").unwrap()], v[col("z").unwrap()]]);
+        let v: Vec<f32> = line
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        points.push([
+            v[col("x").unwrap()],
+            v[col("y").unwrap()],
+            v[col("z").unwrap()],
+        ]);
         if let Some(nx) = col("normal_x") {
             normals.push([v[nx], v[nx + 1], v[nx + 2]]);
             curvature.push(v[col("curvature").unwrap()]);
@@ -85,11 +92,20 @@ pub fn agreement(ours: &[[f32; 33]], theirs: &[[f32; 33]], tol: f32) -> (f64, f6
         let l1: f64 = a.iter().zip(b).map(|(x, y)| (x - y).abs() as f64).sum();
         let norm: f64 = b.iter().map(|y| y.abs() as f64).sum();
         rel.push(if norm > 0.0 { l1 / norm } else { l1 });
-        let m = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+        let m = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
         worst = worst.max(m);
         within += (m <= tol) as usize;
     }
     let mean = rel.iter().sum::<f64>() / rel.len() as f64;
     rel.sort_by(f64::total_cmp);
-    (rel[rel.len() / 2], mean, within as f64 / ours.len() as f64, worst)
+    (
+        rel[rel.len() / 2],
+        mean,
+        within as f64 / ours.len() as f64,
+        worst,
+    )
 }

@@ -116,7 +116,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         What::Build(a) => build(a),
         What::Info { codebook } => {
             let cb = Codebook::load(&codebook)?;
-            println!("{}: {} words of {} values", codebook.display(), cb.k(), cb.dim());
+            println!(
+                "{}: {} words of {} values",
+                codebook.display(),
+                cb.k(),
+                cb.dim()
+            );
             if let Some(r) = cb.report() {
                 println!(
                     "trained on {} descriptors, {:?}, seed {}, {} iterations ({}), inertia {:.6e}",
@@ -124,7 +129,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     r.algorithm,
                     r.seed,
                     r.iterations,
-                    if r.converged { "converged" } else { "hit the cap" },
+                    if r.converged {
+                        "converged"
+                    } else {
+                        "hit the cap"
+                    },
                     r.inertia
                 );
             }
@@ -135,14 +144,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 fn build(a: BuildArgs) -> anyhow::Result<()> {
     let views = collect_views(&a.views)?;
-    eprintln!("codebook: {} views, k = {}, seed {}", views.len(), a.k, a.seed);
+    eprintln!(
+        "codebook: {} views, k = {}, seed {}",
+        views.len(),
+        a.k,
+        a.seed
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
     let bar = super::progress(views.len() as u64, "describing");
     let mut data = Vec::new();
     for v in &views {
         let rows = with_threads(a.threads, || view_descriptors(v, &a.describe))??;
         let n = rows.len() / FPFH_LEN;
-        let take = if a.per_view == 0 { n } else { a.per_view.min(n) };
+        let take = if a.per_view == 0 {
+            n
+        } else {
+            a.per_view.min(n)
+        };
         // Partial Fisher-Yates: a seeded sample without replacement.
         let mut idx: Vec<usize> = (0..n).collect();
         for i in 0..take {
@@ -167,7 +185,10 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
             None => Algorithm::Lloyd,
         },
     };
-    eprintln!("codebook: training on {} descriptors", data.len() / FPFH_LEN);
+    eprintln!(
+        "codebook: training on {} descriptors",
+        data.len() / FPFH_LEN
+    );
     let cb = with_threads(a.threads, || Codebook::train(&data, FPFH_LEN, &params))??;
     cb.save(&a.out)?;
     let r = cb.report().expect("trained");
@@ -175,7 +196,11 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         "codebook: {} words, {} iterations ({}), inertia {:.6e}, seed {} -> {}",
         cb.k(),
         r.iterations,
-        if r.converged { "converged" } else { "hit the cap" },
+        if r.converged {
+            "converged"
+        } else {
+            "hit the cap"
+        },
         r.inertia,
         r.seed,
         a.out.display()

@@ -67,27 +67,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let dir = args.out.join(&rel_dir);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut failure = None;
-        capture(model.clone(), &spec, args.seed.wrapping_add(k as u64), |view| {
-            if failure.is_some() {
-                return;
-            }
-            let name = format!("view_{:03}.pcd", view.view);
-            if let Err(e) = write_pcd(&dir.join(&name), &view.cloud, PcdEncoding::Binary) {
-                failure = Some(e);
-                return;
-            }
-            rows.push(IndexRow {
-                file: rel_dir.join(&name).to_string_lossy().into_owned(),
-                category: model.category.clone(),
-                instance: model.instance.clone(),
-                view: view.view,
-                yaw_deg: view.yaw_deg,
-                elevation_deg: view.elevation_deg,
-                points: view.cloud.valid_count(),
-                split: split[&model.instance],
-            });
-            bar.inc(1);
-        })
+        capture(
+            model.clone(),
+            &spec,
+            args.seed.wrapping_add(k as u64),
+            |view| {
+                if failure.is_some() {
+                    return;
+                }
+                let name = format!("view_{:03}.pcd", view.view);
+                if let Err(e) = write_pcd(&dir.join(&name), &view.cloud, PcdEncoding::Binary) {
+                    failure = Some(e);
+                    return;
+                }
+                rows.push(IndexRow {
+                    file: rel_dir.join(&name).to_string_lossy().into_owned(),
+                    category: model.category.clone(),
+                    instance: model.instance.clone(),
+                    view: view.view,
+                    yaw_deg: view.yaw_deg,
+                    elevation_deg: view.elevation_deg,
+                    points: view.cloud.valid_count(),
+                    split: split[&model.instance],
+                });
+                bar.inc(1);
+            },
+        )
         .with_context(|| format!("capturing {}", model.instance))?;
         if let Some(e) = failure {
             return Err(e.into());
@@ -96,7 +101,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let index = args.out.join("index.csv");
     write_index(&index, &rows)?;
-    let unknown = split.values().filter(|s| **s == gpsort_world::capture::Split::Unknown).count();
+    let unknown = split
+        .values()
+        .filter(|s| **s == gpsort_world::capture::Split::Unknown)
+        .count();
     println!(
         "{}: {} views of {} instances ({} held out as unknown)",
         index.display(),

@@ -3,7 +3,6 @@
 //! `gpsort encode VIEWS... --codebook CB.json --encoder llc-max --out codes.csv` writes one CSV
 //! row per view: the view's path, then `k` L2-normalised values.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use gpsort_features::{Codebook, Encoder};

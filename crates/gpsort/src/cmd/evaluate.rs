@@ -39,8 +39,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut saved = SavedModel::load(&args.model, parallelism(args.threads))?;
     let data = Dataset::read(&args.features)?;
     let y = saved.classes.indices(&data.labels, &args.features)?;
-    let (proba, _) = probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
-        .with_context(|| format!("predicting {}", args.features.display()))?;
+    let proba = probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
+        .with_context(|| format!("predicting {}", args.features.display()))?
+        .proba;
     let m = evaluate(&y, proba.as_ref())?;
     if args.json {
         let v = serde_json::json!({"classes": saved.classes.names, "metrics": m});

@@ -179,8 +179,8 @@ fn run_fpfh(a: FpfhArgs) -> anyhow::Result<()> {
 
 /// Read a descriptor CSV written by `gpsort features fpfh` into row-major values.
 pub fn read_fpfh_csv(path: &Path) -> anyhow::Result<Vec<f32>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
         if n == 0 && line.starts_with("index") {
@@ -199,9 +199,10 @@ pub fn read_fpfh_csv(path: &Path) -> anyhow::Result<Vec<f32>> {
             );
         }
         for f in &fields[1..] {
-            let v: f32 = f.trim().parse().with_context(|| {
-                format!("{}:{}: {f:?} is not a number", path.display(), n + 1)
-            })?;
+            let v: f32 = f
+                .trim()
+                .parse()
+                .with_context(|| format!("{}:{}: {f:?} is not a number", path.display(), n + 1))?;
             if !v.is_finite() {
                 bail!("{}:{}: non-finite value {f}", path.display(), n + 1);
             }

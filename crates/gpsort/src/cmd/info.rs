@@ -73,7 +73,11 @@ fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
     }
     if let Some(n) = cloud.normals() {
         let valid = n.valid.iter().filter(|&&v| v).count();
-        let curv = if n.curvature.is_some() { " and curvature" } else { "" };
+        let curv = if n.curvature.is_some() {
+            " and curvature"
+        } else {
+            ""
+        };
         channels.push(format!("normals{curv} ({valid} valid)"));
     }
     if let Some(l) = cloud.labels() {
@@ -115,13 +119,24 @@ fn print_text(r: &Report) {
     };
     println!("{}", r.file);
     println!("  format     {}", r.encoding);
-    let layout = if r.organized { "organized" } else { "unorganized" };
-    println!("  size       {} x {} ({layout}, {} points)", r.width, r.height, r.points);
+    let layout = if r.organized {
+        "organized"
+    } else {
+        "unorganized"
+    };
+    println!(
+        "  size       {} x {} ({layout}, {} points)",
+        r.width, r.height, r.points
+    );
     let fields: Vec<String> = r
         .fields
         .iter()
         .map(|f| {
-            let count = if f.count > 1 { format!("x{}", f.count) } else { String::new() };
+            let count = if f.count > 1 {
+                format!("x{}", f.count)
+            } else {
+                String::new()
+            };
             format!("{} {}{count}", f.name, f.kind)
         })
         .collect();

@@ -2,6 +2,7 @@
 
 pub mod codebook;
 pub mod dataset;
+pub mod demo;
 pub mod encode;
 pub mod eval;
 pub mod evaluate;

@@ -35,6 +35,20 @@ pub struct Args {
     pub threads: usize,
 }
 
+/// What a model says about a set of rows.
+pub struct Probabilities {
+    /// Class probabilities (m×C).
+    pub proba: gpsort_classify::Mat<f64>,
+    /// Mean latent variance per row (GP only).
+    pub latent_var: Option<Vec<f64>>,
+    /// Predicted class per row (GP: most probable; SVM: one-vs-one vote).
+    pub predicted: Vec<usize>,
+}
+
+fn rows_argmax(p: &gpsort_classify::Mat<f64>) -> Vec<usize> {
+    (0..p.nrows()).map(|i| argmax(&(0..p.ncols()).map(|k| p[(i, k)]).collect::<Vec<_>>())).collect()
+}
+
 /// Probabilities (and, for the GP, latent variances) of a loaded model on `x`.
 pub fn probabilities(
     saved: &mut SavedModel,
@@ -42,7 +56,7 @@ pub fn probabilities(
     method: Option<&str>,
     draws: usize,
     seed: u64,
-) -> anyhow::Result<(gpsort_classify::Mat<f64>, Option<Vec<f64>>)> {
+) -> anyhow::Result<Probabilities> {
     Ok(match &mut saved.model {
         Model::Gp(gp) => {
             if let Some(m) = method {
@@ -50,9 +64,17 @@ pub fn probabilities(
             }
             eprintln!("predict: GP probabilities by {:?}", gp.method);
             let p = gp.predict(x, gp.method)?;
-            (p.proba, Some(p.latent_var))
+            let predicted = rows_argmax(&p.proba);
+            Probabilities { proba: p.proba, latent_var: Some(p.latent_var), predicted }
         }
-        Model::Svm(svm) => (Classifier::predict_proba(svm, x)?, None),
+        Model::Svm(svm) => {
+            // Like SVC.predict: the one-vs-one vote, which can differ from argmax of the
+            // coupled probabilities.
+            let predicted = (0..x.nrows())
+                .map(|i| svm.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
+                .collect();
+            Probabilities { proba: Classifier::predict_proba(svm, x)?, latent_var: None, predicted }
+        }
     })
 }
 
@@ -60,8 +82,9 @@ pub fn probabilities(
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut saved = SavedModel::load(&args.model, parallelism(args.threads))?;
     let data = Dataset::read(&args.features)?;
-    let (proba, latent) = probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
-        .with_context(|| format!("predicting {}", args.features.display()))?;
+    let Probabilities { proba, latent_var: latent, predicted } =
+        probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
+            .with_context(|| format!("predicting {}", args.features.display()))?;
     let names = &saved.classes.names;
     let mut out = String::from("label,predicted");
     for n in names {
@@ -70,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     out.push_str(",entropy,latent_var\n");
     for i in 0..proba.nrows() {
         let p: Vec<f64> = (0..proba.ncols()).map(|k| proba[(i, k)]).collect();
-        write!(out, "{},{}", data.labels[i], names[argmax(&p)])?;
+        write!(out, "{},{}", data.labels[i], names[predicted[i]])?;
         for v in &p {
             write!(out, ",{v}")?;
         }

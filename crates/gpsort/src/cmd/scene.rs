@@ -52,7 +52,8 @@ pub fn library(
 ) -> anyhow::Result<Vec<Arc<ObjectModel>>> {
     let mut models = Vec::new();
     if let Some(dir) = meshes {
-        let lib = load_library(dir).with_context(|| format!("reading meshes in {}", dir.display()))?;
+        let lib =
+            load_library(dir).with_context(|| format!("reading meshes in {}", dir.display()))?;
         for (inst, w) in &lib.warnings {
             eprintln!("gpsort: warning: {inst}: {w}");
         }

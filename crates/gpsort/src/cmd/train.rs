@@ -115,8 +115,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             gp.method = ProbabilityMethod::parse(&args.method, args.draws, args.seed, 10)?;
             let th = &gp.kernel().theta;
             eprintln!(
-                "train: GP log q = {:.6}, alpha = {:.6}, beta = {}, {} evaluations over {} start(s){}",
+                "train: GP log q = {:.6}, final fit {} Newton steps, alpha = {:.6}, beta = {}, {} evaluations over {} start(s){}",
                 gp.logq(),
+                gp.newton_steps(),
                 th[0].exp(),
                 th[1..].iter().map(|t| format!("{:.6}", t.exp())).collect::<Vec<_>>().join(","),
                 report.evaluations,

@@ -52,7 +52,9 @@ const MAX_PADDING: usize = 65536;
 /// `data` without PCL's zero padding after the first `expected` bytes.
 fn strip_padding(data: &[u8], expected: usize) -> &[u8] {
     match data.get(expected..) {
-        Some(tail) if !tail.is_empty() && tail.len() <= MAX_PADDING && tail.iter().all(|&b| b == 0) => {
+        Some(tail)
+            if !tail.is_empty() && tail.len() <= MAX_PADDING && tail.iter().all(|&b| b == 0) =>
+        {
             &data[..expected]
         }
         _ => data,
@@ -157,19 +159,17 @@ fn decompress(data: &[u8], expected: usize) -> Result<Vec<u8>, DataProblem> {
             Err(DataProblem::Lzf("data present for zero points".into()))
         };
     }
-    let written = lzf_rust::decompress(rest, &mut table).map_err(|e| DataProblem::Lzf(e.to_string()))?;
-    if written != expected {
-        return Err(DataProblem::Lzf(format!(
-            "it decodes to {written} bytes, not {expected}"
-        )));
-    }
+    super::lzf::decompress(rest, &mut table).map_err(|e| DataProblem::Lzf(e.into()))?;
     Ok(table)
 }
 
 /// LZF-compress a field-major table into a binary_compressed data section. Panics on tables
 /// over 4 GiB (callers check).
 pub fn compress(table: &[u8]) -> Vec<u8> {
-    assert!(u32::try_from(table.len()).is_ok(), "binary_compressed holds at most 4 GiB");
+    assert!(
+        u32::try_from(table.len()).is_ok(),
+        "binary_compressed holds at most 4 GiB"
+    );
     let mut out = vec![0u8; 8 + lzf_rust::max_compressed_size(table.len())];
     let n = if table.is_empty() {
         0
@@ -222,7 +222,10 @@ fn parse_ascii(header: &Header, data: &[u8]) -> Result<Vec<u8>, DataProblem> {
         }
         if tokens.next().is_some() {
             let extra = 1 + tokens.count();
-            return Err(bad(format!("{} values, expected {per_point}", per_point + extra)));
+            return Err(bad(format!(
+                "{} values, expected {per_point}",
+                per_point + extra
+            )));
         }
         read += 1;
     }
@@ -253,7 +256,11 @@ pub fn render_ascii(fields: &[Field], points: usize, table: &[u8]) -> Vec<u8> {
                 if !line.is_empty() {
                     line.push(' ');
                 }
-                text::push_value(&mut line, f.scalar, &table[base + k * size..base + (k + 1) * size]);
+                text::push_value(
+                    &mut line,
+                    f.scalar,
+                    &table[base + k * size..base + (k + 1) * size],
+                );
             }
         }
         line.push('\n');

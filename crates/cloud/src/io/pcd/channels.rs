@@ -32,9 +32,11 @@ fn one(f: &Field, s: ScalarType) -> bool {
 
 /// Assign a role to every field; the first field of a name wins, later duplicates are extras.
 fn roles(fields: &[Field]) -> Vec<Role> {
-    let has_normals = ["normal_x", "normal_y", "normal_z"]
-        .iter()
-        .all(|n| fields.iter().any(|f| f.name == *n && one(f, ScalarType::F32)));
+    let has_normals = ["normal_x", "normal_y", "normal_z"].iter().all(|n| {
+        fields
+            .iter()
+            .any(|f| f.name == *n && one(f, ScalarType::F32))
+    });
     let mut taken: Vec<Role> = Vec::new();
     fields
         .iter()
@@ -57,7 +59,10 @@ fn roles(fields: &[Field]) -> Vec<Role> {
                 "curvature" if has_normals && one(f, ScalarType::F32) => Role::Curvature,
                 "label"
                     if f.count == 1
-                        && matches!(f.scalar, ScalarType::U8 | ScalarType::U16 | ScalarType::U32) =>
+                        && matches!(
+                            f.scalar,
+                            ScalarType::U8 | ScalarType::U16 | ScalarType::U32
+                        ) =>
                 {
                     Role::Label
                 }
@@ -82,18 +87,28 @@ fn roles(fields: &[Field]) -> Vec<Role> {
 
 fn f32_column(col: &[u8], scalar: ScalarType) -> Vec<f32> {
     if scalar == ScalarType::F32 {
-        col.chunks_exact(4).map(|b| f32::from_le_bytes(arr4(b))).collect()
+        col.chunks_exact(4)
+            .map(|b| f32::from_le_bytes(arr4(b)))
+            .collect()
     } else {
         let s = scalar.size();
-        col.chunks_exact(s).map(|b| text::value_f64(scalar, b) as f32).collect()
+        col.chunks_exact(s)
+            .map(|b| text::value_f64(scalar, b) as f32)
+            .collect()
     }
 }
 
 fn u32_column(col: &[u8], scalar: ScalarType) -> Vec<u32> {
     match scalar.size() {
         1 => col.iter().map(|&b| u32::from(b)).collect(),
-        2 => col.chunks_exact(2).map(|b| u32::from(u16::from_le_bytes([b[0], b[1]]))).collect(),
-        _ => col.chunks_exact(4).map(|b| u32::from_le_bytes(arr4(b))).collect(),
+        2 => col
+            .chunks_exact(2)
+            .map(|b| u32::from(u16::from_le_bytes([b[0], b[1]])))
+            .collect(),
+        _ => col
+            .chunks_exact(4)
+            .map(|b| u32::from_le_bytes(arr4(b)))
+            .collect(),
     }
 }
 
@@ -104,7 +119,7 @@ pub fn table_to_cloud(header: &Header, table: &[u8], path: &Path) -> Cloud {
     let column = |i: usize| &table[offsets[i]..offsets[i] + header.fields[i].stride() * n];
     let roles = roles(&header.fields);
 
-    let mut coords: [Option<Vec<f32>>; 3] = [None, None, None];
+    let mut coords: [Option<usize>; 3] = [None, None, None];
     let mut normal: [Option<Vec<f32>>; 3] = [None, None, None];
     for (i, (f, role)) in header.fields.iter().zip(&roles).enumerate() {
         match role {
@@ -112,21 +127,33 @@ pub fn table_to_cloud(header: &Header, table: &[u8], path: &Path) -> Cloud {
                 if f.scalar != ScalarType::F32 {
                     tracing::debug!("{}: field {} is {:?}, read as f32", path.display(), f.name, f.scalar);
                 }
-                coords[*k] = Some(f32_column(column(i), f.scalar));
+                coords[*k] = Some(i);
             }
             Role::Normal(k) => normal[*k] = Some(f32_column(column(i), f.scalar)),
             _ => {}
         }
     }
-    if coords.iter().any(Option::is_none) {
-        tracing::warn!(
-            "{}: no x, y and z fields; every point is invalid",
-            path.display()
-        );
-    }
-    let nan = || vec![f32::NAN; n];
-    let [x, y, z] = coords.map(|c| c.unwrap_or_else(nan));
-    let xyz: Vec<Point> = x.iter().zip(&y).zip(&z).map(|((&x, &y), &z)| [x, y, z]).collect();
+    let xyz: Vec<Point> = match coords {
+        // The common case, straight from the three columns (this loop is most of a read).
+        [Some(x), Some(y), Some(z)]
+            if [x, y, z].iter().all(|&i| header.fields[i].scalar == ScalarType::F32) =>
+        {
+            let f = |b: &[u8]| f32::from_le_bytes(arr4(b));
+            let cols = [column(x), column(y), column(z)].map(|c| c.chunks_exact(4));
+            let [cx, cy, cz] = cols;
+            cx.zip(cy).zip(cz).map(|((x, y), z)| [f(x), f(y), f(z)]).collect()
+        }
+        _ => {
+            if coords.iter().any(Option::is_none) {
+                tracing::warn!("{}: no x, y and z fields; every point is invalid", path.display());
+            }
+            let [x, y, z] = coords.map(|c| match c {
+                Some(i) => f32_column(column(i), header.fields[i].scalar),
+                None => vec![f32::NAN; n],
+            });
+            x.iter().zip(&y).zip(&z).map(|((&x, &y), &z)| [x, y, z]).collect()
+        }
+    };
     let mut cloud = Cloud::organized(header.width, header.height, xyz);
     cloud.set_viewpoint(header.viewpoint);
 
@@ -204,11 +231,17 @@ pub fn cloud_to_table(cloud: &Cloud) -> (Vec<Field>, Vec<u8>) {
     if let Some(nm) = cloud.normals() {
         for (k, name) in ["normal_x", "normal_y", "normal_z"].into_iter().enumerate() {
             let masked = nm.normal.iter().zip(&nm.valid);
-            t.f32s(name, masked.map(|(v, &ok)| if ok { v[k] } else { f32::NAN }));
+            t.f32s(
+                name,
+                masked.map(|(v, &ok)| if ok { v[k] } else { f32::NAN }),
+            );
         }
         if let Some(c) = &nm.curvature {
             let masked = c.iter().zip(&nm.valid);
-            t.f32s("curvature", masked.map(|(&v, &ok)| if ok { v } else { f32::NAN }));
+            t.f32s(
+                "curvature",
+                masked.map(|(&v, &ok)| if ok { v } else { f32::NAN }),
+            );
         }
     }
     if let Some(intensity) = cloud.intensity() {
@@ -230,13 +263,19 @@ pub fn cloud_to_table(cloud: &Cloud) -> (Vec<Field>, Vec<u8>) {
 
 /// Bytes per point of what [`cloud_to_table`] writes.
 pub fn point_step(cloud: &Cloud) -> usize {
-    let normals = cloud.normals().map_or(0, |n| 12 + n.curvature.as_ref().map_or(0, |_| 4));
+    let normals = cloud
+        .normals()
+        .map_or(0, |n| 12 + n.curvature.as_ref().map_or(0, |_| 4));
     let flag = |b: bool| if b { 4 } else { 0 };
     12 + flag(cloud.rgba().is_some())
         + normals
         + flag(cloud.intensity().is_some())
         + flag(cloud.labels().is_some())
-        + cloud.extra_fields().iter().map(ExtraField::stride).sum::<usize>()
+        + cloud
+            .extra_fields()
+            .iter()
+            .map(ExtraField::stride)
+            .sum::<usize>()
 }
 
 /// Appends one column at a time to a field-major table.

@@ -37,7 +37,9 @@ impl Field {
 
     /// Packed colour in a float field (`rgb` or `rgba` of TYPE F).
     pub(crate) fn is_packed_colour_float(&self) -> bool {
-        self.scalar == ScalarType::F32 && self.count == 1 && (self.name == "rgb" || self.name == "rgba")
+        self.scalar == ScalarType::F32
+            && self.count == 1
+            && (self.name == "rgb" || self.name == "rgba")
     }
 }
 
@@ -170,14 +172,20 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<Header, Error> {
                 dup(raw.version.is_some(), "VERSION")?;
                 let v = rest.first().copied().unwrap_or("").to_owned();
                 if !matches!(v.as_str(), "0.5" | "0.6" | "0.7" | ".5" | ".6" | ".7") {
-                    tracing::warn!("{}:{line}: PCD VERSION `{v}` is not 0.5-0.7; reading on", path.display());
+                    tracing::warn!(
+                        "{}:{line}: PCD VERSION `{v}` is not 0.5-0.7; reading on",
+                        path.display()
+                    );
                 }
                 raw.version = Some(v);
             }
             "FIELDS" | "COLUMNS" => {
                 dup(raw.fields.is_some(), "FIELDS")?;
                 if rest.is_empty() {
-                    return Err(err(line, HeaderProblem::Zero("FIELDS lists no fields".into())));
+                    return Err(err(
+                        line,
+                        HeaderProblem::Zero("FIELDS lists no fields".into()),
+                    ));
                 }
                 raw.fields = Some((line, rest.iter().map(|s| s.to_string()).collect()));
             }
@@ -298,7 +306,14 @@ fn finish(
         if found == n {
             Ok(())
         } else {
-            Err(err(line, HeaderProblem::Length { keyword, found, expected: n }))
+            Err(err(
+                line,
+                HeaderProblem::Length {
+                    keyword,
+                    found,
+                    expected: n,
+                },
+            ))
         }
     };
     // Old files may omit SIZE, TYPE and COUNT; PCL then reads every field as one float.
@@ -350,7 +365,10 @@ fn finish(
     let (width, height) = match (raw.width, raw.height) {
         (None, None) => (points, 1),
         (Some((_, w)), None) => {
-            tracing::warn!("{}: no HEIGHT given, reading as unorganized", path.display());
+            tracing::warn!(
+                "{}: no HEIGHT given, reading as unorganized",
+                path.display()
+            );
             (w, 1)
         }
         (None, Some((line, _))) => return Err(err(line, HeaderProblem::Missing("WIDTH"))),
@@ -359,7 +377,11 @@ fn finish(
     if u128::from(width) * u128::from(height) != u128::from(points) {
         return Err(err(
             points_line,
-            HeaderProblem::PointsMismatch { points, width, height },
+            HeaderProblem::PointsMismatch {
+                points,
+                width,
+                height,
+            },
         ));
     }
 
@@ -386,7 +408,13 @@ fn finish(
     }
     // Nothing this large fits in memory; refusing it keeps `usize` arithmetic exact.
     if unpacked > isize::MAX as u128 / 2 {
-        return Err(err(points_line, HeaderProblem::TooLarge { needed: unpacked, available }));
+        return Err(err(
+            points_line,
+            HeaderProblem::TooLarge {
+                needed: unpacked,
+                available,
+            },
+        ));
     }
 
     Ok(Header {
@@ -410,9 +438,7 @@ pub fn render(
     encoding: PcdEncoding,
 ) -> String {
     let mut h = String::from("# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n");
-    let list = |f: &dyn Fn(&Field) -> String| {
-        fields.iter().map(f).collect::<Vec<_>>().join(" ")
-    };
+    let list = |f: &dyn Fn(&Field) -> String| fields.iter().map(f).collect::<Vec<_>>().join(" ");
     let _ = writeln!(h, "FIELDS {}", list(&|f| f.name.clone()));
     let _ = writeln!(h, "SIZE {}", list(&|f| f.scalar.size().to_string()));
     let _ = writeln!(h, "TYPE {}", list(&|f| type_letter(f.scalar).to_string()));

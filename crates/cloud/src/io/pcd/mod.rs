@@ -8,6 +8,7 @@
 mod body;
 mod channels;
 mod header;
+mod lzf;
 
 use std::path::Path;
 

@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""Classifier bench: gpsort's Laplace GP and SVM against scikit-learn on the same CSV data.
+
+One command (from the workspace root):
+
+    python3 bench/classify/run.py            # n_train = 400, 1600
+    python3 bench/classify/run.py --sizes 400 --big   # also n = 6400 (fixed-hyper fit, memory)
+
+For each size it writes train/test CSVs (bench/classify/gen_data.py), then
+  * trains `gpsort train --classifier gp` (hyper-parameters by L-BFGS) and scikit-learn's
+    GaussianProcessClassifier(ConstantKernel() * RBF()) with its default optimiser, and prints
+    both wall times, the ratio and the test log-loss/accuracy of each;
+  * times one Laplace fit at fixed hyper-parameters (`gpsort train --hyper`, fit time as
+    reported by the command) and single-view prediction latency (examples/latency.rs);
+  * trains `gpsort train --classifier svm` (C, gamma by CV) and scikit-learn's
+    SVC(C, gamma, probability=True) with the same C and gamma, and prints the fraction of test
+    predictions on which they agree (must be >= 99%).
+Peak memory is the child's max RSS (os.wait4).
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+
+def target_dir():
+    return os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+
+
+def run(cmd, check=True):
+    """Run, returning (wall seconds, stdout, stderr)."""
+    t = time.perf_counter()
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = p.communicate()
+    wall = time.perf_counter() - t
+    if check and p.returncode != 0:
+        sys.exit(f"command failed: {' '.join(cmd)}\n{err}")
+    return wall, out, err
+
+
+def log_loss(y, p):
+    import numpy as np
+    p = np.clip(p[np.arange(len(y)), y], 1e-15, 1.0)
+    return float(-np.mean(np.log(p)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="400,1600")
+    ap.add_argument("--test", type=int, default=1000)
+    ap.add_argument("--big", action="store_true", help="also n=6400 (gpsort fixed-hyper fit and memory)")
+    ap.add_argument("--no-sklearn-gp", action="store_true")
+    ap.add_argument("--sod", type=int, default=0,
+                    help="also train on this many views with the subset-of-data approximation (--subset 1600)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    # scikit-learn gets as many BLAS threads as gpsort gets (oversubscribing a busy 2-core
+    # machine slows it down badly); must be set before numpy is imported.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = str(a.threads)
+    global np
+    import numpy as np
+    from gen_data import generate, write_csv
+
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "gpsort", "-p", "gpsort-classify",
+                    "--example", "latency", "--bin", "gpsort"], cwd=ROOT, check=True)
+    gpsort = os.path.join(target_dir(), "release", "gpsort")
+    latency = os.path.join(target_dir(), "release", "examples", "latency")
+    from sklearn.gaussian_process import GaussianProcessClassifier
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel
+    from sklearn.svm import SVC
+    import sklearn
+
+    work = os.path.join(HERE, "out")
+    os.makedirs(work, exist_ok=True)
+    xt, yt = generate(a.test, 5, 256, 999, 150)
+    test_csv = os.path.join(work, "test.csv")
+    write_csv(test_csv, xt, yt)
+    thr = ["--threads", str(a.threads)]
+    print(f"# scikit-learn {sklearn.__version__}, 5 classes, 256-D BoW-like codes, "
+          f"{a.test} test views, gpsort threads {a.threads}, seed {a.seed}")
+    results = []
+    for n in [int(s) for s in a.sizes.split(",")]:
+        x, y = generate(n, 5, 256, 1 + n, 150)
+        train_csv = os.path.join(work, f"train_{n}.csv")
+        write_csv(train_csv, x, y)
+        model = os.path.join(work, f"gp_{n}.model")
+        wall, _, err = run([gpsort, "train", "--classifier", "gp", "--features", train_csv,
+                            "--out", model, "--seed", str(a.seed)] + thr)
+        m = re.search(r"alpha = ([0-9.e+-]+), beta = ([0-9.e+-]+)", err)
+        alpha, beta = float(m.group(1)), float(m.group(2))
+        evals = re.search(r"(\d+) evaluations", err).group(1)
+        row = {"n": n, "gpsort_train_s": wall, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
+        for method in ["mc", "gh", "meanfield", "plugin"]:
+            _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json",
+                             "--method", method] + thr)
+            ours = json.loads(out)["metrics"]
+            row[f"gpsort_logloss_{method}"] = ours["log_loss"]
+            row[f"gpsort_ece_{method}"] = ours["ece"]
+            row["gpsort_acc"] = ours["accuracy"]
+        row["gpsort_logloss"] = row["gpsort_logloss_mc"]
+        # One Laplace fit at the optimum (time reported by the command, excludes CSV parsing).
+        fixed = os.path.join(work, f"gp_{n}_fixed.model")
+        _, _, err = run([gpsort, "train", "--features", train_csv, "--out", fixed,
+                         "--hyper", f"{alpha},{beta}"] + thr)
+        row["gpsort_one_fit_s"] = float(re.search(r"train: ([0-9.]+) s", err).group(1))
+        _, out, _ = run([latency, model, test_csv, "200"])
+        row["predict_one_view_s"] = json.loads(out)["median_s"]
+        if not a.no_sklearn_gp:
+            gpc = GaussianProcessClassifier(ConstantKernel() * RBF(), random_state=0)
+            t = time.perf_counter()
+            gpc.fit(x, y)
+            row["sklearn_train_s"] = time.perf_counter() - t
+            p = gpc.predict_proba(xt)
+            row["sklearn_logloss"] = log_loss(yt, p)
+            row["sklearn_kernels"] = [str(e.kernel_) for e in gpc.base_estimator_.estimators_]
+            row["sklearn_acc"] = float(np.mean(p.argmax(1) == yt))
+            row["speedup"] = row["sklearn_train_s"] / row["gpsort_train_s"]
+        # SVM: ours with CV-chosen C, gamma; scikit-learn with the same.
+        svm_model = os.path.join(work, f"svm_{n}.model")
+        wall, _, err = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
+                            "--out", svm_model, "--seed", str(a.seed)])
+        m = re.search(r"C = ([0-9.e+-]+), gamma = ([0-9.e+-]+)", err)
+        c, gamma = float(m.group(1)), float(m.group(2))
+        # Time our SVM at fixed C, gamma too (the CV search is not in scikit-learn's time).
+        wall_fixed, _, _ = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
+                                "--out", svm_model, "--hyper", f"{c},{gamma}", "--seed", str(a.seed)])
+        probs = os.path.join(work, f"svm_{n}_probs.csv")
+        run([gpsort, "predict", "--model", svm_model, "--features", test_csv, "--out", probs])
+        pred = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=1, dtype=int)
+        svc = SVC(C=c, gamma=gamma, probability=True, random_state=0)
+        t = time.perf_counter()
+        svc.fit(x, y)
+        row["sklearn_svc_s"] = time.perf_counter() - t
+        sk_pred = svc.predict(xt)
+        ps = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=range(2, 7))
+        row.update({"svm_C": c, "svm_gamma": gamma, "gpsort_svm_cv_s": wall, "gpsort_svm_s": wall_fixed,
+                    "svm_agreement": float(np.mean(pred == sk_pred)),
+                    "svm_proba_max_abs_diff": float(np.max(np.abs(ps - svc.predict_proba(xt)))),
+                    "gpsort_svm_logloss": log_loss(yt, ps), "sklearn_svc_logloss": log_loss(yt, svc.predict_proba(xt))})
+        results.append(row)
+        print(json.dumps(row), flush=True)
+    if a.big:
+        n = 6400
+        x, y = generate(n, 5, 256, 1 + n, 150)
+        train_csv = os.path.join(work, f"train_{n}.csv")
+        write_csv(train_csv, x, y)
+        alpha, beta = (results[-1]["alpha"], results[-1]["beta"]) if results else (3.0, 0.5)
+        cmd = [gpsort, "train", "--features", train_csv, "--out", os.path.join(work, "gp_6400_fixed.model"),
+               "--hyper", f"{alpha},{beta}"] + thr
+        t = time.perf_counter()
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _, status, ru = os.wait4(p.pid, 0)
+        err = p.stderr.read()
+        row = {"n": n, "gpsort_one_fit_s": float(re.search(r"train: ([0-9.]+) s", err).group(1)),
+               "wall_s": time.perf_counter() - t, "max_rss_mib": ru.ru_maxrss / 1024.0}
+        print(json.dumps(row), flush=True)
+        results.append(row)
+    if a.sod:
+        n = a.sod
+        x, y = generate(n, 5, 256, 1 + n, 150)
+        train_csv = os.path.join(work, f"train_{n}.csv")
+        write_csv(train_csv, x, y)
+        model = os.path.join(work, f"gp_{n}_sod.model")
+        wall, _, err = run([gpsort, "train", "--features", train_csv, "--out", model, "--subset", "1600",
+                            "--seed", str(a.seed)] + thr)
+        _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json"] + thr)
+        ours = json.loads(out)["metrics"]
+        row = {"n": n, "approximation": "subset of data, 1600 stratified views", "gpsort_train_s": wall,
+               "gpsort_logloss": ours["log_loss"], "gpsort_acc": ours["accuracy"]}
+        print(json.dumps(row), flush=True)
+        results.append(row)
+    print("\n| n | gpsort GP train s | sklearn GPC train s | speed-up | log-loss gpsort MC / plug-in / sklearn | one fit s | predict 1 view ms | SVM agreement |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in results:
+        if "gpsort_one_fit_s" not in r or "svm_agreement" not in r:
+            continue
+        sk = r.get("sklearn_train_s", float("nan"))
+        print(f"| {r['n']} | {r['gpsort_train_s']:.2f} | {sk:.2f} | {r.get('speedup', float('nan')):.1f}x | "
+              f"{r['gpsort_logloss']:.4f} / {r['gpsort_logloss_plugin']:.4f} / {r.get('sklearn_logloss', float('nan')):.4f} | "
+              f"{r['gpsort_one_fit_s']:.3f} | {1e3 * r['predict_one_view_s']:.3f} | {100 * r['svm_agreement']:.1f}% |")
+    with open(os.path.join(work, "results.json"), "w") as f:
+        json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

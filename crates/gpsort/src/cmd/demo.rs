@@ -1,0 +1,609 @@
+//! `gpsort demo`: the paper reproduced from one command, as a report people can read.
+//!
+//! Builds the training set from procedural objects and the shipped meshes (20° views), trains
+//! the codebook, the GP and the SVM, evaluates them on unseen instances, runs the sorting
+//! experiment, and writes `DIR/report.html`, `DIR/report.md` and the model `DIR/model`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use gpsort_show::plots::{
+    BarSeries, CellShading, ConfusionMatrix, GroupedBars, LinePlot, LinePoint, LineSeries,
+    ReliabilitySeries, StripPoint, XScale, confidence_strip, confusion_matrix, grouped_bars,
+    line_plot, reliability_bins, reliability_diagram,
+};
+use gpsort_show::report::{Comparison, Report, Table};
+use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semantic_picture};
+use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
+use gpsort_sort::recognition::Evaluation;
+use gpsort_sort::stats::Interval;
+use gpsort_sort::{Perception, Policy, PolicyKind};
+
+use crate::study::{self, CONDITIONS, StudyConfig};
+
+/// Arguments of `gpsort demo`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Where the report and the model go.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// A first look: fewer objects, one camera elevation, few scenes.
+    #[arg(long)]
+    quick: bool,
+    /// Seed of every random choice (printed and written in the report).
+    #[arg(long, default_value_t = 2016)]
+    seed: u64,
+    /// Object meshes laid out as `<category>/<file>` (default: `data/meshes` when present).
+    #[arg(long)]
+    meshes: Option<PathBuf>,
+    /// Scenes per condition in the sorting experiment (default 4 with --quick, 20 without).
+    #[arg(long)]
+    scenes: Option<usize>,
+}
+
+const PAPER_SVM: f64 = 0.75;
+const PAPER_GP: f64 = 0.79;
+
+/// Run `gpsort demo`.
+pub fn run(args: Args) -> Result<()> {
+    let start = Instant::now();
+    let meshes = args.meshes.clone().or_else(|| {
+        let d = PathBuf::from("data/meshes");
+        d.is_dir().then_some(d)
+    });
+    let cfg = StudyConfig::new(args.quick, args.seed, meshes.clone());
+    eprintln!(
+        "gpsort demo: seed {}, {} mode, meshes {}",
+        cfg.seed,
+        if args.quick { "quick" } else { "full" },
+        meshes
+            .as_deref()
+            .map_or("none (procedural only)".into(), |p| p.display().to_string())
+    );
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+
+    let set = study::object_set(&cfg)?;
+    eprintln!(
+        "objects: {} known and {} unseen instances ({} mesh files skipped)",
+        set.known.len(),
+        set.unknown.len(),
+        set.skipped.len()
+    );
+    let views = study::describe(&cfg, &set)?;
+    eprintln!(
+        "views: {} training, {} test ({} too thin to describe), described in {:.1?}",
+        views.train.len(),
+        views.test.len(),
+        views.skipped,
+        views.took
+    );
+    let trained = study::train(&cfg, &views, cfg.encoder, cfg.codebook_k)?;
+    eprintln!(
+        "recognition on unseen instances: GP {}, SVM {}",
+        trained.gp.accuracy, trained.svm.accuracy
+    );
+    let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
+
+    let scenes = args.scenes.unwrap_or(if args.quick { 4 } else { 20 });
+    let seeds: Vec<u64> = (0..scenes as u64).map(|s| cfg.seed * 10_000 + s).collect();
+    let describer = trained.bundle.describer();
+    let (gp, svm) = (&trained.bundle.gp, &trained.bundle.svm);
+    let classes = study::classes().names;
+    let gp_policies: Vec<Policy> = PolicyKind::all()
+        .into_iter()
+        .map(|k| Policy::new(k, classes.len()))
+        .collect();
+    let svm_policies: Vec<Policy> = ["random", "gp-ipm", "fused"]
+        .iter()
+        .map(|k| Policy::new(k.parse().expect("known policy"), classes.len()))
+        .collect();
+    let mut sorting = Vec::new();
+    for cond in &CONDITIONS {
+        let gp_runs = study::sorting(
+            cond,
+            &set.unknown,
+            &describer,
+            gp,
+            &gp_policies,
+            &seeds,
+            &format!("{} GP", cond.name),
+        )?;
+        let svm_runs = study::sorting(
+            cond,
+            &set.unknown,
+            &describer,
+            svm,
+            &svm_policies,
+            &seeds,
+            &format!("{} SVM", cond.name),
+        )?;
+        sorting.push((cond.name, gp_runs, svm_runs));
+    }
+
+    let mut report = Report::new("gpsort: GP-IPM reproduced and extended");
+    report
+        .seed(cfg.seed)
+        .command_line(&std::env::args().collect::<Vec<_>>().join(" "))
+        .meta("gpsort version", env!("CARGO_PKG_VERSION"))
+        .meta(
+            "objects",
+            &format!(
+                "{} known, {} unseen instances of {} classes",
+                set.known.len(),
+                set.unknown.len(),
+                classes.len()
+            ),
+        )
+        .meta(
+            "views",
+            &format!(
+                "{} training, {} test (20° turntable steps at elevations {:?}°)",
+                views.train.len(),
+                views.test.len(),
+                cfg.elevations
+            ),
+        )
+        .meta("scenes per condition", &scenes.to_string());
+    headline(&mut report, &trained.gp, &trained.svm, &sorting)?;
+    recognition_section(&mut report, &classes, &trained.gp, &trained.svm)?;
+    sorting_section(&mut report, &classes, &sorting)?;
+    picture_section(&mut report, &classes, &set, &describer, gp, cfg.seed)?;
+    setup_section(&mut report, &cfg, &views, &trained, start)?;
+    let written = report.write(&args.out)?;
+    eprintln!(
+        "wrote {} and {} (model in {}) in {:.1?}",
+        written.html.display(),
+        written.markdown.display(),
+        model_dir.display(),
+        start.elapsed()
+    );
+    Ok(())
+}
+
+fn pct(i: &Interval) -> String {
+    format!(
+        "{:.1}% [{:.1}, {:.1}]",
+        100.0 * i.mean,
+        100.0 * i.lo,
+        100.0 * i.hi
+    )
+}
+
+fn find<'a>(runs: &'a [PolicyRuns], name: &str) -> Option<&'a PolicyRuns> {
+    runs.iter().find(|r| r.policy.starts_with(name))
+}
+
+type Sorting<'a> = [(&'a str, Vec<PolicyRuns>, Vec<PolicyRuns>)];
+
+fn headline(report: &mut Report, gp: &Evaluation, svm: &Evaluation, sorting: &Sorting) -> Result<()> {
+    report.section("Headline numbers");
+    report.paragraph(
+        "Each gpsort number is on objects the classifiers never saw, with a 95% interval \
+         (Wilson for rates, Student-t over scenes for sorting).",
+    );
+    let mut rows = vec![
+        Comparison::new(
+            "SVM recognition rate",
+            Some("75%"),
+            &pct(&svm.accuracy),
+            &format!("{:+.1} points vs paper", 100.0 * (svm.accuracy.mean - PAPER_SVM)),
+        ),
+        Comparison::new(
+            "GP recognition rate",
+            Some("79%"),
+            &pct(&gp.accuracy),
+            &format!("{:+.1} points vs paper", 100.0 * (gp.accuracy.mean - PAPER_GP)),
+        ),
+    ];
+    if let Some((_, gp_runs, _)) = sorting.iter().find(|s| s.0 == "cluttered") {
+        for (name, paper, what) in [
+            ("gp-ipm", "12/14 (85.7%)", "GP-IPM, cluttered table"),
+            ("random", "8/14 (57.1%)", "random sorting, cluttered table"),
+        ] {
+            if let Some(r) = find(gp_runs, name) {
+                let s = summarise(r);
+                rows.push(Comparison::new(
+                    what,
+                    Some(paper),
+                    &pct(&s.correct),
+                    "objects correctly binned, mean over scenes",
+                ));
+            }
+        }
+        let best = gp_runs
+            .iter()
+            .map(summarise)
+            .max_by(|a, b| a.correct.mean.total_cmp(&b.correct.mean));
+        if let Some(b) = best {
+            rows.push(Comparison::new(
+                &format!("best policy ({}), cluttered table", b.policy),
+                None,
+                &pct(&b.correct),
+                &format!("{:.2} actions per object", b.actions_per_object.mean),
+            ));
+        }
+        if let (Some(a), Some(b)) = (find(gp_runs, "gp-ipm"), find(gp_runs, "random")) {
+            let d = compare(a, b);
+            rows.push(Comparison::new(
+                "GP-IPM − random, cluttered (paired)",
+                Some("+28.6 points (2 scenes)"),
+                &format!(
+                    "{:+.1} points [{:+.1}, {:+.1}]",
+                    100.0 * d.mean,
+                    100.0 * d.lo,
+                    100.0 * d.hi
+                ),
+                if d.lo > 0.0 {
+                    "interval excludes zero"
+                } else {
+                    "interval includes zero"
+                },
+            ));
+        }
+    }
+    report.comparison("headline", "The paper's numbers beside gpsort's", &rows)?;
+    Ok(())
+}
+
+fn recognition_section(
+    report: &mut Report,
+    classes: &[String],
+    gp: &Evaluation,
+    svm: &Evaluation,
+) -> Result<()> {
+    report.section("Recognition of unseen instances (Figures 3–5)");
+    for (fig, name, e, paper) in [(3, "SVM", svm, "75%"), (4, "GP", gp, "79%")] {
+        report.subsection(&format!("Figure {fig}: {name} confusion matrix"));
+        let counts: Vec<Vec<u64>> = e
+            .metrics
+            .confusion
+            .iter()
+            .map(|r| r.iter().map(|&c| c as u64).collect())
+            .collect();
+        let heat = confusion_matrix(
+            &ConfusionMatrix {
+                title: format!(
+                    "{name}: {:.1}% on unseen instances (paper {paper})",
+                    100.0 * e.accuracy.mean
+                ),
+                classes: classes.to_vec(),
+                counts,
+                shading: CellShading::RowFraction,
+            },
+            (640, 560),
+        )?;
+        let id = format!("fig{fig}-{}", name.to_lowercase());
+        report.figure(
+            &id,
+            &heat.image,
+            &format!("{name} confusion matrix"),
+            &format!("Rows: true class; columns: predicted. Overall {}.", pct(&e.accuracy)),
+        )?;
+        let mut headers: Vec<String> = vec!["true \\ predicted".into()];
+        headers.extend(classes.iter().cloned());
+        headers.push("recall".into());
+        let h: Vec<&str> = headers.iter().map(String::as_str).collect();
+        let mut t = Table::new(
+            &format!("{id}-table"),
+            &format!("{name} confusion: counts (row %)"),
+            &h,
+        );
+        for (i, row) in e.metrics.confusion.iter().enumerate() {
+            let mut cells = vec![classes[i].clone()];
+            for (j, c) in row.iter().enumerate() {
+                cells.push(format!("{c} ({:.0}%)", e.metrics.confusion_row_percent[i][j]));
+            }
+            cells.push(format!("{:.1}%", 100.0 * e.metrics.recall[i]));
+            t.row(&cells);
+        }
+        let mut cells = vec!["precision".to_string()];
+        cells.extend(e.metrics.precision.iter().map(|p| format!("{:.1}%", 100.0 * p)));
+        cells.push(format!("overall {:.1}%", 100.0 * e.metrics.accuracy));
+        t.row(&cells);
+        report.table(t)?;
+    }
+    report.subsection("Figure 5: prediction confidence per category");
+    for (name, e) in [("GP", gp), ("SVM", svm)] {
+        let points: Vec<StripPoint> = e
+            .views
+            .iter()
+            .map(|v| StripPoint {
+                category: v.truth,
+                confidence: v.predicted().1,
+                correct: v.correct(),
+            })
+            .collect();
+        let img = confidence_strip(
+            &format!("{name}: confidence of the predicted class, unseen views"),
+            classes,
+            &points,
+            Some(0.7),
+            (760, 420),
+        )?;
+        report.figure(
+            &format!("fig5-{}", name.to_lowercase()),
+            &img,
+            &format!("{name} confidence per category"),
+            "Green dots: correct predictions; red crosses: wrong. Line: τ = 0.7.",
+        )?;
+    }
+    report.subsection("Calibration");
+    let series: Vec<ReliabilitySeries> = [("GP", gp), ("SVM", svm)]
+        .iter()
+        .map(|(name, e)| -> Result<ReliabilitySeries> {
+            let conf: Vec<f64> = e.views.iter().map(|v| v.predicted().1).collect();
+            let ok: Vec<bool> = e.views.iter().map(|v| v.correct()).collect();
+            Ok(ReliabilitySeries {
+                name: name.to_string(),
+                bins: reliability_bins(&conf, &ok, 10)?,
+                ece: Some(e.metrics.ece),
+            })
+        })
+        .collect::<Result<_>>()?;
+    let img = reliability_diagram("Reliability on unseen views", &series, (640, 620))?;
+    report.figure(
+        "calibration",
+        &img,
+        "reliability diagram for GP and SVM",
+        "Accuracy against confidence (10 bins); the diagonal is perfect calibration.",
+    )?;
+    let mut t = Table::new(
+        "calibration-table",
+        "Calibration and proper scores on unseen views (lower is better except accuracy)",
+        &["classifier", "accuracy", "log-loss", "Brier", "ECE (15 bins)", "paper accuracy"],
+    );
+    for (name, e, paper) in [("GP", gp, "79%"), ("SVM", svm, "75%")] {
+        t.row(&[
+            name.to_string(),
+            pct(&e.accuracy),
+            format!("{:.3}", e.metrics.log_loss),
+            format!("{:.3}", e.metrics.brier),
+            format!("{:.3}", e.metrics.ece),
+            paper.to_string(),
+        ]);
+    }
+    report.table(t)?;
+    Ok(())
+}
+
+fn summary_row(cond: &str, classifier: &str, s: &Summary, paper: &str) -> Vec<String> {
+    vec![
+        cond.to_string(),
+        s.policy.clone(),
+        classifier.to_string(),
+        pct(&s.correct),
+        format!("{}/{}", s.correct_objects, s.objects),
+        format!("{:.2}", s.actions_per_object.mean),
+        format!("{:.2}", s.observations_per_object.mean),
+        paper.to_string(),
+    ]
+}
+
+fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -> Result<()> {
+    report.section("Sorting the table (Table I)");
+    report.paragraph(
+        "Every policy runs on the same seeded scenes of unseen instances; scenes are built \
+         and settled by physics, observed by the simulated Kinect, and perceived end to end \
+         (segmentation → FPFH → Bag-of-Words → classifier).",
+    );
+    let mut t = Table::new(
+        "table1",
+        "Objects correctly binned (mean over scenes, 95% interval), actions and observations per object",
+        &["condition", "policy", "classifier", "correct", "pooled", "actions/object", "observations/object", "paper"],
+    );
+    for (cond, gp_runs, svm_runs) in sorting {
+        for (cls, runs) in [("GP", gp_runs), ("SVM", svm_runs)] {
+            for r in runs {
+                let s = summarise(r);
+                let paper = match (*cond, cls, s.policy.split(':').next().unwrap_or("")) {
+                    ("cluttered", "GP", "gp-ipm") => "12/14",
+                    ("cluttered", "GP", "random") => "8/14",
+                    _ => "—",
+                };
+                t.row(&summary_row(cond, cls, &s, paper));
+            }
+        }
+    }
+    report.table(t)?;
+    let mut per_class = Table::new(
+        "table1-classes",
+        "Per category (GP policies): pooled fraction correctly binned",
+        &[&["condition", "policy"][..], &classes.iter().map(String::as_str).collect::<Vec<_>>()]
+            .concat(),
+    );
+    for (cond, gp_runs, _) in sorting {
+        for r in gp_runs {
+            let s = summarise(r);
+            let mut cells = vec![cond.to_string(), s.policy.clone()];
+            cells.extend(s.per_class.iter().map(|i| {
+                if i.n == 0 {
+                    "—".into()
+                } else {
+                    format!("{:.0}% (n={})", 100.0 * i.mean, i.n)
+                }
+            }));
+            per_class.row(&cells);
+        }
+    }
+    report.table(per_class)?;
+    let policies: Vec<String> = sorting[0].1.iter().map(|r| r.policy.clone()).collect();
+    let series: Vec<BarSeries> = policies
+        .iter()
+        .enumerate()
+        .map(|(p, name)| {
+            let sums: Vec<Summary> = sorting.iter().map(|(_, g, _)| summarise(&g[p])).collect();
+            let paper = match name.split(':').next() {
+                Some("gp-ipm") => Some(vec![None, Some(12.0 / 14.0)]),
+                Some("random") => Some(vec![None, Some(8.0 / 14.0)]),
+                _ => None,
+            };
+            BarSeries {
+                name: name.clone(),
+                values: sums.iter().map(|s| s.correct.mean).collect(),
+                ci: Some(sums.iter().map(|s| (s.correct.lo, s.correct.hi)).collect()),
+                paper,
+            }
+        })
+        .collect();
+    let img = grouped_bars(
+        &GroupedBars {
+            title: "Objects correctly binned (GP), 95% intervals; ◆ = paper".into(),
+            groups: sorting.iter().map(|s| s.0.to_string()).collect(),
+            series,
+            y_label: "fraction correctly binned".into(),
+            y_range: Some((0.0, 1.05)),
+        },
+        (820, 460),
+    )?;
+    report.figure(
+        "table1-bars",
+        &img,
+        "sorting results per policy",
+        "Bars: mean over scenes; whiskers: 95% interval; diamonds: the paper's Table I.",
+    )?;
+    // Accuracy against effort: the trade-off each policy makes.
+    let series: Vec<LineSeries> = sorting
+        .iter()
+        .map(|(cond, g, _)| {
+            let mut pts: Vec<LinePoint> = g
+                .iter()
+                .map(summarise)
+                .map(|s| LinePoint {
+                    x: s.actions_per_object.mean,
+                    y: s.correct.mean,
+                    band: Some((s.correct.lo, s.correct.hi)),
+                })
+                .collect();
+            pts.sort_by(|a, b| a.x.total_cmp(&b.x));
+            LineSeries {
+                name: cond.to_string(),
+                points: pts,
+            }
+        })
+        .collect();
+    let img = line_plot(
+        &LinePlot {
+            title: "Accuracy against actions per object (GP policies)".into(),
+            x_label: "actions per object".into(),
+            y_label: "fraction correctly binned".into(),
+            series,
+            x_scale: XScale::Linear,
+            y_range: Some((0.0, 1.05)),
+            marker: None,
+        },
+        (760, 440),
+    )?;
+    report.figure(
+        "effort",
+        &img,
+        "accuracy against effort",
+        "Each point is one policy; more actions should buy more accuracy.",
+    )?;
+    Ok(())
+}
+
+fn picture_section(
+    report: &mut Report,
+    classes: &[String],
+    set: &study::ObjectSet,
+    describer: &gpsort_sort::pipeline::Describer,
+    gp: &gpsort_classify::SavedModel,
+    seed: u64,
+) -> Result<()> {
+    report.section("Figure 2: a cluttered table, coloured by class");
+    let world = study::scene(&CONDITIONS[1], &set.unknown, seed)?;
+    let camera = world.default_camera();
+    let mut world = world;
+    let obs = world.observe(&camera);
+    let mut cloud = obs.cloud.clone();
+    cloud.clear_labels();
+    let mut perception = study::pipeline(describer, gp);
+    let seg = gpsort_segment::segment(&cloud, &perception.segment)?;
+    let dets = perception
+        .perceive(&cloud)
+        .map_err(|e| anyhow::anyhow!("perceiving the picture's scene: {e}"))?;
+    let palette = ClassPalette::new(classes);
+    let table_idx: Vec<u32> = seg
+        .labels
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
+        .map(|(i, _)| i as u32)
+        .collect();
+    let views: Vec<ObjectView> = dets
+        .iter()
+        .map(|d| {
+            let (c, p) = d.belief.best();
+            ObjectView {
+                points: &d.pixels,
+                label: Label::Class {
+                    index: c,
+                    confidence: Some(p as f32),
+                },
+                text: format!("{} {:.2}", classes[c], p),
+            }
+        })
+        .collect();
+    let img = semantic_picture(
+        &cloud,
+        &table_idx,
+        &views,
+        &palette,
+        View::Sensor(OrganizedStyle::default()),
+        13.0,
+    )?;
+    report.figure(
+        "fig2-scene",
+        &img,
+        "cluttered scene coloured by predicted class",
+        "The simulated Kinect's view of a 14-object cluttered table; each segment is coloured \
+         by the GP's most probable class (lighter = less sure): bottles red, milk cartons \
+         green, bowls blue, mugs yellow, juice boxes magenta.",
+    )?;
+    Ok(())
+}
+
+fn setup_section(
+    report: &mut Report,
+    cfg: &StudyConfig,
+    views: &study::Views,
+    trained: &study::Trained,
+    start: Instant,
+) -> Result<()> {
+    report.section("Set-up and timings");
+    let mut t = Table::new("setup", "What ran, and how long it took", &["step", "setting", "time"]);
+    t.row(&[
+        "capture + FPFH".to_string(),
+        format!(
+            "{} views; FPFH r = {} m on a {:?} m voxel grid",
+            views.train.len() + views.test.len(),
+            views.descriptors.fpfh.radius,
+            views.descriptors.voxel
+        ),
+        format!("{:.1?}", views.took),
+    ]);
+    t.row(&[
+        "codebook".to_string(),
+        format!("k = {}, {} descriptors per view", cfg.codebook_k, cfg.sample_per_view),
+        format!("{:.1?}", trained.codebook_took),
+    ]);
+    t.row(&[
+        "GP".to_string(),
+        format!("isotropic RBF, L-BFGS on log q, {} restarts", cfg.gp_restarts),
+        format!("{:.1?}", trained.gp_took),
+    ]);
+    t.row(&[
+        "SVM".to_string(),
+        "RBF, one-vs-one, C and γ by 5-fold CV".to_string(),
+        format!("{:.1?}", trained.svm_took),
+    ]);
+    t.row(&[
+        "everything".to_string(),
+        format!("encoder {}", cfg.encoder),
+        format!("{:.1?}", start.elapsed()),
+    ]);
+    report.table(t)?;
+    Ok(())
+}

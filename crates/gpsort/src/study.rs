@@ -1,0 +1,324 @@
+//! The paper's study in simulation, shared by `demo`, `experiment` and `sort`: build the object
+//! library, capture and describe the training views, learn the codebook, train the GP and the
+//! SVM, evaluate them on unseen instances, and run sorting episodes.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow};
+use gpsort_classify::{ClassMap, GpOptions, SavedModel, SvmOptions};
+use gpsort_features::{Encoder, KMeansParams};
+use gpsort_sort::bundle::Bundle;
+use gpsort_sort::experiment::{self, PolicyRuns};
+use gpsort_sort::pipeline::{Describer, Pipeline};
+use gpsort_sort::recognition::{Evaluation, evaluate_views};
+use gpsort_sort::sim::SimTable;
+use gpsort_sort::training::{self, DescriptorSpec, ViewDescriptors};
+use gpsort_sort::{EpisodeConfig, Policy};
+use gpsort_world::capture::{CaptureSpec, Split, split_instances};
+use gpsort_world::{Arrangement, Category, ObjectModel, SceneSpec, World, procedural};
+
+use crate::cmd::progress;
+
+/// How big the study is.
+#[derive(Clone, Debug)]
+pub struct StudyConfig {
+    /// Seed of everything.
+    pub seed: u64,
+    /// Procedural instances per category.
+    pub per_category: usize,
+    /// Mesh directory (`<category>/<file>`), if any.
+    pub meshes: Option<PathBuf>,
+    /// Share of each category's instances held out as unseen.
+    pub unknown_fraction: f32,
+    /// Camera elevations of the capture, degrees.
+    pub elevations: Vec<f32>,
+    /// Codebook size.
+    pub codebook_k: usize,
+    /// Descriptors sampled per training view for the codebook.
+    pub sample_per_view: usize,
+    /// Encoder.
+    pub encoder: Encoder,
+    /// Extra GP optimiser starts.
+    pub gp_restarts: usize,
+}
+
+impl StudyConfig {
+    /// The full study, or a quick first look.
+    pub fn new(quick: bool, seed: u64, meshes: Option<PathBuf>) -> Self {
+        StudyConfig {
+            seed,
+            per_category: if quick { 4 } else { 8 },
+            meshes,
+            unknown_fraction: 0.3,
+            elevations: if quick { vec![30.0] } else { vec![20.0, 40.0] },
+            codebook_k: 256,
+            sample_per_view: if quick { 60 } else { 150 },
+            encoder: Encoder::HardMax,
+            gp_restarts: if quick { 0 } else { 2 },
+        }
+    }
+}
+
+/// The objects of the study, split into seen and unseen instances.
+pub struct ObjectSet {
+    /// Instances the classifiers train on.
+    pub known: Vec<Arc<ObjectModel>>,
+    /// Instances kept apart for testing.
+    pub unknown: Vec<Arc<ObjectModel>>,
+    /// Mesh files that could not be used, with why.
+    pub skipped: Vec<String>,
+}
+
+/// The class names, in the paper's order.
+pub fn classes() -> ClassMap {
+    ClassMap {
+        names: Category::ALL.iter().map(|c| c.name().to_string()).collect(),
+    }
+}
+
+/// Procedural instances plus the meshes of `cfg.meshes`, split by instance.
+pub fn object_set(cfg: &StudyConfig) -> Result<ObjectSet> {
+    let mut models: Vec<Arc<ObjectModel>> = Vec::new();
+    for cat in Category::ALL {
+        for k in 0..cfg.per_category as u64 {
+            let seed = cfg.seed.wrapping_mul(1000).wrapping_add(k);
+            models.push(Arc::new(procedural::generate(cat, seed)?));
+        }
+    }
+    let mut skipped = Vec::new();
+    if let Some(dir) = &cfg.meshes {
+        let lib = gpsort_world::load_library(dir)
+            .with_context(|| format!("reading meshes from {}", dir.display()))?;
+        for s in &lib.skipped {
+            skipped.push(format!("{}: {}", s.path.display(), s.error));
+        }
+        let names = classes();
+        for m in lib.models {
+            if names.index(&m.category).is_some() {
+                models.push(Arc::new(m));
+            } else {
+                skipped.push(format!("{}: category {:?} is not a class", m.instance, m.category));
+            }
+        }
+    }
+    let ids: Vec<(String, String)> = models
+        .iter()
+        .map(|m| (m.category.clone(), m.instance.clone()))
+        .collect();
+    let split = split_instances(&ids, cfg.unknown_fraction, cfg.seed);
+    let (unknown, known) = models
+        .into_iter()
+        .partition(|m| split.get(&m.instance) == Some(&Split::Unknown));
+    Ok(ObjectSet {
+        known,
+        unknown,
+        skipped,
+    })
+}
+
+/// The views of a study, described.
+pub struct Views {
+    /// Training views (known instances).
+    pub train: Vec<ViewDescriptors>,
+    /// Test views (unseen instances).
+    pub test: Vec<ViewDescriptors>,
+    /// Views too thin to describe.
+    pub skipped: usize,
+    /// How views were described.
+    pub descriptors: DescriptorSpec,
+    /// Time taken.
+    pub took: Duration,
+}
+
+/// Capture and describe every view of every object, with a progress bar.
+pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
+    let capture = CaptureSpec {
+        elevations_deg: cfg.elevations.clone(),
+        ..CaptureSpec::default()
+    };
+    let descriptors = DescriptorSpec::default();
+    let total = (set.known.len() + set.unknown.len()) * capture.views_per_object();
+    let bar = progress(total as u64, "views");
+    let start = Instant::now();
+    let err = |e| anyhow!("capturing views: {e}");
+    let (train, s1) =
+        training::describe_views(&set.known, &capture, &descriptors, cfg.seed, || bar.inc(1))
+            .map_err(err)?;
+    let (test, s2) = training::describe_views(
+        &set.unknown,
+        &capture,
+        &descriptors,
+        cfg.seed ^ 0xFEED,
+        || bar.inc(1),
+    )
+    .map_err(err)?;
+    bar.finish_and_clear();
+    Ok(Views {
+        train,
+        test,
+        skipped: s1 + s2,
+        descriptors,
+        took: start.elapsed(),
+    })
+}
+
+/// A trained bundle and how it does on unseen instances.
+pub struct Trained {
+    /// Codebook, GP and SVM.
+    pub bundle: Bundle,
+    /// GP on the test views.
+    pub gp: Evaluation,
+    /// SVM on the test views.
+    pub svm: Evaluation,
+    /// Time for the codebook.
+    pub codebook_took: Duration,
+    /// Time to train the GP (hyper-parameters included).
+    pub gp_took: Duration,
+    /// Time to train the SVM (cross-validation included).
+    pub svm_took: Duration,
+}
+
+/// Learn the codebook and both classifiers on the training views; evaluate on the test views.
+pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Result<Trained> {
+    let names = classes();
+    let err = |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
+    let t = Instant::now();
+    let kmeans = KMeansParams {
+        k,
+        seed: cfg.seed,
+        ..KMeansParams::default()
+    };
+    let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)
+        .map_err(err("codebook"))?;
+    let codebook_took = t.elapsed();
+    let xtr = training::encode_views(&views.train, &codebook, encoder).map_err(err("encoding"))?;
+    let xte = training::encode_views(&views.test, &codebook, encoder).map_err(err("encoding"))?;
+    let ytr = training::labels(&views.train, &names).map_err(err("labels"))?;
+    let yte = training::labels(&views.test, &names).map_err(err("labels"))?;
+    let t = Instant::now();
+    let gp_opts = GpOptions {
+        restarts: cfg.gp_restarts,
+        seed: cfg.seed,
+        ..GpOptions::default()
+    };
+    let gp = training::fit_gp(&xtr, &ytr, &names, &gp_opts).map_err(err("GP"))?;
+    let gp_took = t.elapsed();
+    let t = Instant::now();
+    let svm_opts = SvmOptions {
+        seed: cfg.seed,
+        ..SvmOptions::default()
+    };
+    let svm = training::fit_svm(&xtr, &ytr, &names, &svm_opts).map_err(err("SVM"))?;
+    let svm_took = t.elapsed();
+    let gp_eval = evaluate_views(&gp, xte.as_ref(), &yte, &views.test).map_err(err("GP test"))?;
+    let svm_eval =
+        evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(err("SVM test"))?;
+    let bundle = Bundle {
+        descriptors: views.descriptors.clone(),
+        codebook,
+        encoder,
+        gp,
+        svm,
+        seed: cfg.seed,
+    };
+    Ok(Trained {
+        bundle,
+        gp: gp_eval,
+        svm: svm_eval,
+        codebook_took,
+        gp_took,
+        svm_took,
+    })
+}
+
+/// A sorting condition of Table I.
+#[derive(Clone, Copy, Debug)]
+pub struct Condition {
+    /// Name in tables.
+    pub name: &'static str,
+    /// Objects per scene.
+    pub objects: usize,
+    /// Arrangement.
+    pub arrangement: Arrangement,
+}
+
+/// The paper's two conditions: 9 objects apart, 14 in a heap.
+pub const CONDITIONS: [Condition; 2] = [
+    Condition {
+        name: "uncluttered",
+        objects: 9,
+        arrangement: Arrangement::Uncluttered,
+    },
+    Condition {
+        name: "cluttered",
+        objects: 14,
+        arrangement: Arrangement::Cluttered,
+    },
+];
+
+/// The world of scene `seed` under `condition`, made of `objects`.
+pub fn scene(condition: &Condition, objects: &[Arc<ObjectModel>], seed: u64) -> Result<World> {
+    let spec = SceneSpec {
+        objects: condition.objects,
+        arrangement: condition.arrangement,
+        ..SceneSpec::default()
+    };
+    let (world, _) = World::new(spec, objects, seed)
+        .with_context(|| format!("building {} scene {seed}", condition.name))?;
+    Ok(world)
+}
+
+/// The perception pipeline of a bundle with one of its classifiers.
+pub fn pipeline<C: gpsort_sort::pipeline::ViewClassifier>(
+    describer: &Describer,
+    classifier: C,
+) -> Pipeline<C> {
+    Pipeline {
+        segment: gpsort_segment::Params::default(),
+        describer: describer.clone(),
+        classifier,
+        min_points: 150,
+    }
+}
+
+/// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from
+/// `objects`; `label` names the run on the progress bar.
+pub fn sorting(
+    condition: &Condition,
+    objects: &[Arc<ObjectModel>],
+    describer: &Describer,
+    classifier: &SavedModel,
+    policies: &[Policy],
+    seeds: &[u64],
+    label: &str,
+) -> Result<Vec<PolicyRuns>> {
+    let bar = progress((seeds.len() * policies.len()) as u64, label);
+    let names = classes().names;
+    let runs = experiment::run(
+        seeds,
+        policies,
+        &EpisodeConfig::default(),
+        |seed| {
+            let world = scene(condition, objects, seed).map_err(|e| e.to_string())?;
+            let camera = world.default_camera();
+            Ok((
+                SimTable::new(world, camera, names.clone()),
+                pipeline(describer, classifier),
+            ))
+        },
+        |_| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    Ok(runs)
+}
+
+/// Write a bundle into `dir/model`.
+pub fn save_bundle(bundle: &Bundle, dir: &Path) -> Result<PathBuf> {
+    let path = dir.join("model");
+    bundle
+        .save(&path)
+        .with_context(|| format!("saving the model to {}", path.display()))?;
+    Ok(path)
+}
