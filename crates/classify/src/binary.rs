@@ -32,7 +32,9 @@ pub struct BinaryMode {
 }
 
 fn psi(f: &[f64], a: &[f64], y: &[f64]) -> f64 {
-    (0..f.len()).map(|i| -0.5 * a[i] * f[i] + log_sigmoid(y[i] * f[i])).sum()
+    (0..f.len())
+        .map(|i| -0.5 * a[i] * f[i] + log_sigmoid(y[i] * f[i]))
+        .sum()
 }
 
 fn matvec(k: MatRef<'_, f64>, v: &[f64], par: Par) -> Vec<f64> {
@@ -61,7 +63,15 @@ pub fn find_mode_binary(k: MatRef<'_, f64>, y: &[f64], opts: &NewtonOptions) -> 
         cholesky_in_place(l.as_mut(), "I + W^1/2 K W^1/2", par)?;
         if iter > 0 && dpsi.abs() <= opts.tol_psi * cur.abs().max(1.0) && df <= opts.tol_f {
             let logq = cur - sum_log_diag(l.as_ref());
-            return Ok(BinaryMode { f, grad, pi, l, psi: cur, logq, iterations: iter });
+            return Ok(BinaryMode {
+                f,
+                grad,
+                pi,
+                l,
+                psi: cur,
+                logq,
+                iterations: iter,
+            });
         }
         if iter == opts.max_iter {
             break;
@@ -89,7 +99,11 @@ pub fn find_mode_binary(k: MatRef<'_, f64>, y: &[f64], opts: &NewtonOptions) -> 
         a = a_try;
         cur = p_try;
     }
-    Err(ClassifyError::NotConverged { iterations: opts.max_iter, dpsi, df })
+    Err(ClassifyError::NotConverged {
+        iterations: opts.max_iter,
+        dpsi,
+        df,
+    })
 }
 
 /// Gradient of log q (Algorithm 5.1), explicit and implicit terms.
@@ -121,19 +135,30 @@ pub fn gradient_binary(
     let rks2 = matvec(r.as_ref(), &ks2, par);
     let rv: Vec<f64> = (0..n).map(|i| s2[i] - rks2[i]).collect();
     let a = &mode.grad;
-    let omega = Mat::from_fn(n, n, |i, j| 0.5 * a[i] * a[j] - 0.5 * r[(i, j)] + rv[i] * a[j]);
+    let omega = Mat::from_fn(n, n, |i, j| {
+        0.5 * a[i] * a[j] - 0.5 * r[(i, j)] + rv[i] * a[j]
+    });
     kernel.grad_contract(x, k, omega.as_ref(), par)
 }
 
 /// Latent mean and variance at test points (Algorithm 3.2, lines 4–6).
-pub fn latent_binary(ks: MatRef<'_, f64>, prior_var: f64, mode: &BinaryMode, par: Par) -> (Vec<f64>, Vec<f64>) {
+pub fn latent_binary(
+    ks: MatRef<'_, f64>,
+    prior_var: f64,
+    mode: &BinaryMode,
+    par: Par,
+) -> (Vec<f64>, Vec<f64>) {
     let (n, m) = (ks.nrows(), ks.ncols());
     let g = Mat::from_fn(n, 1, |i, _| mode.grad[i]);
     let mut mean = Mat::<f64>::zeros(m, 1);
     gemm(mean.as_mut(), false, ks.transpose(), g.as_ref(), 1.0, par);
-    let mut v = Mat::from_fn(n, m, |i, j| (mode.pi[i] * (1.0 - mode.pi[i])).sqrt() * ks[(i, j)]);
+    let mut v = Mat::from_fn(n, m, |i, j| {
+        (mode.pi[i] * (1.0 - mode.pi[i])).sqrt() * ks[(i, j)]
+    });
     solve_lower_in_place(mode.l.as_ref(), v.as_mut(), par);
-    let var = (0..m).map(|j| prior_var - v.col(j).squared_norm_l2()).collect();
+    let var = (0..m)
+        .map(|j| prior_var - v.col(j).squared_norm_l2())
+        .collect();
     ((0..m).map(|j| mean[(j, 0)]).collect(), var)
 }
 
@@ -141,5 +166,8 @@ pub fn latent_binary(ks: MatRef<'_, f64>, prior_var: f64, mode: &BinaryMode, par
 pub fn proba_binary(mean: f64, var: f64, nodes: usize) -> Result<f64> {
     let (t, w) = gauss_hermite(nodes)?;
     let sd = var.max(0.0).sqrt();
-    Ok(t.iter().zip(&w).map(|(z, w)| w * sigmoid(mean + sd * z)).sum())
+    Ok(t.iter()
+        .zip(&w)
+        .map(|(z, w)| w * sigmoid(mean + sd * z))
+        .sum())
 }

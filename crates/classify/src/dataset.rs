@@ -32,7 +32,9 @@ impl ClassMap {
         match ints {
             Some(v) if !v.is_empty() => {
                 let max = *v.iter().max().unwrap_or(&0);
-                Self { names: (0..=max).map(|k| k.to_string()).collect() }
+                Self {
+                    names: (0..=max).map(|k| k.to_string()).collect(),
+                }
             }
             _ => {
                 let mut names: Vec<String> = labels.to_vec();
@@ -58,7 +60,10 @@ impl ClassMap {
                 self.index(l).ok_or_else(|| ClassifyError::Csv {
                     path: path.to_path_buf(),
                     line: i as u64 + 2,
-                    msg: format!("label {l:?} is not one of the model's classes {:?}", self.names),
+                    msg: format!(
+                        "label {l:?} is not one of the model's classes {:?}",
+                        self.names
+                    ),
                 })
             })
             .collect()
@@ -68,13 +73,25 @@ impl ClassMap {
 impl Dataset {
     /// Read a feature CSV file.
     pub fn read(path: &Path) -> Result<Self> {
-        let err = |line: u64, msg: String| ClassifyError::Csv { path: path.to_path_buf(), line, msg };
-        let file = std::fs::File::open(path)
-            .map_err(|source| ClassifyError::Io { path: path.to_path_buf(), source })?;
-        let mut rdr = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(file);
+        let err = |line: u64, msg: String| ClassifyError::Csv {
+            path: path.to_path_buf(),
+            line,
+            msg,
+        };
+        let file = std::fs::File::open(path).map_err(|source| ClassifyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .from_reader(file);
         let header = rdr.headers().map_err(|e| err(1, e.to_string()))?.clone();
         if header.len() < 2 {
-            return Err(err(1, "header must be `label,f1,...,fd` with at least one feature".into()));
+            return Err(err(
+                1,
+                "header must be `label,f1,...,fd` with at least one feature".into(),
+            ));
         }
         let d = header.len() - 1;
         let feature_names = header.iter().skip(1).map(str::to_string).collect();
@@ -92,7 +109,10 @@ impl Dataset {
             }
             for (k, field) in rec.iter().skip(1).enumerate() {
                 let v: f64 = field.parse().map_err(|_| {
-                    err(line, format!("feature {} ({field:?}) is not a number", k + 1))
+                    err(
+                        line,
+                        format!("feature {} ({field:?}) is not a number", k + 1),
+                    )
                 })?;
                 if !v.is_finite() {
                     return Err(err(line, format!("feature {} is not finite", k + 1)));
@@ -106,7 +126,11 @@ impl Dataset {
         }
         let n = labels.len();
         let x = Mat::from_fn(n, d, |i, j| values[i * d + j]);
-        Ok(Self { feature_names, x, labels })
+        Ok(Self {
+            feature_names,
+            x,
+            labels,
+        })
     }
 
     /// Write as a feature CSV file (atomically).

@@ -17,7 +17,9 @@ pub enum ClassifyError {
         index: usize,
     },
     /// Newton's method did not reach the mode within the iteration budget.
-    #[error("Laplace mode finding did not converge in {iterations} iterations (|dPsi| = {dpsi:.3e}, max|df| = {df:.3e})")]
+    #[error(
+        "Laplace mode finding did not converge in {iterations} iterations (|dPsi| = {dpsi:.3e}, max|df| = {df:.3e})"
+    )]
     NotConverged {
         /// Iterations used.
         iterations: usize,

@@ -130,12 +130,18 @@ pub fn default_theta(x: MatRef<'_, f64>, ard: bool) -> Vec<f64> {
     let mut d = Vec::new();
     for i in 0..n {
         for j in 0..i {
-            let s: f64 = (0..x.ncols()).map(|k| (x[(i, k)] - x[(j, k)]).powi(2)).sum();
+            let s: f64 = (0..x.ncols())
+                .map(|k| (x[(i, k)] - x[(j, k)]).powi(2))
+                .sum();
             d.push(s.sqrt());
         }
     }
     d.sort_by(f64::total_cmp);
-    let med = d.get(d.len() / 2).copied().filter(|v| *v > 0.0).unwrap_or(1.0);
+    let med = d
+        .get(d.len() / 2)
+        .copied()
+        .filter(|v| *v > 0.0)
+        .unwrap_or(1.0);
     let p = if ard { x.ncols() } else { 1 };
     let mut theta = vec![0.0];
     theta.extend(std::iter::repeat_n(med.ln(), p));
@@ -163,7 +169,13 @@ pub fn stratified_subset(y: &[usize], classes: usize, m: usize, seed: u64) -> Ve
 
 impl GpClassifier {
     /// Fit to rows `x` with labels `y` in 0..classes.
-    pub fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &GpOptions, par: Par) -> Result<(Self, FitReport)> {
+    pub fn fit(
+        x: MatRef<'_, f64>,
+        y: &[usize],
+        classes: usize,
+        opts: &GpOptions,
+        par: Par,
+    ) -> Result<(Self, FitReport)> {
         Self::fit_observed(x, y, classes, opts, par, &mut |_| {})
     }
 
@@ -179,16 +191,26 @@ impl GpClassifier {
         validate(x, y, classes)?;
         if let Some(m) = opts.subset.filter(|&m| m < x.nrows()) {
             let idx = stratified_subset(y, classes, m, opts.seed);
-            tracing::info!(subset = idx.len(), of = x.nrows(), "subset-of-data approximation");
+            tracing::info!(
+                subset = idx.len(),
+                of = x.nrows(),
+                "subset-of-data approximation"
+            );
             let xs = Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)]);
             let ys: Vec<usize> = idx.iter().map(|&i| y[i]).collect();
-            let sub = GpOptions { subset: None, ..opts.clone() };
+            let sub = GpOptions {
+                subset: None,
+                ..opts.clone()
+            };
             return Self::fit_observed(xs.as_ref(), &ys, classes, &sub, par, observe);
         }
         let mut newton = opts.newton;
         newton.par = par;
         let (theta, mut report) = match &opts.theta {
-            Some(t) => (RbfKernel::from_theta(t.clone(), x.ncols())?.theta, FitReport::default()),
+            Some(t) => (
+                RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
+                FitReport::default(),
+            ),
             None => optimise(x, y, classes, opts, &newton, observe)?,
         };
         let kernel = RbfKernel::from_theta(theta, x.ncols())?;
@@ -198,7 +220,14 @@ impl GpClassifier {
     }
 
     /// The Laplace fit at a given kernel (optionally warm-started from a latent mode f̂).
-    pub fn at(kernel: RbfKernel, x: Mat<f64>, y: Vec<usize>, classes: usize, f_start: Option<&Mat<f64>>, newton: &NewtonOptions) -> Result<Self> {
+    pub fn at(
+        kernel: RbfKernel,
+        x: Mat<f64>,
+        y: Vec<usize>,
+        classes: usize,
+        f_start: Option<&Mat<f64>>,
+        newton: &NewtonOptions,
+    ) -> Result<Self> {
         validate(x.as_ref(), &y, classes)?;
         kernel.check_dim(x.ncols())?;
         let par = newton.par;
@@ -214,12 +243,30 @@ impl GpClassifier {
                 let pi = crate::laplace::softmax_rows(f.as_ref());
                 &one_hot(&y, classes) - &pi
             });
-            let mut m = find_mode(k.as_ref(), &y, classes, warm.as_ref().map(|a| a.as_ref()), newton)?;
+            let mut m = find_mode(
+                k.as_ref(),
+                &y,
+                classes,
+                warm.as_ref().map(|a| a.as_ref()),
+                newton,
+            )?;
             let factors = m.factors.take().expect("factors at the mode");
             (Fitted::Multi { a: m.a, factors }, m.f, m.logq, m.iterations)
         };
         let prepared = kernel.prepare(x.as_ref());
-        Ok(Self { kernel, x, y, classes, f_hat, fitted, logq, newton_steps, prepared, method: ProbabilityMethod::default(), par })
+        Ok(Self {
+            kernel,
+            x,
+            y,
+            classes,
+            f_hat,
+            fitted,
+            logq,
+            newton_steps,
+            prepared,
+            method: ProbabilityMethod::default(),
+            par,
+        })
     }
 
     /// The kernel.
@@ -254,7 +301,11 @@ impl GpClassifier {
     /// Latent moments and class probabilities at the rows of `z` by `method`.
     pub fn predict(&self, z: MatRef<'_, f64>, method: ProbabilityMethod) -> Result<Prediction> {
         if z.ncols() != self.x.ncols() {
-            return Err(invalid(format!("model expects {} features, got {}", self.x.ncols(), z.ncols())));
+            return Err(invalid(format!(
+                "model expects {} features, got {}",
+                self.x.ncols(),
+                z.ncols()
+            )));
         }
         let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
         let m = z.nrows();
@@ -280,9 +331,17 @@ impl GpClassifier {
                 (mean, cov)
             }
             Fitted::Multi { a, factors } => {
-                let LatentMoments { mean, cov } = latent_moments(ks.as_ref(), self.kernel.variance(), a.as_ref(), factors, self.par);
+                let LatentMoments { mean, cov } = latent_moments(
+                    ks.as_ref(),
+                    self.kernel.variance(),
+                    a.as_ref(),
+                    factors,
+                    self.par,
+                );
                 let draws = match method {
-                    ProbabilityMethod::MonteCarlo { draws, seed } => Some(normal_draws(draws, c, seed)),
+                    ProbabilityMethod::MonteCarlo { draws, seed } => {
+                        Some(normal_draws(draws, c, seed))
+                    }
                     _ => None,
                 };
                 for j in 0..m {
@@ -295,9 +354,17 @@ impl GpClassifier {
                 (mean, cov)
             }
         };
-        let entropy = (0..m).map(|j| entropy(&(0..c).map(|k| proba[(j, k)]).collect::<Vec<_>>())).collect();
+        let entropy = (0..m)
+            .map(|j| entropy(&(0..c).map(|k| proba[(j, k)]).collect::<Vec<_>>()))
+            .collect();
         let latent_var = cov.iter().map(contrast_variance).collect();
-        Ok(Prediction { mean, cov, proba, entropy, latent_var })
+        Ok(Prediction {
+            mean,
+            cov,
+            proba,
+            entropy,
+            latent_var,
+        })
     }
 }
 
@@ -308,13 +375,20 @@ fn contrast_variance(s: &Mat<f64>) -> f64 {
         return s[(0, 0)];
     }
     let trace: f64 = (0..c).map(|k| s[(k, k)]).sum();
-    let total: f64 = (0..c).flat_map(|a| (0..c).map(move |b| (a, b))).map(|(a, b)| s[(a, b)]).sum();
+    let total: f64 = (0..c)
+        .flat_map(|a| (0..c).map(move |b| (a, b)))
+        .map(|(a, b)| s[(a, b)])
+        .sum();
     (trace - total / c as f64) / (c - 1) as f64
 }
 
 fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
     if x.nrows() != y.len() || x.nrows() == 0 {
-        return Err(invalid(format!("{} rows but {} labels", x.nrows(), y.len())));
+        return Err(invalid(format!(
+            "{} rows but {} labels",
+            x.nrows(),
+            y.len()
+        )));
     }
     if classes < 2 {
         return Err(invalid("need at least two classes"));
@@ -341,10 +415,19 @@ fn objective(
     let k = kernel.gram(x, newton.par);
     let (lq, g) = if classes == 2 {
         let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
-        (m.logq, gradient_binary(x, &kernel, k.as_ref(), &m, newton.par))
+        (
+            m.logq,
+            gradient_binary(x, &kernel, k.as_ref(), &m, newton.par),
+        )
     } else {
         let start = warm.borrow();
-        let mut m = find_mode(k.as_ref(), y, classes, start.as_ref().map(|a| a.as_ref()), newton)?;
+        let mut m = find_mode(
+            k.as_ref(),
+            y,
+            classes,
+            start.as_ref().map(|a| a.as_ref()),
+            newton,
+        )?;
         drop(start);
         let g = gradient(x, &kernel, k.as_ref(), &mut m, newton.par)?;
         *warm.borrow_mut() = Some(m.a);
@@ -374,7 +457,10 @@ fn optimise(
     let p = t0.len();
     let lo = vec![opts.bounds.0; p];
     let hi = vec![opts.bounds.1; p];
-    let loose = NewtonOptions { tol_f: newton.tol_f.max(1e-5), ..*newton };
+    let loose = NewtonOptions {
+        tol_f: newton.tol_f.max(1e-5),
+        ..*newton
+    };
     let mut best: Option<(Vec<f64>, f64, Vec<f64>, &'static str)> = None;
     let mut evaluations = 0;
     for (s, start) in starts.iter().enumerate() {
@@ -384,7 +470,11 @@ fn optimise(
             |t| {
                 let r = objective(x, y, classes, t, &warm, &loose);
                 count += 1;
-                observe(&Evaluation { start: s, evaluation: count, logq: r.as_ref().map_or(f64::NAN, |v| -v.0) });
+                observe(&Evaluation {
+                    start: s,
+                    evaluation: count,
+                    logq: r.as_ref().map_or(f64::NAN, |v| -v.0),
+                });
                 r
             },
             start,
@@ -395,7 +485,13 @@ fn optimise(
         match res {
             Ok(m) => {
                 evaluations += m.evaluations;
-                tracing::info!(start = s, logq = -m.fx, evaluations = m.evaluations, message = m.message, "optimiser start done");
+                tracing::info!(
+                    start = s,
+                    logq = -m.fx,
+                    evaluations = m.evaluations,
+                    message = m.message,
+                    "optimiser start done"
+                );
                 if best.as_ref().is_none_or(|b| m.fx < b.1) {
                     best = Some((m.x, m.fx, m.grad, m.message));
                 }
@@ -404,15 +500,34 @@ fn optimise(
         }
     }
     let (theta, fx, grad, message) = best.ok_or_else(|| invalid("every optimiser start failed"))?;
-    Ok((theta, FitReport { logq: -fx, evaluations, starts: starts.len(), message: message.to_string(), grad: grad.into_iter().map(|v| -v).collect() }))
+    Ok((
+        theta,
+        FitReport {
+            logq: -fx,
+            evaluations,
+            starts: starts.len(),
+            message: message.to_string(),
+            grad: grad.into_iter().map(|v| -v).collect(),
+        },
+    ))
 }
 
 impl GpClassifier {
     /// Recompute the factors from a stored mode (used when loading a model file).
-    pub fn from_mode(kernel: RbfKernel, x: Mat<f64>, y: Vec<usize>, classes: usize, f_hat: Mat<f64>, par: Par) -> Result<Self> {
+    pub fn from_mode(
+        kernel: RbfKernel,
+        x: Mat<f64>,
+        y: Vec<usize>,
+        classes: usize,
+        f_hat: Mat<f64>,
+        par: Par,
+    ) -> Result<Self> {
         validate(x.as_ref(), &y, classes)?;
         kernel.check_dim(x.ncols())?;
-        let newton = NewtonOptions { par, ..Default::default() };
+        let newton = NewtonOptions {
+            par,
+            ..Default::default()
+        };
         let expect = if classes == 2 { 1 } else { classes };
         if f_hat.nrows() != x.nrows() || f_hat.ncols() != expect {
             return Err(invalid("stored mode does not match the training data"));
@@ -425,8 +540,22 @@ impl GpClassifier {
         let pi = crate::laplace::softmax_rows(f_hat.as_ref());
         let factors = factorize(k.as_ref(), pi.as_ref(), par)?;
         let a = &one_hot(&y, classes) - &pi;
-        let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y) - factors.sum_z - factors.sum_log_diag_m;
+        let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y)
+            - factors.sum_z
+            - factors.sum_log_diag_m;
         let prepared = kernel.prepare(x.as_ref());
-        Ok(Self { kernel, x, y, classes, f_hat, fitted: Fitted::Multi { a, factors }, logq, newton_steps: 0, prepared, method: ProbabilityMethod::default(), par })
+        Ok(Self {
+            kernel,
+            x,
+            y,
+            classes,
+            f_hat,
+            fitted: Fitted::Multi { a, factors },
+            logq,
+            newton_steps: 0,
+            prepared,
+            method: ProbabilityMethod::default(),
+            par,
+        })
     }
 }

@@ -17,7 +17,9 @@ pub struct RbfKernel {
 impl RbfKernel {
     /// Isotropic kernel with amplitude α and length-scale β.
     pub fn isotropic(alpha: f64, beta: f64) -> Self {
-        Self { theta: vec![alpha.ln(), beta.ln()] }
+        Self {
+            theta: vec![alpha.ln(), beta.ln()],
+        }
     }
 
     /// ARD kernel with amplitude α and one length-scale per dimension.
@@ -54,7 +56,11 @@ impl RbfKernel {
 
     /// Length-scale of dimension `k`.
     pub fn beta(&self, k: usize) -> f64 {
-        if self.is_ard() { self.theta[1 + k].exp() } else { self.theta[1].exp() }
+        if self.is_ard() {
+            self.theta[1 + k].exp()
+        } else {
+            self.theta[1].exp()
+        }
     }
 
     /// Check that the kernel fits data of dimension `dim`.
@@ -71,15 +77,21 @@ impl RbfKernel {
     /// `(x − shift) / β` column-wise: distances are translation invariant, and centring on the
     /// training mean keeps the ‖a‖² + ‖b‖² − 2a·b expansion free of cancellation.
     fn scaled(&self, x: MatRef<'_, f64>, shift: &[f64]) -> Mat<f64> {
-        Mat::from_fn(x.nrows(), x.ncols(), |i, k| (x[(i, k)] - shift[k]) / self.beta(k))
+        Mat::from_fn(x.nrows(), x.ncols(), |i, k| {
+            (x[(i, k)] - shift[k]) / self.beta(k)
+        })
     }
 
     /// The kernel matrix k(a_i, b_j) with both sets shifted by `shift`.
     fn matrix(&self, a: MatRef<'_, f64>, b: MatRef<'_, f64>, shift: &[f64], par: Par) -> Mat<f64> {
         let sa = self.scaled(a, shift);
         let sb = self.scaled(b, shift);
-        let na: Vec<f64> = (0..sa.nrows()).map(|i| sa.row(i).squared_norm_l2()).collect();
-        let nb: Vec<f64> = (0..sb.nrows()).map(|i| sb.row(i).squared_norm_l2()).collect();
+        let na: Vec<f64> = (0..sa.nrows())
+            .map(|i| sa.row(i).squared_norm_l2())
+            .collect();
+        let nb: Vec<f64> = (0..sb.nrows())
+            .map(|i| sb.row(i).squared_norm_l2())
+            .collect();
         let mut k = Mat::<f64>::zeros(sa.nrows(), sb.nrows());
         gemm(k.as_mut(), false, sa.as_ref(), sb.transpose(), -2.0, par);
         let var = self.variance();
@@ -120,16 +132,31 @@ impl RbfKernel {
     pub fn prepare(&self, x: MatRef<'_, f64>) -> PreparedRows {
         let shift = column_means(x);
         let scaled = self.scaled(x, &shift);
-        let norms = (0..scaled.nrows()).map(|i| scaled.row(i).squared_norm_l2()).collect();
-        PreparedRows { shift, scaled, norms }
+        let norms = (0..scaled.nrows())
+            .map(|i| scaled.row(i).squared_norm_l2())
+            .collect();
+        PreparedRows {
+            shift,
+            scaled,
+            norms,
+        }
     }
 
     /// [`RbfKernel::cross`] from prepared training rows.
     pub fn cross_prepared(&self, prep: &PreparedRows, z: MatRef<'_, f64>, par: Par) -> Mat<f64> {
         let sb = self.scaled(z, &prep.shift);
-        let nb: Vec<f64> = (0..sb.nrows()).map(|i| sb.row(i).squared_norm_l2()).collect();
+        let nb: Vec<f64> = (0..sb.nrows())
+            .map(|i| sb.row(i).squared_norm_l2())
+            .collect();
         let mut k = Mat::<f64>::zeros(prep.scaled.nrows(), sb.nrows());
-        gemm(k.as_mut(), false, prep.scaled.as_ref(), sb.transpose(), -2.0, par);
+        gemm(
+            k.as_mut(),
+            false,
+            prep.scaled.as_ref(),
+            sb.transpose(),
+            -2.0,
+            par,
+        );
         let var = self.variance();
         for j in 0..k.ncols() {
             for i in 0..k.nrows() {
@@ -155,7 +182,9 @@ impl RbfKernel {
         let d = x.ncols();
         let mean = column_means(x);
         let xc = Mat::from_fn(n, d, |i, j| x[(i, j)] - mean[j]);
-        let p = Mat::from_fn(n, n, |i, j| 0.5 * (omega[(i, j)] + omega[(j, i)]) * k[(i, j)]);
+        let p = Mat::from_fn(n, n, |i, j| {
+            0.5 * (omega[(i, j)] + omega[(j, i)]) * k[(i, j)]
+        });
         let rows: Vec<f64> = (0..n).map(|i| p.row(i).sum()).collect();
         let mut px = Mat::<f64>::zeros(n, d);
         gemm(px.as_mut(), false, p.as_ref(), xc.as_ref(), 1.0, par);
@@ -199,7 +228,9 @@ mod tests {
     use super::*;
 
     fn direct(kern: &RbfKernel, a: &[f64], b: &[f64]) -> f64 {
-        let s: f64 = (0..a.len()).map(|k| ((a[k] - b[k]) / kern.beta(k)).powi(2)).sum();
+        let s: f64 = (0..a.len())
+            .map(|k| ((a[k] - b[k]) / kern.beta(k)).powi(2))
+            .sum();
         kern.variance() * (-0.5 * s).exp()
     }
 
@@ -230,7 +261,11 @@ mod tests {
                     fd += omega[(i, j)] * (ku[(i, j)] - kd[(i, j)]) / (2.0 * h);
                 }
             }
-            assert!((fd - g[p]).abs() < 1e-6 * (1.0 + fd.abs()), "param {p}: {fd} vs {}", g[p]);
+            assert!(
+                (fd - g[p]).abs() < 1e-6 * (1.0 + fd.abs()),
+                "param {p}: {fd} vs {}",
+                g[p]
+            );
         }
     }
 }

@@ -10,8 +10,8 @@ use crate::error::{ClassifyError, Result, invalid};
 use crate::kernel::RbfKernel;
 use crate::likelihood::{log_sum_exp, softmax_into};
 use crate::linalg::{
-    chol_solve_in_place, cholesky_in_place, gemm, inverse_from_cholesky, solve_lower_in_place,
-    sum_log_diag, symmetrize_from_lower,
+    chol_solve_in_place, cholesky_in_place, gemm, inverse_from_cholesky_owned,
+    solve_lower_in_place, sum_log_diag, symmetrize_from_lower,
 };
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
 use faer::{Accum, Mat, MatRef, Par};
@@ -33,7 +33,13 @@ pub struct NewtonOptions {
 
 impl Default for NewtonOptions {
     fn default() -> Self {
-        Self { max_iter: 100, tol_psi: 1e-12, tol_f: 1e-6, max_halvings: 30, par: Par::Seq }
+        Self {
+            max_iter: 100,
+            tol_psi: 1e-12,
+            tol_f: 1e-6,
+            max_halvings: 30,
+            par: Par::Seq,
+        }
     }
 }
 
@@ -70,7 +76,9 @@ pub struct LaplaceMode {
 impl LaplaceMode {
     /// log q as Algorithm 3.3 line 16 prints it (without −Σ log M_ii); for comparison only.
     pub fn logq_book(&self) -> f64 {
-        self.factors.as_ref().map_or(f64::NAN, |fa| self.psi - fa.sum_z)
+        self.factors
+            .as_ref()
+            .map_or(f64::NAN, |fa| self.psi - fa.sum_z)
     }
 }
 
@@ -127,8 +135,7 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
         }
         cholesky_in_place(b.as_mut(), "I + D_c^1/2 K D_c^1/2", par)?;
         sum_z += sum_log_diag(b.as_ref());
-        let mut ec = inverse_from_cholesky(b.as_ref(), par);
-        drop(b);
+        let mut ec = inverse_from_cholesky_owned(b, par);
         for j in 0..n {
             for i in 0..n {
                 let v = sd[i] * sd[j] * ec[(i, j)];
@@ -140,7 +147,12 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
     }
     cholesky_in_place(g.as_mut(), "sum_c E_c", par)?;
     let sum_log_diag_m = sum_log_diag(g.as_ref());
-    Ok(Factors { e, m: g, sum_z, sum_log_diag_m })
+    Ok(Factors {
+        e,
+        m: g,
+        sum_z,
+        sum_log_diag_m,
+    })
 }
 
 /// Newton's method for the mode of the softmax Laplace approximation (Algorithm 3.3), from
@@ -157,10 +169,17 @@ pub fn find_mode(
 ) -> Result<LaplaceMode> {
     let n = k.nrows();
     if y.len() != n || k.ncols() != n {
-        return Err(invalid(format!("{} labels for a {}×{} kernel", y.len(), n, k.ncols())));
+        return Err(invalid(format!(
+            "{} labels for a {}×{} kernel",
+            y.len(),
+            n,
+            k.ncols()
+        )));
     }
     if classes < 2 || y.iter().any(|&l| l >= classes) {
-        return Err(invalid(format!("labels must lie in 0..{classes} with at least 2 classes")));
+        return Err(invalid(format!(
+            "labels must lie in 0..{classes} with at least 2 classes"
+        )));
     }
     let par = opts.par;
     let ymat = one_hot(y, classes);
@@ -220,7 +239,11 @@ pub fn find_mode(
         f = f_try;
         cur = p_try;
     }
-    Err(ClassifyError::NotConverged { iterations: opts.max_iter, dpsi, df })
+    Err(ClassifyError::NotConverged {
+        iterations: opts.max_iter,
+        dpsi,
+        df,
+    })
 }
 
 /// The Newton update of Algorithm 3.3 (lines 10–13): returns (a, f = K a).
@@ -246,14 +269,28 @@ fn newton_target(
     // c = E K b
     let mut cv = Mat::<f64>::zeros(n, classes);
     for c in 0..classes {
-        gemm(cv.col_mut(c).as_mat_mut(), false, fa.e[c].as_ref(), kb.col(c).as_mat(), 1.0, par);
+        gemm(
+            cv.col_mut(c).as_mat_mut(),
+            false,
+            fa.e[c].as_ref(),
+            kb.col(c).as_mat(),
+            1.0,
+            par,
+        );
     }
     // a = b − c + E R M⁻ᵀ M⁻¹ Rᵀ c
     let mut r = Mat::from_fn(n, 1, |i, _| (0..classes).map(|c| cv[(i, c)]).sum::<f64>());
     chol_solve_in_place(fa.m.as_ref(), r.as_mut(), par);
     let mut a = &b - &cv;
     for c in 0..classes {
-        gemm(a.col_mut(c).as_mat_mut(), true, fa.e[c].as_ref(), r.as_ref(), 1.0, par);
+        gemm(
+            a.col_mut(c).as_mat_mut(),
+            true,
+            fa.e[c].as_ref(),
+            r.as_ref(),
+            1.0,
+            par,
+        );
     }
     let mut fnew = Mat::<f64>::zeros(n, classes);
     gemm(fnew.as_mut(), false, k, a.as_ref(), 1.0, par);
@@ -360,8 +397,9 @@ pub fn gradient(
         let blk = &sig[i * classes * classes..(i + 1) * classes * classes];
         let p: Vec<f64> = (0..classes).map(|c| pi[(i, c)]).collect();
         let t: f64 = (0..classes).map(|c| blk[c * classes + c] * p[c]).sum();
-        let u: Vec<f64> =
-            (0..classes).map(|c| (0..classes).map(|b| blk[c * classes + b] * p[b]).sum()).collect();
+        let u: Vec<f64> = (0..classes)
+            .map(|c| (0..classes).map(|b| blk[c * classes + b] * p[b]).sum())
+            .collect();
         let v: f64 = (0..classes).map(|c| p[c] * u[c]).sum();
         for c in 0..classes {
             sv[(i, c)] = -0.5 * p[c] * (blk[c * classes + c] - t - 2.0 * u[c] + 2.0 * v);
@@ -387,7 +425,9 @@ pub fn gradient(
         );
         out
     };
-    let ek: Vec<Mat<f64>> = (0..classes).map(|c| apply_e(c, ks.col(c).as_mat())).collect();
+    let ek: Vec<Mat<f64>> = (0..classes)
+        .map(|c| apply_e(c, ks.col(c).as_mat()))
+        .collect();
     let mut h = Mat::from_fn(n, 1, |i, _| ek.iter().map(|v| v[(i, 0)]).sum::<f64>());
     chol_solve_in_place(m.as_ref(), h.as_mut(), par);
     let mut r = sv;
@@ -405,6 +445,13 @@ pub fn gradient(
     let mut half_a = mode.a.clone();
     half_a *= 0.5;
     half_a += &r;
-    gemm(omega.as_mut(), true, half_a.as_ref(), mode.a.transpose(), 1.0, par);
+    gemm(
+        omega.as_mut(),
+        true,
+        half_a.as_ref(),
+        mode.a.transpose(),
+        1.0,
+        par,
+    );
     Ok(kernel.grad_contract(x, k, omega.as_ref(), par))
 }

@@ -12,16 +12,16 @@ pub mod gp;
 pub mod kernel;
 pub mod laplace;
 pub mod likelihood;
+pub mod linalg;
 pub mod metrics;
 pub mod model;
-pub mod linalg;
 pub mod optimize;
 pub mod predict;
 pub mod svm;
 
+pub use dataset::{ClassMap, Dataset};
 pub use error::{ClassifyError, Result};
 pub use faer::{Mat, MatRef, Par};
-pub use dataset::{ClassMap, Dataset};
 pub use gp::{GpClassifier, GpOptions, Prediction};
 pub use model::{Classifier, Model, SavedModel};
 pub use predict::ProbabilityMethod;

@@ -41,7 +41,11 @@ pub fn sigmoid(z: f64) -> f64 {
 
 /// log σ(z), accurate for large |z|.
 pub fn log_sigmoid(z: f64) -> f64 {
-    if z >= 0.0 { -(-z).exp().ln_1p() } else { z - z.exp().ln_1p() }
+    if z >= 0.0 {
+        -(-z).exp().ln_1p()
+    } else {
+        z - z.exp().ln_1p()
+    }
 }
 
 #[cfg(test)]

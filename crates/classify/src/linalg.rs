@@ -66,6 +66,29 @@ pub fn inverse_from_cholesky(l: MatRef<'_, f64>, par: Par) -> Mat<f64> {
     out
 }
 
+/// (L Lᵀ)⁻¹ from the Cholesky factor L (upper triangle zero), reusing L's storage for the
+/// result so that only one extra n×n buffer is live (this bounds the memory at large n).
+pub fn inverse_from_cholesky_owned(l: Mat<f64>, par: Par) -> Mat<f64> {
+    let n = l.nrows();
+    let mut linv = Mat::<f64>::zeros(n, n);
+    triangular_inverse::invert_lower_triangular(linv.as_mut(), l.as_ref(), par);
+    let mut out = l;
+    matmul::triangular::matmul(
+        out.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        linv.transpose(),
+        BlockStructure::TriangularUpper,
+        linv.as_ref(),
+        BlockStructure::TriangularLower,
+        1.0,
+        par,
+    );
+    drop(linv);
+    symmetrize_from_lower(out.as_mut());
+    out
+}
+
 /// Copy the lower triangle onto the upper one.
 pub fn symmetrize_from_lower(mut a: MatMut<'_, f64>) {
     let n = a.nrows();
@@ -85,7 +108,11 @@ pub fn gemm(
     alpha: f64,
     par: Par,
 ) {
-    let beta = if accumulate { Accum::Add } else { Accum::Replace };
+    let beta = if accumulate {
+        Accum::Add
+    } else {
+        Accum::Replace
+    };
     matmul::matmul(dst, beta, lhs, rhs, alpha, par);
 }
 
@@ -122,7 +149,11 @@ pub fn cholesky_jittered(a: MatRef<'_, f64>, what: &'static str) -> Result<Mat<f
         match cholesky_in_place(l.as_mut(), what, Par::Seq) {
             Ok(()) => return Ok(l),
             Err(e) => {
-                jitter = if jitter == 0.0 { 1e-12 * scale } else { jitter * 10.0 };
+                jitter = if jitter == 0.0 {
+                    1e-12 * scale
+                } else {
+                    jitter * 10.0
+                };
                 if jitter > 1e-6 * scale {
                     return Err(e);
                 }

@@ -63,14 +63,22 @@ pub fn argmax(p: &[f64]) -> usize {
 }
 
 fn percent(num: usize, den: usize) -> f64 {
-    if den == 0 { 0.0 } else { 100.0 * num as f64 / den as f64 }
+    if den == 0 {
+        0.0
+    } else {
+        100.0 * num as f64 / den as f64
+    }
 }
 
 /// Compute every metric from true labels and predicted probabilities (n×C).
 pub fn evaluate(y: &[usize], proba: MatRef<'_, f64>) -> Result<Metrics> {
     let (n, c) = (proba.nrows(), proba.ncols());
     if n != y.len() || n == 0 {
-        return Err(invalid(format!("{} labels for {} probability rows", y.len(), n)));
+        return Err(invalid(format!(
+            "{} labels for {} probability rows",
+            y.len(),
+            n
+        )));
     }
     if let Some(&l) = y.iter().find(|&&l| l >= c) {
         return Err(invalid(format!("label {l} but only {c} classes")));
@@ -81,12 +89,16 @@ pub fn evaluate(y: &[usize], proba: MatRef<'_, f64>) -> Result<Metrics> {
     for i in 0..n {
         let p: Vec<f64> = (0..c).map(|k| proba[(i, k)]).collect();
         if p.iter().any(|v| !v.is_finite() || *v < 0.0) {
-            return Err(invalid(format!("row {i}: probabilities must be finite and non-negative")));
+            return Err(invalid(format!(
+                "row {i}: probabilities must be finite and non-negative"
+            )));
         }
         let pred = argmax(&p);
         confusion[y[i]][pred] += 1;
         log_loss -= p[y[i]].clamp(1e-15, 1.0).ln();
-        brier += (0..c).map(|k| (p[k] - f64::from(k == y[i])).powi(2)).sum::<f64>();
+        brier += (0..c)
+            .map(|k| (p[k] - f64::from(k == y[i])).powi(2))
+            .sum::<f64>();
         let conf = p[pred];
         let b = ((conf * ECE_BINS as f64) as usize).min(ECE_BINS - 1);
         bins[b].0 += 1;
@@ -95,13 +107,29 @@ pub fn evaluate(y: &[usize], proba: MatRef<'_, f64>) -> Result<Metrics> {
     }
     let correct: usize = (0..c).map(|k| confusion[k][k]).sum();
     let row_tot: Vec<usize> = confusion.iter().map(|r| r.iter().sum()).collect();
-    let col_tot: Vec<usize> = (0..c).map(|k| confusion.iter().map(|r| r[k]).sum()).collect();
-    let precision = (0..c).map(|k| percent(confusion[k][k], col_tot[k]) / 100.0).collect();
-    let recall = (0..c).map(|k| percent(confusion[k][k], row_tot[k]) / 100.0).collect();
-    let confusion_row_percent =
-        (0..c).map(|t| (0..c).map(|p| percent(confusion[t][p], row_tot[t])).collect()).collect();
-    let confusion_col_percent =
-        (0..c).map(|t| (0..c).map(|p| percent(confusion[t][p], col_tot[p])).collect()).collect();
+    let col_tot: Vec<usize> = (0..c)
+        .map(|k| confusion.iter().map(|r| r[k]).sum())
+        .collect();
+    let precision = (0..c)
+        .map(|k| percent(confusion[k][k], col_tot[k]) / 100.0)
+        .collect();
+    let recall = (0..c)
+        .map(|k| percent(confusion[k][k], row_tot[k]) / 100.0)
+        .collect();
+    let confusion_row_percent = (0..c)
+        .map(|t| {
+            (0..c)
+                .map(|p| percent(confusion[t][p], row_tot[t]))
+                .collect()
+        })
+        .collect();
+    let confusion_col_percent = (0..c)
+        .map(|t| {
+            (0..c)
+                .map(|p| percent(confusion[t][p], col_tot[p]))
+                .collect()
+        })
+        .collect();
     let mut ece = 0.0;
     let reliability = bins
         .iter()
@@ -145,17 +173,27 @@ mod tests {
     #[test]
     fn hand_computed_example() {
         // Three classes, four examples; predictions 0, 1, 1, 2 for truths 0, 1, 2, 2.
-        let p = [[0.7, 0.2, 0.1], [0.1, 0.8, 0.1], [0.2, 0.5, 0.3], [0.0, 0.1, 0.9]];
+        let p = [
+            [0.7, 0.2, 0.1],
+            [0.1, 0.8, 0.1],
+            [0.2, 0.5, 0.3],
+            [0.0, 0.1, 0.9],
+        ];
         let proba = Mat::from_fn(4, 3, |i, j| p[i][j]);
         let m = evaluate(&[0, 1, 2, 2], proba.as_ref()).unwrap();
-        assert_eq!(m.confusion, vec![vec![1, 0, 0], vec![0, 1, 0], vec![0, 1, 1]]);
+        assert_eq!(
+            m.confusion,
+            vec![vec![1, 0, 0], vec![0, 1, 0], vec![0, 1, 1]]
+        );
         assert!((m.accuracy - 0.75).abs() < 1e-15);
         assert!((m.precision[1] - 0.5).abs() < 1e-15 && (m.recall[2] - 0.5).abs() < 1e-15);
         assert!((m.confusion_row_percent[2][1] - 50.0).abs() < 1e-12);
         assert!((m.confusion_col_percent[1][1] - 50.0).abs() < 1e-12);
         let ll = -(0.7f64.ln() + 0.8f64.ln() + 0.3f64.ln() + 0.9f64.ln()) / 4.0;
         assert!((m.log_loss - ll).abs() < 1e-14);
-        let brier = (0.09 + 0.04 + 0.01 + 0.01 + 0.04 + 0.01 + 0.04 + 0.25 + 0.49 + 0.0 + 0.01 + 0.01) / 4.0;
+        let brier =
+            (0.09 + 0.04 + 0.01 + 0.01 + 0.04 + 0.01 + 0.04 + 0.25 + 0.49 + 0.0 + 0.01 + 0.01)
+                / 4.0;
         assert!((m.brier - brier).abs() < 1e-14);
         // Confidences 0.7 (bin 10), 0.8 (bin 12), 0.5 (bin 7), 0.9 (bin 13); one wrong at 0.5.
         let ece = (0.3 + 0.2 + 0.5 + 0.1) / 4.0;

@@ -48,7 +48,7 @@ impl Classifier for Svm {
 /// A trained classifier of either kind.
 pub enum Model {
     /// Laplace GP classifier.
-    Gp(GpClassifier),
+    Gp(Box<GpClassifier>),
     /// One-vs-one SVM.
     Svm(Svm),
 }
@@ -62,7 +62,7 @@ impl Classifier for Model {
     }
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         match self {
-            Model::Gp(m) => Classifier::predict_proba(m, x),
+            Model::Gp(m) => Classifier::predict_proba(m.as_ref(), x),
             Model::Svm(m) => Classifier::predict_proba(m, x),
         }
     }
@@ -102,13 +102,21 @@ struct FileBody {
 }
 
 fn flat(m: MatRef<'_, f64>) -> Vec<f64> {
-    (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+    (0..m.nrows())
+        .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
+        .collect()
 }
 
 /// Write `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| ClassifyError::Io { path: path.to_path_buf(), source };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let io = |source| ClassifyError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;
     tmp.as_file().sync_all().map_err(io)?;
@@ -139,8 +147,11 @@ impl SavedModel {
             }),
             Model::Svm(s) => Payload::Svm(s.clone()),
         };
-        let body = postcard::to_stdvec(&FileBody { classes: self.classes.clone(), payload })
-            .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
+        let body = postcard::to_stdvec(&FileBody {
+            classes: self.classes.clone(),
+            payload,
+        })
+        .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
         let mut out = Vec::with_capacity(HEADER + body.len());
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -157,12 +168,18 @@ impl SavedModel {
 
     /// Decode, naming `path` in errors.
     pub fn from_bytes(bytes: &[u8], path: &Path, par: Par) -> Result<Self> {
-        let refuse = |msg: String| ClassifyError::Model { path: path.to_path_buf(), msg };
+        let refuse = |msg: String| ClassifyError::Model {
+            path: path.to_path_buf(),
+            msg,
+        };
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(refuse("not a gpsort model file (wrong magic bytes)".into()));
         }
         if bytes.len() < HEADER {
-            return Err(refuse(format!("truncated: {} bytes, shorter than the header", bytes.len())));
+            return Err(refuse(format!(
+                "truncated: {} bytes, shorter than the header",
+                bytes.len()
+            )));
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
         if version > FORMAT_VERSION {
@@ -177,15 +194,22 @@ impl SavedModel {
         let crc = u32::from_le_bytes(bytes[20..24].try_into().expect("4 bytes"));
         let body = &bytes[HEADER..];
         if (body.len() as u64) < len {
-            return Err(refuse(format!("truncated: header announces {len} bytes of model, file has {}", body.len())));
+            return Err(refuse(format!(
+                "truncated: header announces {len} bytes of model, file has {}",
+                body.len()
+            )));
         }
         if (body.len() as u64) > len {
-            return Err(refuse(format!("corrupt: {} bytes of trailing data", body.len() as u64 - len)));
+            return Err(refuse(format!(
+                "corrupt: {} bytes of trailing data",
+                body.len() as u64 - len
+            )));
         }
         if crc32fast::hash(body) != crc {
             return Err(refuse("corrupt: checksum mismatch".into()));
         }
-        let file: FileBody = postcard::from_bytes(body).map_err(|e| refuse(format!("corrupt: {e}")))?;
+        let file: FileBody =
+            postcard::from_bytes(body).map_err(|e| refuse(format!("corrupt: {e}")))?;
         let bad = |what: &str| refuse(format!("corrupt: inconsistent {what}"));
         let model = match file.payload {
             Payload::Gp(s) => {
@@ -198,11 +222,15 @@ impl SavedModel {
                 let mut g = GpClassifier::from_mode(kernel, x, s.y, s.classes, f, par)
                     .map_err(|e| refuse(format!("cannot rebuild the GP: {e}")))?;
                 g.method = s.method;
-                Model::Gp(g)
+                Model::Gp(Box::new(g))
             }
             Payload::Svm(s) => {
                 let pairs = s.classes * s.classes.saturating_sub(1) / 2;
-                if s.machines.len() != pairs || s.machines.iter().any(|m| m.sv.iter().any(|v| v.len() != s.dim) || m.sv.len() != m.coef.len()) {
+                if s.machines.len() != pairs
+                    || s.machines.iter().any(|m| {
+                        m.sv.iter().any(|v| v.len() != s.dim) || m.sv.len() != m.coef.len()
+                    })
+                {
                     return Err(bad("SVM sizes"));
                 }
                 Model::Svm(s)
@@ -211,12 +239,18 @@ impl SavedModel {
         if file.classes.names.len() != model.n_classes() {
             return Err(bad("class names"));
         }
-        Ok(Self { classes: file.classes, model })
+        Ok(Self {
+            classes: file.classes,
+            model,
+        })
     }
 
     /// Load from a file.
     pub fn load(path: &Path, par: Par) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| ClassifyError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| ClassifyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::from_bytes(&bytes, path, par)
     }
 }

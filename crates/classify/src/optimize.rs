@@ -23,7 +23,12 @@ pub struct LbfgsOptions {
 
 impl Default for LbfgsOptions {
     fn default() -> Self {
-        Self { memory: 10, max_iter: 100, pgtol: 1e-5, ftol: 1e-10 }
+        Self {
+            memory: 10,
+            max_iter: 100,
+            pgtol: 1e-5,
+            ftol: 1e-10,
+        }
     }
 }
 
@@ -53,7 +58,11 @@ fn project(x: &mut [f64], lo: &[f64], hi: &[f64]) {
 fn projected_gradient(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> Vec<f64> {
     (0..x.len())
         .map(|i| {
-            if (x[i] <= lo[i] && g[i] > 0.0) || (x[i] >= hi[i] && g[i] < 0.0) { 0.0 } else { g[i] }
+            if (x[i] <= lo[i] && g[i] > 0.0) || (x[i] >= hi[i] && g[i] < 0.0) {
+                0.0
+            } else {
+                g[i]
+            }
         })
         .collect()
 }
@@ -63,7 +72,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Minimise `f` (returning value and gradient) over the box [lo, hi] from `x0`.
-pub fn minimize_box<F>(mut f: F, x0: &[f64], lo: &[f64], hi: &[f64], opts: &LbfgsOptions) -> Result<Minimum>
+pub fn minimize_box<F>(
+    mut f: F,
+    x0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    opts: &LbfgsOptions,
+) -> Result<Minimum>
 where
     F: FnMut(&[f64]) -> Result<(f64, Vec<f64>)>,
 {
@@ -79,10 +94,20 @@ where
     for iter in 0..opts.max_iter {
         let pg = projected_gradient(&x, &g, lo, hi);
         if pg.iter().fold(0.0f64, |m, v| m.max(v.abs())) <= opts.pgtol {
-            return Ok(Minimum { x, fx, grad: g, iterations: iter, evaluations, message: "projected gradient below tolerance" });
+            return Ok(Minimum {
+                x,
+                fx,
+                grad: g,
+                iterations: iter,
+                evaluations,
+                message: "projected gradient below tolerance",
+            });
         }
-        let free: Vec<bool> = (0..n).map(|i| pg[i] != 0.0 || (x[i] > lo[i] && x[i] < hi[i])).collect();
-        let masked = |v: &[f64]| -> Vec<f64> { (0..n).map(|i| if free[i] { v[i] } else { 0.0 }).collect() };
+        let free: Vec<bool> = (0..n)
+            .map(|i| pg[i] != 0.0 || (x[i] > lo[i] && x[i] < hi[i]))
+            .collect();
+        let masked =
+            |v: &[f64]| -> Vec<f64> { (0..n).map(|i| if free[i] { v[i] } else { 0.0 }).collect() };
         // Two-loop recursion on the free variables.
         let mut q = masked(&g);
         let mut alphas = Vec::with_capacity(mem.len());
@@ -133,7 +158,14 @@ where
             t *= 0.5;
         }
         let Some((xn, fnew, gnew, s)) = accepted else {
-            return Ok(Minimum { x, fx, grad: g, iterations: iter, evaluations, message: "line search found no decrease" });
+            return Ok(Minimum {
+                x,
+                fx,
+                grad: g,
+                iterations: iter,
+                evaluations,
+                message: "line search found no decrease",
+            });
         };
         let y: Vec<f64> = (0..n).map(|i| gnew[i] - g[i]).collect();
         let sy = dot(&s, &y);
@@ -148,10 +180,24 @@ where
         fx = fnew;
         g = gnew;
         if decrease <= opts.ftol {
-            return Ok(Minimum { x, fx, grad: g, iterations: iter + 1, evaluations, message: "relative decrease below tolerance" });
+            return Ok(Minimum {
+                x,
+                fx,
+                grad: g,
+                iterations: iter + 1,
+                evaluations,
+                message: "relative decrease below tolerance",
+            });
         }
     }
-    Ok(Minimum { x, fx, grad: g, iterations: opts.max_iter, evaluations, message: "iteration limit reached" })
+    Ok(Minimum {
+        x,
+        fx,
+        grad: g,
+        iterations: opts.max_iter,
+        evaluations,
+        message: "iteration limit reached",
+    })
 }
 
 #[cfg(test)]
@@ -162,14 +208,26 @@ mod tests {
     fn finds_the_rosenbrock_minimum_and_respects_bounds() {
         let rosen = |x: &[f64]| {
             let (a, b) = (x[0], x[1]);
-            Ok(((1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2), vec![
-                -2.0 * (1.0 - a) - 400.0 * a * (b - a * a),
-                200.0 * (b - a * a),
-            ]))
+            Ok((
+                (1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2),
+                vec![
+                    -2.0 * (1.0 - a) - 400.0 * a * (b - a * a),
+                    200.0 * (b - a * a),
+                ],
+            ))
         };
-        let opts = LbfgsOptions { max_iter: 500, pgtol: 1e-8, ftol: 0.0, ..Default::default() };
+        let opts = LbfgsOptions {
+            max_iter: 500,
+            pgtol: 1e-8,
+            ftol: 0.0,
+            ..Default::default()
+        };
         let m = minimize_box(rosen, &[-1.2, 1.0], &[-5.0, -5.0], &[5.0, 5.0], &opts).unwrap();
-        assert!((m.x[0] - 1.0).abs() < 1e-5 && (m.x[1] - 1.0).abs() < 1e-5, "{:?}", m);
+        assert!(
+            (m.x[0] - 1.0).abs() < 1e-5 && (m.x[1] - 1.0).abs() < 1e-5,
+            "{:?}",
+            m
+        );
         // With the optimum outside the box the solution sits on the bound.
         let m = minimize_box(rosen, &[-1.2, 0.5], &[-5.0, -5.0], &[5.0, 0.5], &opts).unwrap();
         // KKT: on the upper bound of b with the gradient pushing outwards, stationary in a.

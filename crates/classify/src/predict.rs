@@ -37,7 +37,10 @@ pub enum ProbabilityMethod {
 
 impl Default for ProbabilityMethod {
     fn default() -> Self {
-        Self::MonteCarlo { draws: 2000, seed: 12345 }
+        Self::MonteCarlo {
+            draws: 2000,
+            seed: 12345,
+        }
     }
 }
 
@@ -49,7 +52,9 @@ impl ProbabilityMethod {
             "gh" | "gauss-hermite" => Ok(Self::GaussHermite { nodes }),
             "meanfield" | "mean-field" => Ok(Self::MeanField),
             "plugin" | "plug-in" => Ok(Self::PlugIn),
-            other => Err(invalid(format!("unknown probability method {other:?} (mc, gh, meanfield, plugin)"))),
+            other => Err(invalid(format!(
+                "unknown probability method {other:?} (mc, gh, meanfield, plugin)"
+            ))),
         }
     }
 }
@@ -104,10 +109,16 @@ pub fn latent_moments(
 }
 
 /// E[softmax(μ + L z)] over the rows z of `draws` (S×C), L = chol(Σ).
-pub fn proba_monte_carlo(mu: &[f64], cov: MatRef<'_, f64>, draws: MatRef<'_, f64>) -> Result<Vec<f64>> {
+pub fn proba_monte_carlo(
+    mu: &[f64],
+    cov: MatRef<'_, f64>,
+    draws: MatRef<'_, f64>,
+) -> Result<Vec<f64>> {
     let c = mu.len();
     if draws.ncols() != c || draws.nrows() == 0 {
-        return Err(invalid(format!("Monte Carlo draws must be S×{c} with S > 0")));
+        return Err(invalid(format!(
+            "Monte Carlo draws must be S×{c} with S > 0"
+        )));
     }
     let l = cholesky_jittered(cov, "latent predictive covariance")?;
     let mut acc = vec![0.0; c];
@@ -145,12 +156,18 @@ pub fn gauss_hermite(q: usize) -> Result<(Vec<f64>, Vec<f64>)> {
         return Err(invalid("Gauss–Hermite needs at least one node"));
     }
     let jac = Mat::from_fn(q, q, |i, j| {
-        if i.abs_diff(j) == 1 { (i.max(j) as f64 / 2.0).sqrt() } else { 0.0 }
+        if i.abs_diff(j) == 1 {
+            (i.max(j) as f64 / 2.0).sqrt()
+        } else {
+            0.0
+        }
     });
     let eig = jac
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| invalid("Gauss–Hermite eigenproblem failed"))?;
-    let nodes = (0..q).map(|k| std::f64::consts::SQRT_2 * eig.S()[k]).collect();
+    let nodes = (0..q)
+        .map(|k| std::f64::consts::SQRT_2 * eig.S()[k])
+        .collect();
     let weights = (0..q).map(|k| eig.U()[(0, k)].powi(2)).collect();
     Ok((nodes, weights))
 }
@@ -159,9 +176,13 @@ pub fn gauss_hermite(q: usize) -> Result<(Vec<f64>, Vec<f64>)> {
 pub fn proba_gauss_hermite(mu: &[f64], cov: MatRef<'_, f64>, nodes: usize) -> Result<Vec<f64>> {
     let c = mu.len();
     let dim = c - 1;
-    let total = (nodes as u64).checked_pow(dim as u32).filter(|&t| t <= 50_000_000);
+    let total = (nodes as u64)
+        .checked_pow(dim as u32)
+        .filter(|&t| t <= 50_000_000);
     let Some(total) = total else {
-        return Err(invalid(format!("{nodes}^{dim} quadrature points is too many")));
+        return Err(invalid(format!(
+            "{nodes}^{dim} quadrature points is too many"
+        )));
     };
     let (t, w) = gauss_hermite(nodes)?;
     let last = c - 1;
@@ -243,7 +264,10 @@ pub fn class_probabilities(
 
 /// Shannon entropy −Σ p log p (nats).
 pub fn entropy(p: &[f64]) -> f64 {
-    -p.iter().filter(|&&v| v > 0.0).map(|v| v * v.ln()).sum::<f64>()
+    -p.iter()
+        .filter(|&&v| v > 0.0)
+        .map(|v| v * v.ln())
+        .sum::<f64>()
 }
 
 #[cfg(test)]

@@ -18,7 +18,9 @@ fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
 }
 
 fn rows(x: MatRef<'_, f64>) -> Vec<Vec<f64>> {
-    (0..x.nrows()).map(|i| x.row(i).iter().copied().collect()).collect()
+    (0..x.nrows())
+        .map(|i| x.row(i).iter().copied().collect())
+        .collect()
 }
 
 /// One binary machine: decision f(x) = Σ coef_i K(sv_i, x) − rho.
@@ -37,7 +39,12 @@ pub struct BinarySvm {
 impl BinarySvm {
     /// Decision value at `x`.
     pub fn decision(&self, x: &[f64], gamma: f64) -> f64 {
-        self.sv.iter().zip(&self.coef).map(|(s, c)| c * rbf(s, x, gamma)).sum::<f64>() - self.rho
+        self.sv
+            .iter()
+            .zip(&self.coef)
+            .map(|(s, c)| c * rbf(s, x, gamma))
+            .sum::<f64>()
+            - self.rho
     }
 }
 
@@ -78,13 +85,19 @@ pub fn smo(k: &[f64], y: &[f64], c: f64, eps: f64) -> (Vec<f64>, f64) {
                     continue;
                 }
                 gmax2 = gmax2.max(g[t]);
-                (gmax + g[t], k[gi * n + gi] + k[t * n + t] - 2.0 * y[gi] * q(gi, t))
+                (
+                    gmax + g[t],
+                    k[gi * n + gi] + k[t * n + t] - 2.0 * y[gi] * q(gi, t),
+                )
             } else {
                 if upper(alpha[t]) {
                     continue;
                 }
                 gmax2 = gmax2.max(-g[t]);
-                (gmax - g[t], k[gi * n + gi] + k[t * n + t] + 2.0 * y[gi] * q(gi, t))
+                (
+                    gmax - g[t],
+                    k[gi * n + gi] + k[t * n + t] + 2.0 * y[gi] * q(gi, t),
+                )
             };
             if grad_diff > 0.0 {
                 let obj = -grad_diff * grad_diff / if qc > 0.0 { qc } else { TAU };
@@ -159,15 +172,27 @@ pub fn smo(k: &[f64], y: &[f64], c: f64, eps: f64) -> (Vec<f64>, f64) {
     for t in 0..n {
         let yg = y[t] * g[t];
         if upper(alpha[t]) {
-            if y[t] < 0.0 { ub = ub.min(yg) } else { lb = lb.max(yg) }
+            if y[t] < 0.0 {
+                ub = ub.min(yg)
+            } else {
+                lb = lb.max(yg)
+            }
         } else if lower(alpha[t]) {
-            if y[t] > 0.0 { ub = ub.min(yg) } else { lb = lb.max(yg) }
+            if y[t] > 0.0 {
+                ub = ub.min(yg)
+            } else {
+                lb = lb.max(yg)
+            }
         } else {
             free += 1;
             sum += yg;
         }
     }
-    let rho = if free > 0 { sum / free as f64 } else { 0.5 * (ub + lb) };
+    let rho = if free > 0 {
+        sum / free as f64
+    } else {
+        0.5 * (ub + lb)
+    };
     (alpha, rho)
 }
 
@@ -189,7 +214,12 @@ fn train_binary(x: &[Vec<f64>], y: &[f64], c: f64, gamma: f64) -> BinarySvm {
             coef.push(alpha[i] * y[i]);
         }
     }
-    BinarySvm { sv, coef, rho, platt: (0.0, 0.0) }
+    BinarySvm {
+        sv,
+        coef,
+        rho,
+        platt: (0.0, 0.0),
+    }
 }
 
 /// Platt's sigmoid fitted by the Newton method of Lin, Lin & Weng (2007), as in libsvm.
@@ -203,7 +233,11 @@ pub fn sigmoid_train(dec: &[f64], positive: &[bool]) -> (f64, f64) {
             .zip(&t)
             .map(|(d, ti)| {
                 let f = d * a + b;
-                if f >= 0.0 { ti * f + (-f).exp().ln_1p() } else { (ti - 1.0) * f + f.exp().ln_1p() }
+                if f >= 0.0 {
+                    ti * f + (-f).exp().ln_1p()
+                } else {
+                    (ti - 1.0) * f + f.exp().ln_1p()
+                }
             })
             .sum()
     };
@@ -322,7 +356,11 @@ pub struct SvmOptions {
 
 impl Default for SvmOptions {
     fn default() -> Self {
-        Self { hyper: None, seed: 0, folds: 5 }
+        Self {
+            hyper: None,
+            seed: 0,
+            folds: 5,
+        }
     }
 }
 
@@ -334,7 +372,11 @@ pub fn gamma_scale(x: MatRef<'_, f64>) -> f64 {
         .map(|j| x.col(j).iter().map(|v| (v - mean).powi(2)).sum::<f64>())
         .sum::<f64>()
         / n;
-    if var > 0.0 { 1.0 / (x.ncols() as f64 * var) } else { 1.0 }
+    if var > 0.0 {
+        1.0 / (x.ncols() as f64 * var)
+    } else {
+        1.0
+    }
 }
 
 fn fold_of(n: usize, folds: usize, seed: u64) -> Vec<usize> {
@@ -368,13 +410,24 @@ impl Svm {
         Ok(Self::train(&xr, y, classes, c, gamma, opts.seed, true))
     }
 
-    fn train(x: &[Vec<f64>], y: &[usize], classes: usize, c: f64, gamma: f64, seed: u64, probability: bool) -> Self {
+    fn train(
+        x: &[Vec<f64>],
+        y: &[usize],
+        classes: usize,
+        c: f64,
+        gamma: f64,
+        seed: u64,
+        probability: bool,
+    ) -> Self {
         let mut machines = Vec::new();
         for a in 0..classes {
             for b in a + 1..classes {
                 let idx: Vec<usize> = (0..y.len()).filter(|&i| y[i] == a || y[i] == b).collect();
                 let xs: Vec<Vec<f64>> = idx.iter().map(|&i| x[i].clone()).collect();
-                let ys: Vec<f64> = idx.iter().map(|&i| if y[i] == a { 1.0 } else { -1.0 }).collect();
+                let ys: Vec<f64> = idx
+                    .iter()
+                    .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
+                    .collect();
                 let mut m = train_binary(&xs, &ys, c, gamma);
                 if probability {
                     m.platt = platt_by_cv(&xs, &ys, c, gamma, seed ^ ((a * classes + b) as u64));
@@ -382,11 +435,22 @@ impl Svm {
                 machines.push(m);
             }
         }
-        Self { classes, c, gamma, dim: x.first().map_or(0, Vec::len), machines }
+        Self {
+            classes,
+            c,
+            gamma,
+            dim: x.first().map_or(0, Vec::len),
+            machines,
+        }
     }
 
     /// Grid search over C ∈ {0.1, 1, 10, 100} × γ ∈ γ_scale·{¼, 1, 4} by k-fold accuracy.
-    fn select(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &SvmOptions) -> Result<(f64, f64)> {
+    fn select(
+        x: MatRef<'_, f64>,
+        y: &[usize],
+        classes: usize,
+        opts: &SvmOptions,
+    ) -> Result<(f64, f64)> {
         let g0 = gamma_scale(x);
         let xr = rows(x);
         let folds = fold_of(y.len(), opts.folds.max(2), opts.seed);
@@ -401,7 +465,10 @@ impl Svm {
                     let xt: Vec<Vec<f64>> = tr.iter().map(|&i| xr[i].clone()).collect();
                     let yt: Vec<usize> = tr.iter().map(|&i| y[i]).collect();
                     let m = Self::train(&xt, &yt, classes, c, gamma, opts.seed, false);
-                    hits += te.iter().filter(|&&i| m.predict_vote(&xr[i]) == y[i]).count();
+                    hits += te
+                        .iter()
+                        .filter(|&&i| m.predict_vote(&xr[i]) == y[i])
+                        .count();
                 }
                 let acc = hits as f64 / y.len() as f64;
                 tracing::debug!(c, gamma, acc, "SVM cross-validation");
@@ -410,7 +477,12 @@ impl Svm {
                 }
             }
         }
-        tracing::info!(c = best.1, gamma = best.2, cv_accuracy = best.0, "SVM hyper-parameters");
+        tracing::info!(
+            c = best.1,
+            gamma = best.2,
+            cv_accuracy = best.0,
+            "SVM hyper-parameters"
+        );
         Ok((best.1, best.2))
     }
 
@@ -420,7 +492,11 @@ impl Svm {
         let mut p = 0;
         for a in 0..self.classes {
             for b in a + 1..self.classes {
-                if self.machines[p].decision(x, self.gamma) > 0.0 { votes[a] += 1 } else { votes[b] += 1 }
+                if self.machines[p].decision(x, self.gamma) > 0.0 {
+                    votes[a] += 1
+                } else {
+                    votes[b] += 1
+                }
                 p += 1;
             }
         }
@@ -436,7 +512,11 @@ impl Svm {
             for b in a + 1..k {
                 let m = &self.machines[p];
                 let f = m.decision(x, self.gamma) * m.platt.0 + m.platt.1;
-                let pr = if f >= 0.0 { (-f).exp() / (1.0 + (-f).exp()) } else { 1.0 / (1.0 + f.exp()) };
+                let pr = if f >= 0.0 {
+                    (-f).exp() / (1.0 + (-f).exp())
+                } else {
+                    1.0 / (1.0 + f.exp())
+                };
                 let pr = pr.clamp(1e-7, 1.0 - 1e-7);
                 r[a][b] = pr;
                 r[b][a] = 1.0 - pr;
@@ -449,7 +529,11 @@ impl Svm {
     /// Probabilities at every row of `z` (m×C).
     pub fn predict_proba(&self, z: MatRef<'_, f64>) -> Result<Mat<f64>> {
         if z.ncols() != self.dim {
-            return Err(invalid(format!("model expects {} features, got {}", self.dim, z.ncols())));
+            return Err(invalid(format!(
+                "model expects {} features, got {}",
+                self.dim,
+                z.ncols()
+            )));
         }
         let mut out = Mat::<f64>::zeros(z.nrows(), self.classes);
         for (i, row) in rows(z).iter().enumerate() {
@@ -495,7 +579,9 @@ mod tests {
     #[test]
     fn smo_solves_a_separable_problem_with_a_margin() {
         // Two clusters; the dual must satisfy yᵀα = 0 and every point must be on its side.
-        let x: Vec<Vec<f64>> = (0..20).map(|i| vec![(i % 10) as f64 * 0.1, if i < 10 { 0.0 } else { 2.0 }]).collect();
+        let x: Vec<Vec<f64>> = (0..20)
+            .map(|i| vec![(i % 10) as f64 * 0.1, if i < 10 { 0.0 } else { 2.0 }])
+            .collect();
         let y: Vec<f64> = (0..20).map(|i| if i < 10 { 1.0 } else { -1.0 }).collect();
         let m = train_binary(&x, &y, 10.0, 0.5);
         for (xi, yi) in x.iter().zip(&y) {
@@ -508,7 +594,9 @@ mod tests {
     #[test]
     fn coupling_recovers_consistent_pairwise_probabilities() {
         let p = [0.5, 0.3, 0.2];
-        let r: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| p[i] / (p[i] + p[j])).collect()).collect();
+        let r: Vec<Vec<f64>> = (0..3)
+            .map(|i| (0..3).map(|j| p[i] / (p[i] + p[j])).collect())
+            .collect();
         let q = couple(&r);
         for k in 0..3 {
             assert!((q[k] - p[k]).abs() < 1e-3, "{q:?}");

@@ -10,14 +10,19 @@ fn problem(seed: u64) -> (Mat<f64>, Vec<usize>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let n = 40;
     let y: Vec<usize> = (0..n).map(|_| rng.random_range(0..4)).collect();
-    let x = Mat::from_fn(n, 5, |i, j| rng.random_range(-1.0..1.0) + if j == y[i] { 1.5 } else { 0.0 });
+    let x = Mat::from_fn(n, 5, |i, j| {
+        rng.random_range(-1.0..1.0) + if j == y[i] { 1.5 } else { 0.0 }
+    });
     (x, y)
 }
 
 fn logq(x: &Mat<f64>, y: &[usize], theta: &[f64]) -> f64 {
     let kern = RbfKernel::from_theta(theta.to_vec(), x.ncols()).unwrap();
     let k = kern.gram(x.as_ref(), Par::Seq);
-    let opts = NewtonOptions { tol_f: 1e-10, ..Default::default() };
+    let opts = NewtonOptions {
+        tol_f: 1e-10,
+        ..Default::default()
+    };
     find_mode(k.as_ref(), y, 4, None, &opts).unwrap().logq
 }
 
@@ -37,7 +42,11 @@ fn gradient_matches_central_differences_on_a_random_ard_problem() {
         up[j] += h;
         dn[j] -= h;
         let fd = (logq(&x, &y, &up) - logq(&x, &y, &dn)) / (2.0 * h);
-        assert!((fd - g[j]).abs() < 1e-6 * big, "θ_{j}: analytic {} vs central difference {fd}", g[j]);
+        assert!(
+            (fd - g[j]).abs() < 1e-6 * big,
+            "θ_{j}: analytic {} vs central difference {fd}",
+            g[j]
+        );
     }
 }
 
@@ -47,12 +56,25 @@ fn warm_start_reaches_the_same_mode_and_budget_exhaustion_is_reported() {
     let kern = RbfKernel::isotropic(2.0, 0.8);
     let k = kern.gram(x.as_ref(), Par::Seq);
     let cold = find_mode(k.as_ref(), &y, 4, None, &NewtonOptions::default()).unwrap();
-    let warm = find_mode(k.as_ref(), &y, 4, Some(cold.a.as_ref()), &NewtonOptions::default()).unwrap();
+    let warm = find_mode(
+        k.as_ref(),
+        &y,
+        4,
+        Some(cold.a.as_ref()),
+        &NewtonOptions::default(),
+    )
+    .unwrap();
     assert!(warm.iterations < cold.iterations);
     assert!((warm.logq - cold.logq).abs() < 1e-9 * cold.logq.abs());
-    let tight = NewtonOptions { max_iter: 1, ..Default::default() };
+    let tight = NewtonOptions {
+        max_iter: 1,
+        ..Default::default()
+    };
     match find_mode(k.as_ref(), &y, 4, None, &tight) {
         Err(ClassifyError::NotConverged { iterations: 1, .. }) => {}
-        other => panic!("expected NotConverged, got {:?}", other.map(|m| m.iterations)),
+        other => panic!(
+            "expected NotConverged, got {:?}",
+            other.map(|m| m.iterations)
+        ),
     }
 }

@@ -3,10 +3,10 @@
 
 use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::{NewtonOptions, find_mode, gradient};
+use gpsort_classify::likelihood::softmax;
 use gpsort_classify::predict::{
     latent_moments, proba_gauss_hermite, proba_mean_field, proba_monte_carlo,
 };
-use gpsort_classify::likelihood::softmax;
 use gpsort_classify::{Mat, Par};
 use serde_json::Value;
 
@@ -16,7 +16,11 @@ fn load(name: &str) -> Value {
 }
 
 fn vec1(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn mat(v: &Value) -> Mat<f64> {
@@ -25,11 +29,18 @@ fn mat(v: &Value) -> Mat<f64> {
 }
 
 fn labels(v: &Value) -> Vec<usize> {
-    v.as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as usize)
+        .collect()
 }
 
 fn close(what: &str, got: f64, want: f64, tol: f64) {
-    assert!((got - want).abs() <= tol, "{what}: got {got:.15e}, want {want:.15e}");
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got:.15e}, want {want:.15e}"
+    );
 }
 
 fn check_multiclass(name: &str) {
@@ -46,14 +57,29 @@ fn check_multiclass(name: &str) {
         let want = mat(&r[field]);
         for c in 0..classes {
             for i in 0..x.nrows() {
-                close(&format!("{name} {field}[{c}][{i}]"), m[(i, c)], want[(c, i)], 1e-8);
+                close(
+                    &format!("{name} {field}[{c}][{i}]"),
+                    m[(i, c)],
+                    want[(c, i)],
+                    1e-8,
+                );
             }
         }
     }
     check_prediction(name, &r, &kern, &x, &mode);
     let rel = |v: f64| 1e-8 * v.abs();
-    close("psi", mode.psi, r["psi"].as_f64().unwrap(), rel(r["psi"].as_f64().unwrap()));
-    close("sum_z", fa.sum_z, r["sum_z"].as_f64().unwrap(), rel(r["sum_z"].as_f64().unwrap()));
+    close(
+        "psi",
+        mode.psi,
+        r["psi"].as_f64().unwrap(),
+        rel(r["psi"].as_f64().unwrap()),
+    );
+    close(
+        "sum_z",
+        fa.sum_z,
+        r["sum_z"].as_f64().unwrap(),
+        rel(r["sum_z"].as_f64().unwrap()),
+    );
     let sm = r["sum_log_diag_M"].as_f64().unwrap();
     close("sum_log_diag_M", fa.sum_log_diag_m, sm, rel(sm));
     let lq = r["logq"].as_f64().unwrap();
@@ -90,7 +116,12 @@ fn check_prediction(
     let fa = mode.factors.as_ref().unwrap();
     let lm = latent_moments(ks.as_ref(), kern.variance(), mode.a.as_ref(), fa, Par::Seq);
     let mu = mat(&r["test_mu"]);
-    let sig: Vec<Mat<f64>> = r["test_Sigma"].as_array().unwrap().iter().map(mat).collect();
+    let sig: Vec<Mat<f64>> = r["test_Sigma"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(mat)
+        .collect();
     let z = mat(&r["mc_Z"]);
     let gh_q = r["gh_q"].as_u64().unwrap() as usize;
     let c = mu.ncols();
@@ -99,7 +130,12 @@ fn check_prediction(
         for k in 0..c {
             close(&format!("{name} test_mu[{j}][{k}]"), m[k], mu[(j, k)], 1e-8);
             for l in 0..c {
-                close(&format!("{name} test_Sigma[{j}]"), lm.cov[j][(k, l)], sig[j][(k, l)], 1e-8);
+                close(
+                    &format!("{name} test_Sigma[{j}]"),
+                    lm.cov[j][(k, l)],
+                    sig[j][(k, l)],
+                    1e-8,
+                );
             }
         }
         let cov = lm.cov[j].as_ref();
@@ -112,7 +148,12 @@ fn check_prediction(
         for (field, p) in probs {
             let want = mat(&r[field]);
             for k in 0..c {
-                close(&format!("{name} {field}[{j}][{k}]"), p[k], want[(j, k)], 1e-8);
+                close(
+                    &format!("{name} {field}[{j}][{k}]"),
+                    p[k],
+                    want[(j, k)],
+                    1e-8,
+                );
             }
         }
     }
@@ -141,12 +182,20 @@ fn bin1_binary_logistic_mode_logq_gradient_and_prediction() {
     let xt = mat(&r["X_test"]);
     let ks = kern.cross(x.as_ref(), xt.as_ref(), Par::Seq);
     let (mean, var) = latent_binary(ks.as_ref(), kern.variance(), &mode, Par::Seq);
-    let (fbar, fvar, p200) =
-        (vec1(&r["test_fbar"]), vec1(&r["test_var"]), vec1(&r["proba_exact_gh200"]));
+    let (fbar, fvar, p200) = (
+        vec1(&r["test_fbar"]),
+        vec1(&r["test_var"]),
+        vec1(&r["proba_exact_gh200"]),
+    );
     for j in 0..xt.nrows() {
         close("bin1 test_fbar", mean[j], fbar[j], 1e-8);
         close("bin1 test_var", var[j], fvar[j], 1e-8);
-        close("bin1 proba_exact_gh200", proba_binary(mean[j], var[j], 200).unwrap(), p200[j], 1e-8);
+        close(
+            "bin1 proba_exact_gh200",
+            proba_binary(mean[j], var[j], 200).unwrap(),
+            p200[j],
+            1e-8,
+        );
     }
 }
 
@@ -166,13 +215,20 @@ fn check_optimiser(name: &str) {
     };
     let (model, report) = GpClassifier::fit(x.as_ref(), &y, classes, &opts, Par::Seq).unwrap();
     let target = opt["logq_opt"].as_f64().unwrap();
-    assert!(report.logq >= target - 1e-3, "{name}: reached {} < {target} − 1e-3 ({report:?})", report.logq);
+    assert!(
+        report.logq >= target - 1e-3,
+        "{name}: reached {} < {target} − 1e-3 ({report:?})",
+        report.logq
+    );
     assert!((model.logq() - report.logq).abs() < 1e-6 * report.logq.abs());
     // A small final projected gradient: entries at a bound may push outwards.
     let th = &model.kernel().theta;
     for (j, g) in report.grad.iter().enumerate() {
         let at_bound = th[j] <= bounds[0] + 1e-9 || th[j] >= bounds[1] - 1e-9;
-        assert!(at_bound || g.abs() < 1e-3, "{name}: gradient {j} = {g} at θ = {th:?}");
+        assert!(
+            at_bound || g.abs() < 1e-3,
+            "{name}: gradient {j} = {g} at θ = {th:?}"
+        );
     }
 }
 

@@ -25,7 +25,10 @@ fn pixels_unproject_by_the_pinhole_equations() {
     assert_eq!(c.at(0, 0), None); // 0 = no return
     assert_eq!(c.at(1, 0), Some([0.0, -0.5 * 1.0 / 4.0, 1.0]));
     assert_eq!(c.at(2, 0), Some([1.0 * 2.0 / 2.0, -0.5 * 2.0 / 4.0, 2.0]));
-    assert_eq!(c.at(0, 1), Some([-1.0 * 0.5 / 2.0, 0.5 * 0.5 / 4.0, 0.5]));
+    assert_eq!(
+        c.at(0, 1),
+        Some([(0.0 - 1.0) * 0.5 / 2.0, (1.0 - 0.5) * 0.5 / 4.0, 0.5])
+    );
     assert_eq!(c.at(2, 1), Some([65.535 / 2.0, 0.5 * 65.535 / 4.0, 65.535]));
 }
 

@@ -400,3 +400,17 @@ proptest! {
         survives(&b);
     }
 }
+
+#[test]
+fn a_header_with_very_many_fields_is_handled_in_linear_time() {
+    // 200,000 fields named `x`: one becomes the coordinate, the rest extras, without a
+    // quadratic pass over the list (which would take minutes).
+    let n = 200_000;
+    let names = vec!["x"; n].join(" ");
+    let text = format!("FIELDS {names}\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA binary\n");
+    let t = std::time::Instant::now();
+    let c = parse(text.as_bytes()).unwrap();
+    assert!(c.is_empty());
+    assert_eq!(c.extra_fields().len(), n - 1);
+    assert!(t.elapsed().as_secs() < 10);
+}

@@ -207,6 +207,11 @@ fn bad_ply_input_gets_typed_errors() {
         head_err(h.as_bytes()),
         (3, HeaderProblem::TooLarge { .. })
     ));
+    let h = header("element vertex 1000000000000\n");
+    assert!(matches!(
+        head_err(h.as_bytes()),
+        (3, HeaderProblem::Zero(_))
+    ));
     let h = header("element vertex 18446744073709551615\nproperty float x\n");
     assert!(matches!(
         head_err(h.as_bytes()),

@@ -166,17 +166,34 @@ impl Codebook {
         self.report.as_ref()
     }
 
-    /// Squared distances from `x` to every word, into `out` (length `k`).
+    /// Squared distances from `x` to every word, into `out` (length `k`). Panics if `x` is not
+    /// `dim` long or `out` not `k` long (a programming error: [`Encoder`](crate::Encoder)
+    /// checks its input first).
     #[inline(always)]
     pub fn distances(&self, x: &[f32], out: &mut [f32]) {
         assert_eq!(x.len(), self.dim, "descriptor width");
         assert_eq!(out.len(), self.k, "one distance per word");
-        out.fill(0.0);
-        for (d, &xd) in x.iter().enumerate() {
-            let col = &self.words_t[d * self.k..(d + 1) * self.k];
-            for (o, &c) in out.iter_mut().zip(col) {
-                *o += xd * c;
+        // Blocks of 32 words whose dot products stay in registers over all dimensions.
+        const B: usize = 32;
+        let k = self.k;
+        let mut w0 = 0;
+        while w0 + B <= k {
+            let mut acc = [0.0f32; B];
+            for (d, &xd) in x.iter().enumerate() {
+                let col = &self.words_t[d * k + w0..d * k + w0 + B];
+                for t in 0..B {
+                    acc[t] += xd * col[t];
+                }
             }
+            out[w0..w0 + B].copy_from_slice(&acc);
+            w0 += B;
+        }
+        for w in w0..k {
+            out[w] = x
+                .iter()
+                .enumerate()
+                .map(|(d, &xd)| xd * self.words_t[d * k + w])
+                .sum();
         }
         let xn: f32 = x.iter().map(|v| v * v).sum();
         for (o, &cn) in out.iter_mut().zip(&self.norms) {
@@ -184,7 +201,8 @@ impl Codebook {
         }
     }
 
-    /// Nearest word to `x` and its squared distance (ties go to the lower index).
+    /// Nearest word to `x` and its squared distance (ties go to the lower index). Panics if
+    /// `x` is not `dim` long.
     #[inline(always)]
     pub fn nearest(&self, x: &[f32], scratch: &mut Vec<f32>) -> (usize, f32) {
         scratch.resize(self.k, 0.0);
@@ -254,23 +272,13 @@ impl Codebook {
         Ok(cb)
     }
 
-    /// Nearest word and squared distance for every row of `data`.
+    /// Nearest word and squared distance for every row of `data` (a trailing partial row is
+    /// ignored).
     pub fn assign(&self, data: &[f32]) -> (Vec<u32>, Vec<f32>) {
         // Blocks of rows, each on the widest vector unit the CPU has.
         let blocks: Vec<(Vec<u32>, Vec<f32>)> = data
             .par_chunks(self.dim * 256)
-            .map(|block| {
-                pulp::Arch::new().dispatch(|| {
-                    let mut s = Vec::new();
-                    block
-                        .chunks_exact(self.dim)
-                        .map(|x| {
-                            let (i, d) = self.nearest(x, &mut s);
-                            (i as u32, d)
-                        })
-                        .unzip()
-                })
-            })
+            .map(|block| pulp::Arch::new().dispatch(AssignJob { cb: self, block }))
             .collect();
         let mut labels = Vec::with_capacity(data.len() / self.dim);
         let mut dists = Vec::with_capacity(data.len() / self.dim);
@@ -347,6 +355,31 @@ impl Codebook {
         let mut cb = Codebook::from_words(words, file.dim).map_err(|e| bad(e.to_string()))?;
         cb.report = file.report;
         Ok(cb)
+    }
+}
+
+/// Nearest words of a block of rows, for `pulp`'s runtime dispatch (inlined into a function
+/// compiled for the CPU's widest vector unit).
+struct AssignJob<'a> {
+    cb: &'a Codebook,
+    block: &'a [f32],
+}
+
+impl pulp::WithSimd for AssignJob<'_> {
+    type Output = (Vec<u32>, Vec<f32>);
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        let mut s = Vec::new();
+        let n = self.block.len() / self.cb.dim;
+        let (mut labels, mut dists) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        // A plain loop, not a closure: closures are not always inlined into the dispatched
+        // function, and then run without its vector unit.
+        for x in self.block.chunks_exact(self.cb.dim) {
+            let (i, d) = self.cb.nearest(x, &mut s);
+            labels.push(i as u32);
+            dists.push(d);
+        }
+        (labels, dists)
     }
 }
 

@@ -115,17 +115,33 @@ fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
     Some(y)
 }
 
+/// Reusable buffers of [`llc_weights`].
+#[derive(Default)]
+struct LlcScratch {
+    z: Vec<f64>,
+    c: Vec<f64>,
+}
+
 /// LLC weights of `x` on the words `near` (sum to 1).
 #[inline(always)]
-fn llc_weights(cb: &Codebook, x: &[f32], near: &[usize], beta: f64) -> Vec<f64> {
+fn llc_weights(
+    cb: &Codebook,
+    x: &[f32],
+    near: &[usize],
+    beta: f64,
+    scratch: &mut LlcScratch,
+) -> Vec<f64> {
     let m = near.len();
     let dim = cb.dim();
     // z_i = word_i - x; C = Z Zᵀ.
-    let z: Vec<f64> = near
-        .iter()
-        .flat_map(|&w| cb.word(w).iter().zip(x).map(|(&c, &v)| c as f64 - v as f64))
-        .collect();
-    let mut c = vec![0.0f64; m * m];
+    let z = &mut scratch.z;
+    z.clear();
+    for &w in near {
+        z.extend(cb.word(w).iter().zip(x).map(|(&c, &v)| c as f64 - v as f64));
+    }
+    let c = &mut scratch.c;
+    c.clear();
+    c.resize(m * m, 0.0);
     for i in 0..m {
         for j in 0..=i {
             let v: f64 = (0..dim).map(|d| z[i * dim + d] * z[j * dim + d]).sum();
@@ -142,7 +158,7 @@ fn llc_weights(cb: &Codebook, x: &[f32], near: &[usize], beta: f64) -> Vec<f64> 
     for i in 0..m {
         c[i * m + i] += reg;
     }
-    match solve_ones(&mut c, m) {
+    match solve_ones(c, m) {
         Some(w) if w.iter().all(|v| v.is_finite()) && w.iter().sum::<f64>() != 0.0 => {
             let s: f64 = w.iter().sum();
             w.into_iter().map(|v| v / s).collect()
@@ -157,7 +173,11 @@ impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
     pub fn encode(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
         // On the widest vector unit the CPU has; the work inside is inlined into it.
-        pulp::Arch::new().dispatch(|| self.encode_inner(codebook, rows))
+        pulp::Arch::new().dispatch(EncodeJob {
+            encoder: self,
+            codebook,
+            rows,
+        })
     }
 
     #[inline(always)]
@@ -173,6 +193,7 @@ impl Encoder {
         let mut code = vec![0.0f64; k];
         let mut dist = vec![0.0f32; k];
         let mut near = Vec::new();
+        let mut scratch = LlcScratch::default();
         for (r, x) in rows.chunks_exact(dim).enumerate() {
             if x.iter().any(|v| !v.is_finite()) {
                 return Err(Error::NonFinite { row: r });
@@ -196,7 +217,7 @@ impl Encoder {
                     }
                     codebook.distances(x, &mut dist);
                     smallest(&dist, knn, &mut near);
-                    let w = llc_weights(codebook, x, &near, beta);
+                    let w = llc_weights(codebook, x, &near, beta, &mut scratch);
                     let max = matches!(self, Encoder::LlcMax { .. });
                     for (&i, &v) in near.iter().zip(&w) {
                         if max {
@@ -213,6 +234,21 @@ impl Encoder {
             .into_iter()
             .map(|v| if norm > 0.0 { (v / norm) as f32 } else { 0.0 })
             .collect())
+    }
+}
+
+/// [`Encoder::encode`]'s work as a job for `pulp`'s runtime dispatch.
+struct EncodeJob<'a> {
+    encoder: &'a Encoder,
+    codebook: &'a Codebook,
+    rows: &'a [f32],
+}
+
+impl pulp::WithSimd for EncodeJob<'_> {
+    type Output = Result<Vec<f32>>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        self.encoder.encode_inner(self.codebook, self.rows)
     }
 }
 
@@ -251,7 +287,7 @@ mod tests {
         let mut d = vec![0.0; 4];
         cb.distances(&x, &mut d);
         smallest(&d, 4, &mut near);
-        let w = llc_weights(&cb, &x, &near, 1e-4);
+        let w = llc_weights(&cb, &x, &near, 1e-4, &mut LlcScratch::default());
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         for v in &w {
             assert!((v - 0.25).abs() < 1e-3, "{w:?}");
@@ -260,7 +296,7 @@ mod tests {
         let x = [0.3f32, 0.0];
         cb.distances(&x, &mut d);
         smallest(&d, 3, &mut near);
-        let w = llc_weights(&cb, &x, &near, 1e-6);
+        let w = llc_weights(&cb, &x, &near, 1e-6, &mut LlcScratch::default());
         for dim in 0..2 {
             let r: f64 = near
                 .iter()

@@ -308,6 +308,48 @@ fn spfh_slab(grid: &Grid, nrm: &[Point], slab: Slab, keep_limit: usize) -> SlabC
     }
 }
 
+/// [`spfh_slab`] as a job for `pulp`'s runtime dispatch: the whole pass is inlined into a
+/// function compiled for the CPU's widest vector unit (same IEEE operations, same results).
+struct SpfhJob<'a> {
+    grid: &'a Grid,
+    nrm: &'a [Point],
+    slab: Slab,
+    keep_limit: usize,
+}
+
+impl pulp::WithSimd for SpfhJob<'_> {
+    type Output = SlabCounts;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> SlabCounts {
+        spfh_slab(self.grid, self.nrm, self.slab, self.keep_limit)
+    }
+}
+
+/// [`weight_slab`] as a job for `pulp`'s runtime dispatch.
+struct WeightJob<'a> {
+    grid: &'a Grid,
+    spfh: &'a [[f32; ROW]],
+    sums: &'a [[f64; 3]],
+    slab: Slab,
+    later: Option<&'a (Vec<u32>, Vec<u32>)>,
+    variant: FpfhVariant,
+}
+
+impl pulp::WithSimd for WeightJob<'_> {
+    type Output = SlabSums;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> SlabSums {
+        weight_slab(
+            self.grid,
+            self.spfh,
+            self.sums,
+            self.slab,
+            self.later,
+            self.variant,
+        )
+    }
+}
+
 /// SPFH values from counts: PCL adds `100/(k−1)` once per hit in `f32`, so a bin hit `c`
 /// times holds the `c`-th partial sum of that constant, which is what is rebuilt here.
 /// Also returns each block's sum in `f64` (for the normalisation of the weighting pass).
@@ -475,7 +517,12 @@ pub(crate) fn fpfh_points(
     let counts: Vec<SlabCounts> = slabs
         .par_iter()
         .map(|&slab| {
-            pulp::Arch::new().dispatch(|| spfh_slab(&grid, &sorted_nrm, slab, keep_limit))
+            pulp::Arch::new().dispatch(SpfhJob {
+                grid: &grid,
+                nrm: &sorted_nrm,
+                slab,
+                keep_limit,
+            })
         })
         .collect();
     let mut bins = vec![[0u32; FPFH_LEN]; n];
@@ -499,8 +546,14 @@ pub(crate) fn fpfh_points(
         .par_iter()
         .zip(&counts)
         .map(|(&slab, c)| {
-            pulp::Arch::new()
-                .dispatch(|| weight_slab(&grid, &spfh, &sums, slab, c.later.as_ref(), variant))
+            pulp::Arch::new().dispatch(WeightJob {
+                grid: &grid,
+                spfh: &spfh,
+                sums: &sums,
+                slab,
+                later: c.later.as_ref(),
+                variant,
+            })
         })
         .collect();
     drop(counts);

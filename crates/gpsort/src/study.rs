@@ -99,7 +99,10 @@ pub fn object_set(cfg: &StudyConfig) -> Result<ObjectSet> {
             if names.index(&m.category).is_some() {
                 models.push(Arc::new(m));
             } else {
-                skipped.push(format!("{}: category {:?} is not a class", m.instance, m.category));
+                skipped.push(format!(
+                    "{}: category {:?} is not a class",
+                    m.instance, m.category
+                ));
             }
         }
     }
@@ -183,7 +186,8 @@ pub struct Trained {
 /// Learn the codebook and both classifiers on the training views; evaluate on the test views.
 pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Result<Trained> {
     let names = classes();
-    let err = |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
+    let err =
+        |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
     let t = Instant::now();
     let kmeans = KMeansParams {
         k,

@@ -30,7 +30,8 @@ fn json_reports_the_known_counts_of_real_files() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let scene = &v[0];
     assert_eq!(scene["format"], "PCD");
-    assert_eq!(scene["encoding"], "PCD v0.7 binary_compressed");
+    assert_eq!(scene["encoding"], "binary_compressed");
+    assert_eq!(scene["version"], "0.7");
     assert_eq!(
         (scene["width"].as_u64(), scene["height"].as_u64()),
         (Some(640), Some(480))

@@ -13,6 +13,17 @@ pub const ROS2_TYPE: &str = "sensor_msgs/msg/PointCloud2";
 /// MD5 of the ROS 1 definition (what publishers and subscribers must agree on).
 pub const ROS1_MD5: &str = "1158d486dd51d683ce2f1be655c3c181";
 
+/// The ROS 1 definition sent in connection headers (what `rosbag record` stores).
+pub const ROS1_DEFINITION: &str = "std_msgs/Header header\nuint32 height\nuint32 width\n\
+PointField[] fields\nbool is_bigendian\nuint32 point_step\nuint32 row_step\nuint8[] data\n\
+bool is_dense\n\
+================================================================================\n\
+MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n\
+================================================================================\n\
+MSG: sensor_msgs/PointField\nuint8 INT8=1\nuint8 UINT8=2\nuint8 INT16=3\nuint8 UINT16=4\n\
+uint8 INT32=5\nuint8 UINT32=6\nuint8 FLOAT32=7\nuint8 FLOAT64=8\nstring name\nuint32 offset\n\
+uint8 datatype\nuint32 count\n";
+
 /// True if a type name (ROS 1 or ROS 2 spelling) is PointCloud2.
 pub fn is_pointcloud2(type_name: &str) -> bool {
     type_name == ROS1_TYPE || type_name == ROS2_TYPE

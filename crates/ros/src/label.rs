@@ -142,6 +142,36 @@ pub fn labelled_cloud(cloud: &Cloud, labelling: &Labelling, table: Rgba, other: 
     out
 }
 
+/// A stand-in labeller for tests and benches, not perception: it reads the ground truth that
+/// comes with the cloud's `label` channel in the mOSD convention (1..=9 table, label / 10 = object
+/// id for labels from 20). Each object is called `object <id>` with probability 1 and drawn in
+/// the instance colour of its id. A cloud without labels has no table and no objects.
+pub fn truth_labelling(cloud: &Cloud) -> Labelling {
+    let Some(labels) = cloud.labels() else {
+        return Labelling::default();
+    };
+    let mut table = Vec::new();
+    let mut by_id: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+    for (i, &l) in labels.iter().enumerate() {
+        if !cloud.is_valid(i) {
+            continue;
+        }
+        match l {
+            1..=9 => table.push(i as u32),
+            l if l >= 20 => by_id.entry(l / 10).or_default().push(i as u32),
+            _ => {}
+        }
+    }
+    let objects = by_id
+        .into_iter()
+        .map(|(id, idx)| {
+            let colour = gpsort_show::palette::instance_colour(id);
+            LabelledObject::new(cloud, idx, &format!("object {id}"), 1.0, colour)
+        })
+        .collect();
+    Labelling { table, objects }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,11 +12,16 @@
 pub mod bag;
 pub mod codec;
 mod error;
+pub mod foxglove_out;
 pub mod label;
+pub mod markers;
 pub mod pointcloud2;
+pub mod ros1;
+pub mod serve;
 mod wire;
 
 pub use bag::{Format, Frame, Recording, Selection, TopicInfo};
+pub use foxglove_out::{LiveServer, McapRecorder, SceneFrame};
 pub use error::{BagError, DecodeError, WriteError};
-pub use label::{Aabb, Labeller, LabelledObject, Labelling, labelled_cloud};
+pub use label::{Aabb, Labeller, LabelledObject, Labelling, labelled_cloud, truth_labelling};
 pub use pointcloud2::{Datatype, Header, PointCloud2, PointField, Stamp};

@@ -355,6 +355,14 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
     let (mut fit, ransac_iterations) = find_table(&pts, params)?;
     if cloud.is_organized() {
         fit.inliers = connected_table(cloud, &index, &fit.inliers, params);
+        if fit.inliers.len() < params.min_table_points.max(3) {
+            return Err(Error::NoTable {
+                points: pts.len(),
+                best_inliers: fit.inliers.len(),
+                needed: params.min_table_points,
+                constrained: params.ransac.axis.is_some(),
+            });
+        }
     }
     let plane = fit.plane;
     timings.plane = t.elapsed();
@@ -559,9 +567,10 @@ fn find_table(pts: &[Point], params: &Params) -> Result<(PlaneFit, usize), Error
         needed: params.min_table_points,
         constrained: params.ransac.axis.is_some(),
     };
+    let needed = params.min_table_points.max(3);
     let mut fit = fit_plane(pts, &params.ransac).ok_or_else(|| no_table(0))?;
     let mut iterations = fit.iterations;
-    if fit.inliers.len() < params.min_table_points {
+    if fit.inliers.len() < needed {
         return Err(no_table(fit.inliers.len()));
     }
     for step in 0..params.table_below_steps {
@@ -571,7 +580,7 @@ fn find_table(pts: &[Point], params: &Params) -> Result<(PlaneFit, usize), Error
                 h < -2.0 * params.ransac.distance && h >= -params.max_height
             })
             .collect();
-        if below.len() < params.min_table_points {
+        if below.len() < needed {
             break;
         }
         let sub: Vec<Point> = below.iter().map(|&i| pts[i as usize]).collect();
@@ -587,7 +596,7 @@ fn find_table(pts: &[Point], params: &Params) -> Result<(PlaneFit, usize), Error
             break;
         };
         iterations += lower.iterations;
-        if lower.inliers.len() < params.min_table_points {
+        if lower.inliers.len() < needed {
             break;
         }
         // The lower plane must extend around the upper one: the upper plane's centroid

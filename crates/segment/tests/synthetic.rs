@@ -323,8 +323,69 @@ fn same_seed_same_labels_on_every_run_and_thread() {
     for o in others {
         assert_eq!(o, first.labels);
     }
+    // Normals run on rayon: one worker or three, the same labels.
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let labels = pool.install(|| segment(&cloud, &p).unwrap().labels);
+        assert_eq!(labels, first.labels, "{threads} threads");
+    }
     let mut q = p.clone();
     q.ransac.seed = 1234;
     let other_seed = segment(&cloud, &q).unwrap();
     assert_eq!(other_seed.objects.len(), first.objects.len());
+}
+
+#[test]
+fn random_and_degenerate_clouds_never_panic() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut params = Params {
+        min_table_points: 10,
+        ..Params::default()
+    };
+    for case in 0..120 {
+        let (w, h) = match case % 4 {
+            0 => (rng.random_range(0..300), 1),
+            1 => (rng.random_range(1..40), rng.random_range(2..30)),
+            2 => (1, rng.random_range(2..50)),
+            _ => (rng.random_range(2..60), 2),
+        };
+        let same = rng.random_range(0.0..1.0) < 0.2;
+        let pts: Vec<Point> = (0..w * h)
+            .map(|_| {
+                if rng.random_range(0.0..1.0) < 0.1 {
+                    [f32::NAN; 3]
+                } else if same {
+                    [0.1, 0.2, 1.0]
+                } else {
+                    let y = if rng.random_range(0.0..1.0) < 0.6 {
+                        0.4
+                    } else {
+                        rng.random_range(-0.5..0.5)
+                    };
+                    [rng.random_range(-0.5..0.5), y, rng.random_range(0.2..2.5)]
+                }
+            })
+            .collect();
+        let cloud = if h == 1 {
+            Cloud::from_points(pts)
+        } else {
+            Cloud::organized(w, h, pts)
+        };
+        params.method = if case % 2 == 0 {
+            Method::Convex
+        } else {
+            Method::Euclidean
+        };
+        params.voxel = (case % 5 == 0).then_some(0.01);
+        if let Ok(seg) = segment(&cloud, &params) {
+            assert_eq!(seg.labels.len(), cloud.len());
+            for (k, o) in seg.objects.iter().enumerate() {
+                assert_eq!(o.label, 2 + k as u32);
+            }
+        }
+    }
 }

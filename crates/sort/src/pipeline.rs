@@ -4,7 +4,7 @@
 use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::voxel_grid;
 use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
-use gpsort_segment::{Params as SegmentParams, segment};
+use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
 
 use crate::Belief;
 use crate::perception::{BoxError, Detection, Perception};
@@ -87,16 +87,17 @@ pub struct Pipeline<C> {
     pub min_points: usize,
 }
 
-impl<C: ViewClassifier> Perception for Pipeline<C> {
-    fn classes(&self) -> &[String] {
-        self.classifier.classes()
-    }
-
-    fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
+impl<C: ViewClassifier> Pipeline<C> {
+    /// Segment `cloud` and classify every object; also returns the segmentation (`None` when
+    /// the cloud has no valid point at all).
+    pub fn detect(
+        &self,
+        cloud: &Cloud,
+    ) -> Result<(Option<Segmentation>, Vec<Detection>), BoxError> {
         let seg = match segment(cloud, &self.segment) {
             Ok(s) => s,
             // An empty table is an answer, not a failure.
-            Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok(Vec::new()),
+            Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok((None, Vec::new())),
             Err(e) => return Err(e.into()),
         };
         let mut out = Vec::with_capacity(seg.objects.len());
@@ -109,7 +110,9 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
             let belief = match self.describer.code(&view) {
                 Ok(code) => self.classifier.classify(&code)?,
                 // A view too thin to describe is still an object to sort: no evidence.
-                Err(DescribeError::NoDescriptors(_)) => Belief::uniform(self.classes().len()),
+                Err(DescribeError::NoDescriptors(_)) => {
+                    Belief::uniform(self.classifier.classes().len())
+                }
                 Err(e) => return Err(e.into()),
             };
             out.push(Detection {
@@ -118,7 +121,17 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
                 belief,
             });
         }
-        Ok(out)
+        Ok((Some(seg), out))
+    }
+}
+
+impl<C: ViewClassifier> Perception for Pipeline<C> {
+    fn classes(&self) -> &[String] {
+        self.classifier.classes()
+    }
+
+    fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
+        Ok(self.detect(cloud)?.1)
     }
 }
 

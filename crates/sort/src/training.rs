@@ -155,7 +155,7 @@ pub fn fit_gp(
     let (gp, _) = GpClassifier::fit(x.as_ref(), y, classes.names.len(), opts, Par::Seq)?;
     Ok(SavedModel {
         classes: classes.clone(),
-        model: Model::Gp(gp),
+        model: Model::Gp(Box::new(gp)),
     })
 }
 

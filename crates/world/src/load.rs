@@ -285,7 +285,6 @@ fn read_obj(reader: &mut impl std::io::BufRead) -> Result<Raw, String> {
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     // Materials are not needed (geometry only) and their files are usually absent.
     let (models, _materials) =

@@ -262,7 +262,7 @@ impl World {
                 spec.table.size
             )));
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_5ce7e);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x05ee_d0f5_ce7e);
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vec3::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = DT;
@@ -429,7 +429,7 @@ impl World {
         let (mut hits, mut valid) = (vec![0usize; n], vec![0usize; n]);
         let count = |counts: &mut [usize], label: u32| {
             if let Some(id) = object_of_label(label).filter(|&id| (id as usize) < n)
-                && label % 10 == 0
+                && label.is_multiple_of(10)
             {
                 counts[id as usize] += 1;
             }

@@ -305,6 +305,14 @@ pub fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, Error> {
 fn check_sizes(header: &Header, available: u64, path: &Path) -> Result<(), Error> {
     let mut needed: u128 = 0;
     for e in &header.elements {
+        // Instances of nothing take no bytes, so no file size could bound their count.
+        if e.properties.is_empty() && e.count > 0 {
+            return Err(Error::Header {
+                path: path.to_owned(),
+                line: e.line,
+                problem: HeaderProblem::Zero(format!("element `{}` has no properties", e.name)),
+            });
+        }
         // In text every value takes at least one character and one separator.
         let per = match header.encoding {
             PlyEncoding::Ascii => 2 * e.properties.len() as u128,
@@ -572,6 +580,8 @@ fn as_u8(col: &[u8], scalar: ScalarType) -> Vec<u8> {
 fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path) -> Cloud {
     let n = e.count;
     let mut roles: Vec<Role> = Vec::new();
+    // Known roles already given out: at most one each, so the check below stays cheap.
+    let mut taken: Vec<Role> = Vec::new();
     for p in &e.properties {
         let r = match p {
             Property::Scalar { name, scalar } => role(name, *scalar),
@@ -581,13 +591,15 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
             }
         };
         // The first property of a role wins; later ones are carried as extras.
-        roles.push(
-            if r != Role::Extra && r != Role::Skip && roles.contains(&r) {
-                Role::Extra
-            } else {
-                r
-            },
-        );
+        let known = r != Role::Extra && r != Role::Skip;
+        if known && taken.contains(&r) {
+            roles.push(Role::Extra);
+        } else {
+            if known {
+                taken.push(r);
+            }
+            roles.push(r);
+        }
     }
     let scalar_of = |i: usize| match &e.properties[i] {
         Property::Scalar { scalar, .. } => *scalar,

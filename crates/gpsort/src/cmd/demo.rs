@@ -18,7 +18,7 @@ use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semanti
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
 use gpsort_sort::recognition::Evaluation;
 use gpsort_sort::stats::Interval;
-use gpsort_sort::{Perception, Policy, PolicyKind};
+use gpsort_sort::{Policy, PolicyKind};
 
 use crate::study::{self, CONDITIONS, StudyConfig};
 
@@ -177,7 +177,12 @@ fn find<'a>(runs: &'a [PolicyRuns], name: &str) -> Option<&'a PolicyRuns> {
 
 type Sorting<'a> = [(&'a str, Vec<PolicyRuns>, Vec<PolicyRuns>)];
 
-fn headline(report: &mut Report, gp: &Evaluation, svm: &Evaluation, sorting: &Sorting) -> Result<()> {
+fn headline(
+    report: &mut Report,
+    gp: &Evaluation,
+    svm: &Evaluation,
+    sorting: &Sorting,
+) -> Result<()> {
     report.section("Headline numbers");
     report.paragraph(
         "Each gpsort number is on objects the classifiers never saw, with a 95% interval \
@@ -188,13 +193,19 @@ fn headline(report: &mut Report, gp: &Evaluation, svm: &Evaluation, sorting: &So
             "SVM recognition rate",
             Some("75%"),
             &pct(&svm.accuracy),
-            &format!("{:+.1} points vs paper", 100.0 * (svm.accuracy.mean - PAPER_SVM)),
+            &format!(
+                "{:+.1} points vs paper",
+                100.0 * (svm.accuracy.mean - PAPER_SVM)
+            ),
         ),
         Comparison::new(
             "GP recognition rate",
             Some("79%"),
             &pct(&gp.accuracy),
-            &format!("{:+.1} points vs paper", 100.0 * (gp.accuracy.mean - PAPER_GP)),
+            &format!(
+                "{:+.1} points vs paper",
+                100.0 * (gp.accuracy.mean - PAPER_GP)
+            ),
         ),
     ];
     if let Some((_, gp_runs, _)) = sorting.iter().find(|s| s.0 == "cluttered") {
@@ -279,7 +290,10 @@ fn recognition_section(
             &id,
             &heat.image,
             &format!("{name} confusion matrix"),
-            &format!("Rows: true class; columns: predicted. Overall {}.", pct(&e.accuracy)),
+            &format!(
+                "Rows: true class; columns: predicted. Overall {}.",
+                pct(&e.accuracy)
+            ),
         )?;
         let mut headers: Vec<String> = vec!["true \\ predicted".into()];
         headers.extend(classes.iter().cloned());
@@ -293,13 +307,21 @@ fn recognition_section(
         for (i, row) in e.metrics.confusion.iter().enumerate() {
             let mut cells = vec![classes[i].clone()];
             for (j, c) in row.iter().enumerate() {
-                cells.push(format!("{c} ({:.0}%)", e.metrics.confusion_row_percent[i][j]));
+                cells.push(format!(
+                    "{c} ({:.0}%)",
+                    e.metrics.confusion_row_percent[i][j]
+                ));
             }
             cells.push(format!("{:.1}%", 100.0 * e.metrics.recall[i]));
             t.row(&cells);
         }
         let mut cells = vec!["precision".to_string()];
-        cells.extend(e.metrics.precision.iter().map(|p| format!("{:.1}%", 100.0 * p)));
+        cells.extend(
+            e.metrics
+                .precision
+                .iter()
+                .map(|p| format!("{:.1}%", 100.0 * p)),
+        );
         cells.push(format!("overall {:.1}%", 100.0 * e.metrics.accuracy));
         t.row(&cells);
         report.table(t)?;
@@ -352,7 +374,14 @@ fn recognition_section(
     let mut t = Table::new(
         "calibration-table",
         "Calibration and proper scores on unseen views (lower is better except accuracy)",
-        &["classifier", "accuracy", "log-loss", "Brier", "ECE (15 bins)", "paper accuracy"],
+        &[
+            "classifier",
+            "accuracy",
+            "log-loss",
+            "Brier",
+            "ECE (15 bins)",
+            "paper accuracy",
+        ],
     );
     for (name, e, paper) in [("GP", gp, "79%"), ("SVM", svm, "75%")] {
         t.row(&[
@@ -391,7 +420,16 @@ fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -
     let mut t = Table::new(
         "table1",
         "Objects correctly binned (mean over scenes, 95% interval), actions and observations per object",
-        &["condition", "policy", "classifier", "correct", "pooled", "actions/object", "observations/object", "paper"],
+        &[
+            "condition",
+            "policy",
+            "classifier",
+            "correct",
+            "pooled",
+            "actions/object",
+            "observations/object",
+            "paper",
+        ],
     );
     for (cond, gp_runs, svm_runs) in sorting {
         for (cls, runs) in [("GP", gp_runs), ("SVM", svm_runs)] {
@@ -410,8 +448,11 @@ fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -
     let mut per_class = Table::new(
         "table1-classes",
         "Per category (GP policies): pooled fraction correctly binned",
-        &[&["condition", "policy"][..], &classes.iter().map(String::as_str).collect::<Vec<_>>()]
-            .concat(),
+        &[
+            &["condition", "policy"][..],
+            &classes.iter().map(String::as_str).collect::<Vec<_>>(),
+        ]
+        .concat(),
     );
     for (cond, gp_runs, _) in sorting {
         for r in gp_runs {
@@ -519,11 +560,11 @@ fn picture_section(
     let obs = world.observe(&camera);
     let mut cloud = obs.cloud.clone();
     cloud.clear_labels();
-    let mut perception = study::pipeline(describer, gp);
-    let seg = gpsort_segment::segment(&cloud, &perception.segment)?;
-    let dets = perception
-        .perceive(&cloud)
+    let perception = study::pipeline(describer, gp);
+    let (seg, dets) = perception
+        .detect(&cloud)
         .map_err(|e| anyhow::anyhow!("perceiving the picture's scene: {e}"))?;
+    let seg = seg.context("the picture's scene has no valid point")?;
     let palette = ClassPalette::new(classes);
     let table_idx: Vec<u32> = seg
         .labels
@@ -573,7 +614,11 @@ fn setup_section(
     start: Instant,
 ) -> Result<()> {
     report.section("Set-up and timings");
-    let mut t = Table::new("setup", "What ran, and how long it took", &["step", "setting", "time"]);
+    let mut t = Table::new(
+        "setup",
+        "What ran, and how long it took",
+        &["step", "setting", "time"],
+    );
     t.row(&[
         "capture + FPFH".to_string(),
         format!(
@@ -586,12 +631,18 @@ fn setup_section(
     ]);
     t.row(&[
         "codebook".to_string(),
-        format!("k = {}, {} descriptors per view", cfg.codebook_k, cfg.sample_per_view),
+        format!(
+            "k = {}, {} descriptors per view",
+            cfg.codebook_k, cfg.sample_per_view
+        ),
         format!("{:.1?}", trained.codebook_took),
     ]);
     t.row(&[
         "GP".to_string(),
-        format!("isotropic RBF, L-BFGS on log q, {} restarts", cfg.gp_restarts),
+        format!(
+            "isotropic RBF, L-BFGS on log q, {} restarts",
+            cfg.gp_restarts
+        ),
         format!("{:.1?}", trained.gp_took),
     ]);
     t.row(&[

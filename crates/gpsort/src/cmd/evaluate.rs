@@ -39,9 +39,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut saved = SavedModel::load(&args.model, parallelism(args.threads))?;
     let data = Dataset::read(&args.features)?;
     let y = saved.classes.indices(&data.labels, &args.features)?;
-    let proba = probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
-        .with_context(|| format!("predicting {}", args.features.display()))?
-        .proba;
+    let proba = probabilities(
+        &mut saved,
+        data.x.as_ref(),
+        args.method.as_deref(),
+        args.draws,
+        args.seed,
+    )
+    .with_context(|| format!("predicting {}", args.features.display()))?
+    .proba;
     let m = evaluate(&y, proba.as_ref())?;
     if args.json {
         let v = serde_json::json!({"classes": saved.classes.names, "metrics": m});
@@ -66,12 +72,18 @@ fn report(m: &Metrics, names: &[String]) -> String {
     s += "\nconfusion (rows = true, columns = predicted): counts | row %\n";
     for (k, n) in names.iter().enumerate() {
         let counts: Vec<String> = m.confusion[k].iter().map(|c| format!("{c:5}")).collect();
-        let pct: Vec<String> = m.confusion_row_percent[k].iter().map(|p| format!("{p:5.1}")).collect();
+        let pct: Vec<String> = m.confusion_row_percent[k]
+            .iter()
+            .map(|p| format!("{p:5.1}"))
+            .collect();
         s += &format!("{n:w$} {} | {}\n", counts.join(" "), pct.join(" "));
     }
     s += "\nreliability (confidence bin: count, mean confidence, accuracy)\n";
     for b in m.reliability.iter().filter(|b| b.count > 0) {
-        s += &format!("[{:.3}, {:.3})  {:5}  {:.3}  {:.3}\n", b.lo, b.hi, b.count, b.confidence, b.accuracy);
+        s += &format!(
+            "[{:.3}, {:.3})  {:5}  {:.3}  {:.3}\n",
+            b.lo, b.hi, b.count, b.confidence, b.accuracy
+        );
     }
     s
 }

@@ -23,8 +23,16 @@ pub struct Args {
 #[derive(Serialize)]
 struct Report {
     file: String,
+    /// `PCD` or `PLY`.
     format: String,
+    /// The DATA (PCD) or `format` (PLY) encoding.
     encoding: String,
+    /// PCD's VERSION line, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    version: Option<String>,
+    /// Format, version and encoding in words, for the text output.
+    #[serde(skip)]
+    summary: String,
     width: usize,
     height: usize,
     organized: bool,
@@ -54,9 +62,13 @@ struct Bounds {
 }
 
 fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
-    let (format, encoding) = match &info.format {
-        Format::Pcd { encoding, .. } => ("PCD", encoding.keyword()),
-        Format::Ply { encoding } => ("PLY", encoding.keyword()),
+    let (format, encoding, version) = match &info.format {
+        Format::Pcd { encoding, version } => (
+            "PCD",
+            encoding.keyword(),
+            Some(version.clone()).filter(|v| !v.is_empty()),
+        ),
+        Format::Ply { encoding } => ("PLY", encoding.keyword(), None),
     };
     let fields = info
         .fields
@@ -95,7 +107,9 @@ fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
     Report {
         file: path.display().to_string(),
         format: format.into(),
-        encoding: info.format.to_string(),
+        encoding: encoding.into(),
+        version,
+        summary: info.format.to_string(),
         width: cloud.width(),
         height: cloud.height(),
         organized: cloud.is_organized(),
@@ -118,7 +132,7 @@ fn print_text(r: &Report) {
         }
     };
     println!("{}", r.file);
-    println!("  format     {}", r.encoding);
+    println!("  format     {}", r.summary);
     let layout = if r.organized {
         "organized"
     } else {

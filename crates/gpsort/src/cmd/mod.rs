@@ -1,16 +1,19 @@
 //! One module per subcommand; shared set-up (logging, progress bars) lives here.
 
+pub mod classify;
 pub mod codebook;
 pub mod dataset;
 pub mod demo;
 pub mod encode;
 pub mod eval;
 pub mod evaluate;
+pub mod experiment;
 pub mod features;
 pub mod info;
 pub mod predict;
 pub mod scene;
 pub mod segment;
+pub mod sort;
 pub mod train;
 
 use indicatif::{ProgressBar, ProgressStyle};

@@ -46,7 +46,9 @@ pub struct Probabilities {
 }
 
 fn rows_argmax(p: &gpsort_classify::Mat<f64>) -> Vec<usize> {
-    (0..p.nrows()).map(|i| argmax(&(0..p.ncols()).map(|k| p[(i, k)]).collect::<Vec<_>>())).collect()
+    (0..p.nrows())
+        .map(|i| argmax(&(0..p.ncols()).map(|k| p[(i, k)]).collect::<Vec<_>>()))
+        .collect()
 }
 
 /// Probabilities (and, for the GP, latent variances) of a loaded model on `x`.
@@ -65,7 +67,11 @@ pub fn probabilities(
             eprintln!("predict: GP probabilities by {:?}", gp.method);
             let p = gp.predict(x, gp.method)?;
             let predicted = rows_argmax(&p.proba);
-            Probabilities { proba: p.proba, latent_var: Some(p.latent_var), predicted }
+            Probabilities {
+                proba: p.proba,
+                latent_var: Some(p.latent_var),
+                predicted,
+            }
         }
         Model::Svm(svm) => {
             // Like SVC.predict: the one-vs-one vote, which can differ from argmax of the
@@ -73,7 +79,11 @@ pub fn probabilities(
             let predicted = (0..x.nrows())
                 .map(|i| svm.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
                 .collect();
-            Probabilities { proba: Classifier::predict_proba(svm, x)?, latent_var: None, predicted }
+            Probabilities {
+                proba: Classifier::predict_proba(svm, x)?,
+                latent_var: None,
+                predicted,
+            }
         }
     })
 }
@@ -82,9 +92,18 @@ pub fn probabilities(
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut saved = SavedModel::load(&args.model, parallelism(args.threads))?;
     let data = Dataset::read(&args.features)?;
-    let Probabilities { proba, latent_var: latent, predicted } =
-        probabilities(&mut saved, data.x.as_ref(), args.method.as_deref(), args.draws, args.seed)
-            .with_context(|| format!("predicting {}", args.features.display()))?;
+    let Probabilities {
+        proba,
+        latent_var: latent,
+        predicted,
+    } = probabilities(
+        &mut saved,
+        data.x.as_ref(),
+        args.method.as_deref(),
+        args.draws,
+        args.seed,
+    )
+    .with_context(|| format!("predicting {}", args.features.display()))?;
     let names = &saved.classes.names;
     let mut out = String::from("label,predicted");
     for n in names {

@@ -59,7 +59,11 @@ pub struct Args {
 
 /// The faer parallelism for `--threads`.
 pub fn parallelism(threads: usize) -> Par {
-    if threads > 1 { Par::rayon(threads) } else { Par::Seq }
+    if threads > 1 {
+        Par::rayon(threads)
+    } else {
+        Par::Seq
+    }
 }
 
 /// Read a CSV and map its labels to classes, checking there are at least two.
@@ -67,7 +71,11 @@ fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>
     let data = Dataset::read(path)?;
     let classes = ClassMap::from_labels(&data.labels);
     if classes.names.len() < 2 {
-        bail!("{}: need at least two classes, found {:?}", path.display(), classes.names);
+        bail!(
+            "{}: need at least two classes, found {:?}",
+            path.display(),
+            classes.names
+        );
     }
     let y = classes.indices(&data.labels, path)?;
     Ok((data, classes, y))
@@ -78,7 +86,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (data, classes, y) = load(&args.features)?;
     let c = classes.names.len();
     let (n, d) = (data.x.nrows(), data.x.ncols());
-    eprintln!("train: {n} examples, {d} features, {c} classes {:?}, seed {}", classes.names, args.seed);
+    eprintln!(
+        "train: {n} examples, {d} features, {c} classes {:?}, seed {}",
+        classes.names, args.seed
+    );
     let par = parallelism(args.threads);
     let t0 = Instant::now();
     let model = match args.classifier {
@@ -88,9 +99,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Some(h) if h.len() < 2 || h.iter().any(|v| !(*v > 0.0)) => {
                     bail!("--hyper needs positive alpha,beta[,beta…], got {h:?}")
                 }
-                Some(h) if args.ard && h.len() == 2 => {
-                    Some(std::iter::once(h[0].ln()).chain(std::iter::repeat_n(h[1].ln(), d)).collect())
-                }
+                Some(h) if args.ard && h.len() == 2 => Some(
+                    std::iter::once(h[0].ln())
+                        .chain(std::iter::repeat_n(h[1].ln(), d))
+                        .collect(),
+                ),
                 Some(h) => Some(h.iter().map(|v| v.ln()).collect::<Vec<f64>>()),
             };
             let opts = GpOptions {
@@ -106,11 +119,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if opts.theta.is_some() {
                 bar.set_length(0);
             }
-            let (mut gp, report) = GpClassifier::fit_observed(data.x.as_ref(), &y, c, &opts, par, &mut |e| {
-                bar.set_position((e.start * opts.lbfgs.max_iter + e.evaluation) as u64);
-                bar.set_message(format!("log q {:.3}", e.logq));
-            })
-            .with_context(|| format!("training a GP on {}", args.features.display()))?;
+            let (mut gp, report) =
+                GpClassifier::fit_observed(data.x.as_ref(), &y, c, &opts, par, &mut |e| {
+                    bar.set_position((e.start * opts.lbfgs.max_iter + e.evaluation) as u64);
+                    bar.set_message(format!("log q {:.3}", e.logq));
+                })
+                .with_context(|| format!("training a GP on {}", args.features.display()))?;
             bar.finish_and_clear();
             gp.method = ProbabilityMethod::parse(&args.method, args.draws, args.seed, 10)?;
             let th = &gp.kernel().theta;
@@ -119,12 +133,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 gp.logq(),
                 gp.newton_steps(),
                 th[0].exp(),
-                th[1..].iter().map(|t| format!("{:.6}", t.exp())).collect::<Vec<_>>().join(","),
+                th[1..]
+                    .iter()
+                    .map(|t| format!("{:.6}", t.exp()))
+                    .collect::<Vec<_>>()
+                    .join(","),
                 report.evaluations,
                 report.starts.max(1),
-                if report.message.is_empty() { String::new() } else { format!(" ({})", report.message) }
+                if report.message.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", report.message)
+                }
             );
-            Model::Gp(gp)
+            Model::Gp(Box::new(gp))
         }
         Kind::Svm => {
             let hyper = match &args.hyper {
@@ -132,8 +154,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Some(h) if h.len() == 2 && h[0] > 0.0 && h[1] > 0.0 => Some((h[0], h[1])),
                 Some(h) => bail!("--hyper for the SVM is `C,gamma` (both positive), got {h:?}"),
             };
-            let svm = Svm::fit(data.x.as_ref(), &y, c, &SvmOptions { hyper, seed: args.seed, folds: 5 })
-                .with_context(|| format!("training an SVM on {}", args.features.display()))?;
+            let svm = Svm::fit(
+                data.x.as_ref(),
+                &y,
+                c,
+                &SvmOptions {
+                    hyper,
+                    seed: args.seed,
+                    folds: 5,
+                },
+            )
+            .with_context(|| format!("training an SVM on {}", args.features.display()))?;
             eprintln!("train: SVM C = {}, gamma = {}", svm.c, svm.gamma);
             Model::Svm(svm)
         }

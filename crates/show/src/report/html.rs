@@ -145,6 +145,22 @@ pub(crate) fn render(r: &Report) -> String {
             Block::Table(t) => table(&mut out, t),
         }
     }
+    out.push_str(SELF_CHECK);
     out.push_str("</body>\n</html>\n");
     out
 }
+
+/// Run by the browser once everything has loaded: records on `<body>` how many pictures
+/// decoded and which tables have no rows, so a headless browser's DOM dump shows whether the
+/// page really works (the CI browser test reads these attributes).
+const SELF_CHECK: &str = "<script>\nwindow.addEventListener('load', function () {\n\
+  var imgs = Array.from(document.images);\n\
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; });\n\
+  var empty = Array.from(document.querySelectorAll('table')).filter(function (t) {\n\
+    return t.querySelectorAll('tbody tr').length === 0; }).map(function (t) { return t.id; });\n\
+  document.body.setAttribute('data-images-total', imgs.length);\n\
+  document.body.setAttribute('data-images-loaded', ok.length);\n\
+  document.body.setAttribute('data-tables-total', document.querySelectorAll('table').length);\n\
+  document.body.setAttribute('data-tables-empty', empty.join(' '));\n\
+  document.body.setAttribute('data-checked', 'yes');\n\
+});\n</script>\n";

@@ -74,11 +74,14 @@ fn roles(fields: &[Field]) -> Vec<Role> {
                 (Role::Colour(_), Role::Colour(_)) => true,
                 (a, b) => a == b,
             };
-            let role = if role != Role::Extra && role != Role::Padding && taken.iter().any(clash) {
-                Role::Extra
-            } else {
-                role
-            };
+            if role == Role::Extra || role == Role::Padding {
+                return role;
+            }
+            // `taken` holds at most one entry per known role, so this stays linear in the
+            // number of fields however many a header lists.
+            if taken.iter().any(clash) {
+                return Role::Extra;
+            }
             taken.push(role);
             role
         })
@@ -125,7 +128,12 @@ pub fn table_to_cloud(header: &Header, table: &[u8], path: &Path) -> Cloud {
         match role {
             Role::Coord(k) => {
                 if f.scalar != ScalarType::F32 {
-                    tracing::debug!("{}: field {} is {:?}, read as f32", path.display(), f.name, f.scalar);
+                    tracing::debug!(
+                        "{}: field {} is {:?}, read as f32",
+                        path.display(),
+                        f.name,
+                        f.scalar
+                    );
                 }
                 coords[*k] = Some(i);
             }
@@ -136,22 +144,34 @@ pub fn table_to_cloud(header: &Header, table: &[u8], path: &Path) -> Cloud {
     let xyz: Vec<Point> = match coords {
         // The common case, straight from the three columns (this loop is most of a read).
         [Some(x), Some(y), Some(z)]
-            if [x, y, z].iter().all(|&i| header.fields[i].scalar == ScalarType::F32) =>
+            if [x, y, z]
+                .iter()
+                .all(|&i| header.fields[i].scalar == ScalarType::F32) =>
         {
             let f = |b: &[u8]| f32::from_le_bytes(arr4(b));
             let cols = [column(x), column(y), column(z)].map(|c| c.chunks_exact(4));
             let [cx, cy, cz] = cols;
-            cx.zip(cy).zip(cz).map(|((x, y), z)| [f(x), f(y), f(z)]).collect()
+            cx.zip(cy)
+                .zip(cz)
+                .map(|((x, y), z)| [f(x), f(y), f(z)])
+                .collect()
         }
         _ => {
             if coords.iter().any(Option::is_none) {
-                tracing::warn!("{}: no x, y and z fields; every point is invalid", path.display());
+                tracing::warn!(
+                    "{}: no x, y and z fields; every point is invalid",
+                    path.display()
+                );
             }
             let [x, y, z] = coords.map(|c| match c {
                 Some(i) => f32_column(column(i), header.fields[i].scalar),
                 None => vec![f32::NAN; n],
             });
-            x.iter().zip(&y).zip(&z).map(|((&x, &y), &z)| [x, y, z]).collect()
+            x.iter()
+                .zip(&y)
+                .zip(&z)
+                .map(|((&x, &y), &z)| [x, y, z])
+                .collect()
         }
     };
     let mut cloud = Cloud::organized(header.width, header.height, xyz);

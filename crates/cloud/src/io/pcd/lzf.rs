@@ -23,7 +23,9 @@ pub fn decompress(input: &[u8], out: &mut [u8]) -> Result<(), &'static str> {
                 out[op..op + 32].copy_from_slice(&input[ip..ip + 32]);
             } else {
                 let src = input.get(ip..ip + len).ok_or(SHORT_INPUT)?;
-                out.get_mut(op..op + len).ok_or(LONG_OUTPUT)?.copy_from_slice(src);
+                out.get_mut(op..op + len)
+                    .ok_or(LONG_OUTPUT)?
+                    .copy_from_slice(src);
             }
             ip += len;
             op += len;

@@ -1,0 +1,218 @@
+//! `gpsort experiment sorting`: every policy on M seeded scenes per condition, with the GP's
+//! and the SVM's probabilities — the paper's Table I on hundreds of scenes, with intervals.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use gpsort_sort::bundle::Bundle;
+use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
+use gpsort_sort::{Policy, PolicyKind};
+use serde::Serialize;
+
+use crate::study::{self, CONDITIONS, StudyConfig};
+
+/// Arguments of `gpsort experiment`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    what: What,
+}
+
+#[derive(clap::Subcommand)]
+enum What {
+    /// The sorting experiment (Table I).
+    Sorting(SortingArgs),
+}
+
+/// Arguments of `gpsort experiment sorting`.
+#[derive(clap::Args)]
+struct SortingArgs {
+    /// A model directory written by `gpsort demo` (`OUT/model`).
+    #[arg(long)]
+    model: PathBuf,
+    /// Scenes per condition.
+    #[arg(long, default_value_t = 200)]
+    scenes: usize,
+    /// Policies, comma-separated (default: all five).
+    #[arg(long, value_delimiter = ',')]
+    policies: Vec<String>,
+    /// Conditions, comma-separated: uncluttered, cluttered.
+    #[arg(long, value_delimiter = ',', default_values_t = ["uncluttered".to_string(), "cluttered".to_string()])]
+    conditions: Vec<String>,
+    /// Also run every policy with the SVM's probabilities.
+    #[arg(long)]
+    svm: bool,
+    /// The demo's seed (it chose the unseen test objects); scene seeds derive from it.
+    #[arg(long, default_value_t = 2016)]
+    seed: u64,
+    /// The model came from `gpsort demo --quick`.
+    #[arg(long)]
+    quick: bool,
+    /// Mesh directory the demo used (default `data/meshes` when present).
+    #[arg(long)]
+    meshes: Option<PathBuf>,
+    /// Where the CSV and JSON go.
+    #[arg(long, default_value = "out/sorting")]
+    out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct Row<'a> {
+    condition: &'a str,
+    classifier: &'a str,
+    policy: &'a str,
+    seed: u64,
+    objects: usize,
+    correct: usize,
+    wrong: usize,
+    unknown: usize,
+    left: usize,
+    picks: usize,
+    moves: usize,
+    observations: usize,
+}
+
+/// Run `gpsort experiment`.
+pub fn run(args: Args) -> Result<()> {
+    match args.what {
+        What::Sorting(a) => sorting(a),
+    }
+}
+
+fn sorting(args: SortingArgs) -> Result<()> {
+    let bundle = Bundle::load(&args.model)?;
+    let classes = bundle.classes().to_vec();
+    let kinds: Vec<PolicyKind> = if args.policies.is_empty() {
+        PolicyKind::all()
+    } else {
+        args.policies
+            .iter()
+            .map(|p| p.parse())
+            .collect::<Result<_, _>>()?
+    };
+    let policies: Vec<Policy> = kinds
+        .iter()
+        .map(|k| Policy::new(*k, classes.len()))
+        .collect();
+    let meshes = args
+        .meshes
+        .clone()
+        .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
+    let cfg = StudyConfig::new(args.quick, args.seed, meshes);
+    let set = study::object_set(&cfg)?;
+    let seeds: Vec<u64> = (0..args.scenes as u64)
+        .map(|s| args.seed * 10_000 + s)
+        .collect();
+    eprintln!(
+        "gpsort experiment sorting: {} scenes per condition from seed {} ({}..={}), {} unseen objects",
+        args.scenes,
+        args.seed,
+        seeds.first().copied().unwrap_or(0),
+        seeds.last().copied().unwrap_or(0),
+        set.unknown.len()
+    );
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let describer = bundle.describer();
+    let mut classifiers = vec![("GP", &bundle.gp)];
+    if args.svm {
+        classifiers.push(("SVM", &bundle.svm));
+    }
+    let mut rows = Vec::new();
+    let mut all: Vec<(String, &str, Vec<PolicyRuns>)> = Vec::new();
+    for name in &args.conditions {
+        let cond = CONDITIONS
+            .iter()
+            .find(|c| c.name == name)
+            .with_context(|| format!("unknown condition {name:?}: uncluttered or cluttered"))?;
+        for (cname, model) in &classifiers {
+            let runs = study::sorting(
+                cond,
+                &set.unknown,
+                &describer,
+                model,
+                &policies,
+                &seeds,
+                &format!("{} {cname}", cond.name),
+            )?;
+            all.push((cond.name.to_string(), cname, runs));
+        }
+    }
+    println!(
+        "{:<12} {:<4} {:<16} {:>24} {:>10} {:>9} {:>9}",
+        "condition", "clf", "policy", "correct (95% CI)", "pooled", "act/obj", "obs/obj"
+    );
+    for (cond, cname, runs) in &all {
+        for r in runs {
+            let s = summarise(r);
+            println!(
+                "{:<12} {:<4} {:<16} {:>24} {:>10} {:>9.2} {:>9.2}",
+                cond,
+                cname,
+                s.policy,
+                s.correct.to_string(),
+                format!("{}/{}", s.correct_objects, s.objects),
+                s.actions_per_object.mean,
+                s.observations_per_object.mean
+            );
+            for (seed, o) in r.seeds.iter().zip(&r.outcomes) {
+                rows.push(Row {
+                    condition: cond,
+                    classifier: cname,
+                    policy: &r.policy,
+                    seed: *seed,
+                    objects: o.objects,
+                    correct: o.correct,
+                    wrong: o.wrong,
+                    unknown: o.unknown,
+                    left: o.left,
+                    picks: o.picks,
+                    moves: o.moves,
+                    observations: o.observations,
+                });
+            }
+        }
+        if let (Some(a), Some(b)) = (
+            runs.iter().find(|r| r.policy.starts_with("gp-ipm")),
+            runs.iter().find(|r| r.policy == "random"),
+        ) {
+            println!(
+                "{cond} {cname}: gp-ipm − random (paired) = {}",
+                compare(a, b)
+            );
+        }
+    }
+    let mut csv = String::from(
+        "condition,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations\n",
+    );
+    for r in &rows {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.condition,
+            r.classifier,
+            r.policy,
+            r.seed,
+            r.objects,
+            r.correct,
+            r.wrong,
+            r.unknown,
+            r.left,
+            r.picks,
+            r.moves,
+            r.observations
+        ));
+    }
+    let csv_path = args.out.join("episodes.csv");
+    gpsort_show::write_atomic(&csv_path, csv.as_bytes())?;
+    let summaries: Vec<_> = all
+        .iter()
+        .flat_map(|(c, n, runs)| runs.iter().map(move |r| (c, n, summarise(r))))
+        .collect();
+    let json_path = args.out.join("summary.json");
+    gpsort_show::write_atomic(
+        &json_path,
+        serde_json::to_string_pretty(&summaries)?.as_bytes(),
+    )?;
+    eprintln!("wrote {} and {}", csv_path.display(), json_path.display());
+    Ok(())
+}

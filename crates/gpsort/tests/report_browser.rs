@@ -1,0 +1,77 @@
+//! The demo's report, opened in a real browser (Debian's headless Chromium): every figure must
+//! decode and every table must have rows. Runs when `chromium` is on PATH; under `CI` a missing
+//! browser is a failure, not a skip.
+
+use std::path::Path;
+use std::process::Command;
+
+fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success()))
+}
+
+fn attr<'a>(dom: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!("{name}=\"");
+    let start = dom.find(&key)? + key.len();
+    let end = dom[start..].find('"')? + start;
+    Some(&dom[start..end])
+}
+
+#[test]
+fn quick_report_loads_every_figure_and_table_in_chromium() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have chromium (apt-get install chromium) for the report test"
+        );
+        eprintln!("skipped: no chromium on PATH");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes");
+    let status = assert_cmd::Command::cargo_bin("gpsort")
+        .unwrap()
+        .args(["demo", "--quick", "--scenes", "2", "--out"])
+        .arg(&out)
+        .arg("--meshes")
+        .arg(&meshes)
+        .timeout(std::time::Duration::from_secs(1200))
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "demo failed: {}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let html = out.join("report.html");
+    assert!(html.is_file());
+    let profile = dir.path().join("profile");
+    let dump = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=10000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("file://{}", html.display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&dump.stdout);
+    assert_eq!(attr(&dom, "data-checked"), Some("yes"), "the page's check did not run");
+    let total: usize = attr(&dom, "data-images-total").unwrap().parse().unwrap();
+    let loaded: usize = attr(&dom, "data-images-loaded").unwrap().parse().unwrap();
+    assert!(total >= 8, "the report has {total} figures");
+    assert_eq!(loaded, total, "{loaded} of {total} figures decoded in the browser");
+    let tables: usize = attr(&dom, "data-tables-total").unwrap().parse().unwrap();
+    assert!(tables >= 5, "the report has {tables} tables");
+    assert_eq!(attr(&dom, "data-tables-empty"), Some(""), "tables without rows");
+}

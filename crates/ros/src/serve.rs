@@ -1,0 +1,169 @@
+//! One frame through a labeller to every output (ROS 1 topics, a Foxglove viewer, an MCAP
+//! recording), and the loop that does it for every message of a live ROS 1 subscription.
+//!
+//! Bad input never stops the loop: a message that does not decode, or a labeller that fails on
+//! a frame, is counted, logged and skipped.
+
+use std::time::{Duration, Instant};
+
+use gpsort_cloud::{Cloud, Rgba};
+
+use crate::codec;
+use crate::foxglove_out::{LiveServer, McapRecorder, SceneFrame};
+use crate::label::{Labeller, Labelling, labelled_cloud};
+use crate::markers;
+use crate::pointcloud2::{Header, PointCloud2};
+use crate::ros1::{MsgType, Node, NodeError};
+use crate::{DecodeError, WriteError};
+
+/// The PointCloud2 type for ROS 1 connection headers.
+pub const POINTCLOUD2: MsgType = MsgType {
+    name: codec::ROS1_TYPE,
+    md5: codec::ROS1_MD5,
+    definition: codec::ROS1_DEFINITION,
+};
+
+/// The MarkerArray type for ROS 1 connection headers.
+pub const MARKER_ARRAY: MsgType = MsgType {
+    name: markers::TYPE,
+    md5: markers::MD5,
+    definition: markers::DEFINITION,
+};
+
+/// Why one frame failed.
+#[derive(Debug, thiserror::Error)]
+pub enum FrameError {
+    /// The message is not a usable PointCloud2.
+    #[error("bad PointCloud2: {0}")]
+    Decode(#[from] DecodeError),
+    /// The labeller failed.
+    #[error("labeller: {0}")]
+    Label(String),
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+/// Where labelled frames go. Any may be absent.
+pub struct Outputs<'a> {
+    /// Publish on ROS 1: `(node, labelled cloud topic, marker topic)`.
+    pub ros1: Option<(&'a Node, &'a str, &'a str)>,
+    /// A Foxglove viewer.
+    pub live: Option<&'a LiveServer>,
+    /// An MCAP recording.
+    pub record: Option<&'a mut McapRecorder>,
+    /// Colour of table points.
+    pub table_colour: Rgba,
+    /// Colour of points that are neither table nor object and have no colour.
+    pub other_colour: Rgba,
+}
+
+/// Time spent on one frame, by stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameTiming {
+    /// Labelling.
+    pub label: Duration,
+    /// Encoding and sending or writing.
+    pub output: Duration,
+    /// Objects found.
+    pub objects: usize,
+}
+
+/// Label one cloud and send the result everywhere.
+pub fn handle_frame<L: Labeller>(
+    cloud: &Cloud,
+    header: &Header,
+    time_ns: u64,
+    step: Option<u32>,
+    labeller: &mut L,
+    out: &mut Outputs<'_>,
+) -> Result<(FrameTiming, Labelling), FrameError> {
+    let t0 = Instant::now();
+    let labelling = labeller
+        .label(cloud)
+        .map_err(|e| FrameError::Label(e.to_string()))?;
+    let t1 = Instant::now();
+    crate::foxglove_out::check_indices(cloud, &labelling)?;
+    if let Some((node, cloud_topic, marker_topic)) = out.ros1 {
+        let coloured = labelled_cloud(cloud, &labelling, out.table_colour, out.other_colour);
+        let msg = PointCloud2::from_cloud(&coloured, header.clone());
+        node.publish(cloud_topic, &codec::encode_ros1(&msg));
+        let m = markers::markers(&labelling, &header.frame_id);
+        node.publish(marker_topic, &markers::encode_ros1(&m, header));
+    }
+    let frame = SceneFrame {
+        time_ns,
+        frame_id: &header.frame_id,
+        cloud,
+        labelling: &labelling,
+        step,
+        table_colour: out.table_colour,
+    };
+    if let Some(live) = out.live {
+        live.send(&frame)?;
+    }
+    if let Some(rec) = out.record.as_deref_mut() {
+        rec.write(&frame)?;
+    }
+    let timing = FrameTiming {
+        label: t1 - t0,
+        output: t1.elapsed(),
+        objects: labelling.objects.len(),
+    };
+    Ok((timing, labelling))
+}
+
+/// What a live run did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunStats {
+    /// Frames labelled and sent.
+    pub frames: u64,
+    /// Frames that failed (bad message, labeller error), skipped.
+    pub failed: u64,
+}
+
+/// Subscribe to `input` on `node` and handle every message until `max_frames` frames were
+/// handled, the node is stopped, or `idle` passes with no message. Failures are logged via
+/// `on_error` and skipped.
+pub fn run_ros1<L: Labeller>(
+    node: &Node,
+    input: &str,
+    labeller: &mut L,
+    out: &mut Outputs<'_>,
+    max_frames: Option<u64>,
+    idle: Option<Duration>,
+    mut on_frame: impl FnMut(&Result<FrameTiming, FrameError>),
+) -> Result<RunStats, NodeError> {
+    if let Some((n, cloud_topic, marker_topic)) = out.ros1 {
+        n.advertise(cloud_topic, POINTCLOUD2)?;
+        n.advertise(marker_topic, MARKER_ARRAY)?;
+    }
+    node.subscribe(input, POINTCLOUD2)?;
+    let mut stats = RunStats::default();
+    let mut last = Instant::now();
+    while !node.stopped() && max_frames.is_none_or(|m| stats.frames < m) {
+        let Some(bytes) = node.next_message(Duration::from_millis(200)) else {
+            if idle.is_some_and(|d| last.elapsed() > d) {
+                break;
+            }
+            continue;
+        };
+        last = Instant::now();
+        let result = codec::decode_ros1(&bytes)
+            .and_then(|m| Ok((m.to_cloud()?, m.header)))
+            .map_err(FrameError::from)
+            .and_then(|(cloud, header)| {
+                let t = header.stamp.as_nanos();
+                handle_frame(&cloud, &header, t, None, labeller, out).map(|(t, _)| t)
+            });
+        match &result {
+            Ok(_) => stats.frames += 1,
+            Err(e) => {
+                stats.failed += 1;
+                tracing::warn!("frame skipped: {e}");
+            }
+        }
+        on_frame(&result);
+    }
+    Ok(stats)
+}
