@@ -13,8 +13,9 @@ use crate::{Bin, Decision, Perception, Policy, Table};
 /// Loop settings.
 #[derive(Clone, Debug)]
 pub struct EpisodeConfig {
-    /// Actions (picks and moves) allowed in the episode.
-    pub max_actions: usize,
+    /// Actions (picks and moves) allowed per object on the table at the start; the episode
+    /// stops when they are spent, and what is left on the table counts as unsorted.
+    pub actions_per_object: usize,
     /// Tracking gate: a detection continues a track whose centroid is within this (metres).
     pub track_gate: f32,
     /// Seed of every random choice in the episode (policy order, move targets).
@@ -24,7 +25,7 @@ pub struct EpisodeConfig {
 impl Default for EpisodeConfig {
     fn default() -> Self {
         EpisodeConfig {
-            max_actions: 60,
+            actions_per_object: 3,
             track_gate: 0.04,
             seed: 0,
         }
@@ -136,7 +137,8 @@ pub fn run_episode(
     let mut steps = Vec::new();
     let mut must_observe = true;
     let mut binned: Vec<(ObjectKey, Bin)> = Vec::new();
-    while outcome.picks + outcome.moves < config.max_actions {
+    let budget = config.actions_per_object * initial.len().max(1);
+    while outcome.picks + outcome.moves < budget {
         let observation = if must_observe {
             let cloud = table.observe().map_err(Error::Table)?;
             let detections = perception.perceive(&cloud).map_err(Error::Perception)?;
