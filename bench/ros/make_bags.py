@@ -165,7 +165,8 @@ def main():
     ap.add_argument("--stride", type=int, default=1, help="keep every n-th pixel in each direction")
     ap.add_argument("--messages", type=int, default=2)
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--only", choices=["all", "ros2"], default="all")
+    ap.add_argument("--only", choices=["all", "ros2", "ros1"], default="all",
+                    help="ros2 / ros1: just one plain bag of --messages clouds (for the bench)")
     ap.add_argument("--save-scene", type=Path, help="also write the (subsampled) scene as PCD")
     ap.add_argument("--debian", action="store_true", help="also write debian_rosbag.bag with python3-rosbag")
     a = ap.parse_args()
@@ -176,7 +177,10 @@ def main():
         write_pcd(a.save_scene, w, h, arr)
     ts = get_typestore(Stores.ROS2_HUMBLE)
     ts1 = get_typestore(Stores.ROS1_NOETIC)
-    write_ros2(a.out / "ros2_scene.mcap", ts, w, h, arr, a.messages, "mosd", extras=a.only == "all")
+    if a.only == "ros1":
+        write_ros1(a.out / "ros1_scene.bag", ts1, w, h, arr, a.messages, None)
+    else:
+        write_ros2(a.out / "ros2_scene.mcap", ts, w, h, arr, a.messages, "mosd", extras=a.only == "all")
     if a.only == "all":
         write_ros2(a.out / "ros2_unorganized_be.mcap", ts, w, h, arr, 1, "shuffled_be", extras=False)
         write_ros1(a.out / "ros1_scene_bz2.bag", ts1, w, h, arr, a.messages, Writer1.CompressionFormat.BZ2)

@@ -94,7 +94,7 @@ pub struct Prediction {
     pub entropy: Vec<f64>,
     /// Mean latent variance in the directions the likelihood can see: for the softmax model
     /// trace(PΣ*P)/(C−1) with P = I − 11ᵀ/C (adding a constant to every class changes no
-    /// probability, and that direction keeps its prior variance), for the binary model Var[f*].
+    /// probability, and that direction keeps its prior variance), for the binary model Var\[f*\].
     /// Large values mean "far from the training data".
     pub latent_var: Vec<f64>,
 }

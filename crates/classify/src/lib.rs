@@ -2,8 +2,10 @@
 //! the Laplace approximation (GPML Algorithms 3.3/3.4), the multi-class SVM baseline, calibration
 //! and confusion metrics, and versioned model files.
 //!
-//! This crate knows nothing about point clouds, descriptors or robots: a sample is a `&[f64]`
-//! and a label is a class index.
+//! This crate knows nothing about point clouds, descriptors or robots: a sample is one row of a
+//! `faer::Mat<f64>` (a fixed-length feature vector) and a label is a class index `0..C`.
+//! Entry points: [`GpClassifier`], [`Svm`], the [`Classifier`] trait, [`metrics::evaluate`],
+//! [`SavedModel`] (model files) and [`Dataset`] (feature CSV files).
 
 pub mod binary;
 pub mod dataset;

@@ -1,5 +1,5 @@
 //! Prediction (GPML Algorithm 3.4): the Gaussian latent predictive mean and covariance at test
-//! points, and class probabilities E[softmax(f*)] by Monte Carlo, Gauss–Hermite quadrature over
+//! points, and class probabilities E\[softmax(f*)\] by Monte Carlo, Gauss–Hermite quadrature over
 //! the C−1 class differences, a mean-field formula, or the plug-in softmax(μ).
 
 use crate::error::{Result, invalid};

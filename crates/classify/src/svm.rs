@@ -364,7 +364,7 @@ impl Default for SvmOptions {
     }
 }
 
-/// scikit-learn's `gamma='scale'`: 1 / (d · Var[X]).
+/// scikit-learn's `gamma='scale'`: 1 / (d · Var\[X\]).
 pub fn gamma_scale(x: MatRef<'_, f64>) -> f64 {
     let n = (x.nrows() * x.ncols()) as f64;
     let mean: f64 = (0..x.ncols()).map(|j| x.col(j).sum()).sum::<f64>() / n;

@@ -181,6 +181,27 @@ pub struct Trained {
     pub gp_took: Duration,
     /// Time to train the SVM (cross-validation included).
     pub svm_took: Duration,
+    /// The GP's confidence threshold τ for the interactive policies (see [`threshold`]).
+    pub gp_tau: f64,
+    /// The SVM's τ.
+    pub svm_tau: f64,
+}
+
+/// A confidence threshold on a classifier's own scale, from training views only: 0.9 × the
+/// mean confidence of the training views it classifies correctly. A Laplace GP's predictive
+/// probabilities integrate a large latent variance and sit far below an SVM's, so one fixed τ
+/// would mean "never sure" for one and "always sure" for the other.
+pub fn threshold(train: &Evaluation) -> f64 {
+    let right: Vec<f64> = train
+        .views
+        .iter()
+        .filter(|v| v.correct())
+        .map(|v| v.predicted().1)
+        .collect();
+    if right.is_empty() {
+        return 0.7;
+    }
+    0.9 * right.iter().sum::<f64>() / right.len() as f64
 }
 
 /// Learn the codebook and both classifiers on the training views; evaluate on the test views.
@@ -219,6 +240,11 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
     let gp_eval = evaluate_views(&gp, xte.as_ref(), &yte, &views.test).map_err(err("GP test"))?;
     let svm_eval =
         evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(err("SVM test"))?;
+    let gp_tau =
+        threshold(&evaluate_views(&gp, xtr.as_ref(), &ytr, &views.train).map_err(err("GP train"))?);
+    let svm_tau = threshold(
+        &evaluate_views(&svm, xtr.as_ref(), &ytr, &views.train).map_err(err("SVM train"))?,
+    );
     let bundle = Bundle {
         descriptors: views.descriptors.clone(),
         codebook,
@@ -234,6 +260,8 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
         codebook_took,
         gp_took,
         svm_took,
+        gp_tau,
+        svm_tau,
     })
 }
 

@@ -2,9 +2,9 @@
 //! `seq`) and ROS 2 CDR (4-byte encapsulation header, natural alignment, either byte order,
 //! no `seq`).
 
+use crate::DecodeError;
 use crate::pointcloud2::{Header, PointCloud2, PointField, Stamp};
 use crate::wire::{Cursor, Writer};
-use crate::DecodeError;
 
 /// ROS 1 type name.
 pub const ROS1_TYPE: &str = "sensor_msgs/PointCloud2";

@@ -293,13 +293,13 @@ impl McapRecorder {
             .tempfile_in(dir)
             .map_err(io)?;
         let ctx = Context::new();
-        let writer = ctx
-            .mcap_writer()
-            .create(BufWriter::new(tmp))
-            .map_err(|e| WriteError::Mcap {
-                path: path.to_owned(),
-                message: e.to_string(),
-            })?;
+        let writer =
+            ctx.mcap_writer()
+                .create(BufWriter::new(tmp))
+                .map_err(|e| WriteError::Mcap {
+                    path: path.to_owned(),
+                    message: e.to_string(),
+                })?;
         let channels = SceneChannels::new(&ctx);
         Ok(McapRecorder {
             path: path.to_owned(),
@@ -331,6 +331,14 @@ impl McapRecorder {
         };
         let buf = self.writer.close().map_err(|e| mcap(e.to_string()))?;
         let tmp = buf.into_inner().map_err(|e| mcap(e.to_string()))?;
+        // A recording is for sharing: the usual rw-r--r--, not the temp file's private mode.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = tmp
+                .as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644));
+        }
         tmp.persist(&path).map_err(|e| WriteError::Io {
             path: path.clone(),
             source: e.error,

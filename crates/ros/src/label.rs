@@ -60,7 +60,13 @@ pub struct LabelledObject {
 impl LabelledObject {
     /// An object with the box of its valid points (a degenerate box at the origin if none is
     /// valid).
-    pub fn new(cloud: &Cloud, indices: Vec<u32>, class: &str, probability: f64, colour: Rgba) -> Self {
+    pub fn new(
+        cloud: &Cloud,
+        indices: Vec<u32>,
+        class: &str,
+        probability: f64,
+        colour: Rgba,
+    ) -> Self {
         let bbox = Aabb::of(cloud, &indices).unwrap_or(Aabb {
             min: [0.0; 3],
             max: [0.0; 3],
@@ -187,7 +193,13 @@ mod tests {
         let mut l = |cloud: &Cloud| -> Result<Labelling, String> {
             Ok(Labelling {
                 table: vec![0],
-                objects: vec![LabelledObject::new(cloud, vec![2], "mug", 0.5, Rgba::rgb(1, 2, 3))],
+                objects: vec![LabelledObject::new(
+                    cloud,
+                    vec![2],
+                    "mug",
+                    0.5,
+                    Rgba::rgb(1, 2, 3),
+                )],
             })
         };
         let lab = l.label(&c).unwrap();

@@ -21,7 +21,7 @@ pub mod serve;
 mod wire;
 
 pub use bag::{Format, Frame, Recording, Selection, TopicInfo};
-pub use foxglove_out::{LiveServer, McapRecorder, SceneFrame};
 pub use error::{BagError, DecodeError, WriteError};
-pub use label::{Aabb, Labeller, LabelledObject, Labelling, labelled_cloud, truth_labelling};
+pub use foxglove_out::{LiveServer, McapRecorder, SceneFrame};
+pub use label::{Aabb, LabelledObject, Labeller, Labelling, labelled_cloud, truth_labelling};
 pub use pointcloud2::{Datatype, Header, PointCloud2, PointField, Stamp};

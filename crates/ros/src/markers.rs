@@ -166,7 +166,13 @@ mod tests {
         let c = Cloud::from_points(vec![[0.0, 0.0, 1.0], [0.1, 0.2, 1.3]]);
         let l = Labelling {
             table: vec![],
-            objects: vec![LabelledObject::new(&c, vec![0, 1], "bowl", 0.9, Rgba::rgb(0, 0, 255))],
+            objects: vec![LabelledObject::new(
+                &c,
+                vec![0, 1],
+                "bowl",
+                0.9,
+                Rgba::rgb(0, 0, 255),
+            )],
         };
         let m = markers(&l, "camera_rgb_optical_frame");
         assert_eq!(m.len(), 3);

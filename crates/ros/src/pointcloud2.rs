@@ -226,10 +226,11 @@ impl PointCloud2 {
     fn readers(&self) -> Result<Vec<(&PointField, Reader)>, DecodeError> {
         let mut out = Vec::with_capacity(self.fields.len());
         for f in &self.fields {
-            let datatype = Datatype::from_code(f.datatype).ok_or_else(|| DecodeError::BadDatatype {
-                field: f.name.clone(),
-                datatype: f.datatype,
-            })?;
+            let datatype =
+                Datatype::from_code(f.datatype).ok_or_else(|| DecodeError::BadDatatype {
+                    field: f.name.clone(),
+                    datatype: f.datatype,
+                })?;
             if f.count == 0 {
                 continue;
             }
@@ -242,7 +243,10 @@ impl PointCloud2 {
                 });
             }
             // Keep the first of duplicated names, as PCL does.
-            if out.iter().any(|(g, _): &(&PointField, Reader)| g.name == f.name) {
+            if out
+                .iter()
+                .any(|(g, _): &(&PointField, Reader)| g.name == f.name)
+            {
                 continue;
             }
             let reader = Reader {
@@ -297,7 +301,12 @@ impl PointCloud2 {
     /// carried through as an [`ExtraField`] in little-endian order.
     pub fn to_cloud(&self) -> Result<Cloud, DecodeError> {
         let readers = self.readers()?;
-        let find = |name: &str| readers.iter().find(|(f, _)| f.name == name).map(|(_, r)| *r);
+        let find = |name: &str| {
+            readers
+                .iter()
+                .find(|(f, _)| f.name == name)
+                .map(|(_, r)| *r)
+        };
         let (x, y, z) = match (find("x"), find("y"), find("z")) {
             (Some(x), Some(y), Some(z)) => (x, y, z),
             (x, y, z) => {
@@ -336,7 +345,7 @@ impl PointCloud2 {
 
         let colour = [("rgba", find("rgba")), ("rgb", find("rgb"))]
             .into_iter()
-        .find_map(|(name, r)| r.map(|r| (name, r)));
+            .find_map(|(name, r)| r.map(|r| (name, r)));
         let mut used = vec!["x", "y", "z"];
         if let Some((name, r)) = colour
             && r.datatype.size() == 4
@@ -466,8 +475,20 @@ mod tests {
         let put = |data: &mut [u8], at: usize, b: [u8; 4]| data[at..at + 4].copy_from_slice(&b);
         for (i, (p, c)) in pts.iter().enumerate() {
             let base = (i / 2) * row_step as usize + (i % 2) * point_step as usize;
-            let enc_f = |v: f32| if big { v.to_be_bytes() } else { v.to_le_bytes() };
-            let enc_u = |v: u32| if big { v.to_be_bytes() } else { v.to_le_bytes() };
+            let enc_f = |v: f32| {
+                if big {
+                    v.to_be_bytes()
+                } else {
+                    v.to_le_bytes()
+                }
+            };
+            let enc_u = |v: u32| {
+                if big {
+                    v.to_be_bytes()
+                } else {
+                    v.to_le_bytes()
+                }
+            };
             put(&mut data, base, enc_u(*c));
             put(&mut data, base + 8, enc_f(p[2]));
             put(&mut data, base + 12, enc_f(p[0]));
@@ -585,7 +606,11 @@ mod tests {
 
     #[test]
     fn from_cloud_round_trips() {
-        let mut c = Cloud::organized(2, 2, vec![[1.0, 2.0, 3.0], [f32::NAN; 3], [0.0; 3], [9.0; 3]]);
+        let mut c = Cloud::organized(
+            2,
+            2,
+            vec![[1.0, 2.0, 3.0], [f32::NAN; 3], [0.0; 3], [9.0; 3]],
+        );
         c.set_rgba(
             (0..4).map(|i| Rgba::rgb(i, 2 * i, 3 * i)).collect(),
             RgbStorage::FloatRgb,

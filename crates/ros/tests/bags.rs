@@ -13,7 +13,9 @@ const T0_NS: u64 = 1_700_000_000_000_000_000;
 const PERIOD_NS: u64 = 66_666_667;
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ros").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/ros")
+        .join(name)
 }
 
 fn scene() -> Cloud {
@@ -29,14 +31,22 @@ fn select(topic: &str) -> Selection {
 
 /// Same grid, validity, coordinates, colour (r g b) and labels.
 fn assert_same_scene(got: &Cloud, want: &Cloud, what: &str) {
-    assert_eq!((got.width(), got.height()), (want.width(), want.height()), "{what}");
+    assert_eq!(
+        (got.width(), got.height()),
+        (want.width(), want.height()),
+        "{what}"
+    );
     assert_eq!(got.validity(), want.validity(), "{what}: validity");
     for i in 0..want.len() {
         assert_eq!(got.point(i), want.point(i), "{what}: point {i}");
     }
     let (g, w) = (got.rgba().expect("colour"), want.rgba().expect("colour"));
     for i in 0..want.len() {
-        assert_eq!((g[i].r, g[i].g, g[i].b), (w[i].r, w[i].g, w[i].b), "{what}: colour {i}");
+        assert_eq!(
+            (g[i].r, g[i].g, g[i].b),
+            (w[i].r, w[i].g, w[i].b),
+            "{what}: colour {i}"
+        );
     }
     assert_eq!(got.labels(), want.labels(), "{what}: labels");
 }
@@ -68,7 +78,11 @@ fn check_dir(dir: &Path, debian: bool) {
         for (k, f) in frames.iter().enumerate() {
             assert_eq!(f.index, k as u64);
             assert_eq!(f.log_time_ns, T0_NS + k as u64 * PERIOD_NS, "{name}");
-            assert_eq!(f.header.stamp.as_nanos(), T0_NS + k as u64 * PERIOD_NS, "{name}");
+            assert_eq!(
+                f.header.stamp.as_nanos(),
+                T0_NS + k as u64 * PERIOD_NS,
+                "{name}"
+            );
             assert_eq!(f.header.frame_id, "camera_rgb_optical_frame");
             assert_same_scene(&f.cloud, &want, name);
         }
@@ -163,7 +177,10 @@ fn wrong_topics_types_and_fields_are_typed_errors() {
         topic: "/notes".into(),
         found: "std_msgs/String".into(),
     };
-    assert_eq!(e.to_string(), "b.bag: topic `/notes` carries std_msgs/String, not sensor_msgs/PointCloud2");
+    assert_eq!(
+        e.to_string(),
+        "b.bag: topic `/notes` carries std_msgs/String, not sensor_msgs/PointCloud2"
+    );
     let ros1 = data("ros1_scene_bz2.bag");
     assert!(matches!(
         Recording::open(&ros1, &select("/notes")),
@@ -190,7 +207,10 @@ fn truncated_recordings_yield_what_is_intact_then_one_clear_error() {
                 Ok(r) => r,
                 // Cut before any connection record: nothing to list.
                 Err(e) => {
-                    assert!(matches!(e, BagError::Damaged { .. } | BagError::NoSuchTopic { .. }), "{name} {frac}: {e}");
+                    assert!(
+                        matches!(e, BagError::Damaged { .. } | BagError::NoSuchTopic { .. }),
+                        "{name} {frac}: {e}"
+                    );
                     continue;
                 }
             };
@@ -243,6 +263,10 @@ fn bags_written_now_by_rosbags_and_debian_rosbag_decode_the_same() {
         cmd.arg("--debian");
     }
     let out = cmd.output().expect("run make_bags.py");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     check_dir(dir.path(), debian);
 }

@@ -9,15 +9,20 @@ use gpsort_ros::foxglove_out::{INPUT_TOPIC, OBJECTS_TOPIC, SCENE_TOPIC, TABLE_TO
 use gpsort_ros::{McapRecorder, Recording, SceneFrame, Selection, truth_labelling};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ros").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/ros")
+        .join(name)
 }
 
 /// Record `steps` frames (the bag's two messages, then repeats, as an episode would).
 fn record(out: &Path, steps: u32) -> Vec<(usize, usize, usize)> {
-    let frames: Vec<_> = Recording::open(&data("ros2_scene.mcap"), &Selection {
-        topic: Some("/camera/depth_registered/points".into()),
-        range: None,
-    })
+    let frames: Vec<_> = Recording::open(
+        &data("ros2_scene.mcap"),
+        &Selection {
+            topic: Some("/camera/depth_registered/points".into()),
+            range: None,
+        },
+    )
     .unwrap()
     .map(Result::unwrap)
     .collect();
@@ -69,7 +74,10 @@ fn python_mcap_reads_every_channel_and_message() {
     let out = dir.path().join("run.mcap");
     let steps = 3;
     let sizes = record(&out, steps);
-    assert!(sizes.iter().all(|&(_, t, o)| t > 1000 && o > 500), "{sizes:?}");
+    assert!(
+        sizes.iter().all(|&(_, t, o)| t > 1000 && o > 500),
+        "{sizes:?}"
+    );
 
     let py = ["python3", "/usr/bin/python3"].into_iter().find(|py| {
         Command::new(py)
@@ -84,7 +92,11 @@ fn python_mcap_reads_every_channel_and_message() {
         eprintln!("skipping the independent read-back: pip install mcap");
         return;
     };
-    let o = Command::new(py).args(["-c", READER]).arg(&out).output().unwrap();
+    let o = Command::new(py)
+        .args(["-c", READER])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let chans = v["channels"].as_object().unwrap();
@@ -103,14 +115,25 @@ fn python_mcap_reads_every_channel_and_message() {
         let read = v["read"][topic].as_array().unwrap();
         assert_eq!(read.len(), steps as usize, "{topic}");
         for (k, m) in read.iter().enumerate() {
-            assert_eq!(m[0], 1_000_000_000u64 * k as u64, "{topic}: one frame per step");
+            assert_eq!(
+                m[0],
+                1_000_000_000u64 * k as u64,
+                "{topic}: one frame per step"
+            );
         }
     }
     // Point clouds carry 16 bytes per point (xyz float32 + rgba bytes) plus a small envelope.
     for (k, &(input, table, objects)) in sizes.iter().enumerate() {
-        for (topic, n) in [(INPUT_TOPIC, input), (TABLE_TOPIC, table), (OBJECTS_TOPIC, objects)] {
+        for (topic, n) in [
+            (INPUT_TOPIC, input),
+            (TABLE_TOPIC, table),
+            (OBJECTS_TOPIC, objects),
+        ] {
             let len = v["read"][topic][k][1].as_u64().unwrap() as usize;
-            assert!(len >= 16 * n && len < 16 * n + 400, "{topic} step {k}: {len} bytes for {n} points");
+            assert!(
+                len >= 16 * n && len < 16 * n + 400,
+                "{topic} step {k}: {len} bytes for {n} points"
+            );
         }
     }
 }
@@ -122,7 +145,13 @@ fn bad_indices_are_refused_and_nothing_is_left_behind() {
     let cloud = gpsort_cloud::Cloud::from_points(vec![[0.0, 0.0, 1.0]]);
     let labelling = gpsort_ros::Labelling {
         table: vec![],
-        objects: vec![gpsort_ros::LabelledObject::new(&cloud, vec![0, 7], "mug", 0.5, gpsort_show::palette::YELLOW)],
+        objects: vec![gpsort_ros::LabelledObject::new(
+            &cloud,
+            vec![0, 7],
+            "mug",
+            0.5,
+            gpsort_show::palette::YELLOW,
+        )],
     };
     let mut rec = McapRecorder::create(&out).unwrap();
     let err = rec
@@ -135,8 +164,15 @@ fn bad_indices_are_refused_and_nothing_is_left_behind() {
             table_colour: gpsort_show::palette::TABLE,
         })
         .unwrap_err();
-    assert_eq!(err.to_string(), "object 0 has point index 7, but the cloud has 1 points");
+    assert_eq!(
+        err.to_string(),
+        "object 0 has point index 7, but the cloud has 1 points"
+    );
     drop(rec);
     assert!(!out.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "temp file removed");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "temp file removed"
+    );
 }

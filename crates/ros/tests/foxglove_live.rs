@@ -66,12 +66,18 @@ fn a_websocket_client_sees_channels_and_receives_points() {
     }
     let head = String::from_utf8_lossy(&head).to_lowercase();
     assert!(head.starts_with("http/1.1 101"), "{head}");
-    assert!(head.contains("sec-websocket-protocol: foxglove.sdk.v1"), "{head}");
+    assert!(
+        head.contains("sec-websocket-protocol: foxglove.sdk.v1"),
+        "{head}"
+    );
 
     let mut channels = std::collections::HashMap::new();
     let start = Instant::now();
     while channels.len() < 4 {
-        assert!(start.elapsed() < Duration::from_secs(10), "advertised: {channels:?}");
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "advertised: {channels:?}"
+        );
         let (op, p) = read_frame(&mut s);
         if op != 1 {
             continue;
@@ -81,7 +87,10 @@ fn a_websocket_client_sees_channels_and_receives_points() {
             for c in v["channels"].as_array().unwrap() {
                 channels.insert(
                     c["topic"].as_str().unwrap().to_owned(),
-                    (c["id"].as_u64().unwrap(), c["schemaName"].as_str().unwrap().to_owned()),
+                    (
+                        c["id"].as_u64().unwrap(),
+                        c["schemaName"].as_str().unwrap().to_owned(),
+                    ),
                 );
             }
         }
@@ -89,20 +98,33 @@ fn a_websocket_client_sees_channels_and_receives_points() {
     assert_eq!(channels["/gpsort/scene"].1, "foxglove.SceneUpdate");
     assert_eq!(channels[OBJECTS_TOPIC].1, "foxglove.PointCloud");
     let id = channels[OBJECTS_TOPIC].0;
-    send_text(&mut s, &format!(r#"{{"op":"subscribe","subscriptions":[{{"id":7,"channelId":{id}}}]}}"#));
+    send_text(
+        &mut s,
+        &format!(r#"{{"op":"subscribe","subscriptions":[{{"id":7,"channelId":{id}}}]}}"#),
+    );
 
     let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ros/ros2_scene.mcap");
-    let frame = Recording::open(&bag, &Selection { topic: Some("/camera/depth_registered/points".into()), range: None })
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap();
+    let frame = Recording::open(
+        &bag,
+        &Selection {
+            topic: Some("/camera/depth_registered/points".into()),
+            range: None,
+        },
+    )
+    .unwrap()
+    .next()
+    .unwrap()
+    .unwrap();
     let labelling = truth_labelling(&frame.cloud);
     let points: usize = labelling.objects.iter().map(|o| o.indices.len()).sum();
-    s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
     let start = Instant::now();
     let payload = 'outer: loop {
-        assert!(start.elapsed() < Duration::from_secs(10), "no message data arrived");
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "no message data arrived"
+        );
         server
             .send(&SceneFrame {
                 time_ns: 42,
@@ -120,13 +142,17 @@ fn a_websocket_client_sees_channels_and_receives_points() {
             if op == 2 && p[0] == 1 {
                 break 'outer p;
             }
-            s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+            s.set_read_timeout(Some(Duration::from_millis(200)))
+                .unwrap();
         }
     };
     // Message data: opcode 1, subscription id, log time, the protobuf PointCloud.
     assert_eq!(u32::from_le_bytes(payload[1..5].try_into().unwrap()), 7);
     assert_eq!(u64::from_le_bytes(payload[5..13].try_into().unwrap()), 42);
     let body = payload.len() - 13;
-    assert!(body >= 16 * points && body < 16 * points + 400, "{body} bytes for {points} points");
+    assert!(
+        body >= 16 * points && body < 16 * points + 400,
+        "{body} bytes for {points} points"
+    );
     assert_eq!(server.clients(), 1);
 }

@@ -14,7 +14,9 @@ use gpsort_ros::serve::{Outputs, run_ros1};
 use gpsort_ros::{Recording, Selection, truth_labelling};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ros").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/ros")
+        .join(name)
 }
 
 struct Master(Child);
@@ -28,7 +30,10 @@ impl Drop for Master {
 
 fn have_ros1() -> bool {
     let rospy = Command::new("/usr/bin/python3")
-        .args(["-c", "import rospy, rosbag, sensor_msgs.msg, visualization_msgs.msg"])
+        .args([
+            "-c",
+            "import rospy, rosbag, sensor_msgs.msg, visualization_msgs.msg",
+        ])
         .output()
         .is_ok_and(|o| o.status.success());
     let master = Command::new("sh")
@@ -39,14 +44,20 @@ fn have_ros1() -> bool {
 }
 
 fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 #[test]
 fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     if !have_ros1() {
         if std::env::var_os("CI").is_some() {
-            panic!("CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy python3-rosbag python3-sensor-msgs python3-visualization-msgs");
+            panic!(
+                "CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy python3-rosbag python3-sensor-msgs python3-visualization-msgs"
+            );
         }
         eprintln!("skipping: Debian's ROS 1 (rosmaster, rospy) not installed");
         return;
@@ -66,7 +77,10 @@ fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     );
     let start = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(start.elapsed() < Duration::from_secs(20), "rosmaster did not come up");
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "rosmaster did not come up"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
 
@@ -86,7 +100,11 @@ fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     let peer = Command::new("/usr/bin/python3")
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros1_live_peer.py"))
         .arg(data("debian_rosbag.bag"))
-        .args(["/camera/depth_registered/points", "/gpsort/labelled", "/gpsort/markers"])
+        .args([
+            "/camera/depth_registered/points",
+            "/gpsort/labelled",
+            "/gpsort/markers",
+        ])
         .env("ROS_MASTER_URI", &uri)
         .env("ROS_HOSTNAME", "127.0.0.1")
         .env("ROS_HOME", ros_home.path())
@@ -118,10 +136,17 @@ fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     assert!(o.status.success(), "peer failed: {stderr}");
     assert_eq!(stats.frames, 2, "{stats:?}");
     assert_eq!(stats.failed, 2, "both bad clouds were skipped: {stats:?}");
-    assert!(node.stats().errors >= 2, "garbage connections counted: {:?}", node.stats());
+    assert!(
+        node.stats().errors >= 2,
+        "garbage connections counted: {:?}",
+        node.stats()
+    );
 
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!("peer output: {e}: {} / {stderr}", String::from_utf8_lossy(&o.stdout))
+        panic!(
+            "peer output: {e}: {} / {stderr}",
+            String::from_utf8_lossy(&o.stdout)
+        )
     });
     let scene: Vec<_> = Recording::open(&data("debian_rosbag.bag"), &Selection::default())
         .unwrap()
@@ -132,21 +157,37 @@ fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     let clouds = v["clouds"].as_array().unwrap();
     assert_eq!(clouds.len(), 2, "{v}");
     for (k, c) in clouds.iter().enumerate() {
-        assert_eq!((c["width"].as_u64(), c["height"].as_u64()), (Some(160), Some(120)));
-        assert_eq!(c["fields"], serde_json::json!(["x", "y", "z", "rgb", "label"]));
+        assert_eq!(
+            (c["width"].as_u64(), c["height"].as_u64()),
+            (Some(160), Some(120))
+        );
+        assert_eq!(
+            c["fields"],
+            serde_json::json!(["x", "y", "z", "rgb", "label"])
+        );
         assert_eq!(c["bytes"].as_u64(), Some(160 * 120 * 20));
         assert_eq!(c["frame"], "camera_rgb_optical_frame");
-        assert_eq!(c["stamp_ns"].as_u64(), Some(scene[k].header.stamp.as_nanos()));
+        assert_eq!(
+            c["stamp_ns"].as_u64(),
+            Some(scene[k].header.stamp.as_nanos())
+        );
     }
     let arrays = v["markers"].as_array().unwrap();
     assert_eq!(arrays.len(), 2);
     for a in arrays {
         let a = a.as_array().unwrap();
-        assert_eq!(a.len(), 1 + 2 * want.objects.len(), "DELETEALL, then a box and a label per object");
+        assert_eq!(
+            a.len(),
+            1 + 2 * want.objects.len(),
+            "DELETEALL, then a box and a label per object"
+        );
         assert_eq!(a[0]["action"], 3);
         for (k, o) in want.objects.iter().enumerate() {
             let (cube, text) = (&a[1 + 2 * k], &a[2 + 2 * k]);
-            assert_eq!((cube["ns"].as_str(), cube["type"].as_i64()), (Some("boxes"), Some(1)));
+            assert_eq!(
+                (cube["ns"].as_str(), cube["type"].as_i64()),
+                (Some("boxes"), Some(1))
+            );
             assert_eq!(text["type"], 9);
             assert_eq!(text["text"], o.caption());
             let size = o.bbox.size();

@@ -98,7 +98,7 @@ impl Bundle {
     /// The describer for this bundle's codebook and settings.
     pub fn describer(&self) -> Describer {
         Describer {
-            fpfh: self.descriptors.fpfh.clone(),
+            fpfh: self.descriptors.fpfh,
             voxel: self.descriptors.voxel,
             codebook: self.codebook.clone(),
             encoder: self.encoder,

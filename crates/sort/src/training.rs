@@ -67,7 +67,7 @@ pub fn describe_views(
         capture(
             model.clone(),
             capture_spec,
-            seed ^ (m as u64 + 1) * 0x9E37_79B9,
+            seed ^ ((m as u64 + 1) * 0x9E37_79B9),
             |v| {
                 on_view();
                 if failure.is_some() {

@@ -37,7 +37,7 @@ pub struct Args {
     /// Object meshes laid out as `<category>/<file>` (default: `data/meshes` when present).
     #[arg(long)]
     meshes: Option<PathBuf>,
-    /// Scenes per condition in the sorting experiment (default 4 with --quick, 20 without).
+    /// Scenes per condition in the sorting experiment (default 2 with --quick, 20 without).
     #[arg(long)]
     scenes: Option<usize>,
 }
@@ -86,18 +86,31 @@ pub fn run(args: Args) -> Result<()> {
     );
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
 
-    let scenes = args.scenes.unwrap_or(if args.quick { 4 } else { 20 });
+    let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 20 });
     let seeds: Vec<u64> = (0..scenes as u64).map(|s| cfg.seed * 10_000 + s).collect();
     let describer = trained.bundle.describer();
     let (gp, svm) = (&trained.bundle.gp, &trained.bundle.svm);
     let classes = study::classes().names;
+    // τ on each classifier's own confidence scale, from its training views (study::threshold).
+    let with_tau = |kind: PolicyKind, tau: f64| match kind {
+        PolicyKind::GpIpm { .. } => PolicyKind::GpIpm { tau },
+        PolicyKind::Fused { .. } => PolicyKind::Fused { tau },
+        k => k,
+    };
+    eprintln!(
+        "thresholds from training views: GP τ = {:.3}, SVM τ = {:.3}",
+        trained.gp_tau, trained.svm_tau
+    );
     let gp_policies: Vec<Policy> = PolicyKind::all()
         .into_iter()
-        .map(|k| Policy::new(k, classes.len()))
+        .map(|k| Policy::new(with_tau(k, trained.gp_tau), classes.len()))
         .collect();
-    let svm_policies: Vec<Policy> = ["random", "gp-ipm", "fused"]
+    let svm_policies: Vec<Policy> = ["random", "gp-ipm"]
         .iter()
-        .map(|k| Policy::new(k.parse().expect("known policy"), classes.len()))
+        .map(|k| {
+            let kind = with_tau(k.parse().expect("known policy"), trained.svm_tau);
+            Policy::new(kind, classes.len())
+        })
         .collect();
     let mut sorting = Vec::new();
     for cond in &CONDITIONS {
@@ -147,7 +160,13 @@ pub fn run(args: Args) -> Result<()> {
         )
         .meta("scenes per condition", &scenes.to_string());
     headline(&mut report, &trained.gp, &trained.svm, &sorting)?;
-    recognition_section(&mut report, &classes, &trained.gp, &trained.svm)?;
+    recognition_section(
+        &mut report,
+        &classes,
+        &trained.gp,
+        &trained.svm,
+        (trained.gp_tau, trained.svm_tau),
+    )?;
     sorting_section(&mut report, &classes, &sorting)?;
     picture_section(&mut report, &classes, &set, &describer, gp, cfg.seed)?;
     setup_section(&mut report, &cfg, &views, &trained, start)?;
@@ -263,6 +282,7 @@ fn recognition_section(
     classes: &[String],
     gp: &Evaluation,
     svm: &Evaluation,
+    (gp_tau, svm_tau): (f64, f64),
 ) -> Result<()> {
     report.section("Recognition of unseen instances (Figures 3–5)");
     for (fig, name, e, paper) in [(3, "SVM", svm, "75%"), (4, "GP", gp, "79%")] {
@@ -327,7 +347,7 @@ fn recognition_section(
         report.table(t)?;
     }
     report.subsection("Figure 5: prediction confidence per category");
-    for (name, e) in [("GP", gp), ("SVM", svm)] {
+    for (name, e, tau) in [("GP", gp, gp_tau), ("SVM", svm, svm_tau)] {
         let points: Vec<StripPoint> = e
             .views
             .iter()
@@ -341,14 +361,17 @@ fn recognition_section(
             &format!("{name}: confidence of the predicted class, unseen views"),
             classes,
             &points,
-            Some(0.7),
+            Some(tau),
             (760, 420),
         )?;
         report.figure(
             &format!("fig5-{}", name.to_lowercase()),
             &img,
             &format!("{name} confidence per category"),
-            "Green dots: correct predictions; red crosses: wrong. Line: τ = 0.7.",
+            &format!(
+                "Green dots: correct predictions; red crosses: wrong. Line: τ = {tau:.2}, the \
+                 policies' threshold, set from training views (0.9 × mean confidence when right)."
+            ),
         )?;
     }
     report.subsection("Calibration");

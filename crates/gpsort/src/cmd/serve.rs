@@ -124,7 +124,9 @@ fn labeller(args: &ServeArgs) -> anyhow::Result<DynLabeller> {
         LabellerArg::Truth => Box::new(truth_labeller()),
         LabellerArg::Model => {
             let Some(dir) = &args.model else {
-                bail!("--labeller model needs --model DIR (a bundle from `gpsort train`), or use --labeller truth");
+                bail!(
+                    "--labeller model needs --model DIR (a bundle from `gpsort train`), or use --labeller truth"
+                );
             };
             let bundle = gpsort_sort::bundle::Bundle::load(dir)
                 .with_context(|| format!("loading the model bundle {}", dir.display()))?;
@@ -172,7 +174,11 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let live = if args.foxglove {
         let s = LiveServer::start(&args.foxglove_host, args.foxglove_port)
             .context("starting the Foxglove WebSocket server")?;
-        eprintln!("gpsort serve: Foxglove at ws://{}:{}", args.foxglove_host, s.port());
+        eprintln!(
+            "gpsort serve: Foxglove at ws://{}:{}",
+            args.foxglove_host,
+            s.port()
+        );
         Some(s)
     } else {
         None
@@ -200,7 +206,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             }
             let sel = Selection {
                 topic: Some(args.topic.clone()),
-                range: Some(args.first..args.count.map_or(u64::MAX, |c| args.first.saturating_add(c))),
+                range: Some(
+                    args.first
+                        ..args
+                            .count
+                            .map_or(u64::MAX, |c| args.first.saturating_add(c)),
+                ),
             };
             let rec = Recording::open(bag, &sel)?;
             let bar = match rec.expected_frames() {
@@ -224,7 +235,14 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
                     }
                 };
                 let step = u32::try_from(n).ok();
-                match handle_frame(&frame.cloud, &frame.header, frame.log_time_ns, step, &mut labeller, &mut out) {
+                match handle_frame(
+                    &frame.cloud,
+                    &frame.header,
+                    frame.log_time_ns,
+                    step,
+                    &mut labeller,
+                    &mut out,
+                ) {
                     Ok((FrameTiming { label, .. }, _)) => {
                         n += 1;
                         label_time += label;
@@ -246,11 +264,19 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         None => {
             let node = node.as_ref().expect("--ros1 without --bag");
             let idle = args.idle_timeout.map(Duration::from_secs_f64);
-            let stats = run_ros1(node, &args.topic, &mut labeller, &mut out, args.count, idle, |r| {
-                if let Ok(t) = r {
-                    label_time += t.label;
-                }
-            })?;
+            let stats = run_ros1(
+                node,
+                &args.topic,
+                &mut labeller,
+                &mut out,
+                args.count,
+                idle,
+                |r| {
+                    if let Ok(t) = r {
+                        label_time += t.label;
+                    }
+                },
+            )?;
             (stats.frames, stats.failed)
         }
     };

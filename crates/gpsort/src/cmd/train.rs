@@ -96,7 +96,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Kind::Gp => {
             let theta = match &args.hyper {
                 None => None,
-                Some(h) if h.len() < 2 || h.iter().any(|v| !(*v > 0.0)) => {
+                Some(h) if h.len() < 2 || h.iter().any(|v| v.is_nan() || *v <= 0.0) => {
                     bail!("--hyper needs positive alpha,beta[,beta…], got {h:?}")
                 }
                 Some(h) if args.ard && h.len() == 2 => Some(

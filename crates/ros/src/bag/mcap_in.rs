@@ -52,7 +52,10 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
                 reader.notify_seeked(at);
             }
             Err(e) => {
-                tracing::warn!("{}: summary unreadable ({e}); scanning the file", path.display());
+                tracing::warn!(
+                    "{}: summary unreadable ({e}); scanning the file",
+                    path.display()
+                );
                 failed = true;
                 break;
             }
@@ -66,7 +69,11 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
                 .values()
                 .map(|c| TopicInfo {
                     name: c.topic.clone(),
-                    type_name: c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                    type_name: c
+                        .schema
+                        .as_ref()
+                        .map(|s| s.name.clone())
+                        .unwrap_or_default(),
                     messages: counts.map(|m| m.get(&c.id).copied().unwrap_or(0)),
                 })
                 .collect())

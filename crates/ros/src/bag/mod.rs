@@ -72,7 +72,7 @@ pub struct Frame {
 }
 
 enum Source {
-    Mcap(mcap_in::Stream),
+    Mcap(Box<mcap_in::Stream>),
     Ros1(ros1::MessageStream<BufReader<File>>),
 }
 
@@ -149,20 +149,25 @@ fn ros1_topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
     let mut f = File::open(path).map_err(io_err(path))?;
     let from_index = ros1::read_index(&mut f).map_err(|d| damaged(path, d))?;
     let mut by_topic: Vec<TopicInfo> = Vec::new();
-    let mut add = |topic: &str, type_name: &str, n: Option<u64>| {
-        match by_topic.iter_mut().find(|t| t.name == topic) {
-            Some(t) => t.messages = t.messages.zip(n).map(|(a, b)| a + b),
-            None => by_topic.push(TopicInfo {
-                name: topic.to_owned(),
-                type_name: type_name.to_owned(),
-                messages: n,
-            }),
-        }
+    let mut add = |topic: &str, type_name: &str, n: Option<u64>| match by_topic
+        .iter_mut()
+        .find(|t| t.name == topic)
+    {
+        Some(t) => t.messages = t.messages.zip(n).map(|(a, b)| a + b),
+        None => by_topic.push(TopicInfo {
+            name: topic.to_owned(),
+            type_name: type_name.to_owned(),
+            messages: n,
+        }),
     };
     match from_index {
         Some(index) => {
             for (id, c) in &index.connections {
-                add(&c.topic, &c.type_name, Some(*index.counts.get(id).unwrap_or(&0)));
+                add(
+                    &c.topic,
+                    &c.type_name,
+                    Some(*index.counts.get(id).unwrap_or(&0)),
+                );
             }
         }
         None => {
@@ -209,41 +214,43 @@ impl Recording {
     pub fn open(path: &Path, selection: &Selection) -> Result<Recording, BagError> {
         let format = sniff(path)?;
         let topics = topics(path)?;
-        let topic = match &selection.topic {
-            Some(t) => {
-                let info = topics.iter().find(|i| &i.name == t).ok_or_else(|| {
-                    BagError::NoSuchTopic {
-                        path: path.to_owned(),
-                        topic: t.clone(),
-                        available: list(&topics),
-                    }
-                })?;
-                if !info.is_pointcloud2() {
-                    return Err(BagError::WrongType {
-                        path: path.to_owned(),
-                        topic: t.clone(),
-                        found: info.type_name.clone(),
-                    });
-                }
-                t.clone()
-            }
-            None => {
-                let clouds: Vec<&TopicInfo> = topics.iter().filter(|t| t.is_pointcloud2()).collect();
-                match clouds.as_slice() {
-                    [one] => one.name.clone(),
-                    _ => {
-                        return Err(BagError::AmbiguousTopic {
+        let topic =
+            match &selection.topic {
+                Some(t) => {
+                    let info = topics.iter().find(|i| &i.name == t).ok_or_else(|| {
+                        BagError::NoSuchTopic {
                             path: path.to_owned(),
+                            topic: t.clone(),
                             available: list(&topics),
+                        }
+                    })?;
+                    if !info.is_pointcloud2() {
+                        return Err(BagError::WrongType {
+                            path: path.to_owned(),
+                            topic: t.clone(),
+                            found: info.type_name.clone(),
                         });
                     }
+                    t.clone()
                 }
-            }
-        };
+                None => {
+                    let clouds: Vec<&TopicInfo> =
+                        topics.iter().filter(|t| t.is_pointcloud2()).collect();
+                    match clouds.as_slice() {
+                        [one] => one.name.clone(),
+                        _ => {
+                            return Err(BagError::AmbiguousTopic {
+                                path: path.to_owned(),
+                                available: list(&topics),
+                            });
+                        }
+                    }
+                }
+            };
         let file = File::open(path).map_err(io_err(path))?;
         let file_len = file.metadata().map_err(io_err(path))?.len();
         let source = match format {
-            Format::Mcap => Source::Mcap(mcap_in::Stream::new(file)),
+            Format::Mcap => Source::Mcap(Box::new(mcap_in::Stream::new(file))),
             Format::Ros1Bag => {
                 let mut r = BufReader::with_capacity(1 << 20, file);
                 r.seek(SeekFrom::Start(ros1::MAGIC.len() as u64))
@@ -339,7 +346,10 @@ impl Recording {
                     return Err(BagError::Damaged {
                         path: self.path.clone(),
                         offset: s.offset(),
-                        problem: format!("message on connection {} that was never declared", m.conn),
+                        problem: format!(
+                            "message on connection {} that was never declared",
+                            m.conn
+                        ),
                     });
                 };
                 if c.topic == self.topic {

@@ -78,14 +78,20 @@ fn parse_fields(buf: &[u8], offset: u64) -> Result<Fields, Damage> {
 fn field_u32(f: &Fields, name: &str, offset: u64) -> Result<u32, Damage> {
     match f.get(name).map(Vec::as_slice) {
         Some(&[a, b, c, d]) => Ok(u32::from_le_bytes([a, b, c, d])),
-        _ => Err(damage(offset, format!("record has no 4-byte `{name}` field"))),
+        _ => Err(damage(
+            offset,
+            format!("record has no 4-byte `{name}` field"),
+        )),
     }
 }
 
 fn field_u64(f: &Fields, name: &str, offset: u64) -> Result<u64, Damage> {
     match f.get(name) {
         Some(v) if v.len() == 8 => Ok(u64::from_le_bytes(v[..8].try_into().expect("8 bytes"))),
-        _ => Err(damage(offset, format!("record has no 8-byte `{name}` field"))),
+        _ => Err(damage(
+            offset,
+            format!("record has no 8-byte `{name}` field"),
+        )),
     }
 }
 
@@ -163,9 +169,19 @@ fn decompress(compression: &str, data: Vec<u8>, size: u32, offset: u64) -> Resul
         "lz4" => lz4_flex::frame::FrameDecoder::new(&data[..])
             .take(limit)
             .read_to_end(&mut out),
-        other => return Err(damage(offset, format!("unknown chunk compression `{other}`"))),
+        other => {
+            return Err(damage(
+                offset,
+                format!("unknown chunk compression `{other}`"),
+            ));
+        }
     };
-    res.map_err(|e| damage(offset, format!("{compression} chunk does not decompress: {e}")))?;
+    res.map_err(|e| {
+        damage(
+            offset,
+            format!("{compression} chunk does not decompress: {e}"),
+        )
+    })?;
     if out.len() != size as usize {
         return Err(damage(
             offset,
@@ -368,7 +384,9 @@ mod tests {
     use super::*;
 
     fn field(name: &str, value: &[u8]) -> Vec<u8> {
-        let mut v = ((name.len() + 1 + value.len()) as u32).to_le_bytes().to_vec();
+        let mut v = ((name.len() + 1 + value.len()) as u32)
+            .to_le_bytes()
+            .to_vec();
         v.extend_from_slice(name.as_bytes());
         v.push(b'=');
         v.extend_from_slice(value);
@@ -388,7 +406,10 @@ mod tests {
     fn tiny_bag(compression: &str) -> Vec<u8> {
         let conn_data = [field("topic", b"/t"), field("type", b"std_msgs/String")].concat();
         let mut chunk = record(
-            &[field("op", &[OP_CONNECTION]), field("conn", &0u32.to_le_bytes())],
+            &[
+                field("op", &[OP_CONNECTION]),
+                field("conn", &0u32.to_le_bytes()),
+            ],
             &conn_data,
         );
         for (i, payload) in [b"hello".as_slice(), b"world!"].iter().enumerate() {
@@ -413,7 +434,10 @@ mod tests {
         };
         let mut bag = MAGIC.to_vec();
         bag.extend(record(
-            &[field("op", &[OP_BAG_HEADER]), field("index_pos", &0u64.to_le_bytes())],
+            &[
+                field("op", &[OP_BAG_HEADER]),
+                field("index_pos", &0u64.to_le_bytes()),
+            ],
             &[b' '; 16],
         ));
         bag.extend(record(

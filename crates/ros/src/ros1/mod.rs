@@ -67,8 +67,8 @@ impl NodeConfig {
     /// `http://127.0.0.1:11311/`), `ROS_HOSTNAME` or `ROS_IP` (default `127.0.0.1`); the servers
     /// bind to that host.
     pub fn from_env(name: &str) -> Self {
-        let master_uri = std::env::var("ROS_MASTER_URI")
-            .unwrap_or_else(|_| "http://127.0.0.1:11311/".into());
+        let master_uri =
+            std::env::var("ROS_MASTER_URI").unwrap_or_else(|_| "http://127.0.0.1:11311/".into());
         let host = std::env::var("ROS_HOSTNAME")
             .or_else(|_| std::env::var("ROS_IP"))
             .unwrap_or_else(|_| "127.0.0.1".into());
@@ -143,12 +143,30 @@ pub struct Stats {
 impl Node {
     /// Start the XML-RPC and TCPROS servers on ephemeral ports. Nothing is registered yet.
     pub fn start(config: NodeConfig) -> Result<Node, NodeError> {
-        let api = TcpListener::bind((config.bind.as_str(), 0))
-            .map_err(|source| NodeError::Listen { what: "XML-RPC", source })?;
-        let tcp = TcpListener::bind((config.bind.as_str(), 0))
-            .map_err(|source| NodeError::Listen { what: "TCPROS", source })?;
-        let api_port = api.local_addr().map_err(|source| NodeError::Listen { what: "XML-RPC", source })?.port();
-        let tcp_port = tcp.local_addr().map_err(|source| NodeError::Listen { what: "TCPROS", source })?.port();
+        let api =
+            TcpListener::bind((config.bind.as_str(), 0)).map_err(|source| NodeError::Listen {
+                what: "XML-RPC",
+                source,
+            })?;
+        let tcp =
+            TcpListener::bind((config.bind.as_str(), 0)).map_err(|source| NodeError::Listen {
+                what: "TCPROS",
+                source,
+            })?;
+        let api_port = api
+            .local_addr()
+            .map_err(|source| NodeError::Listen {
+                what: "XML-RPC",
+                source,
+            })?
+            .port();
+        let tcp_port = tcp
+            .local_addr()
+            .map_err(|source| NodeError::Listen {
+                what: "TCPROS",
+                source,
+            })?
+            .port();
         let shared = Arc::new(Shared {
             api_uri: format!("http://{}:{api_port}/", config.host),
             config,
@@ -203,7 +221,12 @@ impl Node {
         let c = &self.shared.config;
         self.master(
             "registerPublisher",
-            &[c.name.as_str().into(), topic.into(), ty.name.into(), self.shared.api_uri.as_str().into()],
+            &[
+                c.name.as_str().into(),
+                topic.into(),
+                ty.name.into(),
+                self.shared.api_uri.as_str().into(),
+            ],
         )?;
         Ok(())
     }
@@ -211,7 +234,9 @@ impl Node {
     /// Send a serialized message to every subscriber of `topic`; returns how many got it.
     pub fn publish(&self, topic: &str, msg: &[u8]) -> usize {
         let mut pubs = self.shared.publications.lock().expect("lock");
-        let Some(p) = pubs.get_mut(topic) else { return 0 };
+        let Some(p) = pubs.get_mut(topic) else {
+            return 0;
+        };
         p.conns.retain_mut(|s| match tcpros::write_message(s, msg) {
             Ok(()) => true,
             Err(e) => {
@@ -245,7 +270,12 @@ impl Node {
         let c = &self.shared.config;
         let pubs = self.master(
             "registerSubscriber",
-            &[c.name.as_str().into(), topic.into(), ty.name.into(), self.shared.api_uri.as_str().into()],
+            &[
+                c.name.as_str().into(),
+                topic.into(),
+                ty.name.into(),
+                self.shared.api_uri.as_str().into(),
+            ],
         )?;
         connect_publishers(&self.shared, &pubs);
         Ok(())
@@ -258,7 +288,9 @@ impl Node {
         let slot = mb.slot.lock().expect("lock");
         let (mut slot, _) = mb
             .ready
-            .wait_timeout_while(slot, timeout, |s| s.is_none() && !self.shared.stop.load(Ordering::Relaxed))
+            .wait_timeout_while(slot, timeout, |s| {
+                s.is_none() && !self.shared.stop.load(Ordering::Relaxed)
+            })
             .expect("lock");
         slot.take()
     }
@@ -267,8 +299,12 @@ impl Node {
     pub fn stats(&self) -> Stats {
         let sub = self.shared.subscription.lock().expect("lock").clone();
         Stats {
-            received: sub.as_ref().map_or(0, |s| s.mailbox.received.load(Ordering::Relaxed)),
-            dropped: sub.as_ref().map_or(0, |s| s.mailbox.dropped.load(Ordering::Relaxed)),
+            received: sub
+                .as_ref()
+                .map_or(0, |s| s.mailbox.received.load(Ordering::Relaxed)),
+            dropped: sub
+                .as_ref()
+                .map_or(0, |s| s.mailbox.dropped.load(Ordering::Relaxed)),
             errors: self.shared.errors.load(Ordering::Relaxed),
         }
     }
@@ -291,16 +327,44 @@ impl Drop for Node {
     fn drop(&mut self) {
         let c = self.shared.config.clone();
         let api = self.shared.api_uri.clone();
-        let topics: Vec<String> = self.shared.publications.lock().expect("lock").keys().cloned().collect();
+        let topics: Vec<String> = self
+            .shared
+            .publications
+            .lock()
+            .expect("lock")
+            .keys()
+            .cloned()
+            .collect();
         for t in topics {
-            let _ = xmlrpc::call(&c.master_uri, "unregisterPublisher", &[c.name.as_str().into(), t.as_str().into(), api.as_str().into()], RPC_TIMEOUT);
+            let _ = xmlrpc::call(
+                &c.master_uri,
+                "unregisterPublisher",
+                &[
+                    c.name.as_str().into(),
+                    t.as_str().into(),
+                    api.as_str().into(),
+                ],
+                RPC_TIMEOUT,
+            );
         }
         if let Some(sub) = self.shared.subscription.lock().expect("lock").as_ref() {
-            let _ = xmlrpc::call(&c.master_uri, "unregisterSubscriber", &[c.name.as_str().into(), sub.topic.as_str().into(), api.as_str().into()], RPC_TIMEOUT);
+            let _ = xmlrpc::call(
+                &c.master_uri,
+                "unregisterSubscriber",
+                &[
+                    c.name.as_str().into(),
+                    sub.topic.as_str().into(),
+                    api.as_str().into(),
+                ],
+                RPC_TIMEOUT,
+            );
         }
         self.shared.stop.store(true, Ordering::Relaxed);
         // Wake the accept loops so they see the flag.
-        for port in [parse_port(&api), Some(self.shared.tcp_port)].into_iter().flatten() {
+        for port in [parse_port(&api), Some(self.shared.tcp_port)]
+            .into_iter()
+            .flatten()
+        {
             let _ = TcpStream::connect((c.bind.as_str(), port));
         }
     }
@@ -311,18 +375,25 @@ fn parse_port(uri: &str) -> Option<u16> {
 }
 
 fn connect_publishers(shared: &Arc<Shared>, uris: &Value) {
-    let Some(sub) = shared.subscription.lock().expect("lock").clone() else { return };
-    for uri in uris.as_array().unwrap_or(&[]).iter().filter_map(Value::as_str) {
+    let Some(sub) = shared.subscription.lock().expect("lock").clone() else {
+        return;
+    };
+    for uri in uris
+        .as_array()
+        .unwrap_or(&[])
+        .iter()
+        .filter_map(Value::as_str)
+    {
         if uri == shared.api_uri || !sub.connected.lock().expect("lock").insert(uri.to_owned()) {
             continue;
         }
         let (shared, sub, uri) = (shared.clone(), sub.clone(), uri.to_owned());
         thread::spawn(move || {
-            if let Err(e) = receive_from(&shared, &sub, &uri) {
-                if !shared.stop.load(Ordering::Relaxed) {
-                    shared.errors.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!("publisher {uri} of {}: {e}", sub.topic);
-                }
+            if let Err(e) = receive_from(&shared, &sub, &uri)
+                && !shared.stop.load(Ordering::Relaxed)
+            {
+                shared.errors.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!("publisher {uri} of {}: {e}", sub.topic);
             }
             sub.connected.lock().expect("lock").remove(&uri);
         });
@@ -335,7 +406,11 @@ fn receive_from(shared: &Shared, sub: &Subscription, uri: &str) -> Result<(), St
     let reply = xmlrpc::call(
         uri,
         "requestTopic",
-        &[c.name.as_str().into(), sub.topic.as_str().into(), Value::Array(vec![Value::Array(vec!["TCPROS".into()])])],
+        &[
+            c.name.as_str().into(),
+            sub.topic.as_str().into(),
+            Value::Array(vec![Value::Array(vec!["TCPROS".into()])]),
+        ],
         RPC_TIMEOUT,
     )
     .and_then(|v| xmlrpc::ros_result(v, "requestTopic"))
@@ -346,7 +421,9 @@ fn receive_from(shared: &Shared, sub: &Subscription, uri: &str) -> Result<(), St
         proto.get(1).and_then(Value::as_str),
         proto.get(2).and_then(Value::as_int),
     ) else {
-        return Err(format!("requestTopic answered {reply:?}, not TCPROS host port"));
+        return Err(format!(
+            "requestTopic answered {reply:?}, not TCPROS host port"
+        ));
     };
     let addr = (host, port as u16)
         .to_socket_addrs()
@@ -445,14 +522,23 @@ fn dispatch(shared: &Arc<Shared>, method: &str, params: &[Value]) -> Option<Valu
     Some(match method {
         "requestTopic" => {
             let topic = str_at(1);
-            if shared.publications.lock().expect("lock").contains_key(topic) {
+            if shared
+                .publications
+                .lock()
+                .expect("lock")
+                .contains_key(topic)
+            {
                 ok(Value::Array(vec![
                     "TCPROS".into(),
                     shared.config.host.as_str().into(),
                     Value::Int(shared.tcp_port as i32),
                 ]))
             } else {
-                Value::Array(vec![Value::Int(-1), format!("not a publisher of {topic}").as_str().into(), Value::Array(vec![])])
+                Value::Array(vec![
+                    Value::Int(-1),
+                    format!("not a publisher of {topic}").as_str().into(),
+                    Value::Array(vec![]),
+                ])
             }
         }
         "publisherUpdate" => {
@@ -525,11 +611,17 @@ fn accept_subscriber(mut s: TcpStream, shared: &Shared) -> Result<(), String> {
     };
     let Some(p) = pubs.get_mut(&topic) else {
         drop(pubs);
-        return refuse(&mut s, format!("{} does not publish {topic:?}", shared.config.name));
+        return refuse(
+            &mut s,
+            format!("{} does not publish {topic:?}", shared.config.name),
+        );
     };
     let md5 = h.get("md5sum").map(String::as_str).unwrap_or("");
     if md5 != "*" && md5 != p.ty.md5 {
-        let why = format!("md5sum mismatch on {topic}: subscriber {md5}, publisher {}", p.ty.md5);
+        let why = format!(
+            "md5sum mismatch on {topic}: subscriber {md5}, publisher {}",
+            p.ty.md5
+        );
         drop(pubs);
         return refuse(&mut s, why);
     }
@@ -552,7 +644,99 @@ fn accept_subscriber(mut s: TcpStream, shared: &Shared) -> Result<(), String> {
         s.set_nodelay(true).ok();
     }
     s.flush().ok();
-    tracing::info!("subscriber {} connected to {topic}", h.get("callerid").map_or("?", |c| c.as_str()));
+    tracing::info!(
+        "subscriber {} connected to {topic}",
+        h.get("callerid").map_or("?", |c| c.as_str())
+    );
     p.conns.push(s);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+
+    /// Answer XML-RPC calls on `l` with `answer(method, params)` until the test ends.
+    fn fake_rpc(l: TcpListener, answer: impl Fn(&str, &[Value]) -> Value + Send + 'static) {
+        thread::spawn(move || {
+            for s in l.incoming() {
+                let Ok(mut s) = s else { continue };
+                let Ok((_, body)) = xmlrpc::read_http(&mut s) else { continue };
+                let Ok((m, p)) = xmlrpc::parse_call(&body) else { continue };
+                let _ = xmlrpc::write_http_response(&mut s, &xmlrpc::response_xml(&answer(&m, &p)));
+            }
+        });
+    }
+
+    /// A publisher: XML-RPC `requestTopic` pointing at a TCPROS socket that, after a proper
+    /// handshake, sends `payload` raw.
+    fn fake_publisher(payload: Vec<u8>) -> String {
+        let tcp = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = tcp.local_addr().unwrap().port() as i32;
+        thread::spawn(move || {
+            let (mut s, _) = tcp.accept().unwrap();
+            tcpros::read_header(&mut s).unwrap();
+            tcpros::write_header(&mut s, &[("md5sum", POINTCLOUD2_MD5), ("type", "sensor_msgs/PointCloud2")]).unwrap();
+            s.write_all(&payload).unwrap();
+            // Keep the socket open until the node hangs up.
+            let _ = s.read(&mut [0u8; 1]);
+        });
+        let api = TcpListener::bind("127.0.0.1:0").unwrap();
+        let uri = format!("http://127.0.0.1:{}/", api.local_addr().unwrap().port());
+        fake_rpc(api, move |_, _| ok(Value::Array(vec!["TCPROS".into(), "127.0.0.1".into(), Value::Int(port)])));
+        uri
+    }
+
+    const POINTCLOUD2_MD5: &str = crate::codec::ROS1_MD5;
+
+    #[test]
+    fn a_publisher_sending_garbage_is_dropped_and_the_next_one_is_heard() {
+        let garbage = fake_publisher(b"\xff\xff\xff\xffnonsense".to_vec());
+        let master = TcpListener::bind("127.0.0.1:0").unwrap();
+        let master_uri = format!("http://127.0.0.1:{}/", master.local_addr().unwrap().port());
+        let first = garbage.clone();
+        fake_rpc(master, move |m, _| match m {
+            "registerSubscriber" => ok(Value::Array(vec![first.as_str().into()])),
+            _ => ok(Value::Int(0)),
+        });
+        let node = Node::start(NodeConfig {
+            master_uri,
+            name: "/gpsort_test".into(),
+            host: "127.0.0.1".into(),
+            bind: "127.0.0.1".into(),
+        })
+        .unwrap();
+        let ty = MsgType {
+            name: "sensor_msgs/PointCloud2",
+            md5: POINTCLOUD2_MD5,
+            definition: "",
+        };
+        node.subscribe("/points", ty).unwrap();
+        let t = std::time::Instant::now();
+        while node.stats().errors == 0 {
+            assert!(t.elapsed() < Duration::from_secs(10), "garbage never noticed");
+            thread::sleep(Duration::from_millis(20));
+        }
+        // The master announces a second, well-behaved publisher; its message gets through.
+        let mut good = Vec::new();
+        tcpros::write_message(&mut good, b"hello").unwrap();
+        let second = fake_publisher(good);
+        let reply = xmlrpc::call(
+            node.api_uri(),
+            "publisherUpdate",
+            &["/master".into(), "/points".into(), Value::Array(vec![second.as_str().into()])],
+            RPC_TIMEOUT,
+        )
+        .unwrap();
+        assert_eq!(reply.as_array().and_then(|a| a[0].as_int()), Some(1));
+        assert_eq!(node.next_message(Duration::from_secs(10)).as_deref(), Some(&b"hello"[..]));
+        assert_eq!(node.stats().received, 1);
+        // Unknown methods and junk are answered with faults, not silence or a crash.
+        assert!(matches!(
+            xmlrpc::call(node.api_uri(), "noSuchMethod", &[], RPC_TIMEOUT),
+            Err(RpcError::Fault(_))
+        ));
+        node.request_stop();
+    }
 }

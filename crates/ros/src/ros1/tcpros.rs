@@ -67,7 +67,10 @@ pub fn read_message(r: &mut impl Read, limit: u32) -> io::Result<Vec<u8>> {
     let mut buf = Vec::new();
     r.take(len as u64).read_to_end(&mut buf)?;
     if buf.len() < len as usize {
-        return Err(io::Error::new(io::ErrorKind::UnexpectedEof, "message cut short"));
+        return Err(io::Error::new(
+            io::ErrorKind::UnexpectedEof,
+            "message cut short",
+        ));
     }
     Ok(buf)
 }
@@ -86,7 +89,15 @@ mod tests {
     #[test]
     fn header_round_trip_and_garbage() {
         let mut b = Vec::new();
-        write_header(&mut b, &[("topic", "/a"), ("md5sum", "*"), ("message_definition", "x=y")]).unwrap();
+        write_header(
+            &mut b,
+            &[
+                ("topic", "/a"),
+                ("md5sum", "*"),
+                ("message_definition", "x=y"),
+            ],
+        )
+        .unwrap();
         let h = read_header(&mut &b[..]).unwrap();
         assert_eq!(h["topic"], "/a");
         assert_eq!(h["message_definition"], "x=y");

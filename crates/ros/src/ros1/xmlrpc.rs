@@ -219,14 +219,18 @@ impl<'a> Tokens<'a> {
     fn expect_open(&mut self, name: &str) -> Result<(), RpcError> {
         match self.next_sig()? {
             Some(Tok::Open(n)) if n == name => Ok(()),
-            other => Err(RpcError::Malformed(format!("expected <{name}>, found {other:?}"))),
+            other => Err(RpcError::Malformed(format!(
+                "expected <{name}>, found {other:?}"
+            ))),
         }
     }
 
     fn expect_close(&mut self, name: &str) -> Result<(), RpcError> {
         match self.next_sig()? {
             Some(Tok::Close(n)) if n == name => Ok(()),
-            other => Err(RpcError::Malformed(format!("expected </{name}>, found {other:?}"))),
+            other => Err(RpcError::Malformed(format!(
+                "expected </{name}>, found {other:?}"
+            ))),
         }
     }
 
@@ -238,7 +242,9 @@ impl<'a> Tokens<'a> {
                 Ok(unescape(t))
             }
             Some(Tok::Close(n)) if n == name => Ok(String::new()),
-            other => Err(RpcError::Malformed(format!("expected text in <{name}>, found {other:?}"))),
+            other => Err(RpcError::Malformed(format!(
+                "expected text in <{name}>, found {other:?}"
+            ))),
         }
     }
 
@@ -305,11 +311,17 @@ impl<'a> Tokens<'a> {
                         match self.next_sig()? {
                             Some(Tok::Open("value")) => items.push(self.value_body(depth + 1)?),
                             Some(Tok::Close("data")) => break,
-                            other => return Err(RpcError::Malformed(format!("in array: {other:?}"))),
+                            other => {
+                                return Err(RpcError::Malformed(format!("in array: {other:?}")));
+                            }
                         }
                     },
                     Some(Tok::Empty("data")) => {}
-                    other => return Err(RpcError::Malformed(format!("array without data: {other:?}"))),
+                    other => {
+                        return Err(RpcError::Malformed(format!(
+                            "array without data: {other:?}"
+                        )));
+                    }
                 }
                 self.expect_close("array")?;
                 Value::Array(items)
@@ -394,7 +406,9 @@ pub fn parse_response(xml: &str) -> Result<Value, RpcError> {
             };
             Err(RpcError::Fault(msg))
         }
-        other => Err(RpcError::Malformed(format!("response without params: {other:?}"))),
+        other => Err(RpcError::Malformed(format!(
+            "response without params: {other:?}"
+        ))),
     }
 }
 
@@ -465,8 +479,14 @@ pub fn parse_uri(uri: &str) -> Option<(String, u16)> {
 }
 
 /// Call `method` at `uri` and return the response value.
-pub fn call(uri: &str, method: &str, params: &[Value], timeout: Duration) -> Result<Value, RpcError> {
-    let (host, port) = parse_uri(uri).ok_or_else(|| RpcError::Malformed(format!("bad URI {uri}")))?;
+pub fn call(
+    uri: &str,
+    method: &str,
+    params: &[Value],
+    timeout: Duration,
+) -> Result<Value, RpcError> {
+    let (host, port) =
+        parse_uri(uri).ok_or_else(|| RpcError::Malformed(format!("bad URI {uri}")))?;
     let addr = (host.as_str(), port)
         .to_socket_addrs()?
         .next()
@@ -499,7 +519,9 @@ pub fn ros_result(v: Value, what: &str) -> Result<Value, RpcError> {
                 _ => Err(RpcError::Fault(format!("{what}: {msg}"))),
             }
         }
-        other => Err(RpcError::Malformed(format!("{what}: expected [code, msg, value], got {other:?}"))),
+        other => Err(RpcError::Malformed(format!(
+            "{what}: expected [code, msg, value], got {other:?}"
+        ))),
     }
 }
 
@@ -528,7 +550,8 @@ mod tests {
                   </data></array></value>\n</data></array></value>\n</param>\n</params>\n</methodResponse>\n";
         let v = ros_result(parse_response(py).unwrap(), "registerSubscriber").unwrap();
         assert_eq!(v, Value::Array(vec![Value::from("http://127.0.0.1:4000/")]));
-        let bare = "<methodResponse><params><param><value>plain</value></param></params></methodResponse>";
+        let bare =
+            "<methodResponse><params><param><value>plain</value></param></params></methodResponse>";
         assert_eq!(parse_response(bare).unwrap(), Value::from("plain"));
         let empty = "<methodResponse><params><param><value><array><data/></array></value></param></params></methodResponse>";
         assert_eq!(parse_response(empty).unwrap(), Value::Array(vec![]));
@@ -536,7 +559,10 @@ mod tests {
             parse_response(&fault_xml("nope")),
             Err(RpcError::Fault(m)) if m == "nope"
         ));
-        assert_eq!(parse_uri("http://host:11311/"), Some(("host".into(), 11311)));
+        assert_eq!(
+            parse_uri("http://host:11311/"),
+            Some(("host".into(), 11311))
+        );
     }
 
     #[test]
