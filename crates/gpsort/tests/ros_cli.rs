@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use assert_cmd::Command;
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/ros").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/ros")
+        .join(name)
 }
 
 fn gpsort() -> Command {
@@ -34,7 +36,16 @@ fn serve_replays_a_bag_into_a_foxglove_recording() {
     }
     // A range: the second message only.
     let o = gpsort()
-        .args(["serve", "--labeller", "truth", "--first", "1", "--count", "1", "--bag"])
+        .args([
+            "serve",
+            "--labeller",
+            "truth",
+            "--first",
+            "1",
+            "--count",
+            "1",
+            "--bag",
+        ])
         .arg(data("ros2_scene.mcap"))
         .arg("--record")
         .arg(&out)
@@ -69,10 +80,20 @@ fn serve_explains_bad_topics_and_skips_bad_clouds() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
-    assert!(err.contains("carries std_msgs/String, not sensor_msgs/PointCloud2"), "{err}");
+    assert!(
+        err.contains("carries std_msgs/String, not sensor_msgs/PointCloud2"),
+        "{err}"
+    );
 
     let o = gpsort()
-        .args(["serve", "--labeller", "truth", "--topic", "/no_xyz", "--bag"])
+        .args([
+            "serve",
+            "--labeller",
+            "truth",
+            "--topic",
+            "/no_xyz",
+            "--bag",
+        ])
         .arg(data("ros2_scene.mcap"))
         .arg("--record")
         .arg(&out)

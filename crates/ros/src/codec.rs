@@ -3,6 +3,8 @@
 //! no `seq`).
 
 use crate::DecodeError;
+use std::ops::Range;
+
 use crate::pointcloud2::{Header, PointCloud2, PointField, Stamp};
 use crate::wire::{Cursor, Writer};
 
@@ -29,7 +31,9 @@ pub fn is_pointcloud2(type_name: &str) -> bool {
     type_name == ROS1_TYPE || type_name == ROS2_TYPE
 }
 
-fn body(c: &mut Cursor<'_>, header: Header) -> Result<PointCloud2, DecodeError> {
+/// Everything but the point data, which is returned as its range in the buffer so the caller
+/// can take it without a second copy.
+fn body(c: &mut Cursor<'_>, header: Header) -> Result<(PointCloud2, Range<usize>), DecodeError> {
     let height = c.u32()?;
     let width = c.u32()?;
     // A PointField takes at least 4 (name length) + 4 + 1 + 4 bytes.
@@ -50,9 +54,9 @@ fn body(c: &mut Cursor<'_>, header: Header) -> Result<PointCloud2, DecodeError> 
     let is_bigendian = c.bool()?;
     let point_step = c.u32()?;
     let row_step = c.u32()?;
-    let data = c.bytes("data length")?.to_vec();
+    let data = c.bytes_range("data length")?;
     let is_dense = c.bool()?;
-    Ok(PointCloud2 {
+    let msg = PointCloud2 {
         header,
         height,
         width,
@@ -60,9 +64,18 @@ fn body(c: &mut Cursor<'_>, header: Header) -> Result<PointCloud2, DecodeError> 
         is_bigendian,
         point_step,
         row_step,
-        data,
+        data: Vec::new(),
         is_dense,
-    })
+    };
+    Ok((msg, data))
+}
+
+/// Move `buf[range]` to the front of `buf` and cut the rest: the data without a new allocation.
+fn keep(mut buf: Vec<u8>, range: Range<usize>) -> Vec<u8> {
+    let len = range.len();
+    buf.copy_within(range, 0);
+    buf.truncate(len);
+    buf
 }
 
 fn write_body(w: &mut Writer, m: &PointCloud2) {
@@ -86,7 +99,18 @@ fn write_body(w: &mut Writer, m: &PointCloud2) {
 pub fn decode_ros1(buf: &[u8]) -> Result<PointCloud2, DecodeError> {
     let mut c = Cursor::ros1(buf);
     let header = ros1_header(&mut c)?;
-    body(&mut c, header)
+    let (mut m, data) = body(&mut c, header)?;
+    m.data = buf[data].to_vec();
+    Ok(m)
+}
+
+/// [`decode_ros1`], reusing the buffer for the point data.
+pub fn decode_ros1_owned(buf: Vec<u8>) -> Result<PointCloud2, DecodeError> {
+    let mut c = Cursor::ros1(&buf);
+    let header = ros1_header(&mut c)?;
+    let (mut m, data) = body(&mut c, header)?;
+    m.data = keep(buf, data);
+    Ok(m)
 }
 
 pub(crate) fn ros1_header(c: &mut Cursor<'_>) -> Result<Header, DecodeError> {
@@ -118,6 +142,19 @@ pub fn encode_ros1(m: &PointCloud2) -> Vec<u8> {
 
 /// Decode a ROS 2 CDR serialized PointCloud2 (either byte order).
 pub fn decode_cdr(buf: &[u8]) -> Result<PointCloud2, DecodeError> {
+    let (mut m, data) = cdr_parts(buf)?;
+    m.data = buf[data].to_vec();
+    Ok(m)
+}
+
+/// [`decode_cdr`], reusing the buffer for the point data.
+pub fn decode_cdr_owned(buf: Vec<u8>) -> Result<PointCloud2, DecodeError> {
+    let (mut m, data) = cdr_parts(&buf)?;
+    m.data = keep(buf, data);
+    Ok(m)
+}
+
+fn cdr_parts(buf: &[u8]) -> Result<(PointCloud2, Range<usize>), DecodeError> {
     if buf.len() < 4 {
         return Err(DecodeError::Truncated {
             offset: 0,
@@ -144,9 +181,13 @@ pub fn decode_cdr(buf: &[u8]) -> Result<PointCloud2, DecodeError> {
     body(&mut c, header)
 }
 
-/// Encode as ROS 2 CDR, little-endian.
+/// Encode as ROS 2 CDR, little-endian (what every ROS 2 middleware on x86 and ARM writes).
 pub fn encode_cdr(m: &PointCloud2) -> Vec<u8> {
-    let mut w = Writer::cdr(m.data.len() + 256);
+    encode_cdr_in(m, false)
+}
+
+fn encode_cdr_in(m: &PointCloud2, big: bool) -> Vec<u8> {
+    let mut w = Writer::cdr(m.data.len() + 256, big);
     w.u32(m.header.stamp.sec);
     w.u32(m.header.stamp.nanosec);
     w.string(&m.header.frame_id);
@@ -192,6 +233,26 @@ mod tests {
         assert_eq!(&b[0..4], &7u32.to_le_bytes());
         assert_eq!(&b[12..16], &26u32.to_le_bytes());
         assert_eq!(decode_ros1(&b).unwrap(), m);
+        assert_eq!(decode_ros1_owned(b).unwrap(), m);
+    }
+
+    #[test]
+    fn big_endian_cdr_decodes_to_the_same_message() {
+        let m = sample();
+        let be = encode_cdr_in(&m, true);
+        assert_eq!(&be[0..4], &[0, 0, 0, 0]);
+        assert_eq!(&be[4..8], &12u32.to_be_bytes());
+        assert_ne!(be, encode_cdr(&m));
+        assert_eq!(
+            decode_cdr(&be).unwrap(),
+            PointCloud2 {
+                header: Header {
+                    seq: 0,
+                    ..m.header.clone()
+                },
+                ..m
+            }
+        );
     }
 
     #[test]
@@ -199,6 +260,10 @@ mod tests {
         let m = sample();
         let b = encode_cdr(&m);
         assert_eq!(&b[0..4], &[0, 1, 0, 0]);
+        assert_eq!(
+            decode_cdr_owned(b.clone()).unwrap(),
+            decode_cdr(&b).unwrap()
+        );
         let back = decode_cdr(&b).unwrap();
         assert_eq!(back.header.seq, 0);
         assert_eq!(back.data, m.data);

@@ -295,6 +295,19 @@ impl PointCloud2 {
         Ok(())
     }
 
+    /// Call `f` with each point's bytes, row by row (the layout must have been checked).
+    fn each_point(&self, mut f: impl FnMut(&[u8])) {
+        let (w, ps, rs) = (
+            self.width as usize,
+            self.point_step as usize,
+            self.row_step as usize,
+        );
+        for r in 0..self.height as usize {
+            let row = &self.data[r * rs..r * rs + w * ps];
+            row.chunks_exact(ps).for_each(&mut f);
+        }
+    }
+
     /// Decode into a [`Cloud`]: organized when `height > 1`. Points with a non-finite
     /// coordinate are invalid (whatever `is_dense` says). `rgb`/`rgba` (float-packed or 32-bit
     /// integer) become colours, `label` labels, `intensity` intensities; every other field is
@@ -326,16 +339,17 @@ impl PointCloud2 {
 
         let (w, h) = (self.width as usize, self.height as usize);
         let n = w * h;
-        let (ps, rs) = (self.point_step as usize, self.row_step as usize);
-        let point_at = |i: usize| {
-            let start = (i / w.max(1)) * rs + (i % w.max(1)) * ps;
-            &self.data[start..start + ps]
-        };
 
         let mut xyz: Vec<Point> = Vec::with_capacity(n);
-        for i in 0..n {
-            let p = point_at(i);
-            xyz.push([x.f32(p), y.f32(p), z.f32(p)]);
+        if [x, y, z]
+            .iter()
+            .all(|r| r.datatype == Datatype::Float32 && !r.big)
+        {
+            // The common case (every depth camera driver): three little-endian floats.
+            let f = |p: &[u8], o: usize| f32::from_le_bytes([p[o], p[o + 1], p[o + 2], p[o + 3]]);
+            self.each_point(|p| xyz.push([f(p, x.offset), f(p, y.offset), f(p, z.offset)]));
+        } else {
+            self.each_point(|p| xyz.push([x.f32(p), y.f32(p), z.f32(p)]));
         }
         let mut cloud = if h > 1 {
             Cloud::organized(w, h, xyz)
@@ -352,13 +366,11 @@ impl PointCloud2 {
         {
             let alpha = name == "rgba";
             let float = r.datatype == Datatype::Float32;
-            let rgba: Vec<Rgba> = (0..n)
-                .map(|i| {
-                    let v = r.bits32(point_at(i)).unwrap_or(0);
-                    let c = Rgba::from_packed(v);
-                    if alpha { c } else { Rgba { a: 255, ..c } }
-                })
-                .collect();
+            let mut rgba: Vec<Rgba> = Vec::with_capacity(n);
+            self.each_point(|p| {
+                let c = Rgba::from_packed(r.bits32(p).unwrap_or(0));
+                rgba.push(if alpha { c } else { Rgba { a: 255, ..c } });
+            });
             let storage = match (alpha, float) {
                 (false, true) => RgbStorage::FloatRgb,
                 (false, false) => RgbStorage::U32Rgb,
@@ -374,11 +386,15 @@ impl PointCloud2 {
                 Datatype::Uint32 | Datatype::Int32 | Datatype::Uint16 | Datatype::Uint8
             )
         {
-            cloud.set_labels((0..n).map(|i| r.f64(point_at(i)) as u32).collect());
+            let mut labels = Vec::with_capacity(n);
+            self.each_point(|p| labels.push(r.f64(p) as u32));
+            cloud.set_labels(labels);
             used.push("label");
         }
         if let Some(r) = find("intensity") {
-            cloud.set_intensity((0..n).map(|i| r.f32(point_at(i))).collect());
+            let mut v = Vec::with_capacity(n);
+            self.each_point(|p| v.push(r.f32(p)));
+            cloud.set_intensity(v);
             used.push("intensity");
         }
         for (f, r) in &readers {
@@ -387,8 +403,7 @@ impl PointCloud2 {
             }
             let size = r.datatype.size();
             let mut data = Vec::with_capacity(n * size * f.count as usize);
-            for i in 0..n {
-                let p = point_at(i);
+            self.each_point(|p| {
                 for k in 0..f.count as usize {
                     let rk = Reader {
                         offset: r.offset + k * size,
@@ -396,7 +411,7 @@ impl PointCloud2 {
                     };
                     rk.le_bytes(p, &mut data);
                 }
-            }
+            });
             cloud.push_extra_field(ExtraField {
                 name: f.name.clone(),
                 scalar: r.datatype.scalar(),

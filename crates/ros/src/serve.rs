@@ -149,7 +149,7 @@ pub fn run_ros1<L: Labeller>(
             continue;
         };
         last = Instant::now();
-        let result = codec::decode_ros1(&bytes)
+        let result = codec::decode_ros1_owned(bytes)
             .and_then(|m| Ok((m.to_cloud()?, m.header)))
             .map_err(FrameError::from)
             .and_then(|(cloud, header)| {

@@ -110,17 +110,30 @@ impl<'a> Cursor<'a> {
         String::from_utf8(bytes.to_vec()).map_err(|_| DecodeError::NotText { what })
     }
 
+    /// Where a length-prefixed byte sequence lies in the buffer (consumed, not copied).
+    pub fn bytes_range(
+        &mut self,
+        what: &'static str,
+    ) -> Result<std::ops::Range<usize>, DecodeError> {
+        let n = self.seq_len(what, 1)?;
+        let start = self.pos;
+        self.take(n)?;
+        Ok(start..start + n)
+    }
+
+    #[allow(dead_code)] // kept as the borrowing twin of bytes_range
     pub fn bytes(&mut self, what: &'static str) -> Result<&'a [u8], DecodeError> {
         let n = self.seq_len(what, 1)?;
         self.take(n)
     }
 }
 
-/// Writes primitives; the mirror of [`Cursor`] (always little-endian).
+/// Writes primitives; the mirror of [`Cursor`] (ROS 1 is always little-endian).
 pub(crate) struct Writer {
     pub buf: Vec<u8>,
     origin: usize,
     align: bool,
+    big: bool,
 }
 
 impl Writer {
@@ -129,17 +142,19 @@ impl Writer {
             buf: Vec::with_capacity(capacity),
             origin: 0,
             align: false,
+            big: false,
         }
     }
 
-    /// CDR little-endian, encapsulation header included.
-    pub fn cdr(capacity: usize) -> Self {
+    /// CDR in either byte order, encapsulation header included.
+    pub fn cdr(capacity: usize, big: bool) -> Self {
         let mut buf = Vec::with_capacity(capacity + 4);
-        buf.extend_from_slice(&[0, 1, 0, 0]);
+        buf.extend_from_slice(&[0, if big { 0 } else { 1 }, 0, 0]);
         Writer {
             buf,
             origin: 4,
             align: true,
+            big,
         }
     }
 
@@ -157,7 +172,12 @@ impl Writer {
 
     pub fn u32(&mut self, v: u32) {
         self.pad(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        let b = if self.big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        };
+        self.buf.extend_from_slice(&b);
     }
 
     pub fn i32(&mut self, v: i32) {
@@ -170,7 +190,12 @@ impl Writer {
 
     pub fn f64(&mut self, v: f64) {
         self.pad(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        let b = if self.big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        };
+        self.buf.extend_from_slice(&b);
     }
 
     pub fn string(&mut self, s: &str) {

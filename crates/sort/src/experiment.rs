@@ -129,9 +129,13 @@ pub fn summarise(runs: &PolicyRuns) -> Summary {
             wilson(k, n, 0.95)
         })
         .collect();
+    // A fraction's interval is clipped to [0, 1] (the t interval is not, with few scenes).
+    let mut correct_ci = mean_ci(&frac, 0.95);
+    correct_ci.lo = correct_ci.lo.max(0.0);
+    correct_ci.hi = correct_ci.hi.min(1.0);
     Summary {
         policy: runs.policy.clone(),
-        correct: mean_ci(&frac, 0.95),
+        correct: correct_ci,
         correct_pooled: wilson(correct, objects, 0.95),
         actions_per_object: mean_ci(&actions, 0.95),
         observations_per_object: mean_ci(&obs, 0.95),

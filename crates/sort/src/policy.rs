@@ -68,12 +68,20 @@ impl fmt::Display for PolicyKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             PolicyKind::GpIpm { tau } | PolicyKind::Fused { tau } => {
-                write!(f, "{}:{tau}", self.name())
+                write!(f, "{}:{}", self.name(), short(*tau))
             }
-            PolicyKind::InfoGain { min_gain } => write!(f, "{}:{min_gain}", self.name()),
+            PolicyKind::InfoGain { min_gain } => {
+                write!(f, "{}:{}", self.name(), short(*min_gain))
+            }
             _ => f.write_str(self.name()),
         }
     }
+}
+
+/// A parameter with at most three decimals, trailing zeros dropped (names stay readable).
+fn short(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// A policy name that is not one of ours, or a bad parameter.

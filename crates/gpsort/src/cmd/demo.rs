@@ -389,7 +389,7 @@ fn recognition_section(
         .collect::<Result<_>>()?;
     let img = reliability_diagram("Reliability on unseen views", &series, (640, 620))?;
     report.figure(
-        "calibration",
+        "reliability",
         &img,
         "reliability diagram for GP and SVM",
         "Accuracy against confidence (10 bins); the diagonal is perfect calibration.",

@@ -281,7 +281,6 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         }
     };
     report(frames, started, label_time, failed);
-    drop(out);
     if let (Some(r), Some(path)) = (recorder, &args.record) {
         let n = r.finish()?;
         eprintln!("gpsort serve: wrote {n} frames to {}", path.display());

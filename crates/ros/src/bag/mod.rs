@@ -387,9 +387,9 @@ impl Iterator for Recording {
                 continue;
             }
             let decoded = if cdr {
-                codec::decode_cdr(&data)
+                codec::decode_cdr_owned(data)
             } else {
-                codec::decode_ros1(&data)
+                codec::decode_ros1_owned(data)
             };
             let result = decoded.and_then(|message| {
                 let cloud = message.to_cloud()?;

@@ -132,8 +132,9 @@ fn read_block(r: &mut impl Read, len: u64, offset: u64, what: &str) -> Result<Ve
     if len > MAX_RECORD {
         return Err(damage(offset, format!("{what} claims {len} bytes")));
     }
-    // Grow as bytes arrive rather than trusting the length with one allocation.
-    let mut buf = Vec::new();
+    // Trust the length only up to 64 MiB in one allocation; beyond, grow as bytes arrive, so a
+    // damaged length cannot allocate gigabytes for a short file.
+    let mut buf = Vec::with_capacity(len.min(64 << 20) as usize);
     let got = r
         .take(len)
         .read_to_end(&mut buf)

@@ -662,8 +662,12 @@ mod tests {
         thread::spawn(move || {
             for s in l.incoming() {
                 let Ok(mut s) = s else { continue };
-                let Ok((_, body)) = xmlrpc::read_http(&mut s) else { continue };
-                let Ok((m, p)) = xmlrpc::parse_call(&body) else { continue };
+                let Ok((_, body)) = xmlrpc::read_http(&mut s) else {
+                    continue;
+                };
+                let Ok((m, p)) = xmlrpc::parse_call(&body) else {
+                    continue;
+                };
                 let _ = xmlrpc::write_http_response(&mut s, &xmlrpc::response_xml(&answer(&m, &p)));
             }
         });
@@ -677,14 +681,27 @@ mod tests {
         thread::spawn(move || {
             let (mut s, _) = tcp.accept().unwrap();
             tcpros::read_header(&mut s).unwrap();
-            tcpros::write_header(&mut s, &[("md5sum", POINTCLOUD2_MD5), ("type", "sensor_msgs/PointCloud2")]).unwrap();
+            tcpros::write_header(
+                &mut s,
+                &[
+                    ("md5sum", POINTCLOUD2_MD5),
+                    ("type", "sensor_msgs/PointCloud2"),
+                ],
+            )
+            .unwrap();
             s.write_all(&payload).unwrap();
             // Keep the socket open until the node hangs up.
             let _ = s.read(&mut [0u8; 1]);
         });
         let api = TcpListener::bind("127.0.0.1:0").unwrap();
         let uri = format!("http://127.0.0.1:{}/", api.local_addr().unwrap().port());
-        fake_rpc(api, move |_, _| ok(Value::Array(vec!["TCPROS".into(), "127.0.0.1".into(), Value::Int(port)])));
+        fake_rpc(api, move |_, _| {
+            ok(Value::Array(vec![
+                "TCPROS".into(),
+                "127.0.0.1".into(),
+                Value::Int(port),
+            ]))
+        });
         uri
     }
 
@@ -715,7 +732,10 @@ mod tests {
         node.subscribe("/points", ty).unwrap();
         let t = std::time::Instant::now();
         while node.stats().errors == 0 {
-            assert!(t.elapsed() < Duration::from_secs(10), "garbage never noticed");
+            assert!(
+                t.elapsed() < Duration::from_secs(10),
+                "garbage never noticed"
+            );
             thread::sleep(Duration::from_millis(20));
         }
         // The master announces a second, well-behaved publisher; its message gets through.
@@ -725,12 +745,19 @@ mod tests {
         let reply = xmlrpc::call(
             node.api_uri(),
             "publisherUpdate",
-            &["/master".into(), "/points".into(), Value::Array(vec![second.as_str().into()])],
+            &[
+                "/master".into(),
+                "/points".into(),
+                Value::Array(vec![second.as_str().into()]),
+            ],
             RPC_TIMEOUT,
         )
         .unwrap();
         assert_eq!(reply.as_array().and_then(|a| a[0].as_int()), Some(1));
-        assert_eq!(node.next_message(Duration::from_secs(10)).as_deref(), Some(&b"hello"[..]));
+        assert_eq!(
+            node.next_message(Duration::from_secs(10)).as_deref(),
+            Some(&b"hello"[..])
+        );
         assert_eq!(node.stats().received, 1);
         // Unknown methods and junk are answered with faults, not silence or a crash.
         assert!(matches!(
