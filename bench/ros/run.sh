@@ -40,3 +40,28 @@ print(f"  ratio (read+decode wall, peer / gpsort-ros): {peer['read_decode']['mea
       f"15 Hz budget 66.7 ms/frame")
 PY
 done
+
+# Live: the ROS 1 node behind a real rosmaster, fed at 15 Hz (and 30 Hz to find headroom) by a
+# player node publishing the recorded clouds; latency is stamp-at-publish to labelled cloud
+# received back.
+if command -v rosmaster >/dev/null 2>&1; then
+  cargo build -q --release -p gpsort-ros --example bench_live
+  port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+  ROS_HOME="$tmp" rosmaster --core -p "$port" >/dev/null 2>&1 &
+  master=$!
+  trap 'kill $master 2>/dev/null; rm -rf "$tmp"' EXIT
+  sleep 2
+  for hz in 15 30; do
+    out=$("${CARGO_TARGET_DIR:-target}/release/examples/bench_live" "$tmp/ros1_scene.bag" "$topic" "http://127.0.0.1:$port/" "$hz" $((hz * 6)))
+    python3 - "$out" <<'PY'
+import json, sys
+r = json.loads(sys.argv[1])
+l = r["latency_ms"]
+print(f"\nlive ROS 1 node at {r['rate_hz']:.0f} Hz: sent {r['sent']}, labelled {r['processed']}, "
+      f"dropped {r['dropped_by_mailbox']}, received back {r['received_labelled']}; latency mean "
+      f"{l['mean']:.1f} ms, p50 {l['p50']:.1f}, p95 {l['p95']:.1f}, max {l['max']:.1f}")
+PY
+  done
+else
+  echo "(no rosmaster: apt-get install python3-rosmaster for the live measurement)"
+fi

@@ -8,7 +8,12 @@ use std::process::Command;
 fn chromium() -> Option<&'static str> {
     ["chromium", "chromium-browser", "google-chrome"]
         .into_iter()
-        .find(|b| Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success()))
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
 }
 
 fn attr<'a>(dom: &'a str, name: &str) -> Option<&'a str> {
@@ -66,12 +71,23 @@ fn quick_report_loads_every_figure_and_table_in_chromium() {
         .output()
         .unwrap();
     let dom = String::from_utf8_lossy(&dump.stdout);
-    assert_eq!(attr(&dom, "data-checked"), Some("yes"), "the page's check did not run");
+    assert_eq!(
+        attr(&dom, "data-checked"),
+        Some("yes"),
+        "the page's check did not run"
+    );
     let total: usize = attr(&dom, "data-images-total").unwrap().parse().unwrap();
     let loaded: usize = attr(&dom, "data-images-loaded").unwrap().parse().unwrap();
     assert!(total >= 8, "the report has {total} figures");
-    assert_eq!(loaded, total, "{loaded} of {total} figures decoded in the browser");
+    assert_eq!(
+        loaded, total,
+        "{loaded} of {total} figures decoded in the browser"
+    );
     let tables: usize = attr(&dom, "data-tables-total").unwrap().parse().unwrap();
     assert!(tables >= 5, "the report has {tables} tables");
-    assert_eq!(attr(&dom, "data-tables-empty"), Some(""), "tables without rows");
+    assert_eq!(
+        attr(&dom, "data-tables-empty"),
+        Some(""),
+        "tables without rows"
+    );
 }

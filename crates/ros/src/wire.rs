@@ -120,12 +120,6 @@ impl<'a> Cursor<'a> {
         self.take(n)?;
         Ok(start..start + n)
     }
-
-    #[allow(dead_code)] // kept as the borrowing twin of bytes_range
-    pub fn bytes(&mut self, what: &'static str) -> Result<&'a [u8], DecodeError> {
-        let n = self.seq_len(what, 1)?;
-        self.take(n)
-    }
 }
 
 /// Writes primitives; the mirror of [`Cursor`] (ROS 1 is always little-endian).
