@@ -32,14 +32,16 @@ def on_markers(m):
                      "frame": k.header.frame_id} for k in m.markers])
 
 
-rospy.Subscriber(topic_cloud, PointCloud2, on_cloud)
-rospy.Subscriber(topic_markers, MarkerArray, on_markers)
+subs = [rospy.Subscriber(topic_cloud, PointCloud2, on_cloud),
+        rospy.Subscriber(topic_markers, MarkerArray, on_markers)]
 pub = rospy.Publisher(topic_in, PointCloud2, queue_size=10)
 
-deadline = time.time() + 30
-while time.time() < deadline and pub.get_num_connections() == 0:
+# Wait until gpsort listens to us and we listen to gpsort, so no frame is published unheard.
+deadline = time.time() + 60
+while time.time() < deadline and (pub.get_num_connections() == 0
+                                  or any(s.get_num_connections() == 0 for s in subs)):
     time.sleep(0.1)
-time.sleep(1.0)  # let gpsort's subscribers to our topics connect too
+time.sleep(0.3)
 
 scene = [m for _, m, _ in rosbag.Bag(bag_path).read_messages(topics=["/camera/depth_registered/points"])]
 no_xyz = PointCloud2(height=1, width=2, fields=[PointField("a", 0, PointField.FLOAT32, 1)],

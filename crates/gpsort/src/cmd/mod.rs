@@ -13,6 +13,7 @@ pub mod info;
 pub mod predict;
 pub mod scene;
 pub mod segment;
+pub mod serve;
 pub mod sort;
 pub mod train;
 
@@ -34,7 +35,6 @@ pub fn init_logging(verbose: u8) {
         .init();
 }
 
-#[allow(dead_code)] // used by the subcommands that show progress as they land
 /// A progress bar on stderr in gpsort's style; hidden when stderr is not a terminal.
 pub fn progress(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
