@@ -354,3 +354,35 @@ pub fn save_bundle(bundle: &Bundle, dir: &Path) -> Result<PathBuf> {
         .with_context(|| format!("saving the model to {}", path.display()))?;
     Ok(path)
 }
+
+/// Indices of the points a segmentation labelled as table.
+pub fn table_indices(seg: &gpsort_segment::Segmentation) -> Vec<u32> {
+    seg.labels
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
+        .map(|(i, _)| i as u32)
+        .collect()
+}
+
+/// Each detection as a picture's object: coloured by its most probable class, shaded by its
+/// confidence, labelled "class 0.93".
+pub fn object_views<'a>(
+    detections: &'a [gpsort_sort::Detection],
+    classes: &[String],
+) -> Vec<gpsort_show::ObjectView<'a>> {
+    detections
+        .iter()
+        .map(|d| {
+            let (c, p) = d.belief.best();
+            gpsort_show::ObjectView {
+                points: &d.pixels,
+                label: gpsort_show::Label::Class {
+                    index: c,
+                    confidence: Some(p as f32),
+                },
+                text: format!("{} {:.2}", classes[c], p),
+            }
+        })
+        .collect()
+}

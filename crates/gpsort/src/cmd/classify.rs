@@ -106,13 +106,7 @@ pub fn run(args: Args) -> Result<()> {
         args.scene.with_file_name(format!("{stem}.classified"))
     });
     let palette = ClassPalette::new(&classes);
-    let table: Vec<u32> = seg
-        .labels
-        .iter()
-        .enumerate()
-        .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
-        .map(|(i, _)| i as u32)
-        .collect();
+    let table = study::table_indices(&seg);
     let views: Vec<ObjectView> = detections
         .iter()
         .zip(&objects)

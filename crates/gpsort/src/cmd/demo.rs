@@ -14,7 +14,7 @@ use gpsort_show::plots::{
     line_plot, reliability_bins, reliability_diagram,
 };
 use gpsort_show::report::{Comparison, Report, Table};
-use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semantic_picture};
+use gpsort_show::{ClassPalette, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
 use gpsort_sort::recognition::Evaluation;
 use gpsort_sort::stats::Interval;
@@ -589,27 +589,8 @@ fn picture_section(
         .map_err(|e| anyhow::anyhow!("perceiving the picture's scene: {e}"))?;
     let seg = seg.context("the picture's scene has no valid point")?;
     let palette = ClassPalette::new(classes);
-    let table_idx: Vec<u32> = seg
-        .labels
-        .iter()
-        .enumerate()
-        .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
-        .map(|(i, _)| i as u32)
-        .collect();
-    let views: Vec<ObjectView> = dets
-        .iter()
-        .map(|d| {
-            let (c, p) = d.belief.best();
-            ObjectView {
-                points: &d.pixels,
-                label: Label::Class {
-                    index: c,
-                    confidence: Some(p as f32),
-                },
-                text: format!("{} {:.2}", classes[c], p),
-            }
-        })
-        .collect();
+    let table_idx = study::table_indices(&seg);
+    let views = study::object_views(&dets, classes);
     let img = semantic_picture(
         &cloud,
         &table_idx,

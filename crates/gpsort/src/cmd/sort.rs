@@ -6,9 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow};
 use gpsort_cloud::Rgba;
-use gpsort_show::{
-    ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View, semantic_picture,
-};
+use gpsort_show::{ClassPalette, LabelStyle, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::bundle::Bundle;
 use gpsort_sort::sim::SimTable;
 use gpsort_sort::{Decision, EpisodeConfig, Policy, PolicyKind, run_episode};
@@ -102,30 +100,8 @@ pub fn run(args: Args) -> Result<()> {
         let (seg, dets) = perception
             .detect(&cloud)
             .map_err(|e| anyhow!("re-perceiving observation {k}: {e}"))?;
-        let table_idx: Vec<u32> = seg
-            .map(|s| {
-                s.labels
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
-                    .map(|(i, _)| i as u32)
-                    .collect()
-            })
-            .unwrap_or_default();
-        let views: Vec<ObjectView> = dets
-            .iter()
-            .map(|d| {
-                let (c, p) = d.belief.best();
-                ObjectView {
-                    points: &d.pixels,
-                    label: Label::Class {
-                        index: c,
-                        confidence: Some(p as f32),
-                    },
-                    text: format!("{} {:.2}", classes[c], p),
-                }
-            })
-            .collect();
+        let table_idx = seg.as_ref().map(study::table_indices).unwrap_or_default();
+        let views = study::object_views(&dets, &classes);
         let mut img = semantic_picture(
             &cloud,
             &table_idx,
