@@ -56,7 +56,7 @@ impl StudyConfig {
             codebook_k: 256,
             sample_per_view: if quick { 60 } else { 150 },
             encoder: Encoder::HardMax,
-            gp_restarts: if quick { 0 } else { 2 },
+            gp_restarts: if quick { 0 } else { 1 },
         }
     }
 }

@@ -37,7 +37,7 @@ pub struct Args {
     /// Object meshes laid out as `<category>/<file>` (default: `data/meshes` when present).
     #[arg(long)]
     meshes: Option<PathBuf>,
-    /// Scenes per condition in the sorting experiment (default 2 with --quick, 20 without).
+    /// Scenes per condition in the sorting experiment (default 2 with --quick, 12 without).
     #[arg(long)]
     scenes: Option<usize>,
 }
@@ -86,7 +86,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
 
-    let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 20 });
+    let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 12 });
     let seeds: Vec<u64> = (0..scenes as u64).map(|s| cfg.seed * 10_000 + s).collect();
     let describer = trained.bundle.describer();
     let (gp, svm) = (&trained.bundle.gp, &trained.bundle.svm);
