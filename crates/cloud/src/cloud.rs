@@ -71,6 +71,35 @@ pub struct Normals {
     pub valid: Vec<bool>,
 }
 
+impl Normals {
+    /// Normals from per-point components as files store them (NaN where there is none): a
+    /// normal with any non-finite component is invalid, stored as zero, its curvature zero.
+    pub fn from_components(
+        nx: &[f32],
+        ny: &[f32],
+        nz: &[f32],
+        mut curvature: Option<Vec<f32>>,
+    ) -> Self {
+        let n = nx.len();
+        let mut normal = Vec::with_capacity(n);
+        let mut valid = Vec::with_capacity(n);
+        for i in 0..n {
+            let v = [nx[i], ny[i], nz[i]];
+            let ok = v.iter().all(|c| c.is_finite());
+            normal.push(if ok { v } else { [0.0; 3] });
+            valid.push(ok);
+            if let (false, Some(c)) = (ok, curvature.as_mut()) {
+                c[i] = 0.0;
+            }
+        }
+        Normals {
+            normal,
+            curvature,
+            valid,
+        }
+    }
+}
+
 /// The scalar type of a carried-through field (PCD's TYPE and SIZE).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ScalarType {

@@ -642,24 +642,8 @@ fn vertices_to_cloud(header: &Header, e: &Element, cols: &[Vec<u8>], path: &Path
 
     let normal = |k| find(&roles, Role::Normal(k)).map(|i| as_f32(&cols[i], scalar_of(i)));
     if let (Some(nx), Some(ny), Some(nz)) = (normal(0), normal(1), normal(2)) {
-        let mut curvature =
-            find(&roles, Role::Curvature).map(|i| as_f32(&cols[i], ScalarType::F32));
-        let mut normals = Vec::with_capacity(n);
-        let mut valid = Vec::with_capacity(n);
-        for i in 0..n {
-            let v = [nx[i], ny[i], nz[i]];
-            let ok = v.iter().all(|c| c.is_finite());
-            normals.push(if ok { v } else { [0.0; 3] });
-            valid.push(ok);
-            if let (false, Some(c)) = (ok, curvature.as_mut()) {
-                c[i] = 0.0;
-            }
-        }
-        cloud.set_normals(Normals {
-            normal: normals,
-            curvature,
-            valid,
-        });
+        let curvature = find(&roles, Role::Curvature).map(|i| as_f32(&cols[i], ScalarType::F32));
+        cloud.set_normals(Normals::from_components(&nx, &ny, &nz, curvature));
     } else {
         for r in [
             Role::Normal(0),

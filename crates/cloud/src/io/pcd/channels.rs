@@ -205,23 +205,8 @@ pub fn table_to_cloud(header: &Header, table: &[u8], path: &Path) -> Cloud {
 
     if let [Some(nx), Some(ny), Some(nz)] = normal {
         let curvature_at = roles.iter().position(|r| *r == Role::Curvature);
-        let mut curvature = curvature_at.map(|i| f32_column(column(i), ScalarType::F32));
-        let mut normals = Vec::with_capacity(n);
-        let mut valid = Vec::with_capacity(n);
-        for i in 0..n {
-            let v = [nx[i], ny[i], nz[i]];
-            let ok = v.iter().all(|c| c.is_finite());
-            normals.push(if ok { v } else { [0.0; 3] });
-            valid.push(ok);
-            if let (false, Some(c)) = (ok, curvature.as_mut()) {
-                c[i] = 0.0;
-            }
-        }
-        cloud.set_normals(Normals {
-            normal: normals,
-            curvature,
-            valid,
-        });
+        let curvature = curvature_at.map(|i| f32_column(column(i), ScalarType::F32));
+        cloud.set_normals(Normals::from_components(&nx, &ny, &nz, curvature));
     }
     cloud
 }
