@@ -9,13 +9,14 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow};
 use gpsort_classify::{ClassMap, GpOptions, SavedModel, SvmOptions};
 use gpsort_features::{Encoder, KMeansParams};
-use gpsort_sort::bundle::Bundle;
+use gpsort_sort::bundle::{Bundle, Calibrations};
+use gpsort_sort::calibrate::{self, PolicyCalibration};
 use gpsort_sort::experiment::{self, PolicyRuns};
 use gpsort_sort::pipeline::{Describer, Pipeline};
 use gpsort_sort::recognition::{Evaluation, evaluate_views};
 use gpsort_sort::sim::SimTable;
 use gpsort_sort::training::{self, DescriptorSpec, ViewDescriptors};
-use gpsort_sort::{EpisodeConfig, Policy};
+use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
 use gpsort_world::capture::{CaptureSpec, Split, split_instances};
 use gpsort_world::{Arrangement, Category, ObjectModel, SceneSpec, World, procedural};
 
@@ -181,27 +182,70 @@ pub struct Trained {
     pub gp_took: Duration,
     /// Time to train the SVM (cross-validation included).
     pub svm_took: Duration,
-    /// The GP's confidence threshold τ for the interactive policies (see [`threshold`]).
+    /// Time for the calibration cross-validation of both classifiers.
+    pub calibration_took: Duration,
+    /// The GP's confidence threshold τ for the interactive policies (see [`calibrate_policies`]).
     pub gp_tau: f64,
     /// The SVM's τ.
     pub svm_tau: f64,
 }
 
-/// A confidence threshold on a classifier's own scale, from training views only: 0.9 × the
-/// mean confidence of the training views it classifies correctly. A Laplace GP's predictive
-/// probabilities integrate a large latent variance and sit far below an SVM's, so one fixed τ
-/// would mean "never sure" for one and "always sure" for the other.
-pub fn threshold(train: &Evaluation) -> f64 {
-    let right: Vec<f64> = train
-        .views
-        .iter()
-        .filter(|v| v.correct())
-        .map(|v| v.predicted().1)
-        .collect();
-    if right.is_empty() {
-        return 0.7;
-    }
-    0.9 * right.iter().sum::<f64>() / right.len() as f64
+/// Folds of the instance-grouped cross-validation that calibrates the policies.
+pub const CALIBRATION_FOLDS: usize = 4;
+
+/// Held-out accuracy τ must reach: an object is binned when views as confident as it were
+/// right this often on instances the classifier had not seen.
+pub const TAU_TARGET: f64 = 0.95;
+
+/// Calibrate both classifiers for the policies: instance-grouped cross-validation on the
+/// training views at the final models' hyper-parameters (so each fold costs one fit, not an
+/// optimisation), then τ and the view model from the held-out beliefs.
+fn calibrate_policies(
+    xtr: &gpsort_classify::Mat<f64>,
+    ytr: &[usize],
+    views: &[ViewDescriptors],
+    gp: &SavedModel,
+    svm: &SavedModel,
+    seed: u64,
+) -> Result<Calibrations> {
+    let names = classes();
+    let err =
+        |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
+    let theta = match &gp.model {
+        gpsort_classify::Model::Gp(g) => g.kernel().theta.clone(),
+        _ => return Err(anyhow!("calibration: the GP slot holds another model")),
+    };
+    let hyper = match &svm.model {
+        gpsort_classify::Model::Svm(m) => (m.c, m.gamma),
+        _ => return Err(anyhow!("calibration: the SVM slot holds another model")),
+    };
+    let c = names.names.len();
+    let bar = progress(2 * CALIBRATION_FOLDS as u64, "calibration folds");
+    let gp_cv = calibrate::cross_validate(xtr.as_ref(), ytr, views, CALIBRATION_FOLDS, |x, y| {
+        bar.inc(1);
+        let opts = GpOptions {
+            theta: Some(theta.clone()),
+            seed,
+            ..GpOptions::default()
+        };
+        training::fit_gp(&x.to_owned(), y, &names, &opts)
+    })
+    .map_err(err("GP cross-validation"))?;
+    let svm_cv = calibrate::cross_validate(xtr.as_ref(), ytr, views, CALIBRATION_FOLDS, |x, y| {
+        bar.inc(1);
+        let opts = SvmOptions {
+            hyper: Some(hyper),
+            seed,
+            ..SvmOptions::default()
+        };
+        training::fit_svm(&x.to_owned(), y, &names, &opts)
+    })
+    .map_err(err("SVM cross-validation"))?;
+    bar.finish_and_clear();
+    Ok(Calibrations {
+        gp: calibrate::calibrate(&gp_cv, c, TAU_TARGET),
+        svm: calibrate::calibrate(&svm_cv, c, TAU_TARGET),
+    })
 }
 
 /// Learn the codebook and both classifiers on the training views; evaluate on the test views.
@@ -240,11 +284,10 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
     let gp_eval = evaluate_views(&gp, xte.as_ref(), &yte, &views.test).map_err(err("GP test"))?;
     let svm_eval =
         evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(err("SVM test"))?;
-    let gp_tau =
-        threshold(&evaluate_views(&gp, xtr.as_ref(), &ytr, &views.train).map_err(err("GP train"))?);
-    let svm_tau = threshold(
-        &evaluate_views(&svm, xtr.as_ref(), &ytr, &views.train).map_err(err("SVM train"))?,
-    );
+    let t = Instant::now();
+    let calibration = calibrate_policies(&xtr, &ytr, &views.train, &gp, &svm, cfg.seed)?;
+    let calibration_took = t.elapsed();
+    let (gp_tau, svm_tau) = (calibration.gp.tau, calibration.svm.tau);
     let bundle = Bundle {
         descriptors: views.descriptors.clone(),
         codebook,
@@ -252,6 +295,7 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
         gp,
         svm,
         seed: cfg.seed,
+        calibration: Some(calibration),
     };
     Ok(Trained {
         bundle,
@@ -260,9 +304,35 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
         codebook_took,
         gp_took,
         svm_took,
+        calibration_took,
         gp_tau,
         svm_tau,
     })
+}
+
+/// Policies from their names (all five when `specs` is empty), set up with a classifier's
+/// calibration when the bundle has one: its τ for `gp-ipm`/`fused` named without a τ, and its
+/// view model for `info-gain`.
+pub fn policies(
+    specs: &[String],
+    calibration: Option<&PolicyCalibration>,
+    classes: usize,
+) -> Result<Vec<Policy>> {
+    let named: Vec<(PolicyKind, bool)> = if specs.is_empty() {
+        PolicyKind::all().into_iter().map(|k| (k, false)).collect()
+    } else {
+        specs
+            .iter()
+            .map(|s| Ok((s.parse::<PolicyKind>()?, s.contains(':'))))
+            .collect::<Result<_>>()?
+    };
+    Ok(named
+        .into_iter()
+        .map(|(kind, explicit)| match calibration {
+            Some(c) => c.policy(kind, explicit),
+            None => Policy::new(kind, classes),
+        })
+        .collect())
 }
 
 /// A sorting condition of Table I.

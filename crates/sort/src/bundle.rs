@@ -15,6 +15,7 @@ use gpsort_classify::{Par, SavedModel};
 use gpsort_features::{Codebook, Encoder, FpfhParams, FpfhVariant, NormalParams};
 use serde::{Deserialize, Serialize};
 
+use crate::calibrate::PolicyCalibration;
 use crate::pipeline::Describer;
 use crate::training::DescriptorSpec;
 
@@ -63,6 +64,18 @@ struct Manifest {
     voxel: Option<f32>,
     encoder: String,
     seed: u64,
+    /// Absent in bundles written before the policies were calibrated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    calibration: Option<Calibrations>,
+}
+
+/// Each classifier's policy settings, from held-out training views ([`crate::calibrate`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibrations {
+    /// For the GP's probabilities.
+    pub gp: PolicyCalibration,
+    /// For the SVM's.
+    pub svm: PolicyCalibration,
 }
 
 /// Everything perception needs besides the segmentation parameters.
@@ -79,6 +92,8 @@ pub struct Bundle {
     pub svm: SavedModel,
     /// Seed the bundle was trained with.
     pub seed: u64,
+    /// τ and view models for the policies (`None` in bundles from before they existed).
+    pub calibration: Option<Calibrations>,
 }
 
 fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnce(E) -> Error {
@@ -130,6 +145,7 @@ impl Bundle {
             voxel: self.descriptors.voxel,
             encoder: self.encoder.to_string(),
             seed: self.seed,
+            calibration: self.calibration.clone(),
         };
         let cb = dir.join("codebook.json");
         self.codebook.save(&cb).map_err(part(&cb))?;
@@ -208,6 +224,7 @@ impl Bundle {
             gp,
             svm,
             seed: m.seed,
+            calibration: m.calibration,
         })
     }
 }

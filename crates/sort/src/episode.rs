@@ -162,7 +162,12 @@ pub fn run_episode(
             None
         };
         // Resolve targets now, against the observation the decision is based on.
-        let decision = policy.decide(tracker.tracks(), &mut rng);
+        // Keep one action per object still seen for picking it: without this reserve a policy
+        // that keeps finding looks worth taking (or an object that splits into fresh segments
+        // after every move) could spend the whole budget moving and sort nothing.
+        let spent = outcome.picks + outcome.moves;
+        let may_move = budget - spent > tracker.tracks().len();
+        let decision = policy.decide(tracker.tracks(), may_move, &mut rng);
         // `bin` is `Some` for a pick, `None` for a move.
         let (track_id, bin, target) = match &decision {
             Decision::Stop => {

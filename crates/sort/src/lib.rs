@@ -9,6 +9,7 @@
 
 pub mod belief;
 pub mod bundle;
+pub mod calibrate;
 pub mod classifier;
 pub mod episode;
 pub mod experiment;

@@ -238,8 +238,9 @@ impl Policy {
         !matches!(self.kind, PolicyKind::SingleShot)
     }
 
-    /// Choose the next action for the current tracks.
-    pub fn decide(&self, tracks: &[Track], rng: &mut impl rand::Rng) -> Decision {
+    /// Choose the next action for the current tracks. With `may_move` false no object is moved
+    /// (the loop reserves its last actions for picking what is still on the table).
+    pub fn decide(&self, tracks: &[Track], may_move: bool, rng: &mut impl rand::Rng) -> Decision {
         if tracks.is_empty() {
             return Decision::Stop;
         }
@@ -252,24 +253,36 @@ impl Policy {
                 let t = &tracks[rng.random_range(0..tracks.len())];
                 self.bin(t, &t.latest, "random order: most probable class now".into())
             }
-            PolicyKind::GpIpm { tau } => self.threshold(tracks, tau, |t| &t.latest),
-            PolicyKind::Fused { tau } => self.threshold(tracks, tau, |t| &t.fused),
-            PolicyKind::InfoGain { min_gain } => self.info_gain(tracks, min_gain),
+            PolicyKind::GpIpm { tau } => self.threshold(tracks, tau, may_move, |t| &t.latest),
+            PolicyKind::Fused { tau } => self.threshold(tracks, tau, may_move, |t| &t.fused),
+            PolicyKind::InfoGain { min_gain } => self.info_gain(tracks, min_gain, may_move),
         }
     }
 
-    fn movable<'a>(&self, tracks: &'a [Track]) -> impl Iterator<Item = &'a Track> + 'a {
+    fn movable<'a>(
+        &self,
+        tracks: &'a [Track],
+        may_move: bool,
+    ) -> impl Iterator<Item = &'a Track> + 'a {
         let max = self.max_moves;
-        tracks.iter().filter(move |t| !t.immovable && t.moves < max)
+        tracks
+            .iter()
+            .filter(move |t| may_move && !t.immovable && t.moves < max)
     }
 
-    fn threshold(&self, tracks: &[Track], tau: f64, view: impl Fn(&Track) -> &Belief) -> Decision {
+    fn threshold(
+        &self,
+        tracks: &[Track],
+        tau: f64,
+        may_move: bool,
+        view: impl Fn(&Track) -> &Belief,
+    ) -> Decision {
         let best = most_confident(tracks, &view);
         let conf = view(best).best().1;
         if conf > tau {
             return self.bin(best, view(best), format!("confidence {conf:.3} > τ {tau}"));
         }
-        let least = self.movable(tracks).min_by(|a, b| {
+        let least = self.movable(tracks, may_move).min_by(|a, b| {
             view(a)
                 .best()
                 .1
@@ -288,10 +301,10 @@ impl Policy {
         }
     }
 
-    fn info_gain(&self, tracks: &[Track], min_gain: f64) -> Decision {
+    fn info_gain(&self, tracks: &[Track], min_gain: f64, may_move: bool) -> Decision {
         let vm = &self.view_model;
         let candidate = self
-            .movable(tracks)
+            .movable(tracks, may_move)
             .map(|t| (t, vm.value_of_a_look(&t.fused)))
             .max_by(|a, b| a.1.0.total_cmp(&b.1.0).then(b.0.id.cmp(&a.0.id)));
         if let Some((t, (dh, da))) = candidate
@@ -412,7 +425,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let ts = vec![track(0, vec![0.8, 0.2], 0), track(1, vec![0.55, 0.45], 0)];
         assert!(matches!(
-            p.decide(&ts, &mut rng),
+            p.decide(&ts, true, &mut rng),
             Decision::Bin {
                 track: 0,
                 bin: Bin::Class(0),
@@ -421,13 +434,13 @@ mod tests {
         ));
         let ts = vec![track(0, vec![0.3, 0.7], 0), track(1, vec![0.55, 0.45], 0)];
         assert!(matches!(
-            p.decide(&ts, &mut rng),
+            p.decide(&ts, true, &mut rng),
             Decision::Move { track: 1, .. }
         ));
         // Out of moves: decide anyway, or the unknown bin when asked for one.
         let ts = vec![track(0, vec![0.4, 0.6], 2)];
         assert!(matches!(
-            p.decide(&ts, &mut rng),
+            p.decide(&ts, true, &mut rng),
             Decision::Bin {
                 bin: Bin::Class(1),
                 ..
@@ -438,13 +451,30 @@ mod tests {
             ..p
         };
         assert!(matches!(
-            strict.decide(&ts, &mut rng),
+            strict.decide(&ts, true, &mut rng),
             Decision::Bin {
                 bin: Bin::Unknown,
                 ..
             }
         ));
-        assert_eq!(strict.decide(&[], &mut rng), Decision::Stop);
+        assert_eq!(strict.decide(&[], true, &mut rng), Decision::Stop);
+    }
+
+    #[test]
+    fn without_moves_left_every_policy_bins() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let ts = vec![track(0, vec![0.3, 0.7], 0), track(1, vec![0.55, 0.45], 0)];
+        for kind in PolicyKind::all() {
+            let p = Policy::new(kind, 2);
+            let d = p.decide(&ts, false, &mut rng);
+            assert!(matches!(d, Decision::Bin { .. }), "{kind}: {d:?}");
+        }
+        // With moves allowed the unsure pair is worth another look for the interactive ones.
+        let p = Policy::new(PolicyKind::InfoGain { min_gain: 0.02 }, 2);
+        assert!(matches!(
+            p.decide(&ts, true, &mut rng),
+            Decision::Move { .. }
+        ));
     }
 
     #[test]

@@ -18,7 +18,6 @@ use gpsort_show::{ClassPalette, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
 use gpsort_sort::recognition::Evaluation;
 use gpsort_sort::stats::Interval;
-use gpsort_sort::{Policy, PolicyKind};
 
 use crate::study::{self, CONDITIONS, StudyConfig};
 
@@ -91,27 +90,26 @@ pub fn run(args: Args) -> Result<()> {
     let describer = trained.bundle.describer();
     let (gp, svm) = (&trained.bundle.gp, &trained.bundle.svm);
     let classes = study::classes().names;
-    // τ on each classifier's own confidence scale, from its training views (study::threshold).
-    let with_tau = |kind: PolicyKind, tau: f64| match kind {
-        PolicyKind::GpIpm { .. } => PolicyKind::GpIpm { tau },
-        PolicyKind::Fused { .. } => PolicyKind::Fused { tau },
-        k => k,
-    };
+    // τ and the view model on each classifier's own confidence scale, from held-out training
+    // views (study::calibrate_policies).
+    let cal = trained
+        .bundle
+        .calibration
+        .as_ref()
+        .context("a freshly trained bundle is calibrated")?;
     eprintln!(
-        "thresholds from training views: GP τ = {:.3}, SVM τ = {:.3}",
-        trained.gp_tau, trained.svm_tau
+        "policy calibration from held-out training views: GP τ = {:.3}, SVM τ = {:.3} \
+         (views above τ right ≥ {:.0}% of the time)",
+        cal.gp.tau,
+        cal.svm.tau,
+        100.0 * study::TAU_TARGET
     );
-    let gp_policies: Vec<Policy> = PolicyKind::all()
-        .into_iter()
-        .map(|k| Policy::new(with_tau(k, trained.gp_tau), classes.len()))
-        .collect();
-    let svm_policies: Vec<Policy> = ["random", "gp-ipm"]
-        .iter()
-        .map(|k| {
-            let kind = with_tau(k.parse().expect("known policy"), trained.svm_tau);
-            Policy::new(kind, classes.len())
-        })
-        .collect();
+    let gp_policies = study::policies(&[], Some(&cal.gp), classes.len())?;
+    let svm_policies = study::policies(
+        &["random".to_string(), "gp-ipm".to_string()],
+        Some(&cal.svm),
+        classes.len(),
+    )?;
     let mut sorting = Vec::new();
     for cond in &CONDITIONS {
         let gp_runs = study::sorting(
@@ -370,7 +368,8 @@ fn recognition_section(
             &format!("{name} confidence per category"),
             &format!(
                 "Green dots: correct predictions; red crosses: wrong. Line: τ = {tau:.2}, the \
-                 policies' threshold, set from training views (0.9 × mean confidence when right)."
+                 policies' threshold, set by cross-validation on the training instances so that held-out \
+                 views above it are right at least 95% of the time."
             ),
         )?;
     }
@@ -655,10 +654,42 @@ fn setup_section(
         format!("{:.1?}", trained.svm_took),
     ]);
     t.row(&[
+        "policy calibration".to_string(),
+        format!(
+            "{}-fold cross-validation by instance on the training views, at each model's \
+             hyper-parameters",
+            study::CALIBRATION_FOLDS
+        ),
+        format!("{:.1?}", trained.calibration_took),
+    ]);
+    t.row(&[
         "everything".to_string(),
         format!("encoder {}", cfg.encoder),
         format!("{:.1?}", start.elapsed()),
     ]);
     report.table(t)?;
+    if let Some(cal) = &trained.bundle.calibration {
+        let mut t = Table::new(
+            "policy-calibration",
+            "Policy settings from held-out training views (never the test objects)",
+            &[
+                "classifier",
+                "held-out accuracy",
+                "τ",
+                "views above τ",
+                "their accuracy target",
+            ],
+        );
+        for (name, c) in [("GP", &cal.gp), ("SVM", &cal.svm)] {
+            t.row(&[
+                name.to_string(),
+                format!("{:.1}%", 100.0 * c.heldout_accuracy),
+                format!("{:.3}", c.tau),
+                format!("{} of {}", c.above_tau, c.views),
+                format!("≥ {:.0}%", 100.0 * c.target),
+            ]);
+        }
+        report.table(t)?;
+    }
     Ok(())
 }

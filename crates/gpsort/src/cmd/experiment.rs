@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use gpsort_sort::bundle::Bundle;
 use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
-use gpsort_sort::{Policy, PolicyKind};
 use serde::Serialize;
 
 use crate::study::{self, CONDITIONS, StudyConfig};
@@ -82,18 +81,19 @@ pub fn run(args: Args) -> Result<()> {
 fn sorting(args: SortingArgs) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
     let classes = bundle.classes().to_vec();
-    let kinds: Vec<PolicyKind> = if args.policies.is_empty() {
-        PolicyKind::all()
-    } else {
-        args.policies
-            .iter()
-            .map(|p| p.parse())
-            .collect::<Result<_, _>>()?
+    if bundle.calibration.is_none() {
+        tracing::warn!(
+            "{}: the model has no policy calibration (written by an older gpsort); \
+             thresholds default to τ = 0.7",
+            args.model.display()
+        );
+    }
+    let cal = |svm: bool| {
+        bundle
+            .calibration
+            .as_ref()
+            .map(|c| if svm { &c.svm } else { &c.gp })
     };
-    let policies: Vec<Policy> = kinds
-        .iter()
-        .map(|k| Policy::new(*k, classes.len()))
-        .collect();
     let meshes = args
         .meshes
         .clone()
@@ -114,9 +114,21 @@ fn sorting(args: SortingArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let describer = bundle.describer();
-    let mut classifiers = vec![("GP", &bundle.gp)];
+    let mut classifiers = vec![(
+        "GP",
+        &bundle.gp,
+        study::policies(&args.policies, cal(false), classes.len())?,
+    )];
     if args.svm {
-        classifiers.push(("SVM", &bundle.svm));
+        classifiers.push((
+            "SVM",
+            &bundle.svm,
+            study::policies(&args.policies, cal(true), classes.len())?,
+        ));
+    }
+    for (name, _, ps) in &classifiers {
+        let names: Vec<String> = ps.iter().map(|p| p.kind.to_string()).collect();
+        eprintln!("{name} policies: {}", names.join(", "));
     }
     let mut rows = Vec::new();
     let mut all: Vec<(String, &str, Vec<PolicyRuns>)> = Vec::new();
@@ -125,13 +137,13 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .iter()
             .find(|c| c.name == name)
             .with_context(|| format!("unknown condition {name:?}: uncluttered or cluttered"))?;
-        for (cname, model) in &classifiers {
+        for (cname, model, policies) in &classifiers {
             let runs = study::sorting(
                 cond,
                 &set.unknown,
                 &describer,
                 model,
-                &policies,
+                policies,
                 &seeds,
                 &format!("{} {cname}", cond.name),
             )?;

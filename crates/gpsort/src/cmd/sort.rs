@@ -9,7 +9,7 @@ use gpsort_cloud::Rgba;
 use gpsort_show::{ClassPalette, LabelStyle, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::bundle::Bundle;
 use gpsort_sort::sim::SimTable;
-use gpsort_sort::{Decision, EpisodeConfig, Policy, PolicyKind, run_episode};
+use gpsort_sort::{Decision, EpisodeConfig, run_episode};
 
 use crate::study::{self, CONDITIONS, StudyConfig};
 
@@ -48,7 +48,6 @@ pub struct Args {
 /// Run `gpsort sort`.
 pub fn run(args: Args) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let kind: PolicyKind = args.policy.parse()?;
     let meshes = args
         .meshes
         .clone()
@@ -71,7 +70,20 @@ pub fn run(args: Args) -> Result<()> {
         &bundle.svm
     };
     let mut perception = study::pipeline(&describer, model);
-    let policy = Policy::new(kind, classes.len());
+    let calibration = bundle.calibration.as_ref().map(|c| {
+        if args.classifier == "gp" {
+            &c.gp
+        } else {
+            &c.svm
+        }
+    });
+    let policy = study::policies(
+        std::slice::from_ref(&args.policy),
+        calibration,
+        classes.len(),
+    )?
+    .remove(0);
+    let kind = policy.kind;
     eprintln!(
         "gpsort sort: scene {} ({}), policy {kind}, classifier {}, seed {}",
         args.scene, condition.name, args.classifier, args.scene
