@@ -6,23 +6,44 @@ use crate::Belief;
 use crate::perception::BoxError;
 use crate::pipeline::ViewClassifier;
 
-/// A saved GP or SVM classifies one view's code: the GP with its latent variance, the SVM
-/// with pairwise-coupled probabilities.
+/// A saved GP or SVM classifies views' codes: the GP with its latent variance, the SVM with
+/// pairwise-coupled probabilities.
 impl ViewClassifier for SavedModel {
     fn classes(&self) -> &[String] {
         &self.classes.names
     }
 
     fn classify(&self, code: &[f32]) -> Result<Belief, BoxError> {
-        let row: Vec<f64> = code.iter().map(|&v| v as f64).collect();
+        let mut b = self.classify_all(&[code])?;
+        Ok(b.pop().expect("one belief per code"))
+    }
+
+    fn classify_all(&self, codes: &[&[f32]]) -> Result<Vec<Belief>, BoxError> {
+        let Some(d) = codes.first().map(|c| c.len()) else {
+            return Ok(Vec::new());
+        };
+        if codes.iter().any(|c| c.len() != d) {
+            return Err("codes of different lengths in one batch".into());
+        }
         match &self.model {
             Model::Gp(gp) => {
-                let x = Mat::from_fn(1, row.len(), |_, j| row[j]);
-                let p = gp.predict(x.as_ref(), gp.method)?;
-                let proba = (0..p.proba.ncols()).map(|c| p.proba[(0, c)]).collect();
-                Ok(Belief::new(proba, p.latent_var.first().copied()))
+                // One call for the whole batch: the GP's cost is a GEMM over the views.
+                let x = Mat::from_fn(codes.len(), d, |i, j| codes[i][j] as f64);
+                let p = gp.predict_summary(x.as_ref(), gp.method)?;
+                Ok((0..codes.len())
+                    .map(|i| {
+                        let proba = (0..p.proba.ncols()).map(|c| p.proba[(i, c)]).collect();
+                        Belief::new(proba, p.latent_var.get(i).copied())
+                    })
+                    .collect())
             }
-            Model::Svm(svm) => Ok(Belief::new(svm.predict_proba_one(&row), None)),
+            Model::Svm(svm) => Ok(codes
+                .iter()
+                .map(|c| {
+                    let row: Vec<f64> = c.iter().map(|&v| v as f64).collect();
+                    Belief::new(svm.predict_proba_one(&row), None)
+                })
+                .collect()),
         }
     }
 }

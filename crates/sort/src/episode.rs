@@ -138,6 +138,7 @@ pub fn run_episode(
     let mut must_observe = true;
     let mut binned: Vec<(ObjectKey, Bin)> = Vec::new();
     let budget = config.actions_per_object * initial.len().max(1);
+    let mut first_seen: Option<usize> = None;
     while outcome.picks + outcome.moves < budget {
         let observation = if must_observe {
             let cloud = table.observe().map_err(Error::Table)?;
@@ -165,8 +166,15 @@ pub fn run_episode(
         // Keep one action per object still seen for picking it: without this reserve a policy
         // that keeps finding looks worth taking (or an object that splits into fresh segments
         // after every move) could spend the whole budget moving and sort nothing.
+        // Objects hidden in a heap surface only as others are picked, so the reserve also
+        // counts what the first look saw and has not been picked yet.
+        let first_seen = *first_seen.get_or_insert(tracker.tracks().len());
+        let reserve = tracker
+            .tracks()
+            .len()
+            .max(first_seen.saturating_sub(outcome.picks));
         let spent = outcome.picks + outcome.moves;
-        let may_move = budget - spent > tracker.tracks().len();
+        let may_move = budget - spent > reserve;
         let decision = policy.decide(tracker.tracks(), may_move, &mut rng);
         // `bin` is `Some` for a pick, `None` for a move.
         let (track_id, bin, target) = match &decision {

@@ -16,6 +16,12 @@ pub trait ViewClassifier {
 
     /// Belief about one view from its code.
     fn classify(&self, code: &[f32]) -> Result<Belief, BoxError>;
+
+    /// Beliefs about many views at once (all objects of an observation); classifiers whose
+    /// cost amortises over a batch override this.
+    fn classify_all(&self, codes: &[&[f32]]) -> Result<Vec<Belief>, BoxError> {
+        codes.iter().map(|c| self.classify(c)).collect()
+    }
 }
 
 /// Turns an object's points into its Bag-of-Words code.
@@ -100,27 +106,37 @@ impl<C: ViewClassifier> Pipeline<C> {
             Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok((None, Vec::new())),
             Err(e) => return Err(e.into()),
         };
-        let mut out = Vec::with_capacity(seg.objects.len());
-        for obj in seg
+        let objects: Vec<_> = seg
             .objects
             .iter()
             .filter(|o| o.indices.len() >= self.min_points)
-        {
+            .collect();
+        // Describe every object, then classify all codes in one batch.
+        let mut codes: Vec<Option<Vec<f32>>> = Vec::with_capacity(objects.len());
+        for obj in &objects {
             let view = cloud.select(obj.indices.clone()).cloud;
-            let belief = match self.describer.code(&view) {
-                Ok(code) => self.classifier.classify(&code)?,
+            match self.describer.code(&view) {
+                Ok(code) => codes.push(Some(code)),
                 // A view too thin to describe is still an object to sort: no evidence.
-                Err(DescribeError::NoDescriptors(_)) => {
-                    Belief::uniform(self.classifier.classes().len())
-                }
+                Err(DescribeError::NoDescriptors(_)) => codes.push(None),
                 Err(e) => return Err(e.into()),
-            };
-            out.push(Detection {
+            }
+        }
+        let described: Vec<&[f32]> = codes.iter().flatten().map(Vec::as_slice).collect();
+        let mut beliefs = self.classifier.classify_all(&described)?.into_iter();
+        let uniform = Belief::uniform(self.classifier.classes().len());
+        let out = objects
+            .iter()
+            .zip(&codes)
+            .map(|(obj, code)| Detection {
                 pixels: obj.indices.clone(),
                 centroid: obj.centroid,
-                belief,
-            });
-        }
+                belief: match code {
+                    Some(_) => beliefs.next().expect("one belief per code"),
+                    None => uniform.clone(),
+                },
+            })
+            .collect();
         Ok((Some(seg), out))
     }
 }
@@ -142,5 +158,9 @@ impl<T: ViewClassifier + ?Sized> ViewClassifier for &T {
 
     fn classify(&self, code: &[f32]) -> Result<Belief, BoxError> {
         (**self).classify(code)
+    }
+
+    fn classify_all(&self, codes: &[&[f32]]) -> Result<Vec<Belief>, BoxError> {
+        (**self).classify_all(codes)
     }
 }

@@ -57,9 +57,12 @@ pub fn evaluate_views(
     let c = classifier.classes().len();
     let mut proba = Mat::<f64>::zeros(x.nrows(), c);
     let mut preds = Vec::with_capacity(x.nrows());
-    for i in 0..x.nrows() {
-        let code: Vec<f32> = (0..x.ncols()).map(|j| x[(i, j)] as f32).collect();
-        let b = classifier.classify(&code)?;
+    let codes: Vec<Vec<f32>> = (0..x.nrows())
+        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
+        .collect();
+    let slices: Vec<&[f32]> = codes.iter().map(Vec::as_slice).collect();
+    let beliefs = classifier.classify_all(&slices)?;
+    for (i, b) in beliefs.into_iter().enumerate() {
         for k in 0..c {
             proba[(i, k)] = b.proba[k];
         }

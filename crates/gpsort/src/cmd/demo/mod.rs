@@ -21,6 +21,8 @@ use gpsort_sort::stats::Interval;
 
 use crate::study::{self, CONDITIONS, StudyConfig};
 
+mod ablation;
+
 /// Arguments of `gpsort demo`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -40,6 +42,13 @@ pub struct Args {
     #[arg(long)]
     scenes: Option<usize>,
 }
+
+/// Training views the ablation variants may use before they are thinned (see
+/// [`crate::ablation::training_subset`]).
+const ABLATION_VIEWS: usize = 700;
+
+/// Thresholds of the τ sweep.
+const TAU_SWEEP: [f64; 5] = [0.4, 0.55, 0.7, 0.85, 0.95];
 
 const PAPER_SVM: f64 = 0.75;
 const PAPER_GP: f64 = 0.79;
@@ -133,6 +142,25 @@ pub fn run(args: Args) -> Result<()> {
         sorting.push((cond.name, gp_runs, svm_runs));
     }
 
+    let (subset, subset_what) = crate::ablation::training_subset(&views.train, ABLATION_VIEWS);
+    eprintln!("ablations on {subset_what}");
+    let outcomes = crate::ablation::run(&cfg, &views, &subset, &trained.bundle.codebook)?;
+    // τ swept on a third of the cluttered scenes (at least one), GP-IPM only.
+    let sweep_seeds = &seeds[..(seeds.len() / 3).max(1).min(seeds.len())];
+    let sweep_policies: Vec<gpsort_sort::Policy> = TAU_SWEEP
+        .iter()
+        .map(|&tau| cal.gp.policy(gpsort_sort::PolicyKind::GpIpm { tau }, true))
+        .collect();
+    let sweep = study::sorting(
+        &CONDITIONS[1],
+        &set.unknown,
+        &describer,
+        gp,
+        &sweep_policies,
+        sweep_seeds,
+        "τ sweep",
+    )?;
+
     let mut report = Report::new("gpsort: GP-IPM reproduced and extended");
     report
         .seed(cfg.seed)
@@ -166,6 +194,14 @@ pub fn run(args: Args) -> Result<()> {
         (trained.gp_tau, trained.svm_tau),
     )?;
     sorting_section(&mut report, &classes, &sorting)?;
+    ablation::section(
+        &mut report,
+        &outcomes,
+        &subset_what,
+        &sweep,
+        cal.gp.tau,
+        sweep_seeds.len(),
+    )?;
     picture_section(&mut report, &classes, &set, &describer, gp, cfg.seed)?;
     setup_section(&mut report, &cfg, &views, &trained, start)?;
     let written = report.write(&args.out)?;
