@@ -28,6 +28,8 @@ pub enum Group {
     CodebookSize,
     /// One length-scale, or one per feature.
     Kernel,
+    /// Bag-of-Words alone, or with the view's global shape.
+    Descriptor,
 }
 
 impl Group {
@@ -37,6 +39,7 @@ impl Group {
             Group::Encoder => "encoder",
             Group::CodebookSize => "codebook size",
             Group::Kernel => "kernel",
+            Group::Descriptor => "descriptor",
         }
     }
 }
@@ -52,14 +55,17 @@ pub struct Variant {
     pub encoder: Encoder,
     /// ARD kernel for the GP.
     pub ard: bool,
+    /// Codes end with the view's shape.
+    pub shape: bool,
 }
 
 impl Variant {
-    /// Short description, e.g. "llc-max, k = 256, isotropic".
+    /// Short description, e.g. "llc-max, k = 256, isotropic" or "hard-max + shape, …".
     pub fn label(&self) -> String {
         format!(
-            "{}, k = {}, {}",
+            "{}{}, k = {}, {}",
             self.encoder,
+            if self.shape { " + shape" } else { "" },
             self.k,
             if self.ard { "ARD" } else { "isotropic" }
         )
@@ -107,6 +113,7 @@ pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
         k: cfg.codebook_k,
         encoder: cfg.encoder,
         ard: false,
+        shape: cfg.shape,
     };
     let mut out = Vec::new();
     for name in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
@@ -126,6 +133,11 @@ pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
     out.push(Variant {
         group: Group::Kernel,
         ard: true,
+        ..base.clone()
+    });
+    out.push(Variant {
+        group: Group::Descriptor,
+        shape: !base.shape,
         ..base
     });
     out
@@ -184,9 +196,14 @@ pub fn run(
                 c
             }
         };
-        let xtr = training::encode_views(train, &codebook, v.encoder).map_err(err("encoding"))?;
-        let xte =
+        let mut xtr =
+            training::encode_views(train, &codebook, v.encoder).map_err(err("encoding"))?;
+        let mut xte =
             training::encode_views(&views.test, &codebook, v.encoder).map_err(err("encoding"))?;
+        if v.shape {
+            xtr = training::with_shape(&xtr, train);
+            xte = training::with_shape(&xte, &views.test);
+        }
         let t = Instant::now();
         let gp_opts = GpOptions {
             ard: v.ard,
@@ -194,7 +211,7 @@ pub fn run(
             start: if v.ard {
                 iso_theta.as_ref().map(|th| {
                     std::iter::once(th[0])
-                        .chain(std::iter::repeat_n(th[1], v.k))
+                        .chain(std::iter::repeat_n(th[1], xtr.ncols()))
                         .collect()
                 })
             } else {
@@ -208,6 +225,7 @@ pub fn run(
         if !v.ard
             && v.k == cfg.codebook_k
             && v.encoder == cfg.encoder
+            && v.shape == cfg.shape
             && let Model::Gp(g) = &gp.model
         {
             iso_theta = Some(g.kernel().theta.clone());

@@ -43,6 +43,8 @@ pub struct StudyConfig {
     pub encoder: Encoder,
     /// Extra GP optimiser starts.
     pub gp_restarts: usize,
+    /// Append the views' global shape to their codes.
+    pub shape: bool,
 }
 
 impl StudyConfig {
@@ -58,6 +60,8 @@ impl StudyConfig {
             sample_per_view: if quick { 60 } else { 150 },
             encoder: Encoder::HardMax,
             gp_restarts: if quick { 0 } else { 1 },
+            // gpsort's design; the paper's (Bag-of-Words alone) is an ablation row.
+            shape: true,
         }
     }
 }
@@ -142,7 +146,10 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
         elevations_deg: cfg.elevations.clone(),
         ..CaptureSpec::default()
     };
-    let descriptors = DescriptorSpec::default();
+    let descriptors = DescriptorSpec {
+        shape: cfg.shape,
+        ..DescriptorSpec::default()
+    };
     let total = (set.known.len() + set.unknown.len()) * capture.views_per_object();
     let bar = progress(total as u64, "views");
     let start = Instant::now();
@@ -262,8 +269,14 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
     let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)
         .map_err(err("codebook"))?;
     let codebook_took = t.elapsed();
-    let xtr = training::encode_views(&views.train, &codebook, encoder).map_err(err("encoding"))?;
-    let xte = training::encode_views(&views.test, &codebook, encoder).map_err(err("encoding"))?;
+    let mut xtr =
+        training::encode_views(&views.train, &codebook, encoder).map_err(err("encoding"))?;
+    let mut xte =
+        training::encode_views(&views.test, &codebook, encoder).map_err(err("encoding"))?;
+    if views.descriptors.shape {
+        xtr = training::with_shape(&xtr, &views.train);
+        xte = training::with_shape(&xte, &views.test);
+    }
     let ytr = training::labels(&views.train, &names).map_err(err("labels"))?;
     let yte = training::labels(&views.test, &names).map_err(err("labels"))?;
     let t = Instant::now();

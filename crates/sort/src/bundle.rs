@@ -64,6 +64,9 @@ struct Manifest {
     voxel: Option<f32>,
     encoder: String,
     seed: u64,
+    /// Whether codes end with the view's shape (absent in older bundles: no).
+    #[serde(default)]
+    shape: bool,
     /// Absent in bundles written before the policies were calibrated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     calibration: Option<Calibrations>,
@@ -117,6 +120,7 @@ impl Bundle {
             voxel: self.descriptors.voxel,
             codebook: self.codebook.clone(),
             encoder: self.encoder,
+            shape: self.descriptors.shape,
         }
     }
 
@@ -145,6 +149,7 @@ impl Bundle {
             voxel: self.descriptors.voxel,
             encoder: self.encoder.to_string(),
             seed: self.seed,
+            shape: self.descriptors.shape,
             calibration: self.calibration.clone(),
         };
         let cb = dir.join("codebook.json");
@@ -218,6 +223,7 @@ impl Bundle {
             descriptors: DescriptorSpec {
                 fpfh,
                 voxel: m.voxel,
+                shape: m.shape,
             },
             codebook,
             encoder,

@@ -194,6 +194,7 @@ mod tests {
             view: 0,
             points: 0,
             rows: vec![],
+            shape: [0.0; gpsort_features::shape::SHAPE_LEN],
         }
     }
 

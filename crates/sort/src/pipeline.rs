@@ -3,6 +3,7 @@
 
 use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::voxel_grid;
+use gpsort_features::shape::{self, Plane as TablePlane, SHAPE_LEN};
 use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
 use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
 
@@ -36,6 +37,19 @@ pub struct Describer {
     pub codebook: Codebook,
     /// The encoder.
     pub encoder: Encoder,
+    /// Append the view's global shape (height, footprint; [`shape_block`]) to its code.
+    pub shape: bool,
+}
+
+/// What each value of [`gpsort_features::shape`] is divided by before it joins a code: the
+/// lengths by 10 cm, the ratios by 1. An L2-normalised Bag-of-Words code has unit length, so
+/// this puts a few centimetres of height or width on the same footing as a clear change of
+/// the local surface statistics under one isotropic kernel.
+pub const SHAPE_SCALE: [f32; SHAPE_LEN] = [0.1, 0.1, 0.1, 1.0, 1.0];
+
+/// A shape descriptor scaled to join a code ([`SHAPE_SCALE`]).
+pub fn shape_block(values: &[f32; SHAPE_LEN]) -> [f32; SHAPE_LEN] {
+    std::array::from_fn(|i| values[i] / SHAPE_SCALE[i])
 }
 
 /// Why an object view has no code.
@@ -44,6 +58,9 @@ pub enum DescribeError {
     /// Too few valid descriptors to encode.
     #[error("object view has {0} valid descriptors; need at least 1")]
     NoDescriptors(usize),
+    /// The describer appends the shape, which needs the table the view stands on.
+    #[error("this model describes shape above the table, and no table plane was given")]
+    NoTable,
     /// A descriptor stage failed.
     #[error(transparent)]
     Features(#[from] gpsort_features::Error),
@@ -74,10 +91,24 @@ impl Describer {
         Ok(d.valid_rows().flatten().copied().collect())
     }
 
-    /// The code of an object view.
+    /// The code of an object view (for a describer without shape; see [`Describer::code_on`]).
     pub fn code(&self, object: &Cloud) -> Result<Vec<f32>, DescribeError> {
+        self.code_on(object, None)
+    }
+
+    /// The code of an object view standing on `table` (needed when [`Describer::shape`] is on).
+    pub fn code_on(
+        &self,
+        object: &Cloud,
+        table: Option<&TablePlane>,
+    ) -> Result<Vec<f32>, DescribeError> {
         let rows = self.descriptors(object)?;
-        Ok(self.encoder.encode(&self.codebook, &rows)?)
+        let mut code = self.encoder.encode(&self.codebook, &rows)?;
+        if self.shape {
+            let table = table.ok_or(DescribeError::NoTable)?;
+            code.extend(shape_block(&shape::describe_cloud(object, table)?));
+        }
+        Ok(code)
     }
 }
 
@@ -112,10 +143,12 @@ impl<C: ViewClassifier> Pipeline<C> {
             .filter(|o| o.indices.len() >= self.min_points)
             .collect();
         // Describe every object, then classify all codes in one batch.
+        let plane = seg.table.plane;
+        let table = TablePlane::new(plane.normal, plane.d);
         let mut codes: Vec<Option<Vec<f32>>> = Vec::with_capacity(objects.len());
         for obj in &objects {
             let view = cloud.select(obj.indices.clone()).cloud;
-            match self.describer.code(&view) {
+            match self.describer.code_on(&view, Some(&table)) {
                 Ok(code) => codes.push(Some(code)),
                 // A view too thin to describe is still an object to sort: no evidence.
                 Err(DescribeError::NoDescriptors(_)) => codes.push(None),

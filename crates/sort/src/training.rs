@@ -7,6 +7,7 @@ use std::sync::Arc;
 use gpsort_classify::{
     ClassMap, GpClassifier, GpOptions, Mat, Model, Par, SavedModel, Svm, SvmOptions,
 };
+use gpsort_features::shape::{self, Plane, SHAPE_LEN};
 use gpsort_features::{Codebook, Encoder, FpfhParams, KMeansParams};
 use gpsort_world::ObjectModel;
 use gpsort_world::capture::{CaptureSpec, capture};
@@ -15,7 +16,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use crate::perception::BoxError;
-use crate::pipeline::{DescribeError, Describer};
+use crate::pipeline::{DescribeError, Describer, shape_block};
 
 /// How views are described.
 #[derive(Clone, Debug)]
@@ -24,14 +25,17 @@ pub struct DescriptorSpec {
     pub fpfh: FpfhParams,
     /// Voxel leaf applied to each view before description.
     pub voxel: Option<f32>,
+    /// Codes carry the view's global shape after the Bag-of-Words ([`with_shape`]).
+    pub shape: bool,
 }
 
 impl Default for DescriptorSpec {
-    /// FPFH at 2.5 cm on a 5 mm voxel grid, normals at 1 cm.
+    /// FPFH at 2.5 cm on a 5 mm voxel grid, normals at 1 cm; Bag-of-Words only (the paper's).
     fn default() -> Self {
         DescriptorSpec {
             fpfh: FpfhParams::new(0.025),
             voxel: Some(0.005),
+            shape: false,
         }
     }
 }
@@ -49,6 +53,8 @@ pub struct ViewDescriptors {
     pub points: usize,
     /// Valid FPFH rows, flattened (33 per row).
     pub rows: Vec<f32>,
+    /// The view's global shape above the table (`gpsort_features::shape`).
+    pub shape: [f32; SHAPE_LEN],
 }
 
 /// Capture and describe every view of every model. `on_view` is called after each view (for
@@ -73,13 +79,17 @@ pub fn describe_views(
                 if failure.is_some() {
                     return;
                 }
-                match Describer::rows_of(&v.cloud, &spec.fpfh, spec.voxel) {
-                    Ok(rows) => out.push(ViewDescriptors {
+                let table = Plane::new(v.table_plane.0, v.table_plane.1);
+                let described = Describer::rows_of(&v.cloud, &spec.fpfh, spec.voxel)
+                    .and_then(|rows| Ok((rows, shape::describe_cloud(&v.cloud, &table)?)));
+                match described {
+                    Ok((rows, shape)) => out.push(ViewDescriptors {
                         category: model.category.clone(),
                         instance: model.instance.clone(),
                         view: v.view,
                         points: v.cloud.valid_count(),
                         rows,
+                        shape,
                     }),
                     Err(DescribeError::NoDescriptors(_)) => skipped += 1,
                     Err(e) => failure = Some(e),
@@ -131,6 +141,20 @@ pub fn encode_views(
         .collect::<Result<_, _>>()?;
     let k = codebook.k();
     Ok(Mat::from_fn(codes.len(), k, |i, j| codes[i][j] as f64))
+}
+
+/// `codes` (one row per view, in view order) with each view's scaled shape appended
+/// ([`crate::pipeline::shape_block`]), as [`Describer::code_on`] does for a live view.
+pub fn with_shape(codes: &Mat<f64>, views: &[ViewDescriptors]) -> Mat<f64> {
+    let k = codes.ncols();
+    let blocks: Vec<[f32; SHAPE_LEN]> = views.iter().map(|v| shape_block(&v.shape)).collect();
+    Mat::from_fn(codes.nrows(), k + SHAPE_LEN, |i, j| {
+        if j < k {
+            codes[(i, j)]
+        } else {
+            blocks[i][j - k] as f64
+        }
+    })
 }
 
 /// Class indices of the views under `classes` (a view of an unknown category is an error).

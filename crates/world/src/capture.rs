@@ -65,6 +65,9 @@ pub struct CapturedView {
     pub elevation_deg: f32,
     /// The object's points (unorganized, camera frame), with rgb and labels.
     pub cloud: Cloud,
+    /// The table top in the camera frame: unit normal `n` pointing up and offset `d`, so that
+    /// `n · p + d` is a point's height above the table.
+    pub table_plane: ([f32; 3], f32),
 }
 
 /// Capture every view of `model` alone on the table, calling `sink` with each view as it is
@@ -115,11 +118,19 @@ pub fn capture(
                 yaw_deg: yaw,
                 elevation_deg: elev,
                 cloud: obs.cloud.select(idx).cloud,
+                table_plane: table_plane_in(&cam),
             });
             view += 1;
         }
     }
     Ok(())
+}
+
+/// The table top (world z = 0, up = +z) in `camera`'s frame: a camera point `p` is at world
+/// height `e_z · (R p + t)`, so the plane's normal is `Rᵀ e_z` and its offset `t_z`.
+fn table_plane_in(camera: &Camera) -> ([f32; 3], f32) {
+    let n = camera.pose.rotation.inverse() * rapier3d::math::Vec3::Z;
+    (n.to_array(), camera.pose.translation.z)
 }
 
 /// Whether an instance is seen in training.
@@ -242,5 +253,36 @@ mod tests {
         assert_eq!(spec.yaws_deg().len(), 18);
         assert_eq!(spec.yaws_deg()[1], 20.0);
         assert_eq!(spec.views_per_object(), 36);
+    }
+
+    #[test]
+    fn the_table_plane_puts_captured_points_between_the_table_and_the_object_top() {
+        let model = Arc::new(crate::procedural::generate(crate::Category::MilkCarton, 3).unwrap());
+        let top = model.height();
+        let spec = CaptureSpec {
+            elevations_deg: vec![30.0],
+            ..Default::default()
+        };
+        let mut views = 0;
+        capture(model, &spec, 5, |v| {
+            let (n, d) = v.table_plane;
+            assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
+            let mut h: Vec<f32> = v
+                .cloud
+                .valid_points()
+                .map(|(_, p)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d)
+                .collect();
+            h.sort_by(f32::total_cmp);
+            // Sensor noise is millimetres at this range.
+            assert!(h[0] > -0.01, "a point below the table: {}", h[0]);
+            let high = h[(h.len() * 99) / 100];
+            assert!(
+                (high - top).abs() < 0.012,
+                "top {high} vs model height {top}"
+            );
+            views += 1;
+        })
+        .unwrap();
+        assert_eq!(views, 18);
     }
 }

@@ -47,7 +47,7 @@ pub struct Args {
     #[arg(long)]
     pub subset: Option<usize>,
     /// GP: default probability method stored in the model (mc, gh, meanfield, plugin).
-    #[arg(long, default_value = "mc")]
+    #[arg(long, default_value = "plugin")]
     pub method: String,
     /// GP: Monte Carlo draws for `--method mc`.
     #[arg(long, default_value_t = 2000)]

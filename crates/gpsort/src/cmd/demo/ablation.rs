@@ -22,8 +22,10 @@ pub(super) fn section(
 ) -> Result<()> {
     report.section("Ablations: what decides the design");
     report.paragraph(&format!(
-        "Each variant changes one choice of the paper's design (hard assignment with max \
-         pooling, 256 words, isotropic RBF kernel), learns its own codebook when its size \
+        "Each variant changes one choice of the main models' design (the first row: hard \
+         assignment with max pooling, 256 words, isotropic RBF kernel, and the view's shape \
+         above the table appended to the code unless the row says otherwise; the paper's \
+         design is the Bag-of-Words alone, the \"descriptor\" row), learns its own codebook when its size \
          differs, optimises the GP's hyper-parameters by evidence and the SVM's C and γ by \
          cross-validation, and is scored on every unseen test view. The variants train on \
          {subset}{}.",

@@ -699,6 +699,19 @@ fn setup_section(
         format!("{:.1?}", trained.calibration_took),
     ]);
     t.row(&[
+        "codes".to_string(),
+        format!(
+            "Bag-of-Words ({}){}",
+            cfg.encoder,
+            if views.descriptors.shape {
+                " + the view's shape above the table (height, footprint; gpsort_features::shape)"
+            } else {
+                " alone (the paper's)"
+            }
+        ),
+        String::new(),
+    ]);
+    t.row(&[
         "everything".to_string(),
         format!("encoder {}", cfg.encoder),
         format!("{:.1?}", start.elapsed()),
