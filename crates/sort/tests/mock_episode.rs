@@ -133,6 +133,18 @@ impl Perception for MockPerception {
             .map(|(i, p)| {
                 let (class, occluded) = (rgba[i].r as usize, rgba[i].g == 1);
                 let h = mix(self.seed, labels[i] as u64, 100 + views[i] as u64);
+                if class >= CLASSES {
+                    // Of no trained class: a nearly flat belief, its favourite random per view.
+                    let guess = (h % CLASSES as u64) as usize;
+                    let proba = (0..CLASSES)
+                        .map(|c| if c == guess { 0.24 } else { 0.19 })
+                        .collect();
+                    return Detection {
+                        pixels: vec![i as u32],
+                        centroid: p,
+                        belief: Belief::new(proba, None),
+                    };
+                }
                 let right = unit(h) < if occluded { 0.35 } else { 0.9 };
                 let top = 0.55 + 0.4 * unit(mix(h, 1, 2));
                 let top = if right { top } else { top - 0.2 };
@@ -330,4 +342,55 @@ fn interaction_beats_random_and_fusion_and_info_gain_do_better_still() {
         s[3].correct
     );
     assert!(s.iter().all(|x| x.objects == 200 * 14));
+}
+
+#[test]
+fn objects_of_no_trained_class_are_moved_at_most_their_budget_then_binned_unknown() {
+    let (mut t, mut p) = scene(11, 8, 0.0, 100);
+    let strangers: Vec<ObjectKey> = vec![0, 1];
+    for o in t.objects.iter_mut().filter(|o| strangers.contains(&o.key)) {
+        o.class = CLASSES;
+    }
+    TRUTH.with(|tr| {
+        for &k in &strangers {
+            tr.borrow_mut()[k as usize] = CLASSES;
+        }
+    });
+    let pol = Policy {
+        unknown_below: Some(0.5),
+        ..policy("fused:0.7")
+    };
+    let ep = run_episode(&mut t, &mut p, &pol, &EpisodeConfig::default()).unwrap();
+    for &k in &strangers {
+        let moves = ep
+            .steps
+            .iter()
+            .filter(|s| {
+                matches!(s.decision, gpsort_sort::Decision::Move { .. })
+                    && s.acted_on.map(|a| a.0) == Some(k)
+            })
+            .count();
+        assert_eq!(
+            moves, pol.max_moves,
+            "object {k} is looked at again, but not forever"
+        );
+        let binned = ep.steps.iter().find(|s| {
+            matches!(s.decision, gpsort_sort::Decision::Bin { .. })
+                && s.acted_on.map(|a| a.0) == Some(k)
+        });
+        assert!(
+            matches!(
+                binned.map(|s| &s.decision),
+                Some(gpsort_sort::Decision::Bin {
+                    bin: Bin::Unknown,
+                    ..
+                })
+            ),
+            "object {k} belongs in the unknown bin"
+        );
+    }
+    assert_eq!(ep.outcome.left, 0);
+    assert!(ep.outcome.unknown >= strangers.len());
+    // Both strangers in the unknown bin count as correct.
+    assert!(ep.outcome.correct >= strangers.len());
 }
