@@ -22,8 +22,13 @@ if [[ ! -x "$work/pcl_segment" || "$root/bench/segment/pcl_segment.cpp" -nt "$wo
     $(pkg-config --cflags --libs $pcl_libs) 2> "$work/pcl_build.log" \
     || { cat "$work/pcl_build.log"; exit 1; }
 fi
-(cd "$root" && cargo build --release -p gpsort --quiet)
-gpsort="${CARGO_TARGET_DIR:-$root/target}/release/gpsort"
+# GPSORT_BIN=path/to/gpsort skips the build (e.g. to compare two builds).
+if [[ -n "${GPSORT_BIN:-}" ]]; then
+  gpsort="$GPSORT_BIN"
+else
+  (cd "$root" && cargo build --release -p gpsort --quiet)
+  gpsort="${CARGO_TARGET_DIR:-$root/target}/release/gpsort"
+fi
 
 echo "== PCL pipeline on every scene"
 "$work/pcl_segment" "$work/pcl" "$scenes"/*.pcd > "$work/pcl_run.log"
@@ -42,3 +47,10 @@ echo "gpsort: $gp_line"
 pcl_ms="$(sed -E 's/.*total ([0-9.]+) ms.*/\1/' <<< "$pcl_line")"
 gp_ms="$(sed -E 's/.*total ([0-9.]+) ms.*/\1/' <<< "$gp_line")"
 awk -v p="$pcl_ms" -v g="$gp_ms" 'BEGIN { printf "ratio: gpsort takes %.3f of PCL'"'"'s time (PCL / gpsort = %.1fx)\n", g / p, p / g }'
+
+echo "== gpsort per stage, one thread and two (fastest of $reps runs per frame)"
+(cd "$root" && cargo build --release -p gpsort-segment --example stages --quiet)
+stages="${CARGO_TARGET_DIR:-$root/target}/release/examples/stages"
+for t in 1 2; do
+  "$stages" --threads "$t" --repeat "$reps" "$scenes"/learn{0,17,27,37}.pcd
+done

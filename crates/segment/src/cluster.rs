@@ -172,6 +172,17 @@ pub fn organized_euclidean_clusters(
     collect_clusters(&mut sets, on, cloud.len(), params.min_size, params.max_size)
 }
 
+/// The image rows holding at least one set entry of `mask` (row-major, `w` wide), as a range:
+/// the per-pixel passes of the later stages skip the sky and the floor.
+pub(crate) fn masked_rows(mask: &[bool], w: usize) -> std::ops::Range<usize> {
+    let first = mask.iter().position(|&m| m);
+    let last = mask.iter().rposition(|&m| m);
+    match (first, last) {
+        (Some(a), Some(b)) => a / w..b / w + 1,
+        _ => 0..0,
+    }
+}
+
 /// The 8-neighbours of (`row`, `col`) that come later in row-major order (right, and the three
 /// below), so that visiting every pixel visits every neighbour pair once.
 pub(crate) fn forward_neighbours(

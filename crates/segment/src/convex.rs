@@ -15,7 +15,7 @@
 use gpsort_cloud::{Cloud, KdTree, Neighbour, Normals, Point};
 use serde::Serialize;
 
-use crate::cluster::{DisjointSets, collect_clusters, forward_neighbours};
+use crate::cluster::{DisjointSets, collect_clusters, forward_neighbours, masked_rows};
 use crate::geom::{dist2, dot, norm, sub};
 
 /// Convexity segmentation settings.
@@ -183,7 +183,7 @@ pub fn organized_convex_segments(
     let cos_flat = params.flat_angle_deg.to_radians().cos();
     let crease = concave_creases(cloud, mask, normals, params);
     let mut graph = Graph::new(cloud.len());
-    for row in 0..h {
+    for row in masked_rows(mask, w) {
         for col in 0..w {
             let i = row * w + col;
             if !on(i) {
@@ -239,7 +239,8 @@ fn concave_creases(
             .then(|| (r * w + c) as usize)
             .filter(|&j| mask[j] && normals.valid[j])
     };
-    for r in 0..h {
+    for r in masked_rows(mask, w as usize) {
+        let r = r as isize;
         for c in 0..w {
             let i = (r * w + c) as usize;
             if !mask[i] || !normals.valid[i] {

@@ -84,62 +84,95 @@ pub enum EvalError {
     },
 }
 
+/// Point counts of a labelling against ground truth: object sizes, their intersections, and
+/// the table's intersection and union.
+struct Counts {
+    true_size: BTreeMap<u32, usize>,
+    pred_size: BTreeMap<u32, usize>,
+    overlap: BTreeMap<(u32, u32), usize>,
+    table_inter: usize,
+    table_union: usize,
+}
+
+impl Counts {
+    fn of(
+        truth: &[u32],
+        predicted_labels: &[u32],
+        truth_of: impl Fn(u32) -> Truth,
+    ) -> Result<Counts, EvalError> {
+        if truth.len() != predicted_labels.len() {
+            return Err(EvalError::SizeMismatch {
+                truth: truth.len(),
+                predicted: predicted_labels.len(),
+            });
+        }
+        let mut c = Counts {
+            true_size: BTreeMap::new(),
+            pred_size: BTreeMap::new(),
+            overlap: BTreeMap::new(),
+            table_inter: 0,
+            table_union: 0,
+        };
+        for (&t, &p) in truth.iter().zip(predicted_labels) {
+            let t = truth_of(t);
+            if t == Truth::Ignore {
+                continue;
+            }
+            let p = predicted(p);
+            let (tt, pt) = (t == Truth::Table, p == Some(Ok(())));
+            c.table_inter += (tt && pt) as usize;
+            c.table_union += (tt || pt) as usize;
+            let g = match t {
+                Truth::Object(g) => {
+                    *c.true_size.entry(g).or_default() += 1;
+                    Some(g)
+                }
+                _ => None,
+            };
+            if let Some(Err(k)) = p {
+                *c.pred_size.entry(k).or_default() += 1;
+                if let Some(g) = g {
+                    *c.overlap.entry((g, k)).or_default() += 1;
+                }
+            }
+        }
+        Ok(c)
+    }
+
+    /// F-measure and intersection of true object `g` and predicted object `c`.
+    fn f(&self, g: u32, c: u32) -> (f64, usize) {
+        let i = self.overlap.get(&(g, c)).copied().unwrap_or(0);
+        if i == 0 {
+            return (0.0, 0);
+        }
+        let p = i as f64 / self.pred_size[&c] as f64;
+        let r = i as f64 / self.true_size[&g] as f64;
+        (2.0 * p * r / (p + r), i)
+    }
+
+    fn matches(&self) -> Vec<(u32, u32)> {
+        let gts: Vec<u32> = self.true_size.keys().copied().collect();
+        let preds: Vec<u32> = self.pred_size.keys().copied().collect();
+        hungarian(&gts, &preds, |g, c| self.f(g, c).0)
+    }
+}
+
 /// Score `predicted` labels (gpsort's convention) against ground truth decoded by `truth_of`.
 pub fn score(
     truth: &[u32],
     predicted_labels: &[u32],
     truth_of: impl Fn(u32) -> Truth,
 ) -> Result<SceneScore, EvalError> {
-    if truth.len() != predicted_labels.len() {
-        return Err(EvalError::SizeMismatch {
-            truth: truth.len(),
-            predicted: predicted_labels.len(),
-        });
-    }
-    // Sizes of every predicted and true object, and of their intersections.
-    let mut true_size: BTreeMap<u32, usize> = BTreeMap::new();
-    let mut pred_size: BTreeMap<u32, usize> = BTreeMap::new();
-    let mut overlap: BTreeMap<(u32, u32), usize> = BTreeMap::new();
-    let (mut t_inter, mut t_union) = (0usize, 0usize);
-    for (&t, &p) in truth.iter().zip(predicted_labels) {
-        let t = truth_of(t);
-        if t == Truth::Ignore {
-            continue;
-        }
-        let p = predicted(p);
-        let (tt, pt) = (t == Truth::Table, p == Some(Ok(())));
-        t_inter += (tt && pt) as usize;
-        t_union += (tt || pt) as usize;
-        let g = match t {
-            Truth::Object(g) => {
-                *true_size.entry(g).or_default() += 1;
-                Some(g)
-            }
-            _ => None,
-        };
-        if let Some(Err(c)) = p {
-            *pred_size.entry(c).or_default() += 1;
-            if let Some(g) = g {
-                *overlap.entry((g, c)).or_default() += 1;
-            }
-        }
-    }
-    let gts: Vec<u32> = true_size.keys().copied().collect();
-    let preds: Vec<u32> = pred_size.keys().copied().collect();
-    let f = |g: u32, c: u32| -> (f64, usize) {
-        let i = overlap.get(&(g, c)).copied().unwrap_or(0);
-        if i == 0 {
-            return (0.0, 0);
-        }
-        let p = i as f64 / pred_size[&c] as f64;
-        let r = i as f64 / true_size[&g] as f64;
-        (2.0 * p * r / (p + r), i)
-    };
-    let matches = hungarian(&gts, &preds, |g, c| f(g, c).0);
-    let matched_inter: usize = matches.iter().map(|&(g, c)| f(g, c).1).sum();
-    let detected = matches.iter().filter(|&&(g, c)| f(g, c).0 >= 0.75).count();
-    let all_pred: usize = pred_size.values().sum();
-    let all_true: usize = true_size.values().sum();
+    let counts = Counts::of(truth, predicted_labels, truth_of)?;
+    let (gts, preds) = (counts.true_size.len(), counts.pred_size.len());
+    let matches = counts.matches();
+    let matched_inter: usize = matches.iter().map(|&(g, c)| counts.f(g, c).1).sum();
+    let detected = matches
+        .iter()
+        .filter(|&&(g, c)| counts.f(g, c).0 >= 0.75)
+        .count();
+    let all_pred: usize = counts.pred_size.values().sum();
+    let all_true: usize = counts.true_size.values().sum();
     let ratio = |num: usize, den: usize, empty: f64| {
         if den == 0 {
             empty
@@ -147,7 +180,7 @@ pub fn score(
             num as f64 / den as f64
         }
     };
-    let both_empty = gts.is_empty() && preds.is_empty();
+    let both_empty = gts == 0 && preds == 0;
     let empty = if both_empty { 1.0 } else { 0.0 };
     let precision = ratio(matched_inter, all_pred, empty);
     let recall = ratio(matched_inter, all_true, empty);
@@ -162,11 +195,83 @@ pub fn score(
         precision,
         recall,
         f_measure,
-        detected_075: ratio(detected, gts.len(), empty),
-        table_iou: ratio(t_inter, t_union, 1.0),
-        true_objects: gts.len(),
-        predicted_objects: preds.len(),
+        detected_075: ratio(detected, gts, empty),
+        table_iou: ratio(counts.table_inter, counts.table_union, 1.0),
+        true_objects: gts,
+        predicted_objects: preds,
     })
+}
+
+/// A predicted object "holds" a share of a true object when it has at least this fraction of
+/// the true object's points (see [`ObjectScore`]).
+pub const SHARE: f64 = 0.1;
+
+/// How one ground-truth object came out.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ObjectScore {
+    /// Its id (as decoded by the truth function, e.g. mOSD `label / 10`).
+    pub id: u32,
+    /// Its scored points.
+    pub points: usize,
+    /// F-measure of its Hungarian match (as in [`score`]); 0 when unmatched.
+    pub f_measure: f64,
+    /// Predicted objects holding at least [`SHARE`] of its points: 1 is right, 0 missed,
+    /// ≥ 2 over-segmented (split into fragments).
+    pub fragments: usize,
+    /// Whether the predicted object holding most of its points also holds at least
+    /// [`SHARE`] of another true object's points: under-segmented (merged with a neighbour).
+    pub merged: bool,
+}
+
+impl ObjectScore {
+    /// Split into two or more predicted objects.
+    pub fn over_segmented(&self) -> bool {
+        self.fragments >= 2
+    }
+}
+
+/// Per-object scores of `predicted` labels against ground truth (objects by id): the
+/// matched F-measure and the over-/under-segmentation of each true object.
+pub fn object_scores(
+    truth: &[u32],
+    predicted_labels: &[u32],
+    truth_of: impl Fn(u32) -> Truth,
+) -> Result<Vec<ObjectScore>, EvalError> {
+    let counts = Counts::of(truth, predicted_labels, truth_of)?;
+    let matched: BTreeMap<u32, u32> = counts.matches().into_iter().collect();
+    let holds = |c: u32, g: u32| {
+        counts.overlap.get(&(g, c)).copied().unwrap_or(0) as f64
+            >= SHARE * counts.true_size[&g] as f64
+    };
+    Ok(counts
+        .true_size
+        .iter()
+        .map(|(&g, &points)| {
+            let fragments = counts
+                .pred_size
+                .keys()
+                .filter(|&&c| counts.overlap.contains_key(&(g, c)) && holds(c, g))
+                .count();
+            let main = counts
+                .overlap
+                .range((g, 0)..=(g, u32::MAX))
+                .max_by_key(|&(&(_, c), &n)| (n, std::cmp::Reverse(c)))
+                .map(|(&(_, c), _)| c);
+            let merged = main.is_some_and(|c| {
+                counts
+                    .true_size
+                    .keys()
+                    .any(|&other| other != g && holds(c, other))
+            });
+            ObjectScore {
+                id: g,
+                points,
+                f_measure: matched.get(&g).map_or(0.0, |&c| counts.f(g, c).0),
+                fragments,
+                merged,
+            }
+        })
+        .collect())
 }
 
 /// One-to-one matching of `rows` to `cols` maximising the total `weight` (in `[0, 1]`), as
@@ -296,6 +401,28 @@ mod tests {
         // More rows than columns.
         let m = hungarian(&[0, 1], &[0], w);
         assert_eq!(m, vec![(0, 0)]);
+    }
+
+    #[test]
+    fn object_scores_count_fragments_and_merges() {
+        // Object 2 (6 points) split into predictions 2 and 3; objects 3 and 4 (3 points each)
+        // merged into prediction 4; object 5 missed.
+        let truth = [20, 20, 20, 20, 20, 20, 30, 30, 30, 40, 40, 40, 50, 1];
+        let pred = [2, 2, 2, 2, 3, 3, 4, 4, 4, 4, 4, 4, 1, 1];
+        let o = object_scores(&truth, &pred, mosd_truth).unwrap();
+        let by = |id: u32| *o.iter().find(|s| s.id == id).unwrap();
+        assert_eq!(o.len(), 4);
+        assert_eq!(by(2).fragments, 2);
+        assert!(by(2).over_segmented() && !by(2).merged);
+        // F of object 2 and prediction 2: P = 1, R = 4/6.
+        assert!((by(2).f_measure - 0.8).abs() < 1e-12);
+        assert!(by(3).merged && by(4).merged);
+        assert_eq!((by(3).fragments, by(4).fragments), (1, 1));
+        // Only one of 3 and 4 gets prediction 4 in the matching: F = 2·0.5·1/1.5.
+        let f34 = [by(3).f_measure, by(4).f_measure];
+        assert!(f34.contains(&0.0) && f34.iter().any(|f| (f - 2.0 / 3.0).abs() < 1e-12));
+        assert_eq!((by(5).fragments, by(5).f_measure), (0, 0.0));
+        assert!(!by(5).merged);
     }
 
     #[test]

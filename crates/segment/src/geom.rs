@@ -121,10 +121,6 @@ impl Moments {
         self.ss[5] += x[2] * x[2];
     }
 
-    pub(crate) fn count(&self) -> usize {
-        self.n as usize
-    }
-
     pub(crate) fn mean(&self) -> Point {
         let m = self.s.map(|s| s / self.n);
         [
@@ -166,6 +162,56 @@ impl Moments {
     }
 }
 
+/// The smallest eigenvalue of a symmetric positive semi-definite 3×3 matrix of unit trace by
+/// Newton's method on its characteristic polynomial from 0, `None` if it does not settle.
+///
+/// `f(λ) = det(A − λI) = (λ1 − λ)(λ2 − λ)(λ3 − λ)` is positive, decreasing and convex left
+/// of the smallest root `λ1` (its inflection is at the mean root), so Newton's iterates from
+/// 0 ≤ λ1 climb to λ1 without overshooting. A surface patch has λ1 ≪ λ2 and the start is
+/// already close, and convergence is quadratic: once a step is below 1e-6 (of the trace) the
+/// root is known to ~1e-12. A handful of steps replaces the `acos` and `cos` of the closed form, which
+/// stays as the fallback for (near) repeated roots, where Newton slows down.
+fn smallest_root_newton(a00: f64, a01: f64, a02: f64, a11: f64, a12: f64, a22: f64) -> Option<f64> {
+    // f(λ) = −λ³ + c2 λ² − c1 λ + c0.
+    let c2 = a00 + a11 + a22;
+    let c1 = a00 * a11 + a00 * a22 + a11 * a22 - a01 * a01 - a02 * a02 - a12 * a12;
+    let c0 = a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a12 * a02)
+        + a02 * (a01 * a12 - a11 * a02);
+    let mut x = 0.0f64;
+    for _ in 0..24 {
+        let f = ((-x + c2) * x - c1) * x + c0;
+        let df = (-3.0 * x + 2.0 * c2) * x - c1;
+        if df >= 0.0 {
+            return None;
+        }
+        let step = f / df;
+        x -= step;
+        if step.abs() <= 1e-6 {
+            return Some(x.max(0.0));
+        }
+    }
+    None
+}
+
+/// The smallest eigenvalue of a symmetric 3×3 matrix (upper triangle) by the trigonometric
+/// solution of its characteristic cubic.
+fn smallest_root_trig(m: [f64; 6]) -> f64 {
+    let [a00, a01, a02, a11, a12, a22] = m;
+    let q = (a00 + a11 + a22) / 3.0;
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
+    let p = ((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1) / 6.0).sqrt();
+    if p < 1e-15 {
+        return q;
+    }
+    let det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+        + a02 * (a01 * a12 - b11 * a02);
+    let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    // Smallest of the three roots q + 2p cos(phi + 2πk/3).
+    q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos()
+}
+
 /// Eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix given as its upper triangle
 /// `[a00, a01, a02, a11, a12, a22]`, with `λmin / trace`. Closed form: the eigenvalues from
 /// the trigonometric solution of the characteristic cubic, the vector as the largest cross
@@ -184,17 +230,12 @@ pub(crate) fn smallest_eigenvector(m: [f64; 6]) -> Option<(Point, f32)> {
     let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
     let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
-    let lambda = if p < 1e-15 {
+    if p < 1e-15 {
         // A multiple of the identity: every direction is an eigenvector.
         return None;
-    } else {
-        let det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-            + a02 * (a01 * a12 - b11 * a02);
-        let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
-        let phi = r.acos() / 3.0;
-        // Smallest of the three roots q + 2p cos(phi + 2πk/3).
-        q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos()
-    };
+    }
+    let lambda = smallest_root_newton(a00, a01, a02, a11, a12, a22)
+        .unwrap_or_else(|| smallest_root_trig([a00, a01, a02, a11, a12, a22]));
     let r0 = [a00 - lambda, a01, a02];
     let r1 = [a01, a11 - lambda, a12];
     let r2 = [a02, a12, a22 - lambda];
@@ -254,6 +295,45 @@ mod tests {
         assert!((c - 0.01 / 5.01).abs() < 1e-6);
         assert!(smallest_eigenvector([1.0, 0.0, 0.0, 1.0, 0.0, 1.0]).is_none());
         assert!(smallest_eigenvector([0.0; 6]).is_none());
+    }
+
+    #[test]
+    fn newton_root_agrees_with_the_trigonometric_solution() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut checked = 0;
+        for _ in 0..2000 {
+            // Scatter of points spread (a, b, c) along a random frame, as a surface patch gives
+            // (c ≪ a, b) and, now and then, a blob (c ≈ b).
+            let g = |rng: &mut rand_chacha::ChaCha8Rng| rng.random_range(-1.0f64..1.0);
+            let (mut m, spread) = (
+                [0.0f64; 6],
+                [1.0, rng.random_range(0.05..1.0), rng.random_range(0.0..0.3)],
+            );
+            for _ in 0..30 {
+                let v = [
+                    g(&mut rng) * spread[0],
+                    g(&mut rng) * spread[1],
+                    g(&mut rng) * spread[2],
+                ];
+                let (x, y, z) = (v[0] + 0.3 * v[2], v[1] - 0.2 * v[0], v[2] + 0.1 * v[1]);
+                let e = [x * x, x * y, x * z, y * y, y * z, z * z];
+                for k in 0..6 {
+                    m[k] += e[k];
+                }
+            }
+            let t = m[0] + m[3] + m[5];
+            let m = m.map(|v| v / t);
+            let trig = smallest_root_trig(m);
+            if let Some(newton) = smallest_root_newton(m[0], m[1], m[2], m[3], m[4], m[5]) {
+                assert!((newton - trig).abs() < 1e-9, "{m:?}: {newton} vs {trig}");
+                checked += 1;
+            }
+        }
+        assert!(
+            checked > 1900,
+            "Newton settles on almost every matrix ({checked})"
+        );
     }
 
     #[test]

@@ -91,15 +91,25 @@ impl Hull {
     /// Whether `p` lies inside the polygon at least `margin` from every edge (a negative
     /// margin grows the polygon).
     pub fn contains_inset(&self, p: [f32; 2], margin: f32) -> bool {
+        self.inset(margin).contains(p)
+    }
+
+    /// The test of [`Hull::contains_inset`] with the edges prepared once, for many points.
+    pub(crate) fn inset(&self, margin: f32) -> InsetTest {
         let v = &self.vertices;
-        if v.len() < 3 {
-            return false;
-        }
-        (0..v.len()).all(|i| {
-            let (a, b) = (v[i], v[(i + 1) % v.len()]);
-            let len = ((b[0] - a[0]) as f64).hypot((b[1] - a[1]) as f64);
-            turn(a, b, p) >= margin as f64 * len
-        })
+        let edges = if v.len() < 3 {
+            Vec::new()
+        } else {
+            (0..v.len())
+                .map(|i| {
+                    let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                    let (ex, ey) = (b[0] as f64 - a[0] as f64, b[1] as f64 - a[1] as f64);
+                    let len = ex.hypot(ey);
+                    [a[0] as f64, a[1] as f64, ex, ey, margin as f64 * len]
+                })
+                .collect()
+        };
+        InsetTest { edges }
     }
 
     /// Enclosed area (shoelace formula).
@@ -114,6 +124,23 @@ impl Hull {
             a += p[0] as f64 * q[1] as f64 - q[0] as f64 * p[1] as f64;
         }
         a / 2.0
+    }
+}
+
+/// A prepared [`Hull::contains_inset`]: per edge its start, direction and the margin times
+/// its length, so a point costs one cross product per edge (the same arithmetic as
+/// [`turn`], hence the same answers).
+pub(crate) struct InsetTest {
+    edges: Vec<[f64; 5]>,
+}
+
+impl InsetTest {
+    pub(crate) fn contains(&self, p: [f32; 2]) -> bool {
+        !self.edges.is_empty()
+            && self.edges.iter().all(|&[ax, ay, ex, ey, m]| {
+                let (bx, by) = (p[0] as f64 - ax, p[1] as f64 - ay);
+                ex * by - ey * bx >= m
+            })
     }
 }
 

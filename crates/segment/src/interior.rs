@@ -2,10 +2,15 @@
 //!
 //! The convexity test cuts a bowl or a mug at its rim: the outer wall is convex, the inner
 //! wall concave, so they come out as two segments, where the object is one. A segment is
-//! taken for the inside of its neighbour when (1) it touches the neighbour in the image,
-//! (2) it is smaller, (3) it does not rise above the neighbour's top (a box stacked on another
-//! does), and (4) it is concave as a whole: its normals point towards its own centroid on
-//! average (flat faces give about 0, the faces of a box seen from outside a negative value).
+//! joined to a bigger neighbour when (1) it touches the neighbour in the image, (2) it does
+//! not rise above the neighbour's top (a box stacked on another does), and (3) one of the two
+//! is concave as a whole: its normals point towards its own centroid on average (flat faces
+//! give about 0, the faces of a box seen from outside a negative value). The concave one is
+//! the inside and the other the outer wall; which is bigger depends on the view — from above,
+//! a bowl's inside out-sizes its outer wall. When the bigger one is the concave one, the
+//! smaller must also stand within its footprint on the table (a bottle lying against a bowl
+//! does not). In simulated clutter this halves the bowls left in two pieces (see
+//! `docs/segment.md`).
 //! A segment much smaller than a neighbour it touches and not above it (a handle, a rim piece)
 //! is given to that neighbour too.
 
@@ -27,6 +32,42 @@ const CONTACT_PX: isize = 3;
 /// A segment this much smaller than a neighbour it touches, and not above its top, is an
 /// appendage of it (a handle, a rim, a lid) whatever its shape.
 const APPENDAGE: f32 = 0.15;
+/// A convex part joins a bigger concave segment (its inside) only if its centre is within
+/// this fraction of the inside's footprint radius from the inside's centre.
+const FOOTPRINT: f32 = 1.0;
+
+/// Where a segment stands on the table: the centroid of its points in the table frame's
+/// `(u, v)` and their largest distance from it.
+struct Footprint {
+    centre: [f32; 2],
+    radius: f32,
+}
+
+impl Footprint {
+    fn of(local: impl Iterator<Item = [f32; 3]> + Clone) -> Footprint {
+        let (mut su, mut sv, mut n) = (0f64, 0f64, 0usize);
+        for l in local.clone() {
+            su += l[0] as f64;
+            sv += l[1] as f64;
+            n += 1;
+        }
+        let n = n.max(1) as f64;
+        let centre = [(su / n) as f32, (sv / n) as f32];
+        let radius = local
+            .map(|l| ((l[0] - centre[0]).powi(2) + (l[1] - centre[1]).powi(2)).sqrt())
+            .fold(0.0, f32::max);
+        Footprint { centre, radius }
+    }
+}
+
+/// Whether `part` stands within `container`'s footprint: the outer wall of a bowl does (its
+/// centre lies inside the rim), a bottle lying against the bowl does not.
+fn within_footprint(container: &Footprint, part: &Footprint) -> bool {
+    let d = ((part.centre[0] - container.centre[0]).powi(2)
+        + (part.centre[1] - container.centre[1]).powi(2))
+    .sqrt();
+    d <= FOOTPRINT * container.radius
+}
 
 /// Merge inside segments into their containers; clusters stay ordered by decreasing size.
 pub(crate) fn merge_interiors(
@@ -77,6 +118,10 @@ pub(crate) fn merge_interiors(
             }
             if n == 0 { 0.0 } else { sum / n as f32 }
         })
+        .collect();
+    let footprint: Vec<Footprint> = clusters
+        .iter()
+        .map(|c| Footprint::of(c.iter().map(|&i| frame.to_local(xyz[i as usize]))))
         .collect();
     // Contacts between segments on the grid: pairs of pixels at most CONTACT_PX apart (a rim
     // or a crease between two segments is a few pixels wide, absorbed by neither).
@@ -132,7 +177,10 @@ pub(crate) fn merge_interiors(
         let size = clusters[b].len() as f32;
         let best = (0..b)
             .filter(|&a| {
-                let part = concavity[b] >= CONCAVITY || size < APPENDAGE * clusters[a].len() as f32;
+                let part = concavity[b] >= CONCAVITY
+                    || (concavity[a] >= CONCAVITY
+                        && within_footprint(&footprint[a], &footprint[b]))
+                    || size < APPENDAGE * clusters[a].len() as f32;
                 part && contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP
             })
             .max_by_key(|&a| (contacts[a * k + b], std::cmp::Reverse(a)));

@@ -10,9 +10,12 @@
 //! [`Hull`] (2-D convex hull in a [`TableFrame`]), [`prism_mask`], [`euclidean_clusters`] /
 //! [`organized_euclidean_clusters`], and the convexity split ([`organized_convex_segments`],
 //! [`convex_segments`]) that separates stacked and touching objects, followed on organized
-//! clouds by giving open containers their insides back and joining the parts of occluded
-//! objects. [`eval`] scores labels against ground truth (overlap P/R/F after Hungarian
-//! matching, as on OSD). Design and measurements: `docs/segment.md`.
+//! clouds by giving open containers their insides back, joining the parts of occluded objects
+//! and handing left-over fragments to the segment next to them. [`segment_with_table`] does
+//! the same with the table of a previous frame verified and refined instead of searched for
+//! (streams). [`eval`] scores labels against ground truth (overlap P/R/F after Hungarian
+//! matching, as on OSD, and per-object over-/under-segmentation). Design and measurements:
+//! `docs/segment.md`.
 
 mod cluster;
 mod convex;
@@ -20,6 +23,7 @@ pub mod eval;
 mod geom;
 mod hull;
 mod interior;
+mod leftovers;
 mod normals;
 mod occlusion;
 mod pipeline;
@@ -34,8 +38,9 @@ pub use geom::Plane;
 pub use hull::{Hull, TableFrame};
 pub use normals::{NormalParams, knn_normals, organized_normals, pixel_normal};
 pub use pipeline::{
-    Error, LABEL_FIRST_OBJECT, LABEL_NONE, LABEL_TABLE, Method, Object, Params, Segmentation,
-    Table, Timings, segment,
+    Error, LABEL_FIRST_OBJECT, LABEL_NONE, LABEL_TABLE, Method, Object, PRIOR_MAX_SHIFT,
+    PRIOR_MAX_TURN_DEG, PRIOR_MIN_SUPPORT, Params, Segmentation, Table, TableSource, Timings,
+    segment, segment_with_table,
 };
-pub use plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane, refit_plane};
+pub use plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane, refine_plane, refit_plane};
 pub use prism::prism_mask;

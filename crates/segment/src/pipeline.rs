@@ -11,9 +11,9 @@ use crate::cluster::{ClusterParams, euclidean_clusters_with, organized_euclidean
 use crate::convex::{ConvexParams, convex_segments, organized_convex_segments};
 use crate::geom::{Plane, dot};
 use crate::hull::{Hull, TableFrame};
-use crate::normals::{NormalParams, knn_normals, organized_normals, pixel_normal};
-use crate::plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane};
-use crate::prism::prism_mask;
+use crate::normals::{NormalParams, knn_normals, organized_normals_with, pixel_normal};
+use crate::plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane, refine_plane};
+use crate::prism::prism_candidates;
 
 /// Label of points that are invalid, filtered out, or belong to nothing.
 pub const LABEL_NONE: u32 = 0;
@@ -76,6 +76,14 @@ pub struct Params {
     /// Convex method on organized clouds: join the two parts of an object cut by a nearer
     /// one (see `occlusion.rs`).
     pub merge_occluded: bool,
+    /// Convex method on organized clouds: give candidate points left out of every segment
+    /// (fragments too small to stand alone) to a segment within a few pixels and 1–2 cm
+    /// (see `leftovers.rs`).
+    pub absorb_leftovers: bool,
+    /// Run the per-pixel stages (normals, prism, inlier selection) on the current rayon
+    /// pool, in blocks of image rows. The labels do not depend on it or on the pool's size;
+    /// turn it off when the caller already keeps every core busy (one frame per thread).
+    pub parallel: bool,
 }
 
 impl Default for Params {
@@ -97,6 +105,8 @@ impl Default for Params {
             base_recovery_deg: Some(45.0),
             merge_interiors: true,
             merge_occluded: true,
+            absorb_leftovers: true,
+            parallel: true,
         }
     }
 }
@@ -110,6 +120,7 @@ impl Params {
             table_below_steps: 0,
             merge_interiors: false,
             merge_occluded: false,
+            absorb_leftovers: false,
             hull_margin: 0.0,
             ..Params::default()
         }
@@ -243,6 +254,17 @@ pub struct Timings {
     pub total: Duration,
 }
 
+/// How the table plane of a [`Segmentation`] was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum TableSource {
+    /// RANSAC search ([`segment`]).
+    Search,
+    /// The prior plane given to [`segment_with_table`], verified and refined.
+    Prior,
+    /// The prior did not fit this frame (the view or the table changed): searched instead.
+    PriorRejected,
+}
+
 /// The answer: a label per input point, the table, the objects.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Segmentation {
@@ -258,14 +280,52 @@ pub struct Segmentation {
     pub objects: Vec<Object>,
     /// Seed used by RANSAC.
     pub seed: u64,
-    /// RANSAC hypotheses tried (all plane searches).
+    /// RANSAC hypotheses tried (all plane searches; 0 when a prior plane was accepted).
     pub ransac_iterations: usize,
+    /// Where the table plane came from.
+    pub table_source: TableSource,
     /// Stage times.
     pub timings: Timings,
 }
 
 /// Segment a table-top scene.
 pub fn segment(cloud: &Cloud, params: &Params) -> Result<Segmentation, Error> {
+    segment_impl(cloud, params, None)
+}
+
+/// Segment a scene whose table is already (about) known: a stream from a fixed camera, or a
+/// sorting episode that looks at the same table again and again. `prior` is typically the
+/// previous frame's `Segmentation::table`.
+///
+/// Instead of the RANSAC search (and the search for a table under an object top), the prior
+/// plane is verified and refined on this frame: its inliers, a least-squares refit (as
+/// [`refine_plane`]). It is accepted when the refined plane keeps at least `min_table_points`
+/// inliers and at least [`PRIOR_MIN_SUPPORT`] of the prior's, turns by at most
+/// [`PRIOR_MAX_TURN_DEG`], moves by at most [`PRIOR_MAX_SHIFT`] along its normal, and meets
+/// the axis constraint if there is one; otherwise the full search runs as in [`segment`].
+/// (The support test matters: a plane that only cuts the table along a line keeps a strip of
+/// inliers, and a least-squares fit to a strip barely turns.) `Segmentation::table_source`
+/// says which happened. On an unchanged view the labels are the full search's.
+pub fn segment_with_table(
+    cloud: &Cloud,
+    params: &Params,
+    prior: &Table,
+) -> Result<Segmentation, Error> {
+    segment_impl(cloud, params, Some(prior))
+}
+
+/// Largest angle between a prior table plane and its refit on the new frame, degrees.
+pub const PRIOR_MAX_TURN_DEG: f32 = 3.0;
+/// Largest shift of a prior table plane along its normal on the new frame, metres.
+pub const PRIOR_MAX_SHIFT: f32 = 0.02;
+/// Least fraction of the prior table's inliers the refined plane must keep.
+pub const PRIOR_MIN_SUPPORT: f64 = 0.5;
+
+fn segment_impl(
+    cloud: &Cloud,
+    params: &Params,
+    prior: Option<&Table>,
+) -> Result<Segmentation, Error> {
     params.check()?;
     let start = Instant::now();
     let valid = cloud.valid_count();
@@ -290,11 +350,11 @@ pub fn segment(cloud: &Cloud, params: &Params) -> Result<Segmentation, Error> {
     let mut seg = match params.voxel {
         None => {
             let filter = start.elapsed();
-            let mut s = segment_masked(cloud, &keep, params)?;
+            let mut s = segment_masked(cloud, &keep, params, prior)?;
             s.timings.filter = filter;
             s
         }
-        Some(leaf) => segment_voxelized(cloud, &keep, leaf, params, start)?,
+        Some(leaf) => segment_voxelized(cloud, &keep, leaf, params, prior, start)?,
     };
     seg.timings.total = start.elapsed();
     Ok(seg)
@@ -305,6 +365,7 @@ fn segment_voxelized(
     keep: &[bool],
     leaf: f32,
     params: &Params,
+    prior: Option<&Table>,
     start: Instant,
 ) -> Result<Segmentation, Error> {
     let mut kept = cloud.clone();
@@ -316,7 +377,7 @@ fn segment_voxelized(
     let vox = voxel_grid(&kept, [leaf; 3], 0).map_err(|e| Error::BadParams(e.to_string()))?;
     let filter = start.elapsed();
     let all = vec![true; vox.cloud.len()];
-    let inner = segment_masked(&vox.cloud, &all, params)?;
+    let inner = segment_masked(&vox.cloud, &all, params, prior)?;
     // Spread voxel labels to their points and recompute objects on the input grid.
     let mut labels: Vec<u32> = vox
         .voxel_of
@@ -339,20 +400,35 @@ fn segment_voxelized(
         objects,
         seed: inner.seed,
         ransac_iterations: inner.ransac_iterations,
+        table_source: inner.table_source,
         timings,
     })
 }
 
 /// The pipeline after filtering: `mask` says which points take part.
-fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segmentation, Error> {
+fn segment_masked(
+    cloud: &Cloud,
+    mask: &[bool],
+    params: &Params,
+    prior: Option<&Table>,
+) -> Result<Segmentation, Error> {
     let mut timings = Timings::default();
     let t = Instant::now();
-    let index: Vec<u32> = (0..cloud.len() as u32)
-        .filter(|&i| mask[i as usize])
-        .collect();
     let xyz = cloud.xyz_raw();
-    let pts: Vec<Point> = index.iter().map(|&i| xyz[i as usize]).collect();
-    let (mut fit, ransac_iterations) = find_table(&pts, params)?;
+    let (index, pts): (Vec<u32>, Vec<Point>) = (0..cloud.len())
+        .filter(|&i| mask[i])
+        .map(|i| (i as u32, xyz[i]))
+        .unzip();
+    let verified = prior.and_then(|p| verify_prior(&pts, p, params));
+    let table_source = match (prior, &verified) {
+        (None, _) => TableSource::Search,
+        (Some(_), Some(_)) => TableSource::Prior,
+        (Some(_), None) => TableSource::PriorRejected,
+    };
+    let (mut fit, ransac_iterations) = match verified {
+        Some(fit) => (fit, 0),
+        None => find_table(&pts, params)?,
+    };
     if cloud.is_organized() {
         fit.inliers = connected_table(cloud, &index, &fit.inliers, params);
         if fit.inliers.len() < params.min_table_points.max(3) {
@@ -369,14 +445,22 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
 
     let t = Instant::now();
     let mut labels = vec![LABEL_NONE; cloud.len()];
-    let mut centroid = crate::geom::Moments::new(pts[fit.inliers[0] as usize]);
+    let mut sum = [0f64; 3];
     for &j in &fit.inliers {
         labels[index[j as usize] as usize] = LABEL_TABLE;
-        centroid.add(pts[j as usize]);
+        let p = pts[j as usize];
+        for k in 0..3 {
+            sum[k] += p[k] as f64;
+        }
     }
-    let frame = TableFrame::new(&plane, centroid.mean());
-    let uv: Vec<[f32; 2]> = fit
-        .inliers
+    let n = fit.inliers.len() as f64;
+    let frame = TableFrame::new(&plane, sum.map(|v| (v / n) as f32));
+    let outline = if cloud.is_organized() {
+        outline_pixels(cloud.width(), &index, &fit.inliers)
+    } else {
+        fit.inliers.clone()
+    };
+    let uv: Vec<[f32; 2]> = outline
         .iter()
         .map(|&j| {
             let l = frame.to_local(pts[j as usize]);
@@ -384,17 +468,19 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
         })
         .collect();
     let hull = Hull::of(&uv);
-    let mut candidate = prism_mask(
+    let limits = crate::prism::Limits {
+        min_height: params.min_height,
+        max_height: params.max_height,
+        margin: params.hull_margin,
+    };
+    let mut candidate = prism_candidates(
         cloud,
         &frame,
         &hull,
-        params.min_height,
-        params.max_height,
-        params.hull_margin,
+        &limits,
+        |i| mask[i] && labels[i] != LABEL_TABLE,
+        params.parallel,
     );
-    for (i, c) in candidate.iter_mut().enumerate() {
-        *c = *c && mask[i] && labels[i] != LABEL_TABLE;
-    }
     let candidates = candidate.iter().filter(|&&c| c).count();
     timings.prism = t.elapsed();
     tracing::debug!(
@@ -427,8 +513,38 @@ fn segment_masked(cloud: &Cloud, mask: &[bool], params: &Params) -> Result<Segme
         objects,
         seed: params.ransac.seed,
         ransac_iterations,
+        table_source,
         timings,
     })
+}
+
+/// The prior table plane refined on `pts`, if it still describes the table (see
+/// [`segment_with_table`]).
+fn verify_prior(pts: &[Point], table: &Table, params: &Params) -> Option<PlaneFit> {
+    let prior = table.plane.facing([0.0; 3]);
+    let fit = refine_plane(pts, &prior, params.ransac.distance)?;
+    let turn = dot(fit.plane.normal, prior.normal).clamp(-1.0, 1.0).acos();
+    // Both planes face the sensor: compare their offsets (distances from it).
+    let shift = (fit.plane.d - prior.d).abs();
+    let axis_ok = params
+        .ransac
+        .axis
+        .is_none_or(|a| a.accepts(fit.plane.normal));
+    let support = fit.inliers.len() as f64 >= PRIOR_MIN_SUPPORT * table.inliers as f64;
+    let ok = fit.inliers.len() >= params.min_table_points.max(3)
+        && support
+        && turn.to_degrees() <= PRIOR_MAX_TURN_DEG
+        && shift <= PRIOR_MAX_SHIFT
+        && axis_ok;
+    if !ok {
+        tracing::debug!(
+            inliers = fit.inliers.len(),
+            turn_deg = turn.to_degrees(),
+            shift,
+            "prior table plane rejected; searching"
+        );
+    }
+    ok.then_some(fit)
 }
 
 /// Split the candidates into clusters of cloud indices (by decreasing size).
@@ -460,15 +576,10 @@ fn cluster(
             if let Some(deg) = params.base_recovery_deg {
                 recover_bases(cloud, candidate, labels, frame, params, deg);
             }
-            let mut normals = organized_normals(cloud, candidate, &params.normals);
             // Recovered base pixels carry normals blended with the table's, which look like
-            // a concave crease: they join no one by the convexity rule and are absorbed by the
-            // object they touch instead.
-            for (i, &was) in before.iter().enumerate() {
-                if candidate[i] && !was {
-                    normals.valid[i] = false;
-                }
-            }
+            // a concave crease: they get none, join no one by the convexity rule and are
+            // absorbed by the object they touch instead.
+            let normals = organized_normals_with(cloud, &before, &params.normals, params.parallel);
             timings.normals = t.elapsed();
             let t = Instant::now();
             let c = organized_convex_segments(cloud, candidate, &normals, &params.convex, min, max);
@@ -479,6 +590,11 @@ fn cluster(
             };
             let c = if params.merge_occluded {
                 crate::occlusion::merge_occluded(cloud, c, labels, frame)
+            } else {
+                c
+            };
+            let c = if params.absorb_leftovers {
+                crate::leftovers::absorb_leftovers(cloud, candidate, c, &params.convex)
             } else {
                 c
             };
@@ -623,39 +739,89 @@ fn find_table(pts: &[Point], params: &Params) -> Result<(PlaneFit, usize), Error
 /// The table inliers that form the table on the image grid: 8-connected pieces of at least a
 /// tenth of the largest. A wall or a box side meets the table plane in a line of inliers that
 /// is not connected to the table, and would otherwise stretch the hull under the wall.
+///
+/// Two grid neighbours are connected when closer than three times the convexity tolerance
+/// (at the depth of the earlier pixel in row-major order). The components are found on runs:
+/// maximal horizontal stretches of connected inliers are the nodes of a small union–find,
+/// joined where a pixel connects to one of its three neighbours in the row above. The
+/// components are those of the pixel graph, at a fraction of the cost of a union–find over
+/// every pixel of the frame.
 fn connected_table(cloud: &Cloud, index: &[u32], inliers: &[u32], params: &Params) -> Vec<u32> {
-    use crate::cluster::{DisjointSets, forward_neighbours};
-    let (w, h) = (cloud.width(), cloud.height());
-    let mut is_in = vec![false; cloud.len()];
-    for &j in inliers {
-        is_in[index[j as usize] as usize] = true;
-    }
+    use crate::cluster::DisjointSets;
+    let w = cloud.width();
     let xyz = cloud.xyz_raw();
-    let mut sets = DisjointSets::new(cloud.len());
-    for row in 0..h {
-        for col in 0..w {
-            let i = row * w + col;
-            if !is_in[i] {
-                continue;
-            }
-            let t = 3.0
-                * (params.convex.tolerance + params.convex.tolerance_per_m2 * xyz[i][2].powi(2));
-            for j in forward_neighbours(w, h, row, col) {
-                if is_in[j] && crate::geom::dist2(xyz[i], xyz[j]) <= t * t {
-                    sets.union(i as u32, j as u32);
+    let tol2 = |p: Point| {
+        let t = 3.0 * (params.convex.tolerance + params.convex.tolerance_per_m2 * p[2] * p[2]);
+        t * t
+    };
+    // Run of every inlier (inliers are in pixel order), run sizes, and run pairs to join.
+    let mut run_of: Vec<u32> = Vec::with_capacity(inliers.len());
+    let mut run_size: Vec<u32> = Vec::new();
+    let mut joins: Vec<(u32, u32)> = Vec::new();
+    let mut above = vec![u32::MAX; w];
+    let mut here = vec![u32::MAX; w];
+    let mut above_row = usize::MAX;
+    let pix: Vec<usize> = inliers
+        .iter()
+        .map(|&j| index[j as usize] as usize)
+        .collect();
+    let mut k = 0;
+    while k < pix.len() {
+        let row = pix[k] / w;
+        let (row_start, row_end) = (row * w, (row + 1) * w);
+        let start = k;
+        while k < pix.len() && pix[k] < row_end {
+            k += 1;
+        }
+        let linked_above = row > 0 && above_row == row - 1;
+        let mut prev: Option<usize> = None;
+        for &i in &pix[start..k] {
+            let c = i - row_start;
+            let joined = prev
+                .is_some_and(|p| p + 1 == i && crate::geom::dist2(xyz[p], xyz[i]) <= tol2(xyz[p]));
+            let run = if joined {
+                let last = run_size.len() - 1;
+                run_size[last] += 1;
+                last as u32
+            } else {
+                run_size.push(1);
+                run_size.len() as u32 - 1
+            };
+            here[c] = run;
+            run_of.push(run);
+            prev = Some(i);
+            if linked_above {
+                for uc in c.saturating_sub(1)..=(c + 1).min(w - 1) {
+                    let up = above[uc];
+                    let u = i - w + uc - c;
+                    if up != u32::MAX
+                        && joins.last() != Some(&(up, run))
+                        && crate::geom::dist2(xyz[u], xyz[i]) <= tol2(xyz[u])
+                    {
+                        joins.push((up, run));
+                    }
                 }
             }
         }
+        // This row becomes the row above; clear the previous one's entries.
+        std::mem::swap(&mut above, &mut here);
+        here.fill(u32::MAX);
+        above_row = row;
     }
-    let largest = inliers
-        .iter()
-        .map(|&j| sets.set_size(index[j as usize]))
-        .max()
-        .unwrap_or(0);
+    let mut sets = DisjointSets::new(run_size.len());
+    for &(a, b) in &joins {
+        sets.union(a, b);
+    }
+    let mut size = vec![0usize; run_size.len()];
+    for (r, &n) in run_size.iter().enumerate() {
+        size[sets.find(r as u32) as usize] += n as usize;
+    }
+    let largest = size.iter().copied().max().unwrap_or(0);
     let keep: Vec<u32> = inliers
         .iter()
-        .copied()
-        .filter(|&j| sets.set_size(index[j as usize]) * 10 >= largest)
+        .zip(&run_of)
+        .filter(|&(_, &r)| size[sets.find(r) as usize] * 10 >= largest)
+        .map(|(&j, _)| j)
         .collect();
     if keep.len() < inliers.len() {
         tracing::debug!(
@@ -664,6 +830,46 @@ fn connected_table(cloud: &Cloud, index: &[u32], inliers: &[u32], params: &Param
         );
     }
     keep
+}
+
+/// The inliers (indices into `inliers`' own index space) that are the first or last of their
+/// image row or column: the vertices of the convex hull of a set of pixels are among them,
+/// and the table's hull is that of its pixels mapped onto the plane (a projective map, which
+/// keeps convex position), up to the depth noise along each ray. A few thousand points
+/// instead of a whole table's hundred thousand.
+fn outline_pixels(w: usize, index: &[u32], inliers: &[u32]) -> Vec<u32> {
+    let mut col_first = vec![u32::MAX; w];
+    let mut col_last = vec![u32::MAX; w];
+    let mut out = Vec::new();
+    let (mut row_start, mut row_end) = (0usize, 0usize);
+    for (k, &j) in inliers.iter().enumerate() {
+        let i = index[j as usize] as usize;
+        if i >= row_end {
+            if k > 0 {
+                out.push(inliers[k - 1]);
+            }
+            out.push(j);
+            row_start = i - i % w;
+            row_end = row_start + w;
+        }
+        let col = i - row_start;
+        if col_first[col] == u32::MAX {
+            col_first[col] = j;
+        }
+        col_last[col] = j;
+    }
+    if let Some(&last) = inliers.last() {
+        out.push(last);
+    }
+    out.extend(
+        col_first
+            .iter()
+            .chain(&col_last)
+            .filter(|&&j| j != u32::MAX),
+    );
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 fn mean(pts: &[Point], idx: &[u32]) -> Point {
@@ -748,4 +954,107 @@ fn describe_objects(cloud: &Cloud, labels: &[u32], frame: &TableFrame) -> Vec<Ob
     }
     objects.retain(|o| !o.indices.is_empty());
     objects
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cluster::{DisjointSets, forward_neighbours};
+    use rand::{RngExt, SeedableRng};
+
+    /// The per-pixel union–find that `connected_table` replaces.
+    fn connected_table_per_pixel(
+        cloud: &Cloud,
+        index: &[u32],
+        inliers: &[u32],
+        params: &Params,
+    ) -> Vec<u32> {
+        let (w, h) = (cloud.width(), cloud.height());
+        let mut is_in = vec![false; cloud.len()];
+        for &j in inliers {
+            is_in[index[j as usize] as usize] = true;
+        }
+        let xyz = cloud.xyz_raw();
+        let mut sets = DisjointSets::new(cloud.len());
+        for row in 0..h {
+            for col in 0..w {
+                let i = row * w + col;
+                if !is_in[i] {
+                    continue;
+                }
+                let t = 3.0
+                    * (params.convex.tolerance
+                        + params.convex.tolerance_per_m2 * xyz[i][2].powi(2));
+                for j in forward_neighbours(w, h, row, col) {
+                    if is_in[j] && crate::geom::dist2(xyz[i], xyz[j]) <= t * t {
+                        sets.union(i as u32, j as u32);
+                    }
+                }
+            }
+        }
+        let largest = inliers
+            .iter()
+            .map(|&j| sets.set_size(index[j as usize]))
+            .max()
+            .unwrap_or(0);
+        inliers
+            .iter()
+            .copied()
+            .filter(|&j| sets.set_size(index[j as usize]) * 10 >= largest)
+            .collect()
+    }
+
+    #[test]
+    fn run_based_table_pieces_equal_the_per_pixel_union_find() {
+        // Random inliers on a 60×40 grid with depth steps, so that both grid adjacency and
+        // the distance bound decide; pieces of every size.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for density in [0.3, 0.55, 0.8] {
+            let (w, h) = (60, 40);
+            let pts: Vec<Point> = (0..w * h)
+                .map(|i| {
+                    let (r, c) = ((i / w) as f32, (i % w) as f32);
+                    let step = if rng.random_range(0.0..1.0) < 0.05 {
+                        0.1
+                    } else {
+                        0.0
+                    };
+                    [c * 0.003, r * 0.003, 1.0 + step]
+                })
+                .collect();
+            let cloud = Cloud::organized(w, h, pts);
+            let index: Vec<u32> = (0..(w * h) as u32).collect();
+            let inliers: Vec<u32> = (0..(w * h) as u32)
+                .filter(|_| rng.random_range(0.0..1.0) < density)
+                .collect();
+            let p = Params::default();
+            let fast = connected_table(&cloud, &index, &inliers, &p);
+            let slow = connected_table_per_pixel(&cloud, &index, &inliers, &p);
+            assert_eq!(fast, slow, "density {density}");
+            assert!(fast.len() < inliers.len() || density > 0.5);
+        }
+    }
+
+    #[test]
+    fn outline_holds_the_first_and_last_pixel_of_each_row_and_column() {
+        let w = 10;
+        // A diamond of pixels.
+        let pix: Vec<u32> = (0..100u32)
+            .filter(|&i| {
+                let (r, c) = ((i / 10) as i32, (i % 10) as i32);
+                (r - 5).abs() + (c - 5).abs() <= 3
+            })
+            .collect();
+        let index: Vec<u32> = (0..100).collect();
+        let out = outline_pixels(w, &index, &pix);
+        let expect: Vec<u32> = pix
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let (r, c) = ((i / 10) as i32, (i % 10) as i32);
+                (r - 5).abs() + (c - 5).abs() == 3
+            })
+            .collect();
+        assert_eq!(out, expect);
+    }
 }

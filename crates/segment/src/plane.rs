@@ -26,7 +26,7 @@ pub struct AxisConstraint {
 }
 
 impl AxisConstraint {
-    fn accepts(&self, normal: Point) -> bool {
+    pub(crate) fn accepts(&self, normal: Point) -> bool {
         match normalize(self.axis) {
             Some(a) => dot(a, normal).abs() >= self.max_angle_deg.to_radians().cos(),
             None => true,
@@ -50,7 +50,8 @@ pub struct RansacParams {
     pub axis: Option<AxisConstraint>,
     /// Hypotheses are scored on at most this many points drawn with the seed; 0 scores on all.
     pub score_sample: usize,
-    /// Refit the plane to its inliers by least squares (twice: refit, re-select, refit).
+    /// Refit the plane to its inliers by least squares, coarse to fine: on the inliers among
+    /// the scoring sample, then on all inliers of that refit.
     pub refit: bool,
 }
 
@@ -134,14 +135,18 @@ pub fn fit_plane(points: &[Point], params: &RansacParams) -> Option<PlaneFit> {
     }
     let (mut plane, _) = best?;
     plane = plane.facing([0.0; 3]);
-    let mut inliers = select(points, &plane, threshold);
     if params.refit {
-        for _ in 0..2 {
-            let Some(refit) = refit_plane(points, &inliers) else {
+        // Coarse to fine: a first least-squares refit on the sample's inliers (20 000 points
+        // pin a plane down to a fraction of a millimetre), then one on all inliers of that.
+        for (pts, last) in [(&sample[..], false), (points, true)] {
+            let inliers = select(pts, &plane, threshold);
+            let Some(refit) = refit_plane(pts, &inliers) else {
                 break;
             };
             plane = refit.facing([0.0; 3]);
-            inliers = select(points, &plane, threshold);
+            if last {
+                break;
+            }
         }
         // A hypothesis that met the constraint only by cutting a thin slice out of a wall
         // turns into the wall when refitted: that is no plane of the kind asked for.
@@ -151,10 +156,29 @@ pub fn fit_plane(points: &[Point], params: &RansacParams) -> Option<PlaneFit> {
             return None;
         }
     }
+    let inliers = select(points, &plane, threshold);
     Some(PlaneFit {
         plane,
         inliers,
         iterations,
+    })
+}
+
+/// Refine a known plane (say, the table of the previous frame) on `points`: its inliers, a
+/// least-squares refit and the refit's inliers — the last step of [`fit_plane`], without the
+/// search. `None` when the prior has fewer than three inliers or the refit is degenerate.
+pub fn refine_plane(points: &[Point], prior: &Plane, distance: f32) -> Option<PlaneFit> {
+    let prior = prior.facing([0.0; 3]);
+    let inliers = select(points, &prior, distance);
+    if inliers.len() < 3 {
+        return None;
+    }
+    let plane = refit_plane(points, &inliers)?.facing([0.0; 3]);
+    let inliers = select(points, &plane, distance);
+    Some(PlaneFit {
+        plane,
+        inliers,
+        iterations: 0,
     })
 }
 

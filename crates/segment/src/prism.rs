@@ -2,7 +2,9 @@
 //! heights above a plane whose projection onto it falls inside a convex polygon.
 
 use gpsort_cloud::Cloud;
+use rayon::prelude::*;
 
+use crate::geom::{dot, sub};
 use crate::hull::{Hull, TableFrame};
 
 /// One flag per point of `cloud`: valid, `min_height < height <= max_height` above the
@@ -16,11 +18,58 @@ pub fn prism_mask(
     max_height: f32,
     margin: f32,
 ) -> Vec<bool> {
+    let limits = Limits {
+        min_height,
+        max_height,
+        margin,
+    };
+    prism_candidates(cloud, frame, hull, &limits, |_| true, false)
+}
+
+/// The prism's height band and hull margin.
+pub(crate) struct Limits {
+    pub(crate) min_height: f32,
+    pub(crate) max_height: f32,
+    pub(crate) margin: f32,
+}
+
+/// [`prism_mask`] restricted to the points where `keep` holds, optionally on the rayon pool
+/// (blocks of rows; the answer does not depend on it). The height, a single dot product, is
+/// tested first: most points of a frame are table or background and never reach the hull.
+pub(crate) fn prism_candidates(
+    cloud: &Cloud,
+    frame: &TableFrame,
+    hull: &Hull,
+    limits: &Limits,
+    keep: impl Fn(usize) -> bool + Sync,
+    parallel: bool,
+) -> Vec<bool> {
+    const BLOCK: usize = 8192;
+    let xyz = cloud.xyz_raw();
+    let valid = cloud.validity();
+    let inside = hull.inset(limits.margin);
+    let block = |b: usize, out: &mut [bool]| {
+        for (k, m) in out.iter_mut().enumerate() {
+            let i = b * BLOCK + k;
+            if !(valid[i] && keep(i)) {
+                continue;
+            }
+            let q = sub(xyz[i], frame.origin);
+            let h = dot(q, frame.n);
+            *m = h > limits.min_height
+                && h <= limits.max_height
+                && inside.contains([dot(q, frame.u), dot(q, frame.v)]);
+        }
+    };
     let mut mask = vec![false; cloud.len()];
-    for (i, p) in cloud.valid_points() {
-        let l = frame.to_local(p);
-        mask[i] =
-            l[2] > min_height && l[2] <= max_height && hull.contains_inset([l[0], l[1]], margin);
+    if parallel {
+        mask.par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(b, out)| block(b, out));
+    } else {
+        for (b, out) in mask.chunks_mut(BLOCK).enumerate() {
+            block(b, out);
+        }
     }
     mask
 }

@@ -1,6 +1,7 @@
 //! The sorting experiment: every policy on the same seeded scenes, summarised with confidence
 //! intervals (the paper's Table I, on hundreds of scenes instead of two).
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::episode::{self, EpisodeConfig, Outcome};
@@ -47,23 +48,24 @@ pub enum Error {
 /// Run every policy on the scene of every seed. `make(seed)` builds a fresh table and
 /// perception for that scene, so each policy starts from the same table. `on_episode` is called
 /// after each episode (for progress bars and logs).
+///
+/// Episodes run in parallel on rayon's pool: each is a pure function of its seed and policy,
+/// so the results (returned in seed order) do not depend on the number of threads.
 pub fn run<T: Table, P: Perception>(
     seeds: &[u64],
     policies: &[Policy],
     config: &EpisodeConfig,
-    mut make: impl FnMut(u64) -> Result<(T, P), BoxError>,
-    mut on_episode: impl FnMut(&episode::Episode),
+    make: impl Fn(u64) -> Result<(T, P), BoxError> + Sync,
+    on_episode: impl Fn(&episode::Episode) + Sync,
 ) -> Result<Vec<PolicyRuns>, Error> {
-    let mut runs: Vec<PolicyRuns> = policies
+    let jobs: Vec<(u64, usize)> = seeds
         .iter()
-        .map(|p| PolicyRuns {
-            policy: p.kind.to_string(),
-            seeds: Vec::new(),
-            outcomes: Vec::new(),
-        })
+        .flat_map(|&s| (0..policies.len()).map(move |p| (s, p)))
         .collect();
-    for &seed in seeds {
-        for (policy, run) in policies.iter().zip(&mut runs) {
+    let outcomes: Vec<Result<Outcome, Error>> = jobs
+        .par_iter()
+        .map(|&(seed, p)| {
+            let policy = &policies[p];
             let (mut table, mut perception) =
                 make(seed).map_err(|source| Error::Scene { seed, source })?;
             let cfg = EpisodeConfig {
@@ -73,14 +75,25 @@ pub fn run<T: Table, P: Perception>(
             let ep = run_episode(&mut table, &mut perception, policy, &cfg).map_err(|source| {
                 Error::Episode {
                     seed,
-                    policy: run.policy.clone(),
+                    policy: policy.kind.to_string(),
                     source,
                 }
             })?;
             on_episode(&ep);
-            run.seeds.push(seed);
-            run.outcomes.push(ep.outcome);
-        }
+            Ok(ep.outcome)
+        })
+        .collect();
+    let mut runs: Vec<PolicyRuns> = policies
+        .iter()
+        .map(|p| PolicyRuns {
+            policy: p.kind.to_string(),
+            seeds: Vec::new(),
+            outcomes: Vec::new(),
+        })
+        .collect();
+    for (&(seed, p), outcome) in jobs.iter().zip(outcomes) {
+        runs[p].seeds.push(seed);
+        runs[p].outcomes.push(outcome?);
     }
     Ok(runs)
 }
