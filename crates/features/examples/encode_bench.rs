@@ -1,78 +1,188 @@
-//! Encoding speed: a 256-word codebook trained on the FPFH of the committed reference clusters,
-//! then every encoder on whole object views, best wall time of 200 runs and mean CPU time, one thread.
+//! Encoding speed on real object views: every object of the mOSD learn scenes (cut by the
+//! ground-truth labels, label / 10 = object id ≥ 2), described as the pipeline does (FPFH
+//! r = 2.5 cm, normals by PCA over 1 cm) after a 5 mm voxel grid and at full resolution; a
+//! 256-word codebook (seed 1) trained on 200 descriptors sampled from each voxel view; then
+//! every encoder on every view: best wall time of `REPS` runs per view, one thread. Prints the
+//! distribution of descriptors per view and of encode time per view.
 //!
-//! `cargo run --release -p gpsort-features --example encode_bench` (from the repository root).
+//! `cargo run --release -p gpsort-features --example encode_bench [SCENES_DIR] [--voxel-only]`
+//! (default `$GPSORT_SCENES` or /work/shared/data/scenes/mosd/learn; without the scenes it
+//! falls back to the four committed clusters of `data/features/`).
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use gpsort_cloud::{Cloud, filter::voxel_grid};
 use gpsort_features::{Codebook, Encoder, FpfhParams, KMeansParams, describe};
 
-/// CPU seconds this process has used (user + system), from /proc/self/stat: the wall clock
-/// means little on a shared, oversubscribed machine.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit_once(')').map(|x| x.1).unwrap_or("");
-    let f: Vec<f64> = after
-        .split_whitespace()
-        .filter_map(|t| t.parse().ok())
-        .collect();
-    // utime and stime (fields 14, 15) are the 11th and 12th numbers after the command name.
-    f.get(10)
-        .zip(f.get(11))
-        .map(|(u, s)| (u + s) / 100.0)
-        .unwrap_or(f64::NAN)
+const REPS: usize = 20;
+const SEED: u64 = 1;
+
+/// One object view: where it came from and its descriptor rows.
+struct View {
+    name: String,
+    rows: Vec<f32>,
+}
+
+fn views_of_scene(path: &Path) -> Vec<(String, Cloud)> {
+    let cloud = gpsort_cloud::io::read(path).expect("scene");
+    let Some(labels) = cloud.labels().map(<[u32]>::to_vec) else {
+        return Vec::new();
+    };
+    let mut objects: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for (i, _) in cloud.valid_points() {
+        let id = labels[i] / 10;
+        if id >= 2 {
+            objects.entry(id).or_default().push(i as u32);
+        }
+    }
+    let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+    objects
+        .into_iter()
+        .map(|(id, idx)| (format!("{stem}/obj{id}"), cloud.select(idx).cloud))
+        .collect()
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn summary(mut v: Vec<f64>) -> String {
+    v.sort_by(f64::total_cmp);
+    format!(
+        "min {:>7.1}  p10 {:>7.1}  median {:>7.1}  p90 {:>7.1}  max {:>7.1}",
+        v[0],
+        percentile(&v, 0.1),
+        percentile(&v, 0.5),
+        percentile(&v, 0.9),
+        v[v.len() - 1]
+    )
 }
 
 fn main() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/features");
+    let voxel_only = std::env::args().any(|a| a == "--voxel-only");
+    let dir = std::env::args()
+        .skip(1)
+        .find(|a| !a.starts_with("--"))
+        .or_else(|| std::env::var("GPSORT_SCENES").ok())
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/work/shared/data/scenes/mosd/learn"));
+    let params = FpfhParams::new(0.025);
+    let (mut voxel, mut full) = (Vec::new(), Vec::new());
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
+                .collect()
+        })
+        .unwrap_or_default();
+    scenes.sort();
+    let t = Instant::now();
+    if scenes.is_empty() {
+        println!("{}: no scenes; using the committed clusters", dir.display());
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/features");
+        for name in ["full_learn33_obj5", "full_learn24_obj4"] {
+            let c = gpsort_cloud::io::read(&data.join(format!("{name}.pcd"))).unwrap();
+            scenes_push(&mut voxel, &mut full, name.into(), &c, &params, voxel_only);
+        }
+    }
+    for path in &scenes {
+        for (name, c) in views_of_scene(path) {
+            scenes_push(&mut voxel, &mut full, name, &c, &params, voxel_only);
+        }
+    }
+    println!(
+        "{} views from {} scenes of {} described in {:.1} s (FPFH r = 2.5 cm)",
+        voxel.len(),
+        scenes.len(),
+        dir.display(),
+        t.elapsed().as_secs_f64()
+    );
+    // Codebook: up to 200 evenly spaced descriptors of each voxel view.
+    let mut sample = Vec::new();
+    for v in &voxel {
+        let n = v.rows.len() / 33;
+        let step = n.div_ceil(200).max(1);
+        for row in v.rows.chunks_exact(33).step_by(step) {
+            sample.extend_from_slice(row);
+        }
+    }
+    let t = Instant::now();
+    let params = KMeansParams {
+        k: 256,
+        seed: SEED,
+        ..Default::default()
+    };
+    let cb = Codebook::train(&sample, 33, &params).expect("codebook");
+    println!(
+        "codebook: k = 256, seed {SEED}, on {} descriptors in {:.2} s",
+        sample.len() / 33,
+        t.elapsed().as_secs_f64()
+    );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
-    pool.install(|| {
-        let mut views = Vec::new();
-        for name in ["full_learn33_obj5", "full_learn24_obj4", "v5_learn0_obj2", "v5_learn39_obj5"] {
-            let cloud = gpsort_cloud::io::read(&dir.join(format!("{name}.pcd"))).unwrap();
-            let d = describe(&cloud, &FpfhParams::new(0.025)).unwrap();
-            views.push((name, d.to_flat()));
+    for (set, views) in [("voxel 5 mm", &voxel), ("full resolution", &full)] {
+        if views.is_empty() {
+            continue;
         }
-        let all: Vec<f32> = views.iter().flat_map(|(_, v)| v.iter().copied()).collect();
-        let t = Instant::now();
-        let cb = Codebook::train(&all, 33, &KMeansParams { k: 256, seed: 1, ..Default::default() })
-            .unwrap();
-        let r = cb.report().unwrap();
+        let counts: Vec<f64> = views.iter().map(|v| (v.rows.len() / 33) as f64).collect();
+        let largest = views.iter().max_by_key(|v| v.rows.len()).unwrap();
         println!(
-            "codebook: k = 256 on {} descriptors in {:.2} s ({} iterations, converged {}, inertia {:.4e})",
-            all.len() / 33,
-            t.elapsed().as_secs_f64(),
-            r.iterations,
-            r.converged,
-            r.inertia
+            "\n{set}: {} views; descriptors per view: {}  (largest {})",
+            views.len(),
+            summary(counts),
+            largest.name
         );
-        let mut small = views[2].1.clone();
-        small.truncate(500 * 33);
-        views.push(("v5_learn0_obj2[..500]", small));
         for enc in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
             let e: Encoder = enc.parse().unwrap();
-            for (name, rows) in &views {
-                let mut best = f64::INFINITY;
-                let reps = 200;
-                let c0 = cpu_seconds();
-                for _ in 0..reps {
-                    let t = Instant::now();
-                    std::hint::black_box(e.encode(&cb, rows).unwrap());
-                    best = best.min(t.elapsed().as_secs_f64());
+            let (mut per_view, mut per_desc) = (Vec::new(), Vec::new());
+            pool.install(|| {
+                for v in views.iter() {
+                    let mut best = f64::INFINITY;
+                    for _ in 0..REPS {
+                        let t = Instant::now();
+                        std::hint::black_box(e.encode(&cb, &v.rows).unwrap());
+                        best = best.min(t.elapsed().as_secs_f64());
+                    }
+                    per_view.push(best * 1e6);
+                    per_desc.push(best * 1e6 / (v.rows.len() / 33).max(1) as f64);
                 }
-                let cpu = (cpu_seconds() - c0) / reps as f64;
-                let n = rows.len() / 33;
-                println!(
-                    "{enc:<9} {name:<22} {n:>5} descriptors: best wall {:>8.1} us, mean CPU {:>8.1} us per view ({:.3} us per descriptor)",
-                    best * 1e6,
-                    cpu * 1e6,
-                    cpu * 1e6 / n as f64
-                );
-            }
+            });
+            println!("  {enc:<8} us per view:       {}", summary(per_view));
+            println!("  {enc:<8} us per descriptor: {}", summary(per_desc));
         }
-    });
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "\nbest of {REPS} runs per view, one thread; load average {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+}
+
+/// Describe one object cloud after a 5 mm voxel grid and at full resolution.
+fn scenes_push(
+    voxel: &mut Vec<View>,
+    full: &mut Vec<View>,
+    name: String,
+    c: &Cloud,
+    p: &FpfhParams,
+    voxel_only: bool,
+) {
+    let vox = voxel_grid(c, [0.005; 3], 0).expect("voxel grid").cloud;
+    for (out, cloud) in [(voxel, &vox), (full, c)] {
+        if voxel_only && std::ptr::eq(cloud, c) {
+            continue;
+        }
+        let d = describe(cloud, p).expect("describe");
+        out.push(View {
+            name: name.clone(),
+            rows: d.to_flat(),
+        });
+    }
 }

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::nearest::Table;
 
 /// The codebook file format this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
@@ -89,6 +90,8 @@ pub struct Codebook {
     words_t: Vec<f32>,
     /// Squared norm of each word.
     norms: Vec<f32>,
+    /// The words laid out for the encoders' blocked search.
+    table: Table,
     report: Option<TrainReport>,
 }
 
@@ -136,12 +139,14 @@ impl Codebook {
             .chunks_exact(dim)
             .map(|w| w.iter().map(|v| v * v).sum())
             .collect();
+        let table = Table::new(&words, dim);
         Ok(Codebook {
             dim,
             k,
             words,
             words_t,
             norms,
+            table,
             report: None,
         })
     }
@@ -159,6 +164,15 @@ impl Codebook {
     /// Word `i`.
     pub fn word(&self, i: usize) -> &[f32] {
         &self.words[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// All words, row-major `k × dim`.
+    pub fn words(&self) -> &[f32] {
+        &self.words
+    }
+
+    pub(crate) fn table(&self) -> &Table {
+        &self.table
     }
 
     /// How the codebook was trained, if it was.

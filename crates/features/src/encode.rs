@@ -14,6 +14,7 @@
 
 use crate::codebook::Codebook;
 use crate::error::{Error, Result};
+use crate::nearest::{MAX_M, ROWS, nearest_exact};
 
 /// An encoder, selectable by name (`"hard-max"`, `"hard-sum"`, `"llc-max"`, `"llc-sum"`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,32 +63,19 @@ impl std::fmt::Display for Encoder {
     }
 }
 
-/// Indices of the `n` smallest values, smallest first (ties to the lower index).
-#[inline(always)]
-fn smallest(d: &[f32], n: usize, out: &mut Vec<usize>) {
-    out.clear();
-    for (i, &v) in d.iter().enumerate() {
-        if out.len() == n && v >= d[out[n - 1]] {
-            continue;
-        }
-        let pos = out.partition_point(|&j| d[j] <= v);
-        if out.len() == n {
-            out.pop();
-        }
-        out.insert(pos, i);
-    }
-}
+/// Largest LLC neighbourhood.
+const MAX_KNN: usize = MAX_M;
 
-/// Solve the symmetric positive definite `a · x = 1` (size `m ≤ 16`) by Cholesky; `None` if
-/// `a` is not positive definite.
-fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
+/// Solve the symmetric positive definite `a · x = 1` (size `m ≤ MAX_KNN`, row-major in the
+/// first `m·m` entries) by Cholesky, into `x`; `false` if `a` is not positive definite.
+fn solve_ones(a: &mut [f64], m: usize, x: &mut [f64]) -> bool {
     for j in 0..m {
         let mut s = a[j * m + j];
         for k in 0..j {
             s -= a[j * m + k] * a[j * m + k];
         }
         if s.is_nan() || s <= 0.0 {
-            return None;
+            return false;
         }
         let l = s.sqrt();
         a[j * m + j] = l;
@@ -99,7 +87,8 @@ fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
             a[i * m + j] = t / l;
         }
     }
-    let mut y = vec![1.0; m];
+    let y = &mut x[..m];
+    y.fill(1.0);
     for i in 0..m {
         for k in 0..i {
             y[i] -= a[i * m + k] * y[k];
@@ -112,39 +101,26 @@ fn solve_ones(a: &mut [f64], m: usize) -> Option<Vec<f64>> {
         }
         y[i] /= a[i * m + i];
     }
-    Some(y)
+    true
 }
 
-/// Reusable buffers of [`llc_weights`].
-#[derive(Default)]
-struct LlcScratch {
-    z: Vec<f64>,
-    c: Vec<f64>,
-}
-
-/// LLC weights of `x` on the words `near` (sum to 1).
+/// LLC weights of `x` on the words `near` (sum to 1), into `w[..near.len()]`. `near` holds
+/// each word's exact squared distance to `x`, `xn` is `‖x‖²` in `f64`.
 #[inline(always)]
-fn llc_weights(
-    cb: &Codebook,
-    x: &[f32],
-    near: &[usize],
-    beta: f64,
-    scratch: &mut LlcScratch,
-) -> Vec<f64> {
+fn llc_weights(cb: &Codebook, xn: f64, near: &[(f64, usize)], beta: f64, w: &mut [f64; MAX_KNN]) {
     let m = near.len();
-    let dim = cb.dim();
-    // z_i = word_i - x; C = Z Zᵀ.
-    let z = &mut scratch.z;
-    z.clear();
-    for &w in near {
-        z.extend(cb.word(w).iter().zip(x).map(|(&c, &v)| c as f64 - v as f64));
+    let t = cb.table();
+    // C_ij = (c_i − x)·(c_j − x) = c_i·c_j − x·c_i − x·c_j + ‖x‖², with
+    // x·c_i = (‖x‖² + ‖c_i‖² − ‖x − c_i‖²) / 2 from the exact distance: no pass over the
+    // dimensions. (Rounding: a few ulps of ‖c‖², far below the regulariser.)
+    let mut xc = [0.0f64; MAX_KNN];
+    for (v, &(d2, i)) in xc.iter_mut().zip(near) {
+        *v = 0.5 * (xn + t.norm2(i) - d2);
     }
-    let c = &mut scratch.c;
-    c.clear();
-    c.resize(m * m, 0.0);
+    let mut c = [0.0f64; MAX_KNN * MAX_KNN];
     for i in 0..m {
         for j in 0..=i {
-            let v: f64 = (0..dim).map(|d| z[i * dim + d] * z[j * dim + d]).sum();
+            let v = t.gram(near[i].1, near[j].1) - xc[i] - xc[j] + xn;
             c[i * m + j] = v;
             c[j * m + i] = v;
         }
@@ -158,19 +134,24 @@ fn llc_weights(
     for i in 0..m {
         c[i * m + i] += reg;
     }
-    match solve_ones(c, m) {
-        Some(w) if w.iter().all(|v| v.is_finite()) && w.iter().sum::<f64>() != 0.0 => {
-            let s: f64 = w.iter().sum();
-            w.into_iter().map(|v| v / s).collect()
-        }
+    let solved = solve_ones(&mut c, m, w);
+    let s: f64 = w[..m].iter().sum();
+    if solved && w[..m].iter().all(|v| v.is_finite()) && s != 0.0 {
+        w[..m].iter_mut().for_each(|v| *v /= s);
+    } else {
         // Cannot happen for beta > 0 (C + reg·I is positive definite); fall back to the
         // nearest word rather than produce NaN.
-        _ => (0..m).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect(),
+        w[..m].fill(0.0);
+        w[0] = 1.0;
     }
 }
 
 impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
+    ///
+    /// Each descriptor's nearest words are those of an exact brute-force search (squared
+    /// distances in `f64`, ties to the lower index), found by a blocked `f32` matrix product
+    /// and an exact check of the few words its rounding cannot separate (`nearest.rs`).
     pub fn encode(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
         // On the widest vector unit the CPU has; the work inside is inlined into it.
         pulp::Arch::new().dispatch(EncodeJob {
@@ -180,8 +161,8 @@ impl Encoder {
         })
     }
 
-    #[inline(always)]
-    fn encode_inner(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
+    /// Check the rows and the parameters; the number of nearest words each row needs.
+    fn check(&self, codebook: &Codebook, rows: &[f32]) -> Result<usize> {
         let dim = codebook.dim();
         if !rows.len().is_multiple_of(dim) {
             return Err(Error::Dimension {
@@ -189,41 +170,83 @@ impl Encoder {
                 got: rows.len() % dim,
             });
         }
+        if let Some(pos) = rows.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite { row: pos / dim });
+        }
+        match *self {
+            Encoder::HardMax | Encoder::HardSum => Ok(1),
+            Encoder::LlcMax { knn, beta } | Encoder::LlcSum { knn, beta } => {
+                if knn == 0 || knn > codebook.k().min(MAX_KNN) || beta.is_nan() || beta <= 0.0 {
+                    return Err(Error::BadParameter {
+                        name: "llc",
+                        why: format!(
+                            "need 1 <= knn <= min(k, {MAX_KNN}) and beta > 0, got {knn}, {beta}"
+                        ),
+                    });
+                }
+                Ok(knn)
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn encode_inner<S: pulp::Simd>(
+        &self,
+        simd: S,
+        codebook: &Codebook,
+        rows: &[f32],
+    ) -> Result<Vec<f32>> {
         let k = codebook.k();
         let mut code = vec![0.0f64; k];
-        let mut dist = vec![0.0f32; k];
-        let mut near = Vec::new();
-        let mut scratch = LlcScratch::default();
-        for (r, x) in rows.chunks_exact(dim).enumerate() {
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err(Error::NonFinite { row: r });
-            }
-            match *self {
-                Encoder::HardMax | Encoder::HardSum => {
-                    let (w, _) = codebook.nearest(x, &mut dist);
-                    match self {
-                        Encoder::HardMax => code[w] = 1.0,
-                        _ => code[w] += 1.0,
-                    }
-                }
-                Encoder::LlcMax { knn, beta } | Encoder::LlcSum { knn, beta } => {
-                    if knn == 0 || knn > k.min(16) || beta.is_nan() || beta <= 0.0 {
-                        return Err(Error::BadParameter {
-                            name: "llc",
-                            why: format!(
-                                "need 1 <= knn <= min(k, 16) and beta > 0, got {knn}, {beta}"
-                            ),
-                        });
-                    }
-                    codebook.distances(x, &mut dist);
-                    smallest(&dist, knn, &mut near);
-                    let w = llc_weights(codebook, x, &near, beta, &mut scratch);
-                    let max = matches!(self, Encoder::LlcMax { .. });
-                    for (&i, &v) in near.iter().zip(&w) {
-                        if max {
-                            code[i] = code[i].max(v);
-                        } else {
-                            code[i] += v;
+        if rows.is_empty() {
+            return Ok(vec![0.0; k]);
+        }
+        let m = self.check(codebook, rows)?;
+        let dim = codebook.dim();
+        let table = codebook.table();
+        let kp = table.padded();
+        let lanes = S::F32_LANES;
+        let nc = kp / lanes;
+        let mut est = vec![0.0f32; ROWS * kp];
+        let mut mins = vec![0.0f32; ROWS * nc];
+        let mut xt = Vec::new();
+        let mut cand = Vec::with_capacity(4 * m + 16);
+        let mut near = Vec::with_capacity(2 * m + 8);
+        let mut idx = [0usize; MAX_KNN];
+        let mut w = [0.0f64; MAX_KNN];
+        for block in rows.chunks(ROWS * dim) {
+            let xn = table.estimate(simd, block, &mut xt, &mut est, &mut mins);
+            for (r, x) in block.chunks_exact(dim).enumerate() {
+                let e = &est[r * kp..r * kp + k];
+                let mn = &mins[r * nc..(r + 1) * nc];
+                let margin = table.margin(xn[r]);
+                nearest_exact(
+                    x,
+                    codebook.words(),
+                    e,
+                    mn,
+                    lanes,
+                    margin,
+                    m,
+                    &mut cand,
+                    &mut near,
+                );
+                match *self {
+                    Encoder::HardMax => code[near[0].1] = 1.0,
+                    Encoder::HardSum => code[near[0].1] += 1.0,
+                    Encoder::LlcMax { beta, .. } | Encoder::LlcSum { beta, .. } => {
+                        for (i, &(_, n)) in idx.iter_mut().zip(&near) {
+                            *i = n;
+                        }
+                        let xn64 = x.iter().map(|&v| v as f64 * v as f64).sum();
+                        llc_weights(codebook, xn64, &near, beta, &mut w);
+                        let max = matches!(self, Encoder::LlcMax { .. });
+                        for (&i, &v) in idx[..m].iter().zip(&w[..m]) {
+                            if max {
+                                code[i] = code[i].max(v);
+                            } else {
+                                code[i] += v;
+                            }
                         }
                     }
                 }
@@ -247,8 +270,8 @@ struct EncodeJob<'a> {
 impl pulp::WithSimd for EncodeJob<'_> {
     type Output = Result<Vec<f32>>;
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
-        self.encoder.encode_inner(self.codebook, self.rows)
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
+        self.encoder.encode_inner(simd, self.codebook, self.rows)
     }
 }
 
@@ -278,30 +301,46 @@ mod tests {
         assert_eq!(Encoder::HardSum.encode(&cb, &[]).unwrap(), vec![0.0; 4]);
     }
 
+    /// The `m` nearest words by brute force in f64 (ties to the lower index).
+    fn brute(cb: &Codebook, x: &[f32], m: usize) -> Vec<usize> {
+        brute_d(cb, x, m).into_iter().map(|p| p.1).collect()
+    }
+
+    /// The same with the distances.
+    fn brute_d(cb: &Codebook, x: &[f32], m: usize) -> Vec<(f64, usize)> {
+        let mut d: Vec<(f64, usize)> = (0..cb.k())
+            .map(|w| (crate::nearest::exact_d2(x, cb.word(w)), w))
+            .collect();
+        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        d.truncate(m);
+        d
+    }
+
+    fn norm2(x: &[f32]) -> f64 {
+        x.iter().map(|&v| v as f64 * v as f64).sum()
+    }
+
     #[test]
     fn llc_reconstructs_points_inside_the_words_hull() {
         let cb = grid_codebook();
         // The centre of the square is the mean of the four words: weights 1/4 each.
         let x = [0.5f32, 0.5];
-        let mut near = Vec::new();
-        let mut d = vec![0.0; 4];
-        cb.distances(&x, &mut d);
-        smallest(&d, 4, &mut near);
-        let w = llc_weights(&cb, &x, &near, 1e-4, &mut LlcScratch::default());
-        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        for v in &w {
+        let near = brute_d(&cb, &x, 4);
+        let mut w = [0.0; MAX_KNN];
+        llc_weights(&cb, norm2(&x), &near, 1e-4, &mut w);
+        assert!((w[..4].iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        for v in &w[..4] {
             assert!((v - 0.25).abs() < 1e-3, "{w:?}");
         }
         // A point on an edge: reconstruction Σ w_i c_i = x to within the regulariser.
         let x = [0.3f32, 0.0];
-        cb.distances(&x, &mut d);
-        smallest(&d, 3, &mut near);
-        let w = llc_weights(&cb, &x, &near, 1e-6, &mut LlcScratch::default());
+        let near = brute_d(&cb, &x, 3);
+        llc_weights(&cb, norm2(&x), &near, 1e-6, &mut w);
         for dim in 0..2 {
             let r: f64 = near
                 .iter()
                 .zip(&w)
-                .map(|(&i, &v)| v * cb.word(i)[dim] as f64)
+                .map(|(&(_, i), &v)| v * cb.word(i)[dim] as f64)
                 .sum();
             assert!((r - x[dim] as f64).abs() < 1e-3);
         }
@@ -312,6 +351,50 @@ mod tests {
         }
         let norm: f32 = code.iter().map(|v| v * v).sum();
         assert!((norm - 1.0).abs() < 1e-5);
+    }
+
+    /// Words closer together than f32 rounding of `‖x‖² + ‖c‖² − 2x·c` can separate (at a
+    /// large norm): the blocked estimate alone would pick among them by rounding noise; the
+    /// exact check must give the brute-force answer.
+    #[test]
+    fn near_ties_are_decided_exactly() {
+        let dim = 33;
+        let base: Vec<f32> = (0..dim).map(|d| 100.0 + (d % 7) as f32).collect();
+        let mut words = Vec::new();
+        for w in 0..40 {
+            let mut c = base.clone();
+            // Tiny, distinct offsets in different dimensions.
+            c[w % dim] += 1e-3 * (w as f32 + 1.0);
+            c[(w * 5 + 3) % dim] -= 7e-4 * (w % 3) as f32;
+            words.extend(c);
+        }
+        let cb = Codebook::from_words(words, dim).unwrap();
+        let table = cb.table();
+        let kp = table.padded();
+        let mut est = vec![0.0; ROWS * kp];
+        let mut mins = vec![0.0; ROWS * kp];
+        let (mut xt, mut cand, mut near) = (Vec::new(), Vec::new(), Vec::new());
+        let mut checked = 0;
+        for t in 0..60 {
+            let mut x = base.clone();
+            x[t % dim] += 1e-3 * (t % 11) as f32;
+            x[(t * 3) % dim] -= 5e-4 * (t % 4) as f32;
+            // The portable kernel here; the encoder below runs the CPU's vector unit.
+            let xn = table.estimate(pulp::Scalar::new(), &x, &mut xt, &mut est, &mut mins);
+            for m in [1, 5] {
+                let (e, mn, mg) = (&est[..cb.k()], &mins[..kp], table.margin(xn[0]));
+                nearest_exact(&x, cb.words(), e, mn, 1, mg, m, &mut cand, &mut near);
+                let got: Vec<usize> = near.iter().map(|p| p.1).collect();
+                assert_eq!(got, brute(&cb, &x, m), "descriptor {t}, m = {m}");
+            }
+            checked += 1;
+        }
+        assert_eq!(checked, 60);
+        // The same through the encoder (on the CPU's own vector unit).
+        let x: Vec<f32> = base.iter().map(|v| v + 4e-4).collect();
+        let code = Encoder::HardSum.encode(&cb, &x).unwrap();
+        let w = brute(&cb, &x, 1)[0];
+        assert_eq!(code[w], 1.0);
     }
 
     #[test]
@@ -335,12 +418,5 @@ mod tests {
         ));
         let too_many = Encoder::LlcMax { knn: 5, beta: 1e-4 };
         assert!(too_many.encode(&cb, &[0.0, 0.0]).is_err());
-    }
-
-    #[test]
-    fn smallest_picks_in_order() {
-        let mut out = Vec::new();
-        smallest(&[5.0, 1.0, 3.0, 1.0, 0.5, 9.0], 3, &mut out);
-        assert_eq!(out, vec![4, 1, 3]);
     }
 }

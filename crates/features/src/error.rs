@@ -19,6 +19,24 @@ pub enum Error {
         /// What is wrong with it.
         why: String,
     },
+    /// Too few usable (finite) points for a shape descriptor.
+    #[error("shape descriptor needs at least {need} finite points, got {got}")]
+    TooFewPoints {
+        /// Points needed.
+        need: usize,
+        /// Finite points given.
+        got: usize,
+    },
+    /// A table plane that is not a finite plane (zero or non-finite normal, non-finite offset).
+    #[error(
+        "table plane must have a finite non-zero normal and a finite offset, got n = {normal:?}, d = {d}"
+    )]
+    BadPlane {
+        /// The normal given.
+        normal: [f32; 3],
+        /// The offset given.
+        d: f32,
+    },
     /// The normals attached to a cloud do not match it.
     #[error("normals have {normals} entries but the cloud has {points} points")]
     NormalsMismatch {

@@ -1,8 +1,10 @@
 //! Object descriptors: surface normals, FPFH (matching PCL), k-means codebooks and Bag-of-Words
-//! encoders that turn one object view into one fixed-length vector.
+//! encoders that turn one object view into one fixed-length vector, and a global shape
+//! descriptor ([`shape`]: height and footprint in metres above a given table plane).
 //!
-//! Input is a [`gpsort_cloud::Cloud`] of one object; output is plain `f32` vectors. This crate
-//! knows nothing about how objects were segmented, about classifiers or about the world.
+//! Input is a [`gpsort_cloud::Cloud`] of one object (and, for [`shape`], the table plane as
+//! plain numbers); output is plain `f32` vectors. This crate knows nothing about how objects
+//! or tables were segmented, about classifiers or about the world.
 //!
 //! The pipeline a caller runs per object view: [`describe`] (normals from the cloud or by
 //! [`estimate_normals`], then [`fpfh`]) gives [`Descriptors`]; a [`Codebook`] trained once with
@@ -15,9 +17,11 @@ mod encode;
 mod error;
 mod fpfh;
 mod grid;
+mod nearest;
 mod normals;
 mod organized;
 pub mod pair;
+pub mod shape;
 
 pub use codebook::{Algorithm, Codebook, KMeansParams, TrainReport};
 pub use encode::Encoder;

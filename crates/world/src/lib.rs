@@ -15,6 +15,7 @@ pub mod load;
 pub mod mesh;
 pub mod model;
 pub mod procedural;
+mod raybins;
 pub mod realism;
 pub mod sensor;
 pub mod truth;

@@ -13,9 +13,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rapier3d::math::{Mat3, Pose, Rotation as Quat, Vec3};
 use rapier3d::parry::query::{Ray, RayCast};
+use rapier3d::parry::shape::CompositeShapeRef;
 use rayon::prelude::*;
 
 use crate::model::ObjectModel;
+use crate::raybins::TriBins;
 
 /// Pinhole intrinsics. Defaults are the Kinect / Xtion Pro's.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -397,29 +399,99 @@ fn cast_box(lo: [f32; 3], hi: [f32; 3], o: Vec3, d: Vec3, limit: f32) -> Option<
     Some((t0, Vec3::from_array(n), 0))
 }
 
-fn cast_item(it: &RenderItem, origin: Vec3, dir: Vec3, limit: f32) -> Option<LocalHit> {
-    let o = it.pose.inverse_transform_point(origin);
+/// How primary rays find their triangles; all give the same hits. `Fast` tests the triangles
+/// binned under the ray's image point (`raybins`) for meshes wholly in front of the camera,
+/// and parry's BVH with its SIMD node test otherwise; `SimdBvh` always the latter; `Scalar`
+/// is parry's `cast_local_ray_and_get_normal` (scalar node tests), the reference the tests
+/// compare with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Traversal {
+    Fast,
+    #[cfg_attr(not(test), allow(dead_code))]
+    SimdBvh,
+    #[cfg_attr(not(test), allow(dead_code))]
+    Scalar,
+}
+
+/// Per-frame aids of [`Traversal::Fast`]: each item's triangles binned in the camera's image
+/// (`None` where an item is a box or not wholly in front of the camera). Shadow rays keep
+/// parry's BVH: binning in the projector's image too cost more per frame than it saved.
+struct Accel {
+    camera: Vec<Option<TriBins>>,
+}
+
+impl Accel {
+    fn new(items: &[RenderItem], camera: &Camera) -> Accel {
+        let k = camera.intrinsics;
+        Accel {
+            camera: items
+                .par_iter()
+                .map(|it| match it.model.exact_box {
+                    Some(_) => None,
+                    None => TriBins::build(&it.model.shape, &it.pose, &camera.pose, &k),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A ray against one item, in the item's frame. `o` is the camera origin in that frame
+/// (the same for every pixel, so computed once per frame).
+/// `bins`, when given, are the item's triangles binned in the camera image, and `(u, v)` the
+/// ray's image point.
+fn cast_item(
+    it: &RenderItem,
+    o: Vec3,
+    dir: Vec3,
+    limit: f32,
+    traversal: Traversal,
+    bins: Option<&TriBins>,
+    (u, v): (f32, f32),
+) -> Option<LocalHit> {
+    if let Some(bins) = bins {
+        // The ray is moved into the item's frame only if a triangle lies under (u, v).
+        let ray = || Ray::new(o, it.pose.inverse_transform_vector(dir));
+        return bins.cast(&it.model.shape, ray, u, v, limit);
+    }
     let d = it.pose.inverse_transform_vector(dir);
     if let Some((lo, hi)) = it.model.exact_box {
         return cast_box(lo, hi, o, d, limit);
     }
-    let hit = it
-        .model
-        .shape
-        .cast_local_ray_and_get_normal(&Ray::new(o, d), limit, true)?;
-    Some((hit.time_of_impact, hit.normal, hit.subshape))
+    let ray = Ray::new(o, d);
+    match traversal {
+        Traversal::Scalar => {
+            let hit = it
+                .model
+                .shape
+                .cast_local_ray_and_get_normal(&ray, limit, true)?;
+            Some((hit.time_of_impact, hit.normal, hit.subshape))
+        }
+        Traversal::Fast | Traversal::SimdBvh => {
+            let (tri, _) = CompositeShapeRef(&*it.model.shape).cast_local_ray(&ray, limit, true)?;
+            // The same triangle test the scalar traversal ends with: same time and normal.
+            let hit = it
+                .model
+                .shape
+                .triangle(tri)
+                .cast_local_ray_and_get_normal(&ray, limit, true)?;
+            Some((hit.time_of_impact, hit.normal, tri))
+        }
+    }
 }
 
 /// The nearest hit among `order` (items sorted by nearest depth; `dir` has camera-z 1, so time
 /// of impact is depth and the search stops at the first item that starts beyond the best hit).
+#[allow(clippy::too_many_arguments)]
 fn cast(
     items: &[RenderItem],
     boxes: &[ScreenBox],
+    accel: Option<&Accel>,
+    local_origin: &[Vec3],
     order: &[usize],
     row: usize,
-    u: f32,
-    origin: Vec3,
+    (u, v): (f32, f32),
     dir: Vec3,
+    traversal: Traversal,
 ) -> Option<(usize, f32, Vec3, u32)> {
     let mut best: Option<(usize, f32, Vec3, u32)> = None;
     let mut limit = f32::MAX;
@@ -433,7 +505,10 @@ fn cast(
             continue;
         }
         let it = &items[i];
-        if let Some((t, n, tri)) = cast_item(it, origin, dir, limit) {
+        let bins = accel.and_then(|a| a.camera[i].as_ref());
+        if let Some((t, n, tri)) =
+            cast_item(it, local_origin[i], dir, limit, traversal, bins, (u, v))
+        {
             limit = t;
             best = Some((i, t, it.pose.rotation * n, tri));
         }
@@ -473,9 +548,17 @@ fn shadowed(
     let start = p + to_proj * (1.5e-3 / len);
     let max_toi = 1.0 - 2e-3 / len;
     let u_at = |s: f32| k.fx * (pc.x + s * (b - pc.x)) / (pc.z * (1.0 - s)) + k.cx;
+    // The segment's image starts at p's pixel and runs away from it towards the projector's
+    // side (u_at is monotonic in s, increasing for b > 0): items wholly on the other side of
+    // p's pixel (with a margin far above rounding) cannot overlap it.
+    let u_p = u_at(0.0);
     row_items.iter().any(|&i| {
         let bx = &boxes[i];
         if bx.z[0] >= pc.z {
+            return false;
+        }
+        let span = bx.span(row);
+        if (b > 0.0 && span[1] < u_p - 1e-2) || (b < 0.0 && span[0] > u_p + 1e-2) {
             return false;
         }
         let s0 = (1.0 - bx.z[1] / pc.z).max(0.0);
@@ -493,8 +576,10 @@ fn shadowed(
             (u_at(s0), u_at(s1))
         };
         let (lo, hi) = if ua <= ub { (ua, ub) } else { (ub, ua) };
-        let span = bx.span(row);
-        hi >= span[0] && lo <= span[1] && blocks(&items[i], start, to_proj, max_toi)
+        if !(hi >= span[0] && lo <= span[1]) {
+            return false;
+        }
+        blocks(&items[i], start, to_proj, max_toi)
     })
 }
 
@@ -508,13 +593,28 @@ struct Sample {
 
 /// Render what `camera` sees of `items` with `noise`; the same `seed` gives the same frame.
 pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u64) -> Frame {
+    render_with(items, camera, noise, seed, Traversal::Fast)
+}
+
+fn render_with(
+    items: &[RenderItem],
+    camera: &Camera,
+    noise: &NoiseModel,
+    seed: u64,
+    traversal: Traversal,
+) -> Frame {
     let k = camera.intrinsics;
     let boxes: Vec<ScreenBox> = items.iter().map(|it| screen_box(it, camera)).collect();
     let origin = camera.pose.translation;
+    let local_origin: Vec<Vec3> = items
+        .iter()
+        .map(|it| it.pose.inverse_transform_point(origin))
+        .collect();
     let rot = camera.pose.rotation;
     let projector = camera
         .pose
         .transform_point(Vec3::new(noise.baseline_m, 0.0, 0.0));
+    let accel = (traversal == Traversal::Fast).then(|| Accel::new(items, camera));
     let light = origin;
     let grazing_start = noise.grazing_start_deg.to_radians();
     let grazing_max = noise.grazing_max_deg.to_radians();
@@ -553,9 +653,17 @@ pub fn render(items: &[RenderItem], camera: &Camera, noise: &NoiseModel, seed: u
                 let uf = col as f32 + ju;
                 let d_cam = Vec3::new((uf - k.cx) / k.fx, (row as f32 + jv - k.cy) / k.fy, 1.0);
                 let dir = rot * d_cam;
-                let Some((item, toi, normal, tri)) =
-                    cast(items, &boxes, &in_row, row, uf, origin, dir)
-                else {
+                let Some((item, toi, normal, tri)) = cast(
+                    items,
+                    &boxes,
+                    accel.as_ref(),
+                    &local_origin,
+                    &in_row,
+                    row,
+                    (uf, row as f32 + jv),
+                    dir,
+                    traversal,
+                ) else {
                     continue;
                 };
                 let it = &items[item];
@@ -673,4 +781,53 @@ fn drop_edges(frame: &mut Frame, noise: &NoiseModel, seed: u64) {
                 }
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Arrangement, SceneSpec, Status, World};
+
+    /// The fast traversals render exactly what the scalar reference renders: the same depth
+    /// bits, labels and colours, for exact depth and for the full Kinect model (whose random
+    /// draws depend on every hit's normal, so a different normal would show).
+    #[test]
+    fn fast_traversals_render_the_reference_image() {
+        let lib: Vec<Arc<ObjectModel>> = crate::procedural::library(3, 1)
+            .unwrap()
+            .into_iter()
+            .map(Arc::new)
+            .collect();
+        let spec = SceneSpec {
+            objects: 14,
+            arrangement: Arrangement::Cluttered,
+            edge_clutter: true,
+            ..SceneSpec::default()
+        };
+        let (world, _) = World::new(spec, &lib, 3).unwrap();
+        let cam = world.default_camera();
+        let items: Vec<RenderItem> = world
+            .objects()
+            .iter()
+            .filter(|o| o.status == Status::OnTable)
+            .map(|o| RenderItem {
+                model: o.model.clone(),
+                pose: o.pose,
+                label: o.label(),
+            })
+            .collect();
+        assert!(items.len() >= 10);
+        for noise in [NoiseModel::exact(), NoiseModel::kinect()] {
+            let b = render_with(&items, &cam, &noise, 11, Traversal::Scalar);
+            let hits = b.hit_label.iter().filter(|&&l| l != 0).count();
+            assert!(hits > 10_000, "the objects fill part of the image");
+            for fast in [Traversal::Fast, Traversal::SimdBvh] {
+                let a = render_with(&items, &cam, &noise, 11, fast);
+                let bits = |f: &Frame| f.depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+                assert!(bits(&a) == bits(&b), "{fast:?}: depth differs");
+                assert_eq!(a.hit_label, b.hit_label, "{fast:?}");
+                assert!(a.rgb == b.rgb, "{fast:?}: colour differs");
+            }
+        }
+    }
 }
