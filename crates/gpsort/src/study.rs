@@ -10,12 +10,13 @@ use anyhow::{Context, Result, anyhow};
 use gpsort_classify::{ClassMap, GpOptions, SavedModel, SvmOptions};
 use gpsort_features::{Encoder, KMeansParams};
 use gpsort_sort::bundle::{Bundle, Calibrations};
-use gpsort_sort::calibrate::{self, PolicyCalibration};
+use gpsort_sort::calibrate::{self, PolicyCalibration, SceneView};
 use gpsort_sort::experiment::{self, PolicyRuns};
-use gpsort_sort::pipeline::{Describer, Pipeline};
+use gpsort_sort::pipeline::{Describer, Pipeline, describe_scene};
 use gpsort_sort::recognition::{Evaluation, evaluate_views};
 use gpsort_sort::sim::SimTable;
 use gpsort_sort::training::{self, DescriptorSpec, ViewDescriptors};
+use gpsort_sort::{Detection, Table};
 use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
 use gpsort_world::capture::{CaptureSpec, Split, split_instances};
 use gpsort_world::{Arrangement, Category, ObjectModel, SceneSpec, World, procedural};
@@ -25,6 +26,8 @@ use crate::cmd::progress;
 /// How big the study is.
 #[derive(Clone, Debug)]
 pub struct StudyConfig {
+    /// The quick first look (smaller everything).
+    pub quick: bool,
     /// Seed of everything.
     pub seed: u64,
     /// Procedural instances per category.
@@ -51,6 +54,7 @@ impl StudyConfig {
     /// The full study, or a quick first look.
     pub fn new(quick: bool, seed: u64, meshes: Option<PathBuf>) -> Self {
         StudyConfig {
+            quick,
             seed,
             per_category: if quick { 4 } else { 8 },
             meshes,
@@ -204,13 +208,65 @@ pub const CALIBRATION_FOLDS: usize = 4;
 /// right this often on instances the classifier had not seen.
 pub const TAU_TARGET: f64 = 0.95;
 
+/// Cluttered scenes of training instances whose segmented objects calibrate the policies.
+pub fn calibration_scenes(quick: bool) -> usize {
+    if quick { 4 } else { 8 }
+}
+
+/// The objects of cluttered scenes built from `known` instances, segmented and described as
+/// the sorting loop sees them, each with the class and instance it mostly covers. Scene seeds
+/// are `seed · 10000 + 5000 + s`, apart from the sorting experiment's.
+pub fn clutter_views(
+    known: &[Arc<ObjectModel>],
+    describer: &Describer,
+    scenes: usize,
+    seed: u64,
+) -> Result<Vec<SceneView>> {
+    let names = classes();
+    let mut out = Vec::new();
+    for s in 0..scenes as u64 {
+        let world = scene(&CONDITIONS[1], known, seed * 10_000 + 5_000 + s)?;
+        let camera = world.default_camera();
+        let mut table = SimTable::new(world, camera, names.names.clone());
+        let cloud = table
+            .observe()
+            .map_err(|e| anyhow!("calibration scene: {e}"))?;
+        let params = gpsort_segment::Params::default();
+        let (_, objects) = describe_scene(&cloud, &params, describer, MIN_OBJECT_POINTS)
+            .map_err(|e| anyhow!("calibration scene: {e}"))?;
+        for o in objects {
+            let Some(code) = o.code else { continue };
+            let probe = Detection {
+                pixels: o.pixels,
+                centroid: o.centroid,
+                belief: gpsort_sort::Belief::uniform(names.names.len()),
+            };
+            let Some(key) = table.resolve(&probe) else {
+                continue;
+            };
+            let model = &table.world().objects()[key as usize].model;
+            if let Some(truth) = names.index(&model.category) {
+                out.push(SceneView {
+                    code,
+                    truth,
+                    instance: model.instance.clone(),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Calibrate both classifiers for the policies: instance-grouped cross-validation on the
 /// training views at the final models' hyper-parameters (so each fold costs one fit, not an
-/// optimisation), then τ and the view model from the held-out beliefs.
+/// optimisation); then τ and the view model from held-out beliefs — on the objects of
+/// cluttered scenes of training instances, each classified by the fold model that never saw
+/// it, because that is what the sorting loop meets (isolated turntable views are easier).
 fn calibrate_policies(
     xtr: &gpsort_classify::Mat<f64>,
     ytr: &[usize],
     views: &[ViewDescriptors],
+    clutter: &[SceneView],
     gp: &SavedModel,
     svm: &SavedModel,
     seed: u64,
@@ -249,14 +305,43 @@ fn calibrate_policies(
     })
     .map_err(err("SVM cross-validation"))?;
     bar.finish_and_clear();
+    let settle = |cv: &calibrate::CrossValidation| -> Result<PolicyCalibration> {
+        let turntable = calibrate::calibrate(&cv.heldout, c, TAU_TARGET);
+        let scenes = cv
+            .classify_heldout(clutter)
+            .map_err(err("calibration scenes"))?;
+        if scenes.views.len() < MIN_CLUTTER_VIEWS {
+            return Ok(turntable);
+        }
+        // τ from what the loop first meets (objects in a heap); the view model from what a
+        // look after a move gives (an object alone at a clear spot, like a turntable view).
+        let mut cal = calibrate::calibrate(&scenes, c, TAU_TARGET);
+        cal.source = format!(
+            "τ: {} objects of cluttered training scenes; view model: {} turntable views",
+            scenes.views.len(),
+            cv.heldout.views.len()
+        );
+        cal.view_model = turntable.view_model;
+        cal.turntable_accuracy = Some(turntable.heldout_accuracy);
+        Ok(cal)
+    };
     Ok(Calibrations {
-        gp: calibrate::calibrate(&gp_cv, c, TAU_TARGET),
-        svm: calibrate::calibrate(&svm_cv, c, TAU_TARGET),
+        gp: settle(&gp_cv)?,
+        svm: settle(&svm_cv)?,
     })
 }
 
+/// Fewer segmented objects than this and the policies are calibrated on turntable views.
+const MIN_CLUTTER_VIEWS: usize = 30;
+
 /// Learn the codebook and both classifiers on the training views; evaluate on the test views.
-pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Result<Trained> {
+pub fn train(
+    cfg: &StudyConfig,
+    known: &[Arc<ObjectModel>],
+    views: &Views,
+    encoder: Encoder,
+    k: usize,
+) -> Result<Trained> {
     let names = classes();
     let err =
         |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
@@ -298,7 +383,15 @@ pub fn train(cfg: &StudyConfig, views: &Views, encoder: Encoder, k: usize) -> Re
     let svm_eval =
         evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(err("SVM test"))?;
     let t = Instant::now();
-    let calibration = calibrate_policies(&xtr, &ytr, &views.train, &gp, &svm, cfg.seed)?;
+    let describer = Describer {
+        fpfh: views.descriptors.fpfh,
+        voxel: views.descriptors.voxel,
+        codebook: codebook.clone(),
+        encoder,
+        shape: views.descriptors.shape,
+    };
+    let clutter = clutter_views(known, &describer, calibration_scenes(cfg.quick), cfg.seed)?;
+    let calibration = calibrate_policies(&xtr, &ytr, &views.train, &clutter, &gp, &svm, cfg.seed)?;
     let calibration_took = t.elapsed();
     let (gp_tau, svm_tau) = (calibration.gp.tau, calibration.svm.tau);
     let bundle = Bundle {
@@ -385,6 +478,9 @@ pub fn scene(condition: &Condition, objects: &[Arc<ObjectModel>], seed: u64) -> 
     Ok(world)
 }
 
+/// Segments smaller than this are sensor debris, not objects.
+pub const MIN_OBJECT_POINTS: usize = 150;
+
 /// The perception pipeline of a bundle with one of its classifiers.
 pub fn pipeline<C: gpsort_sort::pipeline::ViewClassifier>(
     describer: &Describer,
@@ -394,7 +490,7 @@ pub fn pipeline<C: gpsort_sort::pipeline::ViewClassifier>(
         segment: gpsort_segment::Params::default(),
         describer: describer.clone(),
         classifier,
-        min_points: 150,
+        min_points: MIN_OBJECT_POINTS,
     }
 }
 

@@ -14,8 +14,9 @@ use gpsort_classify::{Mat, MatRef, SavedModel};
 use serde::{Deserialize, Serialize};
 
 use crate::perception::BoxError;
+use crate::pipeline::ViewClassifier;
 use crate::policy::{Policy, PolicyKind, ViewModel};
-use crate::recognition::{Evaluation, evaluate_views};
+use crate::recognition::{Evaluation, ViewPrediction, evaluate_views};
 use crate::stats::wilson;
 use crate::training::ViewDescriptors;
 
@@ -34,6 +35,12 @@ pub struct PolicyCalibration {
     pub above_tau: usize,
     /// Row-normalised held-out confusion (true × predicted), for the info-gain policy.
     pub view_model: ViewModel,
+    /// Which held-out views τ and the view model came from.
+    #[serde(default)]
+    pub source: String,
+    /// Held-out accuracy on the turntable views, when τ came from elsewhere.
+    #[serde(default)]
+    pub turntable_accuracy: Option<f64>,
 }
 
 impl PolicyCalibration {
@@ -74,6 +81,30 @@ pub fn instance_folds(views: &[ViewDescriptors], folds: usize) -> Vec<usize> {
     views.iter().map(|v| fold_of[v.instance.as_str()]).collect()
 }
 
+/// The result of [`cross_validate`]: held-out predictions, and the fold models to classify
+/// other views of the same instances with (each by the model that never saw them).
+pub struct CrossValidation {
+    /// Every training view classified by the model of the folds it is not in.
+    pub heldout: Evaluation,
+    /// One model per fold, trained on the other folds.
+    pub models: Vec<SavedModel>,
+    /// Each training instance's fold.
+    pub fold_of: BTreeMap<String, usize>,
+}
+
+/// A view met outside the turntable (for example an object segmented from a cluttered scene
+/// built from training instances), to be classified by the fold model that never saw its
+/// instance.
+#[derive(Clone, Debug)]
+pub struct SceneView {
+    /// Its code.
+    pub code: Vec<f32>,
+    /// True class.
+    pub truth: usize,
+    /// Instance id.
+    pub instance: String,
+}
+
 /// Held-out predictions for every view: for each fold, `fit` trains on the other folds' rows
 /// and the result classifies this fold's rows.
 pub fn cross_validate(
@@ -82,16 +113,14 @@ pub fn cross_validate(
     views: &[ViewDescriptors],
     folds: usize,
     mut fit: impl FnMut(MatRef<'_, f64>, &[usize]) -> Result<SavedModel, BoxError>,
-) -> Result<Evaluation, BoxError> {
+) -> Result<CrossValidation, BoxError> {
     let fold = instance_folds(views, folds);
     let mut order = Vec::with_capacity(views.len());
     let mut preds = Vec::with_capacity(views.len());
+    let mut models = Vec::with_capacity(folds);
     for k in 0..folds {
         let train: Vec<usize> = (0..views.len()).filter(|&i| fold[i] != k).collect();
         let test: Vec<usize> = (0..views.len()).filter(|&i| fold[i] == k).collect();
-        if test.is_empty() {
-            continue;
-        }
         let classes_seen = {
             let mut s: Vec<usize> = train.iter().map(|&i| y[i]).collect();
             s.sort_unstable();
@@ -107,16 +136,57 @@ pub fn cross_validate(
         let yte: Vec<usize> = test.iter().map(|&i| y[i]).collect();
         let vte: Vec<ViewDescriptors> = test.iter().map(|&i| views[i].clone()).collect();
         let model = fit(xtr.as_ref(), &ytr)?;
-        let e = evaluate_views(&model, xte.as_ref(), &yte, &vte)?;
-        order.extend(test);
-        preds.extend(e.views);
+        if !test.is_empty() {
+            let e = evaluate_views(&model, xte.as_ref(), &yte, &vte)?;
+            order.extend(test);
+            preds.extend(e.views);
+        }
+        models.push(model);
     }
     // Back into the views' order, then score them together.
-    let mut slots: Vec<Option<crate::recognition::ViewPrediction>> = vec![None; views.len()];
+    let mut slots: Vec<Option<ViewPrediction>> = vec![None; views.len()];
     for (i, p) in order.into_iter().zip(preds) {
         slots[i] = Some(p);
     }
-    let preds: Vec<_> = slots.into_iter().flatten().collect();
+    let fold_of = views
+        .iter()
+        .zip(&fold)
+        .map(|(v, &f)| (v.instance.clone(), f))
+        .collect();
+    Ok(CrossValidation {
+        heldout: scored(slots.into_iter().flatten().collect())?,
+        models,
+        fold_of,
+    })
+}
+
+impl CrossValidation {
+    /// Classify views of training instances met elsewhere, each by the fold model that never
+    /// saw its instance (views of instances outside every fold are skipped).
+    pub fn classify_heldout(&self, views: &[SceneView]) -> Result<Evaluation, BoxError> {
+        let mut preds = Vec::with_capacity(views.len());
+        for (k, model) in self.models.iter().enumerate() {
+            let mine: Vec<&SceneView> = views
+                .iter()
+                .filter(|v| self.fold_of.get(&v.instance) == Some(&k))
+                .collect();
+            let codes: Vec<&[f32]> = mine.iter().map(|v| v.code.as_slice()).collect();
+            let beliefs = model.classify_all(&codes)?;
+            for (v, b) in mine.into_iter().zip(beliefs) {
+                preds.push(ViewPrediction {
+                    instance: v.instance.clone(),
+                    truth: v.truth,
+                    proba: b.proba,
+                    latent_var: b.latent_var,
+                });
+            }
+        }
+        scored(preds)
+    }
+}
+
+/// Metrics and accuracy of a set of predictions.
+fn scored(preds: Vec<ViewPrediction>) -> Result<Evaluation, BoxError> {
     let c = preds.first().map_or(0, |p| p.proba.len());
     let proba = Mat::<f64>::from_fn(preds.len(), c, |i, k| preds[i].proba[k]);
     let truth: Vec<usize> = preds.iter().map(|p| p.truth).collect();
@@ -179,13 +249,14 @@ pub fn calibrate(heldout: &Evaluation, classes: usize, target: f64) -> PolicyCal
         views: n,
         above_tau: len,
         view_model: ViewModel::from_confusion(&counts),
+        source: format!("{n} held-out views"),
+        turntable_accuracy: None,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::recognition::ViewPrediction;
 
     fn view(cat: &str, inst: &str) -> ViewDescriptors {
         ViewDescriptors {

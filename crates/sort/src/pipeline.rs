@@ -124,53 +124,75 @@ pub struct Pipeline<C> {
     pub min_points: usize,
 }
 
+/// One segmented object of an observation, described.
+#[derive(Clone, Debug)]
+pub struct DescribedObject {
+    /// Its points on the input grid.
+    pub pixels: Vec<u32>,
+    /// Their centroid.
+    pub centroid: gpsort_cloud::Point,
+    /// Its code (`None`: too thin to describe).
+    pub code: Option<Vec<f32>>,
+}
+
+/// Segment `cloud` and describe every object of at least `min_points` points; also returns the
+/// segmentation (`None` when the cloud has no valid point at all: an empty table).
+pub fn describe_scene(
+    cloud: &Cloud,
+    params: &SegmentParams,
+    describer: &Describer,
+    min_points: usize,
+) -> Result<(Option<Segmentation>, Vec<DescribedObject>), BoxError> {
+    let seg = match segment(cloud, params) {
+        Ok(s) => s,
+        // An empty table is an answer, not a failure.
+        Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok((None, Vec::new())),
+        Err(e) => return Err(e.into()),
+    };
+    let plane = seg.table.plane;
+    let table = TablePlane::new(plane.normal, plane.d);
+    let mut out = Vec::new();
+    for obj in seg.objects.iter().filter(|o| o.indices.len() >= min_points) {
+        let view = cloud.select(obj.indices.clone()).cloud;
+        let code = match describer.code_on(&view, Some(&table)) {
+            Ok(code) => Some(code),
+            // A view too thin to describe is still an object to sort: no evidence.
+            Err(DescribeError::NoDescriptors(_)) => None,
+            Err(e) => return Err(e.into()),
+        };
+        out.push(DescribedObject {
+            pixels: obj.indices.clone(),
+            centroid: obj.centroid,
+            code,
+        });
+    }
+    Ok((Some(seg), out))
+}
+
 impl<C: ViewClassifier> Pipeline<C> {
-    /// Segment `cloud` and classify every object; also returns the segmentation (`None` when
-    /// the cloud has no valid point at all).
+    /// Segment `cloud` and classify every object (all codes in one batch); also returns the
+    /// segmentation (`None` when the cloud has no valid point at all).
     pub fn detect(
         &self,
         cloud: &Cloud,
     ) -> Result<(Option<Segmentation>, Vec<Detection>), BoxError> {
-        let seg = match segment(cloud, &self.segment) {
-            Ok(s) => s,
-            // An empty table is an answer, not a failure.
-            Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok((None, Vec::new())),
-            Err(e) => return Err(e.into()),
-        };
-        let objects: Vec<_> = seg
-            .objects
-            .iter()
-            .filter(|o| o.indices.len() >= self.min_points)
-            .collect();
-        // Describe every object, then classify all codes in one batch.
-        let plane = seg.table.plane;
-        let table = TablePlane::new(plane.normal, plane.d);
-        let mut codes: Vec<Option<Vec<f32>>> = Vec::with_capacity(objects.len());
-        for obj in &objects {
-            let view = cloud.select(obj.indices.clone()).cloud;
-            match self.describer.code_on(&view, Some(&table)) {
-                Ok(code) => codes.push(Some(code)),
-                // A view too thin to describe is still an object to sort: no evidence.
-                Err(DescribeError::NoDescriptors(_)) => codes.push(None),
-                Err(e) => return Err(e.into()),
-            }
-        }
-        let described: Vec<&[f32]> = codes.iter().flatten().map(Vec::as_slice).collect();
+        let (seg, objects) =
+            describe_scene(cloud, &self.segment, &self.describer, self.min_points)?;
+        let described: Vec<&[f32]> = objects.iter().filter_map(|o| o.code.as_deref()).collect();
         let mut beliefs = self.classifier.classify_all(&described)?.into_iter();
         let uniform = Belief::uniform(self.classifier.classes().len());
         let out = objects
-            .iter()
-            .zip(&codes)
-            .map(|(obj, code)| Detection {
-                pixels: obj.indices.clone(),
-                centroid: obj.centroid,
-                belief: match code {
+            .into_iter()
+            .map(|o| Detection {
+                belief: match o.code {
                     Some(_) => beliefs.next().expect("one belief per code"),
                     None => uniform.clone(),
                 },
+                pixels: o.pixels,
+                centroid: o.centroid,
             })
             .collect();
-        Ok((Some(seg), out))
+        Ok((seg, out))
     }
 }
 

@@ -1,20 +1,31 @@
 //! `gpsort classify`: segment a scene, classify every object with a trained model, and show the
 //! result — on the terminal (or as JSON), as a colour-coded cloud (PCD and PLY with rgb, which
 //! PCL's viewer, CloudCompare and Open3D open) and as a picture.
+//!
+//! The scene may also be a robot recording (ROS 2 MCAP or ROS 1 `.bag`): then every selected
+//! `sensor_msgs/PointCloud2` message is classified in turn, one JSON line per message with
+//! `--json`, the coloured clouds and picture per message with `--out PREFIX`, and one
+//! Foxglove-viewable MCAP of the whole run with `--record`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
+use gpsort_cloud::Cloud;
+use gpsort_ros::McapRecorder;
+use gpsort_segment::Segmentation;
 use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semantic_picture};
+use gpsort_sort::Detection;
 use gpsort_sort::bundle::Bundle;
 use serde::Serialize;
 
+use super::serve::{RecordingArgs, for_each_frame, labelling_of, per_message_path};
 use crate::study;
 
 /// Arguments of `gpsort classify`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The scene (PCD or PLY; organized clouds give the sensor-view picture).
+    /// The scene: PCD or PLY (organized clouds give the sensor-view picture), or a ROS 2 MCAP
+    /// or ROS 1 .bag recording of sensor_msgs/PointCloud2 messages.
     scene: PathBuf,
     /// A model directory written by `gpsort demo` (`OUT/model`).
     #[arg(long)]
@@ -23,12 +34,19 @@ pub struct Args {
     #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
     classifier: String,
     /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png (default: the scene's name
-    /// with `.classified`, beside it).
+    /// with `.classified`, beside it). For a recording: PREFIX.000042.pcd/.ply/.png per message
+    /// (none without --out).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Print JSON instead of a table.
+    /// For a recording: write one MCAP that Foxglove opens (input, table, objects coloured by
+    /// class, boxes and labels; one frame per message).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Print JSON instead of a table (one line per message for a recording).
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    recording: RecordingArgs,
 }
 
 #[derive(Serialize)]
@@ -42,23 +60,20 @@ struct ObjectReport {
     latent_variance: Option<f64>,
 }
 
-/// Run `gpsort classify`.
-pub fn run(args: Args) -> Result<()> {
-    let bundle = Bundle::load(&args.model)?;
-    let cloud = gpsort_cloud::io::read(&args.scene)?;
-    let classes = bundle.classes().to_vec();
-    let describer = bundle.describer();
-    let model = if args.classifier == "gp" {
-        &bundle.gp
-    } else {
-        &bundle.svm
-    };
-    let perception = study::pipeline(&describer, model);
-    let (seg, detections) = perception
-        .detect(&cloud)
-        .map_err(|e| anyhow!("{}: {e}", args.scene.display()))?;
-    let seg = seg.with_context(|| format!("{}: no valid point", args.scene.display()))?;
-    let objects: Vec<ObjectReport> = detections
+/// One message of a recording, as a JSON line.
+#[derive(Serialize)]
+struct MessageReport<'a> {
+    message: u64,
+    log_time_ns: u64,
+    stamp_ns: u64,
+    frame_id: &'a str,
+    width: usize,
+    height: usize,
+    objects: &'a [ObjectReport],
+}
+
+fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
+    detections
         .iter()
         .enumerate()
         .map(|(i, d)| {
@@ -77,39 +92,52 @@ pub fn run(args: Args) -> Result<()> {
                 latent_variance: d.belief.latent_var,
             }
         })
-        .collect();
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&objects)?);
-    } else {
-        println!("{}: {} objects", args.scene.display(), objects.len());
-        for o in &objects {
-            let probs: Vec<String> = o
-                .probabilities
-                .iter()
-                .map(|(n, p)| format!("{n} {p:.2}"))
-                .collect();
-            println!(
-                "  #{:<2} {:>6} pts  {:<12} {:.2}   ({})",
-                o.id,
-                o.points,
-                o.class,
-                o.probability,
-                probs.join(", ")
-            );
-        }
+        .collect()
+}
+
+fn print_table(title: &str, objects: &[ObjectReport]) {
+    println!("{title}: {} objects", objects.len());
+    for o in objects {
+        let probs: Vec<String> = o
+            .probabilities
+            .iter()
+            .map(|(n, p)| format!("{n} {p:.2}"))
+            .collect();
+        println!(
+            "  #{:<2} {:>6} pts  {:<12} {:.2}   ({})",
+            o.id,
+            o.points,
+            o.class,
+            o.probability,
+            probs.join(", ")
+        );
     }
-    let prefix = args.out.clone().unwrap_or_else(|| {
-        let stem = args
-            .scene
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
-        args.scene.with_file_name(format!("{stem}.classified"))
-    });
-    let palette = ClassPalette::new(&classes);
-    let table = study::table_indices(&seg);
+}
+
+/// Where the coloured clouds and the picture went.
+struct Written {
+    pcd: PathBuf,
+    ply: PathBuf,
+    /// `None` for an unorganized cloud (no sensor-view picture).
+    png: Option<PathBuf>,
+}
+
+/// Write `pcd`, `ply` (the cloud coloured by class) and, for organized clouds, `png`.
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    cloud: &Cloud,
+    seg: &Segmentation,
+    detections: &[Detection],
+    objects: &[ObjectReport],
+    palette: &ClassPalette,
+    pcd: PathBuf,
+    ply: PathBuf,
+    png: PathBuf,
+) -> Result<Written> {
+    let table = study::table_indices(seg);
     let views: Vec<ObjectView> = detections
         .iter()
-        .zip(&objects)
+        .zip(objects)
         .map(|(d, o)| ObjectView {
             points: &d.pixels,
             label: Label::Class {
@@ -121,32 +149,204 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     let pairs: Vec<(&[u32], Label)> = views.iter().map(|v| (v.points, v.label)).collect();
     let labels = gpsort_show::labels_from_segments(cloud.len(), &table, &pairs)?;
-    let coloured = gpsort_show::export::semantic_cloud(&cloud, &labels, &palette, false)?;
+    let coloured = gpsort_show::export::semantic_cloud(cloud, &labels, palette, false)?;
+    gpsort_cloud::io::write(&pcd, &coloured)?;
+    gpsort_cloud::io::write(&ply, &coloured)?;
+    if !cloud.is_organized() {
+        return Ok(Written {
+            pcd,
+            ply,
+            png: None,
+        });
+    }
+    let view = View::Sensor(OrganizedStyle::default());
+    let img = semantic_picture(cloud, &table, &views, palette, view, 13.0)?;
+    img.write_png(&png)?;
+    Ok(Written {
+        pcd,
+        ply,
+        png: Some(png),
+    })
+}
+
+/// Run `gpsort classify`.
+pub fn run(args: Args) -> Result<()> {
+    let bundle = Bundle::load(&args.model)?;
+    let classes = bundle.classes().to_vec();
+    let describer = bundle.describer();
+    let model = if args.classifier == "gp" {
+        &bundle.gp
+    } else {
+        &bundle.svm
+    };
+    let perception = study::pipeline(&describer, model);
+    let palette = ClassPalette::new(&classes);
+    if gpsort_ros::bag::is_recording(&args.scene) {
+        return run_recording(&args, &perception, &classes, &palette);
+    }
+    if args.recording.given() || args.record.is_some() {
+        bail!(
+            "{}: --topic, --start, --count, --messages and --record apply to recordings (ROS 2 MCAP, ROS 1 .bag); this is not one",
+            args.scene.display()
+        );
+    }
+    let cloud = gpsort_cloud::io::read(&args.scene)?;
+    let (seg, detections) = perception
+        .detect(&cloud)
+        .map_err(|e| anyhow!("{}: {e}", args.scene.display()))?;
+    let seg = seg.with_context(|| format!("{}: no valid point", args.scene.display()))?;
+    let objects = reports(&detections, &classes);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&objects)?);
+    } else {
+        print_table(&args.scene.display().to_string(), &objects);
+    }
+    let prefix = args.out.clone().unwrap_or_else(|| {
+        let stem = args
+            .scene
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+        args.scene.with_file_name(format!("{stem}.classified"))
+    });
     let with_ext = |ext: &str| {
         let mut p = prefix.clone().into_os_string();
         p.push(ext);
         PathBuf::from(p)
     };
-    let (pcd, ply, png) = (with_ext(".pcd"), with_ext(".ply"), with_ext(".png"));
-    gpsort_cloud::io::write(&pcd, &coloured)?;
-    gpsort_cloud::io::write(&ply, &coloured)?;
-    let view = if cloud.is_organized() {
-        View::Sensor(OrganizedStyle::default())
-    } else {
+    let w = write_outputs(
+        &cloud,
+        &seg,
+        &detections,
+        &objects,
+        &palette,
+        with_ext(".pcd"),
+        with_ext(".ply"),
+        with_ext(".png"),
+    )?;
+    let Some(png) = w.png else {
         return Err(anyhow!(
             "{}: the picture needs an organized cloud; the coloured clouds were written to {} and {}",
             args.scene.display(),
-            pcd.display(),
-            ply.display()
+            w.pcd.display(),
+            w.ply.display()
         ));
     };
-    let img = semantic_picture(&cloud, &table, &views, &palette, view, 13.0)?;
-    img.write_png(&png)?;
     eprintln!(
         "wrote {}, {}, {}",
-        pcd.display(),
-        ply.display(),
+        w.pcd.display(),
+        w.ply.display(),
         png.display()
     );
+    Ok(())
+}
+
+/// Every selected message of a recording, in turn.
+fn run_recording(
+    args: &Args,
+    perception: &gpsort_sort::pipeline::Pipeline<&gpsort_classify::SavedModel>,
+    classes: &[String],
+    palette: &ClassPalette,
+) -> Result<()> {
+    let path: &Path = &args.scene;
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(McapRecorder::create)
+        .transpose()?;
+    let (mut classified, mut failed, mut unorganized) = (0u64, 0u64, false);
+    let run = for_each_frame(
+        path,
+        &args.recording.selection(),
+        args.json,
+        |frame, bar| {
+            let what = format!("{}: message {}", path.display(), frame.index);
+            let (seg, detections) = match perception.detect(&frame.cloud) {
+                Ok((Some(seg), d)) => (seg, d),
+                Ok((None, _)) => {
+                    failed += 1;
+                    return report_failure(args.json, frame.index, "no valid point", bar);
+                }
+                Err(e) => {
+                    failed += 1;
+                    return report_failure(args.json, frame.index, &e.to_string(), bar);
+                }
+            };
+            classified += 1;
+            let objects = reports(&detections, classes);
+            if args.json {
+                let line = MessageReport {
+                    message: frame.index,
+                    log_time_ns: frame.log_time_ns,
+                    stamp_ns: frame.header.stamp.as_nanos(),
+                    frame_id: &frame.header.frame_id,
+                    width: frame.cloud.width(),
+                    height: frame.cloud.height(),
+                    objects: &objects,
+                };
+                let text = serde_json::to_string(&line)?;
+                bar.suspend(|| println!("{text}"));
+            } else {
+                bar.suspend(|| print_table(&what, &objects));
+            }
+            if let Some(prefix) = &args.out {
+                let p = |ext| per_message_path(prefix, frame.index, ext);
+                let w = write_outputs(
+                    &frame.cloud,
+                    &seg,
+                    &detections,
+                    &objects,
+                    palette,
+                    p(".pcd"),
+                    p(".ply"),
+                    p(".png"),
+                )?;
+                unorganized |= w.png.is_none();
+            }
+            if let Some(rec) = recorder.as_mut() {
+                let labelling = labelling_of(&frame.cloud, Some(&seg), detections, palette);
+                rec.write(&gpsort_ros::SceneFrame {
+                    time_ns: frame.log_time_ns,
+                    frame_id: &frame.header.frame_id,
+                    cloud: &frame.cloud,
+                    labelling: &labelling,
+                    step: None,
+                    table_colour: gpsort_show::palette::TABLE,
+                })?;
+            }
+            Ok(())
+        },
+    )?;
+    eprintln!(
+        "gpsort classify: {classified} messages classified, {} failed, {} did not decode",
+        failed, run.skipped
+    );
+    if unorganized {
+        eprintln!("(unorganized clouds: coloured clouds written, no sensor-view pictures)");
+    }
+    if let Some(prefix) = &args.out {
+        eprintln!("wrote {}.NNNNNN.{{pcd,ply,png}}", prefix.display());
+    }
+    if let (Some(r), Some(p)) = (recorder, &args.record) {
+        let n = r.finish()?;
+        eprintln!("wrote {n} frames to {}", p.display());
+    }
+    if classified == 0 && run.frames + run.skipped > 0 {
+        bail!("{}: no message could be classified", path.display());
+    }
+    Ok(())
+}
+
+/// A message that could not be classified: a warning, and a JSON line with `--json`.
+pub(crate) fn report_failure(
+    json: bool,
+    index: u64,
+    why: &str,
+    bar: &indicatif::ProgressBar,
+) -> Result<()> {
+    bar.suspend(|| eprintln!("message {index}: {why}"));
+    if json {
+        let line = serde_json::json!({"message": index, "error": why});
+        bar.suspend(|| println!("{line}"));
+    }
     Ok(())
 }

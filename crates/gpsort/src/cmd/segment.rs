@@ -1,4 +1,8 @@
 //! `gpsort segment`: segment a table-top scene into table and objects.
+//!
+//! The input may also be a robot recording (ROS 2 MCAP or ROS 1 `.bag`): every selected
+//! `sensor_msgs/PointCloud2` message is segmented in turn (one JSON line per message with
+//! `--json`, a label cloud per message with `--out PREFIX`, one Foxglove MCAP with `--record`).
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -108,15 +112,24 @@ impl SegmentParams {
 /// Arguments of `gpsort segment`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Input cloud (PCD or PLY), ideally organized as the sensor gave it.
+    /// Input cloud (PCD or PLY), ideally organized as the sensor gave it, or a ROS 2 MCAP or
+    /// ROS 1 .bag recording of sensor_msgs/PointCloud2 messages.
     pub input: PathBuf,
     /// Write the labels here: a PCD with the input's width and height and fields
-    /// `x y z label` (0 nothing, 1 table, 2, 3, … objects by decreasing size).
+    /// `x y z label` (0 nothing, 1 table, 2, 3, … objects by decreasing size). For a
+    /// recording this is a prefix: PREFIX.000042.pcd per message.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Print the plane, table and objects as JSON on stdout.
+    /// For a recording: write one MCAP that Foxglove opens (input, table, objects, boxes; one
+    /// frame per message).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Print the plane, table and objects as JSON on stdout (one line per message for a
+    /// recording).
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub recording: super::serve::RecordingArgs,
     /// Segment this many times and report the median time per stage (for benchmarks).
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
@@ -128,6 +141,12 @@ pub struct Args {
 #[derive(Serialize)]
 struct Report<'a> {
     input: &'a Path,
+    /// Index of the message, for recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    message: Option<u64>,
+    /// Log time of the message, for recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    log_time_ns: Option<u64>,
     seed: u64,
     width: usize,
     height: usize,
@@ -188,9 +207,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.repeat == 0 {
         bail!("--repeat must be at least 1");
     }
-    let cloud = io::read(&args.input)?;
     let params = args.params.to_params();
     eprintln!("gpsort segment: seed {}", params.ransac.seed);
+    if gpsort_ros::bag::is_recording(&args.input) {
+        return run_recording(&args, &params);
+    }
+    if args.recording.given() || args.record.is_some() {
+        bail!(
+            "{}: --topic, --start, --count, --messages and --record apply to recordings (ROS 2 MCAP, ROS 1 .bag); this is not one",
+            args.input.display()
+        );
+    }
+    let cloud = io::read(&args.input)?;
     let mut runs: Vec<Segmentation> = Vec::new();
     for _ in 0..args.repeat {
         let seg = gpsort_segment::segment(&cloud, &params)
@@ -212,50 +240,148 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         io::write_pcd(out, &label_cloud(&cloud, &seg.labels), PcdEncoding::Binary)?;
     }
     if args.json {
-        let report = Report {
-            input: &args.input,
-            seed: seg.seed,
-            width: seg.width,
-            height: seg.height,
-            plane: seg.table.plane.coefficients(),
-            table_inliers: seg.table.inliers,
-            objects: seg
-                .objects
-                .iter()
-                .map(|o| ObjectReport {
-                    id: o.label,
-                    points: o.indices.len(),
-                    centroid: o.centroid,
-                    height: o.height,
-                    extents: o.extents(),
-                })
-                .collect(),
-            timings_ms: TimingsMs::from(&seg.timings),
-        };
+        let report = report(&args.input, &seg, None);
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else if args.out.is_none() {
-        let p = seg.table.plane.coefficients();
+        print_text(&seg);
+    }
+    Ok(())
+}
+
+fn report<'a>(input: &'a Path, seg: &Segmentation, message: Option<(u64, u64)>) -> Report<'a> {
+    Report {
+        input,
+        message: message.map(|m| m.0),
+        log_time_ns: message.map(|m| m.1),
+        seed: seg.seed,
+        width: seg.width,
+        height: seg.height,
+        plane: seg.table.plane.coefficients(),
+        table_inliers: seg.table.inliers,
+        objects: seg
+            .objects
+            .iter()
+            .map(|o| ObjectReport {
+                id: o.label,
+                points: o.indices.len(),
+                centroid: o.centroid,
+                height: o.height,
+                extents: o.extents(),
+            })
+            .collect(),
+        timings_ms: TimingsMs::from(&seg.timings),
+    }
+}
+
+fn print_text(seg: &Segmentation) {
+    let p = seg.table.plane.coefficients();
+    println!(
+        "table: plane {:.4} {:.4} {:.4} {:.4}, {} points; {} objects",
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        seg.table.inliers,
+        seg.objects.len()
+    );
+    for o in &seg.objects {
+        let e = o.extents();
         println!(
-            "table: plane {:.4} {:.4} {:.4} {:.4}, {} points; {} objects",
-            p[0],
-            p[1],
-            p[2],
-            p[3],
-            seg.table.inliers,
-            seg.objects.len()
+            "  object {}: {} points, height {:.3} m, extents {:.3} x {:.3} x {:.3} m",
+            o.label,
+            o.indices.len(),
+            o.height,
+            e[0],
+            e[1],
+            e[2]
         );
-        for o in &seg.objects {
-            let e = o.extents();
-            println!(
-                "  object {}: {} points, height {:.3} m, extents {:.3} x {:.3} x {:.3} m",
-                o.label,
-                o.indices.len(),
-                o.height,
-                e[0],
-                e[1],
-                e[2]
-            );
-        }
+    }
+}
+
+/// Segment every selected message of a recording.
+fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
+    if args.repeat > 1 {
+        bail!("--repeat is for a single cloud, not a recording");
+    }
+    let path = &args.input;
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(gpsort_ros::McapRecorder::create)
+        .transpose()?;
+    let (mut done, mut failed) = (0u64, 0u64);
+    let run =
+        super::serve::for_each_frame(path, &args.recording.selection(), args.json, |f, bar| {
+            let seg = match gpsort_segment::segment(&f.cloud, params) {
+                Ok(s) => s,
+                Err(e) => {
+                    failed += 1;
+                    return super::classify::report_failure(
+                        args.json,
+                        f.index,
+                        &e.to_string(),
+                        bar,
+                    );
+                }
+            };
+            done += 1;
+            if args.json {
+                let line =
+                    serde_json::to_string(&report(path, &seg, Some((f.index, f.log_time_ns))))?;
+                bar.suspend(|| println!("{line}"));
+            } else {
+                bar.suspend(|| {
+                    println!("{}: message {}", path.display(), f.index);
+                    print_text(&seg);
+                });
+            }
+            if let Some(prefix) = &args.out {
+                let p = super::serve::per_message_path(prefix, f.index, ".pcd");
+                io::write_pcd(&p, &label_cloud(&f.cloud, &seg.labels), PcdEncoding::Binary)?;
+            }
+            if let Some(rec) = recorder.as_mut() {
+                let labelling = gpsort_ros::Labelling {
+                    table: crate::study::table_indices(&seg),
+                    objects: seg
+                        .objects
+                        .iter()
+                        .map(|o| {
+                            let colour = gpsort_show::palette::instance_colour(o.label);
+                            let name = format!("object {}", o.label);
+                            gpsort_ros::LabelledObject::new(
+                                &f.cloud,
+                                o.indices.clone(),
+                                &name,
+                                1.0,
+                                colour,
+                            )
+                        })
+                        .collect(),
+                };
+                rec.write(&gpsort_ros::SceneFrame {
+                    time_ns: f.log_time_ns,
+                    frame_id: &f.header.frame_id,
+                    cloud: &f.cloud,
+                    labelling: &labelling,
+                    step: None,
+                    table_colour: gpsort_show::palette::TABLE,
+                })?;
+            }
+            Ok(())
+        })?;
+    eprintln!(
+        "gpsort segment: {done} messages segmented, {failed} failed, {} did not decode",
+        run.skipped
+    );
+    if let Some(prefix) = &args.out {
+        eprintln!("wrote {}.NNNNNN.pcd", prefix.display());
+    }
+    if let (Some(r), Some(p)) = (recorder, &args.record) {
+        let n = r.finish()?;
+        eprintln!("wrote {n} frames to {}", p.display());
+    }
+    if done == 0 && run.frames + run.skipped > 0 {
+        bail!("{}: no message could be segmented", path.display());
     }
     Ok(())
 }

@@ -2,18 +2,28 @@
 //! where robotics people look — ROS 1 topics (RViz), the Foxglove app (WebSocket), or an MCAP
 //! recording Foxglove opens.
 
-use std::path::PathBuf;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
 use gpsort_ros::ros1::{Node, NodeConfig};
-use gpsort_ros::serve::{FrameTiming, Outputs, handle_frame, run_ros1};
-use gpsort_ros::{LabelledObject, Labelling, LiveServer, McapRecorder, Recording, Selection};
+use gpsort_ros::serve::{Outputs, ros1_source};
+use gpsort_ros::staged::{FrameRecord, Handoff, Input, Next, StagedStats, Summary, run_staged};
+use gpsort_ros::{
+    BagError, Frame, LabelledObject, Labelling, LiveServer, McapRecorder, Recording, Selection,
+};
+use gpsort_segment::Segmentation;
 use gpsort_show::ClassPalette;
 use gpsort_show::palette;
-use gpsort_sort::Perception;
 use gpsort_sort::perception::BoxError;
+use gpsort_sort::pipeline::ViewClassifier;
+use gpsort_sort::pipeline::{DescribeError, Pipeline};
+use gpsort_sort::{Belief, Detection};
+use indicatif::ProgressBar;
+use serde::Serialize;
 
 /// Who labels the clouds.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -23,6 +33,15 @@ pub enum LabellerArg {
     /// Ground truth from the cloud's `label` field (mOSD convention): a stand-in for testing
     /// viewers and throughput, not perception.
     Truth,
+}
+
+/// What the live node does with a segmented frame when the back stage is busy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WhenBehind {
+    /// Wait; the mailbox drops the oldest unread messages instead.
+    Wait,
+    /// Replace the waiting frame with the newer one.
+    DropOldest,
 }
 
 /// Which of the bundle's classifiers to use.
@@ -44,11 +63,19 @@ pub struct ServeArgs {
     #[arg(long, default_value = "/camera/depth_registered/points")]
     pub topic: String,
     /// First message of the bag's topic to process (0-based).
-    #[arg(long, default_value_t = 0)]
+    #[arg(
+        long,
+        alias = "start",
+        default_value_t = 0,
+        conflicts_with = "messages"
+    )]
     pub first: u64,
-    /// How many messages to process (default: all).
-    #[arg(long)]
+    /// How many messages to process (default: all; live: stop after this many).
+    #[arg(long, conflicts_with = "messages")]
     pub count: Option<u64>,
+    /// Messages of the bag's topic to process: `A..B` (B excluded), `A..=B` or `A..`.
+    #[arg(long, value_parser = parse_range)]
+    pub messages: Option<Range<u64>>,
     /// Be a ROS 1 node (ROS_MASTER_URI, ROS_HOSTNAME/ROS_IP as usual): subscribe to --topic
     /// unless --bag is given, and publish the labelled cloud and markers.
     #[arg(long)]
@@ -87,72 +114,502 @@ pub struct ServeArgs {
     /// Stop after this many seconds without a message (live mode; default: never).
     #[arg(long)]
     pub idle_timeout: Option<f64>,
+    /// Run everything on one thread instead of segmenting frame t + 1 while frame t is
+    /// described, classified and published.
+    #[arg(long)]
+    pub single_thread: bool,
+    /// Live, when the back stage is still busy with frame t as frame t + 1 is segmented:
+    /// `wait` for it (the subscription's one-slot mailbox then drops the oldest unread
+    /// messages, before any work is spent on them), or `drop-oldest` (a segmented frame waiting
+    /// for the back stage is replaced by the next: fresher results, segmentation work thrown
+    /// away). Recordings always wait.
+    #[arg(long, value_enum, default_value_t = WhenBehind::Wait)]
+    pub when_behind: WhenBehind,
+    /// Search for the table plane in every frame instead of verifying and refining the
+    /// previous frame's plane (a fixed camera sees the same table; the search runs anyway
+    /// when the previous plane no longer fits).
+    #[arg(long)]
+    pub no_table_prior: bool,
+    /// Write the run's statistics (frames per second, latency and stage times per frame) as
+    /// JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
 }
 
-/// Turn any [`Perception`] into a labeller: detections become objects with their best class,
-/// its probability and the class colour. Perception does not report the table, so the table
-/// is empty here.
-pub fn perception_labeller<P: Perception>(
-    mut perception: P,
-) -> impl FnMut(&Cloud) -> Result<Labelling, BoxError> {
-    let palette = ClassPalette::new(perception.classes());
-    move |cloud: &Cloud| {
-        let detections = perception.perceive(cloud)?;
-        let objects = detections
-            .into_iter()
-            .map(|d| {
-                let (class, p) = d.belief.best();
-                let colour = palette::shade(palette.colour(class), p as f32);
-                LabelledObject::new(cloud, d.pixels, palette.name(class), p, colour)
-            })
-            .collect();
-        Ok(Labelling {
-            table: Vec::new(),
-            objects,
-        })
+/// Which messages of a recording `gpsort classify` and `gpsort segment` read.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct RecordingArgs {
+    /// For ROS 2 MCAP and ROS 1 .bag input: the sensor_msgs/PointCloud2 topic (default: the
+    /// recording's only PointCloud2 topic).
+    #[arg(long)]
+    pub topic: Option<String>,
+    /// For recordings: first message of the topic to process (0-based).
+    #[arg(long, conflicts_with = "messages")]
+    pub start: Option<u64>,
+    /// For recordings: how many messages to process (default: all from --start).
+    #[arg(long, conflicts_with = "messages")]
+    pub count: Option<u64>,
+    /// For recordings: the messages to process, `A..B` (B excluded), `A..=B` or `A..`.
+    #[arg(long, value_parser = parse_range)]
+    pub messages: Option<Range<u64>>,
+}
+
+impl RecordingArgs {
+    /// True when any recording option was given.
+    pub fn given(&self) -> bool {
+        self.topic.is_some()
+            || self.start.is_some()
+            || self.count.is_some()
+            || self.messages.is_some()
+    }
+
+    /// The selection these options describe.
+    pub fn selection(&self) -> Selection {
+        Selection {
+            topic: self.topic.clone(),
+            range: Some(message_range(
+                self.start.unwrap_or(0),
+                self.count,
+                self.messages.clone(),
+            )),
+        }
     }
 }
 
-fn truth_labeller() -> impl FnMut(&Cloud) -> Result<Labelling, BoxError> {
-    |cloud: &Cloud| Ok(gpsort_ros::truth_labelling(cloud))
+fn message_range(first: u64, count: Option<u64>, messages: Option<Range<u64>>) -> Range<u64> {
+    messages.unwrap_or(first..count.map_or(u64::MAX, |c| first.saturating_add(c)))
 }
 
-type DynLabeller = Box<dyn FnMut(&Cloud) -> Result<Labelling, BoxError>>;
-
-fn labeller(args: &ServeArgs) -> anyhow::Result<DynLabeller> {
-    Ok(match args.labeller {
-        LabellerArg::Truth => Box::new(truth_labeller()),
-        LabellerArg::Model => {
-            let Some(dir) = &args.model else {
-                bail!(
-                    "--labeller model needs --model DIR (a bundle from `gpsort train`), or use --labeller truth"
-                );
-            };
-            let bundle = gpsort_sort::bundle::Bundle::load(dir)
-                .with_context(|| format!("loading the model bundle {}", dir.display()))?;
-            let describer = bundle.describer();
-            let classifier = match args.classifier {
-                ClassifierArg::Gp => bundle.gp,
-                ClassifierArg::Svm => bundle.svm,
-            };
-            let pipeline = gpsort_sort::pipeline::Pipeline {
-                segment: gpsort_segment::Params::default(),
-                describer,
-                classifier,
-                min_points: 50,
-            };
-            Box::new(perception_labeller(pipeline))
-        }
-    })
+/// Parse `A..B`, `A..=B` or `A..` (message indices, 0-based).
+pub fn parse_range(s: &str) -> Result<Range<u64>, String> {
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|e| format!("`{t}` in `{s}`: {e}"))
+    };
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B, A..=B or A.., got `{s}`"))?;
+    let start = num(a)?;
+    let end = if let Some(b) = b.strip_prefix('=') {
+        num(b)?.saturating_add(1)
+    } else if b.trim().is_empty() {
+        u64::MAX
+    } else {
+        num(b)?
+    };
+    if end < start {
+        return Err(format!("`{s}`: the range ends before it starts"));
+    }
+    Ok(start..end)
 }
 
-fn report(n: u64, started: Instant, label: Duration, failed: u64) {
-    let secs = started.elapsed().as_secs_f64();
+/// How a recording run went.
+pub struct RecordingRun {
+    /// Frames handed to the caller.
+    pub frames: u64,
+    /// Messages that did not decode, skipped.
+    pub skipped: u64,
+}
+
+/// Read the selected frames of a recording with a progress bar, calling `each` on every
+/// decoded frame. A message that does not decode is logged (and, with `json`, printed as a
+/// JSON line `{"message": i, "error": …}`) and skipped; damage to the file ends the run with an
+/// error after the intact frames were handled.
+pub fn for_each_frame(
+    path: &Path,
+    sel: &Selection,
+    json: bool,
+    mut each: impl FnMut(Frame, &ProgressBar) -> anyhow::Result<()>,
+) -> anyhow::Result<RecordingRun> {
+    let mut rec = Recording::open(path, sel)?;
     eprintln!(
-        "gpsort serve: {n} frames in {secs:.2} s ({:.1} frames/s), labelling {:.1} ms/frame, {failed} skipped",
-        n as f64 / secs.max(1e-9),
-        1e3 * label.as_secs_f64() / n.max(1) as f64,
+        "{}: topic {} ({:?}){}",
+        path.display(),
+        rec.topic(),
+        rec.format(),
+        rec.expected_frames()
+            .map_or(String::new(), |n| format!(", {n} messages selected"))
     );
+    let by_bytes = rec.expected_frames().is_none();
+    let bar = match rec.expected_frames() {
+        Some(n) => super::progress(n, "messages"),
+        None => super::progress(rec.bytes_read().1, "bytes"),
+    };
+    let mut run = RecordingRun {
+        frames: 0,
+        skipped: 0,
+    };
+    let mut fatal = None;
+    while let Some(item) = rec.next() {
+        match item {
+            Ok(frame) => {
+                run.frames += 1;
+                each(frame, &bar)?;
+            }
+            Err(BagError::Message { index, source, .. }) => {
+                run.skipped += 1;
+                bar.suspend(|| {
+                    eprintln!("{}: message {index} skipped: {source}", path.display());
+                });
+                if json {
+                    let line = serde_json::json!({"message": index, "error": source.to_string()});
+                    bar.suspend(|| println!("{line}"));
+                }
+            }
+            Err(e) => fatal = Some(e),
+        }
+        if by_bytes {
+            bar.set_position(rec.bytes_read().0);
+        } else {
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    if let Some(e) = fatal {
+        return Err(anyhow::Error::new(e).context(format!(
+            "stopped after {} good messages ({} skipped)",
+            run.frames, run.skipped
+        )));
+    }
+    Ok(run)
+}
+
+/// The output path of message `index` for a prefix: `PREFIX.000042EXT`.
+pub fn per_message_path(prefix: &Path, index: u64, ext: &str) -> PathBuf {
+    let mut p = prefix.as_os_str().to_owned();
+    p.push(format!(".{index:06}{ext}"));
+    PathBuf::from(p)
+}
+
+/// Classify the objects of an already segmented cloud exactly as [`Pipeline::detect`] does
+/// (objects of at least `min_points` points, in the segmentation's order; a view too thin to
+/// describe gets a uniform belief). Split out so that segmentation and classification can
+/// run on different threads.
+pub fn classify_segmented<C: ViewClassifier>(
+    pipeline: &Pipeline<C>,
+    cloud: &Cloud,
+    seg: &Segmentation,
+    timing: Option<&mut StageTimes>,
+) -> Result<Vec<Detection>, BoxError> {
+    let mut times = StageTimes::default();
+    let mut out = Vec::with_capacity(seg.objects.len());
+    for obj in seg
+        .objects
+        .iter()
+        .filter(|o| o.indices.len() >= pipeline.min_points)
+    {
+        let t = Instant::now();
+        let view = cloud.select(obj.indices.clone()).cloud;
+        let code = pipeline.describer.code(&view);
+        times.describe += t.elapsed();
+        let t = Instant::now();
+        let belief = match code {
+            Ok(code) => pipeline.classifier.classify(&code)?,
+            Err(DescribeError::NoDescriptors(_)) => {
+                Belief::uniform(pipeline.classifier.classes().len())
+            }
+            Err(e) => return Err(e.into()),
+        };
+        times.classify += t.elapsed();
+        out.push(Detection {
+            pixels: obj.indices.clone(),
+            centroid: obj.centroid,
+            belief,
+        });
+    }
+    if let Some(t) = timing {
+        *t = times;
+    }
+    Ok(out)
+}
+
+/// Time spent on one frame's perception, by step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    /// Cutting out each object, FPFH and the Bag-of-Words code.
+    pub describe: Duration,
+    /// The classifier.
+    pub classify: Duration,
+    /// The segmentation's own stage times, when there was one.
+    pub segment: Option<gpsort_segment::Timings>,
+    /// Where the table plane came from.
+    pub table_source: Option<gpsort_segment::TableSource>,
+}
+
+/// Segment with [`Pipeline::detect`]'s rule: a cloud without any valid point is an empty
+/// scene, not an error.
+pub fn segment_for<C>(
+    pipeline: &Pipeline<C>,
+    cloud: &Cloud,
+) -> Result<Option<Segmentation>, BoxError> {
+    match gpsort_segment::segment(cloud, &pipeline.segment) {
+        Ok(s) => Ok(Some(s)),
+        Err(gpsort_segment::Error::NoValidPoints { .. }) => Ok(None),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Detections as the ROS crate's plain data: best class, its probability, the class colour
+/// shaded by that probability; the table's points when a segmentation is given.
+pub fn labelling_of(
+    cloud: &Cloud,
+    seg: Option<&Segmentation>,
+    detections: Vec<Detection>,
+    palette: &ClassPalette,
+) -> Labelling {
+    let objects = detections
+        .into_iter()
+        .map(|d| {
+            let (class, p) = d.belief.best();
+            let colour = palette::shade(palette.colour(class), p as f32);
+            LabelledObject::new(cloud, d.pixels, palette.name(class), p, colour)
+        })
+        .collect();
+    Labelling {
+        table: seg.map(crate::study::table_indices).unwrap_or_default(),
+        objects,
+    }
+}
+
+/// The two stages `gpsort serve` runs: segmentation in front, description, classification and
+/// output behind.
+enum Stages {
+    Model {
+        pipeline: Box<Pipeline<gpsort_classify::SavedModel>>,
+        palette: ClassPalette,
+    },
+    Truth,
+}
+
+/// What the front stage hands to the back stage.
+type Mid = Option<Segmentation>;
+
+impl Stages {
+    fn new(args: &ServeArgs) -> anyhow::Result<Stages> {
+        Ok(match args.labeller {
+            LabellerArg::Truth => Stages::Truth,
+            LabellerArg::Model => {
+                let Some(dir) = &args.model else {
+                    bail!(
+                        "--labeller model needs --model DIR (a bundle from `gpsort demo` or `gpsort train`), or use --labeller truth"
+                    );
+                };
+                let bundle = gpsort_sort::bundle::Bundle::load(dir)
+                    .with_context(|| format!("loading the model bundle {}", dir.display()))?;
+                let describer = bundle.describer();
+                let classifier = match args.classifier {
+                    ClassifierArg::Gp => bundle.gp,
+                    ClassifierArg::Svm => bundle.svm,
+                };
+                let palette = ClassPalette::new(classifier.classes());
+                // The same settings as `gpsort classify`, so both give the same answer.
+                let pipeline = Box::new(crate::study::pipeline(&describer, classifier));
+                Stages::Model { pipeline, palette }
+            }
+        })
+    }
+
+    /// Segment; with `prior`, start from the previous frame's table and remember this one's.
+    fn front(
+        &self,
+        cloud: &Cloud,
+        prior: Option<&mut Option<gpsort_segment::Table>>,
+    ) -> Result<Mid, BoxError> {
+        let Stages::Model { pipeline, .. } = self else {
+            return Ok(None);
+        };
+        let Some(prior) = prior else {
+            return segment_for(pipeline, cloud);
+        };
+        let seg = match prior.as_ref() {
+            Some(table) => {
+                match gpsort_segment::segment_with_table(cloud, &pipeline.segment, table) {
+                    Ok(s) => Some(s),
+                    Err(gpsort_segment::Error::NoValidPoints { .. }) => None,
+                    Err(e) => {
+                        *prior = None;
+                        return Err(e.into());
+                    }
+                }
+            }
+            None => segment_for(pipeline, cloud)?,
+        };
+        *prior = seg.as_ref().map(|s| s.table.clone());
+        Ok(seg)
+    }
+
+    fn back(&self, cloud: &Cloud, seg: Mid, times: &mut StageTimes) -> Result<Labelling, BoxError> {
+        match self {
+            Stages::Model { pipeline, palette } => {
+                let Some(seg) = seg else {
+                    return Ok(Labelling::default());
+                };
+                let d = classify_segmented(pipeline, cloud, &seg, Some(times))?;
+                times.segment = Some(seg.timings);
+                times.table_source = Some(seg.table_source);
+                Ok(labelling_of(cloud, Some(&seg), d, palette))
+            }
+            Stages::Truth => Ok(gpsort_ros::truth_labelling(cloud)),
+        }
+    }
+}
+
+/// The run's numbers, printed and written with --stats-json.
+#[derive(Serialize)]
+struct RunReport {
+    mode: &'static str,
+    labeller: String,
+    threads: usize,
+    frames: usize,
+    failed: u64,
+    dropped_in_handoff: u64,
+    dropped_by_mailbox: u64,
+    wall_s: f64,
+    frames_per_second: f64,
+    points_per_frame: usize,
+    table_prior: bool,
+    table_from_prior: usize,
+    table_searched: usize,
+    latency_ms: SummaryJson,
+    stage_ms: StageJson,
+}
+
+#[derive(Serialize)]
+struct SummaryJson {
+    mean: f64,
+    p50: f64,
+    p95: f64,
+    max: f64,
+}
+
+impl From<Summary> for SummaryJson {
+    fn from(s: Summary) -> Self {
+        SummaryJson {
+            mean: s.mean_ms,
+            p50: s.p50_ms,
+            p95: s.p95_ms,
+            max: s.max_ms,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct StageJson {
+    decode: SummaryJson,
+    segment: SummaryJson,
+    segment_filter: SummaryJson,
+    segment_plane: SummaryJson,
+    segment_prism: SummaryJson,
+    segment_normals: SummaryJson,
+    segment_cluster: SummaryJson,
+    queued: SummaryJson,
+    describe: SummaryJson,
+    classify: SummaryJson,
+    back_total: SummaryJson,
+    output: SummaryJson,
+}
+
+fn run_report(
+    args: &ServeArgs,
+    stats: &StagedStats,
+    back: &[StageTimes],
+    mailbox_dropped: u64,
+    points: usize,
+) -> RunReport {
+    let f = &stats.frames;
+    let of =
+        |pick: fn(&FrameRecord) -> Duration| SummaryJson::from(Summary::of(f.iter().map(pick)));
+    let wall = stats.wall.as_secs_f64();
+    RunReport {
+        mode: if args.bag.is_some() {
+            "recording"
+        } else {
+            "live"
+        },
+        labeller: format!("{:?}", args.labeller).to_lowercase(),
+        threads: if args.single_thread { 1 } else { 2 },
+        frames: f.len(),
+        failed: stats.failed,
+        dropped_in_handoff: stats.dropped,
+        dropped_by_mailbox: mailbox_dropped,
+        wall_s: wall,
+        frames_per_second: stats.frames_per_second(),
+        points_per_frame: points,
+        table_prior: !args.no_table_prior,
+        table_from_prior: back
+            .iter()
+            .filter(|t| t.table_source == Some(gpsort_segment::TableSource::Prior))
+            .count(),
+        table_searched: back
+            .iter()
+            .filter(|t| {
+                t.table_source.is_some()
+                    && t.table_source != Some(gpsort_segment::TableSource::Prior)
+            })
+            .count(),
+        latency_ms: of(|r| r.latency),
+        stage_ms: StageJson {
+            decode: of(|r| r.decode),
+            segment: of(|r| r.front),
+            segment_filter: seg_of(back, |t| t.filter),
+            segment_plane: seg_of(back, |t| t.plane),
+            segment_prism: seg_of(back, |t| t.prism),
+            segment_normals: seg_of(back, |t| t.normals),
+            segment_cluster: seg_of(back, |t| t.cluster),
+            queued: of(|r| r.queued),
+            describe: Summary::of(back.iter().map(|t| t.describe)).into(),
+            classify: Summary::of(back.iter().map(|t| t.classify)).into(),
+            back_total: of(|r| r.back),
+            output: of(|r| r.output),
+        },
+    }
+}
+
+fn seg_of(back: &[StageTimes], pick: fn(&gpsort_segment::Timings) -> Duration) -> SummaryJson {
+    Summary::of(back.iter().filter_map(|t| t.segment.as_ref().map(pick))).into()
+}
+
+fn print_report(r: &RunReport) {
+    let s = &r.stage_ms;
+    eprintln!(
+        "gpsort serve: {} frames in {:.2} s ({:.1} frames/s from the first arrival to the last result, {} thread{}), {} skipped, {} dropped (hand-off {}, mailbox {})",
+        r.frames,
+        r.wall_s,
+        r.frames_per_second,
+        r.threads,
+        if r.threads == 1 { "" } else { "s" },
+        r.failed,
+        r.dropped_in_handoff + r.dropped_by_mailbox,
+        r.dropped_in_handoff,
+        r.dropped_by_mailbox,
+    );
+    eprintln!(
+        "  latency per frame ms: mean {:.1}, p50 {:.1}, p95 {:.1}, max {:.1}",
+        r.latency_ms.mean, r.latency_ms.p50, r.latency_ms.p95, r.latency_ms.max
+    );
+    eprintln!(
+        "  stages, mean ms: decode {:.1} | segment {:.1} | queued {:.1} | describe {:.1}, classify {:.1} (back {:.1}) | output {:.1}",
+        s.decode.mean,
+        s.segment.mean,
+        s.queued.mean,
+        s.describe.mean,
+        s.classify.mean,
+        s.back_total.mean,
+        s.output.mean
+    );
+    if r.table_from_prior + r.table_searched > 0 {
+        eprintln!(
+            "  segment, mean ms: filter {:.1}, plane {:.1}, prism {:.1}, normals {:.1}, cluster {:.1}; table from the previous frame's plane {} times, searched {} times",
+            s.segment_filter.mean,
+            s.segment_plane.mean,
+            s.segment_prism.mean,
+            s.segment_normals.mean,
+            s.segment_cluster.mean,
+            r.table_from_prior,
+            r.table_searched
+        );
+    }
 }
 
 /// Run `gpsort serve`.
@@ -163,7 +620,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     if args.bag.is_none() && args.record.is_none() && !args.foxglove && !args.ros1 {
         bail!("nothing to show: give --ros1, --foxglove or --record FILE");
     }
-    let mut labeller = labeller(&args)?;
+    let stages = Stages::new(&args)?;
     let node = if args.ros1 {
         let cfg = NodeConfig::from_env(&args.node_name);
         tracing::info!("ROS master {}", cfg.master_uri);
@@ -196,9 +653,22 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         table_colour: palette::TABLE,
         other_colour: palette::UNLABELLED,
     };
-    let started = Instant::now();
-    let mut label_time = Duration::ZERO;
-    let (frames, failed) = match &args.bag {
+    let back_times = Mutex::new(Vec::new());
+    let points = std::sync::atomic::AtomicUsize::new(0);
+    let mut prior = None;
+    let use_prior = !args.no_table_prior;
+    let front = |c: &Cloud| {
+        points.store(c.len(), std::sync::atomic::Ordering::Relaxed);
+        stages.front(c, use_prior.then_some(&mut prior))
+    };
+    let back = |c: &Cloud, m: Mid| {
+        let mut t = StageTimes::default();
+        let r = stages.back(c, m, &mut t);
+        back_times.lock().expect("lock").push(t);
+        r
+    };
+    let mut fatal = None;
+    let stats = match &args.bag {
         Some(bag) => {
             if let Some((n, c, m)) = out.ros1 {
                 n.advertise(c, gpsort_ros::serve::POINTCLOUD2)?;
@@ -206,84 +676,112 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             }
             let sel = Selection {
                 topic: Some(args.topic.clone()),
-                range: Some(
-                    args.first
-                        ..args
-                            .count
-                            .map_or(u64::MAX, |c| args.first.saturating_add(c)),
-                ),
+                range: Some(message_range(args.first, args.count, args.messages.clone())),
             };
-            let rec = Recording::open(bag, &sel)?;
+            let mut rec = Recording::open(bag, &sel)?;
             let bar = match rec.expected_frames() {
                 Some(n) => super::progress(n, "frames"),
                 None => super::progress(rec.bytes_read().1, "bytes"),
             };
             let by_bytes = rec.expected_frames().is_none();
-            let (mut n, mut failed) = (0u64, 0u64);
-            let mut rec = rec;
-            while let Some(item) = rec.next() {
-                let frame = match item {
-                    Ok(f) => f,
-                    Err(e @ gpsort_ros::BagError::Message { .. }) => {
-                        failed += 1;
-                        bar.suspend(|| tracing::warn!("{e}"));
-                        continue;
-                    }
-                    Err(e) => {
-                        bar.finish_and_clear();
-                        return Err(e.into());
+            let source = || {
+                let started = Instant::now();
+                let next = match rec.next() {
+                    None => Next::End,
+                    Some(Ok(f)) => Next::Frame(Input {
+                        index: f.index,
+                        cloud: f.cloud,
+                        header: f.header,
+                        time_ns: f.log_time_ns,
+                        step: u32::try_from(f.index).ok(),
+                        started,
+                    }),
+                    Some(Err(e @ BagError::Message { .. })) => Next::Skip(e.to_string()),
+                    Some(Err(e)) => {
+                        fatal = Some(e);
+                        Next::End
                     }
                 };
-                let step = u32::try_from(n).ok();
-                match handle_frame(
-                    &frame.cloud,
-                    &frame.header,
-                    frame.log_time_ns,
-                    step,
-                    &mut labeller,
-                    &mut out,
-                ) {
-                    Ok((FrameTiming { label, .. }, _)) => {
-                        n += 1;
-                        label_time += label;
-                    }
-                    Err(e) => {
-                        failed += 1;
-                        bar.suspend(|| tracing::warn!("frame {}: {e}", frame.index));
-                    }
-                }
                 if by_bytes {
                     bar.set_position(rec.bytes_read().0);
                 } else {
                     bar.inc(1);
                 }
-            }
+                next
+            };
+            let stats = staged(
+                &args,
+                source,
+                front,
+                back,
+                &mut out,
+                Handoff::Block,
+                None,
+                || false,
+            );
             bar.finish_and_clear();
-            (n, failed)
+            stats
         }
         None => {
             let node = node.as_ref().expect("--ros1 without --bag");
             let idle = args.idle_timeout.map(Duration::from_secs_f64);
-            let stats = run_ros1(
-                node,
-                &args.topic,
-                &mut labeller,
+            let source = ros1_source(node, &args.topic, &out, idle)?;
+            staged(
+                &args,
+                source,
+                front,
+                back,
                 &mut out,
-                args.count,
-                idle,
-                |r| {
-                    if let Ok(t) = r {
-                        label_time += t.label;
-                    }
+                match args.when_behind {
+                    WhenBehind::Wait => Handoff::Block,
+                    WhenBehind::DropOldest => Handoff::DropOldest,
                 },
-            )?;
-            (stats.frames, stats.failed)
+                args.count,
+                || node.stopped(),
+            )
         }
     };
-    report(frames, started, label_time, failed);
+    let mailbox = node.as_ref().map_or(0, |n| n.stats().dropped);
+    let back_times = back_times.into_inner().expect("lock");
+    let report = run_report(&args, &stats, &back_times, mailbox, points.into_inner());
+    print_report(&report);
+    if let Some(p) = &args.stats_json {
+        std::fs::write(p, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
     if let (Some(r), Some(path)) = (recorder, &args.record) {
         let n = r.finish()?;
         eprintln!("gpsort serve: wrote {n} frames to {}", path.display());
     }
+    if let Some(e) = fatal {
+        return Err(
+            anyhow::Error::new(e).context(format!("stopped after {} frames", stats.frames.len()))
+        );
+    }
     Ok(())
+}
+
+/// Run the stages on two threads, or in turn on one with --single-thread.
+#[allow(clippy::too_many_arguments)]
+fn staged<S, F, B>(
+    args: &ServeArgs,
+    source: S,
+    front: F,
+    back: B,
+    out: &mut Outputs<'_>,
+    handoff: Handoff,
+    max_frames: Option<u64>,
+    stop: impl Fn() -> bool + Sync,
+) -> StagedStats
+where
+    S: FnMut() -> Next,
+    F: FnMut(&Cloud) -> Result<Mid, BoxError>,
+    B: FnMut(&Cloud, Mid) -> Result<Labelling, BoxError> + Send,
+{
+    let handoff = if args.single_thread {
+        Handoff::Inline
+    } else {
+        handoff
+    };
+    run_staged(source, front, back, out, handoff, max_frames, stop)
 }

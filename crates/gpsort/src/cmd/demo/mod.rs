@@ -87,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
         views.skipped,
         views.took
     );
-    let trained = study::train(&cfg, &views, cfg.encoder, cfg.codebook_k)?;
+    let trained = study::train(&cfg, &set.known, &views, cfg.encoder, cfg.codebook_k)?;
     eprintln!(
         "recognition on unseen instances: GP {}, SVM {}",
         trained.gp.accuracy, trained.svm.accuracy
@@ -723,19 +723,24 @@ fn setup_section(
             "Policy settings from held-out training views (never the test objects)",
             &[
                 "classifier",
-                "held-out accuracy",
+                "held-out accuracy in clutter",
+                "held-out accuracy, turntable views",
                 "τ",
                 "views above τ",
                 "their accuracy target",
+                "from",
             ],
         );
         for (name, c) in [("GP", &cal.gp), ("SVM", &cal.svm)] {
             t.row(&[
                 name.to_string(),
                 format!("{:.1}%", 100.0 * c.heldout_accuracy),
+                c.turntable_accuracy
+                    .map_or("—".into(), |a| format!("{:.1}%", 100.0 * a)),
                 format!("{:.3}", c.tau),
                 format!("{} of {}", c.above_tau, c.views),
                 format!("≥ {:.0}%", 100.0 * c.target),
+                c.source.clone(),
             ]);
         }
         report.table(t)?;
