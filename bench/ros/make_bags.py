@@ -4,6 +4,8 @@
   python3 bench/ros/make_bags.py --out data/ros                 # the committed test bags
   python3 bench/ros/make_bags.py --scene learn0.pcd --stride 1 \
       --messages 150 --only ros2 --out /tmp/bench                 # a 640x480 stream for the bench
+  python3 bench/ros/make_bags.py --scene learn0.pcd learn12.pcd ... --messages 90 \
+      --only ros1 --out /tmp/bench     # a stream cycling through several real scenes
 
 The input is a PCD with fields `label x y z rgba` (the mOSD layout), binary or binary_compressed
 (compressed files are first expanded with PCL's `pcl_convert_pcd_ascii_binary`). ROS 2 MCAP and
@@ -126,6 +128,14 @@ def note(ts, text):
     return ts.types["std_msgs/msg/String"](data=text)
 
 
+HOLD = 1  # messages per scene when several are cycled through (--hold)
+
+
+def pick(arr, i):
+    """Message i's scene: one array, or a list of arrays cycled through, HOLD messages each."""
+    return arr[(i // HOLD) % len(arr)] if isinstance(arr, list) else arr
+
+
 def write_ros2(path: Path, ts, w, h, arr, messages, layout, extras):
     """A ROS 2 bag with the MCAP storage plugin; the .mcap file is moved to `path`."""
     with tempfile.TemporaryDirectory() as d:
@@ -137,10 +147,10 @@ def write_ros2(path: Path, ts, w, h, arr, messages, layout, extras):
                 notes = wr.add_connection("/notes", "std_msgs/msg/String", typestore=ts)
                 bad = wr.add_connection("/no_xyz", "sensor_msgs/msg/PointCloud2", typestore=ts)
                 wr.write(notes, T0_NS, ts.serialize_cdr(note(ts, "recorded by rosbags"), "std_msgs/msg/String"))
-                wr.write(bad, T0_NS, ts.serialize_cdr(cloud_msg(ts, w, h, arr, T0_NS, "no_xyz"), "sensor_msgs/msg/PointCloud2"))
+                wr.write(bad, T0_NS, ts.serialize_cdr(cloud_msg(ts, w, h, pick(arr, 0), T0_NS, "no_xyz"), "sensor_msgs/msg/PointCloud2"))
             for i in range(messages):
                 t = T0_NS + i * PERIOD_NS
-                wr.write(c, t, ts.serialize_cdr(cloud_msg(ts, w, h, arr, t, layout), "sensor_msgs/msg/PointCloud2"))
+                wr.write(c, t, ts.serialize_cdr(cloud_msg(ts, w, h, pick(arr, i), t, layout), "sensor_msgs/msg/PointCloud2"))
         (mcap,) = bagdir.glob("*.mcap")
         shutil.move(str(mcap), path)
 
@@ -156,12 +166,15 @@ def write_ros1(path: Path, ts, w, h, arr, messages, compression):
         wr.write(notes, T0_NS, ts.serialize_ros1(note(ts, "recorded by rosbags"), "std_msgs/msg/String"))
         for i in range(messages):
             t = T0_NS + i * PERIOD_NS
-            wr.write(c, t, ts.serialize_ros1(cloud_msg(ts, w, h, arr, t, "mosd"), "sensor_msgs/msg/PointCloud2"))
+            wr.write(c, t, ts.serialize_ros1(cloud_msg(ts, w, h, pick(arr, i), t, "mosd"), "sensor_msgs/msg/PointCloud2"))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scene", type=Path, default=HERE.parent.parent / "data/ros/learn0_160x120.pcd")
+    ap.add_argument("--scene", type=Path, nargs="+", default=[HERE.parent.parent / "data/ros/learn0_160x120.pcd"],
+                    help="one scene, or several (of one size) that the messages cycle through (--only modes)")
+    ap.add_argument("--hold", type=int, default=1,
+                    help="with several scenes: messages per scene before the next (a camera watching a table that changes)")
     ap.add_argument("--stride", type=int, default=1, help="keep every n-th pixel in each direction")
     ap.add_argument("--messages", type=int, default=2)
     ap.add_argument("--out", type=Path, required=True)
@@ -170,9 +183,17 @@ def main():
     ap.add_argument("--save-scene", type=Path, help="also write the (subsampled) scene as PCD")
     ap.add_argument("--debian", action="store_true", help="also write debian_rosbag.bag with python3-rosbag")
     a = ap.parse_args()
+    global HOLD
+    HOLD = max(a.hold, 1)
     a.out.mkdir(parents=True, exist_ok=True)
-    w, h, arr = read_pcd(a.scene)
-    w, h, arr = subsample(w, h, arr, a.stride)
+    scenes = [subsample(*read_pcd(p), a.stride) for p in a.scene]
+    if len({(w, h) for w, h, _ in scenes}) != 1:
+        sys.exit("all scenes must have the same size")
+    if len(scenes) > 1 and a.only == "all":
+        sys.exit("several scenes need --only ros1 or --only ros2")
+    w, h, arr = scenes[0]
+    if len(scenes) > 1:
+        arr = [s[2] for s in scenes]
     if a.save_scene:
         write_pcd(a.save_scene, w, h, arr)
     ts = get_typestore(Stores.ROS2_HUMBLE)

@@ -3,7 +3,11 @@
 //! stand-in), publishes the labelled cloud and markers; the player receives the labelled
 //! clouds and measures latency from the stamp it set at publication. Prints one JSON line.
 //!
-//! `cargo run --release -p gpsort-ros --example bench_live -- BAG TOPIC MASTER_URI [HZ] [FRAMES]`
+//! `cargo run --release -p gpsort-ros --example bench_live -- BAG TOPIC MASTER_URI [HZ] [FRAMES] [external]`
+//!
+//! With `external` no node is started here: the player feeds whatever node subscribes to
+//! TOPIC and publishes `/gpsort/labelled` — `gpsort serve --ros1` with a real model, in
+//! `bench/ros/pipeline.sh`.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -38,11 +42,13 @@ fn main() {
     let (bag, topic, master) = (&a[1], &a[2], &a[3]);
     let hz: f64 = a.get(4).and_then(|v| v.parse().ok()).unwrap_or(15.0);
     let frames: usize = a.get(5).and_then(|v| v.parse().ok()).unwrap_or(90);
+    let external = a.get(6).is_some_and(|v| v == "external");
 
     // The recorded clouds, as a ROS 1 publisher would send them.
+    // At most 120 distinct messages in memory (6 MB each at 640x480); the stream cycles.
     let sel = Selection {
         topic: Some(topic.clone()),
-        range: None,
+        range: Some(0..frames.clamp(1, 120) as u64),
     };
     let msgs: Vec<Vec<u8>> = Recording::open(std::path::Path::new(bag), &sel)
         .expect("open bag")
@@ -52,11 +58,11 @@ fn main() {
         })
         .collect();
 
-    let gpsort = Node::start(config(master, "/gpsort")).expect("gpsort node");
     let player = Node::start(config(master, "/player")).expect("player node");
     player.advertise(topic, POINTCLOUD2).expect("advertise");
     let done = Arc::new(AtomicBool::new(false));
-    let server = {
+    let server = (!external).then(|| {
+        let gpsort = Node::start(config(master, "/gpsort")).expect("gpsort node");
         let (topic, done) = (topic.clone(), done.clone());
         thread::spawn(move || {
             let mut labeller = |c: &gpsort_cloud::Cloud| Ok::<_, String>(truth_labelling(c));
@@ -87,7 +93,7 @@ fn main() {
             .expect("run");
             (stats, gpsort.stats())
         })
-    };
+    });
     player
         .subscribe("/gpsort/labelled", POINTCLOUD2)
         .expect("subscribe");
@@ -130,7 +136,13 @@ fn main() {
     let sent_for = start.elapsed().as_secs_f64();
     let mut lat = receiver.join().unwrap();
     done.store(true, Ordering::Relaxed);
-    let (stats, node) = server.join().unwrap();
+    let (stats, node) = match server {
+        Some(s) => {
+            let (stats, node) = s.join().unwrap();
+            (Some(stats), Some(node))
+        }
+        None => (None, None),
+    };
     lat.sort_by(f64::total_cmp);
     let pick = |q: f64| {
         lat.get(((lat.len() as f64 - 1.0) * q) as usize)
@@ -143,9 +155,9 @@ fn main() {
             "rate_hz": hz,
             "sent": frames,
             "send_seconds": sent_for,
-            "processed": stats.frames,
-            "failed": stats.failed,
-            "dropped_by_mailbox": node.dropped,
+            "processed": stats.map(|s| s.frames),
+            "failed": stats.map(|s| s.failed),
+            "dropped_by_mailbox": node.map(|n| n.dropped),
             "received_labelled": lat.len(),
             "latency_ms": {"mean": lat.iter().sum::<f64>() / lat.len().max(1) as f64,
                            "p50": pick(0.5), "p95": pick(0.95), "max": pick(1.0)},

@@ -3,6 +3,8 @@
 
 use gpsort_cloud::{Cloud, Point, Rgba};
 
+use crate::pointcloud2::{Datatype, Header, PointCloud2, PointField};
+
 /// An axis-aligned box in the cloud's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
@@ -148,6 +150,64 @@ pub fn labelled_cloud(cloud: &Cloud, labelling: &Labelling, table: Rgba, other: 
     out
 }
 
+/// The message [`labelled_cloud`] followed by [`PointCloud2::from_cloud`] would give — fields
+/// `x y z rgb label`, PCL layout — written in one pass without copying the cloud: this runs on
+/// every frame the live node publishes (6 MB at 640×480).
+pub fn labelled_pointcloud2(
+    cloud: &Cloud,
+    labelling: &Labelling,
+    table: Rgba,
+    other: Rgba,
+    header: Header,
+) -> PointCloud2 {
+    let n = cloud.len();
+    let mut label = vec![0u32; n];
+    for &i in &labelling.table {
+        if let Some(l) = label.get_mut(i as usize) {
+            *l = 1;
+        }
+    }
+    for (k, o) in labelling.objects.iter().enumerate() {
+        for &i in &o.indices {
+            if let Some(l) = label.get_mut(i as usize) {
+                *l = 2 + k as u32;
+            }
+        }
+    }
+    let own = cloud.rgba();
+    const STEP: usize = 20;
+    let mut data = vec![0u8; n * STEP];
+    for (i, (out, p)) in data.chunks_exact_mut(STEP).zip(cloud.xyz_raw()).enumerate() {
+        let colour = match label[i] {
+            0 => own.map_or(other, |c| c[i]),
+            1 => table,
+            k => labelling.objects[(k - 2) as usize].colour,
+        };
+        out[0..4].copy_from_slice(&p[0].to_le_bytes());
+        out[4..8].copy_from_slice(&p[1].to_le_bytes());
+        out[8..12].copy_from_slice(&p[2].to_le_bytes());
+        out[12..16].copy_from_slice(&colour.to_packed().to_le_bytes());
+        out[16..20].copy_from_slice(&label[i].to_le_bytes());
+    }
+    PointCloud2 {
+        header,
+        height: cloud.height() as u32,
+        width: cloud.width() as u32,
+        fields: vec![
+            PointField::new("x", 0, Datatype::Float32),
+            PointField::new("y", 4, Datatype::Float32),
+            PointField::new("z", 8, Datatype::Float32),
+            PointField::new("rgb", 12, Datatype::Float32),
+            PointField::new("label", 16, Datatype::Uint32),
+        ],
+        is_bigendian: false,
+        point_step: STEP as u32,
+        row_step: (STEP * cloud.width()) as u32,
+        data,
+        is_dense: cloud.valid_count() == n,
+    }
+}
+
 /// A stand-in labeller for tests and benches, not perception: it reads the ground truth that
 /// comes with the cloud's `label` channel in the mOSD convention (1..=9 table, label / 10 = object
 /// id for labels from 20). Each object is called `object <id>` with probability 1 and drawn in
@@ -207,5 +267,28 @@ mod tests {
         let out = labelled_cloud(&c, &lab, Rgba::rgb(9, 9, 9), Rgba::rgb(0, 0, 0));
         assert_eq!(out.rgba().unwrap()[2], Rgba::rgb(1, 2, 3));
         assert_eq!(out.labels().unwrap(), &[1, 0, 2]);
+    }
+
+    #[test]
+    fn one_pass_labelled_message_equals_the_two_step_one_on_the_real_scene() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/ros/learn0_160x120.pcd");
+        let mut cloud = gpsort_cloud::io::read(&path).unwrap();
+        let truth = truth_labelling(&cloud);
+        assert!(truth.objects.len() >= 2 && !truth.table.is_empty());
+        let (t, o) = (Rgba::rgb(9, 9, 9), Rgba::rgb(1, 1, 1));
+        let header = Header {
+            frame_id: "cam".into(),
+            ..Header::default()
+        };
+        for with_colour in [true, false] {
+            if !with_colour {
+                cloud.clear_rgba();
+            }
+            let slow =
+                PointCloud2::from_cloud(&labelled_cloud(&cloud, &truth, t, o), header.clone());
+            let fast = labelled_pointcloud2(&cloud, &truth, t, o, header.clone());
+            assert_eq!(fast, slow, "colour: {with_colour}");
+        }
     }
 }

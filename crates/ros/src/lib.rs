@@ -6,7 +6,8 @@
 //!
 //! It must not know how objects are segmented or classified: it receives results as plain data
 //! ([`Labelling`]: per object the point indices, class name, probability, a box and a colour)
-//! from any [`Labeller`], which the binary backs with the perception pipeline and tests with a
+//! from any [`Labeller`] (or two stages of one, run on one or two threads by
+//! [`staged::run_staged`]), which the binary backs with the perception pipeline and tests with a
 //! stand-in.
 
 pub mod bag;
@@ -18,6 +19,7 @@ pub mod markers;
 pub mod pointcloud2;
 pub mod ros1;
 pub mod serve;
+pub mod staged;
 mod wire;
 
 pub use bag::{Format, Frame, Recording, Selection, TopicInfo};

@@ -4,7 +4,7 @@
 //! plus `point_step` (bytes per point) and `row_step` (bytes per row), so a reader must honour
 //! any field order, any padding between fields, points and rows, and either byte order. The
 //! same struct serves ROS 1 and ROS 2; only the wire encoding of the envelope differs
-//! (see [`crate::ros1`] and [`crate::cdr`]).
+//! (see [`crate::ros1`] and [`crate::codec`]).
 
 use gpsort_cloud::{Cloud, ExtraField, Point, RgbStorage, Rgba, ScalarType};
 

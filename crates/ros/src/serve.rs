@@ -10,9 +10,9 @@ use gpsort_cloud::{Cloud, Rgba};
 
 use crate::codec;
 use crate::foxglove_out::{LiveServer, McapRecorder, SceneFrame};
-use crate::label::{Labeller, Labelling, labelled_cloud};
+use crate::label::{Labeller, Labelling, labelled_pointcloud2};
 use crate::markers;
-use crate::pointcloud2::{Header, PointCloud2};
+use crate::pointcloud2::Header;
 use crate::ros1::{MsgType, Node, NodeError};
 use crate::{DecodeError, WriteError};
 
@@ -83,19 +83,42 @@ pub fn handle_frame<L: Labeller>(
         .label(cloud)
         .map_err(|e| FrameError::Label(e.to_string()))?;
     let t1 = Instant::now();
-    crate::foxglove_out::check_indices(cloud, &labelling)?;
+    publish(cloud, header, time_ns, step, &labelling, out)?;
+    let timing = FrameTiming {
+        label: t1 - t0,
+        output: t1.elapsed(),
+        objects: labelling.objects.len(),
+    };
+    Ok((timing, labelling))
+}
+
+/// Send one labelled frame to every output.
+pub fn publish(
+    cloud: &Cloud,
+    header: &Header,
+    time_ns: u64,
+    step: Option<u32>,
+    labelling: &Labelling,
+    out: &mut Outputs<'_>,
+) -> Result<(), FrameError> {
+    crate::foxglove_out::check_indices(cloud, labelling)?;
     if let Some((node, cloud_topic, marker_topic)) = out.ros1 {
-        let coloured = labelled_cloud(cloud, &labelling, out.table_colour, out.other_colour);
-        let msg = PointCloud2::from_cloud(&coloured, header.clone());
+        let msg = labelled_pointcloud2(
+            cloud,
+            labelling,
+            out.table_colour,
+            out.other_colour,
+            header.clone(),
+        );
         node.publish(cloud_topic, &codec::encode_ros1(&msg));
-        let m = markers::markers(&labelling, &header.frame_id);
+        let m = markers::markers(labelling, &header.frame_id);
         node.publish(marker_topic, &markers::encode_ros1(&m, header));
     }
     let frame = SceneFrame {
         time_ns,
         frame_id: &header.frame_id,
         cloud,
-        labelling: &labelling,
+        labelling,
         step,
         table_colour: out.table_colour,
     };
@@ -105,12 +128,51 @@ pub fn handle_frame<L: Labeller>(
     if let Some(rec) = out.record.as_deref_mut() {
         rec.write(&frame)?;
     }
-    let timing = FrameTiming {
-        label: t1 - t0,
-        output: t1.elapsed(),
-        objects: labelling.objects.len(),
-    };
-    Ok((timing, labelling))
+    Ok(())
+}
+
+/// Subscribe to `input` on `node` (advertising the outputs' ROS 1 topics first) and return a
+/// source of decoded frames for [`crate::staged::run_staged`]: messages that do not decode are
+/// skips, and it ends when the node stops or `idle` passes without a message.
+pub fn ros1_source<'n>(
+    node: &'n Node,
+    input: &str,
+    outputs: &Outputs<'_>,
+    idle: Option<Duration>,
+) -> Result<impl FnMut() -> crate::staged::Next + 'n, NodeError> {
+    use crate::staged::{Input, Next};
+    if let Some((n, cloud_topic, marker_topic)) = outputs.ros1 {
+        n.advertise(cloud_topic, POINTCLOUD2)?;
+        n.advertise(marker_topic, MARKER_ARRAY)?;
+    }
+    node.subscribe(input, POINTCLOUD2)?;
+    let mut last = Instant::now();
+    let mut index = 0u64;
+    Ok(move || {
+        if node.stopped() {
+            return Next::End;
+        }
+        let Some(bytes) = node.next_message(Duration::from_millis(200)) else {
+            if idle.is_some_and(|d| last.elapsed() > d) {
+                return Next::End;
+            }
+            return Next::Idle;
+        };
+        let started = Instant::now();
+        last = started;
+        index += 1;
+        match codec::decode_ros1_owned(bytes).and_then(|m| Ok((m.to_cloud()?, m.header))) {
+            Ok((cloud, header)) => Next::Frame(Input {
+                index: index - 1,
+                time_ns: header.stamp.as_nanos(),
+                cloud,
+                header,
+                step: None,
+                started,
+            }),
+            Err(e) => Next::Skip(format!("message {}: bad PointCloud2: {e}", index - 1)),
+        }
+    })
 }
 
 /// What a live run did.

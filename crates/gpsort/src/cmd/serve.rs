@@ -114,10 +114,12 @@ pub struct ServeArgs {
     /// Stop after this many seconds without a message (live mode; default: never).
     #[arg(long)]
     pub idle_timeout: Option<f64>,
-    /// Run everything on one thread instead of segmenting frame t + 1 while frame t is
-    /// described, classified and published.
-    #[arg(long)]
-    pub single_thread: bool,
+    /// 1: each frame through every stage in turn (segmentation and FPFH still use both cores
+    /// inside). 2: segment frame t + 1 on one thread while frame t is described, classified
+    /// and published on another. On a shared 2-core machine both kept up equally at 15 Hz and
+    /// 1 had the lower latency (docs/ros.md); measure yours with bench/ros/pipeline.sh.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub threads: u8,
     /// Live, when the back stage is still busy with frame t as frame t + 1 is segmented:
     /// `wait` for it (the subscription's one-slot mailbox then drops the oldest unread
     /// messages, before any work is spent on them), or `drop-oldest` (a segmented frame waiting
@@ -528,7 +530,7 @@ fn run_report(
             "live"
         },
         labeller: format!("{:?}", args.labeller).to_lowercase(),
-        threads: if args.single_thread { 1 } else { 2 },
+        threads: args.threads as usize,
         frames: f.len(),
         failed: stats.failed,
         dropped_in_handoff: stats.dropped,
@@ -761,7 +763,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Run the stages on two threads, or in turn on one with --single-thread.
+/// Run the stages on two threads (--threads 2), or in turn on one.
 #[allow(clippy::too_many_arguments)]
 fn staged<S, F, B>(
     args: &ServeArgs,
@@ -778,7 +780,7 @@ where
     F: FnMut(&Cloud) -> Result<Mid, BoxError>,
     B: FnMut(&Cloud, Mid) -> Result<Labelling, BoxError> + Send,
 {
-    let handoff = if args.single_thread {
+    let handoff = if args.threads == 1 {
         Handoff::Inline
     } else {
         handoff
