@@ -516,12 +516,10 @@ fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -
         for r in gp_runs {
             let s = summarise(r);
             let mut cells = vec![cond.to_string(), s.policy.clone()];
-            cells.extend(s.per_class.iter().map(|i| {
-                if i.n == 0 {
-                    "—".into()
-                } else {
-                    format!("{:.0}% (n={})", 100.0 * i.mean, i.n)
-                }
+            // With no scenes there are no per-class counts: a dash per class.
+            cells.extend((0..classes.len()).map(|c| match s.per_class.get(c) {
+                Some(i) if i.n > 0 => format!("{:.0}% (n={})", 100.0 * i.mean, i.n),
+                _ => "—".into(),
             }));
             per_class.row(&cells);
         }
