@@ -34,15 +34,36 @@ def target_dir():
     return os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
 
 
+LAST_CPU = [0.0]
+
+
 def run(cmd, check=True):
-    """Run, returning (wall seconds, stdout, stderr)."""
+    """Run, returning (wall seconds, stdout, stderr); the child's user+system CPU seconds are
+    left in LAST_CPU[0]."""
     t = time.perf_counter()
+    before = os.times()
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = p.communicate()
     wall = time.perf_counter() - t
+    after = os.times()
+    LAST_CPU[0] = (after.children_user - before.children_user) + (after.children_system - before.children_system)
     if check and p.returncode != 0:
         sys.exit(f"command failed: {' '.join(cmd)}\n{err}")
     return wall, out, err
+
+
+def load():
+    return round(os.getloadavg()[0], 2)
+
+
+def ece(y, p, bins=15):
+    """Expected calibration error of the top-class probability, equal-width bins (as gpsort's)."""
+    import numpy as np
+    conf = p.max(1)
+    hit = (p.argmax(1) == y).astype(float)
+    idx = np.minimum((conf * bins).astype(int), bins - 1)
+    return float(sum(abs(hit[idx == b].mean() - conf[idx == b].mean()) * np.sum(idx == b)
+                     for b in range(bins) if np.any(idx == b)) / len(y))
 
 
 def log_loss(y, p):
@@ -59,8 +80,10 @@ def main():
     ap.add_argument("--no-sklearn-gp", action="store_true")
     ap.add_argument("--sod", type=int, default=0,
                     help="also train on this many views with the subset-of-data approximation (--subset 1600)")
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=2,
+                    help="gpsort --threads and scikit-learn's BLAS threads (same for both)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-build", action="store_true", help="use the binaries already built")
     a = ap.parse_args()
     # scikit-learn gets as many BLAS threads as gpsort gets (oversubscribing a busy 2-core
     # machine slows it down badly); must be set before numpy is imported.
@@ -70,8 +93,10 @@ def main():
     import numpy as np
     from gen_data import generate, write_csv
 
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "gpsort", "-p", "gpsort-classify",
-                    "--example", "latency", "--bin", "gpsort"], cwd=ROOT, check=True)
+    if not a.no_build:
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "gpsort"], cwd=ROOT, check=True)
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "gpsort-classify", "--example", "latency"],
+                       cwd=ROOT, check=True)
     gpsort = os.path.join(target_dir(), "release", "gpsort")
     latency = os.path.join(target_dir(), "release", "examples", "latency")
     from sklearn.gaussian_process import GaussianProcessClassifier
@@ -93,12 +118,15 @@ def main():
         train_csv = os.path.join(work, f"train_{n}.csv")
         write_csv(train_csv, x, y)
         model = os.path.join(work, f"gp_{n}.model")
+        load0 = load()
         wall, _, err = run([gpsort, "train", "--classifier", "gp", "--features", train_csv,
-                            "--out", model, "--seed", str(a.seed)] + thr)
+                            "--out", model, "--seed", str(a.seed), "--method", "plugin"] + thr)
+        cpu = LAST_CPU[0]
         m = re.search(r"alpha = ([0-9.e+-]+), beta = ([0-9.e+-]+)", err)
         alpha, beta = float(m.group(1)), float(m.group(2))
         evals = re.search(r"(\d+) evaluations", err).group(1)
-        row = {"n": n, "gpsort_train_s": wall, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
+        row = {"n": n, "threads": a.threads, "load_before": load0, "gpsort_train_s": wall,
+               "gpsort_train_cpu_s": cpu, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
         for method in ["mc", "gh", "meanfield", "plugin"]:
             _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json",
                              "--method", method] + thr)
@@ -106,24 +134,32 @@ def main():
             row[f"gpsort_logloss_{method}"] = ours["log_loss"]
             row[f"gpsort_ece_{method}"] = ours["ece"]
             row["gpsort_acc"] = ours["accuracy"]
-        row["gpsort_logloss"] = row["gpsort_logloss_mc"]
+        row["gpsort_logloss"] = row["gpsort_logloss_plugin"]  # the default rule
         # One Laplace fit at the optimum (time reported by the command, excludes CSV parsing).
         fixed = os.path.join(work, f"gp_{n}_fixed.model")
         _, _, err = run([gpsort, "train", "--features", train_csv, "--out", fixed,
                          "--hyper", f"{alpha},{beta}"] + thr)
         row["gpsort_one_fit_s"] = float(re.search(r"train: ([0-9.]+) s", err).group(1))
+        row["gpsort_one_fit_cpu_s"] = LAST_CPU[0]
         _, out, _ = run([latency, model, test_csv, "200"])
-        row["predict_one_view_s"] = json.loads(out)["median_s"]
+        lat = json.loads(out)
+        row["predict_one_view_s"] = lat["median_s"]
+        row["latency"] = lat
         if not a.no_sklearn_gp:
             gpc = GaussianProcessClassifier(ConstantKernel() * RBF(), random_state=0)
+            row["sklearn_load_before"] = load()
             t = time.perf_counter()
+            c0 = time.process_time()
             gpc.fit(x, y)
             row["sklearn_train_s"] = time.perf_counter() - t
+            row["sklearn_train_cpu_s"] = time.process_time() - c0
             p = gpc.predict_proba(xt)
             row["sklearn_logloss"] = log_loss(yt, p)
+            row["sklearn_ece"] = ece(yt, p)
             row["sklearn_kernels"] = [str(e.kernel_) for e in gpc.base_estimator_.estimators_]
             row["sklearn_acc"] = float(np.mean(p.argmax(1) == yt))
             row["speedup"] = row["sklearn_train_s"] / row["gpsort_train_s"]
+            row["speedup_cpu"] = row["sklearn_train_cpu_s"] / row["gpsort_train_cpu_s"]
         # SVM: ours with CV-chosen C, gamma; scikit-learn with the same.
         svm_model = os.path.join(work, f"svm_{n}.model")
         wall, _, err = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
@@ -178,15 +214,20 @@ def main():
                "gpsort_logloss": ours["log_loss"], "gpsort_acc": ours["accuracy"]}
         print(json.dumps(row), flush=True)
         results.append(row)
-    print("\n| n | gpsort GP train s | sklearn GPC train s | speed-up | log-loss gpsort MC / plug-in / sklearn | one fit s | predict 1 view ms | SVM agreement |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("\n| n | gpsort GP train s (CPU) | sklearn GPC train s (CPU) | speed-up wall (CPU) | log-loss gpsort plug-in / MC / sklearn | ECE plug-in / MC | one fit s | predict 1 view ms: summary / full | SVM agreement |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in results:
         if "gpsort_one_fit_s" not in r or "svm_agreement" not in r:
             continue
         sk = r.get("sklearn_train_s", float("nan"))
-        print(f"| {r['n']} | {r['gpsort_train_s']:.2f} | {sk:.2f} | {r.get('speedup', float('nan')):.1f}x | "
-              f"{r['gpsort_logloss']:.4f} / {r['gpsort_logloss_plugin']:.4f} / {r.get('sklearn_logloss', float('nan')):.4f} | "
-              f"{r['gpsort_one_fit_s']:.3f} | {1e3 * r['predict_one_view_s']:.3f} | {100 * r['svm_agreement']:.1f}% |")
+        skc = r.get("sklearn_train_cpu_s", float("nan"))
+        lat = r["latency"]
+        print(f"| {r['n']} | {r['gpsort_train_s']:.2f} ({r['gpsort_train_cpu_s']:.2f}) | {sk:.2f} ({skc:.2f}) | "
+              f"{r.get('speedup', float('nan')):.1f}x ({r.get('speedup_cpu', float('nan')):.1f}x) | "
+              f"{r['gpsort_logloss_plugin']:.4f} / {r['gpsort_logloss_mc']:.4f} / {r.get('sklearn_logloss', float('nan')):.4f} | "
+              f"{r['gpsort_ece_plugin']:.3f} / {r['gpsort_ece_mc']:.3f} | {r['gpsort_one_fit_s']:.3f} | "
+              f"{1e3 * lat.get('summary_median_s', float('nan')):.3f} / {1e3 * lat.get('full_median_s', float('nan')):.3f} | "
+              f"{100 * r['svm_agreement']:.1f}% |")
     with open(os.path.join(work, "results.json"), "w") as f:
         json.dump(results, f, indent=1)
 

@@ -5,14 +5,14 @@
 use crate::binary::{BinaryMode, find_mode_binary, gradient_binary, latent_binary, proba_binary};
 use crate::error::{Result, invalid};
 use crate::kernel::RbfKernel;
-use crate::laplace::{Factors, NewtonOptions, factorize, find_mode, gradient, one_hot};
+use crate::laplace::{NewtonOptions, factorize, find_mode, gradient, one_hot};
 use crate::optimize::{LbfgsOptions, minimize_box};
-use crate::predict::{
-    LatentMoments, ProbabilityMethod, class_probabilities, entropy, latent_moments, normal_draws,
-};
+use crate::predict::{ProbabilityMethod, class_probabilities, entropy, normal_draws};
+use crate::predictor::{PredictPrecision, PredictiveFactors};
 use faer::{Mat, MatRef, Par};
 use rand::{RngExt, SeedableRng};
 use std::cell::RefCell;
+use std::sync::{Arc, Mutex};
 
 /// Settings of [`GpClassifier::fit`].
 #[derive(Clone, Debug)]
@@ -36,7 +36,16 @@ pub struct GpOptions {
     /// Train on a seeded, class-stratified subset of this many points (the "subset of data"
     /// approximation for large training sets); `None` uses all points.
     pub subset: Option<usize>,
+    /// Coarse-to-fine start: when there are at least 2·[`COARSE_MIN`] points and no `start`,
+    /// the optimiser starts from the optimum on a seeded class-stratified quarter of the data
+    /// (found the same way, recursively), which costs about 1/64 of an evaluation per
+    /// evaluation and saves most of the far-from-optimum steps. The result is the optimum of
+    /// the full data either way; only the path to it changes.
+    pub coarse: bool,
 }
+
+/// Smallest subset the coarse-to-fine start optimises on.
+pub const COARSE_MIN: usize = 100;
 
 impl Default for GpOptions {
     fn default() -> Self {
@@ -47,9 +56,15 @@ impl Default for GpOptions {
             restarts: 0,
             seed: 0,
             bounds: (-10.0, 10.0),
-            lbfgs: LbfgsOptions::default(),
+            // log q needs no more than ~1e-8 relative accuracy for hyper-parameters (scipy's
+            // L-BFGS-B default, which scikit-learn uses, stops at 2.2e-9).
+            lbfgs: LbfgsOptions {
+                ftol: 1e-8,
+                ..LbfgsOptions::default()
+            },
             newton: NewtonOptions::default(),
             subset: None,
+            coarse: true,
         }
     }
 }
@@ -63,6 +78,10 @@ pub struct Evaluation {
     pub evaluation: usize,
     /// log q at this evaluation (NaN when it failed).
     pub logq: f64,
+    /// The log-parameters evaluated.
+    pub theta: Vec<f64>,
+    /// Newton steps so far, over all starts.
+    pub newton_steps: usize,
 }
 
 /// What the optimiser did.
@@ -78,6 +97,9 @@ pub struct FitReport {
     pub message: String,
     /// Gradient of log q at the optimum.
     pub grad: Vec<f64>,
+    /// Newton steps over all evaluations (each step and each evaluation's mode costs one
+    /// factorisation, (C + ⅓) n³ flops).
+    pub newton_steps: usize,
 }
 
 /// Predictions at m test points.
@@ -99,10 +121,29 @@ pub struct Prediction {
     pub latent_var: Vec<f64>,
 }
 
+/// What [`GpClassifier::predict_summary`] returns: [`Prediction`] without the covariances.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    /// Latent means (m×C; m×1 for the binary model).
+    pub mean: Mat<f64>,
+    /// Class probabilities (m×C).
+    pub proba: Mat<f64>,
+    /// Predictive entropy of `proba`, in nats.
+    pub entropy: Vec<f64>,
+    /// Latent contrast variance, as [`Prediction::latent_var`].
+    pub latent_var: Vec<f64>,
+}
+
 enum Fitted {
-    Multi { a: Mat<f64>, factors: Factors },
+    Multi {
+        a: Mat<f64>,
+        pred: PredictiveFactors,
+    },
     Binary(BinaryMode),
 }
+
+/// Monte Carlo draws with the (draws, seed) they were generated for.
+type CachedDraws = (usize, u64, Arc<Mat<f64>>);
 
 /// A trained Laplace GP classifier.
 pub struct GpClassifier {
@@ -118,6 +159,9 @@ pub struct GpClassifier {
     /// Probability method used by [`crate::Classifier::predict_proba`].
     pub method: ProbabilityMethod,
     par: Par,
+    /// The Monte Carlo draws of the last (draws, seed) asked for, so that predicting one view
+    /// at a time does not regenerate them.
+    draws: Mutex<Option<CachedDraws>>,
 }
 
 fn binary_targets(y: &[usize]) -> Vec<f64> {
@@ -206,16 +250,18 @@ impl GpClassifier {
         }
         let mut newton = opts.newton;
         newton.par = par;
-        let (theta, mut report) = match &opts.theta {
+        let (theta, mut report, warm) = match &opts.theta {
             Some(t) => (
                 RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
                 FitReport::default(),
+                None,
             ),
             None => optimise(x, y, classes, opts, &newton, observe)?,
         };
         let kernel = RbfKernel::from_theta(theta, x.ncols())?;
-        let model = Self::at(kernel, x.to_owned(), y.to_vec(), classes, None, &newton)?;
+        let model = Self::fit_at(kernel, x.to_owned(), y.to_vec(), classes, warm, &newton)?;
         report.logq = model.logq;
+        report.newton_steps += model.newton_steps;
         Ok((model, report))
     }
 
@@ -228,6 +274,23 @@ impl GpClassifier {
         f_start: Option<&Mat<f64>>,
         newton: &NewtonOptions,
     ) -> Result<Self> {
+        let warm = f_start.filter(|_| classes > 2).map(|f| {
+            // a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
+            let pi = crate::laplace::softmax_rows(f.as_ref());
+            &one_hot(&y, classes) - &pi
+        });
+        Self::fit_at(kernel, x, y, classes, warm, newton)
+    }
+
+    /// [`GpClassifier::at`] with Newton warm-started from a = K⁻¹f (softmax model only).
+    fn fit_at(
+        kernel: RbfKernel,
+        x: Mat<f64>,
+        y: Vec<usize>,
+        classes: usize,
+        warm: Option<Mat<f64>>,
+        newton: &NewtonOptions,
+    ) -> Result<Self> {
         validate(x.as_ref(), &y, classes)?;
         kernel.check_dim(x.ncols())?;
         let par = newton.par;
@@ -238,11 +301,6 @@ impl GpClassifier {
             let (lq, it) = (m.logq, m.iterations);
             (Fitted::Binary(m), f, lq, it)
         } else {
-            let warm = f_start.map(|f| {
-                // a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
-                let pi = crate::laplace::softmax_rows(f.as_ref());
-                &one_hot(&y, classes) - &pi
-            });
             let mut m = find_mode(
                 k.as_ref(),
                 &y,
@@ -251,7 +309,8 @@ impl GpClassifier {
                 newton,
             )?;
             let factors = m.factors.take().expect("factors at the mode");
-            (Fitted::Multi { a: m.a, factors }, m.f, m.logq, m.iterations)
+            let pred = PredictiveFactors::new(factors, PredictPrecision::default());
+            (Fitted::Multi { a: m.a, pred }, m.f, m.logq, m.iterations)
         };
         let prepared = kernel.prepare(x.as_ref());
         Ok(Self {
@@ -266,6 +325,7 @@ impl GpClassifier {
             prepared,
             method: ProbabilityMethod::default(),
             par,
+            draws: Mutex::new(None),
         })
     }
 
@@ -298,8 +358,32 @@ impl GpClassifier {
         self.logq
     }
 
-    /// Latent moments and class probabilities at the rows of `z` by `method`.
-    pub fn predict(&self, z: MatRef<'_, f64>, method: ProbabilityMethod) -> Result<Prediction> {
+    /// Store the matrices used for prediction in `precision` (see [`PredictPrecision`]; the
+    /// binary model has nothing to convert).
+    pub fn with_predict_precision(mut self, precision: PredictPrecision) -> Self {
+        if let Fitted::Multi { a, pred } = self.fitted {
+            let pred = pred.with_precision(precision, self.par);
+            self.fitted = Fitted::Multi { a, pred };
+        }
+        self
+    }
+
+    /// Seeded standard-normal draws for Monte Carlo, generated once per (draws, seed).
+    fn cached_draws(&self, draws: usize, seed: u64) -> Arc<Mat<f64>> {
+        let mut slot = self.draws.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((d, s, z)) = slot.as_ref()
+            && *d == draws
+            && *s == seed
+            && z.ncols() == self.classes
+        {
+            return Arc::clone(z);
+        }
+        let z = Arc::new(normal_draws(draws, self.classes, seed));
+        *slot = Some((draws, seed, Arc::clone(&z)));
+        z
+    }
+
+    fn check_features(&self, z: MatRef<'_, f64>) -> Result<()> {
         if z.ncols() != self.x.ncols() {
             return Err(invalid(format!(
                 "model expects {} features, got {}",
@@ -307,6 +391,60 @@ impl GpClassifier {
                 z.ncols()
             )));
         }
+        Ok(())
+    }
+
+    /// Probabilities, entropy and latent (contrast) variance at the rows of `z` — what the
+    /// sorting policies use — without the full C×C covariances when `method` does not need
+    /// them. With [`ProbabilityMethod::PlugIn`] a view costs O(n d) for the mean and one
+    /// triangular quadratic form (n² flops) for the variance, instead of 3C n² for Σ*;
+    /// the other methods fall back to [`GpClassifier::predict`]. The numbers are those of
+    /// `predict` up to rounding.
+    pub fn predict_summary(
+        &self,
+        z: MatRef<'_, f64>,
+        method: ProbabilityMethod,
+    ) -> Result<Summary> {
+        let (Fitted::Multi { a, pred }, ProbabilityMethod::PlugIn) = (&self.fitted, method) else {
+            let p = self.predict(z, method)?;
+            return Ok(Summary {
+                mean: p.mean,
+                proba: p.proba,
+                entropy: p.entropy,
+                latent_var: p.latent_var,
+            });
+        };
+        self.check_features(z)?;
+        let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
+        let (mean, latent_var) = pred.mean_and_contrast_variance(
+            ks.as_ref(),
+            self.kernel.variance(),
+            a.as_ref(),
+            self.par,
+        );
+        let c = self.classes;
+        let mut proba = Mat::<f64>::zeros(z.nrows(), c);
+        let mut entropies = Vec::with_capacity(z.nrows());
+        for j in 0..z.nrows() {
+            let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
+            let p = crate::likelihood::softmax(&mu);
+            entropies.push(entropy(&p));
+            for k in 0..c {
+                proba[(j, k)] = p[k];
+            }
+        }
+        Ok(Summary {
+            mean,
+            proba,
+            entropy: entropies,
+            latent_var,
+        })
+    }
+
+    /// Latent moments and class probabilities at the rows of `z` by `method`. Predicting many
+    /// views in one call costs one GEMM over the batch (see [`crate::predictor`]).
+    pub fn predict(&self, z: MatRef<'_, f64>, method: ProbabilityMethod) -> Result<Prediction> {
+        self.check_features(z)?;
         let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
         let m = z.nrows();
         let c = self.classes;
@@ -330,23 +468,18 @@ impl GpClassifier {
                 let cov = var.iter().map(|&v| Mat::from_fn(1, 1, |_, _| v)).collect();
                 (mean, cov)
             }
-            Fitted::Multi { a, factors } => {
-                let LatentMoments { mean, cov } = latent_moments(
-                    ks.as_ref(),
-                    self.kernel.variance(),
-                    a.as_ref(),
-                    factors,
-                    self.par,
-                );
+            Fitted::Multi { a, pred } => {
+                let (mean, cov) =
+                    pred.moments(ks.as_ref(), self.kernel.variance(), a.as_ref(), self.par);
                 let draws = match method {
                     ProbabilityMethod::MonteCarlo { draws, seed } => {
-                        Some(normal_draws(draws, c, seed))
+                        Some(self.cached_draws(draws, seed))
                     }
                     _ => None,
                 };
                 for j in 0..m {
                     let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
-                    let p = class_probabilities(&mu, cov[j].as_ref(), method, draws.as_ref())?;
+                    let p = class_probabilities(&mu, cov[j].as_ref(), method, draws.as_deref())?;
                     for k in 0..c {
                         proba[(j, k)] = p[k];
                     }
@@ -410,11 +543,13 @@ fn objective(
     theta: &[f64],
     warm: &RefCell<Option<Mat<f64>>>,
     newton: &NewtonOptions,
+    steps: &mut usize,
 ) -> Result<(f64, Vec<f64>)> {
     let kernel = RbfKernel::from_theta(theta.to_vec(), x.ncols())?;
     let k = kernel.gram(x, newton.par);
     let (lq, g) = if classes == 2 {
         let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
+        *steps += m.iterations;
         (
             m.logq,
             gradient_binary(x, &kernel, k.as_ref(), &m, newton.par),
@@ -429,13 +564,19 @@ fn objective(
             newton,
         )?;
         drop(start);
+        *steps += m.iterations;
+        let iterations = m.iterations;
         let g = gradient(x, &kernel, k.as_ref(), &mut m, newton.par)?;
         *warm.borrow_mut() = Some(m.a);
+        tracing::debug!(iterations, "Newton steps");
         (m.logq, g)
     };
     tracing::debug!(?theta, logq = lq, "objective");
     Ok((-lq, g.into_iter().map(|v| -v).collect()))
 }
+
+/// The best start so far: θ, −log q, gradient, stop message and the last â (warm start).
+type BestStart = (Vec<f64>, f64, Vec<f64>, &'static str, Option<Mat<f64>>);
 
 fn optimise(
     x: MatRef<'_, f64>,
@@ -444,9 +585,16 @@ fn optimise(
     opts: &GpOptions,
     newton: &NewtonOptions,
     observe: &mut dyn FnMut(&Evaluation),
-) -> Result<(Vec<f64>, FitReport)> {
+) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
+    let mut lbfgs = opts.lbfgs.clone();
     let t0 = match &opts.start {
         Some(t) => RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
+        None if opts.coarse && x.nrows() >= 2 * COARSE_MIN => {
+            let t = coarse_start(x, y, classes, opts, newton)?;
+            // Close to the optimum: a unit first step would overshoot.
+            lbfgs.first_step = lbfgs.first_step.min(0.25);
+            t
+        }
         None => default_theta(x, opts.ard),
     };
     let mut starts = vec![t0.clone()];
@@ -461,26 +609,29 @@ fn optimise(
         tol_f: newton.tol_f.max(1e-5),
         ..*newton
     };
-    let mut best: Option<(Vec<f64>, f64, Vec<f64>, &'static str)> = None;
+    let mut best: Option<BestStart> = None;
     let mut evaluations = 0;
+    let mut newton_steps = 0;
     for (s, start) in starts.iter().enumerate() {
         let warm = RefCell::new(None);
         let mut count = 0;
         let res = minimize_box(
             |t| {
-                let r = objective(x, y, classes, t, &warm, &loose);
+                let r = objective(x, y, classes, t, &warm, &loose, &mut newton_steps);
                 count += 1;
                 observe(&Evaluation {
                     start: s,
                     evaluation: count,
                     logq: r.as_ref().map_or(f64::NAN, |v| -v.0),
+                    theta: t.to_vec(),
+                    newton_steps,
                 });
                 r
             },
             start,
             &lo,
             &hi,
-            &opts.lbfgs,
+            &lbfgs,
         );
         match res {
             Ok(m) => {
@@ -493,13 +644,16 @@ fn optimise(
                     "optimiser start done"
                 );
                 if best.as_ref().is_none_or(|b| m.fx < b.1) {
-                    best = Some((m.x, m.fx, m.grad, m.message));
+                    // The last evaluation is (almost always) the accepted minimiser; its â
+                    // warm-starts the final fit (find_mode falls back to f = 0 if it is worse).
+                    best = Some((m.x, m.fx, m.grad, m.message, warm.into_inner()));
                 }
             }
             Err(e) => tracing::warn!(start = s, "optimiser start failed: {e}"),
         }
     }
-    let (theta, fx, grad, message) = best.ok_or_else(|| invalid("every optimiser start failed"))?;
+    let (theta, fx, grad, message, warm) =
+        best.ok_or_else(|| invalid("every optimiser start failed"))?;
     Ok((
         theta,
         FitReport {
@@ -508,8 +662,43 @@ fn optimise(
             starts: starts.len(),
             message: message.to_string(),
             grad: grad.into_iter().map(|v| -v).collect(),
+            newton_steps,
         },
+        warm,
     ))
+}
+
+/// The optimum on a class-stratified quarter of the data (recursively coarse-started).
+fn coarse_start(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    opts: &GpOptions,
+    newton: &NewtonOptions,
+) -> Result<Vec<f64>> {
+    let m = (x.nrows() / 4).max(COARSE_MIN);
+    let idx = stratified_subset(y, classes, m, opts.seed ^ 0xC0A5E);
+    let xs = Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)]);
+    let ys: Vec<usize> = idx.iter().map(|&i| y[i]).collect();
+    let sub = GpOptions {
+        restarts: 0,
+        ..opts.clone()
+    };
+    match optimise(xs.as_ref(), &ys, classes, &sub, newton, &mut |_| {}) {
+        Ok((t, report, _)) => {
+            tracing::info!(
+                subset = idx.len(),
+                evaluations = report.evaluations,
+                logq = report.logq,
+                "coarse start"
+            );
+            Ok(t)
+        }
+        Err(e) => {
+            tracing::warn!("coarse start failed ({e}); using the default start");
+            Ok(default_theta(x, opts.ard))
+        }
+    }
 }
 
 impl GpClassifier {
@@ -539,10 +728,12 @@ impl GpClassifier {
         let k = kernel.gram(x.as_ref(), par);
         let pi = crate::laplace::softmax_rows(f_hat.as_ref());
         let factors = factorize(k.as_ref(), pi.as_ref(), par)?;
+        drop(k);
         let a = &one_hot(&y, classes) - &pi;
         let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y)
             - factors.sum_z
             - factors.sum_log_diag_m;
+        let pred = PredictiveFactors::new(factors, PredictPrecision::default());
         let prepared = kernel.prepare(x.as_ref());
         Ok(Self {
             kernel,
@@ -550,12 +741,13 @@ impl GpClassifier {
             y,
             classes,
             f_hat,
-            fitted: Fitted::Multi { a, factors },
+            fitted: Fitted::Multi { a, pred },
             logq,
             newton_steps: 0,
             prepared,
             method: ProbabilityMethod::default(),
             par,
+            draws: Mutex::new(None),
         })
     }
 }

@@ -29,6 +29,8 @@ pub struct NewtonOptions {
     pub max_halvings: usize,
     /// Parallelism of the dense kernels.
     pub par: Par,
+    /// Reuse a factorisation for cheap chord steps while they converge (see [`find_mode`]).
+    pub chord: bool,
 }
 
 impl Default for NewtonOptions {
@@ -39,6 +41,7 @@ impl Default for NewtonOptions {
             tol_f: 1e-6,
             max_halvings: 30,
             par: Par::Seq,
+            chord: true,
         }
     }
 }
@@ -67,7 +70,7 @@ pub struct LaplaceMode {
     pub psi: f64,
     /// The exact approximate log marginal likelihood (GPML eq. 3.44).
     pub logq: f64,
-    /// Newton steps taken.
+    /// Factorisations before the one at the mode (full Newton steps; chord steps are free).
     pub iterations: usize,
     /// Factors at f̂ (taken by [`gradient`], which consumes them).
     pub factors: Option<Factors>,
@@ -121,28 +124,50 @@ pub fn psi(f: MatRef<'_, f64>, a: MatRef<'_, f64>, y: &[usize]) -> f64 {
 }
 
 /// E_c, M and the log-determinant pieces at softmax probabilities `pi`.
+///
+/// The C per-class factorisations are independent; with `Par::Rayon(t)` they run t at a time
+/// (each with sequential faer kernels, which is coarser-grained and so more efficient than
+/// splitting every kernel), as long as the t·2n² doubles of scratch fit
+/// ([`class_threads`]). The Cholesky factor of Σ_c E_c uses `par` itself.
 pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Factors> {
     let n = k.nrows();
     let classes = pi.ncols();
-    let mut e = Vec::with_capacity(classes);
-    let mut sum_z = 0.0;
-    let mut g = Mat::<f64>::zeros(n, n);
-    for c in 0..classes {
+    let threads = class_threads(par, n);
+    // Class-parallel: sequential kernels inside each task; otherwise faer's own parallelism.
+    let inner = if threads > 1 { Par::Seq } else { par };
+    let one_class = |c: usize| -> Result<(Mat<f64>, f64)> {
         let sd: Vec<f64> = (0..n).map(|i| pi[(i, c)].sqrt()).collect();
         let mut b = Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * k[(i, j)]);
         for i in 0..n {
             b[(i, i)] += 1.0;
         }
-        cholesky_in_place(b.as_mut(), "I + D_c^1/2 K D_c^1/2", par)?;
-        sum_z += sum_log_diag(b.as_ref());
-        let mut ec = inverse_from_cholesky_owned(b, par);
+        cholesky_in_place(b.as_mut(), "I + D_c^1/2 K D_c^1/2", inner)?;
+        let z = sum_log_diag(b.as_ref());
+        let mut ec = inverse_from_cholesky_owned(b, inner);
         for j in 0..n {
             for i in 0..n {
-                let v = sd[i] * sd[j] * ec[(i, j)];
-                ec[(i, j)] = v;
-                g[(i, j)] += v;
+                ec[(i, j)] *= sd[i] * sd[j];
             }
         }
+        Ok((ec, z))
+    };
+    let done: Vec<Result<(Mat<f64>, f64)>> = if threads > 1 {
+        use rayon::prelude::*;
+        (0..classes)
+            .into_par_iter()
+            .with_max_len(1)
+            .map(one_class)
+            .collect()
+    } else {
+        (0..classes).map(one_class).collect()
+    };
+    let mut e = Vec::with_capacity(classes);
+    let mut sum_z = 0.0;
+    let mut g = Mat::<f64>::zeros(n, n);
+    for r in done {
+        let (ec, z) = r?;
+        sum_z += z;
+        g += &ec;
         e.push(ec);
     }
     cholesky_in_place(g.as_mut(), "sum_c E_c", par)?;
@@ -155,11 +180,30 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
     })
 }
 
+/// Largest n for which per-class work runs on several threads: each extra thread holds about
+/// two more n×n buffers, and at n = 6400 the sequential peak is already ≈ 3 GiB of 4.
+pub const CLASS_PARALLEL_MAX_N: usize = 4096;
+
+/// How many classes to process at once under `par` for an n-point problem.
+pub fn class_threads(par: Par, n: usize) -> usize {
+    match par {
+        Par::Seq => 1,
+        Par::Rayon(t) if n <= CLASS_PARALLEL_MAX_N => t.get(),
+        Par::Rayon(_) => 1,
+    }
+}
+
 /// Newton's method for the mode of the softmax Laplace approximation (Algorithm 3.3), from
 /// f = K a0 when `warm` is given and better than f = 0, else from f = 0.
 ///
 /// A step that lowers Ψ is halved (up to `max_halvings` times). When the iteration budget runs
 /// out, [`ClassifyError::NotConverged`] is returned.
+///
+/// With `opts.chord` the factorisation ((C + ⅓) n³ flops) is reused while it keeps working:
+/// the step f ← (K⁻¹ + W₀)⁻¹ (W₀ f + y − π(f)) with the W₀ of the last factorisation has the
+/// mode as its fixed point and costs O(C n²). It converges linearly; as soon as a step fails to
+/// shrink by half, or needs halving, the next step refactorises (a full Newton step). Chord
+/// steps run until max|Δf| ≤ 10⁻³·`tol_f`, then the factors are formed once more at the mode.
 pub fn find_mode(
     k: MatRef<'_, f64>,
     y: &[usize],
@@ -197,27 +241,50 @@ pub fn find_mode(
         }
     }
     let (mut dpsi, mut df) = (f64::INFINITY, f64::INFINITY);
+    // The factors in use and the π they were formed at; `fresh` when that is the current f.
+    let mut held: Option<(Factors, Mat<f64>)> = None;
+    let mut refactor = true;
+    let mut factorisations = 0usize;
     for iter in 0..=opts.max_iter {
         let pi = softmax_rows(f.as_ref());
-        let factors = factorize(k, pi.as_ref(), par)?;
-        if iter > 0 && dpsi.abs() <= opts.tol_psi * cur.abs().max(1.0) && df <= opts.tol_f {
-            let logq = cur - factors.sum_z - factors.sum_log_diag_m;
-            let a_hat = &ymat - &pi;
-            return Ok(LaplaceMode {
-                f,
-                a: a_hat,
-                pi,
-                psi: cur,
-                logq,
-                iterations: iter,
-                factors: Some(factors),
-            });
+        let newton_done =
+            iter > 0 && dpsi.abs() <= opts.tol_psi * cur.abs().max(1.0) && df <= opts.tol_f;
+        let chord_done = iter > 0 && !refactor && df <= 1e-3 * opts.tol_f;
+        let converged = newton_done && (refactor || chord_done);
+        if refactor || converged {
+            drop(held.take()); // free the old factors before forming new ones
+            let factors = factorize(k, pi.as_ref(), par)?;
+            factorisations += 1;
+            if converged {
+                let logq = cur - factors.sum_z - factors.sum_log_diag_m;
+                let a_hat = &ymat - &pi;
+                tracing::trace!(iter, factorisations, "Newton converged");
+                return Ok(LaplaceMode {
+                    f,
+                    a: a_hat,
+                    pi,
+                    psi: cur,
+                    logq,
+                    iterations: factorisations - 1,
+                    factors: Some(factors),
+                });
+            }
+            held = Some((factors, pi.clone()));
         }
         if iter == opts.max_iter {
             break;
         }
-        let (a_new, f_new) = newton_target(k, &ymat, f.as_ref(), pi.as_ref(), &factors, par);
-        drop(factors);
+        let (factors, pi_w) = held.as_ref().expect("factors held");
+        let chord = !refactor;
+        let (a_new, f_new) = newton_target(
+            k,
+            &ymat,
+            f.as_ref(),
+            pi_w.as_ref(),
+            pi.as_ref(),
+            factors,
+            par,
+        );
         let (mut a_try, mut f_try) = (a_new, f_new);
         let mut p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
         let mut halvings = 0;
@@ -228,12 +295,23 @@ pub fn find_mode(
             halvings += 1;
         }
         if halvings > 0 {
-            tracing::debug!(iter, halvings, "Newton step halved");
+            tracing::debug!(iter, halvings, chord, "Newton step halved");
         }
-        df = (0..classes)
+        let step = (0..classes)
             .flat_map(|c| (0..n).map(move |i| (c, i)))
             .map(|(c, i)| (f_try[(i, c)] - f[(i, c)]).abs())
             .fold(0.0, f64::max);
+        tracing::trace!(
+            iter,
+            chord,
+            step,
+            halvings,
+            dpsi = p_try - cur,
+            "Newton step"
+        );
+        // Keep the factors only while they contract the error well.
+        refactor = !opts.chord || halvings > 0 || (chord && step > 0.5 * df);
+        df = step;
         dpsi = p_try - cur;
         a = a_try;
         f = f_try;
@@ -247,21 +325,24 @@ pub fn find_mode(
 }
 
 /// The Newton update of Algorithm 3.3 (lines 10–13): returns (a, f = K a).
+/// `pi_w` is the π at which W (and the factors) were formed, `pi` the one at f (they differ
+/// in a chord step).
 fn newton_target(
     k: MatRef<'_, f64>,
     ymat: &Mat<f64>,
     f: MatRef<'_, f64>,
+    pi_w: MatRef<'_, f64>,
     pi: MatRef<'_, f64>,
     fa: &Factors,
     par: Par,
 ) -> (Mat<f64>, Mat<f64>) {
     let (n, classes) = (f.nrows(), f.ncols());
-    // b = (D − ΠΠᵀ) f + y − π
+    // b = W f + y − π with W = D − ΠΠᵀ at pi_w.
     let mut b = Mat::<f64>::zeros(n, classes);
     for i in 0..n {
-        let pf: f64 = (0..classes).map(|c| pi[(i, c)] * f[(i, c)]).sum();
+        let pf: f64 = (0..classes).map(|c| pi_w[(i, c)] * f[(i, c)]).sum();
         for c in 0..classes {
-            b[(i, c)] = pi[(i, c)] * (f[(i, c)] - pf) + ymat[(i, c)] - pi[(i, c)];
+            b[(i, c)] = pi_w[(i, c)] * (f[(i, c)] - pf) + ymat[(i, c)] - pi[(i, c)];
         }
     }
     let mut kb = Mat::<f64>::zeros(n, classes);
@@ -338,24 +419,51 @@ pub fn gradient(
     let mut minv = Mat::<f64>::zeros(n, n);
     faer::linalg::triangular_inverse::invert_lower_triangular(minv.as_mut(), m.as_ref(), par);
     // Y_c = M⁻¹ E_c and S = Σ_c (E_c − Y_cᵀ Y_c) (lower triangle, then symmetrised).
-    let mut s = Mat::<f64>::zeros(n, n);
-    let mut y = Vec::with_capacity(classes);
-    for mut yc in e {
-        s += &yc;
-        solve_lower_in_place(m.as_ref(), yc.as_mut(), par);
-        tri_matmul(
-            s.as_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            yc.transpose(),
-            BlockStructure::Rectangular,
-            yc.as_ref(),
-            BlockStructure::Rectangular,
-            -1.0,
-            par,
-        );
-        y.push(yc);
-    }
+    // With several threads the classes are split into contiguous groups, each with its own
+    // partial S (one n×n buffer per extra thread).
+    let threads = class_threads(par, n).min(classes);
+    let inner = if threads > 1 { Par::Seq } else { par };
+    let group = |mut es: Vec<Mat<f64>>| -> (Mat<f64>, Vec<Mat<f64>>) {
+        let mut s = Mat::<f64>::zeros(n, n);
+        for yc in es.iter_mut() {
+            s += &*yc;
+            solve_lower_in_place(m.as_ref(), yc.as_mut(), inner);
+            tri_matmul(
+                s.as_mut(),
+                BlockStructure::TriangularLower,
+                Accum::Add,
+                yc.transpose(),
+                BlockStructure::Rectangular,
+                yc.as_ref(),
+                BlockStructure::Rectangular,
+                -1.0,
+                inner,
+            );
+        }
+        (s, es)
+    };
+    let (mut s, y) = if threads > 1 {
+        use rayon::prelude::*;
+        let per = classes.div_ceil(threads);
+        let mut groups: Vec<Vec<Mat<f64>>> = Vec::new();
+        let mut it = e.into_iter().peekable();
+        while it.peek().is_some() {
+            groups.push(it.by_ref().take(per).collect());
+        }
+        let parts: Vec<(Mat<f64>, Vec<Mat<f64>>)> = groups.into_par_iter().map(group).collect();
+        let mut s: Option<Mat<f64>> = None;
+        let mut y = Vec::with_capacity(classes);
+        for (sp, ys) in parts {
+            match s.as_mut() {
+                Some(acc) => *acc += &sp,
+                None => s = Some(sp),
+            }
+            y.extend(ys);
+        }
+        (s.expect("at least one class"), y)
+    } else {
+        group(e)
+    };
     symmetrize_from_lower(s.as_mut());
     let mut zi = vec![0.0; n * classes];
     for i in 0..n {

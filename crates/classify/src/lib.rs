@@ -19,12 +19,14 @@ pub mod metrics;
 pub mod model;
 pub mod optimize;
 pub mod predict;
+pub mod predictor;
 pub mod svm;
 
 pub use dataset::{ClassMap, Dataset};
 pub use error::{ClassifyError, Result};
 pub use faer::{Mat, MatRef, Par};
-pub use gp::{GpClassifier, GpOptions, Prediction};
+pub use gp::{GpClassifier, GpOptions, Prediction, Summary};
 pub use model::{Classifier, Model, SavedModel};
 pub use predict::ProbabilityMethod;
+pub use predictor::PredictPrecision;
 pub use svm::{Svm, SvmOptions};

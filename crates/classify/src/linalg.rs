@@ -116,6 +116,11 @@ pub fn gemm(
     matmul::matmul(dst, beta, lhs, rhs, alpha, par);
 }
 
+/// dst = lhs · rhs in single precision (used for the memory-bound prediction products).
+pub fn gemm_f32(dst: MatMut<'_, f32>, lhs: MatRef<'_, f32>, rhs: MatRef<'_, f32>, par: Par) {
+    matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, par);
+}
+
 /// Solve L X = B in place for lower-triangular L.
 pub fn solve_lower_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>, par: Par) {
     triangular_solve::solve_lower_triangular_in_place(l, b, par);

@@ -32,7 +32,7 @@ impl Classifier for GpClassifier {
         self.classes()
     }
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
-        Ok(self.predict(x, self.method)?.proba)
+        Ok(self.predict_summary(x, self.method)?.proba)
     }
 }
 

@@ -19,6 +19,9 @@ pub struct LbfgsOptions {
     pub pgtol: f64,
     /// Stop when the relative decrease of the objective is at most this.
     pub ftol: f64,
+    /// Largest |Δx_i| of the first (steepest-descent) step; smaller when the start is
+    /// known to be close to the minimiser.
+    pub first_step: f64,
 }
 
 impl Default for LbfgsOptions {
@@ -28,6 +31,7 @@ impl Default for LbfgsOptions {
             max_iter: 100,
             pgtol: 1e-5,
             ftol: 1e-10,
+            first_step: 1.0,
         }
     }
 }
@@ -134,7 +138,7 @@ where
             d = pg.iter().map(|v| -v).collect();
         }
         let mut t = if mem.is_empty() {
-            (1.0 / d.iter().fold(0.0f64, |m, v| m.max(v.abs()))).min(1.0)
+            (opts.first_step / d.iter().fold(0.0f64, |m, v| m.max(v.abs()))).min(1.0)
         } else {
             1.0
         };

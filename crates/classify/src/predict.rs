@@ -35,12 +35,14 @@ pub enum ProbabilityMethod {
     PlugIn,
 }
 
+/// The default is the plug-in softmax(μ*): on held-out data it has the lowest log-loss and
+/// expected calibration error of the four rules (the integrated Laplace predictive is
+/// under-confident with evidence-optimal hyper-parameters; measurements in `docs/classify.md`),
+/// and it is the rule [`crate::GpClassifier::predict_summary`] serves in O(n d + n²) per view.
+/// The latent uncertainty is still reported, as the contrast variance.
 impl Default for ProbabilityMethod {
     fn default() -> Self {
-        Self::MonteCarlo {
-            draws: 2000,
-            seed: 12345,
-        }
+        Self::PlugIn
     }
 }
 
