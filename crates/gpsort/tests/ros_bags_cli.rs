@@ -32,7 +32,8 @@ fn gpsort() -> Command {
 }
 
 /// A real model, trained here the way `gpsort demo` trains one but small: one procedural
-/// instance per category, 8 turntable views each, a 32-word codebook (a few seconds).
+/// instance per category, 8 turntable views each, a 32-word codebook (a few seconds); its
+/// codes carry the view's shape above the table, as the demo's do.
 fn model() -> &'static Path {
     static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     &MODEL
@@ -47,7 +48,10 @@ fn model() -> &'static Path {
                 yaw_step_deg: 45.0,
                 ..CaptureSpec::default()
             };
-            let spec = DescriptorSpec::default();
+            let spec = DescriptorSpec {
+                shape: true,
+                ..DescriptorSpec::default()
+            };
             let (views, _) =
                 training::describe_views(&models, &capture, &spec, seed, || {}).unwrap();
             let names = ClassMap {
@@ -59,7 +63,8 @@ fn model() -> &'static Path {
                 ..KMeansParams::default()
             };
             let codebook = training::learn_codebook(&views, 60, &kmeans).unwrap();
-            let x = training::encode_views(&views, &codebook, Encoder::HardMax).unwrap();
+            let bow = training::encode_views(&views, &codebook, Encoder::HardMax).unwrap();
+            let x = training::with_shape(&bow, &views);
             let y = training::labels(&views, &names).unwrap();
             let gp = training::fit_gp(&x, &y, &names, &GpOptions::default()).unwrap();
             let svm_opts = SvmOptions {
