@@ -416,6 +416,17 @@ impl Stages {
                     ClassifierArg::Svm => bundle.svm,
                 };
                 let palette = ClassPalette::new(classifier.classes());
+                // A first prediction forms the GP's predictive factors (≈ 0.3 s at n ≈ 1200);
+                // do it before the first frame arrives, not while frames queue behind it.
+                let width = describer.codebook.k()
+                    + if describer.shape {
+                        gpsort_features::shape::SHAPE_LEN
+                    } else {
+                        0
+                    };
+                classifier
+                    .classify(&vec![0.0; width])
+                    .map_err(|e| anyhow::anyhow!("warming up the classifier: {e}"))?;
                 // The same settings as `gpsort classify`, so both give the same answer.
                 let pipeline = Box::new(crate::study::pipeline(&describer, classifier));
                 Stages::Model { pipeline, palette }
