@@ -404,8 +404,9 @@ fn recognition_section(
             &format!("{name} confidence per category"),
             &format!(
                 "Green dots: correct predictions; red crosses: wrong. Line: τ = {tau:.2}, the \
-                 policies' threshold, set by cross-validation on the training instances so that held-out \
-                 views above it are right at least 95% of the time."
+                 policies' threshold: held-out objects of cluttered scenes of training instances (each \
+                 classified by a cross-validation model that never saw it) more confident than τ \
+                 were right at least 95% of the time."
             ),
         )?;
     }
