@@ -9,15 +9,13 @@
 
 use std::collections::BTreeMap;
 
-use gpsort_classify::metrics::evaluate;
 use gpsort_classify::{Mat, MatRef, SavedModel};
 use serde::{Deserialize, Serialize};
 
 use crate::perception::BoxError;
 use crate::pipeline::ViewClassifier;
 use crate::policy::{Policy, PolicyKind, ViewModel};
-use crate::recognition::{Evaluation, ViewPrediction, evaluate_views};
-use crate::stats::wilson;
+use crate::recognition::{Evaluation, ViewPrediction, evaluate_views, score};
 use crate::training::ViewDescriptors;
 
 /// A classifier's settings for the policies, with the evidence they came from.
@@ -154,7 +152,7 @@ pub fn cross_validate(
         .map(|(v, &f)| (v.instance.clone(), f))
         .collect();
     Ok(CrossValidation {
-        heldout: scored(slots.into_iter().flatten().collect())?,
+        heldout: score(slots.into_iter().flatten().collect())?,
         models,
         fold_of,
     })
@@ -181,22 +179,8 @@ impl CrossValidation {
                 });
             }
         }
-        scored(preds)
+        score(preds)
     }
-}
-
-/// Metrics and accuracy of a set of predictions.
-fn scored(preds: Vec<ViewPrediction>) -> Result<Evaluation, BoxError> {
-    let c = preds.first().map_or(0, |p| p.proba.len());
-    let proba = Mat::<f64>::from_fn(preds.len(), c, |i, k| preds[i].proba[k]);
-    let truth: Vec<usize> = preds.iter().map(|p| p.truth).collect();
-    let metrics = evaluate(&truth, proba.as_ref())?;
-    let right = preds.iter().filter(|p| p.correct()).count();
-    Ok(Evaluation {
-        metrics,
-        accuracy: wilson(right, preds.len(), 0.95),
-        views: preds,
-    })
 }
 
 /// τ and the view model from held-out predictions: τ is the lowest confidence such that the
@@ -257,6 +241,8 @@ pub fn calibrate(heldout: &Evaluation, classes: usize, target: f64) -> PolicyCal
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stats::wilson;
+    use gpsort_classify::metrics::evaluate;
 
     fn view(cat: &str, inst: &str) -> ViewDescriptors {
         ViewDescriptors {

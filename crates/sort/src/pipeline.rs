@@ -149,6 +149,18 @@ pub fn describe_scene(
         Err(gpsort_segment::Error::NoValidPoints { .. }) => return Ok((None, Vec::new())),
         Err(e) => return Err(e.into()),
     };
+    let objects = describe_objects(cloud, &seg, describer, min_points)?;
+    Ok((Some(seg), objects))
+}
+
+/// Describe every object of `seg` (a segmentation of `cloud`) of at least `min_points` points,
+/// standing on its table.
+pub fn describe_objects(
+    cloud: &Cloud,
+    seg: &Segmentation,
+    describer: &Describer,
+    min_points: usize,
+) -> Result<Vec<DescribedObject>, BoxError> {
     let plane = seg.table.plane;
     let table = TablePlane::new(plane.normal, plane.d);
     let mut out = Vec::new();
@@ -166,7 +178,7 @@ pub fn describe_scene(
             code,
         });
     }
-    Ok((Some(seg), out))
+    Ok(out)
 }
 
 impl<C: ViewClassifier> Pipeline<C> {
@@ -178,10 +190,19 @@ impl<C: ViewClassifier> Pipeline<C> {
     ) -> Result<(Option<Segmentation>, Vec<Detection>), BoxError> {
         let (seg, objects) =
             describe_scene(cloud, &self.segment, &self.describer, self.min_points)?;
+        Ok((seg, self.classify_objects(objects)?))
+    }
+
+    /// Classify described objects, all codes in one batch (the GP's cost amortises over the
+    /// views); an object without a code gets a uniform belief.
+    pub fn classify_objects(
+        &self,
+        objects: Vec<DescribedObject>,
+    ) -> Result<Vec<Detection>, BoxError> {
         let described: Vec<&[f32]> = objects.iter().filter_map(|o| o.code.as_deref()).collect();
         let mut beliefs = self.classifier.classify_all(&described)?.into_iter();
         let uniform = Belief::uniform(self.classifier.classes().len());
-        let out = objects
+        Ok(objects
             .into_iter()
             .map(|o| Detection {
                 belief: match o.code {
@@ -191,8 +212,7 @@ impl<C: ViewClassifier> Pipeline<C> {
                 pixels: o.pixels,
                 centroid: o.centroid,
             })
-            .collect();
-        Ok((seg, out))
+            .collect())
     }
 }
 

@@ -54,26 +54,30 @@ pub fn evaluate_views(
     y: &[usize],
     views: &[ViewDescriptors],
 ) -> Result<Evaluation, BoxError> {
-    let c = classifier.classes().len();
-    let mut proba = Mat::<f64>::zeros(x.nrows(), c);
-    let mut preds = Vec::with_capacity(x.nrows());
     let codes: Vec<Vec<f32>> = (0..x.nrows())
         .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
         .collect();
     let slices: Vec<&[f32]> = codes.iter().map(Vec::as_slice).collect();
     let beliefs = classifier.classify_all(&slices)?;
-    for (i, b) in beliefs.into_iter().enumerate() {
-        for k in 0..c {
-            proba[(i, k)] = b.proba[k];
-        }
-        preds.push(ViewPrediction {
+    let preds = beliefs
+        .into_iter()
+        .enumerate()
+        .map(|(i, b)| ViewPrediction {
             instance: views[i].instance.clone(),
             truth: y[i],
             proba: b.proba,
             latent_var: b.latent_var,
-        });
-    }
-    let metrics = evaluate(y, proba.as_ref())?;
+        })
+        .collect();
+    score(preds)
+}
+
+/// Metrics and accuracy (with a Wilson interval) of a set of predictions.
+pub fn score(preds: Vec<ViewPrediction>) -> Result<Evaluation, BoxError> {
+    let c = preds.first().map_or(0, |p| p.proba.len());
+    let proba = Mat::<f64>::from_fn(preds.len(), c, |i, k| preds[i].proba[k]);
+    let truth: Vec<usize> = preds.iter().map(|p| p.truth).collect();
+    let metrics = evaluate(&truth, proba.as_ref())?;
     let right = preds.iter().filter(|p| p.correct()).count();
     Ok(Evaluation {
         metrics,

@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
-use gpsort_features::shape::Plane as TablePlane;
 use gpsort_ros::ros1::{Node, NodeConfig};
 use gpsort_ros::serve::{Outputs, ros1_source};
 use gpsort_ros::staged::{FrameRecord, Handoff, Input, Next, StagedStats, Summary, run_staged};
@@ -19,10 +18,10 @@ use gpsort_ros::{
 use gpsort_segment::Segmentation;
 use gpsort_show::ClassPalette;
 use gpsort_show::palette;
+use gpsort_sort::Detection;
 use gpsort_sort::perception::BoxError;
 use gpsort_sort::pipeline::ViewClassifier;
-use gpsort_sort::pipeline::{DescribeError, Pipeline};
-use gpsort_sort::{Belief, Detection};
+use gpsort_sort::pipeline::{Pipeline, describe_objects};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -296,40 +295,11 @@ pub fn classify_segmented<C: ViewClassifier>(
     timing: Option<&mut StageTimes>,
 ) -> Result<Vec<Detection>, BoxError> {
     let mut times = StageTimes::default();
-    // The table the objects stand on: a model whose codes carry the view's shape needs it.
-    let table = TablePlane::new(seg.table.plane.normal, seg.table.plane.d);
     let t = Instant::now();
-    let mut objects = Vec::new();
-    for obj in seg
-        .objects
-        .iter()
-        .filter(|o| o.indices.len() >= pipeline.min_points)
-    {
-        let view = cloud.select(obj.indices.clone()).cloud;
-        let code = match pipeline.describer.code_on(&view, Some(&table)) {
-            Ok(code) => Some(code),
-            Err(DescribeError::NoDescriptors(_)) => None,
-            Err(e) => return Err(e.into()),
-        };
-        objects.push((obj, code));
-    }
+    let objects = describe_objects(cloud, seg, &pipeline.describer, pipeline.min_points)?;
     times.describe += t.elapsed();
-    // All codes of the frame in one batch: the GP's cost amortises over the views.
     let t = Instant::now();
-    let codes: Vec<&[f32]> = objects.iter().filter_map(|(_, c)| c.as_deref()).collect();
-    let mut beliefs = pipeline.classifier.classify_all(&codes)?.into_iter();
-    let uniform = Belief::uniform(pipeline.classifier.classes().len());
-    let out: Vec<Detection> = objects
-        .iter()
-        .map(|(obj, code)| Detection {
-            pixels: obj.indices.clone(),
-            centroid: obj.centroid,
-            belief: match code {
-                Some(_) => beliefs.next().expect("one belief per code"),
-                None => uniform.clone(),
-            },
-        })
-        .collect();
+    let out = pipeline.classify_objects(objects)?;
     times.classify += t.elapsed();
     if let Some(t) = timing {
         *t = times;
