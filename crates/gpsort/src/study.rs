@@ -165,7 +165,7 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
         &set.unknown,
         &capture,
         &descriptors,
-        cfg.seed ^ 0xFEED,
+        cfg.seed ^ TEST_NOISE,
         || bar.inc(1),
     )
     .map_err(err)?;
@@ -178,6 +178,50 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
         took: start.elapsed(),
     })
 }
+
+/// The turntable views of `unknown` that [`describe`] takes as the test set (same capture,
+/// same noise seeds), described as `descriptors` says.
+pub fn describe_test_views(
+    cfg: &StudyConfig,
+    unknown: &[Arc<ObjectModel>],
+    descriptors: &DescriptorSpec,
+) -> Result<Vec<ViewDescriptors>> {
+    let capture = CaptureSpec {
+        elevations_deg: cfg.elevations.clone(),
+        ..CaptureSpec::default()
+    };
+    let bar = progress((unknown.len() * capture.views_per_object()) as u64, "views");
+    let (views, _) = training::describe_views(
+        unknown,
+        &capture,
+        descriptors,
+        cfg.seed ^ TEST_NOISE,
+        || bar.inc(1),
+    )
+    .map_err(|e| anyhow!("capturing views: {e}"))?;
+    bar.finish_and_clear();
+    Ok(views)
+}
+
+/// The codes of `views` under a bundle's codebook and encoder (shape appended when the
+/// bundle's descriptors have it), and their class indices.
+pub fn codes_of(
+    bundle: &Bundle,
+    views: &[ViewDescriptors],
+) -> Result<(gpsort_classify::Mat<f64>, Vec<usize>)> {
+    let err =
+        |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
+    let mut x =
+        training::encode_views(views, &bundle.codebook, bundle.encoder).map_err(err("encoding"))?;
+    if bundle.descriptors.shape {
+        x = training::with_shape(&x, views);
+    }
+    let y = training::labels(views, &classes()).map_err(err("labels"))?;
+    Ok((x, y))
+}
+
+/// Mixed into the study seed for the test views' sensor noise.
+const TEST_NOISE: u64 = 0xFEED;
 
 /// A trained bundle and how it does on unseen instances.
 pub struct Trained {
@@ -240,6 +284,7 @@ pub fn clutter_views(
                 pixels: o.pixels,
                 centroid: o.centroid,
                 belief: gpsort_sort::Belief::uniform(names.names.len()),
+                clearance: o.clearance,
             };
             let Some(key) = table.resolve(&probe) else {
                 continue;
@@ -250,6 +295,7 @@ pub fn clutter_views(
                     code,
                     truth,
                     instance: model.instance.clone(),
+                    clearance: o.clearance,
                 });
             }
         }
@@ -311,7 +357,10 @@ fn calibrate_policies(
             .classify_heldout(clutter)
             .map_err(err("calibration scenes"))?;
         if scenes.views.len() < MIN_CLUTTER_VIEWS {
-            return Ok(turntable);
+            return Ok(PolicyCalibration {
+                placed_tau: Some(turntable.tau),
+                ..turntable
+            });
         }
         // τ from what the loop first meets (objects in a heap); the view model from what a
         // look after a move gives (an object alone at a clear spot, like a turntable view).
@@ -323,6 +372,20 @@ fn calibrate_policies(
         );
         cal.view_model = turntable.view_model;
         cal.turntable_accuracy = Some(turntable.heldout_accuracy);
+        // The isolate policy: an object it placed alone looks like a turntable view; a first
+        // look at an object found standing clear in a heap is trusted only if such held-out
+        // objects reached the target.
+        cal.placed_tau = Some(turntable.tau);
+        let clear: Vec<SceneView> = clutter
+            .iter()
+            .filter(|v| v.clearance >= gpsort_sort::policy::CLEAR_GAP)
+            .cloned()
+            .collect();
+        let clear = cv
+            .classify_heldout(&clear)
+            .map_err(err("calibration scenes"))?;
+        cal.first_look_tau =
+            calibrate::strict_threshold(&clear, c, TAU_TARGET, MIN_CLUTTER_VIEWS / 2);
         Ok(cal)
     };
     Ok(Calibrations {
@@ -486,12 +549,12 @@ pub fn pipeline<C: gpsort_sort::pipeline::ViewClassifier>(
     describer: &Describer,
     classifier: C,
 ) -> Pipeline<C> {
-    Pipeline {
-        segment: gpsort_segment::Params::default(),
-        describer: describer.clone(),
+    Pipeline::new(
+        gpsort_segment::Params::default(),
+        describer.clone(),
         classifier,
-        min_points: MIN_OBJECT_POINTS,
-    }
+        MIN_OBJECT_POINTS,
+    )
 }
 
 /// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from

@@ -39,6 +39,14 @@ pub struct PolicyCalibration {
     /// Held-out accuracy on the turntable views, when τ came from elsewhere.
     #[serde(default)]
     pub turntable_accuracy: Option<f64>,
+    /// τ of the isolate policy for views of an object the loop placed alone (from held-out
+    /// turntable views, which are of objects alone); `None` in older bundles.
+    #[serde(default)]
+    pub placed_tau: Option<f64>,
+    /// Threshold above which the isolate policy trusts a first look at an object standing
+    /// clear where it was found; `None`: such views never reached the target.
+    #[serde(default)]
+    pub first_look_tau: Option<f64>,
 }
 
 impl PolicyCalibration {
@@ -48,10 +56,14 @@ impl PolicyCalibration {
         let kind = match kind {
             PolicyKind::GpIpm { .. } if !keep_tau => PolicyKind::GpIpm { tau: self.tau },
             PolicyKind::Fused { .. } if !keep_tau => PolicyKind::Fused { tau: self.tau },
+            PolicyKind::Isolate { tau } if !keep_tau => PolicyKind::Isolate {
+                tau: self.placed_tau.unwrap_or(tau),
+            },
             k => k,
         };
         Policy {
             view_model: self.view_model.clone(),
+            first_look_tau: self.first_look_tau.unwrap_or(1.0),
             ..Policy::new(kind, self.view_model.p.len())
         }
     }
@@ -101,6 +113,8 @@ pub struct SceneView {
     pub truth: usize,
     /// Instance id.
     pub instance: String,
+    /// Its distance to the nearest other segment, metres.
+    pub clearance: f32,
 }
 
 /// Held-out predictions for every view: for each fold, `fit` trains on the other folds' rows
@@ -235,7 +249,28 @@ pub fn calibrate(heldout: &Evaluation, classes: usize, target: f64) -> PolicyCal
         view_model: ViewModel::from_confusion(&counts),
         source: format!("{n} held-out views"),
         turntable_accuracy: None,
+        placed_tau: None,
+        first_look_tau: None,
     }
+}
+
+/// The threshold of [`calibrate`] only if the held-out views above it really reach `target`
+/// and there are at least `min_views` of them (no fallback): `None` says views like these
+/// are not to be trusted on their own.
+pub fn strict_threshold(
+    heldout: &Evaluation,
+    classes: usize,
+    target: f64,
+    min_views: usize,
+) -> Option<f64> {
+    let tau = calibrate(heldout, classes, target).tau;
+    let above: Vec<&ViewPrediction> = heldout
+        .views
+        .iter()
+        .filter(|v| v.predicted().1 > tau)
+        .collect();
+    let right = above.iter().filter(|v| v.correct()).count();
+    (above.len() >= min_views && right as f64 >= target * above.len() as f64).then_some(tau)
 }
 
 #[cfg(test)]
@@ -311,5 +346,14 @@ mod tests {
         assert!((c.heldout_accuracy - 0.6).abs() < 1e-12);
         // Confusion rows: truth 0 → predicted 0 twice, 1 once (+1 smoothing each).
         assert!((c.view_model.p[0][0] - 3.0 / 5.0).abs() < 1e-12);
+        // The strict threshold is the same when reached by enough views, none otherwise.
+        assert_eq!(strict_threshold(&e, 2, 0.75, 4), Some(c.tau));
+        assert_eq!(strict_threshold(&e, 2, 0.75, 5), None);
+        let hopeless = eval_of(vec![(0, vec![0.2, 0.8]), (1, vec![0.9, 0.1])]);
+        assert!(
+            calibrate(&hopeless, 2, 0.95).above_tau > 0,
+            "calibrate falls back"
+        );
+        assert_eq!(strict_threshold(&hopeless, 2, 0.95, 1), None);
     }
 }

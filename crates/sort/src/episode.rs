@@ -52,6 +52,8 @@ pub struct SeenObject {
     pub points: usize,
     /// Centroid of the detection.
     pub centroid: [f32; 3],
+    /// Distance to the nearest other segment, metres (capped).
+    pub clearance: f32,
     /// This view's class probabilities.
     pub proba: Vec<f64>,
     /// All views fused.
@@ -143,6 +145,7 @@ pub fn run_episode(
         let observation = if must_observe {
             let cloud = table.observe().map_err(Error::Table)?;
             let detections = perception.perceive(&cloud).map_err(Error::Perception)?;
+            let detections = merge_placed(perception, &cloud, &tracker, policy, detections)?;
             outcome.observations += 1;
             tracker.update(detections);
             Some(
@@ -153,6 +156,7 @@ pub fn run_episode(
                         track: t.id,
                         points: t.detection.pixels.len(),
                         centroid: t.detection.centroid,
+                        clearance: t.detection.clearance,
                         proba: t.latest.proba.clone(),
                         fused: t.fused.proba.clone(),
                         truth: table.resolve(&t.detection).map(|k| (k, table.truth(k))),
@@ -253,6 +257,39 @@ pub fn run_episode(
         outcome,
         steps,
     })
+}
+
+/// An object the loop has just put alone on a clear spot can come back in pieces (segmentation
+/// cuts a bowl or a mug at its rim, and a piece is classified as something else): pieces near
+/// the spot that touch one another are one object, so perception describes them again as one.
+fn merge_placed(
+    perception: &mut impl Perception,
+    cloud: &gpsort_cloud::Cloud,
+    tracker: &Tracker,
+    policy: &Policy,
+    mut detections: Vec<crate::Detection>,
+) -> Result<Vec<crate::Detection>, Error> {
+    let radius2 = tracker.placed_radius().powi(2);
+    for spot in tracker.placed_spots() {
+        let near: Vec<usize> = (0..detections.len())
+            .filter(|&i| {
+                let d = &detections[i];
+                let e: f32 = (0..3).map(|k| (d.centroid[k] - spot[k]).powi(2)).sum();
+                e <= radius2 && d.clearance < policy.clear_gap
+            })
+            .collect();
+        if near.len() < 2 {
+            continue;
+        }
+        let parts: Vec<crate::Detection> = near.iter().map(|&i| detections[i].clone()).collect();
+        if let Some(merged) = perception.merge(cloud, &parts).map_err(Error::Perception)? {
+            for &i in near.iter().rev() {
+                detections.swap_remove(i);
+            }
+            detections.push(merged);
+        }
+    }
+    Ok(detections)
 }
 
 fn resolve(tracker: &Tracker, table: &impl Table, track: usize) -> Option<ObjectKey> {

@@ -11,6 +11,7 @@ pub mod belief;
 pub mod bundle;
 pub mod calibrate;
 pub mod classifier;
+pub mod clearance;
 pub mod episode;
 pub mod experiment;
 pub mod perception;

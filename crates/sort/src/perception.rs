@@ -18,6 +18,10 @@ pub struct Detection {
     pub centroid: Point,
     /// What the classifier says about this view.
     pub belief: Belief,
+    /// Distance from its points to the nearest other segmented object, metres, up to
+    /// [`CLEARANCE_CAP`](crate::clearance::CLEARANCE_CAP): whether the view is of an object
+    /// standing alone (like the training views) or of one in a heap.
+    pub clearance: f32,
 }
 
 /// Turns one observation into detections. Implementations own segmentation, description and
@@ -28,4 +32,13 @@ pub trait Perception {
 
     /// Segment and classify every object in `cloud`.
     fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError>;
+
+    /// Describe and classify `parts`, detections of the latest [`perceive`](Self::perceive)
+    /// call on `cloud`, as one object: the loop knows they are one because it has just put an
+    /// object alone where they lie, and segmentation cut it up. `Ok(None)`: this perception
+    /// cannot merge (the parts stay as they are).
+    fn merge(&mut self, cloud: &Cloud, parts: &[Detection]) -> Result<Option<Detection>, BoxError> {
+        let _ = (cloud, parts);
+        Ok(None)
+    }
 }

@@ -8,6 +8,7 @@ use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
 use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
 
 use crate::Belief;
+use crate::clearance::clearances;
 use crate::perception::{BoxError, Detection, Perception};
 
 /// Anything that turns one view's code into a class belief (the GP, the SVM, …).
@@ -122,6 +123,15 @@ pub struct Pipeline<C> {
     pub classifier: C,
     /// Objects with fewer points than this are ignored (sensor debris).
     pub min_points: usize,
+    /// The table and the segments of the latest observation, for [`Perception::merge`].
+    last: Option<LastObservation>,
+}
+
+/// What [`Perception::merge`] needs to know about the observation its parts came from.
+struct LastObservation {
+    table: TablePlane,
+    /// Every segment of at least `min_points` points.
+    segments: Vec<Vec<u32>>,
 }
 
 /// One segmented object of an observation, described.
@@ -133,6 +143,9 @@ pub struct DescribedObject {
     pub centroid: gpsort_cloud::Point,
     /// Its code (`None`: too thin to describe).
     pub code: Option<Vec<f32>>,
+    /// Distance to the nearest other segmented object, metres, up to
+    /// [`CLEARANCE_CAP`](crate::clearance::CLEARANCE_CAP).
+    pub clearance: f32,
 }
 
 /// Segment `cloud` and describe every object of at least `min_points` points; also returns the
@@ -163,8 +176,17 @@ pub fn describe_objects(
 ) -> Result<Vec<DescribedObject>, BoxError> {
     let plane = seg.table.plane;
     let table = TablePlane::new(plane.normal, plane.d);
+    // Clearance counts every segment, debris included: a fragment beside an object means the
+    // object is not whole or not alone.
+    let all: Vec<&[u32]> = seg.objects.iter().map(|o| o.indices.as_slice()).collect();
+    let clearance = clearances(cloud, &all);
     let mut out = Vec::new();
-    for obj in seg.objects.iter().filter(|o| o.indices.len() >= min_points) {
+    for (obj, &clearance) in seg
+        .objects
+        .iter()
+        .zip(&clearance)
+        .filter(|(o, _)| o.indices.len() >= min_points)
+    {
         let view = cloud.select(obj.indices.clone()).cloud;
         let code = match describer.code_on(&view, Some(&table)) {
             Ok(code) => Some(code),
@@ -176,9 +198,28 @@ pub fn describe_objects(
             pixels: obj.indices.clone(),
             centroid: obj.centroid,
             code,
+            clearance,
         });
     }
     Ok(out)
+}
+
+impl<C> Pipeline<C> {
+    /// A pipeline of these parts.
+    pub fn new(
+        segment: SegmentParams,
+        describer: Describer,
+        classifier: C,
+        min_points: usize,
+    ) -> Self {
+        Pipeline {
+            segment,
+            describer,
+            classifier,
+            min_points,
+            last: None,
+        }
+    }
 }
 
 impl<C: ViewClassifier> Pipeline<C> {
@@ -211,6 +252,7 @@ impl<C: ViewClassifier> Pipeline<C> {
                 },
                 pixels: o.pixels,
                 centroid: o.centroid,
+                clearance: o.clearance,
             })
             .collect())
     }
@@ -222,8 +264,70 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
     }
 
     fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
-        Ok(self.detect(cloud)?.1)
+        let (seg, detections) = self.detect(cloud)?;
+        self.last = seg.map(|seg| LastObservation {
+            table: TablePlane::new(seg.table.plane.normal, seg.table.plane.d),
+            segments: seg
+                .objects
+                .into_iter()
+                .filter(|o| o.indices.len() >= self.min_points)
+                .map(|o| o.indices)
+                .collect(),
+        });
+        Ok(detections)
     }
+
+    fn merge(&mut self, cloud: &Cloud, parts: &[Detection]) -> Result<Option<Detection>, BoxError> {
+        let Some(last) = &self.last else {
+            return Ok(None);
+        };
+        let mut pixels: Vec<u32> = parts
+            .iter()
+            .flat_map(|d| d.pixels.iter().copied())
+            .collect();
+        pixels.sort_unstable();
+        pixels.dedup();
+        let view = cloud.select(pixels.clone()).cloud;
+        let Some(centroid) = centroid_of(&view) else {
+            return Ok(None);
+        };
+        let belief = match self.describer.code_on(&view, Some(&last.table)) {
+            Ok(code) => self.classifier.classify(&code)?,
+            Err(DescribeError::NoDescriptors(_)) => {
+                Belief::uniform(self.classifier.classes().len())
+            }
+            Err(e) => return Err(e.into()),
+        };
+        // Clear of everything that is not one of the parts.
+        let others: Vec<&[u32]> = last
+            .segments
+            .iter()
+            .filter(|s| s.first().is_some_and(|i| pixels.binary_search(i).is_err()))
+            .map(Vec::as_slice)
+            .collect();
+        let mut sets = vec![pixels.as_slice()];
+        sets.extend(others);
+        let clearance = clearances(cloud, &sets)[0];
+        Ok(Some(Detection {
+            pixels,
+            centroid,
+            belief,
+            clearance,
+        }))
+    }
+}
+
+/// Mean of a cloud's valid points (`None`: none is valid).
+fn centroid_of(cloud: &Cloud) -> Option<gpsort_cloud::Point> {
+    let mut sum = [0f64; 3];
+    let mut n = 0usize;
+    for (_, p) in cloud.valid_points() {
+        for k in 0..3 {
+            sum[k] += f64::from(p[k]);
+        }
+        n += 1;
+    }
+    (n > 0).then(|| sum.map(|s| (s / n as f64) as f32))
 }
 
 impl<T: ViewClassifier + ?Sized> ViewClassifier for &T {

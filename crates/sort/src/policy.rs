@@ -38,6 +38,15 @@ pub enum PolicyKind {
         /// Smallest expected gain in correct-binning probability per unit cost worth a move.
         min_gain: f64,
     },
+    /// Trust only views of an object standing clear of the others where the loop placed it
+    /// (and, if calibration says they can be trusted, clear first looks): bin an object when
+    /// those views, fused, exceed `tau`; move objects not yet placed to a clear spot first (the
+    /// most visible first: in a heap, the one on top), then take another look at placed
+    /// objects still below `tau` (least confident first).
+    Isolate {
+        /// Confidence threshold τ on the fused clear views.
+        tau: f64,
+    },
 }
 
 impl PolicyKind {
@@ -49,6 +58,7 @@ impl PolicyKind {
             PolicyKind::GpIpm { tau: 0.7 },
             PolicyKind::Fused { tau: 0.7 },
             PolicyKind::InfoGain { min_gain: 0.02 },
+            PolicyKind::Isolate { tau: 0.7 },
         ]
     }
 
@@ -60,6 +70,7 @@ impl PolicyKind {
             PolicyKind::GpIpm { .. } => "gp-ipm",
             PolicyKind::Fused { .. } => "fused",
             PolicyKind::InfoGain { .. } => "info-gain",
+            PolicyKind::Isolate { .. } => "isolate",
         }
     }
 }
@@ -67,7 +78,7 @@ impl PolicyKind {
 impl fmt::Display for PolicyKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PolicyKind::GpIpm { tau } | PolicyKind::Fused { tau } => {
+            PolicyKind::GpIpm { tau } | PolicyKind::Fused { tau } | PolicyKind::Isolate { tau } => {
                 write!(f, "{}:{}", self.name(), short(*tau))
             }
             PolicyKind::InfoGain { min_gain } => {
@@ -87,7 +98,7 @@ fn short(v: f64) -> String {
 /// A policy name that is not one of ours, or a bad parameter.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "unknown policy {0:?}: expected single-shot, random, gp-ipm[:TAU], fused[:TAU] or info-gain[:GAIN]"
+    "unknown policy {0:?}: expected single-shot, random, gp-ipm[:TAU], fused[:TAU], info-gain[:GAIN] or isolate[:TAU]"
 )]
 pub struct UnknownPolicy(String);
 
@@ -117,6 +128,7 @@ impl FromStr for PolicyKind {
             "info-gain" => PolicyKind::InfoGain {
                 min_gain: value(0.02)?,
             },
+            "isolate" => PolicyKind::Isolate { tau: value(0.7)? },
             _ => return Err(UnknownPolicy(s.to_string())),
         };
         Ok(kind)
@@ -218,7 +230,17 @@ pub struct Policy {
     pub move_cost: f64,
     /// The view model for the info-gain policy.
     pub view_model: ViewModel,
+    /// The isolate policy trusts a view of an object at least this far (metres) from every
+    /// other segment.
+    pub clear_gap: f32,
+    /// The isolate policy also trusts the first look at an object standing clear where it was
+    /// found when its confidence exceeds this (1 or more: never; views in a heap mislead).
+    pub first_look_tau: f64,
 }
+
+/// Default [`Policy::clear_gap`]: the simulated world leaves 2 cm around an object it moves,
+/// and sensor noise eats a few millimetres of that.
+pub const CLEAR_GAP: f32 = 0.015;
 
 impl Policy {
     /// A policy with default settings over `classes` classes.
@@ -229,6 +251,8 @@ impl Policy {
             unknown_below: None,
             move_cost: 1.5,
             view_model: ViewModel::symmetric(classes, 0.8),
+            clear_gap: CLEAR_GAP,
+            first_look_tau: 1.0,
         }
     }
 
@@ -256,6 +280,7 @@ impl Policy {
             PolicyKind::GpIpm { tau } => self.threshold(tracks, tau, may_move, |t| &t.latest),
             PolicyKind::Fused { tau } => self.threshold(tracks, tau, may_move, |t| &t.fused),
             PolicyKind::InfoGain { min_gain } => self.info_gain(tracks, min_gain, may_move),
+            PolicyKind::Isolate { tau } => self.isolate(tracks, tau, may_move),
         }
     }
 
@@ -330,6 +355,98 @@ impl Policy {
         )
     }
 
+    /// What the isolate policy believes about a track and the threshold that belief must pass:
+    /// its views after being placed clear (τ), else its first look if it stood clear there
+    /// (the calibrated first-look threshold), else nothing.
+    fn trusted(&self, t: &Track, tau: f64) -> Option<(Belief, f64)> {
+        let gap = self.clear_gap;
+        t.placed_clear_belief(gap).map(|b| (b, tau)).or_else(|| {
+            t.first_look_clear(gap)
+                .filter(|_| self.first_look_tau < 1.0)
+                .map(|b| (b.clone(), self.first_look_tau))
+        })
+    }
+
+    fn isolate(&self, tracks: &[Track], tau: f64, may_move: bool) -> Decision {
+        let trusted: Vec<(&Track, Belief, f64)> = tracks
+            .iter()
+            .filter_map(|t| self.trusted(t, tau).map(|(b, th)| (t, b, th)))
+            .collect();
+        let sure = trusted
+            .iter()
+            .filter(|(_, b, th)| b.best().1 > *th)
+            .max_by(|a, b| {
+                a.1.best()
+                    .1
+                    .total_cmp(&b.1.best().1)
+                    .then(b.0.id.cmp(&a.0.id))
+            });
+        if let Some((t, b, th)) = sure {
+            return self.bin(
+                t,
+                b,
+                format!(
+                    "trusted view(s) ({}): confidence {:.3} > τ {th}",
+                    b.views,
+                    b.best().1
+                ),
+            );
+        }
+        // A view in a heap is not evidence; the first clear look at an object is worth more
+        // than a second one at an object already seen placed alone.
+        let gap = self.clear_gap;
+        let unplaced = self
+            .movable(tracks, may_move)
+            .filter(|t| t.placed_clear_belief(gap).is_none())
+            .max_by(|a, b| {
+                a.detection
+                    .pixels
+                    .len()
+                    .cmp(&b.detection.pixels.len())
+                    .then(b.id.cmp(&a.id))
+            });
+        if let Some(t) = unplaced {
+            return Decision::Move {
+                track: t.id,
+                reason: format!(
+                    "not yet seen placed clear ({:.1} cm from the nearest segment); most visible",
+                    100.0 * t.detection.clearance
+                ),
+            };
+        }
+        let unsure = trusted
+            .iter()
+            .filter(|(t, ..)| self.movable(tracks, may_move).any(|m| m.id == t.id))
+            .min_by(|a, b| {
+                a.1.best()
+                    .1
+                    .total_cmp(&b.1.best().1)
+                    .then(a.0.id.cmp(&b.0.id))
+            });
+        if let Some((t, b, th)) = unsure {
+            return Decision::Move {
+                track: t.id,
+                reason: format!(
+                    "placed clear but unsure ({:.3} ≤ τ {th}): another look",
+                    b.best().1
+                ),
+            };
+        }
+        let best_trusted = trusted.iter().max_by(|a, b| {
+            a.1.best()
+                .1
+                .total_cmp(&b.1.best().1)
+                .then(b.0.id.cmp(&a.0.id))
+        });
+        match best_trusted {
+            Some((t, b, th)) => self.decide_anyway(t, b, *th),
+            None => {
+                let t = most_confident(tracks, |t| &t.latest);
+                self.decide_anyway(t, &t.latest, tau)
+            }
+        }
+    }
+
     fn must_decide(&self, t: &Track) -> bool {
         t.immovable || t.moves >= self.max_moves
     }
@@ -395,14 +512,77 @@ mod tests {
                 pixels: vec![],
                 centroid: [0.0; 3],
                 belief: b.clone(),
+                clearance: crate::clearance::CLEARANCE_CAP,
             },
             latest: b.clone(),
             fused: b.clone(),
             poses: vec![b],
+            pose_clearance: vec![crate::clearance::CLEARANCE_CAP],
             new_pose: false,
             moves,
             immovable: false,
         }
+    }
+
+    /// A track seen only in a heap: `clearance` from its neighbour, `points` visible.
+    fn in_heap(id: usize, p: Vec<f64>, clearance: f32, points: usize) -> Track {
+        let mut t = track(id, p, 0);
+        t.detection.clearance = clearance;
+        t.detection.pixels = (0..points as u32).collect();
+        t.pose_clearance = vec![clearance];
+        t
+    }
+
+    /// A track first seen in a heap, then moved once and seen clear with belief `p`.
+    fn placed(id: usize, p: Vec<f64>) -> Track {
+        let mut t = track(id, p.clone(), 1);
+        t.poses = vec![Belief::new(vec![0.99, 0.01], None), Belief::new(p, None)];
+        t.pose_clearance = vec![0.0, crate::clearance::CLEARANCE_CAP];
+        t
+    }
+
+    #[test]
+    fn isolate_trusts_only_placed_clear_views_and_uncovers_the_heap_top_first() {
+        let p = Policy::new(PolicyKind::Isolate { tau: 0.8 }, 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        // A heap view is ignored however sure; the most visible unplaced object moves first.
+        let heap = vec![
+            in_heap(0, vec![0.99, 0.01], 0.0, 100),
+            in_heap(1, vec![0.6, 0.4], 0.002, 900),
+            placed(2, vec![0.3, 0.7]),
+        ];
+        let decide = |p: &Policy, t: &[Track], may_move, rng: &mut rand_chacha::ChaCha8Rng| match p
+            .decide(t, may_move, rng)
+        {
+            Decision::Bin { track, bin, .. } => (track, Some(bin)),
+            Decision::Move { track, .. } => (track, None),
+            Decision::Stop => panic!("tracks left"),
+        };
+        assert_eq!(decide(&p, &heap, true, &mut rng), (1, None));
+        // A placed object above τ is binned before anything moves; its heap view does not count.
+        let mut sure = heap.clone();
+        sure[2] = placed(2, vec![0.1, 0.9]);
+        assert_eq!(decide(&p, &sure, true, &mut rng), (2, Some(Bin::Class(1))));
+        // Nothing left in a heap: the unsure placed object gets another look.
+        assert_eq!(decide(&p, &heap[2..], true, &mut rng), (2, None));
+        // No moves left: the placed view decides, not the heap's confident one.
+        assert_eq!(decide(&p, &heap, false, &mut rng), (2, Some(Bin::Class(1))));
+        // Only heap views and no moves: the best of them, rather than nothing.
+        assert_eq!(
+            decide(&p, &heap[..2], false, &mut rng),
+            (0, Some(Bin::Class(0)))
+        );
+        // A clear first look is trusted only when calibration gave it a threshold.
+        let first = vec![track(3, vec![0.95, 0.05], 0)];
+        assert_eq!(decide(&p, &first, true, &mut rng), (3, None));
+        let trusting = Policy {
+            first_look_tau: 0.9,
+            ..p.clone()
+        };
+        assert_eq!(
+            decide(&trusting, &first, true, &mut rng),
+            (3, Some(Bin::Class(0)))
+        );
     }
 
     #[test]

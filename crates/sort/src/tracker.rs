@@ -22,6 +22,8 @@ pub struct Track {
     /// nearly identical view, not independent evidence, so it replaces that pose's belief
     /// instead of being fused again.
     pub poses: Vec<Belief>,
+    /// The clearance of the detection each pose's belief came from (parallel to `poses`).
+    pub pose_clearance: Vec<f32>,
     /// Whether the object was moved since the last observation.
     pub new_pose: bool,
     /// How often the loop has moved it.
@@ -101,15 +103,19 @@ impl Tracker {
                 Some(t) => {
                     let prev = &old[t];
                     let mut poses = prev.poses.clone();
+                    let mut pose_clearance = prev.pose_clearance.clone();
                     if prev.new_pose || poses.is_empty() {
                         poses.push(det.belief.clone());
+                        pose_clearance.push(det.clearance);
                     } else {
                         *poses.last_mut().expect("not empty") = det.belief.clone();
+                        *pose_clearance.last_mut().expect("parallel to poses") = det.clearance;
                     }
                     Track {
                         id: prev.id,
                         fused: fuse_all(&poses),
                         poses,
+                        pose_clearance,
                         new_pose: false,
                         latest: det.belief.clone(),
                         detection: det,
@@ -123,6 +129,7 @@ impl Tracker {
                         id: self.next_id - 1,
                         fused: det.belief.clone(),
                         poses: vec![det.belief.clone()],
+                        pose_clearance: vec![det.clearance],
                         new_pose: false,
                         latest: det.belief.clone(),
                         detection: det,
@@ -133,6 +140,20 @@ impl Tracker {
             };
             self.tracks.push(track);
         }
+    }
+
+    /// Where the objects moved since the last observation are expected.
+    pub fn placed_spots(&self) -> Vec<Point> {
+        self.tracks
+            .iter()
+            .filter(|t| t.new_pose)
+            .map(|t| t.detection.centroid)
+            .collect()
+    }
+
+    /// How far from its expected spot a detection may lie and still be a moved object's.
+    pub fn placed_radius(&self) -> f32 {
+        MOVED_GATE_FACTOR * self.gate
     }
 
     /// Forget a track (its object was picked).
@@ -157,6 +178,31 @@ impl Tracker {
     }
 }
 
+impl Track {
+    /// The views of this object taken after the loop placed it (every pose but the first comes
+    /// from a move) while it stood at least `gap` metres clear of every other segment, fused
+    /// (`None`: no such view yet).
+    pub fn placed_clear_belief(&self, gap: f32) -> Option<Belief> {
+        let clear: Vec<Belief> = self
+            .poses
+            .iter()
+            .zip(&self.pose_clearance)
+            .skip(1)
+            .filter(|(_, c)| **c >= gap)
+            .map(|(b, _)| b.clone())
+            .collect();
+        (!clear.is_empty()).then(|| fuse_all(&clear))
+    }
+
+    /// The view of the pose the object was found in, if it stood at least `gap` clear there.
+    pub fn first_look_clear(&self, gap: f32) -> Option<&Belief> {
+        match (self.poses.first(), self.pose_clearance.first()) {
+            (Some(b), Some(&c)) if c >= gap => Some(b),
+            _ => None,
+        }
+    }
+}
+
 fn fuse_all(poses: &[Belief]) -> Belief {
     let (first, rest) = poses.split_first().expect("a track has a view");
     rest.iter().fold(first.clone(), |f, b| f.fuse(b))
@@ -171,6 +217,7 @@ mod tests {
             pixels: vec![],
             centroid: c,
             belief: Belief::new(vec![p0, 1.0 - p0], None),
+            clearance: crate::clearance::CLEARANCE_CAP,
         }
     }
 

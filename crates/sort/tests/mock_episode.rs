@@ -117,6 +117,9 @@ thread_local! {
 struct MockPerception {
     names: Vec<String>,
     seed: u64,
+    /// Wrong views of occluded objects are as confident as right ones (as the GP's are on
+    /// objects segmented from real heaps) instead of less confident.
+    overconfident_in_heaps: bool,
 }
 
 impl Perception for MockPerception {
@@ -143,11 +146,16 @@ impl Perception for MockPerception {
                         pixels: vec![i as u32],
                         centroid: p,
                         belief: Belief::new(proba, None),
+                        clearance: clearance(occluded),
                     };
                 }
                 let right = unit(h) < if occluded { 0.35 } else { 0.9 };
                 let top = 0.55 + 0.4 * unit(mix(h, 1, 2));
-                let top = if right { top } else { top - 0.2 };
+                let top = if right || (occluded && self.overconfident_in_heaps) {
+                    top
+                } else {
+                    top - 0.2
+                };
                 let guess = if right {
                     class
                 } else {
@@ -171,9 +179,19 @@ impl Perception for MockPerception {
                     pixels: vec![i as u32],
                     centroid: p,
                     belief: Belief::new(proba, None),
+                    clearance: clearance(occluded),
                 }
             })
             .collect())
+    }
+}
+
+/// An occluded object is one in a heap: touching its neighbours.
+fn clearance(occluded: bool) -> f32 {
+    if occluded {
+        0.0
+    } else {
+        gpsort_sort::clearance::CLEARANCE_CAP
     }
 }
 
@@ -199,6 +217,7 @@ fn scene(seed: u64, n: usize, occluded: f64, free: usize) -> (MockTable, MockPer
         MockPerception {
             names,
             seed: seed ^ 0xABCD,
+            overconfident_in_heaps: false,
         },
     )
 }
@@ -393,4 +412,49 @@ fn objects_of_no_trained_class_are_moved_at_most_their_budget_then_binned_unknow
     assert!(ep.outcome.unknown >= strangers.len());
     // Both strangers in the unknown bin count as correct.
     assert!(ep.outcome.correct >= strangers.len());
+}
+
+#[test]
+fn when_heap_views_are_confidently_wrong_isolate_beats_gp_ipm_with_fewer_actions() {
+    let seeds: Vec<u64> = (0..200).collect();
+    // gp-ipm and fused at their more careful threshold: at 0.7 they are less accurate still.
+    let mut policies: Vec<Policy> = ["random", "gp-ipm:0.9", "fused:0.9", "isolate:0.7"]
+        .iter()
+        .map(|k| policy(k))
+        .collect();
+    // Clear first looks are as good here as views after a move (calibration would say so).
+    policies[3].first_look_tau = 0.7;
+    let runs = experiment::run(
+        &seeds,
+        &policies,
+        &EpisodeConfig::default(),
+        |s| {
+            let (t, mut p) = scene(s, 14, 0.6, 100);
+            p.overconfident_in_heaps = true;
+            Ok((t, p))
+        },
+        |_| {},
+    )
+    .unwrap();
+    let s: Vec<_> = runs.iter().map(summarise).collect();
+    for x in &s {
+        eprintln!(
+            "{} correct {} actions {}",
+            x.policy, x.correct, x.actions_per_object
+        );
+    }
+    for other in 1..3 {
+        let d = compare(&runs[3], &runs[other]);
+        assert!(d.lo > 0.0, "isolate − {} = {d}", s[other].policy);
+    }
+    for other in 1..3 {
+        assert!(
+            s[3].actions_per_object.hi < s[other].actions_per_object.lo,
+            "isolate {} actions per object, {} {}",
+            s[3].actions_per_object,
+            s[other].policy,
+            s[other].actions_per_object
+        );
+    }
+    assert!(s[3].correct.mean > 0.95, "isolate bins {}", s[3].correct);
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use gpsort_sort::bundle::Bundle;
 use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
+use gpsort_sort::recognition::{evaluate_views, per_instance};
 use serde::Serialize;
 
 use crate::study::{self, CONDITIONS, StudyConfig};
@@ -21,6 +22,29 @@ pub struct Args {
 enum What {
     /// The sorting experiment (Table I).
     Sorting(SortingArgs),
+    /// The recognition experiment (Figures 3–4) of a saved model, per class and per unseen
+    /// instance: the demo's turntable views of the instances it held out, described again.
+    Recognition(RecognitionArgs),
+}
+
+/// Arguments of `gpsort experiment recognition`.
+#[derive(clap::Args)]
+struct RecognitionArgs {
+    /// A model directory written by `gpsort demo` (`OUT/model`).
+    #[arg(long)]
+    model: PathBuf,
+    /// The demo's seed (it chose the unseen test objects and the views' noise).
+    #[arg(long, default_value_t = 2016)]
+    seed: u64,
+    /// The model came from `gpsort demo --quick`.
+    #[arg(long)]
+    quick: bool,
+    /// Mesh directory the demo used (default `data/meshes` when present).
+    #[arg(long)]
+    meshes: Option<PathBuf>,
+    /// Where the JSON goes.
+    #[arg(long, default_value = "out/recognition")]
+    out: PathBuf,
 }
 
 /// Arguments of `gpsort experiment sorting`.
@@ -75,6 +99,7 @@ struct Row<'a> {
 pub fn run(args: Args) -> Result<()> {
     match args.what {
         What::Sorting(a) => sorting(a),
+        What::Recognition(a) => recognition(a),
     }
 }
 
@@ -226,5 +251,61 @@ fn sorting(args: SortingArgs) -> Result<()> {
         serde_json::to_string_pretty(&summaries)?.as_bytes(),
     )?;
     eprintln!("wrote {} and {}", csv_path.display(), json_path.display());
+    Ok(())
+}
+
+fn recognition(args: RecognitionArgs) -> Result<()> {
+    let bundle = Bundle::load(&args.model)?;
+    let meshes = args
+        .meshes
+        .clone()
+        .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
+    let cfg = StudyConfig::new(args.quick, args.seed, meshes);
+    let set = study::object_set(&cfg)?;
+    eprintln!(
+        "gpsort experiment recognition: {} unseen instances of the demo with seed {}",
+        set.unknown.len(),
+        args.seed
+    );
+    let test = study::describe_test_views(&cfg, &set.unknown, &bundle.descriptors)?;
+    let (x, y) = study::codes_of(&bundle, &test)?;
+    let names = study::classes().names;
+    let mut report = Vec::new();
+    for (clf, model) in [("GP", &bundle.gp), ("SVM", &bundle.svm)] {
+        let eval = evaluate_views(model, x.as_ref(), &y, &test)
+            .map_err(|e| anyhow::anyhow!("{clf}: {e}"))?;
+        println!(
+            "{clf}: {} of {} unseen views right, {}",
+            eval.views.iter().filter(|v| v.correct()).count(),
+            eval.views.len(),
+            eval.accuracy
+        );
+        println!(
+            "  {:<28} {:<12} {:>6} {:>9}  most often taken for",
+            "instance", "class", "views", "correct"
+        );
+        let instances = per_instance(&eval);
+        for s in &instances {
+            println!(
+                "  {:<28} {:<12} {:>6} {:>8.1}%  {}",
+                s.instance,
+                names[s.truth],
+                s.views,
+                100.0 * s.correct as f64 / s.views.max(1) as f64,
+                s.confused_with.map_or("", |k| names[k].as_str())
+            );
+        }
+        report.push(serde_json::json!({
+            "classifier": clf,
+            "accuracy": eval.accuracy,
+            "metrics": eval.metrics,
+            "instances": instances,
+        }));
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let path = args.out.join("recognition.json");
+    gpsort_show::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }

@@ -16,7 +16,7 @@ use gpsort_show::plots::{
 use gpsort_show::report::{Comparison, Report, Table};
 use gpsort_show::{ClassPalette, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
-use gpsort_sort::recognition::Evaluation;
+use gpsort_sort::recognition::{Evaluation, InstanceScore, per_instance};
 use gpsort_sort::stats::Interval;
 
 use crate::study::{self, CONDITIONS, StudyConfig};
@@ -115,7 +115,11 @@ pub fn run(args: Args) -> Result<()> {
     );
     let gp_policies = study::policies(&[], Some(&cal.gp), classes.len())?;
     let svm_policies = study::policies(
-        &["random".to_string(), "gp-ipm".to_string()],
+        &[
+            "random".to_string(),
+            "gp-ipm".to_string(),
+            "isolate".to_string(),
+        ],
         Some(&cal.svm),
         classes.len(),
     )?;
@@ -306,6 +310,32 @@ fn headline(
                 },
             ));
         }
+        let best_runs = gp_runs.iter().max_by(|a, b| {
+            summarise(a)
+                .correct
+                .mean
+                .total_cmp(&summarise(b).correct.mean)
+        });
+        if let (Some(a), Some(b)) = (best_runs, find(gp_runs, "gp-ipm"))
+            && !a.policy.starts_with("gp-ipm")
+        {
+            let d = compare(a, b);
+            let (sa, sb) = (summarise(a), summarise(b));
+            rows.push(Comparison::new(
+                &format!("{} − GP-IPM, cluttered (paired)", a.policy),
+                None,
+                &format!(
+                    "{:+.1} points [{:+.1}, {:+.1}]",
+                    100.0 * d.mean,
+                    100.0 * d.lo,
+                    100.0 * d.hi
+                ),
+                &format!(
+                    "{:.2} vs {:.2} actions per object",
+                    sa.actions_per_object.mean, sb.actions_per_object.mean
+                ),
+            ));
+        }
     }
     report.comparison("headline", "The paper's numbers beside gpsort's", &rows)?;
     Ok(())
@@ -380,6 +410,7 @@ fn recognition_section(
         t.row(&cells);
         report.table(t)?;
     }
+    instance_table(report, classes, gp, svm)?;
     report.subsection("Figure 5: prediction confidence per category");
     for (name, e, tau) in [("GP", gp, gp_tau), ("SVM", svm, svm_tau)] {
         let points: Vec<StripPoint> = e
@@ -727,6 +758,8 @@ fn setup_section(
                 "τ",
                 "views above τ",
                 "their accuracy target",
+                "isolate: τ after a placement",
+                "isolate: τ on a clear first look",
                 "from",
             ],
         );
@@ -739,10 +772,52 @@ fn setup_section(
                 format!("{:.3}", c.tau),
                 format!("{} of {}", c.above_tau, c.views),
                 format!("≥ {:.0}%", 100.0 * c.target),
+                c.placed_tau.map_or("—".into(), |t| format!("{t:.3}")),
+                c.first_look_tau
+                    .map_or("never (below target)".into(), |t| format!("{t:.3}")),
                 c.source.clone(),
             ]);
         }
         report.table(t)?;
     }
+    Ok(())
+}
+
+/// Accuracy per unseen instance: errors on unseen instances concentrate on the few that look
+/// like another class, and such an instance caps every sorting policy.
+fn instance_table(
+    report: &mut Report,
+    classes: &[String],
+    gp: &Evaluation,
+    svm: &Evaluation,
+) -> Result<()> {
+    let (g, s) = (per_instance(gp), per_instance(svm));
+    let mut t = Table::new(
+        "instances",
+        "Recognition per unseen instance (worst first by GP)",
+        &[
+            "instance",
+            "class",
+            "views",
+            "GP",
+            "SVM",
+            "GP's most frequent mistake",
+        ],
+    );
+    for a in &g {
+        let b = s.iter().find(|b| b.instance == a.instance);
+        let frac =
+            |x: &InstanceScore| format!("{:.0}%", 100.0 * x.correct as f64 / x.views.max(1) as f64);
+        t.row(&[
+            a.instance.clone(),
+            classes[a.truth].clone(),
+            a.views.to_string(),
+            frac(a),
+            b.map_or("—".into(), frac),
+            a.confused_with
+                .map_or(String::new(), |k| classes[k].clone()),
+        ]);
+    }
+    report.table(t)?;
     Ok(())
 }
