@@ -34,6 +34,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let classes = ClassMap::from_labels(&data.labels);
     let y = classes.indices(&data.labels, Path::new(&args[1]))?;
     let mut opts = GpOptions::default();
+    // Solver knobs for measurements (defaults otherwise): TRAIN_TIME_DIRECT=1 factorises every
+    // Newton step (the previous method), TRAIN_TIME_CG_TOL and TRAIN_TIME_CG_F32=1 tune CG.
+    let env = |name: &str| std::env::var(name).ok();
+    if env("TRAIN_TIME_DIRECT").is_some() {
+        opts.newton.krylov = false;
+    }
+    if let Some(t) = env("TRAIN_TIME_CG_TOL") {
+        opts.newton.cg_tol = t.parse()?;
+    }
+    if let Some(v) = env("TRAIN_TIME_CG_F32") {
+        opts.newton.cg_f32 = v == "1";
+    }
     if let Some(h) = args.get(3) {
         let v: Vec<f64> = h.split(',').map(|s| s.parse()).collect::<Result<_, _>>()?;
         opts.theta = Some(v.iter().map(|x| x.ln()).collect());

@@ -1,10 +1,12 @@
 //! Multi-class Laplace approximation with the softmax likelihood (GPML §3.5, Algorithm 3.3,
 //! and the gradient of §5.5.2), the latent vector stored as an n×C matrix (column c = class c).
 //!
-//! Cost model (n training points, C classes): every Newton step factorises C matrices
-//! I + D_c^½ K D_c^½ and forms E_c explicitly (n³ flops each: Cholesky n³/3, triangular inverse
-//! n³/3, triangular product n³/3), then M = chol(Σ_c E_c) (n³/3): (C + ⅓) n³ per step. The
-//! gradient costs another 5 C n³ (see [`gradient`]). Everything else is O(C n²).
+//! Cost model (n training points, C classes): the factors at a latent vector are C matrices
+//! I + D_c^½ K D_c^½ factorised with E_c formed explicitly (n³ flops each: Cholesky n³/3,
+//! triangular inverse n³/3, triangular product n³/3), then M = chol(Σ_c E_c) (n³/3):
+//! F = (C + ⅓) n³. By default they are formed once, at the mode; the Newton steps before it are
+//! inexact steps by conjugate gradients ([`crate::krylov`], 2 C n² per CG product). The
+//! gradient costs another (2C + ⅓) n³ (see [`gradient`]). Everything else is O(C n²).
 
 use crate::error::{ClassifyError, Result, invalid};
 use crate::kernel::RbfKernel;
@@ -31,6 +33,16 @@ pub struct NewtonOptions {
     pub par: Par,
     /// Reuse a factorisation for cheap chord steps while they converge (see [`find_mode`]).
     pub chord: bool,
+    /// Take the steps before the mode as inexact Newton steps solved by conjugate gradients
+    /// ([`crate::krylov`]), so that only the factors at the mode are formed.
+    pub krylov: bool,
+    /// CG forcing term: relative residual of each inexact Newton system.
+    pub cg_tol: f64,
+    /// Largest number of CG products per Newton step; beyond it the remaining steps are
+    /// factorised (direct Newton with chord steps).
+    pub cg_max_iter: usize,
+    /// Use a single-precision copy of K inside CG.
+    pub cg_f32: bool,
 }
 
 impl Default for NewtonOptions {
@@ -42,6 +54,10 @@ impl Default for NewtonOptions {
             max_halvings: 30,
             par: Par::Seq,
             chord: true,
+            krylov: true,
+            cg_tol: 1e-4,
+            cg_max_iter: 400,
+            cg_f32: true,
         }
     }
 }
@@ -70,8 +86,13 @@ pub struct LaplaceMode {
     pub psi: f64,
     /// The exact approximate log marginal likelihood (GPML eq. 3.44).
     pub logq: f64,
-    /// Factorisations before the one at the mode (full Newton steps; chord steps are free).
+    /// Newton steps before the factorisation at the mode: inexact (CG) and full (factorised)
+    /// ones; chord steps, which reuse a factorisation, are not counted.
     pub iterations: usize,
+    /// Factorisations ((C + ⅓) n³ flops each), the one at the mode included.
+    pub factorisations: usize,
+    /// Products of K with an n×C block spent in conjugate gradients (2 C n² flops each).
+    pub cg_products: usize,
     /// Factors at f̂ (taken by [`gradient`], which consumes them).
     pub factors: Option<Factors>,
 }
@@ -92,6 +113,7 @@ pub fn one_hot(y: &[usize], classes: usize) -> Mat<f64> {
 
 /// Row-wise softmax of an n×C latent matrix.
 pub fn softmax_rows(f: MatRef<'_, f64>) -> Mat<f64> {
+    crate::linalg::clean_simd_state();
     let (n, c) = (f.nrows(), f.ncols());
     let mut pi = Mat::<f64>::zeros(n, c);
     let mut row = vec![0.0; c];
@@ -110,6 +132,7 @@ pub fn softmax_rows(f: MatRef<'_, f64>) -> Mat<f64> {
 
 /// Ψ(f) = −½ aᵀf + yᵀf − Σ_i log Σ_c exp f_i^c, with f = K a.
 pub fn psi(f: MatRef<'_, f64>, a: MatRef<'_, f64>, y: &[usize]) -> f64 {
+    crate::linalg::clean_simd_state();
     let c = f.ncols();
     let mut s = 0.0;
     let mut row = vec![0.0; c];
@@ -133,9 +156,17 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
     let n = k.nrows();
     let classes = pi.ncols();
     let threads = class_threads(par, n);
-    // Class-parallel: sequential kernels inside each task; otherwise faer's own parallelism.
-    let inner = if threads > 1 { Par::Seq } else { par };
+    // Class-parallel: sequential kernels inside each task, for as many classes as fill every
+    // thread; the remaining C mod t classes use faer's own parallelism (with C = 5 on two
+    // threads: two rounds of two classes, then one class on both threads, instead of a third
+    // round with one thread idle).
+    let in_parallel = if threads > 1 {
+        classes - classes % threads
+    } else {
+        0
+    };
     let one_class = |c: usize| -> Result<(Mat<f64>, f64)> {
+        let inner = if c < in_parallel { Par::Seq } else { par };
         let sd: Vec<f64> = (0..n).map(|i| pi[(i, c)].sqrt()).collect();
         let mut b = Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * k[(i, j)]);
         for i in 0..n {
@@ -151,16 +182,15 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
         }
         Ok((ec, z))
     };
-    let done: Vec<Result<(Mat<f64>, f64)>> = if threads > 1 {
+    let mut done: Vec<Result<(Mat<f64>, f64)>> = {
         use rayon::prelude::*;
-        (0..classes)
+        (0..in_parallel)
             .into_par_iter()
             .with_max_len(1)
             .map(one_class)
             .collect()
-    } else {
-        (0..classes).map(one_class).collect()
     };
+    done.extend((in_parallel..classes).map(one_class));
     let mut e = Vec::with_capacity(classes);
     let mut sum_z = 0.0;
     let mut g = Mat::<f64>::zeros(n, n);
@@ -199,11 +229,19 @@ pub fn class_threads(par: Par, n: usize) -> usize {
 /// A step that lowers Ψ is halved (up to `max_halvings` times). When the iteration budget runs
 /// out, [`ClassifyError::NotConverged`] is returned.
 ///
-/// With `opts.chord` the factorisation ((C + ⅓) n³ flops) is reused while it keeps working:
-/// the step f ← (K⁻¹ + W₀)⁻¹ (W₀ f + y − π(f)) with the W₀ of the last factorisation has the
-/// mode as its fixed point and costs O(C n²). It converges linearly; as soon as a step fails to
-/// shrink by half, or needs halving, the next step refactorises (a full Newton step). Chord
-/// steps run until max|Δf| ≤ 10⁻³·`tol_f`, then the factors are formed once more at the mode.
+/// With `opts.krylov` (the default) the steps are inexact Newton steps whose linear systems are
+/// solved by conjugate gradients ([`crate::krylov`], O(C n²) per CG product), and the factors
+/// ((C + ⅓) n³ flops) are formed only once, at the mode. If CG exhausts `cg_max_iter`
+/// products the remaining steps fall back to the factorised (direct) path below.
+///
+/// Direct path: with `opts.chord` the factorisation is reused while it keeps working: the
+/// step f ← (K⁻¹ + W₀)⁻¹ (W₀ f + y − π(f)) with the W₀ of the last factorisation has the mode
+/// as its fixed point and costs O(C n²). It converges linearly; as soon as a step fails to
+/// shrink by half, or needs halving, the next step refactorises (a full Newton step).
+///
+/// Either way the iteration stops once |ΔΨ| ≤ `tol_psi`·max(1, |Ψ|) and the last step moved f
+/// by at most 10⁻³·`tol_f` (or by at most `tol_f` after an exact, freshly factorised Newton
+/// step), then the factors are formed at the mode.
 pub fn find_mode(
     k: MatRef<'_, f64>,
     y: &[usize],
@@ -227,100 +265,266 @@ pub fn find_mode(
     }
     let par = opts.par;
     let ymat = one_hot(y, classes);
-    let mut a = Mat::<f64>::zeros(n, classes);
-    let mut f = Mat::<f64>::zeros(n, classes);
-    let mut cur = psi(f.as_ref(), a.as_ref(), y);
+    let mut st = NewtonState {
+        a: Mat::<f64>::zeros(n, classes),
+        f: Mat::<f64>::zeros(n, classes),
+        psi: 0.0,
+        dpsi: f64::INFINITY,
+        df: f64::INFINITY,
+        steps: 0,
+        cg_products: 0,
+    };
+    st.psi = psi(st.f.as_ref(), st.a.as_ref(), y);
     if let Some(a0) = warm {
         let mut f0 = Mat::<f64>::zeros(n, classes);
         gemm(f0.as_mut(), false, k, a0, 1.0, par);
         let p0 = psi(f0.as_ref(), a0, y);
-        if p0 > cur {
-            a = a0.to_owned();
-            f = f0;
-            cur = p0;
+        if p0 > st.psi {
+            st.a = a0.to_owned();
+            st.f = f0;
+            st.psi = p0;
         }
     }
-    let (mut dpsi, mut df) = (f64::INFINITY, f64::INFINITY);
-    // The factors in use and the π they were formed at; `fresh` when that is the current f.
+    if opts.krylov && krylov_newton(k, y, &ymat, &mut st, opts)? {
+        let pi = softmax_rows(st.f.as_ref());
+        let factors = factorize(k, pi.as_ref(), par)?;
+        return Ok(at_mode(st, &ymat, pi, factors, 1));
+    }
+    direct_newton(k, y, &ymat, st, opts)
+}
+
+/// Where Newton's method is: the iterate (a, f = K a, Ψ), the last change of Ψ and largest
+/// change of f, and the work done so far.
+struct NewtonState {
+    a: Mat<f64>,
+    f: Mat<f64>,
+    psi: f64,
+    dpsi: f64,
+    df: f64,
+    steps: usize,
+    cg_products: usize,
+}
+
+impl NewtonState {
+    /// Converged to 10⁻³·`tol_f` in f (the criterion for linearly converging steps).
+    fn converged_tightly(&self, opts: &NewtonOptions) -> bool {
+        self.dpsi.abs() <= opts.tol_psi * self.psi.abs().max(1.0) && self.df <= 1e-3 * opts.tol_f
+    }
+
+    /// Accept the trial point (a_try, f_try) after halving it towards the current one while it
+    /// lowers Ψ; returns the number of halvings.
+    fn accept(
+        &mut self,
+        mut a_try: Mat<f64>,
+        mut f_try: Mat<f64>,
+        y: &[usize],
+        opts: &NewtonOptions,
+    ) -> usize {
+        let cur = self.psi;
+        let mut p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
+        let mut halvings = 0;
+        while p_try < cur - 1e-14 * cur.abs().max(1.0) && halvings < opts.max_halvings {
+            a_try = (&a_try + &self.a) * 0.5;
+            f_try = (&f_try + &self.f) * 0.5;
+            p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
+            halvings += 1;
+        }
+        let (n, classes) = (f_try.nrows(), f_try.ncols());
+        self.df = (0..classes)
+            .flat_map(|c| (0..n).map(move |i| (c, i)))
+            .map(|(c, i)| (f_try[(i, c)] - self.f[(i, c)]).abs())
+            .fold(0.0, f64::max);
+        self.dpsi = p_try - cur;
+        self.a = a_try;
+        self.f = f_try;
+        self.psi = p_try;
+        halvings
+    }
+}
+
+/// The Laplace approximation at the converged iterate with its factors.
+fn at_mode(
+    st: NewtonState,
+    ymat: &Mat<f64>,
+    pi: Mat<f64>,
+    factors: Factors,
+    factorisations: usize,
+) -> LaplaceMode {
+    let logq = st.psi - factors.sum_z - factors.sum_log_diag_m;
+    let a_hat = ymat - &pi;
+    tracing::trace!(
+        steps = st.steps,
+        factorisations,
+        cg_products = st.cg_products,
+        "Newton converged"
+    );
+    LaplaceMode {
+        f: st.f,
+        a: a_hat,
+        pi,
+        psi: st.psi,
+        logq,
+        iterations: st.steps,
+        factorisations,
+        cg_products: st.cg_products,
+        factors: Some(factors),
+    }
+}
+
+/// Inexact Newton steps by conjugate gradients until converged (`Ok(true)`) or until CG runs
+/// out of products or the steps stop working (`Ok(false)`: the caller continues with
+/// factorised steps from `st`).
+///
+/// A step that needs halving was too inexact: the forcing term is then tightened tenfold and
+/// single-precision products are replaced by f64 ones. After [`KRYLOV_MAX_STEPS`] inexact
+/// steps without convergence the remaining steps are factorised.
+fn krylov_newton(
+    k: MatRef<'_, f64>,
+    y: &[usize],
+    ymat: &Mat<f64>,
+    st: &mut NewtonState,
+    opts: &NewtonOptions,
+) -> Result<bool> {
+    let par = opts.par;
+    let (n, classes) = (st.f.nrows(), st.f.ncols());
+    let mut op = crate::krylov::KernelOperator::new(k, opts.cg_f32);
+    let mut tol = opts.cg_tol;
+    let first = st.steps;
+    while st.steps < opts.max_iter {
+        if st.steps > first && st.converged_tightly(opts) {
+            return Ok(true);
+        }
+        if st.steps - first >= KRYLOV_MAX_STEPS {
+            tracing::debug!(steps = st.steps, "inexact Newton is slow; factorising");
+            return Ok(false);
+        }
+        let pi = softmax_rows(st.f.as_ref());
+        let g = &(ymat - &pi) - &st.a;
+        let mut kg = Mat::<f64>::zeros(n, classes);
+        gemm(kg.as_mut(), false, k, g.as_ref(), 1.0, par);
+        let dir = crate::krylov::newton_direction(
+            &op,
+            pi.as_ref(),
+            g.as_ref(),
+            kg.as_ref(),
+            tol,
+            opts.cg_max_iter,
+            par,
+        );
+        st.cg_products += dir.products;
+        if !dir.converged {
+            tracing::debug!(
+                step = st.steps,
+                products = dir.products,
+                "CG did not converge; factorising the remaining Newton steps"
+            );
+            return Ok(false);
+        }
+        let a_try = &st.a + &dir.da;
+        let mut f_try = Mat::<f64>::zeros(n, classes);
+        gemm(f_try.as_mut(), false, k, a_try.as_ref(), 1.0, par);
+        let halvings = st.accept(a_try, f_try, y, opts);
+        st.steps += 1;
+        tracing::trace!(
+            step = st.steps,
+            products = dir.products,
+            tol,
+            halvings,
+            df = st.df,
+            dpsi = st.dpsi,
+            "inexact Newton step"
+        );
+        if halvings > 0 && !st.converged_tightly(opts) {
+            tol = (tol * 0.1).max(1e-12);
+            if matches!(op, crate::krylov::KernelOperator::F32(_)) {
+                op = crate::krylov::KernelOperator::new(k, false);
+            }
+        }
+    }
+    if st.converged_tightly(opts) {
+        return Ok(true);
+    }
+    Err(ClassifyError::NotConverged {
+        iterations: opts.max_iter,
+        dpsi: st.dpsi,
+        df: st.df,
+    })
+}
+
+/// Inexact Newton steps after which [`find_mode`] gives up on CG and factorises (exact Newton
+/// from a good start needs fewer than 10).
+pub const KRYLOV_MAX_STEPS: usize = 40;
+
+/// Factorised Newton steps of Algorithm 3.3 with chord steps (see [`find_mode`]).
+fn direct_newton(
+    k: MatRef<'_, f64>,
+    y: &[usize],
+    ymat: &Mat<f64>,
+    mut st: NewtonState,
+    opts: &NewtonOptions,
+) -> Result<LaplaceMode> {
+    let par = opts.par;
+    // The factors in use and the π they were formed at.
     let mut held: Option<(Factors, Mat<f64>)> = None;
     let mut refactor = true;
     let mut factorisations = 0usize;
-    for iter in 0..=opts.max_iter {
-        let pi = softmax_rows(f.as_ref());
+    let first = st.steps;
+    // Every step counts against `max_iter` here, chord steps included.
+    let mut taken = st.steps;
+    loop {
+        let pi = softmax_rows(st.f.as_ref());
+        let moved = st.steps > first;
         let newton_done =
-            iter > 0 && dpsi.abs() <= opts.tol_psi * cur.abs().max(1.0) && df <= opts.tol_f;
-        let chord_done = iter > 0 && !refactor && df <= 1e-3 * opts.tol_f;
-        let converged = newton_done && (refactor || chord_done);
+            moved && st.dpsi.abs() <= opts.tol_psi * st.psi.abs().max(1.0) && st.df <= opts.tol_f;
+        let converged = newton_done && (refactor || st.converged_tightly(opts));
         if refactor || converged {
             drop(held.take()); // free the old factors before forming new ones
             let factors = factorize(k, pi.as_ref(), par)?;
             factorisations += 1;
             if converged {
-                let logq = cur - factors.sum_z - factors.sum_log_diag_m;
-                let a_hat = &ymat - &pi;
-                tracing::trace!(iter, factorisations, "Newton converged");
-                return Ok(LaplaceMode {
-                    f,
-                    a: a_hat,
-                    pi,
-                    psi: cur,
-                    logq,
-                    iterations: factorisations - 1,
-                    factors: Some(factors),
-                });
+                return Ok(at_mode(st, ymat, pi, factors, factorisations));
             }
             held = Some((factors, pi.clone()));
         }
-        if iter == opts.max_iter {
+        if taken >= opts.max_iter {
             break;
         }
+        taken += 1;
         let (factors, pi_w) = held.as_ref().expect("factors held");
         let chord = !refactor;
-        let (a_new, f_new) = newton_target(
+        let (a_try, f_try) = newton_target(
             k,
-            &ymat,
-            f.as_ref(),
+            ymat,
+            st.f.as_ref(),
             pi_w.as_ref(),
             pi.as_ref(),
             factors,
             par,
         );
-        let (mut a_try, mut f_try) = (a_new, f_new);
-        let mut p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
-        let mut halvings = 0;
-        while p_try < cur - 1e-14 * cur.abs().max(1.0) && halvings < opts.max_halvings {
-            a_try = (&a_try + &a) * 0.5;
-            f_try = (&f_try + &f) * 0.5;
-            p_try = psi(f_try.as_ref(), a_try.as_ref(), y);
-            halvings += 1;
-        }
+        let df_before = st.df;
+        let halvings = st.accept(a_try, f_try, y, opts);
         if halvings > 0 {
-            tracing::debug!(iter, halvings, chord, "Newton step halved");
+            tracing::debug!(step = st.steps, halvings, chord, "Newton step halved");
         }
-        let step = (0..classes)
-            .flat_map(|c| (0..n).map(move |i| (c, i)))
-            .map(|(c, i)| (f_try[(i, c)] - f[(i, c)]).abs())
-            .fold(0.0, f64::max);
         tracing::trace!(
-            iter,
+            step = st.steps,
             chord,
-            step,
+            df = st.df,
             halvings,
-            dpsi = p_try - cur,
+            dpsi = st.dpsi,
             "Newton step"
         );
+        // Chord steps are not counted as Newton steps (they reuse a factorisation).
+        if !chord {
+            st.steps += 1;
+        }
         // Keep the factors only while they contract the error well.
-        refactor = !opts.chord || halvings > 0 || (chord && step > 0.5 * df);
-        df = step;
-        dpsi = p_try - cur;
-        a = a_try;
-        f = f_try;
-        cur = p_try;
+        refactor = !opts.chord || halvings > 0 || (chord && st.df > 0.5 * df_before);
     }
     Err(ClassifyError::NotConverged {
         iterations: opts.max_iter,
-        dpsi,
-        df,
+        dpsi: st.dpsi,
+        df: st.df,
     })
 }
 

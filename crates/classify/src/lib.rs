@@ -12,6 +12,7 @@ pub mod dataset;
 pub mod error;
 pub mod gp;
 pub mod kernel;
+pub mod krylov;
 pub mod laplace;
 pub mod likelihood;
 pub mod linalg;

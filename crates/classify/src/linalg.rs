@@ -36,11 +36,13 @@ pub fn cholesky_in_place(mut a: MatMut<'_, f64>, what: &'static str, par: Par) -
             a[(i, j)] = 0.0;
         }
     }
+    clean_simd_state();
     Ok(())
 }
 
 /// Σ log L_ii of a Cholesky factor: half the log-determinant of L Lᵀ.
 pub fn sum_log_diag(l: MatRef<'_, f64>) -> f64 {
+    clean_simd_state();
     (0..l.nrows()).map(|i| l[(i, i)].ln()).sum()
 }
 
@@ -85,6 +87,7 @@ pub fn inverse_from_cholesky_owned(l: Mat<f64>, par: Par) -> Mat<f64> {
         par,
     );
     drop(linv);
+    clean_simd_state();
     symmetrize_from_lower(out.as_mut());
     out
 }
@@ -97,6 +100,19 @@ pub fn symmetrize_from_lower(mut a: MatMut<'_, f64>) {
             a[(i, j)] = a[(j, i)];
         }
     }
+}
+
+/// Leave the vector registers in the clean state that SSE code (glibc's `exp`, `log`) expects.
+///
+/// faer's hand-written AVX-512 matrix kernels return with the upper halves of the vector
+/// registers dirty (no `vzeroupper`). Every later libm call then pays an SSE/AVX transition:
+/// measured on this machine (KVM, Sapphire Rapids) at 220 ns instead of 8 ns per `exp`, which
+/// made the n² exponentials of the Gram matrix cost more than a Cholesky factorisation. Any
+/// pulp-vectorised faer routine ends with `vzeroupper` (LLVM inserts it), so a norm of a short
+/// vector resets the state, without unsafe code, for about 50 ns.
+pub fn clean_simd_state() {
+    let v = std::hint::black_box(faer::Col::<f64>::from_fn(64, |i| i as f64));
+    std::hint::black_box(v.norm_l2());
 }
 
 /// dst = alpha · lhs · rhs (+ dst when `accumulate`).
@@ -114,21 +130,25 @@ pub fn gemm(
         Accum::Replace
     };
     matmul::matmul(dst, beta, lhs, rhs, alpha, par);
+    clean_simd_state();
 }
 
 /// dst = lhs · rhs in single precision (used for the memory-bound prediction products).
 pub fn gemm_f32(dst: MatMut<'_, f32>, lhs: MatRef<'_, f32>, rhs: MatRef<'_, f32>, par: Par) {
     matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, par);
+    clean_simd_state();
 }
 
 /// Solve L X = B in place for lower-triangular L.
 pub fn solve_lower_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>, par: Par) {
     triangular_solve::solve_lower_triangular_in_place(l, b, par);
+    clean_simd_state();
 }
 
 /// Solve Lᵀ X = B in place for lower-triangular L.
 pub fn solve_lower_transpose_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>, par: Par) {
     triangular_solve::solve_upper_triangular_in_place(l.transpose(), b, par);
+    clean_simd_state();
 }
 
 /// Solve (L Lᵀ) X = B in place.

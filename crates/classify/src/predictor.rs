@@ -155,6 +155,7 @@ impl PredictiveFactors {
             1.0,
             par,
         );
+        crate::linalg::clean_simd_state();
         let var = (0..m)
             .map(|j| {
                 let q: f64 = (0..n)
