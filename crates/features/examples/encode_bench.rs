@@ -60,6 +60,19 @@ fn summary(mut v: Vec<f64>) -> String {
     )
 }
 
+/// [`summary`] with two decimals (per-descriptor times are fractions of a microsecond).
+fn summary_fine(mut v: Vec<f64>) -> String {
+    v.sort_by(f64::total_cmp);
+    format!(
+        "min {:>7.2}  p10 {:>7.2}  median {:>7.2}  p90 {:>7.2}  max {:>7.2}",
+        v[0],
+        percentile(&v, 0.1),
+        percentile(&v, 0.5),
+        percentile(&v, 0.9),
+        v[v.len() - 1]
+    )
+}
+
 fn main() {
     let voxel_only = std::env::args().any(|a| a == "--voxel-only");
     let dir = std::env::args()
@@ -151,8 +164,13 @@ fn main() {
                     per_desc.push(best * 1e6 / (v.rows.len() / 33).max(1) as f64);
                 }
             });
-            println!("  {enc:<8} us per view:       {}", summary(per_view));
-            println!("  {enc:<8} us per descriptor: {}", summary(per_desc));
+            let under = per_view.iter().filter(|&&t| t < 1000.0).count();
+            println!(
+                "  {enc:<8} us per view:       {}  (under 1 ms: {under} of {})",
+                summary(per_view),
+                views.len()
+            );
+            println!("  {enc:<8} us per descriptor: {}", summary_fine(per_desc));
         }
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();

@@ -14,6 +14,7 @@
 
 use crate::codebook::Codebook;
 use crate::error::{Error, Result};
+use crate::llc::LlcBlock;
 use crate::nearest::{MAX_M, ROWS, nearest_exact};
 
 /// An encoder, selectable by name (`"hard-max"`, `"hard-sum"`, `"llc-max"`, `"llc-sum"`).
@@ -66,86 +67,6 @@ impl std::fmt::Display for Encoder {
 /// Largest LLC neighbourhood.
 const MAX_KNN: usize = MAX_M;
 
-/// Solve the symmetric positive definite `a · x = 1` (size `m ≤ MAX_KNN`, row-major in the
-/// first `m·m` entries) by Cholesky, into `x`; `false` if `a` is not positive definite.
-fn solve_ones(a: &mut [f64], m: usize, x: &mut [f64]) -> bool {
-    for j in 0..m {
-        let mut s = a[j * m + j];
-        for k in 0..j {
-            s -= a[j * m + k] * a[j * m + k];
-        }
-        if s.is_nan() || s <= 0.0 {
-            return false;
-        }
-        let l = s.sqrt();
-        a[j * m + j] = l;
-        for i in j + 1..m {
-            let mut t = a[i * m + j];
-            for k in 0..j {
-                t -= a[i * m + k] * a[j * m + k];
-            }
-            a[i * m + j] = t / l;
-        }
-    }
-    let y = &mut x[..m];
-    y.fill(1.0);
-    for i in 0..m {
-        for k in 0..i {
-            y[i] -= a[i * m + k] * y[k];
-        }
-        y[i] /= a[i * m + i];
-    }
-    for i in (0..m).rev() {
-        for k in i + 1..m {
-            y[i] -= a[k * m + i] * y[k];
-        }
-        y[i] /= a[i * m + i];
-    }
-    true
-}
-
-/// LLC weights of `x` on the words `near` (sum to 1), into `w[..near.len()]`. `near` holds
-/// each word's exact squared distance to `x`, `xn` is `‖x‖²` in `f64`.
-#[inline(always)]
-fn llc_weights(cb: &Codebook, xn: f64, near: &[(f64, usize)], beta: f64, w: &mut [f64; MAX_KNN]) {
-    let m = near.len();
-    let t = cb.table();
-    // C_ij = (c_i − x)·(c_j − x) = c_i·c_j − x·c_i − x·c_j + ‖x‖², with
-    // x·c_i = (‖x‖² + ‖c_i‖² − ‖x − c_i‖²) / 2 from the exact distance: no pass over the
-    // dimensions. (Rounding: a few ulps of ‖c‖², far below the regulariser.)
-    let mut xc = [0.0f64; MAX_KNN];
-    for (v, &(d2, i)) in xc.iter_mut().zip(near) {
-        *v = 0.5 * (xn + t.norm2(i) - d2);
-    }
-    let mut c = [0.0f64; MAX_KNN * MAX_KNN];
-    for i in 0..m {
-        for j in 0..=i {
-            let v = t.gram(near[i].1, near[j].1) - xc[i] - xc[j] + xn;
-            c[i * m + j] = v;
-            c[j * m + i] = v;
-        }
-    }
-    let trace: f64 = (0..m).map(|i| c[i * m + i]).sum();
-    let reg = if trace > 0.0 {
-        beta * trace
-    } else {
-        beta.max(1e-12)
-    };
-    for i in 0..m {
-        c[i * m + i] += reg;
-    }
-    let solved = solve_ones(&mut c, m, w);
-    let s: f64 = w[..m].iter().sum();
-    if solved && w[..m].iter().all(|v| v.is_finite()) && s != 0.0 {
-        w[..m].iter_mut().for_each(|v| *v /= s);
-    } else {
-        // Cannot happen for beta > 0 (C + reg·I is positive definite); fall back to the
-        // nearest word rather than produce NaN.
-        w[..m].fill(0.0);
-        w[0] = 1.0;
-    }
-}
-
 impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
     ///
@@ -170,7 +91,10 @@ impl Encoder {
                 got: rows.len() % dim,
             });
         }
-        if let Some(pos) = rows.iter().position(|v| !v.is_finite()) {
+        // A fold (no early exit) the compiler vectorises; the position only on failure.
+        if !rows.iter().fold(true, |ok, v| ok & v.is_finite())
+            && let Some(pos) = rows.iter().position(|v| !v.is_finite())
+        {
             return Err(Error::NonFinite { row: pos / dim });
         }
         match *self {
@@ -206,47 +130,49 @@ impl Encoder {
         let table = codebook.table();
         let kp = table.padded();
         let lanes = S::F32_LANES;
-        let nc = kp / lanes;
+        // Scratch for the whole view: nothing is allocated per descriptor.
         let mut est = vec![0.0f32; ROWS * kp];
-        let mut mins = vec![0.0f32; ROWS * nc];
-        let mut xt = Vec::new();
-        let mut cand = Vec::with_capacity(4 * m + 16);
-        let mut near = Vec::with_capacity(2 * m + 8);
-        let mut idx = [0usize; MAX_KNN];
+        let mut mins = vec![0.0f32; ROWS * lanes];
+        let mut pad = Vec::new();
+        let mut x64 = vec![0.0f64; dim];
+        let mut cand = vec![(0.0f32, 0u32); kp];
+        let mut near = Vec::with_capacity(kp);
         let mut w = [0.0f64; MAX_KNN];
+        let llc = match *self {
+            Encoder::LlcMax { beta, .. } | Encoder::LlcSum { beta, .. } => Some(beta),
+            _ => None,
+        };
+        let mut block_llc = LlcBlock::new(m, llc.unwrap_or(1.0));
         for block in rows.chunks(ROWS * dim) {
-            let xn = table.estimate(simd, block, &mut xt, &mut est, &mut mins);
+            let xn = table.estimate(simd, block, &mut pad, &mut est, &mut mins);
+            block_llc.clear();
             for (r, x) in block.chunks_exact(dim).enumerate() {
-                let e = &est[r * kp..r * kp + k];
-                let mn = &mins[r * nc..(r + 1) * nc];
-                let margin = table.margin(xn[r]);
-                nearest_exact(
-                    x,
-                    codebook.words(),
-                    e,
-                    mn,
-                    lanes,
-                    margin,
-                    m,
-                    &mut cand,
-                    &mut near,
+                for (a, &b) in x64.iter_mut().zip(x) {
+                    *a = b as f64;
+                }
+                let (e, mn) = (
+                    &est[r * kp..(r + 1) * kp],
+                    &mins[r * lanes..(r + 1) * lanes],
                 );
+                let margin = table.margin(xn[r]);
+                nearest_exact(simd, table, &x64, e, mn, margin, m, &mut cand, &mut near);
                 match *self {
                     Encoder::HardMax => code[near[0].1] = 1.0,
                     Encoder::HardSum => code[near[0].1] += 1.0,
-                    Encoder::LlcMax { beta, .. } | Encoder::LlcSum { beta, .. } => {
-                        for (i, &(_, n)) in idx.iter_mut().zip(&near) {
-                            *i = n;
-                        }
-                        let xn64 = x.iter().map(|&v| v as f64 * v as f64).sum();
-                        llc_weights(codebook, xn64, &near, beta, &mut w);
-                        let max = matches!(self, Encoder::LlcMax { .. });
-                        for (&i, &v) in idx[..m].iter().zip(&w[..m]) {
-                            if max {
-                                code[i] = code[i].max(v);
-                            } else {
-                                code[i] += v;
-                            }
+                    Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => block_llc.push(table, &near),
+                }
+            }
+            if llc.is_some() {
+                // The block's small systems together, one per vector lane.
+                block_llc.solve(simd);
+                let max = matches!(self, Encoder::LlcMax { .. });
+                for r in 0..block_llc.len() {
+                    let words = block_llc.weights(r, &mut w);
+                    for (&i, &v) in words.iter().zip(&w) {
+                        if max {
+                            code[i] = code[i].max(v);
+                        } else {
+                            code[i] += v;
                         }
                     }
                 }
@@ -316,26 +242,31 @@ mod tests {
         d
     }
 
-    fn norm2(x: &[f32]) -> f64 {
-        x.iter().map(|&v| v as f64 * v as f64).sum()
+    /// LLC weights of `x` on its `m` nearest words, through a block of one system on the
+    /// portable (one-lane) kernel.
+    fn llc_one(cb: &Codebook, x: &[f32], m: usize, beta: f64) -> (Vec<(f64, usize)>, Vec<f64>) {
+        let near = brute_d(cb, x, m);
+        let mut block = LlcBlock::new(m, beta);
+        block.push(cb.table(), &near);
+        block.solve(pulp::Scalar::new());
+        let mut w = [0.0; MAX_KNN];
+        let words = block.weights(0, &mut w).to_vec();
+        assert_eq!(words, near.iter().map(|p| p.1).collect::<Vec<_>>());
+        (near, w[..m].to_vec())
     }
 
     #[test]
     fn llc_reconstructs_points_inside_the_words_hull() {
         let cb = grid_codebook();
         // The centre of the square is the mean of the four words: weights 1/4 each.
-        let x = [0.5f32, 0.5];
-        let near = brute_d(&cb, &x, 4);
-        let mut w = [0.0; MAX_KNN];
-        llc_weights(&cb, norm2(&x), &near, 1e-4, &mut w);
-        assert!((w[..4].iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        for v in &w[..4] {
+        let (_, w) = llc_one(&cb, &[0.5, 0.5], 4, 1e-4);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        for v in &w {
             assert!((v - 0.25).abs() < 1e-3, "{w:?}");
         }
         // A point on an edge: reconstruction Σ w_i c_i = x to within the regulariser.
         let x = [0.3f32, 0.0];
-        let near = brute_d(&cb, &x, 3);
-        llc_weights(&cb, norm2(&x), &near, 1e-6, &mut w);
+        let (near, w) = llc_one(&cb, &x, 3, 1e-6);
         for dim in 0..2 {
             let r: f64 = near
                 .iter()
@@ -372,29 +303,47 @@ mod tests {
         let table = cb.table();
         let kp = table.padded();
         let mut est = vec![0.0; ROWS * kp];
-        let mut mins = vec![0.0; ROWS * kp];
-        let (mut xt, mut cand, mut near) = (Vec::new(), Vec::new(), Vec::new());
+        let mut mins = vec![0.0; ROWS];
+        let (mut pad, mut near) = (Vec::new(), Vec::new());
+        let mut cand = vec![(0.0, 0u32); kp];
         let mut checked = 0;
         for t in 0..60 {
             let mut x = base.clone();
             x[t % dim] += 1e-3 * (t % 11) as f32;
             x[(t * 3) % dim] -= 5e-4 * (t % 4) as f32;
-            // The portable kernel here; the encoder below runs the CPU's vector unit.
-            let xn = table.estimate(pulp::Scalar::new(), &x, &mut xt, &mut est, &mut mins);
+            let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
+            // The portable kernel here (one lane: m = 5 takes the path for more neighbours
+            // than lanes); the encoder below runs the CPU's vector unit.
+            let simd = pulp::Scalar::new();
+            let xn = table.estimate(simd, &x, &mut pad, &mut est, &mut mins);
             for m in [1, 5] {
-                let (e, mn, mg) = (&est[..cb.k()], &mins[..kp], table.margin(xn[0]));
-                nearest_exact(&x, cb.words(), e, mn, 1, mg, m, &mut cand, &mut near);
+                let (e, mn, mg) = (&est[..kp], &mins[..1], table.margin(xn[0]));
+                nearest_exact(simd, table, &x64, e, mn, mg, m, &mut cand, &mut near);
+                near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                 let got: Vec<usize> = near.iter().map(|p| p.1).collect();
                 assert_eq!(got, brute(&cb, &x, m), "descriptor {t}, m = {m}");
             }
             checked += 1;
         }
         assert_eq!(checked, 60);
-        // The same through the encoder (on the CPU's own vector unit).
-        let x: Vec<f32> = base.iter().map(|v| v + 4e-4).collect();
-        let code = Encoder::HardSum.encode(&cb, &x).unwrap();
-        let w = brute(&cb, &x, 1)[0];
-        assert_eq!(code[w], 1.0);
+        // The same through the encoder (on the CPU's own vector unit): the hard code's word
+        // and the support of the LLC code are the brute-force nearest words.
+        let llc = Encoder::LlcSum { knn: 5, beta: 1e-4 };
+        for t in 0..20 {
+            let x: Vec<f32> = base
+                .iter()
+                .enumerate()
+                .map(|(d, v)| v + 4e-4 + 1e-4 * ((d * 7 + t) % 5) as f32)
+                .collect();
+            let code = Encoder::HardSum.encode(&cb, &x).unwrap();
+            assert_eq!(code[brute(&cb, &x, 1)[0]], 1.0);
+            let code = llc.encode(&cb, &x).unwrap();
+            let mut support: Vec<usize> = (0..cb.k()).filter(|&i| code[i] != 0.0).collect();
+            let mut want = brute(&cb, &x, 5);
+            support.sort();
+            want.sort();
+            assert_eq!(support, want, "descriptor {t}");
+        }
     }
 
     #[test]

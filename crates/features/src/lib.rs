@@ -17,6 +17,7 @@ mod encode;
 mod error;
 mod fpfh;
 mod grid;
+mod llc;
 mod nearest;
 mod normals;
 mod organized;
