@@ -70,6 +70,33 @@ impl StudyConfig {
     }
 }
 
+/// The settings of the `gpsort demo` run that wrote a model, which the commands replaying its
+/// experiments need to rebuild the same objects (the split into seen and unseen instances).
+#[derive(clap::Args, Clone, Debug)]
+pub struct DemoIdentity {
+    /// The demo's seed (it chose the unseen test objects and the views' noise); scene seeds
+    /// derive from it.
+    #[arg(long, default_value_t = 2016)]
+    pub seed: u64,
+    /// The model came from `gpsort demo --quick`.
+    #[arg(long)]
+    pub quick: bool,
+    /// Mesh directory the demo used (default `data/meshes` when present).
+    #[arg(long)]
+    pub meshes: Option<PathBuf>,
+}
+
+impl DemoIdentity {
+    /// The study configuration of that demo run.
+    pub fn config(&self) -> StudyConfig {
+        let meshes = self
+            .meshes
+            .clone()
+            .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
+        StudyConfig::new(self.quick, self.seed, meshes)
+    }
+}
+
 /// The objects of the study, split into seen and unseen instances.
 pub struct ObjectSet {
     /// Instances the classifiers train on.

@@ -90,4 +90,52 @@ fn quick_report_loads_every_figure_and_table_in_chromium() {
         Some(""),
         "tables without rows"
     );
+    recognition_of_the_saved_model_matches_the_report(&out, &meshes);
+}
+
+/// `gpsort experiment recognition` re-describes the demo's unseen views from scratch: with the
+/// saved model it must reproduce the report's recognition rate, and its per-instance counts
+/// must add up to it.
+fn recognition_of_the_saved_model_matches_the_report(demo: &Path, meshes: &Path) {
+    let out = demo.join("recognition");
+    let run = assert_cmd::Command::cargo_bin("gpsort")
+        .unwrap()
+        .args(["experiment", "recognition", "--quick", "--model"])
+        .arg(demo.join("model"))
+        .arg("--meshes")
+        .arg(meshes)
+        .arg("--out")
+        .arg(&out)
+        .timeout(std::time::Duration::from_secs(600))
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "experiment recognition failed: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("recognition.json")).unwrap()).unwrap();
+    let report = std::fs::read_to_string(demo.join("report.md")).unwrap();
+    for entry in json.as_array().unwrap() {
+        let clf = entry["classifier"].as_str().unwrap();
+        let instances = entry["instances"].as_array().unwrap();
+        let views: u64 = instances.iter().map(|i| i["views"].as_u64().unwrap()).sum();
+        let correct: u64 = instances
+            .iter()
+            .map(|i| i["correct"].as_u64().unwrap())
+            .sum();
+        let mean = entry["accuracy"]["mean"].as_f64().unwrap();
+        assert!(
+            (mean - correct as f64 / views as f64).abs() < 1e-12,
+            "{clf}: {entry}"
+        );
+        let row = format!("| {clf} recognition rate | ");
+        let line = report.lines().find(|l| l.starts_with(&row)).unwrap();
+        assert!(
+            line.contains(&format!("| {:.1}% [", 100.0 * mean)),
+            "{clf}: the report says {line:?}, the saved model {:.1}%",
+            100.0 * mean
+        );
+    }
 }

@@ -9,7 +9,7 @@ use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
 use gpsort_sort::recognition::{evaluate_views, per_instance};
 use serde::Serialize;
 
-use crate::study::{self, CONDITIONS, StudyConfig};
+use crate::study::{self, CONDITIONS, DemoIdentity};
 
 /// Arguments of `gpsort experiment`.
 #[derive(clap::Args)]
@@ -33,15 +33,8 @@ struct RecognitionArgs {
     /// A model directory written by `gpsort demo` (`OUT/model`).
     #[arg(long)]
     model: PathBuf,
-    /// The demo's seed (it chose the unseen test objects and the views' noise).
-    #[arg(long, default_value_t = 2016)]
-    seed: u64,
-    /// The model came from `gpsort demo --quick`.
-    #[arg(long)]
-    quick: bool,
-    /// Mesh directory the demo used (default `data/meshes` when present).
-    #[arg(long)]
-    meshes: Option<PathBuf>,
+    #[command(flatten)]
+    demo: DemoIdentity,
     /// Where the JSON goes.
     #[arg(long, default_value = "out/recognition")]
     out: PathBuf,
@@ -65,15 +58,8 @@ struct SortingArgs {
     /// Also run every policy with the SVM's probabilities.
     #[arg(long)]
     svm: bool,
-    /// The demo's seed (it chose the unseen test objects); scene seeds derive from it.
-    #[arg(long, default_value_t = 2016)]
-    seed: u64,
-    /// The model came from `gpsort demo --quick`.
-    #[arg(long)]
-    quick: bool,
-    /// Mesh directory the demo used (default `data/meshes` when present).
-    #[arg(long)]
-    meshes: Option<PathBuf>,
+    #[command(flatten)]
+    demo: DemoIdentity,
     /// Where the CSV and JSON go.
     #[arg(long, default_value = "out/sorting")]
     out: PathBuf,
@@ -119,19 +105,15 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .as_ref()
             .map(|c| if svm { &c.svm } else { &c.gp })
     };
-    let meshes = args
-        .meshes
-        .clone()
-        .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
-    let cfg = StudyConfig::new(args.quick, args.seed, meshes);
+    let cfg = args.demo.config();
     let set = study::object_set(&cfg)?;
     let seeds: Vec<u64> = (0..args.scenes as u64)
-        .map(|s| args.seed * 10_000 + s)
+        .map(|s| cfg.seed * 10_000 + s)
         .collect();
     eprintln!(
         "gpsort experiment sorting: {} scenes per condition from seed {} ({}..={}), {} unseen objects",
         args.scenes,
-        args.seed,
+        cfg.seed,
         seeds.first().copied().unwrap_or(0),
         seeds.last().copied().unwrap_or(0),
         set.unknown.len()
@@ -218,6 +200,19 @@ fn sorting(args: SortingArgs) -> Result<()> {
                 compare(a, b)
             );
         }
+        if let Some(base) = runs.iter().find(|r| r.policy.starts_with("gp-ipm")) {
+            for r in runs
+                .iter()
+                .filter(|r| !r.policy.starts_with("gp-ipm") && r.policy != "random")
+            {
+                println!(
+                    "{cond} {cname}: {} − {} (paired) = {}",
+                    r.policy,
+                    base.policy,
+                    compare(r, base)
+                );
+            }
+        }
     }
     let mut csv = String::from(
         "condition,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations\n",
@@ -256,16 +251,12 @@ fn sorting(args: SortingArgs) -> Result<()> {
 
 fn recognition(args: RecognitionArgs) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let meshes = args
-        .meshes
-        .clone()
-        .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
-    let cfg = StudyConfig::new(args.quick, args.seed, meshes);
+    let cfg = args.demo.config();
     let set = study::object_set(&cfg)?;
     eprintln!(
         "gpsort experiment recognition: {} unseen instances of the demo with seed {}",
         set.unknown.len(),
-        args.seed
+        cfg.seed
     );
     let test = study::describe_test_views(&cfg, &set.unknown, &bundle.descriptors)?;
     let (x, y) = study::codes_of(&bundle, &test)?;

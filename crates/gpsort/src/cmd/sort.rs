@@ -11,7 +11,7 @@ use gpsort_sort::bundle::Bundle;
 use gpsort_sort::sim::SimTable;
 use gpsort_sort::{Decision, EpisodeConfig, run_episode};
 
-use crate::study::{self, CONDITIONS, StudyConfig};
+use crate::study::{self, CONDITIONS, DemoIdentity};
 
 /// Arguments of `gpsort sort`.
 #[derive(clap::Args)]
@@ -25,21 +25,14 @@ pub struct Args {
     /// `cluttered` (14 objects in a heap) or `uncluttered` (9 apart).
     #[arg(long, default_value = "cluttered", value_parser = ["cluttered", "uncluttered"])]
     condition: String,
-    /// Policy: single-shot, random, gp-ipm[:TAU], fused[:TAU], info-gain[:GAIN].
+    /// Policy: single-shot, random, gp-ipm[:TAU], fused[:TAU], info-gain[:GAIN], isolate[:TAU].
     #[arg(long, default_value = "gp-ipm")]
     policy: String,
     /// Classifier of the model to use.
     #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
     classifier: String,
-    /// The demo's settings that chose the test objects: its seed, --quick and meshes.
-    #[arg(long, default_value_t = 2016)]
-    seed: u64,
-    /// The model came from `gpsort demo --quick`.
-    #[arg(long)]
-    quick: bool,
-    /// Mesh directory the demo used (default `data/meshes` when present).
-    #[arg(long)]
-    meshes: Option<PathBuf>,
+    #[command(flatten)]
+    demo: DemoIdentity,
     /// Output directory for the pictures and the log.
     #[arg(long, default_value = "out/episode")]
     out: PathBuf,
@@ -48,11 +41,7 @@ pub struct Args {
 /// Run `gpsort sort`.
 pub fn run(args: Args) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let meshes = args
-        .meshes
-        .clone()
-        .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
-    let cfg = StudyConfig::new(args.quick, args.seed, meshes);
+    let cfg = args.demo.config();
     let set = study::object_set(&cfg)?;
     let condition = CONDITIONS
         .iter()
