@@ -123,6 +123,19 @@ impl PredictiveFactors {
         })
     }
 
+    /// Latent means μ* = ksᵀ a (m×C) at the test points whose cross-covariances are the
+    /// columns of `ks`.
+    fn latent_mean(&self, ks: MatRef<'_, f64>, a: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+        assert_eq!(
+            ks.nrows(),
+            self.n,
+            "cross-covariance rows must match the training set"
+        );
+        let mut mean = Mat::<f64>::zeros(ks.ncols(), self.classes);
+        gemm(mean.as_mut(), false, ks.transpose(), a, 1.0, par);
+        mean
+    }
+
     /// Latent means (m×C) and contrast variances trace(PΣ*P)/(C−1) at the test points whose
     /// cross-covariances are the columns of `ks`, without forming Σ* (see the module notes).
     pub fn mean_and_contrast_variance(
@@ -134,13 +147,7 @@ impl PredictiveFactors {
     ) -> (Mat<f64>, Vec<f64>) {
         let (n, c) = (self.n, self.classes);
         let m = ks.ncols();
-        assert_eq!(
-            ks.nrows(),
-            n,
-            "cross-covariance rows must match the training set"
-        );
-        let mut mean = Mat::<f64>::zeros(m, c);
-        gemm(mean.as_mut(), false, ks.transpose(), a, 1.0, par);
+        let mean = self.latent_mean(ks, a, par);
         let s = self.s(par);
         // ksᵀ S ks = 2 ksᵀ (strict lower of S) ks + Σ_i S_ii ks_i²: reads only the lower half.
         let mut u = Mat::<f64>::zeros(n, m);
@@ -209,13 +216,7 @@ impl PredictiveFactors {
     ) -> Moments {
         let (n, c) = (self.n, self.classes);
         let m = ks.ncols();
-        assert_eq!(
-            ks.nrows(),
-            n,
-            "cross-covariance rows must match the training set"
-        );
-        let mut mean = Mat::<f64>::zeros(m, c);
-        gemm(mean.as_mut(), false, ks.transpose(), a, 1.0, par);
+        let mean = self.latent_mean(ks, a, par);
         // V = E_stack · Ks, (C·n)×m, contiguous.
         let mut v = vec![0.0f64; c * n * m];
         match &self.e {

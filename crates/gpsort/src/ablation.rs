@@ -196,14 +196,9 @@ pub fn run(
                 c
             }
         };
-        let mut xtr =
-            training::encode_views(train, &codebook, v.encoder).map_err(err("encoding"))?;
-        let mut xte =
-            training::encode_views(&views.test, &codebook, v.encoder).map_err(err("encoding"))?;
-        if v.shape {
-            xtr = training::with_shape(&xtr, train);
-            xte = training::with_shape(&xte, &views.test);
-        }
+        let xtr = training::codes(train, &codebook, v.encoder, v.shape).map_err(err("encoding"))?;
+        let xte =
+            training::codes(&views.test, &codebook, v.encoder, v.shape).map_err(err("encoding"))?;
         let t = Instant::now();
         let gp_opts = GpOptions {
             ard: v.ard,

@@ -68,6 +68,14 @@ impl StudyConfig {
             shape: true,
         }
     }
+
+    /// The turntable capture of every training and test view.
+    pub fn capture(&self) -> CaptureSpec {
+        CaptureSpec {
+            elevations_deg: self.elevations.clone(),
+            ..CaptureSpec::default()
+        }
+    }
 }
 
 /// The settings of the `gpsort demo` run that wrote a model, which the commands replaying its
@@ -173,10 +181,7 @@ pub struct Views {
 
 /// Capture and describe every view of every object, with a progress bar.
 pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
-    let capture = CaptureSpec {
-        elevations_deg: cfg.elevations.clone(),
-        ..CaptureSpec::default()
-    };
+    let capture = cfg.capture();
     let descriptors = DescriptorSpec {
         shape: cfg.shape,
         ..DescriptorSpec::default()
@@ -213,10 +218,7 @@ pub fn describe_test_views(
     unknown: &[Arc<ObjectModel>],
     descriptors: &DescriptorSpec,
 ) -> Result<Vec<ViewDescriptors>> {
-    let capture = CaptureSpec {
-        elevations_deg: cfg.elevations.clone(),
-        ..CaptureSpec::default()
-    };
+    let capture = cfg.capture();
     let bar = progress((unknown.len() * capture.views_per_object()) as u64, "views");
     let (views, _) = training::describe_views(
         unknown,
@@ -228,23 +230,6 @@ pub fn describe_test_views(
     .map_err(|e| anyhow!("capturing views: {e}"))?;
     bar.finish_and_clear();
     Ok(views)
-}
-
-/// The codes of `views` under a bundle's codebook and encoder (shape appended when the
-/// bundle's descriptors have it), and their class indices.
-pub fn codes_of(
-    bundle: &Bundle,
-    views: &[ViewDescriptors],
-) -> Result<(gpsort_classify::Mat<f64>, Vec<usize>)> {
-    let err =
-        |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
-    let mut x =
-        training::encode_views(views, &bundle.codebook, bundle.encoder).map_err(err("encoding"))?;
-    if bundle.descriptors.shape {
-        x = training::with_shape(&x, views);
-    }
-    let y = training::labels(views, &classes()).map_err(err("labels"))?;
-    Ok((x, y))
 }
 
 /// Mixed into the study seed for the test views' sensor noise.
@@ -444,14 +429,9 @@ pub fn train(
     let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)
         .map_err(err("codebook"))?;
     let codebook_took = t.elapsed();
-    let mut xtr =
-        training::encode_views(&views.train, &codebook, encoder).map_err(err("encoding"))?;
-    let mut xte =
-        training::encode_views(&views.test, &codebook, encoder).map_err(err("encoding"))?;
-    if views.descriptors.shape {
-        xtr = training::with_shape(&xtr, &views.train);
-        xte = training::with_shape(&xte, &views.test);
-    }
+    let shape = views.descriptors.shape;
+    let xtr = training::codes(&views.train, &codebook, encoder, shape).map_err(err("encoding"))?;
+    let xte = training::codes(&views.test, &codebook, encoder, shape).map_err(err("encoding"))?;
     let ytr = training::labels(&views.train, &names).map_err(err("labels"))?;
     let yte = training::labels(&views.test, &names).map_err(err("labels"))?;
     let t = Instant::now();

@@ -150,30 +150,24 @@ where
 {
     let started = Instant::now();
     let sent = AtomicU64::new(0);
-    let finish = |job: Job<M>,
-                  back: &mut B,
-                  out: &mut Outputs<'_>,
-                  records: &mut Vec<FrameRecord>,
-                  failed: &mut u64,
-                  sent: &AtomicU64,
-                  max_frames: Option<u64>| {
-        finish(job, back, out, records, failed, sent, max_frames, started)
-    };
     let mut records = Vec::new();
     let mut back_failed = 0u64;
     let mut dropped = 0;
+    // The back stage and its bookkeeping, the same on either thread layout.
+    let mut deliver = |job: Job<M>| {
+        finish(
+            job,
+            &mut back,
+            out,
+            &mut records,
+            &mut back_failed,
+            &sent,
+            max_frames,
+            started,
+        )
+    };
     let front_failed = if handoff == Handoff::Inline {
-        front_loop(source, front, &sent, max_frames, &stop, |job| {
-            finish(
-                job,
-                &mut back,
-                out,
-                &mut records,
-                &mut back_failed,
-                &sent,
-                max_frames,
-            )
-        })
+        front_loop(source, front, &sent, max_frames, &stop, &mut deliver)
     } else {
         let slot = Mutex::new(Slot::<M> {
             job: None,
@@ -197,15 +191,7 @@ where
                     };
                     drop(s);
                     let Some(job) = job else { break };
-                    finish(
-                        job,
-                        &mut back,
-                        out,
-                        &mut records,
-                        &mut back_failed,
-                        &sent,
-                        max_frames,
-                    );
+                    deliver(job);
                 }
             });
             let failed = front_loop(source, front, &sent, max_frames, &stop, |job| {

@@ -5,7 +5,7 @@
 //! objects in one segment). The loop cannot tell from the probabilities which case it is in;
 //! it can from the geometry, so each detection carries its clearance.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use gpsort_cloud::{Cloud, Point};
 
@@ -19,6 +19,11 @@ const REPRESENTATIVE_VOXEL: f32 = 0.005;
 
 type Cell = (i32, i32, i32);
 
+/// Squared distance between two points.
+pub(crate) fn dist2(a: &Point, b: &Point) -> f32 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
 fn cell(p: &Point, size: f32) -> Cell {
     (
         (p[0] / size).floor() as i32,
@@ -29,11 +34,11 @@ fn cell(p: &Point, size: f32) -> Cell {
 
 /// One point per occupied voxel of one object's valid points.
 fn representatives(cloud: &Cloud, indices: &[u32]) -> Vec<Point> {
-    let mut seen: HashMap<Cell, ()> = HashMap::new();
+    let mut seen: HashSet<Cell> = HashSet::new();
     indices
         .iter()
         .filter_map(|&i| cloud.point(i as usize))
-        .filter(|p| seen.insert(cell(p, REPRESENTATIVE_VOXEL), ()).is_none())
+        .filter(|p| seen.insert(cell(p, REPRESENTATIVE_VOXEL)))
         .collect()
 }
 
@@ -69,8 +74,7 @@ pub fn clearances(cloud: &Cloud, objects: &[&[u32]]) -> Vec<f32> {
                             };
                             for (j, q) in others {
                                 if *j != k {
-                                    let d2 = (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f32>();
-                                    best2 = best2.min(d2);
+                                    best2 = best2.min(dist2(p, q));
                                 }
                             }
                         }

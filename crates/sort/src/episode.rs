@@ -5,6 +5,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use crate::clearance::dist2;
 use crate::perception::BoxError;
 use crate::table::ObjectKey;
 use crate::tracker::Tracker;
@@ -274,8 +275,7 @@ fn merge_placed(
         let near: Vec<usize> = (0..detections.len())
             .filter(|&i| {
                 let d = &detections[i];
-                let e: f32 = (0..3).map(|k| (d.centroid[k] - spot[k]).powi(2)).sum();
-                e <= radius2 && d.clearance < policy.clear_gap
+                dist2(&d.centroid, &spot) <= radius2 && d.clearance < policy.clear_gap
             })
             .collect();
         if near.len() < 2 {

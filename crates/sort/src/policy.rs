@@ -285,14 +285,17 @@ impl Policy {
     }
 
     fn movable<'a>(
-        &self,
+        &'a self,
         tracks: &'a [Track],
         may_move: bool,
     ) -> impl Iterator<Item = &'a Track> + 'a {
-        let max = self.max_moves;
-        tracks
-            .iter()
-            .filter(move |t| may_move && !t.immovable && t.moves < max)
+        tracks.iter().filter(move |t| self.can_move(t, may_move))
+    }
+
+    /// Whether `t` may be moved now: moves are allowed and it has neither used its move budget
+    /// nor failed to move.
+    fn can_move(&self, t: &Track, may_move: bool) -> bool {
+        may_move && !self.must_decide(t)
     }
 
     fn threshold(
@@ -416,7 +419,7 @@ impl Policy {
         }
         let unsure = trusted
             .iter()
-            .filter(|(t, ..)| self.movable(tracks, may_move).any(|m| m.id == t.id))
+            .filter(|(t, ..)| self.can_move(t, may_move))
             .min_by(|a, b| {
                 a.1.best()
                     .1

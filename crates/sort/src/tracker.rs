@@ -5,6 +5,7 @@
 use gpsort_cloud::Point;
 use serde::Serialize;
 
+use crate::clearance::dist2;
 use crate::{Belief, Detection};
 
 /// One object followed across observations.
@@ -42,10 +43,6 @@ pub struct Tracker {
 
 /// How much wider the gate is for an object the loop has just moved.
 const MOVED_GATE_FACTOR: f32 = 3.0;
-
-fn dist2(a: &Point, b: &Point) -> f32 {
-    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
-}
 
 impl Tracker {
     /// A tracker matching detections to tracks whose centroid is within `gate` metres.

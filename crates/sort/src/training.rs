@@ -157,6 +157,18 @@ pub fn with_shape(codes: &Mat<f64>, views: &[ViewDescriptors]) -> Mat<f64> {
     })
 }
 
+/// The classifier's inputs for `views`: their codes, with each view's shape appended when
+/// `shape` is set (the training-time twin of [`Describer::code_on`]).
+pub fn codes(
+    views: &[ViewDescriptors],
+    codebook: &Codebook,
+    encoder: Encoder,
+    shape: bool,
+) -> Result<Mat<f64>, BoxError> {
+    let x = encode_views(views, codebook, encoder)?;
+    Ok(if shape { with_shape(&x, views) } else { x })
+}
+
 /// Class indices of the views under `classes` (a view of an unknown category is an error).
 pub fn labels(views: &[ViewDescriptors], classes: &ClassMap) -> Result<Vec<usize>, BoxError> {
     views

@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use gpsort_sort::bundle::Bundle;
 use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
 use gpsort_sort::recognition::{evaluate_views, per_instance};
+use gpsort_sort::training;
 use serde::Serialize;
 
 use crate::study::{self, CONDITIONS, DemoIdentity};
@@ -259,7 +260,15 @@ fn recognition(args: RecognitionArgs) -> Result<()> {
         cfg.seed
     );
     let test = study::describe_test_views(&cfg, &set.unknown, &bundle.descriptors)?;
-    let (x, y) = study::codes_of(&bundle, &test)?;
+    let x = training::codes(
+        &test,
+        &bundle.codebook,
+        bundle.encoder,
+        bundle.descriptors.shape,
+    )
+    .map_err(|e| anyhow::anyhow!("encoding: {e}"))?;
+    let y =
+        training::labels(&test, &study::classes()).map_err(|e| anyhow::anyhow!("labels: {e}"))?;
     let names = study::classes().names;
     let mut report = Vec::new();
     for (clf, model) in [("GP", &bundle.gp), ("SVM", &bundle.svm)] {

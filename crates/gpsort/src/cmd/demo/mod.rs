@@ -219,6 +219,16 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// A paired difference of two rates, in points with its interval.
+fn points(d: &Interval) -> String {
+    format!(
+        "{:+.1} points [{:+.1}, {:+.1}]",
+        100.0 * d.mean,
+        100.0 * d.lo,
+        100.0 * d.hi
+    )
+}
+
 fn pct(i: &Interval) -> String {
     format!(
         "{:.1}% [{:.1}, {:.1}]",
@@ -280,11 +290,12 @@ fn headline(
                 ));
             }
         }
+        // The best policy by accuracy, found once: its own row and its paired row.
         let best = gp_runs
             .iter()
-            .map(summarise)
-            .max_by(|a, b| a.correct.mean.total_cmp(&b.correct.mean));
-        if let Some(b) = best {
+            .map(|r| (r, summarise(r)))
+            .max_by(|a, b| a.1.correct.mean.total_cmp(&b.1.correct.mean));
+        if let Some((_, b)) = &best {
             rows.push(Comparison::new(
                 &format!("best policy ({}), cluttered table", b.policy),
                 None,
@@ -297,12 +308,7 @@ fn headline(
             rows.push(Comparison::new(
                 "GP-IPM − random, cluttered (paired)",
                 Some("+28.6 points (2 scenes)"),
-                &format!(
-                    "{:+.1} points [{:+.1}, {:+.1}]",
-                    100.0 * d.mean,
-                    100.0 * d.lo,
-                    100.0 * d.hi
-                ),
+                &points(&d),
                 if d.lo > 0.0 {
                     "interval excludes zero"
                 } else {
@@ -310,29 +316,17 @@ fn headline(
                 },
             ));
         }
-        let best_runs = gp_runs.iter().max_by(|a, b| {
-            summarise(a)
-                .correct
-                .mean
-                .total_cmp(&summarise(b).correct.mean)
-        });
-        if let (Some(a), Some(b)) = (best_runs, find(gp_runs, "gp-ipm"))
+        if let (Some((a, sa)), Some(b)) = (&best, find(gp_runs, "gp-ipm"))
             && !a.policy.starts_with("gp-ipm")
         {
-            let d = compare(a, b);
-            let (sa, sb) = (summarise(a), summarise(b));
             rows.push(Comparison::new(
                 &format!("{} − GP-IPM, cluttered (paired)", a.policy),
                 None,
-                &format!(
-                    "{:+.1} points [{:+.1}, {:+.1}]",
-                    100.0 * d.mean,
-                    100.0 * d.lo,
-                    100.0 * d.hi
-                ),
+                &points(&compare(a, b)),
                 &format!(
                     "{:.2} vs {:.2} actions per object",
-                    sa.actions_per_object.mean, sb.actions_per_object.mean
+                    sa.actions_per_object.mean,
+                    summarise(b).actions_per_object.mean
                 ),
             ));
         }
