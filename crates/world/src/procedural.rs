@@ -1,7 +1,8 @@
 //! Procedural instances of the paper's five categories, with randomised but plausible
-//! dimensions (ranges from common retail items): bottles as surfaces of revolution with
-//! shoulder, neck and cap; gable-top milk cartons; bowls with wall thickness and a foot ring;
-//! mugs with a handle; juice boxes with an optional straw.
+//! dimensions (ranges from common retail items): bottles with shoulder, neck and cap, their
+//! bodies round, oval, rounded-square or flat-faced (square, hexagonal, octagonal); gable-top
+//! milk cartons; bowls with wall thickness and a foot ring; mugs with a handle; juice boxes
+//! with an optional straw.
 
 use std::f32::consts::{PI, TAU};
 
@@ -15,6 +16,9 @@ use crate::model::{Category, ModelError, ObjectModel, Origin, Surface};
 const SEGMENTS: usize = 48;
 /// Segments around collision hulls (hulls need far fewer points than rendering).
 const HULL_SEGMENTS: usize = 16;
+/// Segments around a bottle's hull: a multiple of 4, 6 and 8, so that the corners of every
+/// polygonal body are hull points.
+const BOTTLE_HULL_SEGMENTS: usize = 24;
 
 /// One instance of `category` from `seed` (same seed, same object). Its instance id is
 /// `proc/<category>/<seed>`.
@@ -54,17 +58,28 @@ type Parts = (Mesh, Vec<Surface>, Vec<Vec<[f32; 3]>>);
 /// bottom to the axis at the top, counter-clockwise in the (r, z) half-plane, so triangles face
 /// outward; points with r = 0 become poles. The part of a band is the part of its lower end.
 pub fn revolve(profile: &[(f32, f32, u8)], segments: usize) -> Mesh {
+    sweep_profile(profile, segments, |_, a| [a.cos(), a.sin()])
+}
+
+/// Like [`revolve`], but ring `i` at angle `a` is the profile's `r` times `section(i, a)`
+/// instead of times `(cos a, sin a)`: a section that is star-shaped about the axis keeps the
+/// mesh closed and outward, whatever its shape.
+fn sweep_profile(
+    profile: &[(f32, f32, u8)],
+    segments: usize,
+    section: impl Fn(usize, f32) -> [f32; 2],
+) -> Mesh {
     let mut m = Mesh::new();
     let mut rings: Vec<Vec<u32>> = Vec::with_capacity(profile.len());
-    for &(r, z, _) in profile {
+    for (i, &(r, z, _)) in profile.iter().enumerate() {
         if r <= 0.0 {
             m.vertices.push([0.0, 0.0, z]);
             rings.push(vec![(m.vertices.len() - 1) as u32; segments]);
         } else {
             let base = m.vertices.len() as u32;
             for j in 0..segments {
-                let a = TAU * j as f32 / segments as f32;
-                m.vertices.push([r * a.cos(), r * a.sin(), z]);
+                let [sx, sy] = section(i, TAU * j as f32 / segments as f32);
+                m.vertices.push([r * sx, r * sy, z]);
             }
             rings.push((0..segments as u32).map(|j| base + j).collect());
         }
@@ -90,14 +105,96 @@ pub fn revolve(profile: &[(f32, f32, u8)], segments: usize) -> Mesh {
 
 /// Points of the outer silhouette of a revolved profile, for a convex hull.
 fn hull_of_profile(profile: &[(f32, f32, u8)]) -> Vec<[f32; 3]> {
+    hull_of_section(profile, HULL_SEGMENTS, |_, a| [a.cos(), a.sin()])
+}
+
+/// Hull points of a profile swept around `section` (as in [`sweep_profile`]).
+fn hull_of_section(
+    profile: &[(f32, f32, u8)],
+    segments: usize,
+    section: impl Fn(usize, f32) -> [f32; 2],
+) -> Vec<[f32; 3]> {
     let mut pts = Vec::new();
-    for &(r, z, _) in profile {
-        for j in 0..HULL_SEGMENTS {
-            let a = TAU * j as f32 / HULL_SEGMENTS as f32;
-            pts.push([r * a.cos(), r * a.sin(), z]);
+    for (i, &(r, z, _)) in profile.iter().enumerate() {
+        for j in 0..segments {
+            let [sx, sy] = section(i, TAU * j as f32 / segments as f32);
+            pts.push([r * sx, r * sy, z]);
         }
     }
     pts
+}
+
+/// The cross-section of a bottle's body, as a multiple of its radius at angle `a`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Section {
+    /// A circle.
+    Round,
+    /// A superellipse `|x|^p + |y|^p = 1`: a square with rounded corners.
+    RoundedSquare {
+        /// Exponent; 2 is a circle, larger is squarer.
+        p: f32,
+    },
+    /// A regular polygon with its corners on the circle: flat faces, as on many juice and
+    /// sauce bottles.
+    Polygon {
+        /// Number of faces (4, 6 or 8: divisors of the mesh's segments, so corners are
+        /// vertices and the faces are exactly flat).
+        sides: u32,
+    },
+}
+
+impl Section {
+    /// The distance from the axis to the section's boundary at angle `a`, for a unit circle
+    /// (1 at the polygon's corners).
+    fn radius(self, a: f32) -> f32 {
+        match self {
+            Section::Round => 1.0,
+            Section::RoundedSquare { p } => {
+                (a.cos().abs().powf(p) + a.sin().abs().powf(p)).powf(-1.0 / p)
+            }
+            Section::Polygon { sides } => {
+                let wedge = TAU / sides as f32;
+                let off = a.rem_euclid(wedge) - wedge / 2.0;
+                (PI / sides as f32).cos() / off.cos()
+            }
+        }
+    }
+}
+
+/// A bottle body's shape across the axis: its section and how flat it is (y over x).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct BodyShape {
+    section: Section,
+    aspect: f32,
+}
+
+impl BodyShape {
+    /// Mostly round bottles, as before; the rest oval, rounded-square or flat-faced.
+    fn draw<R: RngExt>(rng: &mut R) -> BodyShape {
+        let section = match rng.random_range(0..20u32) {
+            0..8 => Section::Round,
+            8..11 => Section::RoundedSquare {
+                p: rng.random_range(3.0..6.0f32),
+            },
+            11..15 => Section::Polygon { sides: 6 },
+            15..18 => Section::Polygon { sides: 4 },
+            _ => Section::Polygon { sides: 8 },
+        };
+        let aspect = if rng.random_bool(0.3) {
+            rng.random_range(0.55..0.85f32)
+        } else {
+            1.0
+        };
+        BodyShape { section, aspect }
+    }
+
+    /// The section's point at angle `a`, blended towards the round neck by `w` (1 on the
+    /// body, 0 from the neck up).
+    fn at(self, w: f32, a: f32) -> [f32; 2] {
+        let m = 1.0 + w * (self.section.radius(a) - 1.0);
+        let ay = 1.0 + w * (self.aspect - 1.0);
+        [m * a.cos(), m * ay * a.sin()]
+    }
 }
 
 fn pick<R: RngExt>(rng: &mut R, palette: &[[u8; 3]]) -> [u8; 3] {
@@ -114,19 +211,26 @@ fn bottle<R: RngExt>(rng: &mut R) -> Parts {
     let neck = rng.random_range(0.015..0.035f32);
     let cap_r = neck_r + rng.random_range(0.001..0.004f32);
     let cap = rng.random_range(0.012..0.022f32);
+    // Each profile point with how much of the body's section it takes (1 on the body, easing
+    // to 0 — round — at the neck).
     let mut p = vec![(0.0, 0.0, 0), (radius * 0.92, 0.0, 0), (radius, 0.006, 0)];
+    let mut body_weight = vec![1.0f32; 3];
     p.push((radius, body, 0));
+    body_weight.push(1.0);
     // Shoulder: a quarter cosine from the body to the neck.
     for k in 1..=8 {
         let s = k as f32 / 8.0;
-        let r = neck_r + (radius - neck_r) * (0.5 + 0.5 * (PI * s).cos());
+        let ease = 0.5 + 0.5 * (PI * s).cos();
+        let r = neck_r + (radius - neck_r) * ease;
         p.push((r, body + shoulder * s, 0));
+        body_weight.push(ease);
     }
     let neck_top = body + shoulder + neck;
     p.push((neck_r, neck_top, 0));
     p.push((cap_r, neck_top, 1));
     p.push((cap_r, neck_top + cap, 1));
     p.push((0.0, neck_top + cap, 1));
+    body_weight.resize(p.len(), 0.0);
     let body_colour = pick(
         rng,
         &[
@@ -150,8 +254,11 @@ fn bottle<R: RngExt>(rng: &mut R) -> Parts {
             shiny: false,
         },
     ];
-    let hull = hull_of_profile(&p);
-    (revolve(&p, SEGMENTS), surfaces, vec![hull])
+    // Drawn last, so that a bottle's dimensions and colours do not depend on its shape.
+    let shape = BodyShape::draw(rng);
+    let section = |i: usize, a: f32| shape.at(body_weight[i], a);
+    let hull = hull_of_section(&p, BOTTLE_HULL_SEGMENTS, section);
+    (sweep_profile(&p, SEGMENTS, section), surfaces, vec![hull])
 }
 
 fn milk_carton<R: RngExt>(rng: &mut R) -> Parts {
@@ -453,7 +560,8 @@ mod tests {
                 assert!(m.mesh.signed_volume() > 0.0, "{c:?} {seed} faces inward");
                 let [x, y, z] = m.mesh.extents();
                 let (lo, hi) = match c {
-                    Category::Bottle => ([0.05, 0.05, 0.17], [0.095, 0.095, 0.33]),
+                    // Flat bottles are down to 0.55 × 0.87 (hexagon apothem) as deep.
+                    Category::Bottle => ([0.05, 0.025, 0.17], [0.095, 0.095, 0.33]),
                     Category::MilkCarton => ([0.06, 0.06, 0.17], [0.1, 0.1, 0.30]),
                     Category::Bowl => ([0.11, 0.11, 0.04], [0.19, 0.19, 0.085]),
                     Category::Mug => ([0.09, 0.07, 0.08], [0.14, 0.1, 0.11]),
@@ -483,6 +591,72 @@ mod tests {
         let exact = std::f64::consts::PI * (r as f64).powi(2) * h as f64;
         // A 256-gon inscribed in the circle loses (1 - sin(2π/n)·n/2π) of the area.
         assert!((m.signed_volume() - exact).abs() / exact < 1e-3);
+    }
+
+    #[test]
+    fn polygonal_bodies_have_flat_faces_and_the_prism_volume() {
+        let (r, h) = (0.04f32, 0.1f32);
+        let profile = [(0.0, 0.0, 0), (r, 0.0, 0), (r, h, 0), (0.0, h, 0)];
+        for sides in [4u32, 6, 8] {
+            let shape = BodyShape {
+                section: Section::Polygon { sides },
+                aspect: 1.0,
+            };
+            let m = sweep_profile(&profile, SEGMENTS, |_, a| shape.at(1.0, a));
+            assert!(m.check(1e-12).watertight(), "{sides} sides");
+            let apothem = r * (PI / sides as f32).cos();
+            for v in m.vertices.iter().filter(|v| v[0] != 0.0 || v[1] != 0.0) {
+                // On the boundary of the polygon: the farthest face plane through it.
+                let reach = (0..sides)
+                    .map(|k| {
+                        let a = TAU * (k as f32 + 0.5) / sides as f32;
+                        v[0] * a.cos() + v[1] * a.sin()
+                    })
+                    .fold(f32::MIN, f32::max);
+                assert!((reach - apothem).abs() < 1e-6, "{sides} sides: {v:?}");
+            }
+            // A regular n-gon of circumradius r has area n r² sin(2π/n) / 2.
+            let n = sides as f64;
+            let exact = n * (r as f64).powi(2) * (TAU as f64 / n).sin() / 2.0 * h as f64;
+            let vol = m.signed_volume();
+            assert!(
+                (vol - exact).abs() / exact < 1e-5,
+                "{sides}: {vol} vs {exact}"
+            );
+        }
+        // A flattened body keeps its width and loses depth in proportion.
+        let oval = BodyShape {
+            section: Section::Round,
+            aspect: 0.6,
+        };
+        let m = sweep_profile(&profile, SEGMENTS, |_, a| oval.at(1.0, a));
+        let [x, y, _] = m.extents();
+        assert!((x - 2.0 * r).abs() < 1e-6 && (y / x - 0.6).abs() < 1e-3);
+        // And the neck (weight 0) stays round whatever the body.
+        assert_eq!(oval.at(0.0, 1.0), [1.0f32.cos(), 1.0f32.sin()]);
+    }
+
+    #[test]
+    fn bottle_bodies_come_in_every_shape() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let shapes: Vec<BodyShape> = (0..2000).map(|_| BodyShape::draw(&mut rng)).collect();
+        let share = |f: &dyn Fn(&BodyShape) -> bool| {
+            shapes.iter().filter(|s| f(s)).count() as f64 / shapes.len() as f64
+        };
+        assert!((share(&|s| s.section == Section::Round) - 0.4).abs() < 0.05);
+        for sides in [4, 6, 8] {
+            assert!(share(&|s| s.section == Section::Polygon { sides }) > 0.05);
+        }
+        assert!(share(&|s| matches!(s.section, Section::RoundedSquare { .. })) > 0.1);
+        assert!((share(&|s| s.aspect < 1.0) - 0.3).abs() < 0.05);
+        // A superellipse lies between the circle and its circumscribed square.
+        let sq = Section::RoundedSquare { p: 4.0 };
+        for k in 0..64 {
+            let a = TAU * k as f32 / 64.0;
+            let rad = sq.radius(a);
+            let square = 1.0 / a.cos().abs().max(a.sin().abs());
+            assert!((1.0 - 1e-6..=square + 1e-6).contains(&rad), "{a}: {rad}");
+        }
     }
 
     #[test]
