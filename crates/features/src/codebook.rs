@@ -175,6 +175,13 @@ impl Codebook {
         &self.table
     }
 
+    /// The same codebook searched by the full product only (to compare the two searches).
+    #[cfg(test)]
+    pub(crate) fn without_pruning(mut self) -> Codebook {
+        self.table = Table::with_pruning(&self.words, self.dim, false);
+        self
+    }
+
     /// How the codebook was trained, if it was.
     pub fn report(&self) -> Option<&TrainReport> {
         self.report.as_ref()

@@ -15,7 +15,8 @@
 use crate::codebook::Codebook;
 use crate::error::{Error, Result};
 use crate::llc::LlcBlock;
-use crate::nearest::{MAX_M, ROWS, nearest_exact};
+use crate::nearest::{MAX_M, ROWS, Table, nearest_exact};
+use crate::prune::{BlockSearch, DIMS};
 
 /// An encoder, selectable by name (`"hard-max"`, `"hard-sum"`, `"llc-max"`, `"llc-sum"`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,12 +75,21 @@ impl Encoder {
     /// distances in `f64`, ties to the lower index), found by a blocked `f32` matrix product
     /// and an exact check of the few words its rounding cannot separate (`nearest.rs`).
     pub fn encode(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
-        // On the widest vector unit the CPU has; the work inside is inlined into it.
-        pulp::Arch::new().dispatch(EncodeJob {
-            encoder: self,
-            codebook,
-            rows,
-        })
+        // On the widest vector unit the CPU has; the work inside is inlined into it, one
+        // function for the hard encoders and one for LLC (each then compiled for itself).
+        let arch = pulp::Arch::new();
+        match self {
+            Encoder::HardMax | Encoder::HardSum => arch.dispatch(EncodeJob::<false> {
+                encoder: self,
+                codebook,
+                rows,
+            }),
+            Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => arch.dispatch(EncodeJob::<true> {
+                encoder: self,
+                codebook,
+                rows,
+            }),
+        }
     }
 
     /// Check the rows and the parameters; the number of nearest words each row needs.
@@ -113,8 +123,9 @@ impl Encoder {
         }
     }
 
+    /// [`Encoder::encode`] on `simd`; `LLC` tells the encoder's kind.
     #[inline(always)]
-    fn encode_inner<S: pulp::Simd>(
+    fn encode_inner<S: pulp::Simd, const LLC: bool>(
         &self,
         simd: S,
         codebook: &Codebook,
@@ -143,26 +154,37 @@ impl Encoder {
             _ => None,
         };
         let mut block_llc = LlcBlock::new(m, llc.unwrap_or(1.0));
+        let mut y = [0.0f32; ROWS * DIMS];
+        let mut search = BlockSearch::new(table);
         for block in rows.chunks(ROWS * dim) {
-            let xn = table.estimate(simd, block, &mut pad, &mut est, &mut mins);
             block_llc.clear();
-            for (r, x) in block.chunks_exact(dim).enumerate() {
-                for (a, &b) in x64.iter_mut().zip(x) {
-                    *a = b as f64;
+            if let Some(p) = table.pruning() {
+                // The pruning bound's product over the projections, then the block's search.
+                p.project(simd, block, &mut pad, &mut y);
+                let yn = p
+                    .reduced()
+                    .estimate(simd, &y, &mut pad, &mut est, &mut mins);
+                search.run(simd, table, p, block, &est, &mins, &yn, m);
+                for r in 0..block.len() / dim {
+                    self.vote::<LLC>(&mut code, &mut block_llc, table, search.near(r));
                 }
-                let (e, mn) = (
-                    &est[r * kp..(r + 1) * kp],
-                    &mins[r * lanes..(r + 1) * lanes],
-                );
-                let margin = table.margin(xn[r]);
-                nearest_exact(simd, table, &x64, e, mn, margin, m, &mut cand, &mut near);
-                match *self {
-                    Encoder::HardMax => code[near[0].1] = 1.0,
-                    Encoder::HardSum => code[near[0].1] += 1.0,
-                    Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => block_llc.push(table, &near),
+            } else {
+                // The full product, then each row's search.
+                let xn = table.estimate(simd, block, &mut pad, &mut est, &mut mins);
+                for (r, x) in block.chunks_exact(dim).enumerate() {
+                    for (a, &b) in x64.iter_mut().zip(x) {
+                        *a = b as f64;
+                    }
+                    let (e, mn) = (
+                        &est[r * kp..(r + 1) * kp],
+                        &mins[r * lanes..(r + 1) * lanes],
+                    );
+                    let margin = table.margin(xn[r]);
+                    nearest_exact(simd, table, &x64, e, mn, margin, m, &mut cand, &mut near);
+                    self.vote::<LLC>(&mut code, &mut block_llc, table, &near);
                 }
             }
-            if llc.is_some() {
+            if LLC {
                 // The block's small systems together, one per vector lane.
                 block_llc.solve(simd);
                 let max = matches!(self, Encoder::LlcMax { .. });
@@ -186,18 +208,41 @@ impl Encoder {
     }
 }
 
-/// [`Encoder::encode`]'s work as a job for `pulp`'s runtime dispatch.
-struct EncodeJob<'a> {
+impl Encoder {
+    /// Count a descriptor's nearest words (`near`, any order) into `code` (hard encoders),
+    /// or queue its local system in `llc`.
+    #[inline(always)]
+    fn vote<const LLC: bool>(
+        &self,
+        code: &mut [f64],
+        llc: &mut LlcBlock,
+        table: &Table,
+        near: &[(f64, usize)],
+    ) {
+        if LLC {
+            llc.push(table, near);
+        } else if matches!(self, Encoder::HardMax) {
+            code[near[0].1] = 1.0;
+        } else {
+            code[near[0].1] += 1.0;
+        }
+    }
+}
+
+/// [`Encoder::encode`]'s work as a job for `pulp`'s runtime dispatch (`LLC`: the encoder's
+/// kind).
+struct EncodeJob<'a, const LLC: bool> {
     encoder: &'a Encoder,
     codebook: &'a Codebook,
     rows: &'a [f32],
 }
 
-impl pulp::WithSimd for EncodeJob<'_> {
+impl<const LLC: bool> pulp::WithSimd for EncodeJob<'_, LLC> {
     type Output = Result<Vec<f32>>;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
-        self.encoder.encode_inner(simd, self.codebook, self.rows)
+        self.encoder
+            .encode_inner::<S, LLC>(simd, self.codebook, self.rows)
     }
 }
 

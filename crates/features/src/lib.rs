@@ -22,6 +22,7 @@ mod nearest;
 mod normals;
 mod organized;
 pub mod pair;
+mod prune;
 pub mod shape;
 
 pub use codebook::{Algorithm, Codebook, KMeansParams, TrainReport};
