@@ -304,6 +304,24 @@ impl BlockSearch {
         }
     }
 
+    /// Measure row `r`'s current candidates exactly (adding them to its nearest words) and
+    /// return the m-th smallest distance measured so far: an upper bound of the m-th nearest.
+    #[inline(always)]
+    fn measure_candidates<S: Simd>(&mut self, simd: S, table: &Table, r: usize, m: usize) -> f64 {
+        let (dim, kp) = (self.dim, self.kp);
+        let x = &self.x64[r * dim..(r + 1) * dim];
+        let cand = &self.cand[r * kp..r * kp + self.ncand[r]];
+        measure(simd, table, x, cand, &mut self.near[r]);
+        let mut best = [f64::INFINITY; MAX_M];
+        smallest_m(
+            self.near[r].iter().map(|p| p.0),
+            m,
+            f64::INFINITY,
+            &mut best,
+        );
+        best[m - 1]
+    }
+
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn run_m<S: Simd>(
@@ -356,18 +374,8 @@ impl BlockSearch {
             if !self.staged[r] {
                 continue;
             }
-            let x = &self.x64[r * dim..(r + 1) * dim];
-            let cand = &self.cand[r * kp..r * kp + self.ncand[r]];
-            measure(simd, table, x, cand, &mut self.near[r]);
-            let mut best = [f64::INFINITY; MAX_M];
-            smallest_m(
-                self.near[r].iter().map(|p| p.0),
-                m,
-                f64::INFINITY,
-                &mut best,
-            );
-            self.u[r] = best[m - 1];
-            self.thr[r] = prune.threshold(best[m - 1], self.xnorm[r], red.margin(yn[r]));
+            self.u[r] = self.measure_candidates(simd, table, r, m);
+            self.thr[r] = prune.threshold(self.u[r], self.xnorm[r], red.margin(yn[r]));
             self.staged[r] = self.thr[r].is_finite();
         }
         // Stage 2: the words with t1 < estimate ≤ threshold, if there can be any.
@@ -381,17 +389,7 @@ impl BlockSearch {
         }
         for r in 0..rows {
             if self.ncand[r] > 0 {
-                let x = &self.x64[r * dim..(r + 1) * dim];
-                let cand = &self.cand[r * kp..r * kp + self.ncand[r]];
-                measure(simd, table, x, cand, &mut self.near[r]);
-                let mut best = [f64::INFINITY; MAX_M];
-                smallest_m(
-                    self.near[r].iter().map(|p| p.0),
-                    m,
-                    f64::INFINITY,
-                    &mut best,
-                );
-                self.u[r] = best[m - 1];
+                self.u[r] = self.measure_candidates(simd, table, r, m);
             }
         }
         // Stage 3: the rows the staged search did not apply to, then the m nearest of each.
