@@ -7,7 +7,7 @@
 //! or tables were segmented, about classifiers or about the world.
 //!
 //! The pipeline a caller runs per object view: [`describe`] (normals from the cloud or by
-//! [`estimate_normals`], then [`fpfh`]) gives [`Descriptors`]; a [`Codebook`] trained once with
+//! [`estimate_normals`], then [`fpfh()`]) gives [`Descriptors`]; a [`Codebook`] trained once with
 //! [`Codebook::train`] on descriptors sampled from training views turns them, through an
 //! [`Encoder`], into one L2-normalised code per view. Work runs on the current rayon pool.
 
