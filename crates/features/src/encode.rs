@@ -155,10 +155,11 @@ impl Encoder {
         };
         let mut block_llc = LlcBlock::new(m, llc.unwrap_or(1.0));
         let mut y = [0.0f32; ROWS * DIMS];
-        let mut search = BlockSearch::new(table);
+        // The pruned search's scratch, only for a codebook that has the bound.
+        let mut pruned = table.pruning().map(|p| (p, BlockSearch::new(table)));
         for block in rows.chunks(ROWS * dim) {
             block_llc.clear();
-            if let Some(p) = table.pruning() {
+            if let Some((p, search)) = pruned.as_mut() {
                 // The pruning bound's product over the projections, then the block's search.
                 p.project(simd, block, &mut pad, &mut y);
                 let yn = p

@@ -492,6 +492,16 @@ mod tests {
         all
     }
 
+    /// Every `step`-th row of `all` (rows of `dim` values), at most `take` of them.
+    fn every_nth(all: &[f32], dim: usize, step: usize, take: usize) -> Vec<f32> {
+        all.chunks_exact(dim)
+            .step_by(step)
+            .take(take)
+            .flatten()
+            .copied()
+            .collect()
+    }
+
     /// The bound's estimates of `x` against every word, through the kernel of `simd`.
     fn estimates<S: Simd>(simd: S, prune: &Pruning, x: &[f32]) -> (Vec<f32>, f32) {
         let kp = prune.reduced.padded();
@@ -565,20 +575,9 @@ mod tests {
     fn the_bound_never_prunes_a_word_on_real_fpfh() {
         let all = real_fpfh();
         let dim = 33;
-        let words: Vec<f32> = all
-            .chunks_exact(dim)
-            .step_by(53)
-            .take(256)
-            .flatten()
-            .copied()
-            .collect();
+        let words = every_nth(&all, dim, 53, 256);
         let prune = Pruning::new(&words, dim).expect("FPFH words are close to 8 dimensions");
-        let rows: Vec<f32> = all
-            .chunks_exact(dim)
-            .step_by(3)
-            .flatten()
-            .copied()
-            .collect();
+        let rows = every_nth(&all, dim, 3, usize::MAX);
         assert!(rows.len() / dim > 3000);
         check_both(&prune, &words, &rows);
     }
@@ -753,20 +752,9 @@ mod tests {
     fn the_pruned_search_is_the_brute_force_search_on_real_fpfh() {
         let all = real_fpfh();
         let dim = 33;
-        let words: Vec<f32> = all
-            .chunks_exact(dim)
-            .step_by(53)
-            .take(256)
-            .flatten()
-            .copied()
-            .collect();
+        let words = every_nth(&all, dim, 53, 256);
         let cb = crate::Codebook::from_words(words, dim).unwrap();
-        let rows: Vec<f32> = all
-            .chunks_exact(dim)
-            .step_by(4)
-            .flatten()
-            .copied()
-            .collect();
+        let rows = every_nth(&all, dim, 4, usize::MAX);
         for m in [1, 5] {
             let cpu = pulp::Arch::new().dispatch(Search {
                 cb: &cb,
