@@ -2,10 +2,12 @@
 //! ground-truth labels, label / 10 = object id ≥ 2), described as the pipeline does (FPFH
 //! r = 2.5 cm, normals by PCA over 1 cm) after a 5 mm voxel grid and at full resolution; a
 //! 256-word codebook (seed 1) trained on 200 descriptors sampled from each voxel view; then
-//! every encoder on every view: best wall time of `REPS` runs per view, one thread. Prints the
+//! every encoder on every view: best wall time of `REPS` runs per view, on a pool of one
+//! thread (or `--threads N`: a view of several chunks is then split over them). Prints the
 //! distribution of descriptors per view and of encode time per view.
 //!
-//! `cargo run --release -p gpsort-features --example encode_bench [SCENES_DIR] [--voxel-only]`
+//! `cargo run --release -p gpsort-features --example encode_bench [SCENES_DIR] [--voxel-only]
+//! [--threads N]`
 //! (default `$GPSORT_SCENES` or /work/shared/data/scenes/mosd/learn; without the scenes it
 //! falls back to the four committed clusters of `data/features/`).
 
@@ -74,10 +76,21 @@ fn summary_fine(mut v: Vec<f64>) -> String {
 }
 
 fn main() {
-    let voxel_only = std::env::args().any(|a| a == "--voxel-only");
-    let dir = std::env::args()
-        .skip(1)
-        .find(|a| !a.starts_with("--"))
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let voxel_only = args.iter().any(|a| a == "--voxel-only");
+    let threads: usize = match args.iter().position(|a| a == "--threads") {
+        Some(i) => args
+            .get(i + 1)
+            .and_then(|v| v.parse().ok())
+            .filter(|&n| n > 0)
+            .expect("--threads takes a positive count"),
+        None => 1,
+    };
+    let dir = args
+        .iter()
+        .enumerate()
+        .find(|&(i, a)| !a.starts_with("--") && (i == 0 || args[i - 1] != "--threads"))
+        .map(|(_, a)| a.clone())
         .or_else(|| std::env::var("GPSORT_SCENES").ok())
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("/work/shared/data/scenes/mosd/learn"));
@@ -134,7 +147,7 @@ fn main() {
         t.elapsed().as_secs_f64()
     );
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
+        .num_threads(threads)
         .build()
         .unwrap();
     for (set, views) in [("voxel 5 mm", &voxel), ("full resolution", &full)] {
@@ -175,7 +188,7 @@ fn main() {
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "\nbest of {REPS} runs per view, one thread; load average {}",
+        "\nbest of {REPS} runs per view, {threads} thread(s); load average {}",
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()

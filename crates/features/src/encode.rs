@@ -12,6 +12,8 @@
 //! A view with no descriptors encodes to the zero vector (the only vector that cannot be
 //! normalised, and an honest "nothing seen").
 
+use rayon::prelude::*;
+
 use crate::codebook::Codebook;
 use crate::error::{Error, Result};
 use crate::llc::LlcBlock;
@@ -68,26 +70,70 @@ impl std::fmt::Display for Encoder {
 /// Largest LLC neighbourhood.
 const MAX_KNN: usize = MAX_M;
 
+/// Descriptors per chunk of a view (a whole number of the search's blocks). Each chunk is
+/// searched and pooled on its own, on the rayon pool when a view has more than one, and the
+/// chunks' pooled codes are combined in order: the code does not depend on the number of
+/// threads. Small enough that the largest views (≈ 3000 descriptors) split evenly over two
+/// threads, large enough that each chunk's scratch and task cost (a few µs) stay negligible.
+const CHUNK: usize = 64 * ROWS;
+
 impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
     ///
     /// Each descriptor's nearest words are those of an exact brute-force search (squared
     /// distances in `f64`, ties to the lower index), found by a blocked `f32` matrix product
     /// and an exact check of the few words its rounding cannot separate (`nearest.rs`).
+    ///
+    /// A view of more than a few hundred descriptors is split into chunks searched on the
+    /// current rayon pool; the result is the same for any number of threads.
     pub fn encode(&self, codebook: &Codebook, rows: &[f32]) -> Result<Vec<f32>> {
-        // On the widest vector unit the CPU has; the work inside is inlined into it, one
-        // function for the hard encoders and one for LLC (each then compiled for itself).
+        let k = codebook.k();
+        if rows.is_empty() {
+            return Ok(vec![0.0; k]);
+        }
+        let m = self.check(codebook, rows)?;
+        let step = CHUNK * codebook.dim();
+        let code = if rows.len() <= step {
+            self.pool(codebook, rows, m)
+        } else {
+            let parts: Vec<Vec<f64>> = rows
+                .par_chunks(step)
+                .map(|chunk| self.pool(codebook, chunk, m))
+                .collect();
+            let by_max = matches!(self, Encoder::HardMax | Encoder::LlcMax { .. });
+            let mut parts = parts.into_iter();
+            let mut code = parts.next().expect("a view of several chunks");
+            for part in parts {
+                for (c, p) in code.iter_mut().zip(part) {
+                    *c = if by_max { c.max(p) } else { *c + p };
+                }
+            }
+            code
+        };
+        let norm = code.iter().map(|v| v * v).sum::<f64>().sqrt();
+        Ok(code
+            .into_iter()
+            .map(|v| if norm > 0.0 { (v / norm) as f32 } else { 0.0 })
+            .collect())
+    }
+
+    /// The pooled, not yet normalised code of checked descriptor rows, `m` nearest words
+    /// each. On the widest vector unit the CPU has; the work inside is inlined into it, one
+    /// function for the hard encoders and one for LLC (each then compiled for itself).
+    fn pool(&self, codebook: &Codebook, rows: &[f32], m: usize) -> Vec<f64> {
         let arch = pulp::Arch::new();
         match self {
-            Encoder::HardMax | Encoder::HardSum => arch.dispatch(EncodeJob::<false> {
+            Encoder::HardMax | Encoder::HardSum => arch.dispatch(PoolJob::<false> {
                 encoder: self,
                 codebook,
                 rows,
+                m,
             }),
-            Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => arch.dispatch(EncodeJob::<true> {
+            Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => arch.dispatch(PoolJob::<true> {
                 encoder: self,
                 codebook,
                 rows,
+                m,
             }),
         }
     }
@@ -123,20 +169,16 @@ impl Encoder {
         }
     }
 
-    /// [`Encoder::encode`] on `simd`; `LLC` tells the encoder's kind.
+    /// [`Encoder::pool`] on `simd`; `LLC` tells the encoder's kind.
     #[inline(always)]
-    fn encode_inner<S: pulp::Simd, const LLC: bool>(
+    fn pool_inner<S: pulp::Simd, const LLC: bool>(
         &self,
         simd: S,
         codebook: &Codebook,
         rows: &[f32],
-    ) -> Result<Vec<f32>> {
-        let k = codebook.k();
-        let mut code = vec![0.0f64; k];
-        if rows.is_empty() {
-            return Ok(vec![0.0; k]);
-        }
-        let m = self.check(codebook, rows)?;
+        m: usize,
+    ) -> Vec<f64> {
+        let mut code = vec![0.0f64; codebook.k()];
         let dim = codebook.dim();
         let table = codebook.table();
         let kp = table.padded();
@@ -201,11 +243,7 @@ impl Encoder {
                 }
             }
         }
-        let norm = code.iter().map(|v| v * v).sum::<f64>().sqrt();
-        Ok(code
-            .into_iter()
-            .map(|v| if norm > 0.0 { (v / norm) as f32 } else { 0.0 })
-            .collect())
+        code
     }
 }
 
@@ -230,20 +268,21 @@ impl Encoder {
     }
 }
 
-/// [`Encoder::encode`]'s work as a job for `pulp`'s runtime dispatch (`LLC`: the encoder's
+/// [`Encoder::pool`]'s work as a job for `pulp`'s runtime dispatch (`LLC`: the encoder's
 /// kind).
-struct EncodeJob<'a, const LLC: bool> {
+struct PoolJob<'a, const LLC: bool> {
     encoder: &'a Encoder,
     codebook: &'a Codebook,
     rows: &'a [f32],
+    m: usize,
 }
 
-impl<const LLC: bool> pulp::WithSimd for EncodeJob<'_, LLC> {
-    type Output = Result<Vec<f32>>;
+impl<const LLC: bool> pulp::WithSimd for PoolJob<'_, LLC> {
+    type Output = Vec<f64>;
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> Self::Output {
         self.encoder
-            .encode_inner::<S, LLC>(simd, self.codebook, self.rows)
+            .pool_inner::<S, LLC>(simd, self.codebook, self.rows, self.m)
     }
 }
 

@@ -131,3 +131,40 @@ fn encoders_match_brute_force_on_real_fpfh() {
         assert_eq!(got, nearest(&words, x, 1)[0]);
     }
 }
+
+/// A view of several chunks is searched on the rayon pool; its code must not depend on how
+/// many threads there are, to the bit, for every encoder (the chunks' codes are combined in
+/// order, whatever finished first).
+#[test]
+fn codes_do_not_depend_on_the_number_of_threads() {
+    let all = real_descriptors();
+    let words: Vec<f32> = all
+        .iter()
+        .step_by(53)
+        .take(256)
+        .flatten()
+        .copied()
+        .collect();
+    let cb = Codebook::from_words(words, 33).unwrap();
+    // The largest 5 mm object views have ≈ 3000 descriptors: several chunks.
+    let rows: Vec<f32> = all.iter().take(3001).flatten().copied().collect();
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    for enc in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
+        let e: Encoder = enc.parse().unwrap();
+        let one = pool(1).install(|| e.encode(&cb, &rows).unwrap());
+        for threads in [2, 3, 8] {
+            let many = pool(threads).install(|| e.encode(&cb, &rows).unwrap());
+            assert!(
+                one.iter()
+                    .zip(&many)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{enc}: {threads} threads differ from one"
+            );
+        }
+    }
+}
