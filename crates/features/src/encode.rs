@@ -75,7 +75,7 @@ const MAX_KNN: usize = MAX_M;
 /// chunks' pooled codes are combined in order: the code does not depend on the number of
 /// threads. Small enough that the largest views (≈ 3000 descriptors) split evenly over two
 /// threads, large enough that each chunk's scratch and task cost (a few µs) stay negligible.
-const CHUNK: usize = 64 * ROWS;
+const CHUNK: usize = 32 * ROWS;
 
 impl Encoder {
     /// Encode the descriptor rows of one view (row-major, `codebook.dim()` values each).
