@@ -3,6 +3,11 @@
 //! Platt sigmoids fitted on 5-fold decision values (Lin, Lin & Weng 2007) coupled pairwise
 //! (Wu, Lin & Weng 2004, method 2) as `libsvm -b 1` and scikit-learn's
 //! `SVC(probability=True)` do; C and γ by seeded cross-validation.
+//!
+//! Kernel matrices come from one matrix product per problem (squared distances as libsvm's
+//! `‖a‖² + ‖b‖² − 2 a·b`), each pair's distances are made once and shared by its probability
+//! folds and, in the hyper-parameter search, by every (C, γ) of a fold; batch prediction takes
+//! each machine's kernel against all rows as a product too.
 
 use crate::error::{Result, invalid};
 use faer::{Mat, MatRef};
@@ -15,6 +20,85 @@ const TAU: f64 = 1e-12;
 fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
     let s: f64 = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
     (-gamma * s).exp()
+}
+
+/// Squared distances between the rows of `x` (row-major, `n × n`, exactly symmetric with a
+/// zero diagonal), computed as libsvm does for its RBF kernel, `‖a‖² + ‖b‖² − 2 a·b`: the
+/// dot products as one matrix product rather than a loop over the pairs (≈ 20× faster at
+/// n = 640, d = 256).
+fn sq_dists(x: &[Vec<f64>]) -> Vec<f64> {
+    let n = x.len();
+    let mut d2 = sq_dists_cross(x, x);
+    // The product's rounding may differ between (i, j) and (j, i): the lower triangle wins.
+    for i in 0..n {
+        d2[i * n + i] = 0.0;
+        for j in 0..i {
+            d2[j * n + i] = d2[i * n + j];
+        }
+    }
+    d2
+}
+
+/// Squared distances from every row of `a` to every row of `b` (row-major, `a.len() ×
+/// b.len()`), as in [`sq_dists`], clamped at zero.
+fn sq_dists_cross(a: &[Vec<f64>], b: &[Vec<f64>]) -> Vec<f64> {
+    let d = a.first().or(b.first()).map_or(0, Vec::len);
+    let (ma, mb) = (
+        Mat::<f64>::from_fn(a.len(), d, |i, j| a[i][j]),
+        Mat::<f64>::from_fn(b.len(), d, |i, j| b[i][j]),
+    );
+    let mut g = Mat::<f64>::zeros(a.len(), b.len());
+    // (Through the wrapper that leaves the vector registers clean: the `exp` of the kernel
+    // would otherwise pay an SSE/AVX transition each, `linalg::clean_simd_state`.)
+    crate::linalg::gemm(
+        g.as_mut(),
+        false,
+        ma.as_ref(),
+        mb.transpose(),
+        1.0,
+        faer::Par::Seq,
+    );
+    let sq = |v: &[f64]| v.iter().map(|t| t * t).sum::<f64>();
+    let nb: Vec<f64> = b.iter().map(|v| sq(v)).collect();
+    let mut d2 = Vec::with_capacity(a.len() * b.len());
+    for (i, ai) in a.iter().enumerate() {
+        let na = sq(ai);
+        d2.extend((0..b.len()).map(|j| (na + nb[j] - 2.0 * g[(i, j)]).max(0.0)));
+    }
+    d2
+}
+
+/// The RBF kernel `exp(−γ d²)` of squared distances.
+fn exp_kernel(d2: &[f64], gamma: f64) -> Vec<f64> {
+    d2.iter().map(|&d| (-gamma * d).exp()).collect()
+}
+
+/// The rows and columns `idx` of the row-major `n × n` matrix `k`.
+fn submatrix(k: &[f64], n: usize, idx: &[usize]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(idx.len() * idx.len());
+    for &i in idx {
+        let row = &k[i * n..(i + 1) * n];
+        out.extend(idx.iter().map(|&j| row[j]));
+    }
+    out
+}
+
+/// One-vs-one voting: `decision(p)` is machine `p`'s decision value (pairs (0,1), (0,2), …;
+/// positive for the first class). Ties go to the lower class.
+fn vote(classes: usize, mut decision: impl FnMut(usize) -> f64) -> usize {
+    let mut votes = vec![0usize; classes];
+    let mut p = 0;
+    for a in 0..classes {
+        for b in a + 1..classes {
+            if decision(p) > 0.0 {
+                votes[a] += 1
+            } else {
+                votes[b] += 1
+            }
+            p += 1;
+        }
+    }
+    crate::metrics::argmax(&votes.iter().map(|&v| v as f64).collect::<Vec<_>>())
 }
 
 fn rows(x: MatRef<'_, f64>) -> Vec<Vec<f64>> {
@@ -196,17 +280,44 @@ pub fn smo(k: &[f64], y: &[f64], c: f64, eps: f64) -> (Vec<f64>, f64) {
     (alpha, rho)
 }
 
-fn train_binary(x: &[Vec<f64>], y: &[f64], c: f64, gamma: f64) -> BinarySvm {
-    let n = x.len();
-    let mut k = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            let v = rbf(&x[i], &x[j], gamma);
-            k[i * n + j] = v;
-            k[j * n + i] = v;
-        }
+/// One one-vs-one problem: the rows of classes `a` (+1) and `b` (−1), and their squared
+/// distances ([`sq_dists`]), from which the kernel matrix of any γ is made.
+struct PairProblem {
+    a: usize,
+    b: usize,
+    x: Vec<Vec<f64>>,
+    y: Vec<f64>,
+    d2: Vec<f64>,
+}
+
+/// The one-vs-one pairs of `classes` classes, in the machines' order (0,1), (0,2), …
+fn class_pairs(classes: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..classes).flat_map(move |a| (a + 1..classes).map(move |b| (a, b)))
+}
+
+/// The problem of classes `a` against `b` among rows `x` with labels `y`. Made one pair at a
+/// time (its distance matrix is the memory of training: 52 MB for a pair of 2,560 rows).
+fn pair_problem(x: &[Vec<f64>], y: &[usize], a: usize, b: usize) -> PairProblem {
+    let idx: Vec<usize> = (0..y.len()).filter(|&i| y[i] == a || y[i] == b).collect();
+    let xs: Vec<Vec<f64>> = idx.iter().map(|&i| x[i].clone()).collect();
+    let ys = idx
+        .iter()
+        .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
+        .collect();
+    let d2 = sq_dists(&xs);
+    PairProblem {
+        a,
+        b,
+        x: xs,
+        y: ys,
+        d2,
     }
-    let (alpha, rho) = smo(&k, y, c, 1e-3);
+}
+
+/// The machine of rows `x` with labels `y` (±1) and their kernel matrix `k`.
+fn train_binary(x: &[Vec<f64>], y: &[f64], k: &[f64], c: f64) -> BinarySvm {
+    let n = x.len();
+    let (alpha, rho) = smo(k, y, c, 1e-3);
     let (mut sv, mut coef) = (Vec::new(), Vec::new());
     for i in 0..n {
         if alpha[i] > 0.0 {
@@ -419,22 +530,17 @@ impl Svm {
         seed: u64,
         probability: bool,
     ) -> Self {
-        let mut machines = Vec::new();
-        for a in 0..classes {
-            for b in a + 1..classes {
-                let idx: Vec<usize> = (0..y.len()).filter(|&i| y[i] == a || y[i] == b).collect();
-                let xs: Vec<Vec<f64>> = idx.iter().map(|&i| x[i].clone()).collect();
-                let ys: Vec<f64> = idx
-                    .iter()
-                    .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
-                    .collect();
-                let mut m = train_binary(&xs, &ys, c, gamma);
+        let machines = class_pairs(classes)
+            .map(|(a, b)| {
+                let p = pair_problem(x, y, a, b);
+                let k = exp_kernel(&p.d2, gamma);
+                let mut m = train_binary(&p.x, &p.y, &k, c);
                 if probability {
-                    m.platt = platt_by_cv(&xs, &ys, c, gamma, seed ^ ((a * classes + b) as u64));
+                    m.platt = platt_by_cv(&k, &p.y, c, seed ^ ((p.a * classes + p.b) as u64));
                 }
-                machines.push(m);
-            }
-        }
+                m
+            })
+            .collect();
         Self {
             classes,
             c,
@@ -454,23 +560,61 @@ impl Svm {
         let g0 = gamma_scale(x);
         let xr = rows(x);
         let folds = fold_of(y.len(), opts.folds.max(2), opts.seed);
-        let mut best = (f64::NEG_INFINITY, 1.0, g0);
-        for &c in &[0.1, 1.0, 10.0, 100.0] {
-            for &gm in &[0.25, 1.0, 4.0] {
-                let gamma = g0 * gm;
-                let mut hits = 0;
-                for f in 0..opts.folds.max(2) {
-                    let tr: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
-                    let te: Vec<usize> = (0..y.len()).filter(|&i| folds[i] == f).collect();
-                    let xt: Vec<Vec<f64>> = tr.iter().map(|&i| xr[i].clone()).collect();
-                    let yt: Vec<usize> = tr.iter().map(|&i| y[i]).collect();
-                    let m = Self::train(&xt, &yt, classes, c, gamma, opts.seed, false);
-                    hits += te
+        const CS: [f64; 4] = [0.1, 1.0, 10.0, 100.0];
+        const GAMMAS: [f64; 3] = [0.25, 1.0, 4.0];
+        // hits[c][γ] over the folds; each fold's pair kernels are built once per γ and
+        // shared by every C.
+        let mut hits = [[0usize; GAMMAS.len()]; CS.len()];
+        for f in 0..opts.folds.max(2) {
+            let tr: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
+            let te: Vec<usize> = (0..y.len()).filter(|&i| folds[i] == f).collect();
+            let xt: Vec<Vec<f64>> = tr.iter().map(|&i| xr[i].clone()).collect();
+            let yt: Vec<usize> = tr.iter().map(|&i| y[i]).collect();
+            let xte: Vec<Vec<f64>> = te.iter().map(|&i| xr[i].clone()).collect();
+            // Decision values of every held-out row by every machine at every (C, γ), at
+            // ((c · |γ| + γ) · |te| + row) · pairs + machine. Each pair's distances are made
+            // once per fold (within the pair, and from the held-out rows to it), its kernels
+            // once per γ, shared by every C.
+            let (ng, nt) = (GAMMAS.len(), te.len());
+            let npairs = classes * (classes - 1) / 2;
+            let mut dec = vec![0.0; CS.len() * ng * nt * npairs];
+            for (p, (a, b)) in class_pairs(classes).enumerate() {
+                let pair = pair_problem(&xt, &yt, a, b);
+                let cross = sq_dists_cross(&xte, &pair.x);
+                let n = pair.y.len();
+                for (gi, &gm) in GAMMAS.iter().enumerate() {
+                    let gamma = g0 * gm;
+                    let (k, kx) = (exp_kernel(&pair.d2, gamma), exp_kernel(&cross, gamma));
+                    for ci in 0..CS.len() {
+                        let (alpha, rho) = smo(&k, &pair.y, CS[ci], 1e-3);
+                        for t in 0..nt {
+                            let row = &kx[t * n..(t + 1) * n];
+                            dec[((ci * ng + gi) * nt + t) * npairs + p] = (0..n)
+                                .filter(|&s| alpha[s] > 0.0)
+                                .map(|s| alpha[s] * pair.y[s] * row[s])
+                                .sum::<f64>()
+                                - rho;
+                        }
+                    }
+                }
+            }
+            for (ci, h) in hits.iter_mut().enumerate() {
+                for (gi, h) in h.iter_mut().enumerate() {
+                    let at = |t: usize, p: usize| dec[((ci * ng + gi) * nt + t) * npairs + p];
+                    *h += te
                         .iter()
-                        .filter(|&&i| m.predict_vote(&xr[i]) == y[i])
+                        .enumerate()
+                        .filter(|&(t, &i)| vote(classes, |p| at(t, p)) == y[i])
                         .count();
                 }
-                let acc = hits as f64 / y.len() as f64;
+            }
+        }
+        // The first best in the order C, then γ.
+        let mut best = (f64::NEG_INFINITY, 1.0, g0);
+        for (ci, &c) in CS.iter().enumerate() {
+            for (gi, &gm) in GAMMAS.iter().enumerate() {
+                let gamma = g0 * gm;
+                let acc = hits[ci][gi] as f64 / y.len() as f64;
                 tracing::debug!(c, gamma, acc, "SVM cross-validation");
                 if acc > best.0 {
                     best = (acc, c, gamma);
@@ -488,30 +632,23 @@ impl Svm {
 
     /// Class by one-vs-one voting on the decision values (what `SVC.predict` returns).
     pub fn predict_vote(&self, x: &[f64]) -> usize {
-        let mut votes = vec![0usize; self.classes];
-        let mut p = 0;
-        for a in 0..self.classes {
-            for b in a + 1..self.classes {
-                if self.machines[p].decision(x, self.gamma) > 0.0 {
-                    votes[a] += 1
-                } else {
-                    votes[b] += 1
-                }
-                p += 1;
-            }
-        }
-        crate::metrics::argmax(&votes.iter().map(|&v| v as f64).collect::<Vec<_>>())
+        vote(self.classes, |p| self.machines[p].decision(x, self.gamma))
     }
 
     /// Coupled class probabilities at `x` (what `SVC.predict_proba` returns).
     pub fn predict_proba_one(&self, x: &[f64]) -> Vec<f64> {
+        self.coupled(|p| self.machines[p].decision(x, self.gamma))
+    }
+
+    /// Coupled class probabilities from each machine's decision value `decision(p)`.
+    fn coupled(&self, decision: impl Fn(usize) -> f64) -> Vec<f64> {
         let k = self.classes;
         let mut r = vec![vec![0.0; k]; k];
         let mut p = 0;
         for a in 0..k {
             for b in a + 1..k {
                 let m = &self.machines[p];
-                let f = m.decision(x, self.gamma) * m.platt.0 + m.platt.1;
+                let f = decision(p) * m.platt.0 + m.platt.1;
                 let pr = if f >= 0.0 {
                     (-f).exp() / (1.0 + (-f).exp())
                 } else {
@@ -535,9 +672,25 @@ impl Svm {
                 z.ncols()
             )));
         }
+        // Each machine's decision values for the whole batch through its kernel against the
+        // rows (a matrix product), not a loop over support vectors per row.
+        let zr = rows(z);
+        let dec: Vec<Vec<f64>> = self
+            .machines
+            .iter()
+            .map(|m| {
+                let k = exp_kernel(&sq_dists_cross(&zr, &m.sv), self.gamma);
+                (0..zr.len())
+                    .map(|i| {
+                        let row = &k[i * m.sv.len()..(i + 1) * m.sv.len()];
+                        row.iter().zip(&m.coef).map(|(k, c)| c * k).sum::<f64>() - m.rho
+                    })
+                    .collect()
+            })
+            .collect();
         let mut out = Mat::<f64>::zeros(z.nrows(), self.classes);
-        for (i, row) in rows(z).iter().enumerate() {
-            for (k, v) in self.predict_proba_one(row).into_iter().enumerate() {
+        for i in 0..zr.len() {
+            for (k, v) in self.coupled(|p| dec[p][i]).into_iter().enumerate() {
                 out[(i, k)] = v;
             }
         }
@@ -546,8 +699,9 @@ impl Svm {
 }
 
 /// Decision values of 5-fold cross-validation, then [`sigmoid_train`] (libsvm's
-/// `svm_binary_svc_probability`).
-fn platt_by_cv(x: &[Vec<f64>], y: &[f64], c: f64, gamma: f64, seed: u64) -> (f64, f64) {
+/// `svm_binary_svc_probability`); `k` is the kernel matrix of all `y.len()` rows, which
+/// every fold's machine and decision values are taken from.
+fn platt_by_cv(k: &[f64], y: &[f64], c: f64, seed: u64) -> (f64, f64) {
     let n = y.len();
     let folds = fold_of(n, 5, seed);
     let mut dec = vec![0.0; n];
@@ -562,10 +716,16 @@ fn platt_by_cv(x: &[Vec<f64>], y: &[f64], c: f64, gamma: f64, seed: u64) -> (f64
             te.iter().for_each(|&i| dec[i] = v);
             continue;
         }
-        let xt: Vec<Vec<f64>> = tr.iter().map(|&i| x[i].clone()).collect();
-        let m = train_binary(&xt, &yt, c, gamma);
+        let (alpha, rho) = smo(&submatrix(k, n, &tr), &yt, c, 1e-3);
         for &i in &te {
-            dec[i] = m.decision(&x[i], gamma);
+            let row = &k[i * n..(i + 1) * n];
+            dec[i] = tr
+                .iter()
+                .zip(&alpha)
+                .filter(|&(_, &a)| a > 0.0)
+                .map(|(&s, &a)| a * y[s] * row[s])
+                .sum::<f64>()
+                - rho;
         }
     }
     let positive: Vec<bool> = y.iter().map(|&v| v > 0.0).collect();
@@ -583,12 +743,70 @@ mod tests {
             .map(|i| vec![(i % 10) as f64 * 0.1, if i < 10 { 0.0 } else { 2.0 }])
             .collect();
         let y: Vec<f64> = (0..20).map(|i| if i < 10 { 1.0 } else { -1.0 }).collect();
-        let m = train_binary(&x, &y, 10.0, 0.5);
+        let m = train_binary(&x, &y, &exp_kernel(&sq_dists(&x), 0.5), 10.0);
         for (xi, yi) in x.iter().zip(&y) {
             assert!(m.decision(xi, 0.5) * yi > 0.0);
         }
         let balance: f64 = m.coef.iter().sum();
         assert!(balance.abs() < 1e-9, "yᵀα = {balance}");
+    }
+
+    #[test]
+    fn kernels_by_matrix_product_equal_the_definition() {
+        // Rows of different norms, two of them equal (a zero distance off the diagonal).
+        let mut x: Vec<Vec<f64>> = (0..9)
+            .map(|i| {
+                (0..7)
+                    .map(|d| ((i * 7 + d * 3) % 11) as f64 * 0.3 - 1.0)
+                    .collect()
+            })
+            .collect();
+        x.push(x[0].clone());
+        let n = x.len();
+        let k = exp_kernel(&sq_dists(&x), 0.7);
+        for i in 0..n {
+            assert_eq!(k[i * n + i], 1.0);
+            for j in 0..n {
+                assert_eq!(k[i * n + j], k[j * n + i]);
+                assert!((k[i * n + j] - rbf(&x[i], &x[j], 0.7)).abs() < 1e-12);
+            }
+        }
+        assert_eq!(k[9], 1.0, "rows 0 and 9 are equal");
+        let (a, b) = (&x[..4], &x[4..]);
+        let kx = exp_kernel(&sq_dists_cross(a, b), 0.7);
+        for (i, ai) in a.iter().enumerate() {
+            for (j, bj) in b.iter().enumerate() {
+                assert!((kx[i * b.len() + j] - rbf(ai, bj, 0.7)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn batch_probabilities_equal_one_row_at_a_time() {
+        // Three classes in the plane, overlapping: every machine has support vectors.
+        let x = Mat::<f64>::from_fn(60, 2, |i, d| {
+            let c = (i % 3) as f64;
+            let t = i as f64 * 0.37;
+            if d == 0 {
+                c + t.sin()
+            } else {
+                c * 0.5 + t.cos()
+            }
+        });
+        let y: Vec<usize> = (0..60).map(|i| i % 3).collect();
+        let opts = SvmOptions {
+            hyper: Some((1.0, 0.5)),
+            ..SvmOptions::default()
+        };
+        let svm = Svm::fit(x.as_ref(), &y, 3, &opts).unwrap();
+        let batch = svm.predict_proba(x.as_ref()).unwrap();
+        for (i, row) in rows(x.as_ref()).iter().enumerate() {
+            let one = svm.predict_proba_one(row);
+            for (c, p) in one.iter().enumerate() {
+                assert!((batch[(i, c)] - p).abs() < 1e-12, "row {i}, class {c}");
+            }
+        }
+        assert!(svm.predict_proba(Mat::<f64>::zeros(2, 3).as_ref()).is_err());
     }
 
     #[test]

@@ -37,13 +37,14 @@ impl ViewClassifier for SavedModel {
                     })
                     .collect())
             }
-            Model::Svm(svm) => Ok(codes
-                .iter()
-                .map(|c| {
-                    let row: Vec<f64> = c.iter().map(|&v| v as f64).collect();
-                    Belief::new(svm.predict_proba_one(&row), None)
-                })
-                .collect()),
+            Model::Svm(svm) => {
+                // One call for the batch too: each machine's kernel against the views is a GEMM.
+                let x = Mat::from_fn(codes.len(), d, |i, j| codes[i][j] as f64);
+                let p = svm.predict_proba(x.as_ref())?;
+                Ok((0..codes.len())
+                    .map(|i| Belief::new((0..p.ncols()).map(|c| p[(i, c)]).collect(), None))
+                    .collect())
+            }
         }
     }
 }
