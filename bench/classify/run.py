@@ -5,6 +5,7 @@ One command (from the workspace root):
 
     python3 bench/classify/run.py            # n_train = 400, 1600
     python3 bench/classify/run.py --sizes 400 --big   # also n = 6400 (fixed-hyper fit, memory)
+    python3 bench/classify/run.py --svm-only --sizes 400,1600,6400   # the SVMs alone (minutes)
 
 For each size it writes train/test CSVs (bench/classify/gen_data.py), then
   * trains `gpsort train --classifier gp` (hyper-parameters by L-BFGS) and scikit-learn's
@@ -84,6 +85,8 @@ def main():
                     help="gpsort --threads and scikit-learn's BLAS threads (same for both)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-build", action="store_true", help="use the binaries already built")
+    ap.add_argument("--svm-only", action="store_true",
+                    help="only the SVM comparison (results in out/results_svm.json)")
     a = ap.parse_args()
     # scikit-learn gets as many BLAS threads as gpsort gets (oversubscribing a busy 2-core
     # machine slows it down badly); must be set before numpy is imported.
@@ -99,9 +102,6 @@ def main():
                        cwd=ROOT, check=True)
     gpsort = os.path.join(target_dir(), "release", "gpsort")
     latency = os.path.join(target_dir(), "release", "examples", "latency")
-    from sklearn.gaussian_process import GaussianProcessClassifier
-    from sklearn.gaussian_process.kernels import RBF, ConstantKernel
-    from sklearn.svm import SVC
     import sklearn
 
     work = os.path.join(HERE, "out")
@@ -117,73 +117,110 @@ def main():
         x, y = generate(n, 5, 256, 1 + n, 150)
         train_csv = os.path.join(work, f"train_{n}.csv")
         write_csv(train_csv, x, y)
-        model = os.path.join(work, f"gp_{n}.model")
-        load0 = load()
-        wall, _, err = run([gpsort, "train", "--classifier", "gp", "--features", train_csv,
-                            "--out", model, "--seed", str(a.seed), "--method", "plugin"] + thr)
-        cpu = LAST_CPU[0]
-        m = re.search(r"alpha = ([0-9.e+-]+), beta = ([0-9.e+-]+)", err)
-        alpha, beta = float(m.group(1)), float(m.group(2))
-        evals = re.search(r"(\d+) evaluations", err).group(1)
-        row = {"n": n, "threads": a.threads, "load_before": load0, "gpsort_train_s": wall,
-               "gpsort_train_cpu_s": cpu, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
-        for method in ["mc", "gh", "meanfield", "plugin"]:
-            _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json",
-                             "--method", method] + thr)
-            ours = json.loads(out)["metrics"]
-            row[f"gpsort_logloss_{method}"] = ours["log_loss"]
-            row[f"gpsort_ece_{method}"] = ours["ece"]
-            row["gpsort_acc"] = ours["accuracy"]
-        row["gpsort_logloss"] = row["gpsort_logloss_plugin"]  # the default rule
-        # One Laplace fit at the optimum (time reported by the command, excludes CSV parsing).
-        fixed = os.path.join(work, f"gp_{n}_fixed.model")
-        _, _, err = run([gpsort, "train", "--features", train_csv, "--out", fixed,
-                         "--hyper", f"{alpha},{beta}"] + thr)
-        row["gpsort_one_fit_s"] = float(re.search(r"train: ([0-9.]+) s", err).group(1))
-        row["gpsort_one_fit_cpu_s"] = LAST_CPU[0]
-        _, out, _ = run([latency, model, test_csv, "200"])
-        lat = json.loads(out)
-        row["predict_one_view_s"] = lat["median_s"]
-        row["latency"] = lat
-        if not a.no_sklearn_gp:
-            gpc = GaussianProcessClassifier(ConstantKernel() * RBF(), random_state=0)
-            row["sklearn_load_before"] = load()
-            t = time.perf_counter()
-            c0 = time.process_time()
-            gpc.fit(x, y)
-            row["sklearn_train_s"] = time.perf_counter() - t
-            row["sklearn_train_cpu_s"] = time.process_time() - c0
-            p = gpc.predict_proba(xt)
-            row["sklearn_logloss"] = log_loss(yt, p)
-            row["sklearn_ece"] = ece(yt, p)
-            row["sklearn_kernels"] = [str(e.kernel_) for e in gpc.base_estimator_.estimators_]
-            row["sklearn_acc"] = float(np.mean(p.argmax(1) == yt))
-            row["speedup"] = row["sklearn_train_s"] / row["gpsort_train_s"]
-            row["speedup_cpu"] = row["sklearn_train_cpu_s"] / row["gpsort_train_cpu_s"]
-        # SVM: ours with CV-chosen C, gamma; scikit-learn with the same.
-        svm_model = os.path.join(work, f"svm_{n}.model")
-        wall, _, err = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
-                            "--out", svm_model, "--seed", str(a.seed)])
-        m = re.search(r"C = ([0-9.e+-]+), gamma = ([0-9.e+-]+)", err)
-        c, gamma = float(m.group(1)), float(m.group(2))
-        # Time our SVM at fixed C, gamma too (the CV search is not in scikit-learn's time).
-        wall_fixed, _, _ = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
-                                "--out", svm_model, "--hyper", f"{c},{gamma}", "--seed", str(a.seed)])
-        probs = os.path.join(work, f"svm_{n}_probs.csv")
-        run([gpsort, "predict", "--model", svm_model, "--features", test_csv, "--out", probs])
-        pred = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=1, dtype=int)
-        svc = SVC(C=c, gamma=gamma, probability=True, random_state=0)
-        t = time.perf_counter()
-        svc.fit(x, y)
-        row["sklearn_svc_s"] = time.perf_counter() - t
-        sk_pred = svc.predict(xt)
-        ps = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=range(2, 7))
-        row.update({"svm_C": c, "svm_gamma": gamma, "gpsort_svm_cv_s": wall, "gpsort_svm_s": wall_fixed,
-                    "svm_agreement": float(np.mean(pred == sk_pred)),
-                    "svm_proba_max_abs_diff": float(np.max(np.abs(ps - svc.predict_proba(xt)))),
-                    "gpsort_svm_logloss": log_loss(yt, ps), "sklearn_svc_logloss": log_loss(yt, svc.predict_proba(xt))})
+        row = {"n": n}
+        if not a.svm_only:
+            row = gp_rows(a, gpsort, latency, work, n, x, y, xt, yt, train_csv, test_csv, thr)
+        svm_rows(a, gpsort, work, n, x, y, xt, yt, train_csv, test_csv, row)
         results.append(row)
         print(json.dumps(row), flush=True)
+    finish(a, gpsort, work, results, test_csv, thr)
+
+
+def gp_rows(a, gpsort, latency, work, n, x, y, xt, yt, train_csv, test_csv, thr):
+    """gpsort's GP (optimised, then one fixed fit, then latency) and scikit-learn's GPC."""
+    from sklearn.gaussian_process import GaussianProcessClassifier
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel
+    model = os.path.join(work, f"gp_{n}.model")
+    load0 = load()
+    wall, _, err = run([gpsort, "train", "--classifier", "gp", "--features", train_csv,
+                        "--out", model, "--seed", str(a.seed), "--method", "plugin"] + thr)
+    cpu = LAST_CPU[0]
+    m = re.search(r"alpha = ([0-9.e+-]+), beta = ([0-9.e+-]+)", err)
+    alpha, beta = float(m.group(1)), float(m.group(2))
+    evals = re.search(r"(\d+) evaluations", err).group(1)
+    row = {"n": n, "threads": a.threads, "load_before": load0, "gpsort_train_s": wall,
+           "gpsort_train_cpu_s": cpu, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
+    for method in ["mc", "gh", "meanfield", "plugin"]:
+        _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json",
+                         "--method", method] + thr)
+        ours = json.loads(out)["metrics"]
+        row[f"gpsort_logloss_{method}"] = ours["log_loss"]
+        row[f"gpsort_ece_{method}"] = ours["ece"]
+        row["gpsort_acc"] = ours["accuracy"]
+    row["gpsort_logloss"] = row["gpsort_logloss_plugin"]  # the default rule
+    # One Laplace fit at the optimum (time reported by the command, excludes CSV parsing).
+    fixed = os.path.join(work, f"gp_{n}_fixed.model")
+    _, _, err = run([gpsort, "train", "--features", train_csv, "--out", fixed,
+                     "--hyper", f"{alpha},{beta}"] + thr)
+    row["gpsort_one_fit_s"] = float(re.search(r"train: ([0-9.]+) s", err).group(1))
+    row["gpsort_one_fit_cpu_s"] = LAST_CPU[0]
+    _, out, _ = run([latency, model, test_csv, "200"])
+    lat = json.loads(out)
+    row["predict_one_view_s"] = lat["median_s"]
+    row["latency"] = lat
+    if not a.no_sklearn_gp:
+        gpc = GaussianProcessClassifier(ConstantKernel() * RBF(), random_state=0)
+        row["sklearn_load_before"] = load()
+        t = time.perf_counter()
+        c0 = time.process_time()
+        gpc.fit(x, y)
+        row["sklearn_train_s"] = time.perf_counter() - t
+        row["sklearn_train_cpu_s"] = time.process_time() - c0
+        p = gpc.predict_proba(xt)
+        row["sklearn_logloss"] = log_loss(yt, p)
+        row["sklearn_ece"] = ece(yt, p)
+        row["sklearn_kernels"] = [str(e.kernel_) for e in gpc.base_estimator_.estimators_]
+        row["sklearn_acc"] = float(np.mean(p.argmax(1) == yt))
+        row["speedup"] = row["sklearn_train_s"] / row["gpsort_train_s"]
+        row["speedup_cpu"] = row["sklearn_train_cpu_s"] / row["gpsort_train_cpu_s"]
+    return row
+
+
+def svm_rows(a, gpsort, work, n, x, y, xt, yt, train_csv, test_csv, row):
+    """gpsort's SVM (C, γ by CV, then timed at them) against SVC with the same C, γ."""
+    from sklearn.svm import SVC
+    # SVM: ours with CV-chosen C, gamma; scikit-learn with the same.
+    row["svm_load_before"] = load()
+    svm_model = os.path.join(work, f"svm_{n}.model")
+    wall, _, err = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
+                        "--out", svm_model, "--seed", str(a.seed)])
+    m = re.search(r"C = ([0-9.e+-]+), gamma = ([0-9.e+-]+)", err)
+    c, gamma = float(m.group(1)), float(m.group(2))
+    # Time our SVM at fixed C, gamma too (the CV search is not in scikit-learn's time).
+    wall_fixed, _, err = run([gpsort, "train", "--classifier", "svm", "--features", train_csv,
+                              "--out", svm_model, "--hyper", f"{c},{gamma}", "--seed", str(a.seed)])
+    # The fit alone, as the command reports it (the wall time includes reading the CSV).
+    row["gpsort_svm_fit_s"] = float(re.search(r"train: ([0-9.]+) s", err).group(1))
+    probs = os.path.join(work, f"svm_{n}_probs.csv")
+    run([gpsort, "predict", "--model", svm_model, "--features", test_csv, "--out", probs])
+    pred = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=1, dtype=int)
+    svc = SVC(C=c, gamma=gamma, probability=True, random_state=0)
+    t = time.perf_counter()
+    svc.fit(x, y)
+    row["sklearn_svc_s"] = time.perf_counter() - t
+    sk_pred = svc.predict(xt)
+    ps = np.loadtxt(probs, delimiter=",", skiprows=1, usecols=range(2, 7))
+    row.update({"svm_C": c, "svm_gamma": gamma, "gpsort_svm_cv_s": wall, "gpsort_svm_s": wall_fixed,
+                "svm_agreement": float(np.mean(pred == sk_pred)),
+                "svm_proba_max_abs_diff": float(np.max(np.abs(ps - svc.predict_proba(xt)))),
+                "gpsort_svm_logloss": log_loss(yt, ps), "sklearn_svc_logloss": log_loss(yt, svc.predict_proba(xt))})
+
+
+def finish(a, gpsort, work, results, test_csv, thr):
+    """The optional big and subset-of-data rows, the tables, and the results file."""
+    from gen_data import generate, write_csv
+    if a.svm_only:
+        print("\n| n | gpsort SVM: CV search s / at fixed C, γ: command s, fit s | sklearn SVC fit s | "
+              "speed-up of the fit | agreement | largest probability difference | log-loss gpsort / sklearn |")
+        print("|---|---|---|---|---|---|---|")
+        for r in results:
+            print(f"| {r['n']} | {r['gpsort_svm_cv_s']:.2f} / {r['gpsort_svm_s']:.2f}, {r['gpsort_svm_fit_s']:.2f} | "
+                  f"{r['sklearn_svc_s']:.2f} | {r['sklearn_svc_s'] / r['gpsort_svm_fit_s']:.1f}x | "
+                  f"{100 * r['svm_agreement']:.1f}% | "
+                  f"{r['svm_proba_max_abs_diff']:.4f} | {r['gpsort_svm_logloss']:.4f} / {r['sklearn_svc_logloss']:.4f} |")
+        with open(os.path.join(work, "results_svm.json"), "w") as f:
+            json.dump(results, f, indent=1)
+        return
     if a.big:
         n = 6400
         x, y = generate(n, 5, 256, 1 + n, 150)
