@@ -562,8 +562,7 @@ impl Svm {
         let folds = fold_of(y.len(), opts.folds.max(2), opts.seed);
         const CS: [f64; 4] = [0.1, 1.0, 10.0, 100.0];
         const GAMMAS: [f64; 3] = [0.25, 1.0, 4.0];
-        // hits[c][γ] over the folds; each fold's pair kernels are built once per γ and
-        // shared by every C.
+        // Held-out hits per (C, γ), summed over the folds.
         let mut hits = [[0usize; GAMMAS.len()]; CS.len()];
         for f in 0..opts.folds.max(2) {
             let tr: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
