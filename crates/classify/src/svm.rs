@@ -314,6 +314,17 @@ fn pair_problem(x: &[Vec<f64>], y: &[usize], a: usize, b: usize) -> PairProblem 
     }
 }
 
+/// The decision value `Σ α_s y_s K(s, ·) − ρ` of an SMO solution (`alpha`, `rho`) for
+/// labels `y`, the kernel values at the point given by `kernel(s)`; only support vectors
+/// (α_s > 0) are summed, in index order, as [`BinarySvm::decision`] does.
+fn dual_decision(alpha: &[f64], y: &[f64], rho: f64, kernel: impl Fn(usize) -> f64) -> f64 {
+    (0..alpha.len())
+        .filter(|&s| alpha[s] > 0.0)
+        .map(|s| alpha[s] * y[s] * kernel(s))
+        .sum::<f64>()
+        - rho
+}
+
 /// The machine of rows `x` with labels `y` (±1) and their kernel matrix `k`.
 fn train_binary(x: &[Vec<f64>], y: &[f64], k: &[f64], c: f64) -> BinarySvm {
     let n = x.len();
@@ -588,11 +599,8 @@ impl Svm {
                         let (alpha, rho) = smo(&k, &pair.y, CS[ci], 1e-3);
                         for t in 0..nt {
                             let row = &kx[t * n..(t + 1) * n];
-                            dec[((ci * ng + gi) * nt + t) * npairs + p] = (0..n)
-                                .filter(|&s| alpha[s] > 0.0)
-                                .map(|s| alpha[s] * pair.y[s] * row[s])
-                                .sum::<f64>()
-                                - rho;
+                            dec[((ci * ng + gi) * nt + t) * npairs + p] =
+                                dual_decision(&alpha, &pair.y, rho, |s| row[s]);
                         }
                     }
                 }
@@ -718,13 +726,7 @@ fn platt_by_cv(k: &[f64], y: &[f64], c: f64, seed: u64) -> (f64, f64) {
         let (alpha, rho) = smo(&submatrix(k, n, &tr), &yt, c, 1e-3);
         for &i in &te {
             let row = &k[i * n..(i + 1) * n];
-            dec[i] = tr
-                .iter()
-                .zip(&alpha)
-                .filter(|&(_, &a)| a > 0.0)
-                .map(|(&s, &a)| a * y[s] * row[s])
-                .sum::<f64>()
-                - rho;
+            dec[i] = dual_decision(&alpha, &yt, rho, |j| row[tr[j]]);
         }
     }
     let positive: Vec<bool> = y.iter().map(|&v| v > 0.0).collect();
