@@ -9,7 +9,11 @@ found (as run.py printed them, `sklearn_kernels`, three significant digits), `op
 and gpsort's model is the one the bench saved.
 
     python3 bench/classify/refit_compare.py --results R.json --train T.csv --test TEST.csv \\
-        --model GP.model [--fresh 10000] [--seed 7] [--threads 2]
+        --model GP.model [--fresh 10000] [--seed 7] [--threads 2] [--cache DIR]
+
+With --cache, scikit-learn's probabilities on each test set are saved in DIR (and gpsort's next
+to them), and a later run with the same kernels and sets loads them instead of refitting: the
+way to compare several gpsort models against the same scikit-learn predictions.
 """
 import argparse
 import json
@@ -87,6 +91,7 @@ def main():
     ap.add_argument("--fresh", type=int, default=10000, help="views of a fresh test set (0: none)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--cache", help="directory for scikit-learn's (and gpsort's) probabilities")
     a = ap.parse_args()
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(a.threads)
@@ -110,17 +115,32 @@ def main():
         fresh = os.path.join(tmp.name, "fresh.csv")
         write_csv(fresh, xf, yf)
         sets.append((f"fresh test ({a.fresh} views, data seed {1_000_003 + a.seed})", fresh))
-    t = time.perf_counter()
-    models = fit_ovr(kernels, x, y)
-    out = {"n": a.n, "kernels": row["sklearn_kernels"], "sklearn_refit_s": time.perf_counter() - t,
-           "sets": {}}
-    print(f"refit in {out['sklearn_refit_s']:.1f} s", flush=True)
-    for name, path in sets:
+    out = {"n": a.n, "kernels": row["sklearn_kernels"], "model": a.model, "sets": {}}
+    models = None
+    if a.cache:
+        os.makedirs(a.cache, exist_ok=True)
+        with open(os.path.join(a.cache, "kernels.json"), "w") as f:
+            json.dump({"kernels": row["sklearn_kernels"], "train": a.train}, f)
+    for s_i, (name, path) in enumerate(sets):
         xt, yt = load(path)
-        t = time.perf_counter()
-        p_sk = ovr_proba(models, xt)
-        t_sk = time.perf_counter() - t
+        cached = os.path.join(a.cache, f"sklearn_{s_i}.npy") if a.cache else None
+        if cached and os.path.exists(cached):
+            p_sk, t_sk = np.load(cached), None
+            print(f"{name}: scikit-learn's probabilities from {cached}", flush=True)
+        else:
+            if models is None:
+                t = time.perf_counter()
+                models = fit_ovr(kernels, x, y)
+                out["sklearn_refit_s"] = time.perf_counter() - t
+                print(f"refit in {out['sklearn_refit_s']:.1f} s", flush=True)
+            t = time.perf_counter()
+            p_sk = ovr_proba(models, xt)
+            t_sk = time.perf_counter() - t
+            if cached:
+                np.save(cached, p_sk)
         p_ours = gpsort_proba(gpsort, a.model, path, a.threads)
+        if a.cache:
+            np.save(os.path.join(a.cache, f"gpsort_{s_i}_{os.path.basename(a.model)}.npy"), p_ours)
         r = paired(yt, p_ours, p_sk, a.seed)
         r["sklearn_predict_s"] = t_sk
         out["sets"][name] = r

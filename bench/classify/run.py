@@ -84,6 +84,9 @@ def main():
     ap.add_argument("--threads", type=int, default=2,
                     help="gpsort --threads and scikit-learn's BLAS threads (same for both)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--gp-select", choices=["evidence", "loo"], default="evidence",
+                    help="gpsort train --select: hyper-parameters by ML-II, or ML-II then the "
+                         "amplitude by the plug-in rule's LOO log-loss")
     ap.add_argument("--no-build", action="store_true", help="use the binaries already built")
     ap.add_argument("--svm-only", action="store_true",
                     help="only the SVM comparison (results in out/results_svm.json)")
@@ -133,13 +136,21 @@ def gp_rows(a, gpsort, latency, work, n, x, y, xt, yt, train_csv, test_csv, thr)
     model = os.path.join(work, f"gp_{n}.model")
     load0 = load()
     wall, _, err = run([gpsort, "train", "--classifier", "gp", "--features", train_csv,
-                        "--out", model, "--seed", str(a.seed), "--method", "plugin"] + thr)
+                        "--out", model, "--seed", str(a.seed), "--method", "plugin",
+                        "--select", a.gp_select] + thr)
     cpu = LAST_CPU[0]
     m = re.search(r"alpha = ([0-9.e+-]+), beta = ([0-9.e+-]+)", err)
     alpha, beta = float(m.group(1)), float(m.group(2))
     evals = re.search(r"(\d+) evaluations", err).group(1)
     row = {"n": n, "threads": a.threads, "load_before": load0, "gpsort_train_s": wall,
-           "gpsort_train_cpu_s": cpu, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta}
+           "gpsort_train_cpu_s": cpu, "gpsort_evals": int(evals), "alpha": alpha, "beta": beta,
+           "gp_select": a.gp_select}
+    m = re.search(r"LOO plug-in log-loss ([0-9.]+) at the evidence optimum \(([0-9.,e+-]+)\), "
+                  r"([0-9.]+) chosen; (\d+) Laplace fits", err)
+    if m:
+        row["loo"] = {"at_evidence": float(m.group(1)),
+                      "evidence_alpha_beta": [float(v) for v in m.group(2).split(",")],
+                      "chosen": float(m.group(3)), "fits": int(m.group(4))}
     for method in ["mc", "gh", "meanfield", "plugin"]:
         _, out, _ = run([gpsort, "evaluate", "--model", model, "--features", test_csv, "--json",
                          "--method", method] + thr)
@@ -265,7 +276,8 @@ def finish(a, gpsort, work, results, test_csv, thr):
               f"{r['gpsort_ece_plugin']:.3f} / {r['gpsort_ece_mc']:.3f} | {r['gpsort_one_fit_s']:.3f} | "
               f"{1e3 * lat.get('summary_median_s', float('nan')):.3f} / {1e3 * lat.get('full_median_s', float('nan')):.3f} | "
               f"{100 * r['svm_agreement']:.1f}% |")
-    with open(os.path.join(work, "results.json"), "w") as f:
+    name = "results.json" if a.gp_select == "evidence" else f"results_{a.gp_select}.json"
+    with open(os.path.join(work, name), "w") as f:
         json.dump(results, f, indent=1)
 
 

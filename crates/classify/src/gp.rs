@@ -5,10 +5,13 @@
 use crate::binary::{BinaryMode, find_mode_binary, gradient_binary, latent_binary, proba_binary};
 use crate::error::{Result, invalid};
 use crate::kernel::RbfKernel;
-use crate::laplace::{NewtonOptions, factorize, find_mode, gradient, one_hot};
+use crate::laplace::{
+    NewtonOptions, factorize_scaled, find_mode_scaled, gradient_scaled, one_hot, unit_scales,
+};
 use crate::optimize::{LbfgsOptions, minimize_box};
 use crate::predict::{ProbabilityMethod, class_probabilities, entropy, normal_draws};
 use crate::predictor::{PredictPrecision, PredictiveFactors};
+use crate::select::{Selection, loo_select};
 use faer::{Mat, MatRef, Par};
 use rand::{RngExt, SeedableRng};
 use std::cell::RefCell;
@@ -17,13 +20,20 @@ use std::sync::{Arc, Mutex};
 /// Settings of [`GpClassifier::fit`].
 #[derive(Clone, Debug)]
 pub struct GpOptions {
-    /// One length-scale per feature (ARD) instead of one shared.
+    /// One length-scale per feature (ARD) instead of one shared; without a `start`, optimised
+    /// from the isotropic optimum.
     pub ard: bool,
-    /// Fixed `[log α, log β…]`: skip the optimisation.
+    /// One amplitude per class (block c of the prior is α_c² exp(−½ Σ (x_k−x'_k)²/β_k²)) instead
+    /// of one shared; the log-parameters are then `[log α_1 … log α_C, log β…]`, and without a
+    /// `start` they are optimised from the isotropic optimum. Softmax model only (≥ 3 classes).
+    pub class_amplitudes: bool,
+    /// Fixed log-parameters, `[log α, log β…]` (or as `class_amplitudes` says): skip the
+    /// optimisation.
     pub theta: Option<Vec<f64>>,
     /// Optimiser start (default: α = 1, β = median pairwise distance).
     pub start: Option<Vec<f64>>,
-    /// Extra optimiser starts drawn at random (seeded) around the default start.
+    /// Extra optimiser starts drawn at random (seeded) around the default start (for ARD,
+    /// around the start of its isotropic stage).
     pub restarts: usize,
     /// Seed of every random choice (restarts, subset).
     pub seed: u64,
@@ -42,6 +52,11 @@ pub struct GpOptions {
     /// evaluation and saves most of the far-from-optimum steps. The result is the optimum of
     /// the full data either way; only the path to it changes.
     pub coarse: bool,
+    /// How the hyper-parameters are chosen: the evidence (default) or, from its optimum, the
+    /// plug-in rule's leave-one-out log-loss ([`crate::select`]).
+    pub selection: Selection,
+    /// Largest number of Brent iterations of the LOO search (one Laplace fit each).
+    pub loo_iterations: u64,
 }
 
 /// Smallest subset the coarse-to-fine start optimises on.
@@ -51,6 +66,7 @@ impl Default for GpOptions {
     fn default() -> Self {
         Self {
             ard: false,
+            class_amplitudes: false,
             theta: None,
             start: None,
             restarts: 0,
@@ -65,6 +81,8 @@ impl Default for GpOptions {
             newton: NewtonOptions::default(),
             subset: None,
             coarse: true,
+            selection: Selection::Evidence,
+            loo_iterations: 12,
         }
     }
 }
@@ -100,6 +118,22 @@ pub struct FitReport {
     /// Newton steps over all evaluations (each step and each evaluation's mode costs one
     /// factorisation, (C + ⅓) n³ flops).
     pub newton_steps: usize,
+    /// With [`Selection::LooPlugIn`]: the plug-in LOO log-loss at the ML-II optimum and at the
+    /// chosen point, and the Laplace fits the search spent (also counted in `evaluations`).
+    pub loo: Option<LooReport>,
+}
+
+/// What the LOO search of [`Selection::LooPlugIn`] did.
+#[derive(Clone, Debug)]
+pub struct LooReport {
+    /// LOO log-loss at the ML-II optimum.
+    pub start: f64,
+    /// LOO log-loss at the chosen hyper-parameters.
+    pub chosen: f64,
+    /// Laplace fits of the search.
+    pub evaluations: usize,
+    /// The ML-II optimum it started from.
+    pub evidence_theta: Vec<f64>,
 }
 
 /// Predictions at m test points.
@@ -148,6 +182,9 @@ type CachedDraws = (usize, u64, Arc<Mat<f64>>);
 /// A trained Laplace GP classifier.
 pub struct GpClassifier {
     kernel: RbfKernel,
+    /// Class scales s_c: block c of the prior is s_c·K (all 1 unless fitted with
+    /// [`GpOptions::class_amplitudes`], when the kernel's own α is 1 and s_c = α_c²).
+    scale: Vec<f64>,
     x: Mat<f64>,
     y: Vec<usize>,
     classes: usize,
@@ -189,6 +226,50 @@ pub fn default_theta(x: MatRef<'_, f64>, ard: bool) -> Vec<f64> {
     let p = if ard { x.ncols() } else { 1 };
     let mut theta = vec![0.0];
     theta.extend(std::iter::repeat_n(med.ln(), p));
+    theta
+}
+
+/// The optimiser's log-parameters as a kernel and class scales: `[log α, log β…]` with every
+/// scale 1, or with `class_amplitudes` `[log α_1 … log α_C, log β…]` as a kernel of amplitude 1
+/// and scales α_c².
+pub fn split_hyper(
+    theta: &[f64],
+    classes: usize,
+    class_amplitudes: bool,
+    dim: usize,
+) -> Result<(RbfKernel, Vec<f64>)> {
+    if !class_amplitudes {
+        let kernel = RbfKernel::from_theta(theta.to_vec(), dim)?;
+        return Ok((kernel, unit_scales(classes)));
+    }
+    if classes < 3 {
+        return Err(invalid(
+            "one amplitude per class needs the softmax model (3 or more classes)",
+        ));
+    }
+    if theta.len() <= classes {
+        return Err(invalid(format!(
+            "{classes} class log-amplitudes and the length-scales needed, got {} log-parameters",
+            theta.len()
+        )));
+    }
+    let mut kt = vec![0.0];
+    kt.extend_from_slice(&theta[classes..]);
+    let kernel = RbfKernel::from_theta(kt, dim)?;
+    if theta[..classes].iter().any(|t| !t.is_finite()) {
+        return Err(invalid("class log-amplitudes must be finite"));
+    }
+    let scale = theta[..classes].iter().map(|t| (2.0 * t).exp()).collect();
+    Ok((kernel, scale))
+}
+
+/// An isotropic `[log α, log β]` laid out as `opts` asks: α copied to every class with
+/// `class_amplitudes`, β to every feature with `ard`.
+fn expand_hyper(iso: &[f64], classes: usize, dim: usize, opts: &GpOptions) -> Vec<f64> {
+    let amplitudes = if opts.class_amplitudes { classes } else { 1 };
+    let betas = if opts.ard { dim } else { 1 };
+    let mut theta = vec![iso[0]; amplitudes];
+    theta.extend(std::iter::repeat_n(iso[1], betas));
     theta
 }
 
@@ -250,16 +331,62 @@ impl GpClassifier {
         }
         let mut newton = opts.newton;
         newton.par = par;
-        let (theta, mut report, warm) = match &opts.theta {
-            Some(t) => (
-                RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
-                FitReport::default(),
-                None,
-            ),
+        let (mut theta, mut report, mut warm) = match &opts.theta {
+            Some(t) => (t.clone(), FitReport::default(), None),
             None => optimise(x, y, classes, opts, &newton, observe)?,
         };
-        let kernel = RbfKernel::from_theta(theta, x.ncols())?;
-        let model = Self::fit_at(kernel, x.to_owned(), y.to_vec(), classes, warm, &newton)?;
+        if opts.selection == Selection::LooPlugIn && opts.theta.is_none() {
+            let loose = NewtonOptions {
+                tol_f: newton.tol_f.max(1e-5),
+                ..newton
+            };
+            let mut count = 0;
+            let newton_steps = report.newton_steps;
+            let choice = loo_select(
+                x,
+                y,
+                classes,
+                opts.class_amplitudes,
+                &theta,
+                warm.take(),
+                (opts.bounds, 0.02, opts.loo_iterations),
+                &loose,
+                &mut |t, loo| {
+                    count += 1;
+                    observe(&Evaluation {
+                        start: report.starts,
+                        evaluation: count,
+                        logq: f64::NAN,
+                        theta: t.to_vec(),
+                        newton_steps,
+                    });
+                    tracing::debug!(loo, "LOO evaluation");
+                },
+            )?;
+            tracing::info!(
+                start = choice.start_loo_log_loss,
+                chosen = choice.loo_log_loss,
+                evaluations = choice.evaluations,
+                "hyper-parameters by LOO log-loss"
+            );
+            report.evaluations += choice.evaluations;
+            report.loo = Some(LooReport {
+                start: choice.start_loo_log_loss,
+                chosen: choice.loo_log_loss,
+                evaluations: choice.evaluations,
+                evidence_theta: std::mem::replace(&mut theta, choice.theta),
+            });
+            warm = choice.warm;
+        }
+        let (kernel, scale) = split_hyper(&theta, classes, opts.class_amplitudes, x.ncols())?;
+        let model = Self::fit_at(
+            (kernel, scale),
+            x.to_owned(),
+            y.to_vec(),
+            classes,
+            warm,
+            &newton,
+        )?;
         report.logq = model.logq;
         report.newton_steps += model.newton_steps;
         Ok((model, report))
@@ -279,12 +406,14 @@ impl GpClassifier {
             let pi = crate::laplace::softmax_rows(f.as_ref());
             &one_hot(&y, classes) - &pi
         });
-        Self::fit_at(kernel, x, y, classes, warm, newton)
+        let scale = unit_scales(classes);
+        Self::fit_at((kernel, scale), x, y, classes, warm, newton)
     }
 
-    /// [`GpClassifier::at`] with Newton warm-started from a = K⁻¹f (softmax model only).
+    /// [`GpClassifier::at`] with class scales (block c of the prior is `scale[c]`·K) and
+    /// Newton warm-started from a = K̃⁻¹f (softmax model only).
     fn fit_at(
-        kernel: RbfKernel,
+        (kernel, scale): (RbfKernel, Vec<f64>),
         x: Mat<f64>,
         y: Vec<usize>,
         classes: usize,
@@ -296,25 +425,31 @@ impl GpClassifier {
         let par = newton.par;
         let k = kernel.gram(x.as_ref(), par);
         let (fitted, f_hat, logq, newton_steps) = if classes == 2 {
+            if scale.iter().any(|&s| s != 1.0) {
+                return Err(invalid("the binary model has one latent: no class scales"));
+            }
             let m = find_mode_binary(k.as_ref(), &binary_targets(&y), newton)?;
             let f = Mat::from_fn(m.f.len(), 1, |i, _| m.f[i]);
             let (lq, it) = (m.logq, m.iterations);
             (Fitted::Binary(m), f, lq, it)
         } else {
-            let mut m = find_mode(
+            let mut m = find_mode_scaled(
                 k.as_ref(),
+                &scale,
                 &y,
                 classes,
                 warm.as_ref().map(|a| a.as_ref()),
                 newton,
             )?;
             let factors = m.factors.take().expect("factors at the mode");
-            let pred = PredictiveFactors::new(factors, PredictPrecision::default());
+            let pred =
+                PredictiveFactors::new_scaled(factors, PredictPrecision::default(), scale.clone());
             (Fitted::Multi { a: m.a, pred }, m.f, m.logq, m.iterations)
         };
         let prepared = kernel.prepare(x.as_ref());
         Ok(Self {
             kernel,
+            scale,
             x,
             y,
             classes,
@@ -329,9 +464,30 @@ impl GpClassifier {
         })
     }
 
-    /// The kernel.
+    /// The kernel (of amplitude 1 when fitted with one amplitude per class; see
+    /// [`GpClassifier::class_scale`]).
     pub fn kernel(&self) -> &RbfKernel {
         &self.kernel
+    }
+    /// Class scales s_c (block c of the prior is s_c·K): all 1 for the shared kernel, α_c²
+    /// with one amplitude per class.
+    pub fn class_scale(&self) -> &[f64] {
+        &self.scale
+    }
+    /// Whether the classes have their own amplitudes.
+    pub fn has_class_amplitudes(&self) -> bool {
+        self.scale.iter().any(|&s| s != 1.0)
+    }
+    /// The fitted log-parameters in the layout of [`GpOptions::theta`]: `[log α, log β…]`, or
+    /// `[log α_1 … log α_C, log β…]` with class amplitudes.
+    pub fn hyper(&self) -> Vec<f64> {
+        if !self.has_class_amplitudes() {
+            return self.kernel.theta.clone();
+        }
+        let base = self.kernel.theta[0];
+        let mut t: Vec<f64> = self.scale.iter().map(|s| 0.5 * s.ln() + base).collect();
+        t.extend_from_slice(&self.kernel.theta[1..]);
+        t
     }
     /// Training rows.
     pub fn train_x(&self) -> MatRef<'_, f64> {
@@ -536,16 +692,18 @@ fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
 }
 
 /// −log q and its gradient at θ, warm-starting Newton from the previous evaluation.
+#[allow(clippy::too_many_arguments)]
 fn objective(
     x: MatRef<'_, f64>,
     y: &[usize],
     classes: usize,
     theta: &[f64],
+    class_amplitudes: bool,
     warm: &RefCell<Option<Mat<f64>>>,
     newton: &NewtonOptions,
     steps: &mut usize,
 ) -> Result<(f64, Vec<f64>)> {
-    let kernel = RbfKernel::from_theta(theta.to_vec(), x.ncols())?;
+    let (kernel, scale) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
     let k = kernel.gram(x, newton.par);
     let (lq, g) = if classes == 2 {
         let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
@@ -556,8 +714,9 @@ fn objective(
         )
     } else {
         let start = warm.borrow();
-        let mut m = find_mode(
+        let mut m = find_mode_scaled(
             k.as_ref(),
+            &scale,
             y,
             classes,
             start.as_ref().map(|a| a.as_ref()),
@@ -566,7 +725,15 @@ fn objective(
         drop(start);
         *steps += m.iterations;
         let iterations = m.iterations;
-        let g = gradient(x, &kernel, k.as_ref(), &mut m, newton.par)?;
+        let sg = gradient_scaled(x, &kernel, k.as_ref(), &scale, &mut m, newton.par)?;
+        let g = if class_amplitudes {
+            // The kernel's own log α is fixed at 0; each class has its own.
+            let mut g = sg.class_log_amplitude;
+            g.extend_from_slice(&sg.kernel[1..]);
+            g
+        } else {
+            sg.kernel
+        };
         *warm.borrow_mut() = Some(m.a);
         tracing::debug!(iterations, "Newton steps");
         (m.logq, g)
@@ -587,8 +754,19 @@ fn optimise(
     observe: &mut dyn FnMut(&Evaluation),
 ) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
     let mut lbfgs = opts.lbfgs.clone();
+    // The isotropic stage of an ARD fit: its evaluations, Newton steps and last â.
+    let mut before = (0, 0, None);
     let t0 = match &opts.start {
-        Some(t) => RbfKernel::from_theta(t.clone(), x.ncols())?.theta,
+        Some(t) => {
+            split_hyper(t, classes, opts.class_amplitudes, x.ncols())?;
+            t.clone()
+        }
+        None if opts.ard || opts.class_amplitudes => {
+            let (t, report, warm) = isotropic_start(x, y, classes, opts, newton, observe)?;
+            lbfgs.first_step = lbfgs.first_step.min(0.25);
+            before = (report.evaluations, report.newton_steps, warm);
+            t
+        }
         None if opts.coarse && x.nrows() >= 2 * COARSE_MIN => {
             let t = coarse_start(x, y, classes, opts, newton)?;
             // Close to the optimum: a unit first step would overshoot.
@@ -599,7 +777,15 @@ fn optimise(
     };
     let mut starts = vec![t0.clone()];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-    for _ in 0..opts.restarts {
+    // An ARD fit spends its restarts in the isotropic stage: a random jump in hundreds of
+    // length-scales lands in the poor optima that stage exists to avoid (and one with class
+    // amplitudes, whose start is the isotropic optimum too).
+    let restarts = if (opts.ard || opts.class_amplitudes) && opts.start.is_none() {
+        0
+    } else {
+        opts.restarts
+    };
+    for _ in 0..restarts {
         starts.push(t0.iter().map(|v| v + rng.random_range(-2.0..2.0)).collect());
     }
     let p = t0.len();
@@ -610,14 +796,23 @@ fn optimise(
         ..*newton
     };
     let mut best: Option<BestStart> = None;
-    let mut evaluations = 0;
-    let mut newton_steps = 0;
+    let (mut evaluations, mut newton_steps, mut warm_first) = before;
     for (s, start) in starts.iter().enumerate() {
-        let warm = RefCell::new(None);
+        // Only the first start begins where the isotropic stage ended.
+        let warm = RefCell::new(warm_first.take());
         let mut count = 0;
         let res = minimize_box(
             |t| {
-                let r = objective(x, y, classes, t, &warm, &loose, &mut newton_steps);
+                let r = objective(
+                    x,
+                    y,
+                    classes,
+                    t,
+                    opts.class_amplitudes,
+                    &warm,
+                    &loose,
+                    &mut newton_steps,
+                );
                 count += 1;
                 observe(&Evaluation {
                     start: s,
@@ -663,9 +858,41 @@ fn optimise(
             message: message.to_string(),
             grad: grad.into_iter().map(|v| -v).collect(),
             newton_steps,
+            loo: None,
         },
         warm,
     ))
+}
+
+/// The start of an ARD fit or one with class amplitudes: the isotropic optimum (found as an
+/// isotropic fit would find it, coarse start and restarts included), its one length-scale
+/// copied to every dimension and its one amplitude to every class. ARD's own
+/// likelihood surface is full of poor optima where most dimensions are switched off (β at its
+/// bound), and a start from the default or from a small subset falls into one (n = 1600:
+/// log q = −359.7 against the isotropic −243.1); from the isotropic optimum L-BFGS can only
+/// climb.
+fn isotropic_start(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    opts: &GpOptions,
+    newton: &NewtonOptions,
+    observe: &mut dyn FnMut(&Evaluation),
+) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
+    let iso = GpOptions {
+        ard: false,
+        class_amplitudes: false,
+        ..opts.clone()
+    };
+    let (t, report, warm) = optimise(x, y, classes, &iso, newton, observe)?;
+    tracing::info!(
+        logq = report.logq,
+        evaluations = report.evaluations,
+        alpha = t[0].exp(),
+        beta = t[1].exp(),
+        "isotropic start"
+    );
+    Ok((expand_hyper(&t, classes, x.ncols(), opts), report, warm))
 }
 
 /// The optimum on a class-stratified quarter of the data (recursively coarse-started).
@@ -703,8 +930,10 @@ fn coarse_start(
 
 impl GpClassifier {
     /// Recompute the factors from a stored mode (used when loading a model file).
+    /// `scale` are the class scales ([`GpClassifier::class_scale`]).
     pub fn from_mode(
         kernel: RbfKernel,
+        scale: Vec<f64>,
         x: Mat<f64>,
         y: Vec<usize>,
         classes: usize,
@@ -713,6 +942,9 @@ impl GpClassifier {
     ) -> Result<Self> {
         validate(x.as_ref(), &y, classes)?;
         kernel.check_dim(x.ncols())?;
+        if scale.len() != classes || scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(invalid("class scales must be positive, one per class"));
+        }
         let newton = NewtonOptions {
             par,
             ..Default::default()
@@ -723,20 +955,22 @@ impl GpClassifier {
         }
         if classes == 2 {
             // The binary fit is cheap (one factorisation per step); refit from scratch.
-            return Self::at(kernel, x, y, classes, None, &newton);
+            return Self::fit_at((kernel, scale), x, y, classes, None, &newton);
         }
         let k = kernel.gram(x.as_ref(), par);
         let pi = crate::laplace::softmax_rows(f_hat.as_ref());
-        let factors = factorize(k.as_ref(), pi.as_ref(), par)?;
+        let factors = factorize_scaled(k.as_ref(), &scale, pi.as_ref(), par)?;
         drop(k);
         let a = &one_hot(&y, classes) - &pi;
         let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y)
             - factors.sum_z
             - factors.sum_log_diag_m;
-        let pred = PredictiveFactors::new(factors, PredictPrecision::default());
+        let pred =
+            PredictiveFactors::new_scaled(factors, PredictPrecision::default(), scale.clone());
         let prepared = kernel.prepare(x.as_ref());
         Ok(Self {
             kernel,
+            scale,
             x,
             y,
             classes,

@@ -115,9 +115,11 @@ pub struct Direction {
 
 /// The inexact Newton direction at softmax probabilities `pi` for the gradient `g` = y − π − a:
 /// CG on (I + Rᵀ K̃ R) u = Rᵀ K̃ g until ‖residual‖ ≤ `tol`·‖Rᵀ K̃ g‖ or `max_iter` products.
-/// `kg` is K g (computed by the caller in f64).
+/// K̃'s class blocks are `scale[c]`·K; `kg` is K̃ g (computed by the caller in f64).
+#[allow(clippy::too_many_arguments)]
 pub fn newton_direction(
     op: &KernelOperator<'_>,
+    scale: &[f64],
     pi: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     kg: MatRef<'_, f64>,
@@ -140,6 +142,7 @@ pub fn newton_direction(
         // A p = p + Rᵀ K R p
         let rp = apply_r(s.as_ref(), p.as_ref());
         op.apply(rp.as_ref(), kp.as_mut(), par);
+        crate::laplace::scale_columns(kp.as_mut(), scale);
         products += 1;
         let mut ap = apply_rt(s.as_ref(), kp.as_ref());
         ap += &p;
@@ -170,7 +173,8 @@ pub fn newton_direction(
 mod tests {
     use super::*;
 
-    /// The CG direction solves the Newton system (K̃⁻¹ + W) Δf = g, checked densely.
+    /// The CG direction solves the Newton system (K̃⁻¹ + W) Δf = g, checked densely, for the
+    /// shared kernel and for unequal class scales.
     #[test]
     fn direction_solves_the_newton_system() {
         let (n, c) = (12, 3);
@@ -181,35 +185,29 @@ mod tests {
         let f = Mat::from_fn(n, c, |i, k| ((i * 3 + k * 5) % 7) as f64 / 3.0 - 1.0);
         let pi = crate::laplace::softmax_rows(f.as_ref());
         let g = Mat::from_fn(n, c, |i, k| ((i + 2 * k) % 5) as f64 / 5.0 - 0.4);
-        let mut kg = Mat::<f64>::zeros(n, c);
-        gemm(kg.as_mut(), false, k.as_ref(), g.as_ref(), 1.0, Par::Seq);
-        let op = KernelOperator::new(k.as_ref(), false);
-        let dir = newton_direction(
-            &op,
-            pi.as_ref(),
-            g.as_ref(),
-            kg.as_ref(),
-            1e-13,
-            200,
-            Par::Seq,
-        );
-        assert!(dir.converged);
-        // Δf = K Δa must satisfy K⁻¹ Δf + W Δf = Δa + W K Δa = g.
-        let mut df = Mat::<f64>::zeros(n, c);
-        gemm(
-            df.as_mut(),
-            false,
-            k.as_ref(),
-            dir.da.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        for i in 0..n {
-            let pf: f64 = (0..c).map(|q| pi[(i, q)] * df[(i, q)]).sum();
-            for q in 0..c {
-                let w_df = pi[(i, q)] * (df[(i, q)] - pf);
-                let lhs = dir.da[(i, q)] + w_df;
-                assert!((lhs - g[(i, q)]).abs() < 1e-10, "{lhs} vs {}", g[(i, q)]);
+        for scale in [[1.0, 1.0, 1.0], [1.0, 2.5, 0.4]] {
+            let kg = crate::laplace::apply_prior(k.as_ref(), &scale, g.as_ref(), Par::Seq);
+            let op = KernelOperator::new(k.as_ref(), false);
+            let dir = newton_direction(
+                &op,
+                &scale,
+                pi.as_ref(),
+                g.as_ref(),
+                kg.as_ref(),
+                1e-13,
+                200,
+                Par::Seq,
+            );
+            assert!(dir.converged);
+            // Δf = K̃ Δa must satisfy K̃⁻¹ Δf + W Δf = Δa + W K̃ Δa = g.
+            let df = crate::laplace::apply_prior(k.as_ref(), &scale, dir.da.as_ref(), Par::Seq);
+            for i in 0..n {
+                let pf: f64 = (0..c).map(|q| pi[(i, q)] * df[(i, q)]).sum();
+                for q in 0..c {
+                    let w_df = pi[(i, q)] * (df[(i, q)] - pf);
+                    let lhs = dir.da[(i, q)] + w_df;
+                    assert!((lhs - g[(i, q)]).abs() < 1e-10, "{lhs} vs {}", g[(i, q)]);
+                }
             }
         }
     }

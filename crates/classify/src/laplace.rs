@@ -7,6 +7,11 @@
 //! F = (C + ⅓) n³. By default they are formed once, at the mode; the Newton steps before it are
 //! inexact steps by conjugate gradients ([`crate::krylov`], 2 C n² per CG product). The
 //! gradient costs another (2C + ⅓) n³ (see [`gradient`]). Everything else is O(C n²).
+//!
+//! The prior covariance K̃ of the latent matrix is block diagonal. Its blocks are `scale[c]·K`:
+//! one kernel shared by all classes, optionally with one amplitude per class (GPML §3.5 allows a
+//! covariance function per class; the `_scaled` functions take the scales, the plain ones use
+//! 1 for every class). Scales cost nothing in the cost model: they multiply columns.
 
 use crate::error::{ClassifyError, Result, invalid};
 use crate::kernel::RbfKernel;
@@ -16,7 +21,7 @@ use crate::linalg::{
     solve_lower_in_place, sum_log_diag, symmetrize_from_lower,
 };
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Convergence and safety settings of Newton's method.
 #[derive(Clone, Copy, Debug)]
@@ -130,6 +135,30 @@ pub fn softmax_rows(f: MatRef<'_, f64>) -> Mat<f64> {
     pi
 }
 
+/// Multiply column c of `m` by `scale[c]` (columns with scale 1 are left untouched).
+pub fn scale_columns(mut m: MatMut<'_, f64>, scale: &[f64]) {
+    for (c, &s) in scale.iter().enumerate() {
+        if s != 1.0 {
+            for i in 0..m.nrows() {
+                m[(i, c)] *= s;
+            }
+        }
+    }
+}
+
+/// K̃ v for an n×C block `v`: column c is `scale[c]`·K v_c.
+pub fn apply_prior(k: MatRef<'_, f64>, scale: &[f64], v: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(k.nrows(), v.ncols());
+    gemm(out.as_mut(), false, k, v, 1.0, par);
+    scale_columns(out.as_mut(), scale);
+    out
+}
+
+/// Every class at scale 1: the shared kernel.
+pub fn unit_scales(classes: usize) -> Vec<f64> {
+    vec![1.0; classes]
+}
+
 /// Ψ(f) = −½ aᵀf + yᵀf − Σ_i log Σ_c exp f_i^c, with f = K a.
 pub fn psi(f: MatRef<'_, f64>, a: MatRef<'_, f64>, y: &[usize]) -> f64 {
     crate::linalg::clean_simd_state();
@@ -153,6 +182,16 @@ pub fn psi(f: MatRef<'_, f64>, a: MatRef<'_, f64>, y: &[usize]) -> f64 {
 /// splitting every kernel), as long as the t·2n² doubles of scratch fit
 /// ([`class_threads`]). The Cholesky factor of Σ_c E_c uses `par` itself.
 pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Factors> {
+    factorize_scaled(k, &unit_scales(pi.ncols()), pi, par)
+}
+
+/// [`factorize`] with class blocks `scale[c]`·K.
+pub fn factorize_scaled(
+    k: MatRef<'_, f64>,
+    scale: &[f64],
+    pi: MatRef<'_, f64>,
+    par: Par,
+) -> Result<Factors> {
     let n = k.nrows();
     let classes = pi.ncols();
     let threads = class_threads(par, n);
@@ -168,7 +207,12 @@ pub fn factorize(k: MatRef<'_, f64>, pi: MatRef<'_, f64>, par: Par) -> Result<Fa
     let one_class = |c: usize| -> Result<(Mat<f64>, f64)> {
         let inner = if c < in_parallel { Par::Seq } else { par };
         let sd: Vec<f64> = (0..n).map(|i| pi[(i, c)].sqrt()).collect();
-        let mut b = Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * k[(i, j)]);
+        let sc = scale[c];
+        let mut b = if sc == 1.0 {
+            Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * k[(i, j)])
+        } else {
+            Mat::from_fn(n, n, |i, j| sd[i] * sd[j] * (sc * k[(i, j)]))
+        };
         for i in 0..n {
             b[(i, i)] += 1.0;
         }
@@ -249,7 +293,24 @@ pub fn find_mode(
     warm: Option<MatRef<'_, f64>>,
     opts: &NewtonOptions,
 ) -> Result<LaplaceMode> {
+    find_mode_scaled(k, &unit_scales(classes), y, classes, warm, opts)
+}
+
+/// [`find_mode`] with class blocks `scale[c]`·K (one scale per class).
+pub fn find_mode_scaled(
+    k: MatRef<'_, f64>,
+    scale: &[f64],
+    y: &[usize],
+    classes: usize,
+    warm: Option<MatRef<'_, f64>>,
+    opts: &NewtonOptions,
+) -> Result<LaplaceMode> {
     let n = k.nrows();
+    if scale.len() != classes || scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(invalid(format!(
+            "need {classes} positive finite class scales, got {scale:?}"
+        )));
+    }
     if y.len() != n || k.ncols() != n {
         return Err(invalid(format!(
             "{} labels for a {}×{} kernel",
@@ -276,8 +337,7 @@ pub fn find_mode(
     };
     st.psi = psi(st.f.as_ref(), st.a.as_ref(), y);
     if let Some(a0) = warm {
-        let mut f0 = Mat::<f64>::zeros(n, classes);
-        gemm(f0.as_mut(), false, k, a0, 1.0, par);
+        let f0 = apply_prior(k, scale, a0, par);
         let p0 = psi(f0.as_ref(), a0, y);
         if p0 > st.psi {
             st.a = a0.to_owned();
@@ -285,12 +345,13 @@ pub fn find_mode(
             st.psi = p0;
         }
     }
-    if opts.krylov && krylov_newton(k, y, &ymat, &mut st, opts)? {
+    let prior = (k, scale);
+    if opts.krylov && krylov_newton(prior, y, &ymat, &mut st, opts)? {
         let pi = softmax_rows(st.f.as_ref());
-        let factors = factorize(k, pi.as_ref(), par)?;
+        let factors = factorize_scaled(k, scale, pi.as_ref(), par)?;
         return Ok(at_mode(st, &ymat, pi, factors, 1));
     }
-    direct_newton(k, y, &ymat, st, opts)
+    direct_newton(prior, y, &ymat, st, opts)
 }
 
 /// Where Newton's method is: the iterate (a, f = K a, Ψ), the last change of Ψ and largest
@@ -379,14 +440,13 @@ fn at_mode(
 /// single-precision products are replaced by f64 ones. After [`KRYLOV_MAX_STEPS`] inexact
 /// steps without convergence the remaining steps are factorised.
 fn krylov_newton(
-    k: MatRef<'_, f64>,
+    (k, scale): Prior<'_>,
     y: &[usize],
     ymat: &Mat<f64>,
     st: &mut NewtonState,
     opts: &NewtonOptions,
 ) -> Result<bool> {
     let par = opts.par;
-    let (n, classes) = (st.f.nrows(), st.f.ncols());
     let mut op = crate::krylov::KernelOperator::new(k, opts.cg_f32);
     let mut tol = opts.cg_tol;
     let first = st.steps;
@@ -400,10 +460,10 @@ fn krylov_newton(
         }
         let pi = softmax_rows(st.f.as_ref());
         let g = &(ymat - &pi) - &st.a;
-        let mut kg = Mat::<f64>::zeros(n, classes);
-        gemm(kg.as_mut(), false, k, g.as_ref(), 1.0, par);
+        let kg = apply_prior(k, scale, g.as_ref(), par);
         let dir = crate::krylov::newton_direction(
             &op,
+            scale,
             pi.as_ref(),
             g.as_ref(),
             kg.as_ref(),
@@ -421,8 +481,7 @@ fn krylov_newton(
             return Ok(false);
         }
         let a_try = &st.a + &dir.da;
-        let mut f_try = Mat::<f64>::zeros(n, classes);
-        gemm(f_try.as_mut(), false, k, a_try.as_ref(), 1.0, par);
+        let f_try = apply_prior(k, scale, a_try.as_ref(), par);
         let halvings = st.accept(a_try, f_try, y, opts);
         st.steps += 1;
         tracing::trace!(
@@ -455,9 +514,12 @@ fn krylov_newton(
 /// from a good start needs fewer than 10).
 pub const KRYLOV_MAX_STEPS: usize = 40;
 
+/// The block-diagonal prior K̃: the shared kernel matrix and the class scales.
+type Prior<'a> = (MatRef<'a, f64>, &'a [f64]);
+
 /// Factorised Newton steps of Algorithm 3.3 with chord steps (see [`find_mode`]).
 fn direct_newton(
-    k: MatRef<'_, f64>,
+    prior: Prior<'_>,
     y: &[usize],
     ymat: &Mat<f64>,
     mut st: NewtonState,
@@ -479,7 +541,7 @@ fn direct_newton(
         let converged = newton_done && (refactor || st.converged_tightly(opts));
         if refactor || converged {
             drop(held.take()); // free the old factors before forming new ones
-            let factors = factorize(k, pi.as_ref(), par)?;
+            let factors = factorize_scaled(prior.0, prior.1, pi.as_ref(), par)?;
             factorisations += 1;
             if converged {
                 return Ok(at_mode(st, ymat, pi, factors, factorisations));
@@ -493,7 +555,7 @@ fn direct_newton(
         let (factors, pi_w) = held.as_ref().expect("factors held");
         let chord = !refactor;
         let (a_try, f_try) = newton_target(
-            k,
+            prior,
             ymat,
             st.f.as_ref(),
             pi_w.as_ref(),
@@ -532,7 +594,7 @@ fn direct_newton(
 /// `pi_w` is the π at which W (and the factors) were formed, `pi` the one at f (they differ
 /// in a chord step).
 fn newton_target(
-    k: MatRef<'_, f64>,
+    (k, scale): Prior<'_>,
     ymat: &Mat<f64>,
     f: MatRef<'_, f64>,
     pi_w: MatRef<'_, f64>,
@@ -549,8 +611,7 @@ fn newton_target(
             b[(i, c)] = pi_w[(i, c)] * (f[(i, c)] - pf) + ymat[(i, c)] - pi[(i, c)];
         }
     }
-    let mut kb = Mat::<f64>::zeros(n, classes);
-    gemm(kb.as_mut(), false, k, b.as_ref(), 1.0, par);
+    let kb = apply_prior(k, scale, b.as_ref(), par);
     // c = E K b
     let mut cv = Mat::<f64>::zeros(n, classes);
     for c in 0..classes {
@@ -577,8 +638,7 @@ fn newton_target(
             par,
         );
     }
-    let mut fnew = Mat::<f64>::zeros(n, classes);
-    gemm(fnew.as_mut(), false, k, a.as_ref(), 1.0, par);
+    let fnew = apply_prior(k, scale, a.as_ref(), par);
     (a, fnew)
 }
 
@@ -599,6 +659,42 @@ pub fn gradient(
     mode: &mut LaplaceMode,
     par: Par,
 ) -> Result<Vec<f64>> {
+    let classes = mode.a.ncols();
+    Ok(gradient_scaled(x, kernel, k, &unit_scales(classes), mode, par)?.kernel)
+}
+
+/// The gradient of log q for a prior with class blocks `scale[c]`·K (see [`gradient_scaled`]).
+pub struct ScaledGradient {
+    /// With respect to the kernel's own log-parameters (its log α scales every block at once).
+    pub kernel: Vec<f64>,
+    /// With respect to log α_c, the log-amplitude of class c alone (block c = α_c² K/α²);
+    /// these sum to `kernel[0]`.
+    pub class_log_amplitude: Vec<f64>,
+    /// The C×C posterior covariance of the latents at each training point, Σ_i[a,b] =
+    /// Cov(f_i^a, f_i^b) under the Laplace approximation (n·C·C numbers, point-major then
+    /// row-major); what [`crate::loo`] needs.
+    pub posterior_blocks: Vec<f64>,
+}
+
+/// [`gradient`] with class blocks `scale[c]`·K, also with respect to each class's
+/// log-amplitude.
+///
+/// For θ_c = log α_c, ∂K̃/∂θ_c = 2 K_c in block c only, so the explicit part is
+/// a_cᵀ K_c a_c − tr(Q_cc K_c) and the implicit one 2 r_cᵀ K_c a_c. The trace needs no n³ work:
+/// Q K̃ = W Σ, and with W_cb = δ_cb D_c − D_c D_b (diagonal blocks)
+/// tr((WΣ)_cc) = Σ_i π_ic (Σ_i[c,c] − Σ_b π_ib Σ_i[b,c]) from the per-point C×C blocks of Σ
+/// that the implicit term needs anyway.
+pub fn gradient_scaled(
+    x: MatRef<'_, f64>,
+    kernel: &RbfKernel,
+    k: MatRef<'_, f64>,
+    scale: &[f64],
+    mode: &mut LaplaceMode,
+    par: Par,
+) -> Result<ScaledGradient> {
+    if scale.len() != mode.a.ncols() {
+        return Err(invalid("one scale per class"));
+    }
     let fa = mode
         .factors
         .take()
@@ -623,14 +719,20 @@ pub fn gradient(
     let mut minv = Mat::<f64>::zeros(n, n);
     faer::linalg::triangular_inverse::invert_lower_triangular(minv.as_mut(), m.as_ref(), par);
     // Y_c = M⁻¹ E_c and S = Σ_c (E_c − Y_cᵀ Y_c) (lower triangle, then symmetrised).
+    // With class scales, S = Σ_c scale_c (E_c − Y_cᵀ Y_c) (the blocks' ∂K̃ are scale_c ∂K).
     // With several threads the classes are split into contiguous groups, each with its own
     // partial S (one n×n buffer per extra thread).
     let threads = class_threads(par, n).min(classes);
     let inner = if threads > 1 { Par::Seq } else { par };
-    let group = |mut es: Vec<Mat<f64>>| -> (Mat<f64>, Vec<Mat<f64>>) {
+    let group = |mut es: Vec<(usize, Mat<f64>)>| -> (Mat<f64>, Vec<Mat<f64>>) {
         let mut s = Mat::<f64>::zeros(n, n);
-        for yc in es.iter_mut() {
-            s += &*yc;
+        for (c, yc) in es.iter_mut() {
+            let sc = scale[*c];
+            if sc == 1.0 {
+                s += &*yc;
+            } else {
+                s += &*yc * sc;
+            }
             solve_lower_in_place(m.as_ref(), yc.as_mut(), inner);
             tri_matmul(
                 s.as_mut(),
@@ -640,16 +742,17 @@ pub fn gradient(
                 BlockStructure::Rectangular,
                 yc.as_ref(),
                 BlockStructure::Rectangular,
-                -1.0,
+                -sc,
                 inner,
             );
         }
-        (s, es)
+        (s, es.into_iter().map(|(_, yc)| yc).collect())
     };
+    let e: Vec<(usize, Mat<f64>)> = e.into_iter().enumerate().collect();
     let (mut s, y) = if threads > 1 {
         use rayon::prelude::*;
         let per = classes.div_ceil(threads);
-        let mut groups: Vec<Vec<Mat<f64>>> = Vec::new();
+        let mut groups: Vec<Vec<(usize, Mat<f64>)>> = Vec::new();
         let mut it = e.into_iter().peekable();
         while it.peek().is_some() {
             groups.push(it.by_ref().take(per).collect());
@@ -680,13 +783,14 @@ pub fn gradient(
                     z[r] = minv[(r, i)] - yc[r] / d;
                 }
             } else {
-                // Z_c e_i = Y_c K e_i; (K E_c K)_ii = K_iᵀ M (Y_c K_i).
+                // Z_c e_i = Y_c K_c e_i; (K_c E_c K_c)_ii = K_c,iᵀ M (Y_c K_c,i).
+                let sc = scale[c];
                 let mut zc = Mat::<f64>::zeros(n, 1);
-                gemm(zc.as_mut(), false, y[c].as_ref(), k.subcols(i, 1), 1.0, par);
+                gemm(zc.as_mut(), false, y[c].as_ref(), k.subcols(i, 1), sc, par);
                 let mut ekc = Mat::<f64>::zeros(n, 1);
                 gemm(ekc.as_mut(), false, m.as_ref(), zc.as_ref(), 1.0, par);
-                let kek: f64 = (0..n).map(|r| k[(r, i)] * ekc[(r, 0)]).sum();
-                sig[(i * classes + c) * classes + c] = k[(i, i)] - kek;
+                let kek: f64 = (0..n).map(|r| sc * k[(r, i)] * ekc[(r, 0)]).sum();
+                sig[(i * classes + c) * classes + c] = sc * k[(i, i)] - kek;
                 for r in 0..n {
                     z[r] = zc[(r, 0)];
                 }
@@ -717,9 +821,22 @@ pub fn gradient(
             sv[(i, c)] = -0.5 * p[c] * (blk[c * classes + c] - t - 2.0 * u[c] + 2.0 * v);
         }
     }
+    // tr((WΣ)_cc) = tr(Q_cc K_c), for the class amplitudes (see above).
+    let trace_qk: Vec<f64> = (0..classes)
+        .map(|c| {
+            (0..n)
+                .map(|i| {
+                    let blk = &sig[i * classes * classes..(i + 1) * classes * classes];
+                    let pb: f64 = (0..classes)
+                        .map(|b| pi[(i, b)] * blk[b * classes + c])
+                        .sum();
+                    pi[(i, c)] * (blk[c * classes + c] - pb)
+                })
+                .sum()
+        })
+        .collect();
     // r = s − Q K̃ s, with E_c v = M (Y_c v).
-    let mut ks = Mat::<f64>::zeros(n, classes);
-    gemm(ks.as_mut(), false, k, sv.as_ref(), 1.0, par);
+    let ks = apply_prior(k, scale, sv.as_ref(), par);
     let apply_e = |c: usize, v: MatRef<'_, f64>| -> Mat<f64> {
         let mut t = Mat::<f64>::zeros(n, 1);
         gemm(t.as_mut(), false, y[c].as_ref(), v, 1.0, par);
@@ -751,19 +868,37 @@ pub fn gradient(
     }
     drop(y);
     drop(m);
-    // Ω = ½ A Aᵀ − ½ S + R Aᵀ  (only its symmetric part matters).
+    // Class amplitudes: (a_c + 2 r_c)ᵀ K_c a_c − tr(Q_cc K_c).
+    let ka = apply_prior(k, scale, mode.a.as_ref(), par);
+    let class_log_amplitude = (0..classes)
+        .map(|c| {
+            let q: f64 = (0..n)
+                .map(|i| (mode.a[(i, c)] + 2.0 * r[(i, c)]) * ka[(i, c)])
+                .sum();
+            q - trace_qk[c]
+        })
+        .collect();
+    drop(ka);
+    // Ω = ½ A Aᵀ − ½ S + R Aᵀ, the A on the right scaled by class (only its symmetric part
+    // matters).
     let mut omega = s;
     omega *= -0.5;
     let mut half_a = mode.a.clone();
     half_a *= 0.5;
     half_a += &r;
+    let mut a_scaled = mode.a.clone();
+    scale_columns(a_scaled.as_mut(), scale);
     gemm(
         omega.as_mut(),
         true,
         half_a.as_ref(),
-        mode.a.transpose(),
+        a_scaled.transpose(),
         1.0,
         par,
     );
-    Ok(kernel.grad_contract(x, k, omega.as_ref(), par))
+    Ok(ScaledGradient {
+        kernel: kernel.grad_contract(x, k, omega.as_ref(), par),
+        class_log_amplitude,
+        posterior_blocks: sig,
+    })
 }

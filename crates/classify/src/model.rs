@@ -1,6 +1,10 @@
 //! Model files: an 8-byte magic, a format version, the payload length and its CRC-32, then
 //! the postcard-encoded model. Written atomically (temporary file in the same directory, then
 //! rename); a foreign, truncated, corrupt or newer file is refused with a message saying which.
+//!
+//! Versions: 1 holds the shared-kernel GP and the SVM; 2 adds the GP with one amplitude per
+//! class. A file is written with the lowest version that can hold it, so that older builds
+//! still read every model they could represent.
 
 use crate::dataset::ClassMap;
 use crate::error::{ClassifyError, Result};
@@ -15,8 +19,8 @@ use std::path::Path;
 
 /// First bytes of every model file.
 pub const MAGIC: &[u8; 8] = b"GPSORTCM";
-/// Format version written by this build (and the newest it reads).
-pub const FORMAT_VERSION: u32 = 1;
+/// Newest format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Class probabilities for feature rows: what the sorting policies need from any classifier.
@@ -89,10 +93,13 @@ struct GpState {
     method: ProbabilityMethod,
 }
 
+/// Variants are only ever appended: the index is the postcard tag.
 #[derive(Serialize, Deserialize)]
 enum Payload {
     Gp(GpState),
     Svm(Svm),
+    /// A GP with class scales s_c (format version 2).
+    GpScaled(GpState, Vec<f64>),
 }
 
 #[derive(Serialize, Deserialize)]
@@ -133,19 +140,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 impl SavedModel {
     /// Encode to the file format.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let payload = match &self.model {
-            Model::Gp(g) => Payload::Gp(GpState {
-                theta: g.kernel().theta.clone(),
-                n: g.train_x().nrows(),
-                d: g.train_x().ncols(),
-                x: flat(g.train_x()),
-                y: g.train_y().to_vec(),
-                classes: g.classes(),
-                f_cols: g.f_hat().ncols(),
-                f_hat: flat(g.f_hat().as_ref()),
-                method: g.method,
-            }),
-            Model::Svm(s) => Payload::Svm(s.clone()),
+        let (payload, version) = match &self.model {
+            Model::Gp(g) => {
+                let state = GpState {
+                    theta: g.kernel().theta.clone(),
+                    n: g.train_x().nrows(),
+                    d: g.train_x().ncols(),
+                    x: flat(g.train_x()),
+                    y: g.train_y().to_vec(),
+                    classes: g.classes(),
+                    f_cols: g.f_hat().ncols(),
+                    f_hat: flat(g.f_hat().as_ref()),
+                    method: g.method,
+                };
+                if g.has_class_amplitudes() {
+                    (Payload::GpScaled(state, g.class_scale().to_vec()), 2)
+                } else {
+                    (Payload::Gp(state), 1)
+                }
+            }
+            Model::Svm(s) => (Payload::Svm(s.clone()), 1),
         };
         let body = postcard::to_stdvec(&FileBody {
             classes: self.classes.clone(),
@@ -154,7 +168,7 @@ impl SavedModel {
         .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
         let mut out = Vec::with_capacity(HEADER + body.len());
         out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&u32::to_le_bytes(version));
         out.extend_from_slice(&(body.len() as u64).to_le_bytes());
         out.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
         out.extend_from_slice(&body);
@@ -211,19 +225,29 @@ impl SavedModel {
         let file: FileBody =
             postcard::from_bytes(body).map_err(|e| refuse(format!("corrupt: {e}")))?;
         let bad = |what: &str| refuse(format!("corrupt: inconsistent {what}"));
-        let model = match file.payload {
-            Payload::Gp(s) => {
-                if s.x.len() != s.n * s.d || s.y.len() != s.n || s.f_hat.len() != s.n * s.f_cols {
-                    return Err(bad("GP sizes"));
-                }
-                let x = Mat::from_fn(s.n, s.d, |i, j| s.x[i * s.d + j]);
-                let f = Mat::from_fn(s.n, s.f_cols, |i, j| s.f_hat[i * s.f_cols + j]);
-                let kernel = RbfKernel::from_theta(s.theta, s.d).map_err(|_| bad("kernel"))?;
-                let mut g = GpClassifier::from_mode(kernel, x, s.y, s.classes, f, par)
-                    .map_err(|e| refuse(format!("cannot rebuild the GP: {e}")))?;
-                g.method = s.method;
-                Model::Gp(Box::new(g))
+        let gp = |s: GpState, scale: Option<Vec<f64>>| -> Result<Model> {
+            if s.x.len() != s.n * s.d || s.y.len() != s.n || s.f_hat.len() != s.n * s.f_cols {
+                return Err(bad("GP sizes"));
             }
+            let scale = match scale {
+                Some(v) if v.len() == s.classes && v.iter().all(|x| x.is_finite() && *x > 0.0) => v,
+                Some(_) => return Err(bad("class scales")),
+                None => vec![1.0; s.classes],
+            };
+            let x = Mat::from_fn(s.n, s.d, |i, j| s.x[i * s.d + j]);
+            let f = Mat::from_fn(s.n, s.f_cols, |i, j| s.f_hat[i * s.f_cols + j]);
+            let kernel = RbfKernel::from_theta(s.theta, s.d).map_err(|_| bad("kernel"))?;
+            let mut g = GpClassifier::from_mode(kernel, scale, x, s.y, s.classes, f, par)
+                .map_err(|e| refuse(format!("cannot rebuild the GP: {e}")))?;
+            g.method = s.method;
+            Ok(Model::Gp(Box::new(g)))
+        };
+        let model = match file.payload {
+            Payload::Gp(s) => gp(s, None)?,
+            Payload::GpScaled(_, _) if version < 2 => {
+                return Err(bad("payload: class scales in a version-1 file"));
+            }
+            Payload::GpScaled(s, scale) => gp(s, Some(scale))?,
             Payload::Svm(s) => {
                 let pairs = s.classes * s.classes.saturating_sub(1) / 2;
                 if s.machines.len() != pairs

@@ -15,6 +15,11 @@
 //! trace(PΣ*P) = (C−1) k** − ksᵀ S ks with S = Σ_c (E_c − Y_cᵀ Y_c), the sum of the diagonal
 //! blocks of (K̃ + W⁻¹)⁻¹. With S precomputed (2C n³ flops, once) the contrast variance of a
 //! view is one triangular quadratic form: n² flops reading n²/2 numbers, instead of 3C n².
+//!
+//! With one amplitude per class (block c of K̃ is s_c K, so ks becomes s_c ks in class c) the
+//! constant direction no longer decouples; then trace(PΣ*P) = (1 − 1/C) Σ_c s_c k** − ksᵀ U ks
+//! with U = Σ_c s_c² (E_c − Y_cᵀY_c) − (Σ_c s_c² E_c − ZᵀZ)/C, Z = Σ_c s_c Y_c, which is S
+//! again when every s_c = 1 (Z = Mᵀ). Forming U costs C n³ more.
 
 use crate::laplace::Factors;
 use crate::linalg::{gemm, solve_lower_in_place};
@@ -46,8 +51,11 @@ pub struct PredictiveFactors {
     e: Stacked,
     /// Lower Cholesky factor of Σ_c E_c.
     m: Mat<f64>,
-    /// S = Σ_c (E_c − Y_cᵀY_c) (lower triangle valid), computed on first use.
+    /// S = Σ_c (E_c − Y_cᵀY_c) (lower triangle valid), computed on first use; U of the module
+    /// notes with class scales.
     s: OnceLock<Mat<f64>>,
+    /// Class scales s_c (block c of the prior is s_c K); all 1 for the shared kernel.
+    scale: Vec<f64>,
 }
 
 /// Latent mean (m×C) and one C×C covariance per test point.
@@ -57,8 +65,15 @@ impl PredictiveFactors {
     /// Take the factors at the mode (E_c are moved into the stack one at a time, so at most one
     /// extra n×n buffer is live).
     pub fn new(factors: Factors, precision: PredictPrecision) -> Self {
+        let classes = factors.e.len();
+        Self::new_scaled(factors, precision, vec![1.0; classes])
+    }
+
+    /// [`PredictiveFactors::new`] for a prior whose class blocks are `scale[c]`·K.
+    pub fn new_scaled(factors: Factors, precision: PredictPrecision, scale: Vec<f64>) -> Self {
         let Factors { e, m, .. } = factors;
         let classes = e.len();
+        assert_eq!(scale.len(), classes, "one scale per class");
         let n = m.nrows();
         // With f32 storage S must come from the f64 E_c, so it is formed now.
         let s = OnceLock::new();
@@ -67,6 +82,7 @@ impl PredictiveFactors {
                 n,
                 &m,
                 e.iter().map(|ec| ec.as_ref()),
+                &scale,
                 Par::Seq,
             ));
         }
@@ -107,7 +123,13 @@ impl PredictiveFactors {
             e: stacked,
             m,
             s,
+            scale,
         }
+    }
+
+    /// The class scales.
+    pub fn scale(&self) -> &[f64] {
+        &self.scale
     }
 
     /// S = Σ_c (E_c − Y_cᵀY_c) (lower triangle), formed on the first call.
@@ -119,12 +141,12 @@ impl PredictiveFactors {
             let rows = self.classes * self.n;
             let stack = MatRef::from_column_major_slice(e, rows, self.n);
             let blocks = (0..self.classes).map(|c| stack.subrows(c * self.n, self.n));
-            contrast_matrix(self.n, &self.m, blocks, par)
+            contrast_matrix(self.n, &self.m, blocks, &self.scale, par)
         })
     }
 
-    /// Latent means μ* = ksᵀ a (m×C) at the test points whose cross-covariances are the
-    /// columns of `ks`.
+    /// Latent means μ*_c = s_c ksᵀ a_c (m×C) at the test points whose cross-covariances are
+    /// the columns of `ks`.
     fn latent_mean(&self, ks: MatRef<'_, f64>, a: MatRef<'_, f64>, par: Par) -> Mat<f64> {
         assert_eq!(
             ks.nrows(),
@@ -133,6 +155,7 @@ impl PredictiveFactors {
         );
         let mut mean = Mat::<f64>::zeros(ks.ncols(), self.classes);
         gemm(mean.as_mut(), false, ks.transpose(), a, 1.0, par);
+        crate::laplace::scale_columns(mean.as_mut(), &self.scale);
         mean
     }
 
@@ -163,12 +186,14 @@ impl PredictiveFactors {
             par,
         );
         crate::linalg::clean_simd_state();
+        // (1 − 1/C) Σ_c s_c k** / (C − 1) = k** · mean scale.
+        let prior = prior_var * (self.scale.iter().sum::<f64>() / c as f64);
         let var = (0..m)
             .map(|j| {
                 let q: f64 = (0..n)
                     .map(|i| ks[(i, j)] * (2.0 * u[(i, j)] + s[(i, i)] * ks[(i, j)]))
                     .sum();
-                (prior_var - q / (c - 1) as f64).max(0.0)
+                (prior - q / (c - 1) as f64).max(0.0)
             })
             .collect();
         (mean, var)
@@ -237,13 +262,28 @@ impl PredictiveFactors {
                 }
             }
         }
+        // V_c = E_c (s_c ks): the class block of the cross-covariance.
+        for j in 0..m {
+            for (k, &sk) in self.scale.iter().enumerate() {
+                if sk != 1.0 {
+                    for x in &mut v[(j * c + k) * n..(j * c + k + 1) * n] {
+                        *x *= sk;
+                    }
+                }
+            }
+        }
         let mut cov: Vec<Mat<f64>> = Vec::with_capacity(m);
         for j in 0..m {
             let ksj: Vec<f64> = ks.col(j).iter().copied().collect();
             let mut s = Mat::<f64>::zeros(c, c);
             for k in 0..c {
                 let vk = &v[(j * c + k) * n..(j * c + k + 1) * n];
-                s[(k, k)] = prior_var - dot(&ksj, vk);
+                let sk = self.scale[k];
+                s[(k, k)] = if sk == 1.0 {
+                    prior_var - dot(&ksj, vk)
+                } else {
+                    sk * prior_var - sk * dot(&ksj, vk)
+                };
             }
             cov.push(s);
         }
@@ -284,7 +324,61 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// S = Σ_c (E_c − Y_cᵀY_c), Y_c = M⁻¹E_c; lower triangle only. 2C n³ flops, one n×n temporary.
+/// With unequal class scales, U of the module notes (one more n×n buffer, C n³ more flops);
+/// with equal ones s²·S.
 fn contrast_matrix<'a>(
+    n: usize,
+    m: &Mat<f64>,
+    blocks: impl Iterator<Item = MatRef<'a, f64>>,
+    scale: &[f64],
+    par: Par,
+) -> Mat<f64> {
+    let common = scale[0];
+    if scale.iter().all(|&s| s == common) {
+        let mut s = unscaled_contrast_matrix(n, m, blocks, par);
+        if common != 1.0 {
+            s *= common * common;
+        }
+        return s;
+    }
+    let inv_c = 1.0 / scale.len() as f64;
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut y = Mat::<f64>::zeros(n, n);
+    let mut z = Mat::<f64>::zeros(n, n);
+    for (ec, &sc) in blocks.zip(scale) {
+        y.copy_from(ec);
+        u += ec * (sc * sc * (1.0 - inv_c));
+        solve_lower_in_place(m.as_ref(), y.as_mut(), par);
+        tri_matmul(
+            u.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            y.transpose(),
+            BlockStructure::Rectangular,
+            y.as_ref(),
+            BlockStructure::Rectangular,
+            -sc * sc,
+            par,
+        );
+        z += &y * sc;
+    }
+    drop(y);
+    tri_matmul(
+        u.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Add,
+        z.transpose(),
+        BlockStructure::Rectangular,
+        z.as_ref(),
+        BlockStructure::Rectangular,
+        inv_c,
+        par,
+    );
+    u
+}
+
+/// S = Σ_c (E_c − Y_cᵀY_c) for the shared kernel (see [`contrast_matrix`]).
+fn unscaled_contrast_matrix<'a>(
     n: usize,
     m: &Mat<f64>,
     blocks: impl Iterator<Item = MatRef<'a, f64>>,

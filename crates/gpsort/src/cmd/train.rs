@@ -2,8 +2,8 @@
 
 use anyhow::{Context, bail};
 use gpsort_classify::{
-    ClassMap, Dataset, GpClassifier, GpOptions, Model, Par, ProbabilityMethod, SavedModel, Svm,
-    SvmOptions,
+    ClassMap, Dataset, GpClassifier, GpOptions, Model, Par, ProbabilityMethod, SavedModel,
+    Selection, Svm, SvmOptions,
 };
 use std::path::PathBuf;
 use std::time::Instant;
@@ -15,6 +15,15 @@ pub enum Kind {
     Gp,
     /// One-vs-one RBF SVM with coupled Platt probabilities.
     Svm,
+}
+
+/// How the GP's hyper-parameters are chosen.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Select {
+    /// Maximise the approximate marginal likelihood (ML-II).
+    Evidence,
+    /// ML-II, then minimise the plug-in rule's leave-one-out log-loss from there.
+    Loo,
 }
 
 /// Arguments of `gpsort train`.
@@ -30,12 +39,18 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// Fixed hyper-parameters, skipping optimisation: GP `alpha,beta` (or `alpha,beta1,…,betad`
-    /// with --ard); SVM `C,gamma`.
+    /// with --ard; `alpha1,…,alphaC,beta…` with --class-amplitudes); SVM `C,gamma`.
     #[arg(long, value_delimiter = ',')]
     pub hyper: Option<Vec<f64>>,
     /// GP: one length-scale per feature (ARD).
     #[arg(long)]
     pub ard: bool,
+    /// GP: one amplitude per class (3 or more classes), optimised from the shared optimum.
+    #[arg(long)]
+    pub class_amplitudes: bool,
+    /// GP: how the hyper-parameters are chosen.
+    #[arg(long, value_enum, default_value = "evidence")]
+    pub select: Select,
     /// GP: extra random optimiser starts.
     #[arg(long, default_value_t = 0)]
     pub restarts: usize,
@@ -81,6 +96,41 @@ fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>
     Ok((data, classes, y))
 }
 
+/// `--hyper` for the GP as log-parameters in [`GpOptions::theta`]'s layout: amplitudes (one, or
+/// one per class), then length-scales (one, or one per feature; one is copied with `--ard`).
+fn gp_hyper(h: &[f64], args: &Args, classes: usize, dim: usize) -> anyhow::Result<Vec<f64>> {
+    let amplitudes = if args.class_amplitudes { classes } else { 1 };
+    let betas = h.len().saturating_sub(amplitudes);
+    let fits = betas == 1 || (args.ard && betas == dim);
+    if !fits || h.iter().any(|v| v.is_nan() || *v <= 0.0) {
+        bail!(
+            "--hyper needs {} positive amplitude(s), then one length-scale{}: got {} values {h:?}",
+            amplitudes,
+            if args.ard {
+                format!(" or {dim} (--ard)")
+            } else {
+                String::new()
+            },
+            h.len()
+        );
+    }
+    let mut theta: Vec<f64> = h[..amplitudes].iter().map(|v| v.ln()).collect();
+    if args.ard && betas == 1 {
+        theta.extend(std::iter::repeat_n(h[amplitudes].ln(), dim));
+    } else {
+        theta.extend(h[amplitudes..].iter().map(|v| v.ln()));
+    }
+    Ok(theta)
+}
+
+/// Comma-separated exponentials of log-parameters.
+fn exp_list(t: &[f64]) -> String {
+    t.iter()
+        .map(|v| format!("{:.6}", v.exp()))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 /// Run `gpsort train`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (data, classes, y) = load(&args.features)?;
@@ -96,18 +146,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Kind::Gp => {
             let theta = match &args.hyper {
                 None => None,
-                Some(h) if h.len() < 2 || h.iter().any(|v| v.is_nan() || *v <= 0.0) => {
-                    bail!("--hyper needs positive alpha,beta[,beta…], got {h:?}")
-                }
-                Some(h) if args.ard && h.len() == 2 => Some(
-                    std::iter::once(h[0].ln())
-                        .chain(std::iter::repeat_n(h[1].ln(), d))
-                        .collect(),
-                ),
-                Some(h) => Some(h.iter().map(|v| v.ln()).collect::<Vec<f64>>()),
+                Some(h) => Some(gp_hyper(h, &args, c, d)?),
             };
             let opts = GpOptions {
                 ard: args.ard,
+                class_amplitudes: args.class_amplitudes,
+                selection: match args.select {
+                    Select::Evidence => Selection::Evidence,
+                    Select::Loo => Selection::LooPlugIn,
+                },
                 theta,
                 restarts: args.restarts,
                 seed: args.seed,
@@ -127,17 +174,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("training a GP on {}", args.features.display()))?;
             bar.finish_and_clear();
             gp.method = ProbabilityMethod::parse(&args.method, args.draws, args.seed, 10)?;
-            let th = &gp.kernel().theta;
+            let th = gp.hyper();
+            let amplitudes = if gp.has_class_amplitudes() { c } else { 1 };
             eprintln!(
-                "train: GP log q = {:.6}, final fit {} Newton steps, alpha = {:.6}, beta = {}, {} evaluations over {} start(s){}",
+                "train: GP log q = {:.6}, final fit {} Newton steps, alpha = {}, beta = {}, {} evaluations over {} start(s){}",
                 gp.logq(),
                 gp.newton_steps(),
-                th[0].exp(),
-                th[1..]
-                    .iter()
-                    .map(|t| format!("{:.6}", t.exp()))
-                    .collect::<Vec<_>>()
-                    .join(","),
+                exp_list(&th[..amplitudes]),
+                exp_list(&th[amplitudes..]),
                 report.evaluations,
                 report.starts.max(1),
                 if report.message.is_empty() {
@@ -146,6 +190,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     format!(" ({})", report.message)
                 }
             );
+            if let Some(loo) = &report.loo {
+                eprintln!(
+                    "train: LOO plug-in log-loss {:.5} at the evidence optimum ({}), {:.5} chosen; {} Laplace fits",
+                    loo.start,
+                    exp_list(&loo.evidence_theta),
+                    loo.chosen,
+                    loo.evaluations
+                );
+            }
             Model::Gp(Box::new(gp))
         }
         Kind::Svm => {

@@ -1,0 +1,201 @@
+//! Hyper-parameters by leave-one-out log-loss instead of the marginal likelihood.
+//!
+//! The evidence optimum (ML-II) is the default. It is not the optimum of the plug-in rule's
+//! held-out log-loss: at n = 6400 on the bench data softmax(μ*) at the ML-II kernel is
+//! over-confident (10,000 fresh views: log-loss 0.1058 at α = 8.46, 0.1033 at α = 6.0, same β;
+//! docs/classify.md, session 6). [`Selection::LooPlugIn`] keeps the ML-II length-scales and
+//! chooses the amplitude — the parameter that sets how confident the latent mean is — by
+//! minimising the LOO log-loss of the plug-in rule ([`crate::loo`]) with Brent's method
+//! (argmin) over a shift of log α (of every class's log α_c with class amplitudes) in
+//! [−1.2, +0.6] around the ML-II value. The ML-II point itself is evaluated first and kept if
+//! nothing beats it. One dimension because a search over the length-scales too followed a long
+//! valley of the noisy LOO surface far from the evidence optimum (n = 400: β 1.66 → 0.79, with
+//! a worse held-out log-loss) and needed twice the fits. Each evaluation is one warm-started
+//! Laplace fit plus the posterior blocks, about one ML-II evaluation.
+
+use crate::error::{ClassifyError, Result, invalid};
+use crate::gp::split_hyper;
+use crate::laplace::{NewtonOptions, find_mode_scaled, gradient_scaled};
+use crate::loo::loo_plugin;
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::brent::BrentOpt;
+use faer::{Mat, MatRef};
+use std::cell::RefCell;
+
+/// How the hyper-parameters are chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Selection {
+    /// Maximise the approximate log marginal likelihood log q (ML-II).
+    #[default]
+    Evidence,
+    /// ML-II, then minimise the plug-in rule's leave-one-out log-loss from there.
+    LooPlugIn,
+}
+
+/// The bracket of the log-amplitude shift searched.
+pub const LOO_SHIFT: (f64, f64) = (-1.2, 0.6);
+
+/// What the LOO search found.
+pub struct LooChoice {
+    /// The chosen log-parameters.
+    pub theta: Vec<f64>,
+    /// Their LOO log-loss.
+    pub loo_log_loss: f64,
+    /// LOO log-loss at the start (the ML-II optimum).
+    pub start_loo_log_loss: f64,
+    /// Laplace fits spent.
+    pub evaluations: usize,
+    /// a = K̃⁻¹ f̂ at the chosen point (warm start of the final fit).
+    pub warm: Option<Mat<f64>>,
+}
+
+/// One LOO evaluation: θ, its LOO log-loss (∞ if the fit failed) and â.
+type Seen = (Vec<f64>, f64, Option<Mat<f64>>);
+
+/// Called after every LOO evaluation with θ and its LOO log-loss (progress).
+type Observer<'a> = &'a mut dyn FnMut(&[f64], f64);
+
+/// The LOO objective of a log-amplitude shift: one Laplace fit per call, warm-started from the
+/// previous one.
+struct LooCost<'a> {
+    /// The ML-II log-parameters and how many leading entries are amplitudes.
+    theta0: Vec<f64>,
+    amplitudes: usize,
+    x: MatRef<'a, f64>,
+    y: &'a [usize],
+    classes: usize,
+    class_amplitudes: bool,
+    bounds: (f64, f64),
+    newton: NewtonOptions,
+    warm: RefCell<Option<Mat<f64>>>,
+    seen: RefCell<Vec<Seen>>,
+    observe: RefCell<Observer<'a>>,
+}
+
+impl LooCost<'_> {
+    /// θ with every amplitude entry shifted by `shift`.
+    fn shifted(&self, shift: f64) -> Vec<f64> {
+        let mut t = self.theta0.clone();
+        for v in &mut t[..self.amplitudes] {
+            *v += shift;
+        }
+        t
+    }
+
+    fn loo(&self, theta: &[f64]) -> Result<(f64, Mat<f64>)> {
+        let (kernel, scale) =
+            split_hyper(theta, self.classes, self.class_amplitudes, self.x.ncols())?;
+        let k = kernel.gram(self.x, self.newton.par);
+        let start = self.warm.borrow().clone();
+        let mut m = find_mode_scaled(
+            k.as_ref(),
+            &scale,
+            self.y,
+            self.classes,
+            start.as_ref().map(|a| a.as_ref()),
+            &self.newton,
+        )?;
+        let (f, pi) = (m.f.clone(), m.pi.clone());
+        let g = gradient_scaled(self.x, &kernel, k.as_ref(), &scale, &mut m, self.newton.par)?;
+        let loo = loo_plugin(f.as_ref(), pi.as_ref(), self.y, &g.posterior_blocks)?;
+        Ok((loo.log_loss, m.a))
+    }
+}
+
+impl CostFunction for LooCost<'_> {
+    type Param = f64;
+    type Output = f64;
+
+    fn cost(&self, shift: &f64) -> std::result::Result<f64, argmin::core::Error> {
+        let theta = &self.shifted(*shift);
+        let inside = theta
+            .iter()
+            .all(|t| (self.bounds.0..=self.bounds.1).contains(t));
+        let (value, a) = if inside {
+            match self.loo(theta) {
+                Ok((v, a)) => (v, Some(a)),
+                Err(e) => {
+                    tracing::warn!(?theta, "LOO evaluation failed: {e}");
+                    (f64::INFINITY, None)
+                }
+            }
+        } else {
+            (f64::INFINITY, None)
+        };
+        if let Some(a) = &a {
+            *self.warm.borrow_mut() = Some(a.clone());
+        }
+        tracing::debug!(?theta, loo = value, "LOO objective");
+        (self.observe.borrow_mut())(theta, value);
+        self.seen.borrow_mut().push((theta.clone(), value, a));
+        // A failed or out-of-bounds point is simply the worst.
+        Ok(if value.is_finite() { value } else { f64::MAX })
+    }
+}
+
+/// Minimise the plug-in LOO log-loss over a shift of the log-amplitudes of `theta0` (the
+/// ML-II optimum), with at most `iterations` Brent iterations to an accuracy of `tol` in the
+/// shift.
+#[allow(clippy::too_many_arguments)]
+pub fn loo_select(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    class_amplitudes: bool,
+    theta0: &[f64],
+    warm: Option<Mat<f64>>,
+    (bounds, tol, iterations): ((f64, f64), f64, u64),
+    newton: &NewtonOptions,
+    observe: &mut dyn FnMut(&[f64], f64),
+) -> Result<LooChoice> {
+    if classes < 3 {
+        return Err(invalid(
+            "LOO selection is implemented for the softmax model (3+ classes)",
+        ));
+    }
+    let cost = LooCost {
+        theta0: theta0.to_vec(),
+        amplitudes: if class_amplitudes { classes } else { 1 },
+        x,
+        y,
+        classes,
+        class_amplitudes,
+        bounds,
+        newton: *newton,
+        warm: RefCell::new(warm),
+        seen: RefCell::new(Vec::new()),
+        observe: RefCell::new(observe),
+    };
+    // The evidence optimum first: the search can only improve on it.
+    cost.cost(&0.0)
+        .map_err(|e| invalid(format!("LOO at the evidence optimum: {e}")))?;
+    let solver = BrentOpt::new(LOO_SHIFT.0, LOO_SHIFT.1).set_tolerance(1e-3, tol);
+    let mut res = Executor::new(cost, solver)
+        .configure(|s| s.max_iters(iterations))
+        .run()
+        .map_err(|e| invalid(format!("LOO search failed: {e}")))?;
+    tracing::info!(
+        iterations = res.state().get_iter(),
+        reason = %res.state().get_termination_status(),
+        "LOO search done"
+    );
+    let cost = res
+        .problem
+        .take_problem()
+        .ok_or_else(|| invalid("the LOO search lost its objective"))?;
+    let seen = cost.seen.into_inner();
+    let start_loo_log_loss = seen.first().map_or(f64::INFINITY, |s| s.1);
+    let evaluations = seen.len();
+    let best = seen
+        .into_iter()
+        .filter(|s| s.1.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .ok_or_else(|| ClassifyError::Invalid("every LOO evaluation failed".into()))?;
+    Ok(LooChoice {
+        theta: best.0,
+        loo_log_loss: best.1,
+        start_loo_log_loss,
+        evaluations,
+        warm: best.2,
+    })
+}
