@@ -334,20 +334,25 @@ fn contrast_matrix<'a>(
     par: Par,
 ) -> Mat<f64> {
     let common = scale[0];
-    if scale.iter().all(|&s| s == common) {
-        let mut s = unscaled_contrast_matrix(n, m, blocks, par);
-        if common != 1.0 {
-            s *= common * common;
-        }
-        return s;
-    }
+    let equal = scale.iter().all(|&s| s == common);
     let inv_c = 1.0 / scale.len() as f64;
     let mut u = Mat::<f64>::zeros(n, n);
     let mut y = Mat::<f64>::zeros(n, n);
-    let mut z = Mat::<f64>::zeros(n, n);
+    // Z = Σ_c s_c Y_c, needed only when the scales differ (otherwise Z = s Mᵀ).
+    let mut z = (!equal).then(|| Mat::<f64>::zeros(n, n));
     for (ec, &sc) in blocks.zip(scale) {
+        // Equal scales: S itself (scaled by s² at the end); else U's weights.
+        let (weight, minus) = if equal {
+            (1.0, -1.0)
+        } else {
+            (sc * sc * (1.0 - inv_c), -sc * sc)
+        };
         y.copy_from(ec);
-        u += ec * (sc * sc * (1.0 - inv_c));
+        if weight == 1.0 {
+            u += ec;
+        } else {
+            u += ec * weight;
+        }
         solve_lower_in_place(m.as_ref(), y.as_mut(), par);
         tri_matmul(
             u.as_mut(),
@@ -357,50 +362,28 @@ fn contrast_matrix<'a>(
             BlockStructure::Rectangular,
             y.as_ref(),
             BlockStructure::Rectangular,
-            -sc * sc,
+            minus,
             par,
         );
-        z += &y * sc;
+        if let Some(z) = z.as_mut() {
+            *z += &y * sc;
+        }
     }
     drop(y);
-    tri_matmul(
-        u.as_mut(),
-        BlockStructure::TriangularLower,
-        Accum::Add,
-        z.transpose(),
-        BlockStructure::Rectangular,
-        z.as_ref(),
-        BlockStructure::Rectangular,
-        inv_c,
-        par,
-    );
-    u
-}
-
-/// S = Σ_c (E_c − Y_cᵀY_c) for the shared kernel (see [`contrast_matrix`]).
-fn unscaled_contrast_matrix<'a>(
-    n: usize,
-    m: &Mat<f64>,
-    blocks: impl Iterator<Item = MatRef<'a, f64>>,
-    par: Par,
-) -> Mat<f64> {
-    let mut s = Mat::<f64>::zeros(n, n);
-    let mut y = Mat::<f64>::zeros(n, n);
-    for ec in blocks {
-        y.copy_from(ec);
-        s += ec;
-        solve_lower_in_place(m.as_ref(), y.as_mut(), par);
-        tri_matmul(
-            s.as_mut(),
+    match z {
+        Some(z) => tri_matmul(
+            u.as_mut(),
             BlockStructure::TriangularLower,
             Accum::Add,
-            y.transpose(),
+            z.transpose(),
             BlockStructure::Rectangular,
-            y.as_ref(),
+            z.as_ref(),
             BlockStructure::Rectangular,
-            -1.0,
+            inv_c,
             par,
-        );
+        ),
+        None if common != 1.0 => u *= common * common,
+        None => {}
     }
-    s
+    u
 }
