@@ -4,7 +4,7 @@
 //! usage: kernels_time [N] [THREADS]
 
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri};
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat};
 use gpsort_classify::linalg::{cholesky_in_place, clean_simd_state, gemm};
 use std::time::Instant;
 
@@ -28,11 +28,7 @@ fn exp_ns(v: &[f64]) -> f64 {
 fn main() {
     let n: usize = std::env::args().nth(1).map_or(1600, |s| s.parse().unwrap());
     let threads: usize = std::env::args().nth(2).map_or(1, |s| s.parse().unwrap());
-    let par = if threads > 1 {
-        Par::rayon(threads)
-    } else {
-        Par::Seq
-    };
+    let par = gpsort_classify::linalg::parallelism(threads);
     let v: Vec<f64> = (0..2_560_000).map(|i| -0.3 * i as f64 / 2.56e6).collect();
     println!("exp before any faer call: {:.1} ns", exp_ns(&v));
     // A symmetric positive-definite test matrix.

@@ -8,7 +8,7 @@
 use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::{NewtonOptions, find_mode, gradient_scaled, unit_scales};
 use gpsort_classify::loo::loo_plugin;
-use gpsort_classify::{ClassMap, Dataset, Mat, Par};
+use gpsort_classify::{ClassMap, Dataset, Mat};
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -19,11 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let train = Dataset::read(Path::new(&args[1]))?;
     let test = Dataset::read(Path::new(&args[2]))?;
     let threads: usize = args[3].parse()?;
-    let par = if threads > 1 {
-        Par::rayon(threads)
-    } else {
-        Par::Seq
-    };
+    let par = gpsort_classify::linalg::parallelism(threads);
     let classes = ClassMap::from_labels(&train.labels);
     let y = classes.indices(&train.labels, Path::new(&args[1]))?;
     let yt = classes.indices(&test.labels, Path::new(&args[2]))?;
@@ -37,7 +33,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let kern = RbfKernel::isotropic(v[0], v[1]);
         let k = kern.gram(train.x.as_ref(), par);
         let mut mode = find_mode(k.as_ref(), &y, c, None, &newton)?;
-        let (logq, a, f, pi) = (mode.logq, mode.a.clone(), mode.f.clone(), mode.pi.clone());
         let g = gradient_scaled(
             train.x.as_ref(),
             &kern,
@@ -47,18 +42,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             par,
         )?;
         drop(k);
-        let loo = loo_plugin(f.as_ref(), pi.as_ref(), &y, &g.posterior_blocks)?;
+        let loo = loo_plugin(mode.f.as_ref(), mode.pi.as_ref(), &y, &g.posterior_blocks)?;
         // Plug-in test predictions need only μ* = k*ᵀ â.
         let ks = kern.cross(train.x.as_ref(), test.x.as_ref(), par);
         let mut mu = Mat::<f64>::zeros(test.x.nrows(), c);
-        gpsort_classify::linalg::gemm(mu.as_mut(), false, ks.transpose(), a.as_ref(), 1.0, par);
+        gpsort_classify::linalg::gemm(
+            mu.as_mut(),
+            false,
+            ks.transpose(),
+            mode.a.as_ref(),
+            1.0,
+            par,
+        );
         let (mut loss, mut wrong) = (0.0, 0);
         for j in 0..mu.nrows() {
             let row: Vec<f64> = (0..c).map(|q| mu[(j, q)]).collect();
             let p = gpsort_classify::likelihood::softmax(&row);
             loss -= p[yt[j]].max(f64::MIN_POSITIVE).ln();
-            let best = (0..c).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap_or(0);
-            wrong += usize::from(best != yt[j]);
+            wrong += usize::from(gpsort_classify::metrics::argmax(&p) != yt[j]);
         }
         let m = mu.nrows() as f64;
         println!(
@@ -66,7 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
              \"test_log_loss\": {:.5}, \"test_error\": {:.4}, \"test_views\": {}}}",
             v[0],
             v[1],
-            logq,
+            mode.logq,
             loo.log_loss,
             loo.error_rate,
             loss / m,

@@ -5,7 +5,7 @@
 
 use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::{LaplaceMode, NewtonOptions, find_mode, gradient};
-use gpsort_classify::{ClassMap, Dataset, Par};
+use gpsort_classify::{ClassMap, Dataset};
 use std::path::Path;
 use std::time::Instant;
 
@@ -35,11 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let data = Dataset::read(Path::new(&args[1]))?;
     let threads: usize = args[2].parse()?;
-    let par = if threads > 1 {
-        Par::rayon(threads)
-    } else {
-        Par::Seq
-    };
+    let par = gpsort_classify::linalg::parallelism(threads);
     let h: Vec<f64> = args[3]
         .split(',')
         .map(|s| s.parse())

@@ -5,7 +5,7 @@
 //! hyper-parameter optimisation. Prints one JSON line: wall and CPU seconds (process user +
 //! system time, all threads), evaluations, Newton steps, log q and the chosen α, β.
 
-use gpsort_classify::{ClassMap, Dataset, GpClassifier, GpOptions, Par};
+use gpsort_classify::{ClassMap, Dataset, GpClassifier, GpOptions};
 use std::path::Path;
 use std::time::Instant;
 
@@ -26,11 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let data = Dataset::read(Path::new(&args[1]))?;
     let threads: usize = args.get(2).map_or(Ok(1), |s| s.parse())?;
-    let par = if threads > 1 {
-        Par::rayon(threads)
-    } else {
-        Par::Seq
-    };
+    let par = gpsort_classify::linalg::parallelism(threads);
     let classes = ClassMap::from_labels(&data.labels);
     let y = classes.indices(&data.labels, Path::new(&args[1]))?;
     let mut opts = GpOptions::default();

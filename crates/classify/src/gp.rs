@@ -6,11 +6,13 @@ use crate::binary::{BinaryMode, find_mode_binary, gradient_binary, latent_binary
 use crate::error::{Result, invalid};
 use crate::kernel::RbfKernel;
 use crate::laplace::{
-    NewtonOptions, factorize_scaled, find_mode_scaled, gradient_scaled, one_hot, unit_scales,
+    LaplaceMode, NewtonOptions, ScaledGradient, factorize_scaled, find_mode_scaled,
+    gradient_scaled, one_hot, unit_scales,
 };
 use crate::optimize::{LbfgsOptions, minimize_box};
 use crate::predict::{ProbabilityMethod, class_probabilities, entropy, normal_draws};
 use crate::predictor::{PredictPrecision, PredictiveFactors};
+pub use crate::select::LooReport;
 use crate::select::{Selection, loo_select};
 use faer::{Mat, MatRef, Par};
 use rand::{RngExt, SeedableRng};
@@ -121,19 +123,6 @@ pub struct FitReport {
     /// With [`Selection::LooPlugIn`]: the plug-in LOO log-loss at the ML-II optimum and at the
     /// chosen point, and the Laplace fits the search spent (also counted in `evaluations`).
     pub loo: Option<LooReport>,
-}
-
-/// What the LOO search of [`Selection::LooPlugIn`] did.
-#[derive(Clone, Debug)]
-pub struct LooReport {
-    /// LOO log-loss at the ML-II optimum.
-    pub start: f64,
-    /// LOO log-loss at the chosen hyper-parameters.
-    pub chosen: f64,
-    /// Laplace fits of the search.
-    pub evaluations: usize,
-    /// The ML-II optimum it started from.
-    pub evidence_theta: Vec<f64>,
 }
 
 /// Predictions at m test points.
@@ -263,10 +252,16 @@ pub fn split_hyper(
     Ok((kernel, scale))
 }
 
+/// How many leading log-parameters are amplitudes: one per class with `class_amplitudes`,
+/// else one (the rest are length-scales).
+pub fn amplitude_count(class_amplitudes: bool, classes: usize) -> usize {
+    if class_amplitudes { classes } else { 1 }
+}
+
 /// An isotropic `[log α, log β]` laid out as `opts` asks: α copied to every class with
 /// `class_amplitudes`, β to every feature with `ard`.
 fn expand_hyper(iso: &[f64], classes: usize, dim: usize, opts: &GpOptions) -> Vec<f64> {
-    let amplitudes = if opts.class_amplitudes { classes } else { 1 };
+    let amplitudes = amplitude_count(opts.class_amplitudes, classes);
     let betas = if opts.ard { dim } else { 1 };
     let mut theta = vec![iso[0]; amplitudes];
     theta.extend(std::iter::repeat_n(iso[1], betas));
@@ -336,10 +331,6 @@ impl GpClassifier {
             None => optimise(x, y, classes, opts, &newton, observe)?,
         };
         if opts.selection == Selection::LooPlugIn && opts.theta.is_none() {
-            let loose = NewtonOptions {
-                tol_f: newton.tol_f.max(1e-5),
-                ..newton
-            };
             let mut count = 0;
             let newton_steps = report.newton_steps;
             let choice = loo_select(
@@ -350,7 +341,7 @@ impl GpClassifier {
                 &theta,
                 warm.take(),
                 (opts.bounds, 0.02, opts.loo_iterations),
-                &loose,
+                &optimiser_newton(&newton),
                 &mut |t, loo| {
                     count += 1;
                     observe(&Evaluation {
@@ -363,19 +354,9 @@ impl GpClassifier {
                     tracing::debug!(loo, "LOO evaluation");
                 },
             )?;
-            tracing::info!(
-                start = choice.start_loo_log_loss,
-                chosen = choice.loo_log_loss,
-                evaluations = choice.evaluations,
-                "hyper-parameters by LOO log-loss"
-            );
-            report.evaluations += choice.evaluations;
-            report.loo = Some(LooReport {
-                start: choice.start_loo_log_loss,
-                chosen: choice.loo_log_loss,
-                evaluations: choice.evaluations,
-                evidence_theta: std::mem::replace(&mut theta, choice.theta),
-            });
+            report.evaluations += choice.report.evaluations;
+            report.loo = Some(choice.report);
+            theta = choice.theta;
             warm = choice.warm;
         }
         let (kernel, scale) = split_hyper(&theta, classes, opts.class_amplitudes, x.ncols())?;
@@ -691,6 +672,34 @@ fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
     Ok(())
 }
 
+/// One Laplace fit of the softmax model at the log-parameters `theta` (laid out as
+/// `class_amplitudes` says), warm-started from a = `warm`, and the gradient of log q there:
+/// one evaluation of the optimiser or of the LOO search. The mode keeps f̂, â, π̂ and log q;
+/// its factors are consumed by the gradient.
+pub(crate) fn softmax_evaluation(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    (theta, class_amplitudes): (&[f64], bool),
+    warm: Option<MatRef<'_, f64>>,
+    newton: &NewtonOptions,
+) -> Result<(LaplaceMode, ScaledGradient)> {
+    let (kernel, scale) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
+    let k = kernel.gram(x, newton.par);
+    let mut m = find_mode_scaled(k.as_ref(), &scale, y, classes, warm, newton)?;
+    let g = gradient_scaled(x, &kernel, k.as_ref(), &scale, &mut m, newton.par)?;
+    Ok((m, g))
+}
+
+/// The Newton settings of the evaluations before the final fit (looser in f: the
+/// hyper-parameters need no more).
+fn optimiser_newton(newton: &NewtonOptions) -> NewtonOptions {
+    NewtonOptions {
+        tol_f: newton.tol_f.max(1e-5),
+        ..*newton
+    }
+}
+
 /// −log q and its gradient at θ, warm-starting Newton from the previous evaluation.
 #[allow(clippy::too_many_arguments)]
 fn objective(
@@ -703,9 +712,9 @@ fn objective(
     newton: &NewtonOptions,
     steps: &mut usize,
 ) -> Result<(f64, Vec<f64>)> {
-    let (kernel, scale) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
-    let k = kernel.gram(x, newton.par);
     let (lq, g) = if classes == 2 {
+        let (kernel, _) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
+        let k = kernel.gram(x, newton.par);
         let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
         *steps += m.iterations;
         (
@@ -714,18 +723,17 @@ fn objective(
         )
     } else {
         let start = warm.borrow();
-        let mut m = find_mode_scaled(
-            k.as_ref(),
-            &scale,
+        let (m, sg) = softmax_evaluation(
+            x,
             y,
             classes,
+            (theta, class_amplitudes),
             start.as_ref().map(|a| a.as_ref()),
             newton,
         )?;
         drop(start);
         *steps += m.iterations;
         let iterations = m.iterations;
-        let sg = gradient_scaled(x, &kernel, k.as_ref(), &scale, &mut m, newton.par)?;
         let g = if class_amplitudes {
             // The kernel's own log α is fixed at 0; each class has its own.
             let mut g = sg.class_log_amplitude;
@@ -754,14 +762,17 @@ fn optimise(
     observe: &mut dyn FnMut(&Evaluation),
 ) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
     let mut lbfgs = opts.lbfgs.clone();
-    // The isotropic stage of an ARD fit: its evaluations, Newton steps and last â.
+    // ARD and class amplitudes start from the isotropic optimum (`isotropic_start`), unless
+    // given a start.
+    let staged = opts.start.is_none() && (opts.ard || opts.class_amplitudes);
+    // The isotropic stage: its evaluations, Newton steps and last â.
     let mut before = (0, 0, None);
     let t0 = match &opts.start {
         Some(t) => {
             split_hyper(t, classes, opts.class_amplitudes, x.ncols())?;
             t.clone()
         }
-        None if opts.ard || opts.class_amplitudes => {
+        None if staged => {
             let (t, report, warm) = isotropic_start(x, y, classes, opts, newton, observe)?;
             lbfgs.first_step = lbfgs.first_step.min(0.25);
             before = (report.evaluations, report.newton_steps, warm);
@@ -780,21 +791,14 @@ fn optimise(
     // An ARD fit spends its restarts in the isotropic stage: a random jump in hundreds of
     // length-scales lands in the poor optima that stage exists to avoid (and one with class
     // amplitudes, whose start is the isotropic optimum too).
-    let restarts = if (opts.ard || opts.class_amplitudes) && opts.start.is_none() {
-        0
-    } else {
-        opts.restarts
-    };
+    let restarts = if staged { 0 } else { opts.restarts };
     for _ in 0..restarts {
         starts.push(t0.iter().map(|v| v + rng.random_range(-2.0..2.0)).collect());
     }
     let p = t0.len();
     let lo = vec![opts.bounds.0; p];
     let hi = vec![opts.bounds.1; p];
-    let loose = NewtonOptions {
-        tol_f: newton.tol_f.max(1e-5),
-        ..*newton
-    };
+    let loose = optimiser_newton(newton);
     let mut best: Option<BestStart> = None;
     let (mut evaluations, mut newton_steps, mut warm_first) = before;
     for (s, start) in starts.iter().enumerate() {
@@ -942,9 +946,7 @@ impl GpClassifier {
     ) -> Result<Self> {
         validate(x.as_ref(), &y, classes)?;
         kernel.check_dim(x.ncols())?;
-        if scale.len() != classes || scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(invalid("class scales must be positive, one per class"));
-        }
+        crate::laplace::check_scales(&scale, classes)?;
         let newton = NewtonOptions {
             par,
             ..Default::default()

@@ -154,6 +154,16 @@ pub fn apply_prior(k: MatRef<'_, f64>, scale: &[f64], v: MatRef<'_, f64>, par: P
     out
 }
 
+/// Check that `scale` holds one positive finite scale per class.
+pub fn check_scales(scale: &[f64], classes: usize) -> Result<()> {
+    if scale.len() != classes || scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(invalid(format!(
+            "need {classes} positive finite class scales, got {scale:?}"
+        )));
+    }
+    Ok(())
+}
+
 /// Every class at scale 1: the shared kernel.
 pub fn unit_scales(classes: usize) -> Vec<f64> {
     vec![1.0; classes]
@@ -306,11 +316,7 @@ pub fn find_mode_scaled(
     opts: &NewtonOptions,
 ) -> Result<LaplaceMode> {
     let n = k.nrows();
-    if scale.len() != classes || scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-        return Err(invalid(format!(
-            "need {classes} positive finite class scales, got {scale:?}"
-        )));
-    }
+    check_scales(scale, classes)?;
     if y.len() != n || k.ncols() != n {
         return Err(invalid(format!(
             "{} labels for a {}×{} kernel",

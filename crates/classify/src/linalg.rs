@@ -115,6 +115,15 @@ pub fn clean_simd_state() {
     std::hint::black_box(v.norm_l2());
 }
 
+/// The faer parallelism for a thread count: sequential for 0 or 1, else a rayon pool.
+pub fn parallelism(threads: usize) -> Par {
+    if threads > 1 {
+        Par::rayon(threads)
+    } else {
+        Par::Seq
+    }
+}
+
 /// dst = alpha · lhs · rhs (+ dst when `accumulate`).
 pub fn gemm(
     dst: MatMut<'_, f64>,

@@ -69,8 +69,7 @@ pub fn loo_plugin(
         }
         let q = softmax(&mu);
         loss -= q[y[i]].max(f64::MIN_POSITIVE).ln();
-        let best = (0..c).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap_or(0);
-        if best != y[i] {
+        if crate::metrics::argmax(&q) != y[i] {
             wrong += 1;
         }
         for a in 0..c {

@@ -230,7 +230,7 @@ impl SavedModel {
                 return Err(bad("GP sizes"));
             }
             let scale = match scale {
-                Some(v) if v.len() == s.classes && v.iter().all(|x| x.is_finite() && *x > 0.0) => v,
+                Some(v) if crate::laplace::check_scales(&v, s.classes).is_ok() => v,
                 Some(_) => return Err(bad("class scales")),
                 None => vec![1.0; s.classes],
             };

@@ -127,11 +127,6 @@ impl PredictiveFactors {
         }
     }
 
-    /// The class scales.
-    pub fn scale(&self) -> &[f64] {
-        &self.scale
-    }
-
     /// S = Σ_c (E_c − Y_cᵀY_c) (lower triangle), formed on the first call.
     fn s(&self, par: Par) -> &Mat<f64> {
         self.s.get_or_init(|| {

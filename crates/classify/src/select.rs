@@ -14,8 +14,8 @@
 //! Laplace fit plus the posterior blocks, about one ML-II evaluation.
 
 use crate::error::{ClassifyError, Result, invalid};
-use crate::gp::split_hyper;
-use crate::laplace::{NewtonOptions, find_mode_scaled, gradient_scaled};
+use crate::gp::{amplitude_count, softmax_evaluation};
+use crate::laplace::NewtonOptions;
 use crate::loo::loo_plugin;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::brent::BrentOpt;
@@ -35,18 +35,27 @@ pub enum Selection {
 /// The bracket of the log-amplitude shift searched.
 pub const LOO_SHIFT: (f64, f64) = (-1.2, 0.6);
 
+/// What the LOO search of [`Selection::LooPlugIn`] did (`FitReport::loo`).
+#[derive(Clone, Debug)]
+pub struct LooReport {
+    /// LOO log-loss at the ML-II optimum.
+    pub start: f64,
+    /// LOO log-loss at the chosen hyper-parameters.
+    pub chosen: f64,
+    /// Laplace fits of the search.
+    pub evaluations: usize,
+    /// The ML-II optimum it started from.
+    pub evidence_theta: Vec<f64>,
+}
+
 /// What the LOO search found.
 pub struct LooChoice {
     /// The chosen log-parameters.
     pub theta: Vec<f64>,
-    /// Their LOO log-loss.
-    pub loo_log_loss: f64,
-    /// LOO log-loss at the start (the ML-II optimum).
-    pub start_loo_log_loss: f64,
-    /// Laplace fits spent.
-    pub evaluations: usize,
     /// a = K̃⁻¹ f̂ at the chosen point (warm start of the final fit).
     pub warm: Option<Mat<f64>>,
+    /// The search's summary.
+    pub report: LooReport,
 }
 
 /// One LOO evaluation: θ, its LOO log-loss (∞ if the fit failed) and â.
@@ -83,21 +92,17 @@ impl LooCost<'_> {
     }
 
     fn loo(&self, theta: &[f64]) -> Result<(f64, Mat<f64>)> {
-        let (kernel, scale) =
-            split_hyper(theta, self.classes, self.class_amplitudes, self.x.ncols())?;
-        let k = kernel.gram(self.x, self.newton.par);
-        let start = self.warm.borrow().clone();
-        let mut m = find_mode_scaled(
-            k.as_ref(),
-            &scale,
+        let start = self.warm.borrow();
+        let (m, g) = softmax_evaluation(
+            self.x,
             self.y,
             self.classes,
+            (theta, self.class_amplitudes),
             start.as_ref().map(|a| a.as_ref()),
             &self.newton,
         )?;
-        let (f, pi) = (m.f.clone(), m.pi.clone());
-        let g = gradient_scaled(self.x, &kernel, k.as_ref(), &scale, &mut m, self.newton.par)?;
-        let loo = loo_plugin(f.as_ref(), pi.as_ref(), self.y, &g.posterior_blocks)?;
+        drop(start);
+        let loo = loo_plugin(m.f.as_ref(), m.pi.as_ref(), self.y, &g.posterior_blocks)?;
         Ok((loo.log_loss, m.a))
     }
 }
@@ -155,7 +160,7 @@ pub fn loo_select(
     }
     let cost = LooCost {
         theta0: theta0.to_vec(),
-        amplitudes: if class_amplitudes { classes } else { 1 },
+        amplitudes: amplitude_count(class_amplitudes, classes),
         x,
         y,
         classes,
@@ -174,28 +179,36 @@ pub fn loo_select(
         .configure(|s| s.max_iters(iterations))
         .run()
         .map_err(|e| invalid(format!("LOO search failed: {e}")))?;
-    tracing::info!(
-        iterations = res.state().get_iter(),
-        reason = %res.state().get_termination_status(),
-        "LOO search done"
-    );
+    let iterations = res.state().get_iter();
+    let reason = res.state().get_termination_status().to_string();
     let cost = res
         .problem
         .take_problem()
         .ok_or_else(|| invalid("the LOO search lost its objective"))?;
     let seen = cost.seen.into_inner();
-    let start_loo_log_loss = seen.first().map_or(f64::INFINITY, |s| s.1);
+    let start = seen.first().map_or(f64::INFINITY, |s| s.1);
     let evaluations = seen.len();
     let best = seen
         .into_iter()
         .filter(|s| s.1.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or_else(|| ClassifyError::Invalid("every LOO evaluation failed".into()))?;
+    tracing::info!(
+        start,
+        chosen = best.1,
+        evaluations,
+        iterations,
+        reason,
+        "hyper-parameters by LOO log-loss"
+    );
     Ok(LooChoice {
         theta: best.0,
-        loo_log_loss: best.1,
-        start_loo_log_loss,
-        evaluations,
         warm: best.2,
+        report: LooReport {
+            start,
+            chosen: best.1,
+            evaluations,
+            evidence_theta: theta0.to_vec(),
+        },
     })
 }

@@ -87,15 +87,11 @@ fn submatrix(k: &[f64], n: usize, idx: &[usize]) -> Vec<f64> {
 /// positive for the first class). Ties go to the lower class.
 fn vote(classes: usize, mut decision: impl FnMut(usize) -> f64) -> usize {
     let mut votes = vec![0usize; classes];
-    let mut p = 0;
-    for a in 0..classes {
-        for b in a + 1..classes {
-            if decision(p) > 0.0 {
-                votes[a] += 1
-            } else {
-                votes[b] += 1
-            }
-            p += 1;
+    for (p, (a, b)) in class_pairs(classes).enumerate() {
+        if decision(p) > 0.0 {
+            votes[a] += 1
+        } else {
+            votes[b] += 1
         }
     }
     crate::metrics::argmax(&votes.iter().map(|&v| v as f64).collect::<Vec<_>>())
@@ -123,12 +119,12 @@ pub struct BinarySvm {
 impl BinarySvm {
     /// Decision value at `x`.
     pub fn decision(&self, x: &[f64], gamma: f64) -> f64 {
-        self.sv
-            .iter()
-            .zip(&self.coef)
-            .map(|(s, c)| c * rbf(s, x, gamma))
-            .sum::<f64>()
-            - self.rho
+        self.decision_from_kernel(self.sv.iter().map(|s| rbf(s, x, gamma)))
+    }
+
+    /// Σ coef_i k_i − ρ for the kernel values k_i between the support vectors and a point.
+    fn decision_from_kernel(&self, kernel: impl Iterator<Item = f64>) -> f64 {
+        kernel.zip(&self.coef).map(|(k, c)| c * k).sum::<f64>() - self.rho
     }
 }
 
@@ -651,21 +647,17 @@ impl Svm {
     fn coupled(&self, decision: impl Fn(usize) -> f64) -> Vec<f64> {
         let k = self.classes;
         let mut r = vec![vec![0.0; k]; k];
-        let mut p = 0;
-        for a in 0..k {
-            for b in a + 1..k {
-                let m = &self.machines[p];
-                let f = decision(p) * m.platt.0 + m.platt.1;
-                let pr = if f >= 0.0 {
-                    (-f).exp() / (1.0 + (-f).exp())
-                } else {
-                    1.0 / (1.0 + f.exp())
-                };
-                let pr = pr.clamp(1e-7, 1.0 - 1e-7);
-                r[a][b] = pr;
-                r[b][a] = 1.0 - pr;
-                p += 1;
-            }
+        for (p, (a, b)) in class_pairs(k).enumerate() {
+            let m = &self.machines[p];
+            let f = decision(p) * m.platt.0 + m.platt.1;
+            let pr = if f >= 0.0 {
+                (-f).exp() / (1.0 + (-f).exp())
+            } else {
+                1.0 / (1.0 + f.exp())
+            };
+            let pr = pr.clamp(1e-7, 1.0 - 1e-7);
+            r[a][b] = pr;
+            r[b][a] = 1.0 - pr;
         }
         couple(&r)
     }
@@ -690,7 +682,7 @@ impl Svm {
                 (0..zr.len())
                     .map(|i| {
                         let row = &k[i * m.sv.len()..(i + 1) * m.sv.len()];
-                        row.iter().zip(&m.coef).map(|(k, c)| c * k).sum::<f64>() - m.rho
+                        m.decision_from_kernel(row.iter().copied())
                     })
                     .collect()
             })

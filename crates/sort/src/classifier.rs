@@ -25,10 +25,11 @@ impl ViewClassifier for SavedModel {
         if codes.iter().any(|c| c.len() != d) {
             return Err("codes of different lengths in one batch".into());
         }
+        // One call for the whole batch: the GP's cost is a GEMM over the views, and each SVM
+        // machine's kernel against them is one too.
+        let x = Mat::from_fn(codes.len(), d, |i, j| codes[i][j] as f64);
         match &self.model {
             Model::Gp(gp) => {
-                // One call for the whole batch: the GP's cost is a GEMM over the views.
-                let x = Mat::from_fn(codes.len(), d, |i, j| codes[i][j] as f64);
                 let p = gp.predict_summary(x.as_ref(), gp.method)?;
                 Ok((0..codes.len())
                     .map(|i| {
@@ -38,8 +39,6 @@ impl ViewClassifier for SavedModel {
                     .collect())
             }
             Model::Svm(svm) => {
-                // One call for the batch too: each machine's kernel against the views is a GEMM.
-                let x = Mat::from_fn(codes.len(), d, |i, j| codes[i][j] as f64);
                 let p = svm.predict_proba(x.as_ref())?;
                 Ok((0..codes.len())
                     .map(|i| Belief::new((0..p.ncols()).map(|c| p[(i, c)]).collect(), None))

@@ -1,9 +1,10 @@
 //! `gpsort train`: train a GP or SVM classifier on a feature CSV and save the model.
 
 use anyhow::{Context, bail};
+use gpsort_classify::gp::amplitude_count;
 use gpsort_classify::{
-    ClassMap, Dataset, GpClassifier, GpOptions, Model, Par, ProbabilityMethod, SavedModel,
-    Selection, Svm, SvmOptions,
+    ClassMap, Dataset, GpClassifier, GpOptions, Model, ProbabilityMethod, SavedModel, Selection,
+    Svm, SvmOptions,
 };
 use std::path::PathBuf;
 use std::time::Instant;
@@ -73,13 +74,7 @@ pub struct Args {
 }
 
 /// The faer parallelism for `--threads`.
-pub fn parallelism(threads: usize) -> Par {
-    if threads > 1 {
-        Par::rayon(threads)
-    } else {
-        Par::Seq
-    }
-}
+pub use gpsort_classify::linalg::parallelism;
 
 /// Read a CSV and map its labels to classes, checking there are at least two.
 fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>)> {
@@ -99,7 +94,7 @@ fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>
 /// `--hyper` for the GP as log-parameters in [`GpOptions::theta`]'s layout: amplitudes (one, or
 /// one per class), then length-scales (one, or one per feature; one is copied with `--ard`).
 fn gp_hyper(h: &[f64], args: &Args, classes: usize, dim: usize) -> anyhow::Result<Vec<f64>> {
-    let amplitudes = if args.class_amplitudes { classes } else { 1 };
+    let amplitudes = amplitude_count(args.class_amplitudes, classes);
     let betas = h.len().saturating_sub(amplitudes);
     let fits = betas == 1 || (args.ard && betas == dim);
     if !fits || h.iter().any(|v| v.is_nan() || *v <= 0.0) {
@@ -175,7 +170,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bar.finish_and_clear();
             gp.method = ProbabilityMethod::parse(&args.method, args.draws, args.seed, 10)?;
             let th = gp.hyper();
-            let amplitudes = if gp.has_class_amplitudes() { c } else { 1 };
+            let amplitudes = amplitude_count(gp.has_class_amplitudes(), c);
             eprintln!(
                 "train: GP log q = {:.6}, final fit {} Newton steps, alpha = {}, beta = {}, {} evaluations over {} start(s){}",
                 gp.logq(),
