@@ -16,6 +16,10 @@ pub struct Belief {
     pub latent_var: Option<f64>,
     /// How many views were fused into this belief.
     pub views: usize,
+    /// How unlike the training views this is, as a multiple of the model's calibrated
+    /// threshold: above 1 the object is like none of the trained classes ("unknown"). `None`
+    /// when the model has no novelty calibration.
+    pub novelty: Option<f64>,
 }
 
 impl Belief {
@@ -26,7 +30,19 @@ impl Belief {
             proba: normalised(proba),
             latent_var,
             views: 1,
+            novelty: None,
         }
+    }
+
+    /// The same belief with a novelty figure (see [`Belief::novelty`]).
+    pub fn with_novelty(mut self, novelty: Option<f64>) -> Self {
+        self.novelty = novelty;
+        self
+    }
+
+    /// Whether the object is like none of the trained classes (novelty above 1).
+    pub fn is_unknown(&self) -> bool {
+        self.novelty.is_some_and(|n| n > 1.0)
     }
 
     /// The uniform belief over `n` classes (no evidence).
@@ -35,6 +51,7 @@ impl Belief {
             proba: vec![1.0 / n as f64; n],
             latent_var: None,
             views: 0,
+            novelty: None,
         }
     }
 
@@ -85,10 +102,17 @@ impl Belief {
             (Some(a), Some(b)) if a > 0.0 && b > 0.0 => Some(1.0 / (1.0 / a + 1.0 / b)),
             (a, b) => a.or(b),
         };
+        // One familiar view is evidence that the object is familiar: the fused novelty is the
+        // smaller of the two.
+        let novelty = match (self.novelty, other.novelty) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
         Belief {
             proba: softmax(&log),
             latent_var,
             views: self.views + other.views,
+            novelty,
         }
     }
 }
