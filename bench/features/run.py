@@ -20,7 +20,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
-SCENES = Path(os.environ.get("GPSORT_SCENES", "/work/shared/data/scenes/mosd/learn"))
+SCENES = Path(os.environ.get("GPSORT_SCENES", REPO.parent / "shared/data/scenes/mosd/learn"))
 
 
 def sh(cmd, env=None):

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/../.."
 model=${1:-}
 frames=${2:-90}
 topic=/camera/depth_registered/points
-learn=${MOSD_LEARN:-/work/shared/data/scenes/mosd/learn}
+learn=${MOSD_LEARN:-../shared/data/scenes/mosd/learn}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 target=${CARGO_TARGET_DIR:-target}

@@ -4,11 +4,11 @@
 #
 #   bash bench/ros/run.sh [SCENE.pcd] [FRAMES]
 #
-# SCENE defaults to the real Kinect scene mOSD learn0 (640x480) from /work/shared; FRAMES to 60
+# SCENE defaults to the real Kinect scene mOSD learn0 (640x480) from ../shared (beside the project); FRAMES to 60
 # (4 s of a 15 Hz stream). Bags are written by rosbags into a temporary directory.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-scene=${1:-/work/shared/data/scenes/mosd/learn/learn0.pcd}
+scene=${1:-../shared/data/scenes/mosd/learn/learn0.pcd}
 frames=${2:-60}
 topic=/camera/depth_registered/points
 tmp=$(mktemp -d)

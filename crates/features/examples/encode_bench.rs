@@ -8,7 +8,7 @@
 //!
 //! `cargo run --release -p gpsort-features --example encode_bench [SCENES_DIR] [--voxel-only]
 //! [--threads N]`
-//! (default `$GPSORT_SCENES` or /work/shared/data/scenes/mosd/learn; without the scenes it
+//! (default `$GPSORT_SCENES` or ../shared/data/scenes/mosd/learn beside the project; without the scenes it
 //! falls back to the four committed clusters of `data/features/`).
 
 use std::collections::BTreeMap;
@@ -93,7 +93,9 @@ fn main() {
         .map(|(_, a)| a.clone())
         .or_else(|| std::env::var("GPSORT_SCENES").ok())
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/work/shared/data/scenes/mosd/learn"));
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/scenes/mosd/learn")
+        });
     let params = FpfhParams::new(0.025);
     let (mut voxel, mut full) = (Vec::new(), Vec::new());
     let mut scenes: Vec<PathBuf> = std::fs::read_dir(&dir)

@@ -240,23 +240,23 @@ fn real_clusters_are_invariant_to_camera_motion() {
     }
 }
 
-/// On the real mOSD learn scenes (skipped when /work/shared is absent): the table plane fitted
-/// to the table-labelled points, every object described against it. Heights and extents must
-/// be those of household objects, and almost no object point may lie under the table.
+/// On real mOSD learn scenes (`data/io/learn0.pcd`, `data/mosd`): the table plane fitted to the table-labelled
+/// points, every object described against it. Heights and extents must be those of household
+/// objects, and almost no object point may lie under the table.
 #[test]
 fn real_scene_objects_have_plausible_shapes() {
-    let dir = std::path::Path::new("/work/shared/data/scenes/mosd/learn");
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        eprintln!("{}: absent, skipped", dir.display());
-        return;
-    };
-    let mut scenes: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    let dir = data.join("mosd");
+    let mut scenes: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    scenes.push(data.join("io/learn0.pcd"));
     scenes.sort();
     let mut objects = 0;
     for path in scenes
         .iter()
         .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
-        .take(6)
     {
         let cloud = gpsort_cloud::io::read(path).unwrap();
         let labels = cloud.labels().unwrap().to_vec();

@@ -1,7 +1,5 @@
-//! Real Kinect data, when it is there: an mOSD scene (`/work/shared`, or `GPSORT_SHARED`)
-//! coloured by its ground-truth instances, rendered, and exported through the cloud crate's
-//! PCD writer. Skips cleanly when the data or the cloud crate's reader/writer is missing;
-//! the synthetic-scene tests in `render.rs` are the checks that always run.
+//! Real Kinect data: an mOSD scene (`data/io/learn0.pcd`) coloured by its ground-truth
+//! instances, rendered, and exported through the cloud crate's PCD and PLY writers.
 
 mod common;
 
@@ -12,30 +10,14 @@ use gpsort_cloud::io::{PcdEncoding, read, write_pcd};
 use gpsort_show::palette::{self, ClassPalette};
 use gpsort_show::*;
 
-fn scene() -> Option<PathBuf> {
-    let root = std::env::var_os("GPSORT_SHARED")
-        .map_or_else(|| PathBuf::from("/work/shared"), PathBuf::from);
-    let p = root.join("data/scenes/mosd/learn/learn0.pcd");
-    p.exists().then_some(p)
-}
-
-/// The cloud crate's I/O is being written; until then its functions say "not built yet".
-fn not_built<T, E: std::fmt::Display>(r: &std::result::Result<T, E>) -> bool {
-    matches!(r, Err(e) if e.to_string().contains("not built yet"))
+fn scene() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/io/learn0.pcd")
 }
 
 #[test]
 fn mosd_scene_renders_its_instances_and_exports_its_classes() {
-    let Some(path) = scene() else {
-        eprintln!("skipped: no mOSD scene (set GPSORT_SHARED)");
-        return;
-    };
-    let r = read(&path);
-    if not_built(&r) {
-        eprintln!("skipped: gpsort-cloud cannot read PCD yet");
-        return;
-    }
-    let cloud = r.unwrap();
+    let path = scene();
+    let cloud = read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert_eq!((cloud.width(), cloud.height()), (640, 480));
     let labels = cloud.labels().expect("mOSD clouds carry labels").to_vec();
     // mOSD: 0 invalid/none, 1..9 table, 20.. objects (id = label / 10).
@@ -78,12 +60,7 @@ fn mosd_scene_renders_its_instances_and_exports_its_classes() {
         .collect();
     let coloured = export::semantic_cloud(&cloud, &sem, &p, false).unwrap();
     let out = dir.path.join("learn0_semantic.pcd");
-    let w = write_pcd(&out, &coloured, PcdEncoding::Binary);
-    if not_built(&w) {
-        eprintln!("skipped the export half: gpsort-cloud cannot write PCD yet");
-        return;
-    }
-    w.unwrap();
+    write_pcd(&out, &coloured, PcdEncoding::Binary).unwrap();
     let back = read(&out).unwrap();
     let (a, b) = (coloured.rgba().unwrap(), back.rgba().unwrap());
     for i in (0..cloud.len()).filter(|&i| cloud.is_valid(i)) {
