@@ -7,6 +7,7 @@
 
 mod cloud;
 pub mod filter;
+pub mod frame;
 pub mod io;
 pub mod kdtree;
 

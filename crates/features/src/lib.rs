@@ -24,6 +24,7 @@ mod organized;
 pub mod pair;
 mod prune;
 pub mod shape;
+pub mod support;
 
 pub use codebook::{Algorithm, Codebook, KMeansParams, TrainReport};
 pub use encode::Encoder;

@@ -23,6 +23,7 @@ pub mod stats;
 pub mod table;
 pub mod tracker;
 pub mod training;
+pub mod views;
 
 pub use belief::Belief;
 pub use episode::{Episode, EpisodeConfig, Outcome, Step, run_episode};

@@ -9,7 +9,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use crate::io::{Error, atomic_write, read_file};
+use crate::io::{CameraError, Error, atomic_write, read_file};
 use crate::{Cloud, Point};
 
 /// Pinhole camera intrinsics and the depth unit.
@@ -40,10 +40,14 @@ impl Intrinsics {
 
     fn check(&self) -> Result<(), String> {
         let positive = |v: f32| v.is_finite() && v > 0.0;
-        if !(positive(self.fx) && positive(self.fy) && positive(self.depth_scale)) {
+        if !positive(self.depth_scale) {
             return Err(format!(
-                "focal lengths and depth scale must be positive: {self:?}"
+                "depth scale {} is not positive (raw depth units per metre: 1000 for millimetres)",
+                self.depth_scale
             ));
+        }
+        if !(positive(self.fx) && positive(self.fy)) {
+            return Err(format!("focal lengths must be positive: {self:?}"));
         }
         if !(self.cx.is_finite() && self.cy.is_finite()) {
             return Err(format!("principal point must be finite: {self:?}"));
@@ -61,6 +65,169 @@ impl Intrinsics {
                 z,
             ]
         })
+    }
+}
+
+/// The depth unit when neither the intrinsics file nor the caller gives one: millimetres.
+pub const DEFAULT_DEPTH_SCALE: f32 = 1000.0;
+
+/// Intrinsics as a user gives them: `fx,fy,cx,cy` on the command line or a JSON file with keys
+/// `fx`, `fy`, `cx`, `cy` and optionally `depth_scale`, `width`, `height` (what RealSense and
+/// Open3D tools write, and what `data/real` holds). The depth scale and image size stay
+/// optional here so a caller can tell "not given" from a value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraSpec {
+    /// Focal length along x, pixels.
+    pub fx: f32,
+    /// Focal length along y, pixels.
+    pub fy: f32,
+    /// Principal point, column.
+    pub cx: f32,
+    /// Principal point, row.
+    pub cy: f32,
+    /// Raw depth units per metre, when the source says.
+    pub depth_scale: Option<f32>,
+    /// Image size `(width, height)` the intrinsics are for, when the source says.
+    pub size: Option<(usize, usize)>,
+    /// Where they came from (a file, or `None` for text), for errors.
+    pub source: Option<std::path::PathBuf>,
+}
+
+impl CameraSpec {
+    /// `fx,fy,cx,cy` (four comma-separated numbers).
+    pub fn parse_text(text: &str) -> Result<CameraSpec, String> {
+        let v: Vec<f32> = text
+            .split(',')
+            .map(|t| {
+                t.trim()
+                    .parse::<f32>()
+                    .map_err(|e| format!("intrinsics `{text}`: `{}`: {e}", t.trim()))
+            })
+            .collect::<Result<_, _>>()?;
+        let [fx, fy, cx, cy] = <[f32; 4]>::try_from(v).map_err(|v| {
+            format!(
+                "intrinsics `{text}`: expected four numbers fx,fy,cx,cy, got {}",
+                v.len()
+            )
+        })?;
+        Ok(CameraSpec {
+            fx,
+            fy,
+            cx,
+            cy,
+            depth_scale: None,
+            size: None,
+            source: None,
+        })
+    }
+
+    /// A JSON intrinsics file.
+    pub fn read_json(path: &Path) -> Result<CameraSpec, Error> {
+        let bytes = read_file(path)?;
+        Self::parse_json(&bytes, path)
+    }
+
+    /// [`CameraSpec::read_json`] on bytes in memory; `path` names them in errors.
+    pub fn parse_json(bytes: &[u8], path: &Path) -> Result<CameraSpec, Error> {
+        let err = |message: String| {
+            Error::Camera(CameraError {
+                path: path.to_owned(),
+                message,
+            })
+        };
+        let value: serde_json::Value = serde_json::from_slice(bytes)
+            .map_err(|e| err(format!("not a JSON intrinsics file: {e}")))?;
+        let obj = value.as_object().ok_or_else(|| {
+            err("intrinsics must be a JSON object with keys fx, fy, cx, cy".into())
+        })?;
+        let number = |key: &str| -> Result<Option<f64>, Error> {
+            match obj.get(key) {
+                None | Some(serde_json::Value::Null) => Ok(None),
+                Some(v) => v
+                    .as_f64()
+                    .map(Some)
+                    .ok_or_else(|| err(format!("`{key}` is `{v}`, not a number"))),
+            }
+        };
+        let required = |key: &str| -> Result<f32, Error> {
+            number(key)?.map(|v| v as f32).ok_or_else(|| {
+                err(format!(
+                    "the intrinsics have no `{key}` (need fx, fy, cx, cy; optionally depth_scale, width, height)"
+                ))
+            })
+        };
+        let size = match (number("width")?, number("height")?) {
+            (Some(w), Some(h)) if w >= 1.0 && h >= 1.0 && w.fract() == 0.0 && h.fract() == 0.0 => {
+                Some((w as usize, h as usize))
+            }
+            (None, None) => None,
+            (w, h) => {
+                return Err(err(format!(
+                    "width {w:?} and height {h:?} must both be given as positive whole numbers"
+                )));
+            }
+        };
+        Ok(CameraSpec {
+            fx: required("fx")?,
+            fy: required("fy")?,
+            cx: required("cx")?,
+            cy: required("cy")?,
+            depth_scale: number("depth_scale")?.map(|v| v as f32),
+            size,
+            source: Some(path.to_owned()),
+        })
+    }
+
+    /// A command-line value: an existing file (or one named `*.json`) is read as JSON, anything
+    /// else parsed as `fx,fy,cx,cy`.
+    pub fn from_arg(arg: &str) -> Result<CameraSpec, Error> {
+        let path = Path::new(arg);
+        if path.is_file() || arg.to_ascii_lowercase().ends_with(".json") {
+            return Self::read_json(path);
+        }
+        Self::parse_text(arg).map_err(|message| {
+            Error::Camera(CameraError {
+                path: path.to_owned(),
+                message,
+            })
+        })
+    }
+
+    /// The intrinsics with the depth scale `scale` if given, else the spec's own, else
+    /// [`DEFAULT_DEPTH_SCALE`].
+    pub fn intrinsics(&self, scale: Option<f32>) -> Intrinsics {
+        Intrinsics {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            depth_scale: scale.or(self.depth_scale).unwrap_or(DEFAULT_DEPTH_SCALE),
+        }
+    }
+
+    /// Whether these intrinsics fit a `width × height` image: the size they name, if any, is
+    /// that size, and the principal point lies inside the image (intrinsics of another
+    /// resolution put it far outside, or at a fraction of where it belongs).
+    pub fn check_size(&self, width: usize, height: usize) -> Result<(), String> {
+        let from = match &self.source {
+            Some(p) => format!(" (from {})", p.display()),
+            None => String::new(),
+        };
+        if let Some((w, h)) = self.size
+            && (w, h) != (width, height)
+        {
+            return Err(format!(
+                "the image is {width}x{height} but the intrinsics{from} are for {w}x{h}"
+            ));
+        }
+        let inside = |c: f32, n: usize| c.is_finite() && c >= -0.5 && c <= n as f32 - 0.5;
+        if !(inside(self.cx, width) && inside(self.cy, height)) {
+            return Err(format!(
+                "the principal point ({}, {}) of the intrinsics{from} is outside the {width}x{height} image: they are for another image size",
+                self.cx, self.cy
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -122,8 +289,13 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<(usize, usize, Vec<u16>), Err
     let info = reader.info();
     let (w, h) = (info.width as usize, info.height as usize);
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
+        let hint = if info.color_type == png::ColorType::Grayscale {
+            "an 8-bit image holds no metric depth; was it scaled for display?"
+        } else {
+            "a colour image? give it as the registered colour (--rgb), not as depth"
+        };
         return Err(err(format!(
-            "not a 16-bit greyscale depth image ({:?}, {:?}-bit)",
+            "not a 16-bit greyscale depth image: {:?}, {}-bit ({hint})",
             info.color_type, info.bit_depth as u8
         )));
     }

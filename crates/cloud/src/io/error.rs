@@ -54,6 +54,9 @@ pub enum Error {
         /// Why.
         message: String,
     },
+    /// Camera intrinsics that cannot be used (see [`CameraError`]).
+    #[error(transparent)]
+    Camera(#[from] CameraError),
     /// A PNG could not be decoded or encoded, or is not a 16-bit grey depth image.
     #[error("{}: {message}", path.display())]
     Png {
@@ -62,6 +65,17 @@ pub enum Error {
         /// Why.
         message: String,
     },
+}
+
+/// Camera intrinsics that cannot be used: unreadable, missing a key, not positive, or not
+/// matching the image they are given with.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {message}", path.display())]
+pub struct CameraError {
+    /// The file the problem is in (the intrinsics file, or the image they do not fit).
+    pub path: PathBuf,
+    /// What is wrong.
+    pub message: String,
 }
 
 /// What is wrong with a header line (PCD or PLY).

@@ -10,13 +10,14 @@ pub mod depth_png;
 mod error;
 pub mod pcd;
 pub mod ply;
+pub mod rgbd;
 mod text;
 
 use std::fmt;
 use std::io::Write as _;
 use std::path::Path;
 
-pub use error::{DataProblem, Error, HeaderProblem};
+pub use error::{CameraError, DataProblem, Error, HeaderProblem};
 pub use pcd::{Field, PcdEncoding};
 pub use ply::PlyEncoding;
 pub use text::{fmt_f32, fmt_f64};
