@@ -196,20 +196,28 @@ fn smallest_root_newton(a00: f64, a01: f64, a02: f64, a11: f64, a12: f64, a22: f
 /// The smallest eigenvalue of a symmetric 3×3 matrix (upper triangle) by the trigonometric
 /// solution of its characteristic cubic.
 fn smallest_root_trig(m: [f64; 6]) -> f64 {
+    eigenvalues(m)[0]
+}
+
+/// The eigenvalues of a symmetric 3×3 matrix (upper triangle), ascending, by the trigonometric
+/// solution of its characteristic cubic.
+pub(crate) fn eigenvalues(m: [f64; 6]) -> [f64; 3] {
     let [a00, a01, a02, a11, a12, a22] = m;
     let q = (a00 + a11 + a22) / 3.0;
     let p1 = a01 * a01 + a02 * a02 + a12 * a12;
     let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
     let p = ((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1) / 6.0).sqrt();
     if p < 1e-15 {
-        return q;
+        return [q; 3];
     }
     let det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
         + a02 * (a01 * a12 - b11 * a02);
     let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
     let phi = r.acos() / 3.0;
-    // Smallest of the three roots q + 2p cos(phi + 2πk/3).
-    q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos()
+    // The roots are q + 2p cos(phi + 2πk/3): k = 0 the largest, k = 1 the smallest.
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    [smallest, 3.0 * q - largest - smallest, largest]
 }
 
 /// Eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix given as its upper triangle

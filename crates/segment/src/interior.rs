@@ -60,6 +60,88 @@ impl Footprint {
     }
 }
 
+/// The vertical axis a round surface (a cylinder's or a bowl's wall, inside or out) turns
+/// about: the point of the table plane nearest, in least squares, to the lines through each
+/// point along its normal projected onto the plane, and the mean distance of the points from
+/// it. `None` when the projected normals do not span the plane well (a flat face, a strip).
+#[derive(Clone, Copy, Debug)]
+struct RoundAxis {
+    centre: [f32; 2],
+    radius: f32,
+}
+
+/// Least smallest eigenvalue of the mean `I − n nᵀ` of the projected normals for an axis: a
+/// half cylinder gives 0.5, a quarter 0.18, one flat face 0.
+const AXIS_SPREAD: f64 = 0.05;
+/// The axes of two walls of one container lie within this fraction of the smaller radius.
+const AXIS_MATCH: f32 = 0.35;
+
+impl RoundAxis {
+    fn of(
+        c: &[u32],
+        xyz: &[gpsort_cloud::Point],
+        normals: &Normals,
+        frame: &TableFrame,
+    ) -> Option<RoundAxis> {
+        // Σ (I − m mᵀ) and Σ (I − m mᵀ) p over points with a non-vertical normal m in (u, v).
+        let (mut a, mut b, mut n) = ([0f64; 3], [0f64; 2], 0usize);
+        let mut uv: Vec<[f32; 2]> = Vec::with_capacity(c.len());
+        for &i in c {
+            let i = i as usize;
+            if !normals.valid[i] {
+                continue;
+            }
+            let nn = normals.normal[i];
+            let (mu, mv) = (dot(nn, frame.u) as f64, dot(nn, frame.v) as f64);
+            let len = (mu * mu + mv * mv).sqrt();
+            if len < 0.5 {
+                continue;
+            }
+            let (mu, mv) = (mu / len, mv / len);
+            let l = frame.to_local(xyz[i]);
+            let (pu, pv) = (l[0] as f64, l[1] as f64);
+            let (axx, axy, ayy) = (1.0 - mu * mu, -mu * mv, 1.0 - mv * mv);
+            a[0] += axx;
+            a[1] += axy;
+            a[2] += ayy;
+            b[0] += axx * pu + axy * pv;
+            b[1] += axy * pu + ayy * pv;
+            n += 1;
+            uv.push([l[0], l[1]]);
+        }
+        if n < CONTACTS {
+            return None;
+        }
+        let [axx, axy, ayy] = a.map(|v| v / n as f64);
+        let det = axx * ayy - axy * axy;
+        let smallest = 0.5 * (axx + ayy) - (0.25 * (axx - ayy).powi(2) + axy * axy).sqrt();
+        if smallest < AXIS_SPREAD || det <= 0.0 {
+            return None;
+        }
+        let (bu, bv) = (b[0] / n as f64, b[1] / n as f64);
+        let centre = [
+            ((ayy * bu - axy * bv) / det) as f32,
+            ((axx * bv - axy * bu) / det) as f32,
+        ];
+        let radius = uv
+            .iter()
+            .map(|p| ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2)).sqrt())
+            .sum::<f32>()
+            / uv.len() as f32;
+        Some(RoundAxis { centre, radius })
+    }
+}
+
+/// Whether two round walls turn about one axis (the inside and the outside of a container).
+fn same_axis(a: Option<RoundAxis>, b: Option<RoundAxis>) -> bool {
+    let (Some(a), Some(b)) = (a, b) else {
+        return false;
+    };
+    let d = ((a.centre[0] - b.centre[0]).powi(2) + (a.centre[1] - b.centre[1]).powi(2)).sqrt();
+    let (small, big) = (a.radius.min(b.radius), a.radius.max(b.radius));
+    d <= AXIS_MATCH * small && big - small <= AXIS_MATCH * big
+}
+
 /// Whether `part` stands within `container`'s footprint: the outer wall of a bowl does (its
 /// centre lies inside the rim), a bottle lying against the bowl does not.
 fn within_footprint(container: &Footprint, part: &Footprint) -> bool {
@@ -69,13 +151,52 @@ fn within_footprint(container: &Footprint, part: &Footprint) -> bool {
     d <= FOOTPRINT * container.radius
 }
 
-/// Merge inside segments into their containers; clusters stay ordered by decreasing size.
+/// Most passes of [`merge_pass`]: each pass judges the segments as the previous one left them,
+/// so a handle cut into pieces joins its mug piece by piece.
+const PASSES: usize = 4;
+
+/// Merge inside segments and appendages into their containers, pass after pass until nothing
+/// changes; clusters stay ordered by decreasing size.
 pub(crate) fn merge_interiors(
+    cloud: &Cloud,
+    mut clusters: Vec<Vec<u32>>,
+    normals: &Normals,
+    frame: &TableFrame,
+    params: &ConvexParams,
+) -> Vec<Vec<u32>> {
+    for pass in 0..PASSES {
+        let before = clusters.len();
+        let rule = if pass == 0 {
+            Rule::Containers
+        } else {
+            Rule::Fragments
+        };
+        clusters = merge_pass(cloud, clusters, normals, frame, params, rule);
+        if clusters.len() == before {
+            break;
+        }
+    }
+    clusters
+}
+
+/// What a pass of [`merge_pass`] joins.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Rule {
+    /// Insides, walls seen through the opening, appendages (the first pass).
+    Containers,
+    /// Only fragments (see `fragment.rs`) into a segment they touch: after the first pass
+    /// has built the containers, the pieces of a handle or rim left over join them.
+    Fragments,
+}
+
+/// One pass: each segment joins at most one bigger segment, judged on the segments as given.
+fn merge_pass(
     cloud: &Cloud,
     clusters: Vec<Vec<u32>>,
     normals: &Normals,
     frame: &TableFrame,
     params: &ConvexParams,
+    rule: Rule,
 ) -> Vec<Vec<u32>> {
     let k = clusters.len();
     if k < 2 {
@@ -123,6 +244,10 @@ pub(crate) fn merge_interiors(
         .iter()
         .map(|c| Footprint::of(c.iter().map(|&i| frame.to_local(xyz[i as usize]))))
         .collect();
+    let axis: Vec<Option<RoundAxis>> = clusters
+        .iter()
+        .map(|c| RoundAxis::of(c, xyz, normals, frame))
+        .collect();
     // Contacts between segments on the grid: pairs of pixels at most CONTACT_PX apart (a rim
     // or a crease between two segments is a few pixels wide, absorbed by neither).
     let (w, h) = (cloud.width() as isize, cloud.height() as isize);
@@ -156,32 +281,55 @@ pub(crate) fn merge_interiors(
             }
         }
     }
-    if std::env::var_os("SEG_DEBUG").is_some() {
+    if tracing::enabled!(tracing::Level::TRACE) {
         for s in 0..k {
             let best: Vec<(usize, usize)> = (0..k)
                 .filter(|&a| a != s)
                 .map(|a| (a, contacts[a.min(s) * k + a.max(s)]))
                 .filter(|x| x.1 > 0)
                 .collect();
-            eprintln!(
-                "seg {s} n {} top {:.3} conc {:.3} contacts {:?}",
+            tracing::trace!(
+                "segment {s}: {} points, axis {:.3?}, footprint {:.3?} r {:.3}, top {:.3}, concavity {:.3}, contacts {:?}",
                 clusters[s].len(),
+                axis[s],
+                footprint[s].centre,
+                footprint[s].radius,
                 top[s],
                 concavity[s],
                 best
             );
         }
     }
+    let fragment: Vec<bool> = clusters
+        .iter()
+        .map(|c| {
+            let mut m = crate::geom::Moments::new(xyz[c[0] as usize]);
+            for &i in c {
+                m.add(xyz[i as usize]);
+            }
+            crate::fragment::is_fragment(&m)
+        })
+        .collect();
     let mut sets = DisjointSets::new(k);
     for b in 1..k {
         let size = clusters[b].len() as f32;
         let best = (0..b)
             .filter(|&a| {
+                if rule == Rule::Fragments {
+                    return fragment[b]
+                        && contacts[a * k + b] >= CONTACTS
+                        && top[b] <= top[a] + ABOVE_TOP;
+                }
                 let part = concavity[b] >= CONCAVITY
                     || (concavity[a] >= CONCAVITY
                         && within_footprint(&footprint[a], &footprint[b]))
                     || size < APPENDAGE * clusters[a].len() as f32;
-                part && contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP
+                let touching =
+                    part && contacts[a * k + b] >= CONTACTS && top[b] <= top[a] + ABOVE_TOP;
+                touching
+                    || ((concavity[a] >= CONCAVITY || concavity[b] >= CONCAVITY)
+                        && same_axis(axis[a], axis[b])
+                        && (top[b] - top[a]).abs() <= ABOVE_TOP)
             })
             .max_by_key(|&a| (contacts[a * k + b], std::cmp::Reverse(a)));
         if let Some(a) = best {

@@ -20,6 +20,7 @@
 mod cluster;
 mod convex;
 pub mod eval;
+mod fragment;
 mod geom;
 mod hull;
 mod interior;
@@ -34,6 +35,7 @@ pub use cluster::{
     ClusterParams, euclidean_clusters, euclidean_clusters_with, organized_euclidean_clusters,
 };
 pub use convex::{ConvexParams, convex_segments, organized_convex_segments};
+pub use fragment::{FRAGMENT_LENGTH, FRAGMENT_WIDTH};
 pub use geom::Plane;
 pub use hull::{Hull, TableFrame};
 pub use normals::{NormalParams, knn_normals, organized_normals, pixel_normal};

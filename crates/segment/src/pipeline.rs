@@ -228,6 +228,10 @@ pub struct Object {
     pub min: [f32; 3],
     /// Upper corner of its box in table coordinates.
     pub max: [f32; 3],
+    /// Too small or too thin to describe (a piece of an object that could not be joined to
+    /// it, debris): its points are no evidence of what it is. See
+    /// [`FRAGMENT_WIDTH`](crate::FRAGMENT_WIDTH).
+    pub fragment: bool,
 }
 
 impl Object {
@@ -583,6 +587,13 @@ fn cluster(
             timings.normals = t.elapsed();
             let t = Instant::now();
             let c = organized_convex_segments(cloud, candidate, &normals, &params.convex, min, max);
+            // Left-overs first: the pixels along a rim or a crease that no segment took are
+            // what makes the pieces of one object touch for the merges below.
+            let c = if params.absorb_leftovers {
+                crate::leftovers::absorb_leftovers(cloud, candidate, c, &params.convex)
+            } else {
+                c
+            };
             let c = if params.merge_interiors {
                 crate::interior::merge_interiors(cloud, c, &normals, frame, &params.convex)
             } else {
@@ -590,11 +601,6 @@ fn cluster(
             };
             let c = if params.merge_occluded {
                 crate::occlusion::merge_occluded(cloud, c, labels, frame)
-            } else {
-                c
-            };
-            let c = if params.absorb_leftovers {
-                crate::leftovers::absorb_leftovers(cloud, candidate, c, &params.convex)
             } else {
                 c
             };
@@ -929,9 +935,10 @@ fn describe_objects(cloud: &Cloud, labels: &[u32], frame: &TableFrame) -> Vec<Ob
             height: 0.0,
             min: [f32::INFINITY; 3],
             max: [f32::NEG_INFINITY; 3],
+            fragment: false,
         })
         .collect();
-    let mut sums = vec![[0f64; 3]; objects.len()];
+    let mut moments: Vec<Option<crate::geom::Moments>> = vec![None; objects.len()];
     for (i, &l) in labels.iter().enumerate() {
         if l < LABEL_FIRST_OBJECT {
             continue;
@@ -944,12 +951,16 @@ fn describe_objects(cloud: &Cloud, labels: &[u32], frame: &TableFrame) -> Vec<Ob
         for a in 0..3 {
             o.min[a] = o.min[a].min(local[a]);
             o.max[a] = o.max[a].max(local[a]);
-            sums[k][a] += p[a] as f64;
         }
+        moments[k]
+            .get_or_insert_with(|| crate::geom::Moments::new(p))
+            .add(p);
     }
-    for (o, s) in objects.iter_mut().zip(&sums) {
-        let n = o.indices.len().max(1) as f64;
-        o.centroid = s.map(|v| (v / n) as f32);
+    for (o, m) in objects.iter_mut().zip(&moments) {
+        if let Some(m) = m {
+            o.centroid = m.mean();
+            o.fragment = crate::fragment::is_fragment(m);
+        }
         o.height = o.max[2];
     }
     objects.retain(|o| !o.indices.is_empty());

@@ -141,7 +141,7 @@ pub struct DescribedObject {
     pub pixels: Vec<u32>,
     /// Their centroid.
     pub centroid: gpsort_cloud::Point,
-    /// Its code (`None`: too thin to describe).
+    /// Its code (`None`: a fragment, or too thin to describe).
     pub code: Option<Vec<f32>>,
     /// Distance to the nearest other segmented object, metres, up to
     /// [`CLEARANCE_CAP`](crate::clearance::CLEARANCE_CAP).
@@ -167,7 +167,7 @@ pub fn describe_scene(
 }
 
 /// Describe every object of `seg` (a segmentation of `cloud`) of at least `min_points` points,
-/// standing on its table.
+/// standing on its table. Fragments get no code (a uniform belief when classified).
 pub fn describe_objects(
     cloud: &Cloud,
     seg: &Segmentation,
@@ -187,12 +187,18 @@ pub fn describe_objects(
         .zip(&clearance)
         .filter(|(o, _)| o.indices.len() >= min_points)
     {
-        let view = cloud.select(obj.indices.clone()).cloud;
-        let code = match describer.code_on(&view, Some(&table)) {
-            Ok(code) => Some(code),
-            // A view too thin to describe is still an object to sort: no evidence.
-            Err(DescribeError::NoDescriptors(_)) => None,
-            Err(e) => return Err(e.into()),
+        // A fragment (a piece too small or too thin to describe, see gpsort_segment's
+        // `Object::fragment`) and a view without descriptors are still objects to sort, but
+        // no evidence of a class: no code, so a uniform belief.
+        let code = if obj.fragment {
+            None
+        } else {
+            let view = cloud.select(obj.indices.clone()).cloud;
+            match describer.code_on(&view, Some(&table)) {
+                Ok(code) => Some(code),
+                Err(DescribeError::NoDescriptors(_)) => None,
+                Err(e) => return Err(e.into()),
+            }
         };
         out.push(DescribedObject {
             pixels: obj.indices.clone(),
