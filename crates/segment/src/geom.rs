@@ -277,6 +277,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn eigenvalues_of_a_rotated_diagonal_matrix() {
+        // diag(3, 1, 2) turned by 30° about z: eigenvalues 1, 2, 3.
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let (a, b) = (3.0, 1.0);
+        let m = [
+            a * c * c + b * s * s,
+            (a - b) * c * s,
+            0.0,
+            a * s * s + b * c * c,
+            0.0,
+            2.0,
+        ];
+        let e = eigenvalues(m);
+        for (got, want) in e.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((got - want).abs() < 1e-9, "{e:?}");
+        }
+    }
+
+    #[test]
     fn least_squares_plane_recovers_a_tilted_plane() {
         // z = 0.2 x - 0.1 y + 1 sampled on a grid.
         let mut m = Moments::new([0.0, 0.0, 1.0]);

@@ -353,3 +353,65 @@ fn merge_pass(
     merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
     merged
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Plane;
+
+    /// Points of a vertical cylinder wall about `(cu, cv)` in a table frame on z = 0 seen from
+    /// above, over the azimuths `from..to` (radians), with normals pointing out (`sign` 1) or
+    /// in (−1).
+    fn wall(c: [f32; 2], r: f32, from: f32, to: f32, sign: f32) -> (Vec<[f32; 3]>, Normals) {
+        let mut pts = Vec::new();
+        let mut nrm = Vec::new();
+        for k in 0..200 {
+            let a = from + (to - from) * k as f32 / 199.0;
+            for h in 0..5 {
+                pts.push([c[0] + r * a.cos(), c[1] + r * a.sin(), 0.01 * h as f32]);
+                nrm.push([sign * a.cos(), sign * a.sin(), 0.0]);
+            }
+        }
+        let n = pts.len();
+        (
+            pts,
+            Normals {
+                normal: nrm,
+                curvature: None,
+                valid: vec![true; n],
+            },
+        )
+    }
+
+    fn axis_of(pts: &[[f32; 3]], normals: &Normals) -> Option<RoundAxis> {
+        let plane = Plane {
+            normal: [0.0, 0.0, 1.0],
+            d: 0.0,
+        };
+        let frame = TableFrame::new(&plane, [0.0; 3]);
+        let idx: Vec<u32> = (0..pts.len() as u32).collect();
+        RoundAxis::of(&idx, pts, normals, &frame)
+    }
+
+    #[test]
+    fn the_inside_and_the_outside_of_a_cup_turn_about_one_axis() {
+        use std::f32::consts::PI;
+        // The near half of the outside, the far half of the inside (wall 4 mm thick).
+        let (out_p, out_n) = wall([0.1, 0.2], 0.04, PI, 2.0 * PI, 1.0);
+        let (in_p, in_n) = wall([0.1, 0.2], 0.036, 0.2, PI - 0.2, -1.0);
+        let (a, b) = (axis_of(&out_p, &out_n), axis_of(&in_p, &in_n));
+        let a = a.expect("a half cylinder has an axis");
+        assert!((a.centre[0] - 0.1).abs() < 1e-3 && (a.centre[1] - 0.2).abs() < 1e-3);
+        assert!((a.radius - 0.04).abs() < 1e-3);
+        assert!(same_axis(Some(a), b));
+        // A cup standing 5 cm away does not share it, nor does one of half the radius.
+        let (other_p, other_n) = wall([0.15, 0.2], 0.04, 0.0, PI, -1.0);
+        assert!(!same_axis(Some(a), axis_of(&other_p, &other_n)));
+        let (small_p, small_n) = wall([0.1, 0.2], 0.02, 0.0, PI, -1.0);
+        assert!(!same_axis(Some(a), axis_of(&small_p, &small_n)));
+        // A flat face has no axis.
+        let (flat_p, mut flat_n) = wall([0.1, 0.2], 0.04, 0.0, 0.3, 1.0);
+        flat_n.normal.iter_mut().for_each(|n| *n = [1.0, 0.0, 0.0]);
+        assert!(axis_of(&flat_p, &flat_n).is_none());
+    }
+}

@@ -23,6 +23,7 @@ fn learn0_two_boxes_on_a_table() {
     let seg = segment(&cloud, &Params::default()).unwrap();
     let s = score(&truth, &seg.labels, mosd_truth).unwrap();
     assert_eq!(seg.objects.len(), 2, "{s:?}");
+    assert!(seg.objects.iter().all(|o| !o.fragment), "{:?}", seg.objects);
     assert!(s.f_measure > 0.98 && s.detected_075 == 1.0, "{s:?}");
     assert!(s.table_iou > 0.99, "{s:?}");
     // The plane agrees with a least-squares fit to the ground-truth table points.
