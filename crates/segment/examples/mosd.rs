@@ -40,11 +40,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let seg = segment(&cloud, &params)?;
         let s = score(&truth, &seg.labels, mosd_truth)?;
         let mut line = format!(
-            "{:<14} F {:5.1}  objects {:2} / {:2}",
+            "{:<14} F {:5.1}  objects {:2} / {:2}  fragments {}",
             f.file_name().unwrap_or_default().to_string_lossy(),
             100.0 * s.f_measure,
             s.predicted_objects,
-            s.true_objects
+            s.true_objects,
+            seg.objects.iter().filter(|o| o.fragment).count()
         );
         if prior {
             let again = segment_with_table(&cloud, &params, &seg.table)?;

@@ -1,7 +1,8 @@
 //! The default pipeline on the real frames in `data/real` (sensors other than mOSD's Kinect):
 //! segments per scene with their size and whether they are fragments, and for each object
 //! frame (depth PNG + mask) the IoU of the best segment with the mask and the number of
-//! segments that hold ≥ 10 % of the mask. Times are the segmenter's alone, I/O excluded.
+//! segments that hold ≥ 10 % of the mask. Times are the segmenter's alone (fastest of 10 runs),
+//! I/O excluded.
 //!
 //!     cargo run --release -p gpsort-segment --example real [-- ROOT]
 //!
@@ -69,7 +70,7 @@ fn run(cloud: &Cloud) -> Result<(Segmentation, f64), Box<dyn std::error::Error>>
     }
     let mut best = f64::INFINITY;
     let mut seg = None;
-    for _ in 0..3 {
+    for _ in 0..10 {
         let t = Instant::now();
         let s = segment(cloud, &params)?;
         best = best.min(t.elapsed().as_secs_f64() * 1e3);

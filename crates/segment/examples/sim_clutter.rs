@@ -98,6 +98,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut by_category: BTreeMap<String, Tally> = BTreeMap::new();
     let mut all = Tally::default();
     let mut seconds = 0.0;
+    let (mut fragments_total, mut fragments_whole) = (0usize, 0usize);
     for k in 0..o.scenes {
         let seed = o.first_seed + k;
         let lib: Vec<_> = procedural::library(4, seed)?
@@ -137,8 +138,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?;
         }
         let objects = object_scores(&truth, &seg.labels, mosd_truth)?;
+        let (frag, whole) = fragments(&seg, &truth);
+        fragments_total += frag;
+        fragments_whole += whole;
         let mut line = format!(
-            "seed {seed:>3}: F {:5.1}  objects {:2} predicted / {:2} visible",
+            "seed {seed:>3}: F {:5.1}  objects {:2} predicted / {:2} visible, {frag} fragments ({whole} holding most of an object)",
             100.0 * s.f_measure,
             s.predicted_objects,
             s.true_objects
@@ -171,10 +175,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         100.0 * mean_f,
         1e3 * seconds / scenes.len().max(1) as f64
     );
+    println!(
+        "fragments: {fragments_total} ({fragments_whole} of them holding more than half of a visible object)"
+    );
     println!("category     objects  mean F  F≥.75  over  merged missed");
     for (name, t) in &by_category {
         t.row(name);
     }
     all.row("all");
     Ok(())
+}
+
+/// Predicted fragments (`Object::fragment`) in `seg`, and how many of them hold more than half
+/// of the points of one true object (a whole, if small, object called a fragment).
+fn fragments(seg: &gpsort_segment::Segmentation, truth: &[u32]) -> (usize, usize) {
+    use gpsort_segment::eval::Truth;
+    let id = |l: u32| match mosd_truth(l) {
+        Truth::Object(k) => Some(k),
+        _ => None,
+    };
+    let mut size: BTreeMap<u32, usize> = BTreeMap::new();
+    for &l in truth {
+        if let Some(k) = id(l) {
+            *size.entry(k).or_default() += 1;
+        }
+    }
+    let mut whole = 0;
+    let frags: Vec<_> = seg.objects.iter().filter(|o| o.fragment).collect();
+    for o in &frags {
+        let mut held: BTreeMap<u32, usize> = BTreeMap::new();
+        for &i in &o.indices {
+            if let Some(k) = id(truth[i as usize]) {
+                *held.entry(k).or_default() += 1;
+            }
+        }
+        if held.iter().any(|(k, &n)| 2 * n > size[k]) {
+            whole += 1;
+        }
+    }
+    (frags.len(), whole)
 }
