@@ -203,6 +203,20 @@ fn merge_pass(
         return clusters;
     }
     let xyz = cloud.xyz_raw();
+    let fragment: Vec<bool> = clusters
+        .iter()
+        .map(|c| {
+            let mut m = crate::geom::Moments::new(xyz[c[0] as usize]);
+            for &i in c {
+                m.add(xyz[i as usize]);
+            }
+            crate::fragment::is_fragment(&m)
+        })
+        .collect();
+    // Only fragments can join in a fragment pass: without any, nothing changes.
+    if rule == Rule::Fragments && !fragment.iter().any(|&f| f) {
+        return clusters;
+    }
     let mut seg_of = vec![u32::MAX; cloud.len()];
     for (s, c) in clusters.iter().enumerate() {
         for &i in c {
@@ -300,16 +314,6 @@ fn merge_pass(
             );
         }
     }
-    let fragment: Vec<bool> = clusters
-        .iter()
-        .map(|c| {
-            let mut m = crate::geom::Moments::new(xyz[c[0] as usize]);
-            for &i in c {
-                m.add(xyz[i as usize]);
-            }
-            crate::fragment::is_fragment(&m)
-        })
-        .collect();
     let mut sets = DisjointSets::new(k);
     for b in 1..k {
         let size = clusters[b].len() as f32;
