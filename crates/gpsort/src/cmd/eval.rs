@@ -7,6 +7,9 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use gpsort_cloud::io;
 use gpsort_segment::eval::{MeanScore, SceneScore, mosd_subset, mosd_truth, score};
+use gpsort_sort::bundle::Bundle;
+use gpsort_sort::labelled;
+use gpsort_sort::scorecard::{self, Scorecard, ViewOutcome};
 use serde::Serialize;
 
 use super::segment::SegmentParams;
@@ -36,6 +39,37 @@ enum What {
     /// subsets by scene number (boxes 0–16, stacked 17–24, occluded 25–32, cylindrical 33–44) and
     /// the mean over all scenes; each entry is the mean of the per-scene scores.
     Segmentation(SegArgs),
+    /// Score recognition on labelled real views (the layout `gpsort learn` reads).
+    ///
+    /// DIR/<category>/<instance>/<view>: segmented object clouds (.pcd, .ply) or scenes
+    /// (<view>-depth.png + <view>-intrinsics.json [+ -color.png] [+ -mask.png]). A category that
+    /// is not a class of the model (`other`, or any other name) is out-of-class: its objects
+    /// should be called "unknown". Each view is described and classified as `gpsort classify`
+    /// does. Rates are means over instances of each instance's rate over its views (an
+    /// instance counts once however many views it has), with 95% percentile intervals by
+    /// cluster bootstrap over instances (seeded; the seed is printed).
+    Recognition(RecArgs),
+}
+
+#[derive(clap::Args)]
+struct RecArgs {
+    /// Directory of labelled views.
+    dir: PathBuf,
+    /// A model directory (`gpsort demo` or `gpsort learn`).
+    #[arg(long)]
+    model: PathBuf,
+    /// Which classifier of the model to use.
+    #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
+    classifier: String,
+    /// Print the scores, every view and the skipped files as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 2016)]
+    seed: u64,
+    /// Bootstrap resamples.
+    #[arg(long, default_value_t = gpsort_sort::scorecard::DEFAULT_RESAMPLES)]
+    resamples: usize,
 }
 
 #[derive(clap::Args)]
@@ -69,6 +103,7 @@ fn parse_named(s: &str) -> Result<(String, PathBuf), String> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Segmentation(a) => segmentation(a),
+        What::Recognition(a) => recognition(a),
     }
 }
 
@@ -246,4 +281,170 @@ fn print_table(methods: &[String], summary: &BTreeMap<String, Vec<(String, MeanS
         }
         println!("{line}");
     }
+}
+
+/// Labelled real views classified and scored: what `eval recognition` and the demo's "Real
+/// data" section report.
+pub(crate) struct Recognised {
+    /// The scores.
+    pub card: Scorecard,
+    /// Every classified view.
+    pub views: Vec<ViewOutcome>,
+    /// Entries and views that could not be used, with why.
+    pub problems: Vec<labelled::Problem>,
+}
+
+/// List, read, describe and classify every view under `dir` with `classifier` of `bundle`,
+/// and score the result (bootstrap with `seed`).
+pub(crate) fn recognise(
+    dir: &Path,
+    bundle: &Bundle,
+    classifier: &gpsort_classify::SavedModel,
+    resamples: usize,
+    seed: u64,
+) -> anyhow::Result<Recognised> {
+    let listing = labelled::list(dir)?;
+    let mut problems = listing.problems.clone();
+    let views: Vec<&labelled::LabelledView> = listing.views.iter().collect();
+    let bar = super::progress(views.len() as u64, "views");
+    let (classified, failed) =
+        labelled::classify(&views, &bundle.describer(), classifier, || bar.inc(1))
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    bar.finish_and_clear();
+    problems.extend(failed);
+    let classes = bundle.classes();
+    let outcomes: Vec<ViewOutcome> = classified
+        .iter()
+        .map(|(v, b)| {
+            let truth = classes.iter().position(|c| c == &v.category);
+            ViewOutcome::new(&v.category, &v.instance, &v.name, truth, b)
+        })
+        .collect();
+    if outcomes.is_empty() {
+        bail!(
+            "{}: no view could be read and described ({} problems: {})",
+            dir.display(),
+            problems.len(),
+            problems
+                .iter()
+                .map(|p| p.to_string())
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+    }
+    let card = scorecard::score(&outcomes, classes, resamples, 0.95, seed);
+    Ok(Recognised {
+        card,
+        views: outcomes,
+        problems,
+    })
+}
+
+fn recognition(a: RecArgs) -> anyhow::Result<()> {
+    let bundle = Bundle::load(&a.model)?;
+    let classifier = if a.classifier == "gp" {
+        &bundle.gp
+    } else {
+        &bundle.svm
+    };
+    eprintln!(
+        "gpsort eval recognition: bootstrap seed {}, {} resamples",
+        a.seed, a.resamples
+    );
+    let r = recognise(&a.dir, &bundle, classifier, a.resamples, a.seed)?;
+    for p in &r.problems {
+        tracing::warn!("{p}");
+    }
+    if a.json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            model: &'a Path,
+            classifier: &'a str,
+            #[serde(flatten)]
+            card: &'a Scorecard,
+            views: &'a [ViewOutcome],
+            skipped: Vec<String>,
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Out {
+                model: &a.model,
+                classifier: &a.classifier,
+                card: &r.card,
+                views: &r.views,
+                skipped: r.problems.iter().map(|p| p.to_string()).collect(),
+            })?
+        );
+        return Ok(());
+    }
+    print_recognition(&r);
+    Ok(())
+}
+
+/// A rate with its interval, in percent.
+pub(crate) fn percent(i: &gpsort_sort::stats::Interval) -> String {
+    if i.mean.is_nan() {
+        return "—".into();
+    }
+    format!(
+        "{:5.1}% [{:5.1}, {:5.1}]",
+        100.0 * i.mean,
+        100.0 * i.lo,
+        100.0 * i.hi
+    )
+}
+
+fn print_recognition(r: &Recognised) {
+    let c = &r.card;
+    println!(
+        "{:<16} {:>9} {:>6} | {:^24} | {:^24} | {:^24}",
+        "class", "instances", "views", "accuracy", "top class (no novelty)", "called unknown"
+    );
+    for s in c.per_class.iter().chain(std::iter::once(&c.in_class)) {
+        println!(
+            "{:<16} {:>9} {:>6} | {:>24} | {:>24} | {:>24}",
+            s.class,
+            s.instances,
+            s.views,
+            percent(&s.accuracy),
+            percent(&s.top_class_accuracy),
+            percent(&s.unknown_rate)
+        );
+    }
+    if let Some(o) = &c.out_of_class {
+        println!(
+            "{:<16} {:>9} {:>6} | {:>24} | {:>24} | {:>24}",
+            "out-of-class",
+            o.instances,
+            o.views,
+            "",
+            "",
+            percent(&o.called_unknown)
+        );
+    }
+    println!();
+    println!(
+        "{:<28} {:<12} {:>5}  called",
+        "instance", "category", "views"
+    );
+    for i in &c.instances {
+        let called: Vec<String> = i.called.iter().map(|(n, k)| format!("{n} ×{k}")).collect();
+        println!(
+            "{:<28} {:<12} {:>5}  {}",
+            i.instance,
+            if i.in_class {
+                i.category.as_str()
+            } else {
+                "(out-of-class)"
+            },
+            i.views,
+            called.join(", ")
+        );
+    }
+    println!(
+        "\nintervals: 95% percentile cluster bootstrap over instances, {} resamples, seed {}; {} views skipped",
+        c.resamples,
+        c.seed,
+        r.problems.len()
+    );
 }
