@@ -22,11 +22,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gpsort_cloud::Cloud;
+use gpsort_cloud::io::depth_png::CameraSpec;
+use gpsort_cloud::io::rgbd::FrameFiles;
 use gpsort_features::shape::{self, Plane};
 
 use crate::Belief;
 use crate::pipeline::{DescribeError, Describer, ViewClassifier};
 use crate::training::{DescriptorSpec, ViewDescriptors};
+use crate::views::{self, ObjectView, ViewError};
 
 /// The category name of objects of none of the classes ("should come out unknown").
 pub const OUT_OF_CLASS: &str = "other";
@@ -357,21 +360,56 @@ fn instance_views(
     Ok((views, problems))
 }
 
-/// A view read into its object cloud and the table it stands on.
-pub struct LoadedView {
-    /// The object's points.
-    pub cloud: Cloud,
-    /// The table plane, normal up.
-    pub table: Plane,
+/// Read a view into its object cloud and the table it stands on ([`ObjectView`]): an object
+/// cloud with its support estimated; a frame cut by its mask, or, without a mask, its largest
+/// segmented object (the view of one object alone on a table).
+pub fn load(view: &LabelledView) -> Result<ObjectView, ViewError> {
+    match &view.source {
+        ViewSource::Object(path) => {
+            let cloud = gpsort_cloud::io::read(path)?;
+            ObjectView::from_object(&cloud, None, &path.display().to_string())
+        }
+        ViewSource::Scene {
+            depth,
+            intrinsics,
+            color,
+            mask,
+        } => {
+            let files = FrameFiles {
+                depth: depth.clone(),
+                colour: color.clone(),
+                mask: mask.clone(),
+            };
+            let camera = CameraSpec::read_json(intrinsics)?;
+            let frame = views::load_frame(&files, &camera, None)?;
+            let what = depth.display().to_string();
+            let mask = match frame.mask {
+                Some(m) => m,
+                None => largest_object(&frame.cloud, &what)?,
+            };
+            ObjectView::from_frame(&frame.cloud, &mask, &what)
+        }
+    }
 }
 
-/// Read a view (TEMPORARY until `crate::views` lands: refuses everything).
-pub fn load(view: &LabelledView) -> Result<LoadedView, crate::perception::BoxError> {
-    Err(format!(
-        "{}: view loading is not built yet",
-        view.source.path().display()
-    )
-    .into())
+/// The mask of the largest object gpsort's segmentation finds in a frame.
+fn largest_object(frame: &Cloud, what: &str) -> Result<Vec<bool>, ViewError> {
+    let no_object = |why: String| ViewError::NoTable {
+        what: what.to_string(),
+        why: format!("no mask given, and segmenting the frame found no object: {why}"),
+    };
+    let seg = gpsort_segment::segment(frame, &gpsort_segment::Params::default())
+        .map_err(|e| no_object(e.to_string()))?;
+    let largest = seg
+        .objects
+        .iter()
+        .max_by_key(|o| o.indices.len())
+        .ok_or_else(|| no_object("the table is bare".into()))?;
+    let mut mask = vec![false; frame.len()];
+    for &i in &largest.indices {
+        mask[i as usize] = true;
+    }
+    Ok(mask)
 }
 
 /// The descriptors of one labelled view's object cloud standing on `table`, as
@@ -411,7 +449,9 @@ pub fn classify<'a>(
     let mut coded: Vec<(&LabelledView, Vec<f32>)> = Vec::new();
     let mut problems = Vec::new();
     for &v in views {
-        let code = load(v).and_then(|o| Ok(describer.code_on(&o.cloud, Some(&o.table))?));
+        let code = load(v)
+            .map_err(crate::perception::BoxError::from)
+            .and_then(|o| Ok(describer.code_on(&o.cloud, Some(&o.table))?));
         match code {
             Ok(c) => coded.push((v, c)),
             Err(e) => problems.push(Problem {

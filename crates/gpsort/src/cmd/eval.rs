@@ -424,25 +424,25 @@ fn print_recognition(r: &Recognised) {
     }
     println!();
     println!(
-        "{:<28} {:<12} {:>5}  called",
+        "{:<28} {:<18} {:>5}  called",
         "instance", "category", "views"
     );
     for i in &c.instances {
         let called: Vec<String> = i.called.iter().map(|(n, k)| format!("{n} ×{k}")).collect();
         println!(
-            "{:<28} {:<12} {:>5}  {}",
+            "{:<28} {:<18} {:>5}  {}",
             i.instance,
             if i.in_class {
-                i.category.as_str()
+                i.category.clone()
             } else {
-                "(out-of-class)"
+                format!("{} (out)", i.category)
             },
             i.views,
             called.join(", ")
         );
     }
     println!(
-        "\nintervals: 95% percentile cluster bootstrap over instances, {} resamples, seed {}; {} views skipped",
+        "\nintervals: 95% percentile cluster bootstrap over instances, {} resamples, seed {}; {} files or views skipped",
         c.resamples,
         c.seed,
         r.problems.len()

@@ -71,8 +71,9 @@ pub(crate) fn describe_real(views: &[&LabelledView], spec: &DescriptorSpec) -> R
         problems: Vec::new(),
     };
     for (i, v) in views.iter().enumerate() {
-        let described = labelled::load(v)
-            .and_then(|o| labelled::describe(v, i, &o.cloud, &o.table, spec).map_err(|e| e.into()));
+        let described = labelled::load(v).map_err(|e| e.to_string()).and_then(|o| {
+            labelled::describe(v, i, &o.cloud, &o.table, spec).map_err(|e| e.to_string())
+        });
         match described {
             Ok(d) => out.described.push(d),
             Err(e) => out.problems.push(labelled::Problem {

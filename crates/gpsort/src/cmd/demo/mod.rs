@@ -22,6 +22,7 @@ use gpsort_sort::stats::Interval;
 use crate::study::{self, CONDITIONS, StudyConfig};
 
 mod ablation;
+mod real;
 
 /// Arguments of `gpsort demo`.
 #[derive(clap::Args)]
@@ -207,6 +208,12 @@ pub fn run(args: Args) -> Result<()> {
         sweep_seeds.len(),
     )?;
     picture_section(&mut report, &classes, &set, &describer, gp, cfg.seed)?;
+    real::section(
+        &mut report,
+        &trained.bundle,
+        (&trained.gp, &trained.svm),
+        cfg.seed,
+    )?;
     setup_section(&mut report, &cfg, &views, &trained, start)?;
     let written = report.write(&args.out)?;
     eprintln!(

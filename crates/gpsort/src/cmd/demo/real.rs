@@ -1,0 +1,367 @@
+//! The demo's "Real data" section: the demo's model on the real object views of
+//! `data/real/objects` (labelled; scored as `gpsort eval recognition` scores them) and on the
+//! real scenes of `data/real/scenes` (no labels: shown, not scored), a picture of each, and the
+//! simulated numbers beside the real ones, each labelled with what it was measured on.
+//!
+//! It costs seconds: a few dozen views and two scenes, described and classified once per
+//! classifier.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow};
+use gpsort_show::camera::{Camera, Intrinsics};
+use gpsort_show::report::{Report, Table};
+use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, SplatStyle, View};
+use gpsort_sort::bundle::Bundle;
+use gpsort_sort::labelled::{self, LabelledView, ViewSource};
+use gpsort_sort::recognition::Evaluation;
+use gpsort_sort::scorecard::{Scorecard, UNKNOWN, ViewOutcome};
+
+use crate::cmd::eval::{Recognised, percent, recognise};
+use crate::study;
+
+/// The real data, relative to the directory the demo runs in (the repository's root).
+const REAL: &str = "data/real";
+
+/// Bootstrap resamples of the section's intervals.
+const RESAMPLES: usize = 2000;
+
+/// Add the section; without `data/real` it says so and adds nothing else.
+pub(super) fn section(
+    report: &mut Report,
+    bundle: &Bundle,
+    sim: (&Evaluation, &Evaluation),
+    seed: u64,
+) -> Result<()> {
+    report.section("Real data");
+    let root = PathBuf::from(REAL);
+    let objects = root.join("objects");
+    if !objects.is_dir() {
+        report.paragraph(&format!(
+            "{} is not here (run the demo from the repository's root): no real data was \
+             classified.",
+            objects.display()
+        ));
+        return Ok(());
+    }
+    report.paragraph(
+        "Everything above is measured in gpsort's simulator. Here the same model meets real \
+         sensors: the labelled object views of data/real/objects (RealSense-class RGB-D frames \
+         with object masks, iCub partial views, PCL's Kinect milk carton; data/real/README.md \
+         names every file and source) and the two real scenes of data/real/scenes. Nothing \
+         here was used to train or tune anything. Real rates are means over instances (each \
+         object counts once), with 95% intervals by cluster bootstrap over instances; with \
+         this few objects they are wide. Objects of the category \"other\" are of none of the \
+         classes and should be called unknown.",
+    );
+    let gp = recognise(&objects, bundle, &bundle.gp, RESAMPLES, seed)?;
+    let svm = recognise(&objects, bundle, &bundle.svm, RESAMPLES, seed)?;
+    comparison_table(report, sim, (&gp.card, &svm.card), seed)?;
+    instance_table(report, bundle.classes(), &gp, &svm)?;
+    object_pictures(report, bundle.classes(), &gp)?;
+    scenes(report, bundle, &root.join("scenes"))?;
+    Ok(())
+}
+
+/// Simulated and real numbers side by side, each row saying what it was measured on.
+fn comparison_table(
+    report: &mut Report,
+    sim: (&Evaluation, &Evaluation),
+    real: (&Scorecard, &Scorecard),
+    seed: u64,
+) -> Result<()> {
+    let mut t = Table::new(
+        "real-vs-sim",
+        "Recognition in simulation and on real objects (95% intervals)",
+        &[
+            "classifier",
+            "simulated: unseen instances, per view (Wilson)",
+            "real: in-class right, per instance (cluster bootstrap)",
+            "real: most probable class right, novelty ignored",
+            "real: in-class called unknown",
+            "real: out-of-class called unknown",
+            "real: objects (in-class + out-of-class)",
+        ],
+    );
+    for (name, s, r) in [("GP", sim.0, real.0), ("SVM", sim.1, real.1)] {
+        let out = r.out_of_class.as_ref();
+        t.row(&[
+            name.to_string(),
+            format!("{} of {} views", percent(&s.accuracy).trim(), s.views.len()),
+            percent(&r.in_class.accuracy).trim().to_string(),
+            percent(&r.in_class.top_class_accuracy).trim().to_string(),
+            percent(&r.in_class.unknown_rate).trim().to_string(),
+            out.map_or("—".into(), |o| {
+                percent(&o.called_unknown).trim().to_string()
+            }),
+            format!(
+                "{} + {}",
+                r.in_class.instances,
+                out.map_or(0, |o| o.instances)
+            ),
+        ]);
+    }
+    report.table(t)?;
+    report.paragraph(&format!(
+        "Simulated: the demo's test views (instances held out of training, rendered by the \
+         simulated Kinect). Real: data/real/objects, one view per object. Bootstrap seed \
+         {seed}, {RESAMPLES} resamples."
+    ));
+    Ok(())
+}
+
+/// What a view was called, with the probability of its most probable class.
+fn called(v: &ViewOutcome, classes: &[String]) -> String {
+    let name = v.called(classes);
+    if name == UNKNOWN {
+        format!("unknown ({} {:.2})", classes[v.top], v.probability)
+    } else {
+        format!("{name} {:.2}", v.probability)
+    }
+}
+
+fn instance_table(
+    report: &mut Report,
+    classes: &[String],
+    gp: &Recognised,
+    svm: &Recognised,
+) -> Result<()> {
+    let mut t = Table::new(
+        "real-objects",
+        "Each real object view: its category and what each classifier called it",
+        &["object", "view", "category", "GP", "SVM", "GP right"],
+    );
+    for v in &gp.views {
+        let s = svm
+            .views
+            .iter()
+            .find(|s| s.instance == v.instance && s.view == v.view);
+        t.row(&[
+            v.instance.clone(),
+            v.view.clone(),
+            if v.truth.is_some() {
+                v.category.clone()
+            } else {
+                format!("{} (out-of-class)", v.category)
+            },
+            called(v, classes),
+            s.map_or("—".into(), |s| called(s, classes)),
+            match v.truth {
+                Some(_) if v.right() => "yes".into(),
+                Some(_) => "no".into(),
+                None if v.unknown => "yes (unknown)".into(),
+                None => "no (given a class)".into(),
+            },
+        ]);
+    }
+    for p in &gp.problems {
+        t.row(&[
+            p.path.display().to_string(),
+            String::new(),
+            String::new(),
+            format!("not classified: {}", p.why),
+            String::new(),
+            String::new(),
+        ]);
+    }
+    report.table(t)?;
+    Ok(())
+}
+
+/// A small camera for pictures of one object cloud.
+fn object_camera(cloud: &gpsort_cloud::Cloud, up: [f32; 3]) -> Result<Camera> {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    let mut sum = [0f32; 3];
+    let mut n = 0f32;
+    for (_, p) in cloud.valid_points() {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+            sum[k] += p[k];
+        }
+        n += 1.0;
+    }
+    // Seen from the sensor that took it (the cloud's viewpoint, the origin for most files).
+    let eye = cloud.viewpoint().origin;
+    let view = std::array::from_fn(|k| sum[k] / n.max(1.0) - eye[k]);
+    Ok(Camera::framing(
+        (lo, hi),
+        view,
+        up,
+        Intrinsics::kinect().scaled(0.5),
+    )?)
+}
+
+/// One picture per real object view: the frame it was cut from with the object coloured by
+/// the GP's class, or the object cloud alone seen from its sensor.
+fn object_pictures(report: &mut Report, classes: &[String], gp: &Recognised) -> Result<()> {
+    let palette = ClassPalette::new(classes);
+    let listing = labelled::list(Path::new(REAL).join("objects").as_path())?;
+    for v in &gp.views {
+        let Some(lv) = listing
+            .views
+            .iter()
+            .find(|l| l.instance == v.instance && l.name == v.view)
+        else {
+            continue;
+        };
+        let (img, what) = picture(lv, v, classes, &palette)
+            .with_context(|| format!("picture of {}", lv.source.path().display()))?;
+        let id = format!("real-{}-{}", v.instance.replace(['/', '.'], "-"), v.view);
+        report.figure(
+            &id,
+            &img,
+            &format!("{} ({}) classified by the GP", v.instance, v.category),
+            &format!(
+                "{}: {what}; GP: {}.",
+                lv.source.path().display(),
+                called(v, classes)
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+fn picture(
+    lv: &LabelledView,
+    v: &ViewOutcome,
+    classes: &[String],
+    palette: &ClassPalette,
+) -> Result<(gpsort_show::Image, &'static str)> {
+    let object = labelled::load(lv).map_err(|e| anyhow!("{e}"))?;
+    let label = if v.unknown {
+        Label::Unknown
+    } else {
+        Label::Class {
+            index: v.top,
+            confidence: Some(v.probability as f32),
+        }
+    };
+    let text = called(v, classes);
+    match (&lv.source, &object.pixels) {
+        (ViewSource::Scene { depth, .. }, Some(pixels)) => {
+            let dir = depth.parent().unwrap_or(Path::new("."));
+            let (frame, _) = gpsort_sort::views::load_frame_stem(dir, &lv.name)
+                .map_err(|e| anyhow!("{e}"))?
+                .context("the frame's depth image went missing")?;
+            let views = [ObjectView {
+                points: pixels,
+                label,
+                text,
+            }];
+            let img = gpsort_show::semantic_picture(
+                &frame.cloud,
+                &[],
+                &views,
+                palette,
+                View::Sensor(OrganizedStyle::default()),
+                11.0,
+            )?;
+            Ok((img, "the RGB-D frame, the masked object coloured by class"))
+        }
+        _ => {
+            let all: Vec<u32> = (0..object.cloud.len() as u32).collect();
+            let views = [ObjectView {
+                points: &all,
+                label,
+                text,
+            }];
+            let camera = object_camera(&object.cloud, object.table.normal)?;
+            let img = gpsort_show::semantic_picture(
+                &object.cloud,
+                &[],
+                &views,
+                palette,
+                View::Camera(&camera, SplatStyle::default()),
+                11.0,
+            )?;
+            Ok((img, "the segmented object cloud seen from its sensor"))
+        }
+    }
+}
+
+/// The real scenes: segmented and classified as `gpsort classify` does; no labels, so each
+/// segment's class is shown, not scored.
+fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
+    report.subsection("Real scenes (unlabelled)");
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("pcd") || e.eq_ignore_ascii_case("ply"))
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    files.sort();
+    if files.is_empty() {
+        report.paragraph(&format!("No scenes in {}.", dir.display()));
+        return Ok(());
+    }
+    report.paragraph(
+        "Whole real table tops, segmented and classified by the GP as `gpsort classify` does. \
+         They carry no labels: read the pictures. Segments smaller than the pipeline's minimum \
+         are not classified.",
+    );
+    let classes = bundle.classes();
+    let palette = ClassPalette::new(classes);
+    let describer = bundle.describer();
+    let perception = study::pipeline(&describer, &bundle.gp);
+    let mut t = Table::new(
+        "real-scenes",
+        "Real scenes: the objects found and what the GP called them",
+        &["scene", "objects", "classes (probability)"],
+    );
+    for (k, path) in files.iter().enumerate() {
+        let name = path
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().to_string());
+        let outcome = gpsort_cloud::io::read(path)
+            .map_err(|e| anyhow!("{e}"))
+            .and_then(|cloud| {
+                let (seg, dets) = perception
+                    .detect(&cloud)
+                    .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                Ok((cloud, seg, dets))
+            });
+        let (cloud, seg, dets) = match outcome {
+            Ok((c, Some(s), d)) => (c, s, d),
+            Ok((_, None, _)) => {
+                t.row(&[name, "0".into(), "no valid point".into()]);
+                continue;
+            }
+            Err(e) => {
+                t.row(&[name, "—".into(), format!("failed: {e:#}")]);
+                continue;
+            }
+        };
+        let objects = study::object_views(&dets, classes);
+        let list: Vec<String> = objects.iter().map(|o| o.text.clone()).collect();
+        t.row(&[name.clone(), dets.len().to_string(), list.join(", ")]);
+        if !cloud.is_organized() {
+            continue;
+        }
+        let img = gpsort_show::semantic_picture(
+            &cloud,
+            &study::table_indices(&seg),
+            &objects,
+            &palette,
+            View::Sensor(OrganizedStyle::default()),
+            13.0,
+        )?;
+        report.figure(
+            &format!("real-scene-{k}"),
+            &img,
+            &format!("real scene {name} coloured by class"),
+            &format!(
+                "{}: the sensor's view, the table in grey and each segment coloured by the GP's \
+                 most probable class (lighter = less sure).",
+                path.display()
+            ),
+        )?;
+    }
+    report.table(t)?;
+    Ok(())
+}
