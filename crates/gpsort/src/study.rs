@@ -9,16 +9,17 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow};
 use gpsort_classify::{ClassMap, GpOptions, SavedModel, SvmOptions};
 use gpsort_features::{Encoder, KMeansParams};
-use gpsort_sort::bundle::{Bundle, Calibrations};
+use gpsort_sort::bundle::{Bundle, Calibrations, StudySplit};
 use gpsort_sort::calibrate::{self, PolicyCalibration, SceneView};
 use gpsort_sort::experiment::{self, PolicyRuns};
-use gpsort_sort::pipeline::{Describer, Pipeline, describe_scene};
+use gpsort_sort::novelty::{self, NoveltyModel};
+use gpsort_sort::pipeline::{Describer, Pipeline, ViewClassifier, describe_scene};
 use gpsort_sort::recognition::{Evaluation, evaluate_views};
 use gpsort_sort::sim::SimTable;
 use gpsort_sort::training::{self, DescriptorSpec, ViewDescriptors};
 use gpsort_sort::{Detection, Table};
 use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
-use gpsort_world::capture::{CaptureSpec, Split, split_instances};
+use gpsort_world::capture::{CaptureSpec, SensorVariety, Split, split_instances};
 use gpsort_world::{Arrangement, Category, ObjectModel, SceneSpec, World, procedural};
 
 use crate::cmd::progress;
@@ -48,6 +49,10 @@ pub struct StudyConfig {
     pub gp_restarts: usize,
     /// Append the views' global shape to their codes.
     pub shape: bool,
+    /// Simulated out-of-class objects whose views calibrate "unknown" ([`gpsort_world::distractors`]).
+    pub distractors: usize,
+    /// Draw the sensor, distance, elevation and resolution per view (sim-to-real training).
+    pub sensor_variety: bool,
 }
 
 impl StudyConfig {
@@ -56,7 +61,8 @@ impl StudyConfig {
         StudyConfig {
             quick,
             seed,
-            per_category: if quick { 4 } else { 8 },
+            // Procedural instances per class; the 18 shipped meshes add the rest of the variety.
+            per_category: if quick { 4 } else { 6 },
             meshes,
             unknown_fraction: 0.3,
             elevations: if quick { vec![30.0] } else { vec![20.0, 40.0] },
@@ -66,6 +72,8 @@ impl StudyConfig {
             gp_restarts: if quick { 0 } else { 1 },
             // gpsort's design; the paper's (Bag-of-Words alone) is an ablation row.
             shape: true,
+            distractors: if quick { 12 } else { 30 },
+            sensor_variety: true,
         }
     }
 
@@ -73,8 +81,23 @@ impl StudyConfig {
     pub fn capture(&self) -> CaptureSpec {
         CaptureSpec {
             elevations_deg: self.elevations.clone(),
+            variety: self.sensor_variety.then(SensorVariety::default),
             ..CaptureSpec::default()
         }
+    }
+
+    /// The capture of the distractors: the same sensors, a third of the turntable steps (their
+    /// views only calibrate a threshold).
+    pub fn distractor_capture(&self) -> CaptureSpec {
+        CaptureSpec {
+            yaw_step_deg: 60.0,
+            ..self.capture()
+        }
+    }
+
+    /// The mesh directory as the bundle records it.
+    pub fn meshes_label(&self) -> Option<String> {
+        self.meshes.as_ref().map(|p| p.display().to_string())
     }
 }
 
@@ -103,6 +126,40 @@ impl DemoIdentity {
             .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
         StudyConfig::new(self.quick, self.seed, meshes)
     }
+
+    /// The study of that demo run and its objects, refusing settings that rebuild another
+    /// split than the one `bundle` (read from `model`) was trained on — its "unseen" test
+    /// objects would then include training instances.
+    pub fn study_of(&self, bundle: &Bundle, model: &Path) -> Result<(StudyConfig, ObjectSet)> {
+        let cfg = self.config();
+        let set = object_set(&cfg)?;
+        match &bundle.split {
+            Some(split) => {
+                let known: Vec<String> = set.known.iter().map(|m| m.instance.clone()).collect();
+                if let Some(why) =
+                    split.mismatch(cfg.seed, cfg.quick, cfg.meshes_label().as_deref(), &known)
+                {
+                    anyhow::bail!(
+                        "{}: this model was trained on another split of the simulated objects: {why}. \
+                         Give the demo's settings (--seed {}{}{}) or use the model trained with these",
+                        model.display(),
+                        split.seed,
+                        if split.quick { " --quick" } else { "" },
+                        split
+                            .meshes
+                            .as_deref()
+                            .map_or(String::new(), |m| format!(" --meshes {m}"))
+                    );
+                }
+            }
+            None => tracing::warn!(
+                "{}: the model does not record its training split (written by an older gpsort); \
+                 make sure --seed/--quick/--meshes are the demo's",
+                model.display()
+            ),
+        }
+        Ok((cfg, set))
+    }
 }
 
 /// The objects of the study, split into seen and unseen instances.
@@ -113,6 +170,8 @@ pub struct ObjectSet {
     pub unknown: Vec<Arc<ObjectModel>>,
     /// Mesh files that could not be used, with why.
     pub skipped: Vec<String>,
+    /// Out-of-class objects (category `other`) for the novelty calibration.
+    pub distractors: Vec<Arc<ObjectModel>>,
 }
 
 /// The class names, in the paper's order.
@@ -158,10 +217,15 @@ pub fn object_set(cfg: &StudyConfig) -> Result<ObjectSet> {
     let (unknown, known) = models
         .into_iter()
         .partition(|m| split.get(&m.instance) == Some(&Split::Unknown));
+    let distractors = gpsort_world::distractors::generate_all(cfg.distractors, cfg.seed)?
+        .into_iter()
+        .map(Arc::new)
+        .collect();
     Ok(ObjectSet {
         known,
         unknown,
         skipped,
+        distractors,
     })
 }
 
@@ -171,6 +235,8 @@ pub struct Views {
     pub train: Vec<ViewDescriptors>,
     /// Test views (unseen instances).
     pub test: Vec<ViewDescriptors>,
+    /// Views of the distractors (no class).
+    pub distractors: Vec<ViewDescriptors>,
     /// Views too thin to describe.
     pub skipped: usize,
     /// How views were described.
@@ -186,7 +252,9 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
         shape: cfg.shape,
         ..DescriptorSpec::default()
     };
-    let total = (set.known.len() + set.unknown.len()) * capture.views_per_object();
+    let dcapture = cfg.distractor_capture();
+    let total = (set.known.len() + set.unknown.len()) * capture.views_per_object()
+        + set.distractors.len() * dcapture.views_per_object();
     let bar = progress(total as u64, "views");
     let start = Instant::now();
     let err = |e| anyhow!("capturing views: {e}");
@@ -201,11 +269,20 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet) -> Result<Views> {
         || bar.inc(1),
     )
     .map_err(err)?;
+    let (distractors, s3) = training::describe_views(
+        &set.distractors,
+        &dcapture,
+        &descriptors,
+        cfg.seed ^ DISTRACTOR_NOISE,
+        || bar.inc(1),
+    )
+    .map_err(err)?;
     bar.finish_and_clear();
     Ok(Views {
         train,
         test,
-        skipped: s1 + s2,
+        distractors,
+        skipped: s1 + s2 + s3,
         descriptors,
         took: start.elapsed(),
     })
@@ -234,6 +311,8 @@ pub fn describe_test_views(
 
 /// Mixed into the study seed for the test views' sensor noise.
 const TEST_NOISE: u64 = 0xFEED;
+/// Mixed into the study seed for the distractor views' sensor noise.
+const DISTRACTOR_NOISE: u64 = 0xD157;
 
 /// A trained bundle and how it does on unseen instances.
 pub struct Trained {
@@ -255,6 +334,8 @@ pub struct Trained {
     pub gp_tau: f64,
     /// The SVM's τ.
     pub svm_tau: f64,
+    /// The novelty methods compared on held-out training and distractor views.
+    pub novelty_methods: NoveltyComparison,
 }
 
 /// Folds of the instance-grouped cross-validation that calibrates the policies.
@@ -328,7 +409,7 @@ fn calibrate_policies(
     gp: &SavedModel,
     svm: &SavedModel,
     seed: u64,
-) -> Result<Calibrations> {
+) -> Result<(Calibrations, calibrate::CrossValidation)> {
     let names = classes();
     let err =
         |what: &'static str| move |e: gpsort_sort::perception::BoxError| anyhow!("{what}: {e}");
@@ -400,10 +481,104 @@ fn calibrate_policies(
             calibrate::strict_threshold(&clear, c, TAU_TARGET, MIN_CLUTTER_VIEWS / 2);
         Ok(cal)
     };
-    Ok(Calibrations {
-        gp: settle(&gp_cv)?,
-        svm: settle(&svm_cv)?,
-    })
+    Ok((
+        Calibrations {
+            gp: settle(&gp_cv)?,
+            svm: settle(&svm_cv)?,
+        },
+        gp_cv,
+    ))
+}
+
+/// How well a novelty score separates held-out distractor views from held-out in-class views
+/// (area under the ROC curve), for each candidate method, on training data only.
+#[derive(Clone, Debug)]
+pub struct NoveltyComparison {
+    /// Mean distance to the 5 nearest training codes.
+    pub distance: f64,
+    /// That over the mean distance to the 5 nearest distractor codes.
+    pub ratio: f64,
+    /// The method the model uses (the better of the two).
+    pub chosen: novelty::Method,
+    /// The GP's latent predictive variance.
+    pub gp_variance: f64,
+    /// One minus the GP's largest class probability.
+    pub gp_confidence: f64,
+}
+
+/// The novelty model of the training codes, its threshold from instance-grouped folds
+/// (the policy calibration's folds) with the distractors dealt to folds round-robin by
+/// instance; and the candidate methods compared on the same held-out views.
+fn calibrate_novelty(
+    xtr: &gpsort_classify::Mat<f64>,
+    views: &[ViewDescriptors],
+    distractors: &gpsort_classify::Mat<f64>,
+    distractor_views: &[ViewDescriptors],
+    gp_cv: &calibrate::CrossValidation,
+) -> Result<(NoveltyModel, NoveltyComparison)> {
+    let rows = |x: &gpsort_classify::Mat<f64>| -> Vec<Vec<f32>> {
+        (0..x.nrows())
+            .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
+            .collect()
+    };
+    let (codes, dcodes) = (rows(xtr), rows(distractors));
+    let fold = calibrate::instance_folds(views, CALIBRATION_FOLDS);
+    let mut instances: Vec<&str> = distractor_views
+        .iter()
+        .map(|v| v.instance.as_str())
+        .collect();
+    instances.dedup();
+    let dfold: Vec<usize> = distractor_views
+        .iter()
+        .map(|v| instances.iter().position(|i| *i == v.instance).unwrap_or(0) % CALIBRATION_FOLDS)
+        .collect();
+    let model = novelty::calibrate(
+        &codes,
+        &fold,
+        &dcodes,
+        &dfold,
+        novelty::NEIGHBOURS,
+        novelty::MAX_FALSE_UNKNOWN,
+    )
+    .map_err(|e| anyhow!("novelty: {e}"))?;
+    // The GP's own uncertainty on the same held-out views: in-class views from the
+    // cross-validation, distractors from the fold model of their fold.
+    let in_var: Vec<f64> = gp_cv
+        .heldout
+        .views
+        .iter()
+        .map(|p| p.latent_var.unwrap_or(0.0))
+        .collect();
+    let in_conf: Vec<f64> = gp_cv
+        .heldout
+        .views
+        .iter()
+        .map(|p| 1.0 - p.predicted().1)
+        .collect();
+    let (mut d_var, mut d_conf) = (Vec::new(), Vec::new());
+    for (code, &f) in dcodes.iter().zip(&dfold) {
+        let b = gp_cv.models[f]
+            .classify(code)
+            .map_err(|e| anyhow!("novelty comparison: {e}"))?;
+        d_var.push(b.latent_var.unwrap_or(0.0));
+        d_conf.push(1.0 - b.best().1);
+    }
+    let of = |m: novelty::Method| {
+        model
+            .calibration
+            .auroc_by_method
+            .iter()
+            .find(|(k, _)| *k == m)
+            .map_or(f64::NAN, |(_, a)| *a)
+    };
+    let comparison = NoveltyComparison {
+        distance: of(novelty::Method::Distance),
+        ratio: of(novelty::Method::Ratio),
+        chosen: model.method,
+        gp_variance: novelty::auroc(&in_var, &d_var),
+        gp_confidence: novelty::auroc(&in_conf, &d_conf),
+    };
+    Ok((model, comparison))
 }
 
 /// Fewer segmented objects than this and the policies are calibrated on turntable views.
@@ -459,10 +634,18 @@ pub fn train(
         codebook: codebook.clone(),
         encoder,
         shape: views.descriptors.shape,
+        novelty: None,
     };
     let clutter = clutter_views(known, &describer, calibration_scenes(cfg.quick), cfg.seed)?;
-    let calibration = calibrate_policies(&xtr, &ytr, &views.train, &clutter, &gp, &svm, cfg.seed)?;
+    let (calibration, gp_cv) =
+        calibrate_policies(&xtr, &ytr, &views.train, &clutter, &gp, &svm, cfg.seed)?;
+    let xd =
+        training::codes(&views.distractors, &codebook, encoder, shape).map_err(err("encoding"))?;
+    let (novelty, novelty_methods) =
+        calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, &gp_cv)?;
     let calibration_took = t.elapsed();
+    let mut known_ids: Vec<String> = known.iter().map(|m| m.instance.clone()).collect();
+    known_ids.sort();
     let (gp_tau, svm_tau) = (calibration.gp.tau, calibration.svm.tau);
     let bundle = Bundle {
         descriptors: views.descriptors.clone(),
@@ -472,6 +655,13 @@ pub fn train(
         svm,
         seed: cfg.seed,
         calibration: Some(calibration),
+        novelty: Some(Arc::new(novelty)),
+        split: Some(StudySplit {
+            seed: cfg.seed,
+            quick: cfg.quick,
+            meshes: cfg.meshes_label(),
+            known: known_ids,
+        }),
     };
     Ok(Trained {
         bundle,
@@ -483,6 +673,7 @@ pub fn train(
         calibration_took,
         gp_tau,
         svm_tau,
+        novelty_methods,
     })
 }
 

@@ -80,6 +80,8 @@ fn model() -> &'static Path {
                 svm,
                 seed,
                 calibration: None,
+                novelty: None,
+                split: None,
             };
             let path = dir.path().join("model");
             bundle.save(&path).unwrap();

@@ -7,22 +7,29 @@
 //!   codebook.json   the k-means codebook (gpsort-features' own versioned format)
 //!   gp.model        the GP classifier (gpsort-classify's checksummed format)
 //!   svm.model       the SVM baseline
+//!   novelty.json    training codes and the calibrated novelty threshold (version 2; optional)
 //! ```
+//!
+//! Version 2 added `novelty.json` and the manifest's `split` (the simulated study that chose
+//! the training instances); version 1 bundles load with neither.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use gpsort_classify::{Par, SavedModel};
+use gpsort_features::shape::SHAPE_LEN;
 use gpsort_features::{Codebook, Encoder, FpfhParams, FpfhVariant, NormalParams};
 use serde::{Deserialize, Serialize};
 
 use crate::calibrate::PolicyCalibration;
+use crate::novelty::NoveltyModel;
 use crate::pipeline::Describer;
 use crate::training::DescriptorSpec;
 
 /// Name written in every bundle manifest.
 pub const FORMAT_NAME: &str = "gpsort-model-bundle";
 /// Version written by this build, and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Why a bundle cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -70,6 +77,66 @@ struct Manifest {
     /// Absent in bundles written before the policies were calibrated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     calibration: Option<Calibrations>,
+    /// Absent in version 1 bundles and in models not trained on a simulated study.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    split: Option<StudySplit>,
+}
+
+/// The simulated study a bundle's training instances came from: `experiment` and `sort`
+/// rebuild its split into seen and unseen instances from these, and refuse settings that
+/// would rebuild another (testing on instances the model was trained on).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StudySplit {
+    /// The study's seed.
+    pub seed: u64,
+    /// Whether it was the quick study.
+    pub quick: bool,
+    /// The mesh library it used, as given (`None`: procedural objects only).
+    pub meshes: Option<String>,
+    /// The instance ids it trained on, sorted.
+    pub known: Vec<String>,
+}
+
+impl StudySplit {
+    /// Why a study of `seed` and `quick` that trains on the instances `known` (built from the
+    /// mesh library `meshes`) is not this one (`None`: it is). Mesh libraries are compared by
+    /// the instances they give, not by how their path is spelled.
+    pub fn mismatch(
+        &self,
+        seed: u64,
+        quick: bool,
+        meshes: Option<&str>,
+        known: &[String],
+    ) -> Option<String> {
+        let mut why = Vec::new();
+        if seed != self.seed {
+            why.push(format!(
+                "--seed {seed}, but the model's study used {}",
+                self.seed
+            ));
+        }
+        if quick != self.quick {
+            why.push(format!(
+                "{}, but the model came from {}",
+                if quick { "--quick" } else { "no --quick" },
+                if self.quick {
+                    "a --quick study"
+                } else {
+                    "a full study"
+                }
+            ));
+        }
+        let mut k = known.to_vec();
+        k.sort();
+        if why.is_empty() && k != self.known {
+            why.push(format!(
+                "meshes {} give other training instances than the model's study (meshes {})",
+                meshes.unwrap_or("none"),
+                self.meshes.as_deref().unwrap_or("none")
+            ));
+        }
+        (!why.is_empty()).then(|| why.join("; "))
+    }
 }
 
 /// Each classifier's policy settings, from held-out training views ([`crate::calibrate`]).
@@ -97,6 +164,10 @@ pub struct Bundle {
     pub seed: u64,
     /// τ and view models for the policies (`None` in bundles from before they existed).
     pub calibration: Option<Calibrations>,
+    /// What is unknown ([`crate::novelty`]; `None` in version 1 bundles).
+    pub novelty: Option<Arc<NoveltyModel>>,
+    /// The simulated study the training instances came from (`None`: not recorded).
+    pub split: Option<StudySplit>,
 }
 
 fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnce(E) -> Error {
@@ -105,6 +176,22 @@ fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnc
         path,
         source: Box::new(e),
     }
+}
+
+/// The novelty model's file in a bundle.
+pub const NOVELTY_FILE: &str = "novelty.json";
+
+/// Write `text` to `path` through a temporary file in the same directory.
+fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    std::io::Write::write_all(&mut tmp, text.as_bytes()).map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
 }
 
 impl Bundle {
@@ -121,6 +208,7 @@ impl Bundle {
             codebook: self.codebook.clone(),
             encoder: self.encoder,
             shape: self.descriptors.shape,
+            novelty: self.novelty.clone(),
         }
     }
 
@@ -151,6 +239,7 @@ impl Bundle {
             seed: self.seed,
             shape: self.descriptors.shape,
             calibration: self.calibration.clone(),
+            split: self.split.clone(),
         };
         let cb = dir.join("codebook.json");
         self.codebook.save(&cb).map_err(part(&cb))?;
@@ -158,16 +247,23 @@ impl Bundle {
         self.gp.save(&gp).map_err(part(&gp))?;
         let svm = dir.join("svm.model");
         self.svm.save(&svm).map_err(part(&svm))?;
-        let path = dir.join("bundle.json");
+        let novelty = dir.join(NOVELTY_FILE);
+        match &self.novelty {
+            Some(m) => write_atomic(
+                &novelty,
+                &serde_json::to_string(m.as_ref()).expect("novelty serialises"),
+            )?,
+            // A stale file from an earlier model in the same directory must not be read back.
+            None if novelty.exists() => {
+                std::fs::remove_file(&novelty).map_err(|source| Error::Io {
+                    path: novelty.clone(),
+                    source,
+                })?
+            }
+            None => {}
+        }
         let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises");
-        let io = |source| Error::Io {
-            path: path.clone(),
-            source,
-        };
-        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-        std::io::Write::write_all(&mut tmp, text.as_bytes()).map_err(io)?;
-        tmp.persist(&path).map_err(|e| io(e.error))?;
-        Ok(())
+        write_atomic(&dir.join("bundle.json"), &text)
     }
 
     /// Read a bundle written by [`Bundle::save`]; other formats and newer versions are refused.
@@ -209,6 +305,40 @@ impl Bundle {
         let gp = SavedModel::load(&gp_path, Par::Seq).map_err(part(&gp_path))?;
         let svm_path = dir.join("svm.model");
         let svm = SavedModel::load(&svm_path, Par::Seq).map_err(part(&svm_path))?;
+        let novelty_path = dir.join(NOVELTY_FILE);
+        let novelty = if m.version >= 2 && novelty_path.exists() {
+            let text = std::fs::read_to_string(&novelty_path).map_err(|source| Error::Io {
+                path: novelty_path.clone(),
+                source,
+            })?;
+            let model: NoveltyModel = serde_json::from_str(&text).map_err(|e| Error::Format {
+                path: novelty_path.clone(),
+                why: format!("not a novelty model: {e}"),
+            })?;
+            let width = codebook.k() + if m.shape { SHAPE_LEN } else { 0 };
+            if model.dim != width
+                || model.codes.len() != model.dim * model.len()
+                || model.is_empty()
+                || !(model.threshold.is_finite() && model.threshold > 0.0)
+                || model.k == 0
+                || (model.method == crate::novelty::Method::Ratio
+                    && (model.other.is_empty() || model.other.len() % model.dim != 0))
+            {
+                return Err(Error::Format {
+                    path: novelty_path,
+                    why: format!(
+                        "novelty model of code length {} ({} values, k = {}, threshold {}) does not fit codes of length {width}",
+                        model.dim,
+                        model.codes.len(),
+                        model.k,
+                        model.threshold
+                    ),
+                });
+            }
+            Some(Arc::new(model))
+        } else {
+            None
+        };
         if gp.classes.names != m.classes || svm.classes.names != m.classes {
             return Err(bad(
                 "the classifiers' classes differ from the manifest's".into()
@@ -231,6 +361,8 @@ impl Bundle {
             svm,
             seed: m.seed,
             calibration: m.calibration,
+            novelty,
+            split: m.split,
         })
     }
 }

@@ -14,6 +14,7 @@ pub mod classifier;
 pub mod clearance;
 pub mod episode;
 pub mod experiment;
+pub mod novelty;
 pub mod perception;
 pub mod pipeline;
 pub mod policy;

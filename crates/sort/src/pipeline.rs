@@ -7,8 +7,11 @@ use gpsort_features::shape::{self, Plane as TablePlane, SHAPE_LEN};
 use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
 use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
 
+use std::sync::Arc;
+
 use crate::Belief;
 use crate::clearance::clearances;
+use crate::novelty::NoveltyModel;
 use crate::perception::{BoxError, Detection, Perception};
 
 /// Anything that turns one view's code into a class belief (the GP, the SVM, …).
@@ -40,6 +43,9 @@ pub struct Describer {
     pub encoder: Encoder,
     /// Append the view's global shape (height, footprint; [`shape_block`]) to its code.
     pub shape: bool,
+    /// How unlike the training views a code is ([`crate::novelty`]); `None` for models
+    /// without a novelty calibration.
+    pub novelty: Option<Arc<NoveltyModel>>,
 }
 
 /// What each value of [`gpsort_features::shape`] is divided by before it joins a code: the
@@ -90,6 +96,17 @@ impl Describer {
             return Err(DescribeError::NoDescriptors(0));
         }
         Ok(d.valid_rows().flatten().copied().collect())
+    }
+
+    /// How unlike the training views `code` is, as a multiple of the calibrated threshold
+    /// (`None` without a novelty model).
+    pub fn novelty(&self, code: &[f32]) -> Result<Option<f64>, crate::novelty::NoveltyError> {
+        self.novelty.as_ref().map(|m| m.novelty(code)).transpose()
+    }
+
+    /// `belief` about the view of `code`, with its novelty set.
+    pub fn with_novelty(&self, belief: Belief, code: &[f32]) -> Result<Belief, BoxError> {
+        Ok(belief.with_novelty(self.novelty(code)?))
     }
 
     /// The code of an object view (for a describer without shape; see [`Describer::code_on`]).
@@ -241,7 +258,14 @@ impl<C: ViewClassifier> Pipeline<C> {
         objects: Vec<DescribedObject>,
     ) -> Result<Vec<Detection>, BoxError> {
         let described: Vec<&[f32]> = objects.iter().filter_map(|o| o.code.as_deref()).collect();
-        let mut beliefs = self.classifier.classify_all(&described)?.into_iter();
+        let mut beliefs = self
+            .classifier
+            .classify_all(&described)?
+            .into_iter()
+            .zip(&described)
+            .map(|(b, code)| self.describer.with_novelty(b, code))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter();
         let uniform = Belief::uniform(self.classifier.classes().len());
         Ok(objects
             .into_iter()
@@ -292,7 +316,9 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
             return Ok(None);
         };
         let belief = match self.describer.code_on(&view, Some(&last.table)) {
-            Ok(code) => self.classifier.classify(&code)?,
+            Ok(code) => self
+                .describer
+                .with_novelty(self.classifier.classify(&code)?, &code)?,
             Err(DescribeError::NoDescriptors(_)) => {
                 Belief::uniform(self.classifier.classes().len())
             }

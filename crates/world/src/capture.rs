@@ -27,6 +27,95 @@ pub struct CaptureSpec {
     pub intrinsics: Intrinsics,
     /// Sensor error model.
     pub noise: NoiseModel,
+    /// Draw the sensor, its distance, elevation and resolution afresh for every view
+    /// ([`SensorVariety`]) instead of the fixed `noise`, `distance` and `intrinsics`.
+    pub variety: Option<SensorVariety>,
+}
+
+/// What a simulator cannot know about the user's camera, drawn per view: the sensor kind
+/// (structured light, active stereo, time of flight) with its error magnitudes jittered, the
+/// distance, the elevation around each nominal one, the resolution and focal length, and a
+/// calibration scale error. Training across them keeps the descriptors from fitting one
+/// simulated sensor (see `docs/world.md`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorVariety {
+    /// Camera distance range, metres (drawn log-uniformly).
+    pub distance: [f32; 2],
+    /// Elevation jitter around each nominal elevation, ± degrees.
+    pub elevation_jitter_deg: f32,
+    /// Factor range applied to the axial noise of the drawn sensor.
+    pub noise_scale: [f32; 2],
+    /// Largest calibration scale error, ± (fraction of depth).
+    pub scale_error: f32,
+    /// Share of views taken at quarter resolution (320 × 240, half the focal length).
+    pub low_resolution: f32,
+}
+
+impl Default for SensorVariety {
+    /// 0.45–2 m, ±12°, noise ×0.7–2, ±1 % scale, a fifth of the views at QVGA.
+    fn default() -> Self {
+        SensorVariety {
+            distance: [0.45, 2.0],
+            elevation_jitter_deg: 12.0,
+            noise_scale: [0.7, 2.0],
+            scale_error: 0.01,
+            low_resolution: 0.2,
+        }
+    }
+}
+
+/// One view's camera setting, as [`SensorVariety::draw`] makes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorDraw {
+    /// Error model.
+    pub noise: NoiseModel,
+    /// Intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Distance to the object's centre, metres.
+    pub distance: f32,
+    /// Elevation, degrees.
+    pub elevation_deg: f32,
+}
+
+impl SensorVariety {
+    /// The setting of one view at nominal elevation `elevation_deg`.
+    pub fn draw<R: rand::RngExt>(&self, rng: &mut R, elevation_deg: f32) -> SensorDraw {
+        let mut noise = match rng.random_range(0..3u32) {
+            0 => NoiseModel::kinect(),
+            1 => NoiseModel::stereo(),
+            _ => NoiseModel::tof(),
+        };
+        let f = rng.random_range(self.noise_scale[0]..=self.noise_scale[1]);
+        noise.axial = [noise.axial[0] * f, noise.axial[1] * f, noise.axial[2]];
+        noise.edge_dropout = (noise.edge_dropout * rng.random_range(0.5..=2.0f32)).min(0.9);
+        noise.scale_error = rng.random_range(-self.scale_error..=self.scale_error);
+        let [lo, hi] = self.distance;
+        let distance = (lo.ln() + rng.random::<f32>() * (hi / lo).ln()).exp();
+        // Close views need a sensor that can see that near.
+        noise.range[0] = noise.range[0].min(distance * 0.6);
+        let j = self.elevation_jitter_deg;
+        let elevation_deg = (elevation_deg + rng.random_range(-j..=j)).clamp(5.0, 80.0);
+        let mut intrinsics = Intrinsics::default();
+        let focal = rng.random_range(0.9..=1.1f32);
+        intrinsics.fx *= focal;
+        intrinsics.fy *= focal;
+        if rng.random::<f32>() < self.low_resolution {
+            intrinsics = Intrinsics {
+                width: 320,
+                height: 240,
+                fx: intrinsics.fx / 2.0,
+                fy: intrinsics.fy / 2.0,
+                cx: 159.5,
+                cy: 119.5,
+            };
+        }
+        SensorDraw {
+            noise,
+            intrinsics,
+            distance,
+            elevation_deg,
+        }
+    }
 }
 
 impl Default for CaptureSpec {
@@ -37,6 +126,7 @@ impl Default for CaptureSpec {
             distance: 0.9,
             intrinsics: Intrinsics::default(),
             noise: NoiseModel::kinect(),
+            variety: None,
         }
     }
 }
@@ -94,15 +184,27 @@ pub fn capture(
             world
                 .place_upright(0, 0.0, 0.0, yaw.to_radians())
                 .map_err(|e| SceneError::Spec(e.to_string()))?;
+            let noise_seed = seed.wrapping_mul(7919).wrapping_add(view as u64);
+            let draw = match &spec.variety {
+                Some(v) => v.draw(
+                    &mut ChaCha8Rng::seed_from_u64(noise_seed ^ 0x5e25_0a11),
+                    elev,
+                ),
+                None => SensorDraw {
+                    noise: spec.noise,
+                    intrinsics: spec.intrinsics,
+                    distance: spec.distance,
+                    elevation_deg: elev,
+                },
+            };
             let cam = Camera::orbit(
-                spec.intrinsics,
+                draw.intrinsics,
                 [0.0, 0.0, height / 2.0],
-                spec.distance,
-                elev.to_radians(),
+                draw.distance,
+                draw.elevation_deg.to_radians(),
                 0.0,
             );
-            let obs =
-                world.observe_with_seed(&cam, seed.wrapping_mul(7919).wrapping_add(view as u64));
+            let obs = world.observe_with(&cam, &draw.noise, noise_seed);
             let label = world.objects()[0].label();
             let idx: Vec<u32> = obs
                 .cloud
@@ -116,7 +218,7 @@ pub fn capture(
             sink(CapturedView {
                 view,
                 yaw_deg: yaw,
-                elevation_deg: elev,
+                elevation_deg: draw.elevation_deg,
                 cloud: obs.cloud.select(idx).cloud,
                 table_plane: table_plane_in(&cam),
             });

@@ -11,6 +11,7 @@
 //! capture protocol; [`realism::measure`] compares simulated and real scenes.
 
 pub mod capture;
+pub mod distractors;
 pub mod load;
 pub mod mesh;
 pub mod model;

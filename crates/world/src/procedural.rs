@@ -474,8 +474,9 @@ fn juice_box<R: RngExt>(rng: &mut R) -> Parts {
     (mesh, surfaces, hulls)
 }
 
-/// A closed tube of radius `r` along a polyline (end caps included), on surface `part`.
-fn sweep_tube(path: &[[f32; 3]], r: f32, around: usize, part: u8) -> Mesh {
+/// A closed tube of radius `r` along a polyline in the xz plane (end caps included), on
+/// surface `part`.
+pub fn sweep_tube(path: &[[f32; 3]], r: f32, around: usize, part: u8) -> Mesh {
     let sub = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     let norm = |v: [f32; 3]| {
         let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-12);

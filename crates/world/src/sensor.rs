@@ -136,6 +136,18 @@ pub struct NoiseModel {
     pub shiny_dropout: f32,
     /// Valid depth range, metres.
     pub range: [f32; 2],
+    /// Probability that a pixel beside a depth discontinuity returns a depth between the two
+    /// sides ("flying pixels" of time-of-flight and of stereo matching across an edge).
+    #[serde(default)]
+    pub flying_pixels: f32,
+    /// Probability of losing any pixel at random (stereo and ToF speckle holes, dark or
+    /// low-texture patches); lost pixels come in 3 × 3 blobs.
+    #[serde(default)]
+    pub speckle: f32,
+    /// Relative depth scale error of the unit's calibration: every depth is multiplied by
+    /// `1 + scale_error`.
+    #[serde(default)]
+    pub scale_error: f32,
 }
 
 impl NoiseModel {
@@ -154,6 +166,55 @@ impl NoiseModel {
             shiny_cone_deg: 18.0,
             shiny_dropout: 0.04,
             range: [0.45, 4.0],
+            flying_pixels: 0.0,
+            speckle: 0.0,
+            scale_error: 0.0,
+        }
+    }
+
+    /// An active-stereo sensor (RealSense D4xx-like, or textured-light stereo as in PCL's
+    /// stereo scenes): depth error growing with z² from sub-pixel matching (σ_d ≈ 0.08 px at a
+    /// 5 cm baseline), coarser disparity steps, wide edge dropouts, speckle holes and some
+    /// flying pixels across edges.
+    pub const fn stereo() -> Self {
+        NoiseModel {
+            axial: [0.0015, 0.004, 0.3],
+            axial_angle_term: true,
+            lateral_px: 0.8,
+            disparity_step_px: 0.0625,
+            baseline_m: 0.05,
+            grazing_start_deg: 65.0,
+            grazing_max_deg: 82.0,
+            edge_dropout: 0.3,
+            edge_jump: 0.02,
+            shiny_cone_deg: 22.0,
+            shiny_dropout: 0.1,
+            range: [0.3, 4.0],
+            flying_pixels: 0.15,
+            speckle: 0.01,
+            scale_error: 0.0,
+        }
+    }
+
+    /// A time-of-flight sensor (Kinect v2-like): small, nearly depth-independent noise, no
+    /// projector shadow, many flying pixels at edges, some dropouts on dark and shiny parts.
+    pub const fn tof() -> Self {
+        NoiseModel {
+            axial: [0.0015, 0.0005, 0.5],
+            axial_angle_term: false,
+            lateral_px: 0.4,
+            disparity_step_px: 0.0,
+            baseline_m: 0.0,
+            grazing_start_deg: 75.0,
+            grazing_max_deg: 88.0,
+            edge_dropout: 0.05,
+            edge_jump: 0.03,
+            shiny_cone_deg: 12.0,
+            shiny_dropout: 0.05,
+            range: [0.4, 4.5],
+            flying_pixels: 0.4,
+            speckle: 0.003,
+            scale_error: 0.0,
         }
     }
 
@@ -172,6 +233,9 @@ impl NoiseModel {
             shiny_cone_deg: 0.0,
             shiny_dropout: 0.0,
             range: [0.0, f32::INFINITY],
+            flying_pixels: 0.0,
+            speckle: 0.0,
+            scale_error: 0.0,
         }
     }
 
@@ -742,10 +806,70 @@ fn render_with(
         hit_label: samples.iter().map(|s| s.label).collect(),
         rgb: samples.iter().map(|s| s.rgb).collect(),
     };
+    if noise.flying_pixels > 0.0 {
+        fly_edges(&mut frame, noise, seed);
+    }
     if noise.edge_dropout > 0.0 {
         drop_edges(&mut frame, noise, seed);
     }
+    if noise.speckle > 0.0 {
+        speckle(&mut frame, noise.speckle, seed);
+    }
+    if noise.scale_error != 0.0 {
+        let s = 1.0 + noise.scale_error;
+        frame.depth.iter_mut().for_each(|z| *z *= s);
+    }
     frame
+}
+
+/// A pixel whose right or lower neighbour lies across a depth jump returns, with probability
+/// `flying_pixels`, a depth drawn between the two sides (the return mixes both surfaces).
+fn fly_edges(frame: &mut Frame, noise: &NoiseModel, seed: u64) {
+    let (w, h) = (frame.width, frame.height);
+    let d = frame.depth.clone();
+    frame
+        .depth
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, out)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xf1e5_0f1e);
+            rng.set_stream(v as u64);
+            for (u, px) in out.iter_mut().enumerate() {
+                let z = d[v * w + u];
+                if !z.is_finite() {
+                    continue;
+                }
+                let across = [(1usize, 0usize), (0, 1)].iter().find_map(|&(du, dv)| {
+                    let (uu, vv) = (u + du, v + dv);
+                    if uu >= w || vv >= h {
+                        return None;
+                    }
+                    let zn = d[vv * w + uu];
+                    (zn.is_finite() && (zn - z).abs() > noise.edge_jump * z).then_some(zn)
+                });
+                if let Some(zn) = across
+                    && rng.random::<f32>() < noise.flying_pixels
+                {
+                    let t: f32 = rng.random_range(0.1..0.9);
+                    *px = z + t * (zn - z);
+                }
+            }
+        });
+}
+
+/// Lose 3 × 3 blobs of pixels centred on a random `rate` of the pixels.
+fn speckle(frame: &mut Frame, rate: f32, seed: u64) {
+    let (w, h) = (frame.width, frame.height);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5bec_71e5);
+    let n = (rate * (w * h) as f32 / 9.0).round() as usize;
+    for _ in 0..n {
+        let (u, v) = (rng.random_range(0..w), rng.random_range(0..h));
+        for vv in v.saturating_sub(1)..(v + 2).min(h) {
+            for uu in u.saturating_sub(1)..(u + 2).min(w) {
+                frame.depth[vv * w + uu] = f32::NAN;
+            }
+        }
+    }
 }
 
 /// Block matching fails where a window straddles a depth jump: lose some pixels on both sides.

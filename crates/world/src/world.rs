@@ -412,6 +412,17 @@ impl World {
 
     /// Observe with `camera` and an explicit noise seed (no state changes).
     pub fn observe_with_seed(&self, camera: &Camera, noise_seed: u64) -> Observation {
+        self.observe_with(camera, &self.spec.noise, noise_seed)
+    }
+
+    /// Observe with `camera` through another sensor's error model than the scene's (the
+    /// capture draws one per view), with an explicit noise seed.
+    pub fn observe_with(
+        &self,
+        camera: &Camera,
+        noise: &NoiseModel,
+        noise_seed: u64,
+    ) -> Observation {
         let mut items = self.statics.clone();
         for o in &self.objects {
             if o.status == Status::OnTable {
@@ -422,7 +433,7 @@ impl World {
                 });
             }
         }
-        let frame = render(&items, camera, &self.spec.noise, noise_seed);
+        let frame = render(&items, camera, noise, noise_seed);
         let cloud = frame.to_cloud(&camera.intrinsics);
         // Pixel counts per object id, in one pass over the image.
         let n = self.objects.len();

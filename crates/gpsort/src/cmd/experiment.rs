@@ -106,8 +106,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .as_ref()
             .map(|c| if svm { &c.svm } else { &c.gp })
     };
-    let cfg = args.demo.config();
-    let set = study::object_set(&cfg)?;
+    let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     let seeds: Vec<u64> = (0..args.scenes as u64)
         .map(|s| cfg.seed * 10_000 + s)
         .collect();
@@ -252,8 +251,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
 
 fn recognition(args: RecognitionArgs) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let cfg = args.demo.config();
-    let set = study::object_set(&cfg)?;
+    let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     eprintln!(
         "gpsort experiment recognition: {} unseen instances of the demo with seed {}",
         set.unknown.len(),

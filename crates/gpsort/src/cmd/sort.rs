@@ -41,8 +41,7 @@ pub struct Args {
 /// Run `gpsort sort`.
 pub fn run(args: Args) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let cfg = args.demo.config();
-    let set = study::object_set(&cfg)?;
+    let (_, set) = args.demo.study_of(&bundle, &args.model)?;
     let condition = CONDITIONS
         .iter()
         .find(|c| c.name == args.condition)

@@ -41,6 +41,9 @@ pub struct Args {
     /// Scenes per condition in the sorting experiment (default 2 with --quick, 12 without).
     #[arg(long)]
     scenes: Option<usize>,
+    /// Stop after training and saving the model (no experiments, no report).
+    #[arg(long)]
+    model_only: bool,
 }
 
 /// Training views the ablation variants may use before they are thinned (see
@@ -92,7 +95,32 @@ pub fn run(args: Args) -> Result<()> {
         "recognition on unseen instances: GP {}, SVM {}",
         trained.gp.accuracy, trained.svm.accuracy
     );
+    if let Some(n) = &trained.bundle.novelty {
+        let c = &n.calibration;
+        eprintln!(
+            "novelty (simulated, held-out folds): threshold {:.3}; {}/{} distractor views and {}/{} in-class views unknown; \
+             AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?}",
+            n.threshold,
+            c.distractors_unknown,
+            c.distractors,
+            c.in_class_unknown,
+            c.in_class,
+            trained.novelty_methods.distance,
+            trained.novelty_methods.ratio,
+            trained.novelty_methods.gp_variance,
+            trained.novelty_methods.gp_confidence,
+            trained.novelty_methods.chosen
+        );
+    }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
+    if args.model_only {
+        eprintln!(
+            "wrote the model to {} in {:.1?}",
+            model_dir.display(),
+            start.elapsed()
+        );
+        return Ok(());
+    }
 
     let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 12 });
     let seeds: Vec<u64> = (0..scenes as u64).map(|s| cfg.seed * 10_000 + s).collect();
@@ -197,6 +225,7 @@ pub fn run(args: Args) -> Result<()> {
         &trained.svm,
         (trained.gp_tau, trained.svm_tau),
     )?;
+    novelty_section(&mut report, &trained)?;
     sorting_section(&mut report, &classes, &sorting)?;
     ablation::section(
         &mut report,
@@ -478,6 +507,71 @@ fn recognition_section(
         ]);
     }
     report.table(t)?;
+    Ok(())
+}
+
+/// How "unknown" was calibrated, and how the candidate novelty scores compared, on simulated
+/// held-out views only.
+fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> {
+    let Some(n) = &trained.bundle.novelty else {
+        return Ok(());
+    };
+    let c = &n.calibration;
+    report.section("Unknown objects (simulated)");
+    let how = match n.method {
+        gpsort_sort::novelty::Method::Distance => "the mean distance of its code to the {k} nearest training codes",
+        gpsort_sort::novelty::Method::Ratio => {
+            "the mean distance of its code to the {k} nearest training codes, divided by that to the {k} nearest simulated distractor codes,"
+        }
+    }
+    .replace("{k}", &n.k.to_string());
+    report.paragraph(&format!(
+        "An object is reported as unknown when {how} exceeds a threshold. The threshold ({:.3}) was chosen on instance-grouped \
+         folds of the simulated training views and on simulated distractor objects (cans, fruit, \
+         bananas, tools, toys, balls), never on real frames: at most {:.0}% of held-out in-class \
+         views may be called unknown. Every number in this section is simulated.",
+        n.threshold,
+        100.0 * gpsort_sort::novelty::MAX_FALSE_UNKNOWN
+    ));
+    let mut t = Table::new(
+        "novelty-table",
+        "Held-out simulated views called unknown at the calibrated threshold",
+        &["views", "called unknown", "of"],
+    );
+    let share = |a: usize, b: usize| format!("{:.1}%", 100.0 * a as f64 / b.max(1) as f64);
+    t.row(&[
+        "in-class (training instances, held out by fold)".to_string(),
+        share(c.in_class_unknown, c.in_class),
+        c.in_class.to_string(),
+    ]);
+    t.row(&[
+        "distractors (no class)".to_string(),
+        share(c.distractors_unknown, c.distractors),
+        c.distractors.to_string(),
+    ]);
+    report.table(t)?;
+    let mut t = Table::new(
+        "novelty-methods",
+        "Candidate novelty scores: area under the ROC curve, distractors against in-class views (simulated, held out)",
+        &["score", "AUROC"],
+    );
+    let m = &trained.novelty_methods;
+    for (name, v) in [
+        ("mean distance to the 5 nearest training codes", m.distance),
+        (
+            "that distance over the distance to the 5 nearest distractor codes",
+            m.ratio,
+        ),
+        ("GP latent predictive variance", m.gp_variance),
+        ("GP: 1 − largest class probability", m.gp_confidence),
+    ] {
+        t.row(&[name.to_string(), format!("{v:.3}")]);
+    }
+    report.table(t)?;
+    report.paragraph(&format!(
+        "The model uses the {:?} score (the larger AUROC).",
+        m.chosen
+    ));
     Ok(())
 }
 
