@@ -366,3 +366,154 @@ impl Bundle {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::novelty::{self, Method};
+    use crate::training;
+    use gpsort_classify::{ClassMap, GpOptions, Mat, SvmOptions};
+    use gpsort_features::KMeansParams;
+
+    /// A small trained bundle: an 8-word codebook of random FPFH-like rows, a GP and an SVM on
+    /// 24 codes of two classes, and a novelty model calibrated on them.
+    fn small_bundle() -> Bundle {
+        let rows: Vec<f32> = (0..200 * 33)
+            .map(|i| ((i * 37 % 101) as f32) / 101.0)
+            .collect();
+        let kmeans = KMeansParams {
+            k: 8,
+            seed: 1,
+            ..KMeansParams::default()
+        };
+        let codebook = Codebook::train(&rows, 33, &kmeans).unwrap();
+        let code = |i: usize| -> Vec<f32> {
+            let c = i % 2;
+            (0..8)
+                .map(|j| if j % 2 == c { 0.5 } else { 0.0 } + 0.01 * ((i * 7 + j) % 5) as f32)
+                .collect()
+        };
+        let codes: Vec<Vec<f32>> = (0..24).map(code).collect();
+        let x = Mat::from_fn(24, 8, |i, j| codes[i][j] as f64);
+        let y: Vec<usize> = (0..24).map(|i| i % 2).collect();
+        let names = ClassMap {
+            names: vec!["bowl".into(), "mug".into()],
+        };
+        let gp = training::fit_gp(&x, &y, &names, &GpOptions::default()).unwrap();
+        let svm_opts = SvmOptions {
+            hyper: Some((1.0, 0.5)),
+            ..SvmOptions::default()
+        };
+        let svm = training::fit_svm(&x, &y, &names, &svm_opts).unwrap();
+        let fold: Vec<usize> = (0..24).map(|i| (i / 2) % 4).collect();
+        let distractors: Vec<Vec<f32>> = (0..8).map(|i| vec![0.1 * i as f32; 8]).collect();
+        let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
+        let novelty = novelty::calibrate(&codes, &fold, &distractors, &dfold, 3, 0.05).unwrap();
+        Bundle {
+            descriptors: DescriptorSpec::default(),
+            codebook,
+            encoder: Encoder::HardMax,
+            gp,
+            svm,
+            seed: 7,
+            calibration: None,
+            novelty: Some(Arc::new(novelty)),
+            split: Some(StudySplit {
+                seed: 7,
+                quick: true,
+                meshes: Some("data/meshes".into()),
+                known: vec!["a".into(), "b".into()],
+            }),
+        }
+    }
+
+    #[test]
+    fn novelty_and_split_survive_a_round_trip_and_set_the_describers_novelty() {
+        let dir = tempfile::tempdir().unwrap();
+        let b = small_bundle();
+        b.save(dir.path()).unwrap();
+        let back = Bundle::load(dir.path()).unwrap();
+        assert_eq!(back.novelty, b.novelty);
+        assert_eq!(back.split, b.split);
+        let code = vec![0.5f32, 0.0, 0.5, 0.0, 0.5, 0.0, 0.5, 0.0];
+        let n = back.describer().novelty(&code).unwrap().unwrap();
+        assert_eq!(n, b.novelty.as_ref().unwrap().novelty(&code).unwrap());
+        assert!(matches!(
+            back.novelty.as_ref().unwrap().method,
+            Method::Distance | Method::Ratio
+        ));
+        // Saving a bundle without novelty into the same directory removes the stale file.
+        let plain = Bundle {
+            novelty: None,
+            ..small_bundle()
+        };
+        plain.save(dir.path()).unwrap();
+        assert!(!dir.path().join(NOVELTY_FILE).exists());
+        assert!(Bundle::load(dir.path()).unwrap().novelty.is_none());
+    }
+
+    #[test]
+    fn a_version_1_bundle_loads_without_novelty_or_split() {
+        let dir = tempfile::tempdir().unwrap();
+        small_bundle().save(dir.path()).unwrap();
+        // What gpsort wrote before version 2: no split in the manifest; a novelty file beside
+        // it (left by someone) is not part of a version 1 bundle and is not read.
+        let path = dir.path().join("bundle.json");
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        m["version"] = 1.into();
+        m.as_object_mut().unwrap().remove("split");
+        std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+        let old = Bundle::load(dir.path()).unwrap();
+        assert!(old.novelty.is_none());
+        assert!(old.split.is_none());
+        assert!(old.describer().novelty(&[0.0; 8]).unwrap().is_none());
+        assert_eq!(old.classes(), ["bowl", "mug"]);
+    }
+
+    #[test]
+    fn a_novelty_file_that_does_not_fit_the_codes_is_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        small_bundle().save(dir.path()).unwrap();
+        let path = dir.path().join(NOVELTY_FILE);
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        m["dim"] = 9.into();
+        std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+        let e = Bundle::load(dir.path()).err().unwrap().to_string();
+        assert!(e.contains(NOVELTY_FILE) && e.contains("length 8"), "{e}");
+        std::fs::write(&path, "{").unwrap();
+        let e = Bundle::load(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("not a novelty model"), "{e}");
+    }
+
+    #[test]
+    fn another_seed_quick_or_mesh_library_is_a_mismatch() {
+        let split = StudySplit {
+            seed: 2016,
+            quick: false,
+            meshes: Some("data/meshes".into()),
+            known: vec!["proc/bowl/1".into(), "bowl/bowl_pr".into()],
+        };
+        let known = ["bowl/bowl_pr".to_string(), "proc/bowl/1".to_string()];
+        assert_eq!(
+            split.mismatch(2016, false, Some("data/meshes"), &known),
+            None
+        );
+        // The same instances from a path spelled otherwise are the same split.
+        assert_eq!(
+            split.mismatch(2016, false, Some("./data/meshes/"), &known),
+            None
+        );
+        let seed = split
+            .mismatch(7, false, Some("data/meshes"), &known)
+            .unwrap();
+        assert!(seed.contains("--seed 7") && seed.contains("2016"), "{seed}");
+        let quick = split
+            .mismatch(2016, true, Some("data/meshes"), &known)
+            .unwrap();
+        assert!(quick.contains("--quick"), "{quick}");
+        let meshes = split.mismatch(2016, false, None, &known[1..]).unwrap();
+        assert!(meshes.contains("meshes none"), "{meshes}");
+    }
+}

@@ -2,7 +2,8 @@
 //! dimensions (ranges from common retail items): bottles with shoulder, neck and cap, their
 //! bodies round, oval, rounded-square or flat-faced (square, hexagonal, octagonal); gable-top
 //! milk cartons; bowls with wall thickness and a foot ring; mugs with a handle; juice boxes
-//! with an optional straw.
+//! with an optional straw, and the tall flat grocery boxes (cereal, crackers, sugar) the class
+//! also holds.
 
 use std::f32::consts::{PI, TAU};
 
@@ -204,8 +205,8 @@ fn pick<R: RngExt>(rng: &mut R, palette: &[[u8; 3]]) -> [u8; 3] {
 }
 
 fn bottle<R: RngExt>(rng: &mut R) -> Parts {
-    let radius = rng.random_range(0.028..0.045f32);
-    let body = rng.random_range(0.11..0.20f32);
+    let radius = rng.random_range(0.024..0.048f32);
+    let body = rng.random_range(0.09..0.21f32);
     let shoulder = rng.random_range(0.025..0.05f32);
     let neck_r = rng.random_range(0.011..0.016f32);
     let neck = rng.random_range(0.015..0.035f32);
@@ -333,8 +334,8 @@ fn milk_carton<R: RngExt>(rng: &mut R) -> Parts {
 }
 
 fn bowl<R: RngExt>(rng: &mut R) -> Parts {
-    let rim = rng.random_range(0.06..0.09f32);
-    let height = rng.random_range(0.045..0.08f32);
+    let rim = rng.random_range(0.055..0.1f32);
+    let height = rng.random_range(0.04..0.085f32);
     let wall = rng.random_range(0.003..0.006f32);
     let foot_r = rim * rng.random_range(0.35..0.5f32);
     let foot_h = rng.random_range(0.005..0.01f32);
@@ -385,9 +386,9 @@ fn bowl<R: RngExt>(rng: &mut R) -> Parts {
 }
 
 fn mug<R: RngExt>(rng: &mut R) -> Parts {
-    let top_r = rng.random_range(0.036..0.046f32);
+    let top_r = rng.random_range(0.033..0.05f32);
     let bottom_r = top_r * rng.random_range(0.8..1.0f32);
-    let height = rng.random_range(0.08..0.11f32);
+    let height = rng.random_range(0.075..0.12f32);
     let wall = rng.random_range(0.003..0.005f32);
     let floor = rng.random_range(0.006..0.01f32);
     let p = vec![
@@ -435,12 +436,25 @@ fn mug<R: RngExt>(rng: &mut R) -> Parts {
 }
 
 fn juice_box<R: RngExt>(rng: &mut R) -> Parts {
-    let w = rng.random_range(0.04..0.065f32);
-    let d = rng.random_range(0.028..0.045f32);
-    let h = rng.random_range(0.08..0.13f32);
+    // Drink cartons, and (two in five) the tall flat boxes groceries come in: cereal,
+    // crackers, sugar, tea.
+    let package = rng.random_bool(0.4);
+    let (w, d, h) = if package {
+        (
+            rng.random_range(0.09..0.2f32),
+            rng.random_range(0.035..0.07f32),
+            rng.random_range(0.12..0.26f32),
+        )
+    } else {
+        (
+            rng.random_range(0.04..0.065f32),
+            rng.random_range(0.028..0.045f32),
+            rng.random_range(0.08..0.13f32),
+        )
+    };
     let mut mesh = cuboid([-w / 2.0, -d / 2.0, 0.0], [w / 2.0, d / 2.0, h], 0);
     let mut hulls = vec![mesh.vertices.clone()];
-    if rng.random_bool(0.6) {
+    if !package && rng.random_bool(0.6) {
         let r = 0.0025;
         let len = rng.random_range(0.05..0.08f32);
         let stick_out = len * rng.random_range(0.4..0.6f32);
@@ -562,11 +576,11 @@ mod tests {
                 let [x, y, z] = m.mesh.extents();
                 let (lo, hi) = match c {
                     // Flat bottles are down to 0.55 × 0.87 (hexagon apothem) as deep.
-                    Category::Bottle => ([0.05, 0.025, 0.17], [0.095, 0.095, 0.33]),
+                    Category::Bottle => ([0.045, 0.02, 0.14], [0.1, 0.1, 0.34]),
                     Category::MilkCarton => ([0.06, 0.06, 0.17], [0.1, 0.1, 0.30]),
-                    Category::Bowl => ([0.11, 0.11, 0.04], [0.19, 0.19, 0.085]),
-                    Category::Mug => ([0.09, 0.07, 0.08], [0.14, 0.1, 0.11]),
-                    Category::JuiceBox => ([0.035, 0.025, 0.08], [0.09, 0.05, 0.2]),
+                    Category::Bowl => ([0.1, 0.1, 0.04], [0.21, 0.21, 0.09]),
+                    Category::Mug => ([0.08, 0.06, 0.075], [0.15, 0.105, 0.12]),
+                    Category::JuiceBox => ([0.035, 0.025, 0.08], [0.2, 0.07, 0.26]),
                 };
                 for (k, v) in [x, y, z].into_iter().enumerate() {
                     assert!(

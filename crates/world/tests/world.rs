@@ -574,3 +574,126 @@ fn the_shared_meshes_in_centimetres_are_refused_by_name() {
     }
     assert!(lib.models.len() >= 18, "{} usable", lib.models.len());
 }
+
+/// A wall at 1 m with a box standing 0.2 m proud of it, seen from above: a depth step.
+fn step_scene() -> (Vec<RenderItem>, Camera) {
+    let items = vec![
+        RenderItem {
+            model: box_model([-2.0, -2.0, -0.05], [2.0, 2.0, 0.0]),
+            pose: Pose::IDENTITY,
+            label: 1,
+        },
+        RenderItem {
+            model: box_model([-0.1, -0.1, 0.0], [0.1, 0.1, 0.2]),
+            pose: Pose::IDENTITY,
+            label: 20,
+        },
+    ];
+    (items, top_camera())
+}
+
+#[test]
+fn scale_error_scales_every_depth_and_speckle_loses_blobs_at_its_rate() {
+    let (items, cam) = step_scene();
+    let exact = render(&items, &cam, &NoiseModel::exact(), 1);
+    let scaled = NoiseModel {
+        scale_error: 0.02,
+        ..NoiseModel::exact()
+    };
+    let s = render(&items, &cam, &scaled, 1);
+    for (a, b) in exact.depth.iter().zip(&s.depth) {
+        assert!((b - a * 1.02).abs() <= 1e-6 * a, "{a} → {b}");
+    }
+    let speckled = NoiseModel {
+        speckle: 0.02,
+        ..NoiseModel::exact()
+    };
+    let f = render(&items, &cam, &speckled, 1);
+    let lost: Vec<usize> = (0..f.depth.len())
+        .filter(|&i| f.depth[i].is_nan())
+        .collect();
+    let share = lost.len() as f64 / f.depth.len() as f64;
+    // 3 × 3 blobs at centres drawn for 2 % of the area: at most 2 %, a little less where
+    // blobs overlap or are cut by the border.
+    assert!((0.017..=0.0201).contains(&share), "{share}");
+    // Every lost pixel has a lost 4-neighbour (blobs, not single pixels).
+    let w = f.width;
+    let nan = |i: usize| f.depth.get(i).is_some_and(|z| z.is_nan());
+    assert!(
+        lost.iter()
+            .all(|&i| nan(i + 1) || nan(i.wrapping_sub(1)) || nan(i + w) || nan(i.wrapping_sub(w)))
+    );
+    // Everything kept is the exact depth.
+    assert!(
+        (0..f.depth.len())
+            .filter(|&i| !f.depth[i].is_nan())
+            .all(|i| f.depth[i] == exact.depth[i])
+    );
+}
+
+#[test]
+fn flying_pixels_lie_between_the_two_sides_of_an_edge_and_only_there() {
+    let (items, cam) = step_scene();
+    let exact = render(&items, &cam, &NoiseModel::exact(), 2);
+    let flying = NoiseModel {
+        flying_pixels: 1.0,
+        edge_jump: 0.03,
+        ..NoiseModel::exact()
+    };
+    let f = render(&items, &cam, &flying, 2);
+    let (w, h) = (f.width, f.height);
+    let mut moved = 0;
+    for v in 0..h {
+        for u in 0..w {
+            let (z, z0) = (f.depth[v * w + u], exact.depth[v * w + u]);
+            if z == z0 {
+                continue;
+            }
+            moved += 1;
+            // Its right or lower neighbour is across the step, and z is strictly between.
+            let between = [(1, 0), (0, 1)].iter().any(|&(du, dv)| {
+                let (uu, vv) = (u + du, v + dv);
+                uu < w && vv < h && {
+                    let zn = exact.depth[vv * w + uu];
+                    (zn - z0).abs() > 0.03 * z0 && z > z0.min(zn) && z < z0.max(zn)
+                }
+            });
+            assert!(between, "pixel ({u}, {v}): {z0} → {z}");
+        }
+    }
+    // The box's outline at 0.8 m is ≈ 4 × 143 pixels; about half of them have their right or
+    // lower neighbour across the step.
+    assert!((200..=700).contains(&moved), "{moved}");
+}
+
+#[test]
+fn the_sensor_kinds_order_their_noise_and_variety_draws_stay_in_range() {
+    use gpsort_world::capture::SensorVariety;
+    use rand::SeedableRng;
+    let at = |n: NoiseModel| n.axial_sigma(1.5, 0.0);
+    assert!(at(NoiseModel::stereo()) > at(NoiseModel::kinect()));
+    assert!(at(NoiseModel::kinect()) > at(NoiseModel::tof()));
+    assert_eq!(
+        NoiseModel::tof().baseline_m,
+        0.0,
+        "no projector shadow in ToF"
+    );
+    let v = SensorVariety::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut kinds = std::collections::BTreeSet::new();
+    let mut low = 0;
+    for _ in 0..300 {
+        let d = v.draw(&mut rng, 30.0);
+        assert!((v.distance[0]..=v.distance[1]).contains(&d.distance));
+        assert!((18.0..=42.0).contains(&d.elevation_deg));
+        assert!(d.noise.scale_error.abs() <= v.scale_error);
+        assert!(d.noise.range[0] < d.distance, "the object is in range");
+        kinds.insert((d.noise.baseline_m * 1000.0) as i32);
+        low += usize::from(d.intrinsics.width == 320);
+    }
+    assert_eq!(kinds.len(), 3, "all three sensor kinds are drawn");
+    assert!((30..=90).contains(&low), "{low} of 300 at QVGA");
+    let a = v.draw(&mut rand_chacha::ChaCha8Rng::seed_from_u64(9), 30.0);
+    let b = v.draw(&mut rand_chacha::ChaCha8Rng::seed_from_u64(9), 30.0);
+    assert_eq!(a, b, "a seed fixes the draw");
+}

@@ -36,6 +36,11 @@ pub struct Args {
     /// Seed of every random choice (procedural shapes, sensor noise, split).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Draw the sensor (structured light, stereo, ToF), its noise, distance (0.45–2 m, replacing
+    /// --distance), elevation (±12° around each of --elevations) and resolution per view, as
+    /// `gpsort demo` trains (see docs/world.md).
+    #[arg(long)]
+    pub sensor_variety: bool,
 }
 
 /// Run `gpsort dataset`.
@@ -52,6 +57,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         elevations_deg: args.elevations.clone(),
         yaw_step_deg: args.yaw_step,
         distance: args.distance,
+        variety: args
+            .sensor_variety
+            .then(gpsort_world::capture::SensorVariety::default),
         ..CaptureSpec::default()
     };
     let pairs: Vec<(String, String)> = lib
