@@ -15,6 +15,7 @@ pub mod clearance;
 pub mod episode;
 pub mod experiment;
 pub mod labelled;
+pub mod novelty;
 pub mod perception;
 pub mod pipeline;
 pub mod policy;
