@@ -54,12 +54,19 @@ pub struct Detected {
     pub reason: String,
 }
 
-/// Guess a cloud's convention where it is safe to: every valid z in front of a camera on one
-/// side (all > 0: [`Convention::Camera`]; all < 0: [`Convention::CameraGl`]). A cloud with z of
-/// both signs (a robot frame, or a camera frame with points behind it, which no depth sensor
-/// gives) is undecided: the caller must say.
+/// Half-angle of the widest field of view a depth camera is taken to have, degrees: every point
+/// a camera sees lies within this cone around its optical axis (Kinect, RealSense and stereo
+/// heads have 30–45°; wide ToF lenses up to 60°).
+pub const MAX_HALF_FOV_DEG: f32 = 75.0;
+
+/// Guess a cloud's convention where it is safe to: every valid point in front of a camera at
+/// the origin, inside a field of view of [`MAX_HALF_FOV_DEG`] around the z axis (all z > 0:
+/// [`Convention::Camera`]; all z < 0: [`Convention::CameraGl`]). Anything else — z of both
+/// signs, or points far off the axis as in a robot frame whose objects lie below its origin —
+/// is undecided: the caller must say.
 pub fn detect(cloud: &Cloud) -> Detected {
-    let (mut pos, mut neg, mut n) = (0usize, 0usize, 0usize);
+    let (mut pos, mut neg, mut n, mut outside) = (0usize, 0usize, 0usize, 0usize);
+    let cone = MAX_HALF_FOV_DEG.to_radians().tan();
     for (_, p) in cloud.valid_points() {
         n += 1;
         if p[2] > 0.0 {
@@ -67,9 +74,19 @@ pub fn detect(cloud: &Cloud) -> Detected {
         } else if p[2] < 0.0 {
             neg += 1;
         }
+        if (p[0] * p[0] + p[1] * p[1]).sqrt() > cone * p[2].abs() {
+            outside += 1;
+        }
     }
     let (convention, reason) = if n == 0 {
         (None, "no valid points".to_string())
+    } else if outside > 0 && (pos == n || neg == n) {
+        (
+            None,
+            format!(
+                "{outside} of {n} valid points lie more than {MAX_HALF_FOV_DEG}° off the z axis, outside any depth camera's view: not a camera frame (a robot or world frame? try --frame z-up)"
+            ),
+        )
     } else if pos == n {
         (
             Some(Convention::Camera),
@@ -224,6 +241,12 @@ mod tests {
         let d = detect(&world);
         assert_eq!(d.convention, None);
         assert!(d.reason.contains("z-up"), "{}", d.reason);
+        // A robot frame whose object lies below and in front of its origin: all z < 0, but
+        // far off the axis.
+        let robot = Cloud::from_points(vec![[-0.46, 0.02, -0.06], [-0.45, 0.0, -0.02]]);
+        let d = detect(&robot);
+        assert_eq!(d.convention, None);
+        assert!(d.reason.contains("off the z axis"), "{}", d.reason);
     }
 
     #[test]

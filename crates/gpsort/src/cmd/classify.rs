@@ -2,6 +2,12 @@
 //! result — on the terminal (or as JSON), as a colour-coded cloud (PCD and PLY with rgb, which
 //! PCL's viewer, CloudCompare and Open3D open) and as a picture.
 //!
+//! The scene may be a PCD/PLY cloud or a 16-bit depth PNG with intrinsics, in any camera
+//! convention (`--frame`; centroids are reported in the input's frame); with `--object` it is
+//! one already segmented object (no table), whose support is `--up` or estimated. For
+//! organized input `PREFIX.labels.png` holds each pixel's object id (0: no object), the ids of
+//! the JSON.
+//!
 //! The scene may also be a robot recording (ROS 2 MCAP or ROS 1 `.bag`): then every selected
 //! `sensor_msgs/PointCloud2` message is classified in turn, one JSON line per message with
 //! `--json`, the coloured clouds and picture per message with `--out PREFIX`, and one
@@ -18,24 +24,37 @@ use gpsort_sort::Detection;
 use gpsort_sort::bundle::Bundle;
 use serde::Serialize;
 
+use super::input::{SceneArgs, write_id_png};
 use super::serve::{RecordingArgs, for_each_frame, labelling_of, per_message_path};
 use crate::study;
 
 /// Arguments of `gpsort classify`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The scene: PCD or PLY (organized clouds give the sensor-view picture), or a ROS 2 MCAP
-    /// or ROS 1 .bag recording of sensor_msgs/PointCloud2 messages.
+    /// The scene: PCD or PLY (organized clouds give the sensor-view picture and the label
+    /// image), a 16-bit depth PNG (with --intrinsics), or a ROS 2 MCAP or ROS 1 .bag
+    /// recording of sensor_msgs/PointCloud2 messages.
     scene: PathBuf,
+    #[command(flatten)]
+    input: SceneArgs,
+    /// The input is one segmented object (no table in it), not a scene: classify it as one
+    /// object standing on the plane under its lowest points.
+    #[arg(long)]
+    object: bool,
+    /// With --object: the object's up direction in the input's frame (default: z for
+    /// --frame z-up, else estimated from the object's surface normals; see docs/io.md).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_up, allow_hyphen_values = true, requires = "object")]
+    up: Option<[f32; 3]>,
     /// A model directory written by `gpsort demo` (`OUT/model`).
     #[arg(long)]
     model: PathBuf,
     /// Which classifier of the model to use.
     #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
     classifier: String,
-    /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png (default: the scene's name
-    /// with `.classified`, beside it). For a recording: PREFIX.000042.pcd/.ply/.png per message
-    /// (none without --out).
+    /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png and, for organized input,
+    /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none; default: the scene's
+    /// name with `.classified`, beside it). For a recording: PREFIX.000042.pcd/.ply/.png per
+    /// message (none without --out). With --object: none.
     #[arg(long)]
     out: Option<PathBuf>,
     /// For a recording: write one MCAP that Foxglove opens (input, table, objects coloured by
@@ -49,14 +68,35 @@ pub struct Args {
     recording: RecordingArgs,
 }
 
+fn parse_up(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f32>().map_err(|e| format!("`{t}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    let up = <[f32; 3]>::try_from(v)
+        .map_err(|_| format!("expected three comma-separated numbers x,y,z, got `{s}`"))?;
+    let len = up.iter().map(|v| v * v).sum::<f32>().sqrt();
+    if !(len.is_finite() && len > 0.0) {
+        return Err(format!("`{s}` is not a direction"));
+    }
+    Ok(up)
+}
+
+/// One object of the JSON output (the interface scripts rely on: `docs/io.md`).
 #[derive(Serialize)]
 struct ObjectReport {
+    /// 1, 2, … in the order of the output; the value of its pixels in PREFIX.labels.png.
     id: usize,
     points: usize,
+    /// In the input's frame.
     centroid: [f32; 3],
+    /// The most probable class, or `unknown` when the object is like none of them.
     class: String,
     probability: f64,
     probabilities: Vec<(String, f64)>,
+    /// How unlike the training views, as a multiple of the calibrated threshold (above 1:
+    /// unknown); null for a model without novelty calibration.
+    novelty: Option<f64>,
     latent_variance: Option<f64>,
 }
 
@@ -78,17 +118,23 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
         .enumerate()
         .map(|(i, d)| {
             let (c, p) = d.belief.best();
+            let class = if d.belief.is_unknown() {
+                "unknown".to_string()
+            } else {
+                classes[c].clone()
+            };
             ObjectReport {
                 id: i + 1,
                 points: d.pixels.len(),
                 centroid: d.centroid,
-                class: classes[c].clone(),
+                class,
                 probability: p,
                 probabilities: classes
                     .iter()
                     .cloned()
                     .zip(d.belief.proba.clone())
                     .collect(),
+                novelty: d.belief.novelty,
                 latent_variance: d.belief.latent_var,
             }
         })
@@ -182,6 +228,12 @@ pub fn run(args: Args) -> Result<()> {
     let perception = study::pipeline(&describer, model);
     let palette = ClassPalette::new(&classes);
     if gpsort_ros::bag::is_recording(&args.scene) {
+        if args.object || args.input.intrinsics.is_some() || args.input.rgb.is_some() {
+            bail!(
+                "{}: --object, --intrinsics and --rgb do not apply to a recording",
+                args.scene.display()
+            );
+        }
         return run_recording(&args, &perception, &classes, &palette);
     }
     if args.recording.given() || args.record.is_some() {
@@ -190,17 +242,26 @@ pub fn run(args: Args) -> Result<()> {
             args.scene.display()
         );
     }
-    let cloud = gpsort_cloud::io::read(&args.scene)?;
-    let (seg, detections) = perception
-        .detect(&cloud)
-        .map_err(|e| anyhow!("{}: {e}", args.scene.display()))?;
-    let seg = seg.with_context(|| format!("{}: no valid point", args.scene.display()))?;
-    let objects = reports(&detections, &classes);
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&objects)?);
-    } else {
-        print_table(&args.scene.display().to_string(), &objects);
+    if args.object {
+        return run_object(&args, &perception, &classes);
     }
+    let scene = args.input.load(&args.scene)?;
+    let (seg, mut detections) = perception.detect(&scene.camera).map_err(|e| {
+        match e.downcast_ref::<gpsort_segment::Error>() {
+            Some(se) => anyhow!(
+                "{}: {e}{}",
+                args.scene.display(),
+                super::input::hint(&scene, se)
+            ),
+            None => anyhow!("{}: {e}", args.scene.display()),
+        }
+    })?;
+    let seg = seg.with_context(|| format!("{}: no valid point", args.scene.display()))?;
+    for d in &mut detections {
+        d.centroid = scene.to_input(d.centroid);
+    }
+    let objects = reports(&detections, &classes);
+    print_objects(&args, &objects)?;
     let prefix = args.out.clone().unwrap_or_else(|| {
         let stem = args
             .scene
@@ -214,7 +275,7 @@ pub fn run(args: Args) -> Result<()> {
         PathBuf::from(p)
     };
     let w = write_outputs(
-        &cloud,
+        &scene.input,
         &seg,
         &detections,
         &objects,
@@ -223,21 +284,110 @@ pub fn run(args: Args) -> Result<()> {
         with_ext(".ply"),
         with_ext(".png"),
     )?;
-    let Some(png) = w.png else {
-        return Err(anyhow!(
-            "{}: the picture needs an organized cloud; the coloured clouds were written to {} and {}",
-            args.scene.display(),
+    match w.png {
+        Some(png) => {
+            let labels = with_ext(".labels.png");
+            write_labels(&labels, &scene.input, &detections)?;
+            eprintln!(
+                "wrote {}, {}, {}, {}",
+                w.pcd.display(),
+                w.ply.display(),
+                png.display(),
+                labels.display()
+            );
+        }
+        None => eprintln!(
+            "wrote {}, {} (an unorganized cloud has no sensor-view picture or label image)",
             w.pcd.display(),
             w.ply.display()
-        ));
-    };
-    eprintln!(
-        "wrote {}, {}, {}",
-        w.pcd.display(),
-        w.ply.display(),
-        png.display()
-    );
+        ),
+    }
     Ok(())
+}
+
+fn print_objects(args: &Args, objects: &[ObjectReport]) -> Result<()> {
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(objects)?);
+    } else {
+        print_table(&args.scene.display().to_string(), objects);
+    }
+    Ok(())
+}
+
+/// `PREFIX.labels.png`: each pixel's object id (its detection's 1-based position), 0 elsewhere.
+fn write_labels(path: &Path, cloud: &Cloud, detections: &[Detection]) -> Result<()> {
+    if detections.len() > usize::from(u16::MAX) {
+        bail!(
+            "{}: {} objects do not fit a 16-bit label image",
+            path.display(),
+            detections.len()
+        );
+    }
+    let mut ids = vec![0u16; cloud.len()];
+    for (i, d) in detections.iter().enumerate() {
+        for &p in &d.pixels {
+            ids[p as usize] = (i + 1) as u16;
+        }
+    }
+    write_id_png(path, cloud.width(), cloud.height(), &ids)
+}
+
+/// `--object`: one segmented object, classified as a scene with one object.
+fn run_object(
+    args: &Args,
+    perception: &gpsort_sort::pipeline::Pipeline<&gpsort_classify::SavedModel>,
+    classes: &[String],
+) -> Result<()> {
+    use gpsort_cloud::frame::{Convention, Rigid};
+    use gpsort_sort::views::ObjectView;
+    let path = &args.scene;
+    let name = path.display().to_string();
+    let (input, _) = args.input.read_input(path)?;
+    // The up direction is in the input's frame when given (or z for a z-up frame); else the
+    // object is moved into the camera frame, where the sensor is at the origin, and its up
+    // estimated there.
+    let (cloud, up, to_camera) = match (args.up, args.input.frame) {
+        (Some(up), _) => (input, Some(up), Rigid::IDENTITY),
+        (None, super::input::FrameArg::ZUp) => (input, Some([0.0, 0.0, 1.0]), Rigid::IDENTITY),
+        (None, _) => {
+            let (convention, reason) = args
+                .input
+                .convention(path, &input)
+                .map_err(|e| anyhow!("{e}; or give the object's up direction with --up x,y,z"))?;
+            if convention == Convention::ZUp {
+                (input, Some([0.0, 0.0, 1.0]), Rigid::IDENTITY)
+            } else {
+                tracing::info!("{name}: {} ({reason})", convention.name());
+                let (cloud, m) = gpsort_cloud::frame::to_camera(&input, convention);
+                (cloud, None, m)
+            }
+        }
+    };
+    let view = ObjectView::from_object(&cloud, up, &name)?;
+    let back = to_camera.inverse();
+    let up_in_input = back.rotate(view.table.normal);
+    eprintln!(
+        "{name}: up ({:.3}, {:.3}, {:.3}) in the input's frame ({:?})",
+        up_in_input[0], up_in_input[1], up_in_input[2], view.up_source
+    );
+    let code = perception
+        .describer
+        .code_on(&view.cloud, Some(&view.table))
+        .map_err(|e| anyhow!("{name}: {e}"))?;
+    let n = view.cloud.len();
+    let centroid: [f32; 3] = std::array::from_fn(|k| {
+        view.cloud.valid_points().map(|(_, p)| p[k]).sum::<f32>() / n as f32
+    });
+    let object = gpsort_sort::pipeline::DescribedObject {
+        pixels: (0..n as u32).collect(),
+        centroid: back.apply(centroid),
+        code: Some(code),
+        clearance: gpsort_sort::clearance::CLEARANCE_CAP,
+    };
+    let detections = perception
+        .classify_objects(vec![object])
+        .map_err(|e| anyhow!("{name}: {e}"))?;
+    print_objects(args, &reports(&detections, classes))
 }
 
 /// Every selected message of a recording, in turn.

@@ -1,5 +1,7 @@
 //! `gpsort info`: describe point-cloud files the way `pdal info` or `pcl_viewer` do: format,
-//! layout, fields, valid and invalid points, bounds of the valid points, viewpoint.
+//! layout, fields, valid and invalid points, bounds of the valid points, viewpoint, and the
+//! camera convention the points look like they are in. Depth PNGs are read with
+//! `--intrinsics` (and `--depth-scale`, `--rgb`) as `segment` and `classify` read them.
 
 use std::path::{Path, PathBuf};
 
@@ -11,9 +13,11 @@ use serde::Serialize;
 /// Arguments of `gpsort info`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// PCD or PLY files.
+    /// PCD or PLY files, or 16-bit depth PNGs (with --intrinsics).
     #[arg(required = true)]
     files: Vec<PathBuf>,
+    #[command(flatten)]
+    input: super::input::SceneArgs,
     /// Print one JSON array (one object per file) instead of text.
     #[arg(long)]
     json: bool,
@@ -44,6 +48,11 @@ struct Report {
     channels: Vec<String>,
     bounds: Option<Bounds>,
     viewpoint: Viewpoint,
+    /// The camera convention the points are in (`camera`, `camera-gl`, `z-up`), or null when
+    /// it cannot be told from them.
+    frame: Option<&'static str>,
+    /// Why.
+    frame_reason: String,
 }
 
 #[derive(Serialize)]
@@ -61,17 +70,26 @@ struct Bounds {
     max: [f32; 3],
 }
 
-fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
-    let (format, encoding, version) = match &info.format {
-        Format::Pcd { encoding, version } => (
+/// `info` is `None` for a depth PNG.
+fn report(path: &Path, cloud: &Cloud, info: Option<&FileInfo>, frame: FrameGuess) -> Report {
+    let (format, encoding, version, summary) = match info.map(|i| &i.format) {
+        Some(f @ Format::Pcd { encoding, version }) => (
             "PCD",
             encoding.keyword(),
             Some(version.clone()).filter(|v| !v.is_empty()),
+            f.to_string(),
         ),
-        Format::Ply { encoding } => ("PLY", encoding.keyword(), None),
+        Some(f @ Format::Ply { encoding }) => ("PLY", encoding.keyword(), None, f.to_string()),
+        None => (
+            "PNG",
+            "16-bit greyscale depth",
+            None,
+            "PNG 16-bit greyscale depth, unprojected with the intrinsics".to_string(),
+        ),
     };
     let fields = info
-        .fields
+        .map(|i| i.fields.as_slice())
+        .unwrap_or_default()
         .iter()
         .map(|f| FieldReport {
             name: f.name.clone(),
@@ -109,7 +127,7 @@ fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
         format: format.into(),
         encoding: encoding.into(),
         version,
-        summary: info.format.to_string(),
+        summary,
         width: cloud.width(),
         height: cloud.height(),
         organized: cloud.is_organized(),
@@ -120,8 +138,13 @@ fn report(path: &Path, cloud: &Cloud, info: &FileInfo) -> Report {
         channels,
         bounds: cloud.bounds().map(|(min, max)| Bounds { min, max }),
         viewpoint: cloud.viewpoint(),
+        frame: frame.0,
+        frame_reason: frame.1,
     }
 }
+
+/// The convention of the points and why: the `--frame` given, or detected.
+type FrameGuess = (Option<&'static str>, String);
 
 fn print_text(r: &Report) {
     let pct = |n: usize| {
@@ -171,6 +194,10 @@ fn print_text(r: &Report) {
         None => println!("  bounds     none (no valid points)"),
     }
     let v = &r.viewpoint;
+    match r.frame {
+        Some(f) => println!("  frame      {f} ({})", r.frame_reason),
+        None => println!("  frame      unknown ({})", r.frame_reason),
+    }
     println!(
         "  viewpoint  origin ({}, {}, {})  orientation wxyz ({}, {}, {}, {})",
         v.origin[0],
@@ -183,14 +210,33 @@ fn print_text(r: &Report) {
     );
 }
 
+/// A cloud file with its format, or a depth PNG (no format information).
+fn read(input: &super::input::SceneArgs, path: &Path) -> anyhow::Result<(Cloud, Option<FileInfo>)> {
+    if super::input::is_png(path) {
+        return Ok((input.read_input(path)?.0, None));
+    }
+    if input.intrinsics.is_some() || input.rgb.is_some() || input.depth_scale.is_some() {
+        bail!(
+            "{}: --intrinsics, --depth-scale and --rgb apply to a depth PNG; this is a point-cloud file",
+            path.display()
+        );
+    }
+    let (cloud, info) = io::read_with_info(path)?;
+    Ok((cloud, Some(info)))
+}
+
 /// Run `gpsort info`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut reports = Vec::new();
     let mut failed = 0;
     for (i, path) in args.files.iter().enumerate() {
-        match io::read_with_info(path) {
+        match read(&args.input, path) {
             Ok((cloud, info)) => {
-                let r = report(path, &cloud, &info);
+                let frame = match args.input.convention(path, &cloud) {
+                    Ok((c, why)) => (Some(c.name()), why),
+                    Err(_) => (None, gpsort_cloud::frame::detect(&cloud).reason),
+                };
+                let r = report(path, &cloud, info.as_ref(), frame);
                 if !args.json {
                     if i > 0 {
                         println!();

@@ -10,6 +10,7 @@ pub mod evaluate;
 pub mod experiment;
 pub mod features;
 pub mod info;
+pub mod input;
 pub mod predict;
 pub mod scene;
 pub mod segment;

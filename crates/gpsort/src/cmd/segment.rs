@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::{Axis, PassThrough};
 use gpsort_cloud::io::{self, PcdEncoding};
@@ -112,9 +112,12 @@ impl SegmentParams {
 /// Arguments of `gpsort segment`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Input cloud (PCD or PLY), ideally organized as the sensor gave it, or a ROS 2 MCAP or
-    /// ROS 1 .bag recording of sensor_msgs/PointCloud2 messages.
+    /// Input cloud (PCD or PLY), ideally organized as the sensor gave it, a 16-bit depth PNG
+    /// (with --intrinsics), or a ROS 2 MCAP or ROS 1 .bag recording of
+    /// sensor_msgs/PointCloud2 messages.
     pub input: PathBuf,
+    #[command(flatten)]
+    pub scene: super::input::SceneArgs,
     /// Write the labels here: a PCD with the input's width and height and fields
     /// `x y z label` (0 nothing, 1 table, 2, 3, … objects by decreasing size). For a
     /// recording this is a prefix: PREFIX.000042.pcd per message.
@@ -150,6 +153,9 @@ struct Report<'a> {
     seed: u64,
     width: usize,
     height: usize,
+    /// The frame of the input, in which the plane and centroids are given (`camera`,
+    /// `camera-gl`, `z-up`).
+    frame: &'static str,
     plane: [f32; 4],
     table_inliers: usize,
     objects: Vec<ObjectReport>,
@@ -210,6 +216,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let params = args.params.to_params();
     eprintln!("gpsort segment: seed {}", params.ransac.seed);
     if gpsort_ros::bag::is_recording(&args.input) {
+        if args.scene.intrinsics.is_some() || args.scene.rgb.is_some() {
+            bail!(
+                "{}: --intrinsics and --rgb apply to a depth PNG, not a recording",
+                args.input.display()
+            );
+        }
         return run_recording(&args, &params);
     }
     if args.recording.given() || args.record.is_some() {
@@ -218,11 +230,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.input.display()
         );
     }
-    let cloud = io::read(&args.input)?;
+    let scene = args.scene.load(&args.input)?;
+    let cloud = &scene.camera;
     let mut runs: Vec<Segmentation> = Vec::new();
     for _ in 0..args.repeat {
-        let seg = gpsort_segment::segment(&cloud, &params)
-            .with_context(|| format!("segmenting {}", args.input.display()))?;
+        let seg = gpsort_segment::segment(cloud, &params).map_err(|e| {
+            anyhow::anyhow!(
+                "segmenting {}: {e}{}",
+                args.input.display(),
+                super::input::hint(&scene, &e)
+            )
+        })?;
         runs.push(seg);
     }
     if args.repeat > 1 {
@@ -237,15 +255,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     if let Some(out) = &args.out {
-        io::write_pcd(out, &label_cloud(&cloud, &seg.labels), PcdEncoding::Binary)?;
+        io::write_pcd(
+            out,
+            &label_cloud(&scene.input, &seg.labels),
+            PcdEncoding::Binary,
+        )?;
     }
     if args.json {
-        let report = report(&args.input, &seg, None);
+        let mut report = report(&args.input, &seg, None);
+        in_input_frame(&mut report, &scene);
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else if args.out.is_none() {
         print_text(&seg);
     }
     Ok(())
+}
+
+/// Move the plane and centroids of a report on the camera frame into the input's frame (the
+/// extents stay the camera frame's axis-aligned box).
+fn in_input_frame(report: &mut Report, scene: &super::input::Scene) {
+    let m = scene.to_camera;
+    let [a, b, c, d] = report.plane;
+    // n·(R p + t) + d = (Rᵀ n)·p + (n·t + d).
+    let n = m.inverse().rotate([a, b, c]);
+    let t = m.translation;
+    report.plane = [n[0], n[1], n[2], d + a * t[0] + b * t[1] + c * t[2]];
+    for o in &mut report.objects {
+        o.centroid = scene.to_input(o.centroid);
+    }
+    report.frame = scene.convention.name();
 }
 
 fn report<'a>(input: &'a Path, seg: &Segmentation, message: Option<(u64, u64)>) -> Report<'a> {
@@ -256,6 +294,7 @@ fn report<'a>(input: &'a Path, seg: &Segmentation, message: Option<(u64, u64)>) 
         seed: seg.seed,
         width: seg.width,
         height: seg.height,
+        frame: "camera",
         plane: seg.table.plane.coefficients(),
         table_inliers: seg.table.inliers,
         objects: seg

@@ -1,0 +1,383 @@
+//! Real input to `gpsort info`, `segment` and `classify` (issue 17, items 1, 2, 8, 10): depth
+//! PNGs with intrinsics and colour, a cloud whose camera looks along −z, a z-up robot-frame
+//! object, one segmented object with and without `--up`, the label image against the JSON,
+//! and one clear error per kind of bad input, naming the file and the problem.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/real")
+        .join(rel)
+}
+
+fn gpsort() -> Command {
+    Command::cargo_bin("gpsort").unwrap()
+}
+
+fn run(cmd: &mut Command) -> (bool, String, String) {
+    let o = cmd.output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+fn json_ok(cmd: &mut Command) -> Value {
+    let (ok, out, err) = run(cmd);
+    assert!(ok, "failed: {err}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+/// The error of a command that must fail.
+fn fails(cmd: &mut Command) -> String {
+    let (ok, out, err) = run(cmd);
+    assert!(!ok, "should have failed; stdout {out}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+const MUG: &str = "objects/mug/blue_mug/view0";
+
+fn mug(suffix: &str) -> PathBuf {
+    data(&format!("{MUG}-{suffix}"))
+}
+
+/// Raw 16-bit values of a PNG.
+fn png_u16(path: &Path) -> (usize, usize, Vec<u16>) {
+    let bytes = std::fs::read(path).unwrap();
+    gpsort_cloud::io::depth_png::decode(&bytes, path).unwrap()
+}
+
+#[test]
+fn info_reads_a_depth_png_with_its_intrinsics() {
+    let v = json_ok(
+        gpsort()
+            .arg("info")
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(mug("intrinsics.json"))
+            .arg("--json"),
+    );
+    let r = &v[0];
+    assert_eq!(r["format"], "PNG");
+    assert_eq!(
+        (r["width"].as_u64(), r["height"].as_u64()),
+        (Some(640), Some(480))
+    );
+    let (_, _, depth) = png_u16(&mug("depth.png"));
+    let nonzero = depth.iter().filter(|&&d| d != 0).count() as u64;
+    assert_eq!(r["valid"].as_u64(), Some(nonzero));
+    assert_eq!(r["frame"], "camera");
+    // Millimetres → metres: the deepest valid z is the largest raw value / 1000.
+    let zmax = f64::from(*depth.iter().max().unwrap()) / 1000.0;
+    let got = r["bounds"]["max"][2].as_f64().unwrap();
+    assert!((got - zmax).abs() < 1e-4, "{got} vs {zmax}");
+    // Text intrinsics with another depth scale halve every depth.
+    let v = json_ok(gpsort().arg("info").arg(mug("depth.png")).args([
+        "--intrinsics",
+        "616.37,616.2,310.26,236.6",
+        "--depth-scale",
+        "2000",
+        "--json",
+    ]));
+    let got = v[0]["bounds"]["max"][2].as_f64().unwrap();
+    assert!((got - zmax / 2.0).abs() < 1e-4, "{got} vs {}", zmax / 2.0);
+}
+
+#[test]
+fn segment_a_depth_png_and_a_minus_z_scene_in_their_own_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let labels = dir.path().join("labels.pcd");
+    let v = json_ok(
+        gpsort()
+            .arg("segment")
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(mug("intrinsics.json"))
+            .arg("--json")
+            .arg("--out")
+            .arg(&labels),
+    );
+    assert_eq!(v["frame"], "camera");
+    assert!(!v["objects"].as_array().unwrap().is_empty(), "{v}");
+    let l = gpsort_cloud::io::read(&labels).unwrap();
+    assert_eq!((l.width(), l.height()), (640, 480));
+    // PCL's milk scene: the camera looks along −z. Detected, segmented, reported in its frame.
+    let milk = data("scenes/milk_cartoon_all_small_clorox.pcd");
+    let v = json_ok(gpsort().arg("segment").arg(&milk).arg("--json"));
+    assert_eq!(v["frame"], "camera-gl");
+    let objects = v["objects"].as_array().unwrap();
+    assert!(objects.len() >= 2, "{v}");
+    for o in objects {
+        assert!(o["centroid"][2].as_f64().unwrap() < 0.0, "{o}");
+    }
+    // The table's normal points at the sensor: +z in a camera looking along −z.
+    assert!(v["plane"][2].as_f64().unwrap() > 0.5, "{}", v["plane"]);
+    // Taken as a +z camera, nothing is in range, and the error says what to try.
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(&milk)
+            .args(["--frame", "camera"]),
+    );
+    assert!(
+        e.contains("milk_cartoon_all_small_clorox.pcd") && e.contains("--frame camera-gl"),
+        "{e}"
+    );
+}
+
+#[test]
+fn classify_a_depth_png_writes_labels_matching_the_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let prefix = dir.path().join("mug");
+    let v = json_ok(
+        gpsort()
+            .arg("classify")
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(mug("intrinsics.json"))
+            .arg("--rgb")
+            .arg(mug("color.png"))
+            .arg("--model")
+            .arg(common::model())
+            .arg("--json")
+            .arg("--out")
+            .arg(&prefix),
+    );
+    let objects = v.as_array().unwrap();
+    assert!(!objects.is_empty());
+    let (w, h, ids) = png_u16(&dir.path().join("mug.labels.png"));
+    assert_eq!((w, h), (640, 480));
+    for o in objects {
+        let id = o["id"].as_u64().unwrap() as u16;
+        let count = ids.iter().filter(|&&v| v == id).count() as u64;
+        assert_eq!(Some(count), o["points"].as_u64(), "object {id}");
+        for key in [
+            "class",
+            "probability",
+            "probabilities",
+            "novelty",
+            "centroid",
+        ] {
+            assert!(o.get(key).is_some(), "no {key} in {o}");
+        }
+    }
+    let max_id = objects.len() as u16;
+    assert!(ids.iter().all(|&v| v <= max_id));
+    // The mug's pixels (its mask) are mostly one object's.
+    let (mw, _, mask) = {
+        let (w, h, m) = gpsort_cloud::io::rgbd::read_mask(&mug("mask.png")).unwrap();
+        (w, h, m)
+    };
+    assert_eq!(mw, 640);
+    let on_mug: Vec<u16> = ids
+        .iter()
+        .zip(&mask)
+        .filter(|(_, m)| **m)
+        .map(|(v, _)| *v)
+        .collect();
+    let best = (1..=max_id)
+        .map(|id| on_mug.iter().filter(|&&v| v == id).count())
+        .max()
+        .unwrap();
+    assert!(best * 2 > on_mug.len(), "{best} of {}", on_mug.len());
+}
+
+#[test]
+fn classify_one_segmented_object_with_and_without_up() {
+    let model = common::model();
+    let boxview = data("objects/juice_box/icub_box/view0.pcd");
+    let cloud = gpsort_cloud::io::read(&boxview).unwrap();
+    let n = cloud.valid_count();
+    let mean: Vec<f64> = (0..3)
+        .map(|k| {
+            cloud
+                .valid_points()
+                .map(|(_, p)| f64::from(p[k]))
+                .sum::<f64>()
+                / n as f64
+        })
+        .collect();
+    // A z-up robot frame: the flag gives the up direction.
+    let v = json_ok(
+        gpsort()
+            .args([
+                "classify", "--object", "--frame", "z-up", "--json", "--model",
+            ])
+            .arg(model)
+            .arg(&boxview),
+    );
+    let objects = v.as_array().unwrap();
+    assert_eq!(objects.len(), 1);
+    let o = &objects[0];
+    assert_eq!(o["id"], 1);
+    assert_eq!(o["points"].as_u64(), Some(n as u64));
+    for k in 0..3 {
+        let c = o["centroid"][k].as_f64().unwrap();
+        assert!((c - mean[k]).abs() < 1e-4, "{c} vs {}", mean[k]);
+    }
+    let p: f64 = o["probabilities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e[1].as_f64().unwrap())
+        .sum();
+    assert!((p - 1.0).abs() < 1e-6);
+    // The same up given explicitly is the same answer.
+    let given = json_ok(
+        gpsort()
+            .args(["classify", "--object", "--up", "0,0,1", "--json", "--model"])
+            .arg(model)
+            .arg(&boxview),
+    );
+    assert_eq!(given, v);
+    // A robot frame without either: the error says what to give.
+    let e = fails(
+        gpsort()
+            .args(["classify", "--object", "--model"])
+            .arg(model)
+            .arg(&boxview),
+    );
+    assert!(
+        e.contains("view0.pcd") && e.contains("--frame") && e.contains("--up"),
+        "{e}"
+    );
+    // PCL's milk carton (camera looking along −z): up estimated, reported, classified.
+    let milk = data("objects/milk_carton/pcl_milk/view0.pcd");
+    let (ok, out, err) = run(gpsort()
+        .args(["classify", "--object", "--json", "--model"])
+        .arg(model)
+        .arg(&milk));
+    assert!(ok, "{err}");
+    assert!(err.contains("up (") && err.contains("Normals"), "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 1);
+    assert!(v[0]["centroid"][2].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = mug("intrinsics.json");
+    let classify = || {
+        let mut c = gpsort();
+        c.arg("classify").arg("--model").arg(common::model());
+        c
+    };
+    // An 8-bit image given as depth (the mask), and a colour image.
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(mug("mask.png"))
+            .arg("--intrinsics")
+            .arg(&k),
+    );
+    assert!(
+        e.contains("view0-mask.png") && e.contains("16-bit") && e.contains("8-bit"),
+        "{e}"
+    );
+    let e = fails(classify().arg(mug("color.png")).arg("--intrinsics").arg(&k));
+    assert!(e.contains("view0-color.png") && e.contains("--rgb"), "{e}");
+    // No intrinsics (no NAME-intrinsics.json beside it either).
+    let lone = dir.path().join("frame.png");
+    std::fs::copy(mug("depth.png"), &lone).unwrap();
+    let e = fails(gpsort().arg("info").arg(&lone));
+    assert!(e.contains("frame.png") && e.contains("--intrinsics"), "{e}");
+    // Intrinsics of another image size.
+    let small = dir.path().join("small.json");
+    std::fs::write(
+        &small,
+        r#"{"fx": 308, "fy": 308, "cx": 155, "cy": 118, "width": 320, "height": 240}"#,
+    )
+    .unwrap();
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(&small),
+    );
+    assert!(
+        e.contains("view0-depth.png") && e.contains("640x480") && e.contains("320x240"),
+        "{e}"
+    );
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(&lone)
+            .args(["--intrinsics", "308,308,155,118"]),
+    );
+    assert!(
+        e.contains("frame.png") && e.contains("principal point"),
+        "{e}"
+    );
+    // A colour image of another size.
+    let rgb = dir.path().join("rgb-small.png");
+    {
+        let f = std::fs::File::create(&rgb).unwrap();
+        let mut enc = png::Encoder::new(f, 320, 240);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().unwrap();
+        w.write_image_data(&vec![128u8; 320 * 240 * 3]).unwrap();
+    }
+    let e = fails(
+        classify()
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(&k)
+            .arg("--rgb")
+            .arg(&rgb),
+    );
+    assert!(
+        e.contains("rgb-small.png") && e.contains("320x240") && e.contains("640x480"),
+        "{e}"
+    );
+    // A depth scale of zero.
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(mug("depth.png"))
+            .arg("--intrinsics")
+            .arg(&k)
+            .args(["--depth-scale", "0"]),
+    );
+    assert!(
+        e.contains("view0-depth.png") && e.contains("depth scale 0"),
+        "{e}"
+    );
+    // --object on a whole scene, and on a cloud with no valid point.
+    let e = fails(
+        classify()
+            .arg("--object")
+            .arg(data("scenes/table_scene_mug_stereo_textured.pcd")),
+    );
+    assert!(
+        e.contains("table_scene_mug_stereo_textured.pcd") && e.contains("whole scene"),
+        "{e}"
+    );
+    let empty = dir.path().join("empty.pcd");
+    gpsort_cloud::io::write(
+        &empty,
+        &gpsort_cloud::Cloud::from_points(vec![[f32::NAN; 3]; 5]),
+    )
+    .unwrap();
+    let e = fails(
+        classify()
+            .arg("--object")
+            .arg("--up")
+            .arg("0,0,1")
+            .arg(&empty),
+    );
+    assert!(
+        e.contains("empty.pcd") && e.contains("valid object points"),
+        "{e}"
+    );
+}
