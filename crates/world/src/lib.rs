@@ -12,6 +12,7 @@
 
 pub mod capture;
 pub mod distractors;
+pub mod events;
 pub mod load;
 pub mod mesh;
 pub mod model;

@@ -151,7 +151,7 @@ pub struct LoadedMesh {
 }
 
 /// Read an OBJ, STL or PLY file, scale and rotate it, weld duplicated vertices, drop degenerate
-/// triangles and check it. Every failure names the file; warnings are also logged.
+/// triangles and check it. Every failure names the file; warnings are returned (and logged at debug).
 pub fn load_mesh(path: &Path, options: &MeshOptions) -> Result<LoadedMesh, MeshError> {
     let io = |source| MeshError::Io {
         path: path.to_owned(),
@@ -271,8 +271,10 @@ pub fn build(
         });
     }
     mesh.rest_on_origin();
+    // The caller decides whether a warning is worth the user's attention (a mesh of their own)
+    // or not (the project's bundled meshes): here it is only a detail for `-v`.
     for w in &warnings {
-        tracing::warn!("{}: {w}", path.display());
+        tracing::debug!("{}: {w}", path.display());
     }
     Ok(LoadedMesh { mesh, warnings })
 }

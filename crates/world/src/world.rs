@@ -12,6 +12,7 @@ use rapier3d::prelude::{
     ColliderBuilder, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SharedShape,
 };
 
+use crate::events;
 use crate::mesh::cuboid;
 use crate::model::{ObjectModel, Origin, Surface};
 use crate::sensor::{Camera, Intrinsics, NoiseModel, RenderItem, render};
@@ -592,7 +593,10 @@ impl World {
             }
         }
         if !report.fell_off.is_empty() {
-            tracing::warn!("objects fell off the table: {:?}", report.fell_off);
+            // Scenes settle by the thousand in a study; a fall is a physics event, counted
+            // for the caller's summary and detailed only with -v.
+            events::count_fell_off(report.fell_off.len());
+            tracing::debug!("objects fell off the table: {:?}", report.fell_off);
         }
         if !report.settled {
             tracing::debug!(

@@ -245,6 +245,9 @@ fn sorting(args: SortingArgs) -> Result<()> {
         &json_path,
         serde_json::to_string_pretty(&summaries)?.as_bytes(),
     )?;
+    if let Some(line) = gpsort_world::events::take().summary() {
+        eprintln!("{line}");
+    }
     eprintln!("wrote {} and {}", csv_path.display(), json_path.display());
     Ok(())
 }

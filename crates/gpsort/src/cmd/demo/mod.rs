@@ -245,6 +245,9 @@ pub fn run(args: Args) -> Result<()> {
     )?;
     setup_section(&mut report, &cfg, &views, &trained, start)?;
     let written = report.write(&args.out)?;
+    if let Some(line) = gpsort_world::events::take().summary() {
+        eprintln!("{line}");
+    }
     eprintln!(
         "wrote {} and {} (model in {}) in {:.1?}",
         written.html.display(),
