@@ -309,6 +309,34 @@ pub fn describe_test_views(
     Ok(views)
 }
 
+/// Views of `cfg`'s simulated distractors (objects of no class), described as `descriptors`
+/// says, with the same capture and noise seeds as [`describe`] gives them.
+pub fn describe_distractors(
+    cfg: &StudyConfig,
+    descriptors: &DescriptorSpec,
+) -> Result<Vec<ViewDescriptors>> {
+    let objects: Vec<Arc<ObjectModel>> =
+        gpsort_world::distractors::generate_all(cfg.distractors, cfg.seed)?
+            .into_iter()
+            .map(Arc::new)
+            .collect();
+    let capture = cfg.distractor_capture();
+    let bar = progress(
+        (objects.len() * capture.views_per_object()) as u64,
+        "distractor views",
+    );
+    let (views, _) = training::describe_views(
+        &objects,
+        &capture,
+        descriptors,
+        cfg.seed ^ DISTRACTOR_NOISE,
+        || bar.inc(1),
+    )
+    .map_err(|e| anyhow!("capturing distractor views: {e}"))?;
+    bar.finish_and_clear();
+    Ok(views)
+}
+
 /// Mixed into the study seed for the test views' sensor noise.
 const TEST_NOISE: u64 = 0xFEED;
 /// Mixed into the study seed for the distractor views' sensor noise.
@@ -506,9 +534,48 @@ pub struct NoveltyComparison {
     pub gp_confidence: f64,
 }
 
-/// The novelty model of the training codes, its threshold from instance-grouped folds
-/// (the policy calibration's folds) with the distractors dealt to folds round-robin by
-/// instance; and the candidate methods compared on the same held-out views.
+/// The rows of a code matrix.
+fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
+    (0..x.nrows())
+        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
+        .collect()
+}
+
+/// Each distractor view's calibration fold: its instance's, dealt round-robin.
+fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
+    let mut instances: Vec<&str> = distractor_views
+        .iter()
+        .map(|v| v.instance.as_str())
+        .collect();
+    instances.dedup();
+    distractor_views
+        .iter()
+        .map(|v| instances.iter().position(|i| *i == v.instance).unwrap_or(0) % CALIBRATION_FOLDS)
+        .collect()
+}
+
+/// The novelty model of training codes `x` (one row per view of `views`), its threshold from
+/// instance-grouped folds (the policy calibration's folds) against the distractor codes `xd`
+/// (one row per view of `distractor_views`), dealt to folds round-robin by instance.
+pub fn novelty_model(
+    x: &gpsort_classify::Mat<f64>,
+    views: &[ViewDescriptors],
+    xd: &gpsort_classify::Mat<f64>,
+    distractor_views: &[ViewDescriptors],
+) -> Result<NoveltyModel> {
+    novelty::calibrate(
+        &code_rows(x),
+        &calibrate::instance_folds(views, CALIBRATION_FOLDS),
+        &code_rows(xd),
+        &distractor_folds(distractor_views),
+        novelty::NEIGHBOURS,
+        novelty::MAX_FALSE_UNKNOWN,
+    )
+    .map_err(|e| anyhow!("novelty: {e}"))
+}
+
+/// [`novelty_model`], and the candidate methods (the GP's own uncertainty among them)
+/// compared on the same held-out views.
 fn calibrate_novelty(
     xtr: &gpsort_classify::Mat<f64>,
     views: &[ViewDescriptors],
@@ -516,31 +583,9 @@ fn calibrate_novelty(
     distractor_views: &[ViewDescriptors],
     gp_cv: &calibrate::CrossValidation,
 ) -> Result<(NoveltyModel, NoveltyComparison)> {
-    let rows = |x: &gpsort_classify::Mat<f64>| -> Vec<Vec<f32>> {
-        (0..x.nrows())
-            .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
-            .collect()
-    };
-    let (codes, dcodes) = (rows(xtr), rows(distractors));
-    let fold = calibrate::instance_folds(views, CALIBRATION_FOLDS);
-    let mut instances: Vec<&str> = distractor_views
-        .iter()
-        .map(|v| v.instance.as_str())
-        .collect();
-    instances.dedup();
-    let dfold: Vec<usize> = distractor_views
-        .iter()
-        .map(|v| instances.iter().position(|i| *i == v.instance).unwrap_or(0) % CALIBRATION_FOLDS)
-        .collect();
-    let model = novelty::calibrate(
-        &codes,
-        &fold,
-        &dcodes,
-        &dfold,
-        novelty::NEIGHBOURS,
-        novelty::MAX_FALSE_UNKNOWN,
-    )
-    .map_err(|e| anyhow!("novelty: {e}"))?;
+    let model = novelty_model(xtr, views, distractors, distractor_views)?;
+    let dcodes = code_rows(distractors);
+    let dfold = distractor_folds(distractor_views);
     // The GP's own uncertainty on the same held-out views: in-class views from the
     // cross-validation, distractors from the fold model of their fold.
     let in_var: Vec<f64> = gp_cv

@@ -168,6 +168,13 @@ fn classify_a_depth_png_writes_labels_matching_the_json() {
         ] {
             assert!(o.get(key).is_some(), "no {key} in {o}");
         }
+        // "unknown" is exactly the objects whose novelty is above the threshold (1); a
+        // fragment (no code, no novelty) is never given a class.
+        let novelty = o["novelty"].as_f64();
+        let unknown = o["class"] == "unknown";
+        let described = o["described"].as_bool().unwrap();
+        assert_eq!(described, novelty.is_some(), "{o}");
+        assert_eq!(unknown, novelty.is_none_or(|n| n > 1.0), "{o}");
     }
     let max_id = objects.len() as u16;
     assert!(ids.iter().all(|&v| v <= max_id));

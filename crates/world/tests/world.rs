@@ -427,7 +427,10 @@ fn objects_that_fall_off_a_small_table_are_reported() {
     // Each fall is counted for the caller's summary line (the only test that takes the count;
     // others may add to it meanwhile).
     let counted = gpsort_world::events::take();
-    assert!(counted.fell_off >= report.fell_off.len() as u64, "{counted:?}");
+    assert!(
+        counted.fell_off >= report.fell_off.len() as u64,
+        "{counted:?}"
+    );
     assert!(counted.summary().unwrap().contains("fell off the table"));
     // And an uncluttered request that cannot fit is a clear error.
     let spec = SceneSpec {

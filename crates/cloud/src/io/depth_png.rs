@@ -227,6 +227,17 @@ impl CameraSpec {
                 self.cx, self.cy
             ));
         }
+        // A real camera's principal point is within a few per cent of the image centre; one
+        // a fifth of the image or more away is almost always another resolution's (half-size
+        // intrinsics put it at a quarter of the image).
+        let (mx, my) = ((width as f32 - 1.0) / 2.0, (height as f32 - 1.0) / 2.0);
+        if (self.cx - mx).abs() > 0.2 * width as f32 || (self.cy - my).abs() > 0.2 * height as f32 {
+            return Err(format!(
+                "the principal point ({}, {}) of the intrinsics{from} is far from the centre \
+                 ({mx}, {my}) of the {width}x{height} image: they are for another image size",
+                self.cx, self.cy
+            ));
+        }
         Ok(())
     }
 }

@@ -97,6 +97,8 @@ struct ObjectReport {
     /// How unlike the training views, as a multiple of the calibrated threshold (above 1:
     /// unknown); null for a model without novelty calibration.
     novelty: Option<f64>,
+    /// False for a fragment or a piece too thin to describe: no evidence, so no class.
+    described: bool,
     latent_variance: Option<f64>,
 }
 
@@ -118,7 +120,9 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
         .enumerate()
         .map(|(i, d)| {
             let (c, p) = d.belief.best();
-            let class = if d.belief.is_unknown() {
+            // No evidence (a fragment, or too thin to describe) is no class either.
+            let described = d.belief.views > 0;
+            let class = if d.belief.is_unknown() || !described {
                 "unknown".to_string()
             } else {
                 classes[c].clone()
@@ -135,6 +139,7 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
                     .zip(d.belief.proba.clone())
                     .collect(),
                 novelty: d.belief.novelty,
+                described,
                 latent_variance: d.belief.latent_var,
             }
         })

@@ -41,7 +41,8 @@ pub struct Args {
     /// Also train on the simulated turntable capture of the same categories (the demo's).
     #[arg(long)]
     with_sim: bool,
-    /// With --with-sim: the quick demo's smaller capture.
+    /// The quick demo's smaller capture with --with-sim, and 12 rather than 30 simulated
+    /// distractors for calibrating "unknown".
     #[arg(long)]
     quick: bool,
     /// With --with-sim: mesh directory (default `data/meshes` when present).
@@ -297,6 +298,13 @@ fn fit(
             None
         }
     };
+    let novelty = match novelty(cfg, views, &x, &codebook, &spec) {
+        Ok(n) => Some(std::sync::Arc::new(n)),
+        Err(e) => {
+            tracing::warn!("the model cannot call objects unknown: {e:#}");
+            None
+        }
+    };
     Ok(Bundle {
         descriptors: spec,
         codebook,
@@ -305,7 +313,38 @@ fn fit(
         svm,
         seed: cfg.seed,
         calibration,
+        novelty,
+        // Not a split of the simulated study: `experiment` and `sort` check nothing.
+        split: None,
     })
+}
+
+/// "Unknown" for the learnt classes: the novelty threshold from instance-grouped folds of the
+/// training views against simulated distractors (never against the user's out-of-class views,
+/// which are what `eval recognition` reports on).
+fn novelty(
+    cfg: &StudyConfig,
+    views: &[ViewDescriptors],
+    x: &Mat<f64>,
+    codebook: &gpsort_features::Codebook,
+    spec: &DescriptorSpec,
+) -> Result<gpsort_sort::novelty::NoveltyModel> {
+    let distractors = study::describe_distractors(cfg, spec)?;
+    let xd = training::codes(&distractors, codebook, cfg.encoder, spec.shape)
+        .map_err(|e| anyhow!("encoding the distractor views: {e}"))?;
+    let model = study::novelty_model(x, views, &xd, &distractors)?;
+    let c = &model.calibration;
+    eprintln!(
+        "unknown: {:?} score, threshold {:.3}; on held-out folds {}/{} simulated distractor views \
+         unknown, {}/{} training views",
+        model.method,
+        model.threshold,
+        c.distractors_unknown,
+        c.distractors,
+        c.in_class_unknown,
+        c.in_class
+    );
+    Ok(model)
 }
 
 /// τ and the view model of both classifiers from instance-grouped cross-validation at the

@@ -7,13 +7,15 @@ use std::sync::{Arc, OnceLock};
 use gpsort_classify::{ClassMap, GpOptions, SvmOptions};
 use gpsort_features::{Encoder, KMeansParams};
 use gpsort_sort::bundle::Bundle;
+use gpsort_sort::novelty;
 use gpsort_sort::training::{self, DescriptorSpec};
 use gpsort_world::capture::CaptureSpec;
-use gpsort_world::{Category, procedural};
+use gpsort_world::{Category, distractors, procedural};
 
 /// A real model, trained here the way `gpsort demo` trains one but small: one procedural
 /// instance per category, 8 turntable views each, a 32-word codebook (a few seconds); its
-/// codes carry the view's shape above the table, as the demo's do.
+/// codes carry the view's shape above the table, as the demo's do, and "unknown" is
+/// calibrated against four simulated distractors.
 pub fn model() -> &'static Path {
     static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     &MODEL
@@ -52,6 +54,26 @@ pub fn model() -> &'static Path {
                 ..SvmOptions::default()
             };
             let svm = training::fit_svm(&x, &y, &names, &svm_opts).unwrap();
+            let novelty = {
+                let others: Vec<_> = distractors::generate_all(4, seed)
+                    .unwrap()
+                    .into_iter()
+                    .map(Arc::new)
+                    .collect();
+                let (dviews, _) =
+                    training::describe_views(&others, &capture, &spec, seed, || {}).unwrap();
+                let dbow = training::encode_views(&dviews, &codebook, Encoder::HardMax).unwrap();
+                let xd = training::with_shape(&dbow, &dviews);
+                let rows = |x: &gpsort_classify::Mat<f64>| -> Vec<Vec<f32>> {
+                    (0..x.nrows())
+                        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
+                        .collect()
+                };
+                // One fold per instance: every view is scored against the other instances.
+                let fold: Vec<usize> = y.clone();
+                let dfold: Vec<usize> = (0..dviews.len()).map(|i| i * 5 / dviews.len()).collect();
+                novelty::calibrate(&rows(&x), &fold, &rows(&xd), &dfold, 3, 0.2).unwrap()
+            };
             let bundle = Bundle {
                 descriptors: spec,
                 codebook,
@@ -60,6 +82,8 @@ pub fn model() -> &'static Path {
                 svm,
                 seed,
                 calibration: None,
+                novelty: Some(Arc::new(novelty)),
+                split: None,
             };
             let path = dir.path().join("model");
             bundle.save(&path).unwrap();
