@@ -13,6 +13,20 @@ fn meshes() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes")
 }
 
+/// Every file below `dir`.
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
 #[test]
 fn scene_writes_an_organized_labelled_cloud_and_its_truth() {
     let dir = tempfile::tempdir().unwrap();
@@ -140,7 +154,16 @@ fn dataset_reads_the_project_meshes_and_names_a_bad_one() {
         .assert()
         .success();
     let index = std::fs::read_to_string(dir.path().join("ok/index.csv")).unwrap();
-    assert_eq!(index.lines().count(), 1 + 9 * 2);
+    // Every mesh file of the project's library, two views each (yaw 0° and 180°).
+    let files = walk(&meshes())
+        .into_iter()
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|e| ["obj", "ply", "stl"].contains(&e.to_str().unwrap()))
+        })
+        .count();
+    assert!(files >= 18, "{files} mesh files");
+    assert_eq!(index.lines().count(), 1 + files * 2);
 
     // A directory whose only mesh is in centimetres: a clear error naming the file.
     let bad = dir.path().join("bad/mug");

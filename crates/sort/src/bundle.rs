@@ -126,9 +126,11 @@ impl StudySplit {
                 }
             ));
         }
-        let mut k = known.to_vec();
+        // Order does not matter (a hand-written or older manifest need not be sorted).
+        let (mut k, mut ours) = (known.to_vec(), self.known.clone());
         k.sort();
-        if why.is_empty() && k != self.known {
+        ours.sort();
+        if why.is_empty() && k != ours {
             why.push(format!(
                 "meshes {} give other training instances than the model's study (meshes {})",
                 meshes.unwrap_or("none"),

@@ -328,16 +328,32 @@ fn cluttered_scenes_touch_lean_and_hide_each_other() {
         .filter(|o| (o.pose.rotation * Vec3::Z).z < 0.9)
         .count();
     assert!(tilted >= 2, "{tilted} tilted");
-    // Partly hidden: some objects show far fewer pixels than alone.
+    // Partly hidden: some objects show far fewer pixels than each would alone, where it is.
     let cam = w.default_camera();
     let obs = w.observe(&cam);
-    let hidden = obs
-        .truth
-        .objects
+    let alone = |o: &gpsort_world::WorldObject| {
+        let item = RenderItem {
+            model: o.model.clone(),
+            pose: o.pose,
+            label: o.label(),
+        };
+        let f = render(&[item], &cam, &NoiseModel::exact(), 1);
+        f.hit_label.iter().filter(|&&l| l == o.label()).count()
+    };
+    let seen: Vec<(usize, usize)> = w
+        .objects()
         .iter()
-        .filter(|o| o.status == Status::OnTable && o.hit_pixels < 400)
+        .filter(|o| o.status == Status::OnTable)
+        .map(|o| {
+            let t = obs.truth.objects.iter().find(|t| t.id == o.id).unwrap();
+            (t.hit_pixels, alone(o))
+        })
+        .collect();
+    let hidden = seen
+        .iter()
+        .filter(|(v, a)| (*v as f64) < 0.7 * *a as f64)
         .count();
-    assert!(hidden >= 1);
+    assert!(hidden >= 1, "(seen, alone): {seen:?}");
     // Everything at rest is above the table top (no deep interpenetration with it).
     for o in w.objects().iter().filter(|o| o.status == Status::OnTable) {
         assert!(o.pose.translation.z > -0.01);
@@ -519,7 +535,15 @@ fn project_meshes() -> std::path::PathBuf {
 fn the_project_meshes_load_upright_in_metres_and_make_a_scene() {
     let lib = load_library(&project_meshes()).unwrap();
     assert!(lib.skipped.is_empty(), "{:?}", lib.skipped);
-    assert_eq!(lib.models.len(), 9);
+    // Every mesh the library's table lists.
+    let listed = std::fs::read_to_string(project_meshes().join("meshes.tsv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .count();
+    assert!(listed >= 18, "{listed}");
+    assert_eq!(lib.models.len(), listed);
     for m in &lib.models {
         assert!(Category::from_name(&m.category).is_some(), "{}", m.category);
         assert!(m.instance.starts_with(&m.category));
