@@ -324,7 +324,7 @@ impl Bundle {
                 || !(model.threshold.is_finite() && model.threshold > 0.0)
                 || model.k == 0
                 || (model.method == crate::novelty::Method::Ratio
-                    && (model.other.is_empty() || model.other.len() % model.dim != 0))
+                    && (model.other.is_empty() || !model.other.len().is_multiple_of(model.dim)))
             {
                 return Err(Error::Format {
                     path: novelty_path,
