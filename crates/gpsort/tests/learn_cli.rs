@@ -67,9 +67,19 @@ fn leave_one_real_instance_out_learns_and_classifies_the_held_out_views() {
         err.contains("out-of-class") && err.contains("other"),
         "says what it does with `other`: {err}"
     );
-    for f in ["bundle.json", "codebook.json", "gp.model", "svm.model"] {
+    for f in [
+        "bundle.json",
+        "codebook.json",
+        "gp.model",
+        "svm.model",
+        "novelty.json",
+    ] {
         assert!(model.join(f).is_file(), "{f} written");
     }
+    assert!(
+        err.contains("simulated distractor views unknown"),
+        "says how unknown was calibrated: {err}"
+    );
     let manifest: Value =
         serde_json::from_str(&std::fs::read_to_string(model.join("bundle.json")).unwrap()).unwrap();
     let classes: Vec<&str> = manifest["classes"]
@@ -114,6 +124,13 @@ fn leave_one_real_instance_out_learns_and_classifies_the_held_out_views() {
             .find(|v| v["instance"] == "other/cookie_tin")
             .unwrap();
         assert!(tin["truth"].is_null(), "other is out-of-class");
+        // Every view carries the model's novelty, and "unknown" is exactly a novelty above 1.
+        for v in views {
+            let n = v["novelty"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("no novelty: {v}"));
+            assert_eq!(v["unknown"], n > 1.0, "{v}");
+        }
         // The scores agree with the views they summarise.
         let right = mug["top"] == 3 && mug["unknown"] == false;
         let acc = &r["in_class"]["accuracy"];

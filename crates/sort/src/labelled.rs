@@ -462,7 +462,14 @@ pub fn classify<'a>(
         on_view();
     }
     let codes: Vec<&[f32]> = coded.iter().map(|(_, c)| c.as_slice()).collect();
-    let beliefs = classifier.classify_all(&codes)?;
+    // The novelty is set as the scene pipeline sets it, so that "unknown" means the same here
+    // as in `classify`, `serve` and `sort`.
+    let beliefs = classifier
+        .classify_all(&codes)?
+        .into_iter()
+        .zip(&codes)
+        .map(|(b, code)| describer.with_novelty(b, code))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok((
         coded.into_iter().map(|(v, _)| v).zip(beliefs).collect(),
         problems,
