@@ -387,9 +387,10 @@ fn bad_recordings_get_clear_messages() {
     assert!(std::fs::read(&record).unwrap().ends_with(b"\x89MCAP0\r\n"));
 }
 
-struct Master(Child);
+/// A child process killed when dropped (a test that fails leaves nothing running).
+struct KillOnDrop(Child);
 
-impl Drop for Master {
+impl Drop for KillOnDrop {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
@@ -442,7 +443,7 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
 
     let port = free_port();
     let uri = format!("http://127.0.0.1:{port}/");
-    let master = Master(
+    let master = KillOnDrop(
         std::process::Command::new("rosmaster")
             .args(["--core", "-p", &port.to_string()])
             .env("ROS_HOME", dir.path())
@@ -502,7 +503,98 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
         "the garbage and the table-less clouds are skipped: {node_err}"
     );
     let v: Value = serde_json::from_slice(&peer.stdout).unwrap();
+    check_labelled(&v, &want, "camera_rgb_optical_frame");
+    drop(master);
+}
 
+fn have_cyclonedds() -> bool {
+    std::process::Command::new("python3")
+        .args(["-c", "import cyclonedds.domain"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn serve_ros2_with_a_real_model_agrees_with_classify() {
+    if !have_cyclonedds() {
+        if std::env::var_os("CI").is_some() {
+            panic!("CI is set but the ROS 2 peer is missing: python3 -m pip install cyclonedds");
+        }
+        eprintln!("skipping: Cyclone DDS's Python binding not installed (pip install cyclonedds)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = data("io/learn0.pcd");
+    let (out, _) = run_ok(
+        classify(&scene)
+            .arg("--json")
+            .arg("--out")
+            .arg(dir.path().join("learn0")),
+    );
+    let want: Value = serde_json::from_str(&out).unwrap();
+    let want = want.as_array().unwrap().clone();
+    assert!(!want.is_empty());
+    let plain = dir.path().join("learn0_binary.pcd");
+    let cloud = gpsort_cloud::io::read(&scene).unwrap();
+    gpsort_cloud::io::write_pcd(&plain, &cloud, gpsort_cloud::io::PcdEncoding::Binary).unwrap();
+
+    // A domain of its own, so that concurrent runs on this machine do not meet; loopback only.
+    let domain = (100 + std::process::id() % 100).to_string();
+    let node = std::process::Command::new(assert_cmd::cargo::cargo_bin("gpsort"))
+        .args([
+            "serve",
+            "--ros2",
+            "--topic",
+            TOPIC,
+            "--count",
+            "3",
+            "--idle-timeout",
+            "60",
+        ])
+        .arg("--model")
+        .arg(model())
+        .env("ROS_DOMAIN_ID", &domain)
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut node = KillOnDrop(node);
+    // Read the node's log while it runs, so that it can never block on a full pipe.
+    let mut log = node.0.stderr.take().unwrap();
+    let log = std::thread::spawn(move || {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut log, &mut s).unwrap();
+        s
+    });
+    let peer = std::process::Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_serve_peer.py"))
+        .arg(&plain)
+        .args([TOPIC, "/gpsort/labelled", "/gpsort/markers", &domain])
+        .env("TMPDIR", dir.path())
+        .output()
+        .unwrap();
+    let peer_err = String::from_utf8_lossy(&peer.stderr);
+    let status = wait_at_most(&mut node.0, Duration::from_secs(60));
+    let node_err = log.join().unwrap();
+    assert!(peer.status.success(), "peer: {peer_err}\nnode: {node_err}");
+    assert!(status.is_some_and(|s| s.success()), "node: {node_err}");
+    assert!(node_err.contains("3 frames in"), "{node_err}");
+    assert!(
+        node_err.contains("previous frame's plane 1 times, searched 2 times"),
+        "the second scene reused the first one's table: {node_err}"
+    );
+    assert!(
+        node_err.contains("3 skipped"),
+        "the garbage sample, the cloud without x/y/z and the table-less cloud are skipped: {node_err}"
+    );
+    let v: Value = serde_json::from_slice(&peer.stdout).unwrap();
+    check_labelled(&v, &want, "camera_rgb_optical_frame");
+}
+
+/// The labelled clouds and markers a live node published (as its peer reports them) carry
+/// exactly `gpsort classify`'s objects, three times.
+fn check_labelled(v: &Value, want: &[Value], frame_id: &str) {
     let clouds = v["clouds"].as_array().unwrap();
     assert_eq!(clouds.len(), 3, "{v}");
     for c in clouds {
@@ -510,6 +602,7 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
             (c["width"].as_u64(), c["height"].as_u64()),
             (Some(640), Some(480))
         );
+        assert_eq!(c["frame_id"], frame_id);
         let counts = c["label_counts"].as_object().unwrap();
         assert!(
             counts.get("1").and_then(Value::as_u64).unwrap_or(0) > 10_000,
@@ -536,6 +629,7 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
             1 + 2 * want.len(),
             "DELETEALL, then a box and a label per object"
         );
+        assert_eq!(a[0]["action"], 3, "DELETEALL first");
         for (k, o) in want.iter().enumerate() {
             let caption = format!(
                 "{} {:.2}",
@@ -544,7 +638,30 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
             );
             assert_eq!(a[2 + 2 * k]["text"], caption.as_str(), "object {k}");
             assert_eq!(a[1 + 2 * k]["ns"], "boxes");
+            assert_eq!(a[1 + 2 * k]["frame_id"], frame_id);
+            // The box sits at the object's centroid as `gpsort classify` reports it.
+            let centroid = o["centroid"].as_array().unwrap();
+            let pos = a[1 + 2 * k]["position"].as_array().unwrap();
+            for i in 0..3 {
+                let (c, p) = (centroid[i].as_f64().unwrap(), pos[i].as_f64().unwrap());
+                assert!(
+                    (c - p).abs() < 0.08,
+                    "object {k}: box at {pos:?}, centroid {centroid:?}"
+                );
+            }
         }
     }
-    drop(master);
+}
+
+/// Wait for a child, killing it after `limit`.
+fn wait_at_most(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Ok(Some(s)) = child.try_wait() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    None
 }

@@ -45,12 +45,15 @@ def on_cloud(m):
     for i in range(m.width * m.height):
         (lab,) = struct.unpack_from("<I", data, i * m.point_step + off)
         counts[lab] = counts.get(lab, 0) + 1
-    clouds.append({"width": m.width, "height": m.height, "fields": [f.name for f in m.fields],
+    clouds.append({"width": m.width, "height": m.height, "frame_id": m.header.frame_id,
+                   "fields": [f.name for f in m.fields],
                    "label_counts": {str(k): v for k, v in counts.items()}})
 
 
 def on_markers(m):
-    markers.append([{"ns": k.ns, "type": k.type, "action": k.action, "text": k.text}
+    markers.append([{"ns": k.ns, "type": k.type, "action": k.action, "text": k.text,
+                     "frame_id": k.header.frame_id,
+                     "position": [k.pose.position.x, k.pose.position.y, k.pose.position.z]}
                     for k in m.markers])
 
 

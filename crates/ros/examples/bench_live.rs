@@ -68,6 +68,7 @@ fn main() {
             let mut labeller = |c: &gpsort_cloud::Cloud| Ok::<_, String>(truth_labelling(c));
             let mut out = Outputs {
                 ros1: Some((&gpsort, "/gpsort/labelled", "/gpsort/markers")),
+                ros2: None,
                 live: None,
                 record: None,
                 table_colour: gpsort_show::palette::TABLE,

@@ -168,7 +168,24 @@ fn cdr_parts(buf: &[u8]) -> Result<(PointCloud2, Range<usize>), DecodeError> {
         0x0001 => false,
         other => return Err(DecodeError::Encapsulation(other)),
     };
-    let mut c = Cursor::cdr(buf, 4, big);
+    cdr_body_parts(buf, 4, big)
+}
+
+/// Decode the CDR body of a PointCloud2 that a DDS transport handed over without its
+/// encapsulation header (`big`: the header said big-endian), as RTPS carries it.
+pub fn decode_cdr_body(body: &[u8], big: bool) -> Result<PointCloud2, DecodeError> {
+    let (mut m, data) = cdr_body_parts(body, 0, big)?;
+    m.data = body[data].to_vec();
+    Ok(m)
+}
+
+/// The message and where its point data is, for a CDR body starting at `origin` of `buf`.
+fn cdr_body_parts(
+    buf: &[u8],
+    origin: usize,
+    big: bool,
+) -> Result<(PointCloud2, Range<usize>), DecodeError> {
+    let mut c = Cursor::cdr(buf, origin, big);
     // builtin_interfaces/Time is int32 sec, uint32 nanosec.
     let sec = c.u32()?;
     let nanosec = c.u32()?;
@@ -268,6 +285,27 @@ mod tests {
         assert_eq!(back.header.seq, 0);
         assert_eq!(back.data, m.data);
         assert_eq!(back.fields, m.fields);
+    }
+
+    #[test]
+    fn a_body_without_its_encapsulation_header_decodes_in_either_byte_order() {
+        let m = sample();
+        for big in [false, true] {
+            let full = encode_cdr_in(&m, big);
+            assert_eq!(
+                decode_cdr_body(&full[4..], big).unwrap(),
+                decode_cdr(&full).unwrap()
+            );
+            // Alignment counts from the body's start: the wrong byte order is an error here
+            // (the frame id's length read backwards claims 450 MB), not a misread.
+            assert!(decode_cdr_body(&full[4..], !big).is_err());
+            for cut in 0..full.len() - 4 {
+                assert!(
+                    decode_cdr_body(&full[4..4 + cut], big).is_err(),
+                    "cut {cut}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -65,6 +65,9 @@ pub enum DecodeError {
     /// The layout numbers contradict each other or the data size.
     #[error("layout: {0}")]
     Layout(String),
+    /// The middleware could not hand the sample over (e.g. an encoding other than plain CDR).
+    #[error("transport: {0}")]
+    Transport(String),
     /// Too many points to hold in memory safely.
     #[error("the cloud claims {points} points, more than the {limit} gpsort accepts")]
     TooLarge {

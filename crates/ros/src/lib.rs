@@ -1,8 +1,8 @@
 //! Meeting robots where they are: reading robot recordings (ROS 2 bags in MCAP, ROS 1 `.bag`
 //! files) of `sensor_msgs/PointCloud2` into [`gpsort_cloud::Cloud`], writing MCAP recordings of
-//! results that Foxglove opens, and the live nodes — a ROS 1 node (subscribing to a point-cloud
-//! topic, publishing the labelled cloud and a `visualization_msgs/MarkerArray`) and a Foxglove
-//! WebSocket server.
+//! results that Foxglove opens, and the live nodes — a ROS 1 node and a ROS 2 node over DDS
+//! (each subscribing to a point-cloud topic, publishing the labelled cloud and a
+//! `visualization_msgs/MarkerArray`) and a Foxglove WebSocket server.
 //!
 //! It must not know how objects are segmented or classified: it receives results as plain data
 //! ([`Labelling`]: per object the point indices, class name, probability, a box and a colour)
@@ -18,6 +18,7 @@ pub mod label;
 pub mod markers;
 pub mod pointcloud2;
 pub mod ros1;
+pub mod ros2;
 pub mod serve;
 pub mod staged;
 mod wire;

@@ -134,6 +134,59 @@ pub fn encode_ros1(markers: &[Marker], header: &Header) -> Vec<u8> {
     w.buf
 }
 
+/// The ROS 2 type (`visualization_msgs/msg/MarkerArray`) as DDS names it.
+pub const ROS2_DDS_TYPE: &str = "visualization_msgs::msg::dds_::MarkerArray_";
+
+/// Serialize a MarkerArray as ROS 2 CDR (little-endian, encapsulation header included), in the
+/// layout of ROS 2 Humble and later: after `frame_locked`, `points`, `colors`,
+/// `texture_resource`, `texture` (a `sensor_msgs/CompressedImage`), `uv_coordinates`, `text`,
+/// `mesh_resource`, `mesh_file` (`visualization_msgs/MeshFile`) and
+/// `mesh_use_embedded_materials`; all but `text` empty.
+pub fn encode_cdr(markers: &[Marker], header: &Header) -> Vec<u8> {
+    let mut w = Writer::cdr(320 * markers.len() + 16, false);
+    w.u32(markers.len() as u32);
+    for m in markers {
+        // std_msgs/Header: builtin_interfaces/Time (int32 sec, uint32 nanosec), frame_id.
+        w.u32(header.stamp.sec);
+        w.u32(header.stamp.nanosec);
+        w.string(&header.frame_id);
+        w.string(&m.ns);
+        w.i32(m.id);
+        w.i32(m.kind);
+        w.i32(m.action);
+        for v in m.position {
+            w.f64(v);
+        }
+        for v in [0.0, 0.0, 0.0, 1.0] {
+            w.f64(v);
+        }
+        for v in m.scale {
+            w.f64(v);
+        }
+        for v in m.colour {
+            w.f32(v);
+        }
+        w.i32(0); // lifetime (builtin_interfaces/Duration): forever, until the next DELETEALL
+        w.u32(0);
+        w.u8(0); // frame_locked
+        w.u32(0); // points
+        w.u32(0); // colors
+        w.string(""); // texture_resource
+        w.u32(0); // texture.header.stamp
+        w.u32(0);
+        w.string(""); // texture.header.frame_id
+        w.string(""); // texture.format
+        w.u32(0); // texture.data
+        w.u32(0); // uv_coordinates
+        w.string(&m.text);
+        w.string(""); // mesh_resource
+        w.string(""); // mesh_file.filename
+        w.u32(0); // mesh_file.data
+        w.u8(0); // mesh_use_embedded_materials
+    }
+    w.buf
+}
+
 /// The ROS 1 message definition sent in the connection header (what `rosbag record` stores).
 pub const DEFINITION: &str = "Marker[] markers\n\
 ================================================================================\n\

@@ -1,5 +1,5 @@
-//! One frame through a labeller to every output (ROS 1 topics, a Foxglove viewer, an MCAP
-//! recording), and the loop that does it for every message of a live ROS 1 subscription.
+//! One frame through a labeller to every output (ROS 1 or ROS 2 topics, a Foxglove viewer, an
+//! MCAP recording), and the sources of frames from a live ROS 1 or ROS 2 subscription.
 //!
 //! Bad input never stops the loop: a message that does not decode, or a labeller that fails on
 //! a frame, is counted, logged and skipped.
@@ -14,6 +14,7 @@ use crate::label::{Labeller, Labelling, labelled_pointcloud2};
 use crate::markers;
 use crate::pointcloud2::Header;
 use crate::ros1::{MsgType, Node, NodeError};
+use crate::ros2::{self, Ros2Error, Ros2Node};
 use crate::{DecodeError, WriteError};
 
 /// The PointCloud2 type for ROS 1 connection headers.
@@ -48,6 +49,8 @@ pub enum FrameError {
 pub struct Outputs<'a> {
     /// Publish on ROS 1: `(node, labelled cloud topic, marker topic)`.
     pub ros1: Option<(&'a Node, &'a str, &'a str)>,
+    /// Publish on ROS 2: `(node, labelled cloud topic, marker topic)`.
+    pub ros2: Option<(&'a Ros2Node, &'a str, &'a str)>,
     /// A Foxglove viewer.
     pub live: Option<&'a LiveServer>,
     /// An MCAP recording.
@@ -114,6 +117,18 @@ pub fn publish(
         let m = markers::markers(labelling, &header.frame_id);
         node.publish(marker_topic, &markers::encode_ros1(&m, header));
     }
+    if let Some((node, cloud_topic, marker_topic)) = out.ros2 {
+        let msg = labelled_pointcloud2(
+            cloud,
+            labelling,
+            out.table_colour,
+            out.other_colour,
+            header.clone(),
+        );
+        node.publish(cloud_topic, codec::encode_cdr(&msg));
+        let m = markers::markers(labelling, &header.frame_id);
+        node.publish(marker_topic, markers::encode_cdr(&m, header));
+    }
     let frame = SceneFrame {
         time_ns,
         frame_id: &header.frame_id,
@@ -173,6 +188,57 @@ pub fn ros1_source<'n>(
             Err(e) => Next::Skip(format!("message {}: bad PointCloud2: {e}", index - 1)),
         }
     })
+}
+
+/// Subscribe to `input` on `node` (advertising the outputs' ROS 2 topics first) and return a
+/// source of decoded frames for [`crate::staged::run_staged`] and the subscription's counters:
+/// samples that do not decode are skips, and it ends when `idle` passes without a sample.
+pub fn ros2_source<'n>(
+    node: &'n Ros2Node,
+    input: &str,
+    outputs: &Outputs<'_>,
+    idle: Option<Duration>,
+) -> Result<
+    (
+        impl FnMut() -> crate::staged::Next + 'n,
+        std::sync::Arc<std::sync::Mutex<ros2::SubscriptionStats>>,
+    ),
+    Ros2Error,
+> {
+    use crate::staged::{Input, Next};
+    if let Some((n, cloud_topic, marker_topic)) = outputs.ros2 {
+        n.advertise(cloud_topic, ros2::POINTCLOUD2)?;
+        n.advertise(marker_topic, ros2::MARKER_ARRAY)?;
+    }
+    let mut sub = node.subscribe_pointcloud2(input)?;
+    let stats = std::sync::Arc::new(std::sync::Mutex::new(sub.stats()));
+    let shared = stats.clone();
+    let mut last = Instant::now();
+    let mut index = 0u64;
+    let source = move || {
+        let next = sub.next(Duration::from_millis(200));
+        *shared.lock().expect("stats lock") = sub.stats();
+        let Some((sample, started)) = next else {
+            if idle.is_some_and(|d| last.elapsed() > d) {
+                return Next::End;
+            }
+            return Next::Idle;
+        };
+        last = started;
+        index += 1;
+        match sample.and_then(|m| Ok((m.to_cloud()?, m.header))) {
+            Ok((cloud, header)) => Next::Frame(Input {
+                index: index - 1,
+                time_ns: header.stamp.as_nanos(),
+                cloud,
+                header,
+                step: None,
+                started,
+            }),
+            Err(e) => Next::Skip(format!("message {}: bad PointCloud2: {e}", index - 1)),
+        }
+    };
+    Ok((source, stats))
 }
 
 /// What a live run did.

@@ -351,6 +351,7 @@ mod tests {
     fn outputs() -> Outputs<'static> {
         Outputs {
             ros1: None,
+            ros2: None,
             live: None,
             record: None,
             table_colour: Rgba::rgb(1, 1, 1),

@@ -116,6 +116,7 @@ fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     let mut labeller = |c: &gpsort_cloud::Cloud| Ok::<_, String>(truth_labelling(c));
     let mut out = Outputs {
         ros1: Some((&node, "/gpsort/labelled", "/gpsort/markers")),
+        ros2: None,
         live: None,
         record: None,
         table_colour: gpsort_show::palette::TABLE,

@@ -27,8 +27,14 @@ pub fn init_logging(verbose: u8) {
         2 => "debug",
         _ => "trace",
     };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    // rustdds (under `serve --ros2`) logs routine events of a working loopback link (every
+    // 64 kB datagram, multicast unavailable on lo) as warnings and errors: silent unless
+    // RUST_LOG asks for it. ros2-client warns that ROS_DISTRO is unset, which needs no ROS here.
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new(format!(
+            "{level},rustdds=off,ros2_client::distributions=error"
+        ))
+    });
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -1,6 +1,6 @@
-//! `gpsort serve`: label point clouds from a ROS 1 topic or a recorded bag and show the result
-//! where robotics people look — ROS 1 topics (RViz), the Foxglove app (WebSocket), or an MCAP
-//! recording Foxglove opens.
+//! `gpsort serve`: label point clouds from a ROS 1 or ROS 2 topic or a recorded bag and show the
+//! result where robotics people look — ROS 1 or ROS 2 topics (RViz), the Foxglove app
+//! (WebSocket), or an MCAP recording Foxglove opens.
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
 use gpsort_ros::ros1::{Node, NodeConfig};
-use gpsort_ros::serve::{Outputs, ros1_source};
+use gpsort_ros::ros2::{Ros2Config, Ros2Node};
+use gpsort_ros::serve::{Outputs, ros1_source, ros2_source};
 use gpsort_ros::staged::{FrameRecord, Handoff, Input, Next, StagedStats, Summary, run_staged};
 use gpsort_ros::{
     BagError, Frame, LabelledObject, Labelling, LiveServer, McapRecorder, Recording, Selection,
@@ -44,6 +45,15 @@ pub enum WhenBehind {
     DropOldest,
 }
 
+/// Reliability of the ROS 2 node's topics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Ros2QosArg {
+    /// Reliable, keep last 1.
+    Reliable,
+    /// Best effort, keep last 1.
+    SensorData,
+}
+
 /// Which of the bundle's classifiers to use.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum ClassifierArg {
@@ -59,7 +69,7 @@ pub struct ServeArgs {
     /// Read clouds from this recording (ROS 2 MCAP or ROS 1 .bag) instead of a live topic.
     #[arg(long, value_name = "FILE")]
     pub bag: Option<PathBuf>,
-    /// PointCloud2 topic to read (in the bag, or to subscribe to with --ros1).
+    /// PointCloud2 topic to read (in the bag, or to subscribe to with --ros1 or --ros2).
     #[arg(long, default_value = "/camera/depth_registered/points")]
     pub topic: String,
     /// First message of the bag's topic to process (0-based).
@@ -80,7 +90,18 @@ pub struct ServeArgs {
     /// unless --bag is given, and publish the labelled cloud and markers.
     #[arg(long)]
     pub ros1: bool,
-    /// ROS 1 node name.
+    /// Be a ROS 2 node over DDS (ROS_DOMAIN_ID, ROS_LOCALHOST_ONLY=1 or
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST as usual; no ROS install needed): subscribe to
+    /// --topic unless --bag is given, and publish the labelled cloud and markers. QoS: reliable,
+    /// keep last 1, volatile (docs/ros.md).
+    #[arg(long, conflicts_with = "ros1")]
+    pub ros2: bool,
+    /// With --ros2: `reliable` (default; matches every subscriber) or `sensor-data` (best
+    /// effort both ways, like ROS 2's SensorDataQoS: matches drivers publishing best effort;
+    /// reliable subscribers then do not receive the outputs).
+    #[arg(long, value_enum, default_value_t = Ros2QosArg::Reliable, requires = "ros2")]
+    pub ros2_qos: Ros2QosArg,
+    /// ROS 1 or ROS 2 node name.
     #[arg(long, default_value = "/gpsort")]
     pub node_name: String,
     /// Topic of the labelled cloud (PointCloud2, rgb by class).
@@ -608,17 +629,36 @@ fn print_report(r: &RunReport) {
 
 /// Run `gpsort serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
-    if args.bag.is_none() && !args.ros1 {
-        bail!("nothing to read: give --bag FILE or --ros1 (subscribe to --topic)");
+    if args.bag.is_none() && !args.ros1 && !args.ros2 {
+        bail!("nothing to read: give --bag FILE, --ros1 or --ros2 (subscribe to --topic)");
     }
-    if args.bag.is_none() && args.record.is_none() && !args.foxglove && !args.ros1 {
-        bail!("nothing to show: give --ros1, --foxglove or --record FILE");
+    if args.bag.is_none() && args.record.is_none() && !args.foxglove && !args.ros1 && !args.ros2 {
+        bail!("nothing to show: give --ros1, --ros2, --foxglove or --record FILE");
     }
     let stages = Stages::new(&args)?;
     let node = if args.ros1 {
         let cfg = NodeConfig::from_env(&args.node_name);
         tracing::info!("ROS master {}", cfg.master_uri);
         Some(Node::start(cfg).context("starting the ROS 1 node")?)
+    } else {
+        None
+    };
+    let node2 = if args.ros2 {
+        let mut cfg = Ros2Config::from_env(&args.node_name)?;
+        cfg.qos = match args.ros2_qos {
+            Ros2QosArg::Reliable => gpsort_ros::ros2::Qos::Reliable,
+            Ros2QosArg::SensorData => gpsort_ros::ros2::Qos::SensorData,
+        };
+        tracing::info!(
+            "ROS 2 domain {}{}",
+            cfg.domain_id,
+            if cfg.localhost_only {
+                ", localhost only"
+            } else {
+                ""
+            }
+        );
+        Some(Ros2Node::start(cfg).context("starting the ROS 2 node")?)
     } else {
         None
     };
@@ -642,6 +682,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         ros1: node
             .as_ref()
             .map(|n| (n, args.labelled_topic.as_str(), args.markers_topic.as_str())),
+        ros2: node2
+            .as_ref()
+            .map(|n| (n, args.labelled_topic.as_str(), args.markers_topic.as_str())),
         live: live.as_ref(),
         record: recorder.as_mut(),
         table_colour: palette::TABLE,
@@ -662,11 +705,16 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         r
     };
     let mut fatal = None;
+    let mut ros2_dropped = None;
     let stats = match &args.bag {
         Some(bag) => {
             if let Some((n, c, m)) = out.ros1 {
                 n.advertise(c, gpsort_ros::serve::POINTCLOUD2)?;
                 n.advertise(m, gpsort_ros::serve::MARKER_ARRAY)?;
+            }
+            if let Some((n, c, m)) = out.ros2 {
+                n.advertise(c, gpsort_ros::ros2::POINTCLOUD2)?;
+                n.advertise(m, gpsort_ros::ros2::MARKER_ARRAY)?;
             }
             let sel = Selection {
                 topic: Some(args.topic.clone()),
@@ -717,25 +765,42 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             stats
         }
         None => {
-            let node = node.as_ref().expect("--ros1 without --bag");
             let idle = args.idle_timeout.map(Duration::from_secs_f64);
-            let source = ros1_source(node, &args.topic, &out, idle)?;
-            staged(
-                &args,
-                source,
-                front,
-                back,
-                &mut out,
-                match args.when_behind {
-                    WhenBehind::Wait => Handoff::Block,
-                    WhenBehind::DropOldest => Handoff::DropOldest,
-                },
-                args.count,
-                || node.stopped(),
-            )
+            let handoff = match args.when_behind {
+                WhenBehind::Wait => Handoff::Block,
+                WhenBehind::DropOldest => Handoff::DropOldest,
+            };
+            if let Some(node) = &node2 {
+                let (source, sub) = ros2_source(node, &args.topic, &out, idle)?;
+                ros2_dropped = Some(sub);
+                staged(
+                    &args,
+                    source,
+                    front,
+                    back,
+                    &mut out,
+                    handoff,
+                    args.count,
+                    || false,
+                )
+            } else {
+                let node = node.as_ref().expect("--ros1 without --bag");
+                let source = ros1_source(node, &args.topic, &out, idle)?;
+                staged(
+                    &args,
+                    source,
+                    front,
+                    back,
+                    &mut out,
+                    handoff,
+                    args.count,
+                    || node.stopped(),
+                )
+            }
         }
     };
-    let mailbox = node.as_ref().map_or(0, |n| n.stats().dropped);
+    let mailbox = node.as_ref().map_or(0, |n| n.stats().dropped)
+        + ros2_dropped.map_or(0, |s| s.lock().expect("stats lock").dropped);
     let back_times = back_times.into_inner().expect("lock");
     let report = run_report(&args, &stats, &back_times, mailbox, points.into_inner());
     print_report(&report);
