@@ -227,14 +227,27 @@ pub fn ros2_source<'n>(
         last = started;
         index += 1;
         match sample.and_then(|m| Ok((m.to_cloud()?, m.header))) {
-            Ok((cloud, header)) => Next::Frame(Input {
-                index: index - 1,
-                time_ns: header.stamp.as_nanos(),
-                cloud,
-                header,
-                step: None,
-                started,
-            }),
+            Ok((cloud, header)) => {
+                // From the sample's stamp to its taking here: the transport's share of the
+                // end-to-end latency when the publisher stamps at publication (bench/ros/ros2.sh
+                // reads it from the debug log).
+                let now_ns = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_nanos());
+                let age_ms = (now_ns as f64 - header.stamp.as_nanos() as f64) / 1e6;
+                tracing::debug!(
+                    "ROS 2 sample {}: taken {age_ms:.1} ms after its stamp",
+                    index - 1
+                );
+                Next::Frame(Input {
+                    index: index - 1,
+                    time_ns: header.stamp.as_nanos(),
+                    cloud,
+                    header,
+                    step: None,
+                    started,
+                })
+            }
             Err(e) => Next::Skip(format!("message {}: bad PointCloud2: {e}", index - 1)),
         }
     };

@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions};
 use rustdds::mio1;
-use rustdds::policy::{Durability, History, Reliability};
+use rustdds::policy::{Durability, History, Reliability, ResourceLimits};
 use rustdds::{DomainParticipantBuilder, GUID, QosPolicies, QosPolicyBuilder, TopicKind};
 
 use crate::DecodeError;
@@ -120,6 +120,24 @@ impl Ros2Config {
             qos: Qos::Reliable,
         })
     }
+}
+
+/// The reader's QoS: [`qos`] with a resource limit of one sample. RustDDS trims a topic's
+/// receive cache to its resource limit (64 samples by default), not to its history depth:
+/// without the limit a node slower than its camera took every queued 6 MB sample in order, and
+/// the lag and memory grew for as long as it ran (measured: 3.6 s and 700 MB after 6 s at
+/// 15 Hz, docs/ros.md). With it the newest sample wins, as keep-last-1 means. Writers do not
+/// get the limit: there RustDDS reads it as the reliable send window.
+fn reader_qos(best_effort: bool) -> QosPolicies {
+    let limit = ResourceLimits {
+        max_samples: 1,
+        max_instances: 1,
+        max_samples_per_instance: 1,
+    };
+    QosPolicyBuilder::new()
+        .resource_limits(limit)
+        .build()
+        .modify_by(&qos(best_effort))
 }
 
 /// Keep last 1, volatile; best effort or reliable. Keeping more on the writers (so that a
@@ -289,7 +307,8 @@ impl Ros2Node {
 
     /// Subscribe to a PointCloud2 topic.
     pub fn subscribe_pointcloud2(&self, topic: &str) -> Result<Subscription, Ros2Error> {
-        let q = qos(self.config.qos == Qos::SensorData);
+        // The topic's QoS too: the receive cache takes its limits from the topic first.
+        let q = reader_qos(self.config.qos == Qos::SensorData);
         let t = self.topic(topic, POINTCLOUD2, &q)?;
         let mut reader = self
             .subscriber
