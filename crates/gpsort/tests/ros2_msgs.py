@@ -159,12 +159,17 @@ def loopback_config(directory=None):
     enough for a 6 MB sample when the kernel allows (CYCLONEDDS_SOCKET_BUFFER bytes asked for,
     default 4 MB; Linux caps it at net.core.rmem_max / wmem_max, silently). Sets CYCLONEDDS_URI for this process; returns the file."""
     buf = os.environ.get("CYCLONEDDS_SOCKET_BUFFER", str(4 << 20))
+    # CYCLONEDDS_MAX_MESSAGE=BYTES: datagrams up to BYTES, fragments just under (Cyclone's
+    # defaults are 14720 and 1344 B: a 6 MB cloud is ~4 700 fragments).
+    big = os.environ.get("CYCLONEDDS_MAX_MESSAGE")
+    sizes = (f"<MaxMessageSize>{big}B</MaxMessageSize><FragmentSize>{int(big) - 256}B</FragmentSize>"
+             if big else "")
     xml = f"""<CycloneDDS><Domain id="any">
   <General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
-    <AllowMulticast>false</AllowMulticast></General>
+    <AllowMulticast>false</AllowMulticast>{sizes}</General>
   <Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
     <Peers><Peer address="127.0.0.1"/></Peers></Discovery>
-  <Internal><SocketReceiveBufferSize max="{buf}"/><SocketSendBufferSize max="{buf}"/></Internal>
+  <Internal><SocketReceiveBufferSize max="{buf}B"/><SocketSendBufferSize max="{buf}B"/></Internal>
 </Domain></CycloneDDS>"""
     fd, path = tempfile.mkstemp(prefix="cyclonedds_", suffix=".xml", dir=directory)
     with os.fdopen(fd, "w") as f:

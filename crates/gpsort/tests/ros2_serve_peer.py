@@ -28,6 +28,7 @@ from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.types import sequence, uint8  # noqa: E402
+from cyclonedds.internal import InvalidSample  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -107,7 +108,11 @@ def main():
     clouds, markers = [], []
 
     def drain():
+        # A take also returns instance-state notices (InvalidSample: no data), e.g. when
+        # gpsort's writers go away after its last frame; they carry no message.
         for c in cloud_reader.take(N=10):
+            if isinstance(c, InvalidSample):
+                continue
             off = next(f.offset for f in c.fields if f.name == "label")
             counts = {}
             for i in range(c.width * c.height):
@@ -117,6 +122,8 @@ def main():
                            "fields": [f.name for f in c.fields],
                            "label_counts": {str(k): v for k, v in counts.items()}})
         for a in marker_reader.take(N=10):
+            if isinstance(a, InvalidSample):
+                continue
             markers.append([{"ns": k.ns, "type": k.type, "action": k.action, "text": k.text,
                              "frame_id": k.header.frame_id,
                              "position": [k.pose.position.x, k.pose.position.y, k.pose.position.z]}

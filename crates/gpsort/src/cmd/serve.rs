@@ -101,6 +101,10 @@ pub struct ServeArgs {
     /// reliable subscribers then do not receive the outputs).
     #[arg(long, value_enum, default_value_t = Ros2QosArg::Reliable, requires = "ros2")]
     pub ros2_qos: Ros2QosArg,
+    /// With --ros2: SO_RCVBUF / SO_SNDBUF asked for the DDS sockets, bytes (Linux caps it at
+    /// net.core.rmem_max / wmem_max; a 640×480 cloud is 6 MB; docs/ros.md has the measurements).
+    #[arg(long, value_name = "BYTES", default_value_t = 8 << 20, requires = "ros2")]
+    pub ros2_socket_buffer: usize,
     /// ROS 1 or ROS 2 node name.
     #[arg(long, default_value = "/gpsort")]
     pub node_name: String,
@@ -645,6 +649,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     };
     let node2 = if args.ros2 {
         let mut cfg = Ros2Config::from_env(&args.node_name)?;
+        cfg.socket_buffer = args.ros2_socket_buffer;
         cfg.qos = match args.ros2_qos {
             Ros2QosArg::Reliable => gpsort_ros::ros2::Qos::Reliable,
             Ros2QosArg::SensorData => gpsort_ros::ros2::Qos::SensorData,
@@ -799,6 +804,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             }
         }
     };
+    if let Some(n) = &node2 {
+        // The last results may still be in flight (6 MB, fragments being repaired).
+        n.flush(Duration::from_secs(2));
+    }
     let mailbox = node.as_ref().map_or(0, |n| n.stats().dropped)
         + ros2_dropped.map_or(0, |s| s.lock().expect("stats lock").dropped);
     let back_times = back_times.into_inner().expect("lock");

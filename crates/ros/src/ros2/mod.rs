@@ -140,9 +140,7 @@ fn reader_qos(best_effort: bool) -> QosPolicies {
         .modify_by(&qos(best_effort))
 }
 
-/// Keep last 1, volatile; best effort or reliable. Keeping more on the writers (so that a
-/// sample still being sent survives the next write) was measured and changed nothing
-/// (docs/ros.md).
+/// Keep last 1, volatile; best effort or reliable.
 fn qos(best_effort: bool) -> QosPolicies {
     let reliability = if best_effort {
         Reliability::BestEffort
@@ -325,6 +323,34 @@ impl Ros2Node {
             last_seq: HashMap::new(),
             stats: SubscriptionStats::default(),
         })
+    }
+
+    /// Wait, at most `max_wait` per topic, until every reliable subscriber has acknowledged
+    /// what was published, so that the last results are not lost when the node leaves right
+    /// after them (a 6 MB sample is still being sent and repaired when `publish` returns).
+    /// Returns whether everything was acknowledged; what was not is logged, never fatal.
+    pub fn flush(&self, max_wait: Duration) -> bool {
+        if self.config.qos == Qos::SensorData {
+            return true; // best effort: nothing is acknowledged
+        }
+        let writers = self.writers.lock().expect("writers lock");
+        let mut all = true;
+        for (topic, w) in writers.iter() {
+            match w.wait_for_acknowledgments(max_wait) {
+                Ok(true) => {}
+                Ok(false) => {
+                    all = false;
+                    tracing::warn!(
+                        "ROS 2: {topic}: not every subscriber acknowledged the last message within {max_wait:?}"
+                    );
+                }
+                Err(e) => {
+                    all = false;
+                    tracing::warn!("ROS 2: {topic}: waiting for acknowledgments: {e:?}");
+                }
+            }
+        }
+        all
     }
 
     /// Messages published so far, and publishes that failed.
