@@ -7,22 +7,29 @@
 //!   codebook.json   the k-means codebook (gpsort-features' own versioned format)
 //!   gp.model        the GP classifier (gpsort-classify's checksummed format)
 //!   svm.model       the SVM baseline
+//!   novelty.json    training codes and the calibrated novelty threshold (version 2; optional)
 //! ```
+//!
+//! Version 2 added `novelty.json` and the manifest's `split` (the simulated study that chose
+//! the training instances); version 1 bundles load with neither.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use gpsort_classify::{Par, SavedModel};
+use gpsort_features::shape::SHAPE_LEN;
 use gpsort_features::{Codebook, Encoder, FpfhParams, FpfhVariant, NormalParams};
 use serde::{Deserialize, Serialize};
 
 use crate::calibrate::PolicyCalibration;
+use crate::novelty::NoveltyModel;
 use crate::pipeline::Describer;
 use crate::training::DescriptorSpec;
 
 /// Name written in every bundle manifest.
 pub const FORMAT_NAME: &str = "gpsort-model-bundle";
 /// Version written by this build, and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Why a bundle cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -70,6 +77,68 @@ struct Manifest {
     /// Absent in bundles written before the policies were calibrated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     calibration: Option<Calibrations>,
+    /// Absent in version 1 bundles and in models not trained on a simulated study.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    split: Option<StudySplit>,
+}
+
+/// The simulated study a bundle's training instances came from: `experiment` and `sort`
+/// rebuild its split into seen and unseen instances from these, and refuse settings that
+/// would rebuild another (testing on instances the model was trained on).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StudySplit {
+    /// The study's seed.
+    pub seed: u64,
+    /// Whether it was the quick study.
+    pub quick: bool,
+    /// The mesh library it used, as given (`None`: procedural objects only).
+    pub meshes: Option<String>,
+    /// The instance ids it trained on, sorted.
+    pub known: Vec<String>,
+}
+
+impl StudySplit {
+    /// Why a study of `seed` and `quick` that trains on the instances `known` (built from the
+    /// mesh library `meshes`) is not this one (`None`: it is). Mesh libraries are compared by
+    /// the instances they give, not by how their path is spelled.
+    pub fn mismatch(
+        &self,
+        seed: u64,
+        quick: bool,
+        meshes: Option<&str>,
+        known: &[String],
+    ) -> Option<String> {
+        let mut why = Vec::new();
+        if seed != self.seed {
+            why.push(format!(
+                "--seed {seed}, but the model's study used {}",
+                self.seed
+            ));
+        }
+        if quick != self.quick {
+            why.push(format!(
+                "{}, but the model came from {}",
+                if quick { "--quick" } else { "no --quick" },
+                if self.quick {
+                    "a --quick study"
+                } else {
+                    "a full study"
+                }
+            ));
+        }
+        // Order does not matter (a hand-written or older manifest need not be sorted).
+        let (mut k, mut ours) = (known.to_vec(), self.known.clone());
+        k.sort();
+        ours.sort();
+        if why.is_empty() && k != ours {
+            why.push(format!(
+                "meshes {} give other training instances than the model's study (meshes {})",
+                meshes.unwrap_or("none"),
+                self.meshes.as_deref().unwrap_or("none")
+            ));
+        }
+        (!why.is_empty()).then(|| why.join("; "))
+    }
 }
 
 /// Each classifier's policy settings, from held-out training views ([`crate::calibrate`]).
@@ -97,6 +166,10 @@ pub struct Bundle {
     pub seed: u64,
     /// τ and view models for the policies (`None` in bundles from before they existed).
     pub calibration: Option<Calibrations>,
+    /// What is unknown ([`crate::novelty`]; `None` in version 1 bundles).
+    pub novelty: Option<Arc<NoveltyModel>>,
+    /// The simulated study the training instances came from (`None`: not recorded).
+    pub split: Option<StudySplit>,
 }
 
 fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnce(E) -> Error {
@@ -105,6 +178,22 @@ fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnc
         path,
         source: Box::new(e),
     }
+}
+
+/// The novelty model's file in a bundle.
+pub const NOVELTY_FILE: &str = "novelty.json";
+
+/// Write `text` to `path` through a temporary file in the same directory.
+fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    std::io::Write::write_all(&mut tmp, text.as_bytes()).map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
 }
 
 impl Bundle {
@@ -121,6 +210,7 @@ impl Bundle {
             codebook: self.codebook.clone(),
             encoder: self.encoder,
             shape: self.descriptors.shape,
+            novelty: self.novelty.clone(),
         }
     }
 
@@ -151,6 +241,7 @@ impl Bundle {
             seed: self.seed,
             shape: self.descriptors.shape,
             calibration: self.calibration.clone(),
+            split: self.split.clone(),
         };
         let cb = dir.join("codebook.json");
         self.codebook.save(&cb).map_err(part(&cb))?;
@@ -158,16 +249,23 @@ impl Bundle {
         self.gp.save(&gp).map_err(part(&gp))?;
         let svm = dir.join("svm.model");
         self.svm.save(&svm).map_err(part(&svm))?;
-        let path = dir.join("bundle.json");
+        let novelty = dir.join(NOVELTY_FILE);
+        match &self.novelty {
+            Some(m) => write_atomic(
+                &novelty,
+                &serde_json::to_string(m.as_ref()).expect("novelty serialises"),
+            )?,
+            // A stale file from an earlier model in the same directory must not be read back.
+            None if novelty.exists() => {
+                std::fs::remove_file(&novelty).map_err(|source| Error::Io {
+                    path: novelty.clone(),
+                    source,
+                })?
+            }
+            None => {}
+        }
         let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises");
-        let io = |source| Error::Io {
-            path: path.clone(),
-            source,
-        };
-        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-        std::io::Write::write_all(&mut tmp, text.as_bytes()).map_err(io)?;
-        tmp.persist(&path).map_err(|e| io(e.error))?;
-        Ok(())
+        write_atomic(&dir.join("bundle.json"), &text)
     }
 
     /// Read a bundle written by [`Bundle::save`]; other formats and newer versions are refused.
@@ -209,6 +307,40 @@ impl Bundle {
         let gp = SavedModel::load(&gp_path, Par::Seq).map_err(part(&gp_path))?;
         let svm_path = dir.join("svm.model");
         let svm = SavedModel::load(&svm_path, Par::Seq).map_err(part(&svm_path))?;
+        let novelty_path = dir.join(NOVELTY_FILE);
+        let novelty = if m.version >= 2 && novelty_path.exists() {
+            let text = std::fs::read_to_string(&novelty_path).map_err(|source| Error::Io {
+                path: novelty_path.clone(),
+                source,
+            })?;
+            let model: NoveltyModel = serde_json::from_str(&text).map_err(|e| Error::Format {
+                path: novelty_path.clone(),
+                why: format!("not a novelty model: {e}"),
+            })?;
+            let width = codebook.k() + if m.shape { SHAPE_LEN } else { 0 };
+            if model.dim != width
+                || model.codes.len() != model.dim * model.len()
+                || model.is_empty()
+                || !(model.threshold.is_finite() && model.threshold > 0.0)
+                || model.k == 0
+                || (model.method == crate::novelty::Method::Ratio
+                    && (model.other.is_empty() || !model.other.len().is_multiple_of(model.dim)))
+            {
+                return Err(Error::Format {
+                    path: novelty_path,
+                    why: format!(
+                        "novelty model of code length {} ({} values, k = {}, threshold {}) does not fit codes of length {width}",
+                        model.dim,
+                        model.codes.len(),
+                        model.k,
+                        model.threshold
+                    ),
+                });
+            }
+            Some(Arc::new(model))
+        } else {
+            None
+        };
         if gp.classes.names != m.classes || svm.classes.names != m.classes {
             return Err(bad(
                 "the classifiers' classes differ from the manifest's".into()
@@ -231,6 +363,159 @@ impl Bundle {
             svm,
             seed: m.seed,
             calibration: m.calibration,
+            novelty,
+            split: m.split,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::novelty::{self, Method};
+    use crate::training;
+    use gpsort_classify::{ClassMap, GpOptions, Mat, SvmOptions};
+    use gpsort_features::KMeansParams;
+
+    /// A small trained bundle: an 8-word codebook of random FPFH-like rows, a GP and an SVM on
+    /// 24 codes of two classes, and a novelty model calibrated on them.
+    fn small_bundle() -> Bundle {
+        let rows: Vec<f32> = (0..200 * 33)
+            .map(|i| ((i * 37 % 101) as f32) / 101.0)
+            .collect();
+        let kmeans = KMeansParams {
+            k: 8,
+            seed: 1,
+            ..KMeansParams::default()
+        };
+        let codebook = Codebook::train(&rows, 33, &kmeans).unwrap();
+        let code = |i: usize| -> Vec<f32> {
+            let c = i % 2;
+            (0..8)
+                .map(|j| if j % 2 == c { 0.5 } else { 0.0 } + 0.01 * ((i * 7 + j) % 5) as f32)
+                .collect()
+        };
+        let codes: Vec<Vec<f32>> = (0..24).map(code).collect();
+        let x = Mat::from_fn(24, 8, |i, j| codes[i][j] as f64);
+        let y: Vec<usize> = (0..24).map(|i| i % 2).collect();
+        let names = ClassMap {
+            names: vec!["bowl".into(), "mug".into()],
+        };
+        let gp = training::fit_gp(&x, &y, &names, &GpOptions::default()).unwrap();
+        let svm_opts = SvmOptions {
+            hyper: Some((1.0, 0.5)),
+            ..SvmOptions::default()
+        };
+        let svm = training::fit_svm(&x, &y, &names, &svm_opts).unwrap();
+        let fold: Vec<usize> = (0..24).map(|i| (i / 2) % 4).collect();
+        let distractors: Vec<Vec<f32>> = (0..8).map(|i| vec![0.1 * i as f32; 8]).collect();
+        let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
+        let novelty = novelty::calibrate(&codes, &fold, &distractors, &dfold, 3, 0.05).unwrap();
+        Bundle {
+            descriptors: DescriptorSpec::default(),
+            codebook,
+            encoder: Encoder::HardMax,
+            gp,
+            svm,
+            seed: 7,
+            calibration: None,
+            novelty: Some(Arc::new(novelty)),
+            split: Some(StudySplit {
+                seed: 7,
+                quick: true,
+                meshes: Some("data/meshes".into()),
+                known: vec!["a".into(), "b".into()],
+            }),
+        }
+    }
+
+    #[test]
+    fn novelty_and_split_survive_a_round_trip_and_set_the_describers_novelty() {
+        let dir = tempfile::tempdir().unwrap();
+        let b = small_bundle();
+        b.save(dir.path()).unwrap();
+        let back = Bundle::load(dir.path()).unwrap();
+        assert_eq!(back.novelty, b.novelty);
+        assert_eq!(back.split, b.split);
+        let code = vec![0.5f32, 0.0, 0.5, 0.0, 0.5, 0.0, 0.5, 0.0];
+        let n = back.describer().novelty(&code).unwrap().unwrap();
+        assert_eq!(n, b.novelty.as_ref().unwrap().novelty(&code).unwrap());
+        assert!(matches!(
+            back.novelty.as_ref().unwrap().method,
+            Method::Distance | Method::Ratio
+        ));
+        // Saving a bundle without novelty into the same directory removes the stale file.
+        let plain = Bundle {
+            novelty: None,
+            ..small_bundle()
+        };
+        plain.save(dir.path()).unwrap();
+        assert!(!dir.path().join(NOVELTY_FILE).exists());
+        assert!(Bundle::load(dir.path()).unwrap().novelty.is_none());
+    }
+
+    #[test]
+    fn a_version_1_bundle_loads_without_novelty_or_split() {
+        let dir = tempfile::tempdir().unwrap();
+        small_bundle().save(dir.path()).unwrap();
+        // What gpsort wrote before version 2: no split in the manifest; a novelty file beside
+        // it (left by someone) is not part of a version 1 bundle and is not read.
+        let path = dir.path().join("bundle.json");
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        m["version"] = 1.into();
+        m.as_object_mut().unwrap().remove("split");
+        std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+        let old = Bundle::load(dir.path()).unwrap();
+        assert!(old.novelty.is_none());
+        assert!(old.split.is_none());
+        assert!(old.describer().novelty(&[0.0; 8]).unwrap().is_none());
+        assert_eq!(old.classes(), ["bowl", "mug"]);
+    }
+
+    #[test]
+    fn a_novelty_file_that_does_not_fit_the_codes_is_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        small_bundle().save(dir.path()).unwrap();
+        let path = dir.path().join(NOVELTY_FILE);
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        m["dim"] = 9.into();
+        std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+        let e = Bundle::load(dir.path()).err().unwrap().to_string();
+        assert!(e.contains(NOVELTY_FILE) && e.contains("length 8"), "{e}");
+        std::fs::write(&path, "{").unwrap();
+        let e = Bundle::load(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("not a novelty model"), "{e}");
+    }
+
+    #[test]
+    fn another_seed_quick_or_mesh_library_is_a_mismatch() {
+        let split = StudySplit {
+            seed: 2016,
+            quick: false,
+            meshes: Some("data/meshes".into()),
+            known: vec!["proc/bowl/1".into(), "bowl/bowl_pr".into()],
+        };
+        let known = ["bowl/bowl_pr".to_string(), "proc/bowl/1".to_string()];
+        assert_eq!(
+            split.mismatch(2016, false, Some("data/meshes"), &known),
+            None
+        );
+        // The same instances from a path spelled otherwise are the same split.
+        assert_eq!(
+            split.mismatch(2016, false, Some("./data/meshes/"), &known),
+            None
+        );
+        let seed = split
+            .mismatch(7, false, Some("data/meshes"), &known)
+            .unwrap();
+        assert!(seed.contains("--seed 7") && seed.contains("2016"), "{seed}");
+        let quick = split
+            .mismatch(2016, true, Some("data/meshes"), &known)
+            .unwrap();
+        assert!(quick.contains("--quick"), "{quick}");
+        let meshes = split.mismatch(2016, false, None, &known[1..]).unwrap();
+        assert!(meshes.contains("meshes none"), "{meshes}");
     }
 }

@@ -12,6 +12,7 @@ use rapier3d::prelude::{
     ColliderBuilder, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SharedShape,
 };
 
+use crate::events;
 use crate::mesh::cuboid;
 use crate::model::{ObjectModel, Origin, Surface};
 use crate::sensor::{Camera, Intrinsics, NoiseModel, RenderItem, render};
@@ -412,6 +413,17 @@ impl World {
 
     /// Observe with `camera` and an explicit noise seed (no state changes).
     pub fn observe_with_seed(&self, camera: &Camera, noise_seed: u64) -> Observation {
+        self.observe_with(camera, &self.spec.noise, noise_seed)
+    }
+
+    /// Observe with `camera` through another sensor's error model than the scene's (the
+    /// capture draws one per view), with an explicit noise seed.
+    pub fn observe_with(
+        &self,
+        camera: &Camera,
+        noise: &NoiseModel,
+        noise_seed: u64,
+    ) -> Observation {
         let mut items = self.statics.clone();
         for o in &self.objects {
             if o.status == Status::OnTable {
@@ -422,7 +434,7 @@ impl World {
                 });
             }
         }
-        let frame = render(&items, camera, &self.spec.noise, noise_seed);
+        let frame = render(&items, camera, noise, noise_seed);
         let cloud = frame.to_cloud(&camera.intrinsics);
         // Pixel counts per object id, in one pass over the image.
         let n = self.objects.len();
@@ -581,7 +593,10 @@ impl World {
             }
         }
         if !report.fell_off.is_empty() {
-            tracing::warn!("objects fell off the table: {:?}", report.fell_off);
+            // Scenes settle by the thousand in a study; a fall is a physics event, counted
+            // for the caller's summary and detailed only with -v.
+            events::count_fell_off(report.fell_off.len());
+            tracing::debug!("objects fell off the table: {:?}", report.fell_off);
         }
         if !report.settled {
             tracing::debug!(

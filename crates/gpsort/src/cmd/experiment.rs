@@ -106,8 +106,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .as_ref()
             .map(|c| if svm { &c.svm } else { &c.gp })
     };
-    let cfg = args.demo.config();
-    let set = study::object_set(&cfg)?;
+    let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     let seeds: Vec<u64> = (0..args.scenes as u64)
         .map(|s| cfg.seed * 10_000 + s)
         .collect();
@@ -246,14 +245,16 @@ fn sorting(args: SortingArgs) -> Result<()> {
         &json_path,
         serde_json::to_string_pretty(&summaries)?.as_bytes(),
     )?;
+    if let Some(line) = gpsort_world::events::take().summary() {
+        eprintln!("{line}");
+    }
     eprintln!("wrote {} and {}", csv_path.display(), json_path.display());
     Ok(())
 }
 
 fn recognition(args: RecognitionArgs) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    let cfg = args.demo.config();
-    let set = study::object_set(&cfg)?;
+    let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     eprintln!(
         "gpsort experiment recognition: {} unseen instances of the demo with seed {}",
         set.unknown.len(),

@@ -10,6 +10,8 @@ pub mod evaluate;
 pub mod experiment;
 pub mod features;
 pub mod info;
+pub mod input;
+pub mod learn;
 pub mod predict;
 pub mod scene;
 pub mod segment;
