@@ -92,7 +92,7 @@ done
 
 # The transport alone: the same ROS 2 source, hand-off and outputs, the ground-truth stand-in in
 # place of the pipeline (crates/ros/examples/ros2_transport.rs), the same peer.
-for hz in ${ROS2_TRANSPORT_RATES:-15 30}; do
+for hz in ${ROS2_TRANSPORT_RATES-15 30}; do
   frames=$((hz * seconds))
   ROS_DOMAIN_ID=$domain ROS_LOCALHOST_ONLY=1 /usr/bin/time -f "%U %S" -o "$tmp/cpu" \
     "$target/release/examples/ros2_transport" "$topic" 5 >"$tmp/transport.json" 2>"$tmp/node.log" &
