@@ -14,7 +14,6 @@ use crate::predict::ProbabilityMethod;
 use crate::svm::Svm;
 use faer::{Mat, MatRef, Par};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 /// First bytes of every model file.
@@ -114,27 +113,12 @@ fn flat(m: MatRef<'_, f64>) -> Vec<f64> {
         .collect()
 }
 
-/// Write `bytes` to `path` atomically.
+/// Write `bytes` to `path` atomically ([`gpsort_atomic::write`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| ClassifyError::Io {
+    gpsort_atomic::write(path, bytes).map_err(|source| ClassifyError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    #[cfg(unix)]
-    {
-        // tempfile creates 0600; a model or CSV is an ordinary file (0644 before umask).
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644)).map_err(io)?;
-    }
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+    })
 }
 
 impl SavedModel {

@@ -5,7 +5,6 @@
 //! the parallel parts are reductions whose result does not depend on the thread count, so
 //! the same data and seed give the same codebook on any machine.
 
-use std::io::Write;
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
@@ -328,15 +327,9 @@ impl Codebook {
             path: path.to_owned(),
             source,
         };
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-        serde_json::to_writer(&mut tmp, &file).map_err(|e| io(e.into()))?;
-        tmp.write_all(b"\n").map_err(io)?;
-        tmp.persist(path).map_err(|e| io(e.error))?;
-        Ok(())
+        let mut text = serde_json::to_vec(&file).map_err(|e| io(e.into()))?;
+        text.push(b'\n');
+        gpsort_atomic::write(path, &text).map_err(io)
     }
 
     /// Read a codebook written by [`Codebook::save`]; refuses other formats and versions.

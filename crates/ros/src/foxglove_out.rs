@@ -22,8 +22,8 @@ use foxglove::messages::{
     packed_element_field::NumericType, scene_entity_deletion,
 };
 use foxglove::{Channel, Context, McapWriterHandle, WebSocketServerHandle};
+use gpsort_atomic::AtomicFile;
 use gpsort_cloud::{Cloud, Rgba};
-use tempfile::NamedTempFile;
 
 use crate::WriteError;
 use crate::label::Labelling;
@@ -272,7 +272,7 @@ pub struct McapRecorder {
     // Kept alive: the channels and the writer belong to it.
     _ctx: Arc<Context>,
     channels: SceneChannels,
-    writer: McapWriterHandle<BufWriter<NamedTempFile>>,
+    writer: McapWriterHandle<BufWriter<AtomicFile>>,
     frames: u64,
 }
 
@@ -283,15 +283,7 @@ impl McapRecorder {
             path: path.to_owned(),
             source,
         };
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".gpsort-")
-            .suffix(".mcap.tmp")
-            .tempfile_in(dir)
-            .map_err(io)?;
+        let tmp = AtomicFile::create(path).map_err(io)?;
         let ctx = Context::new();
         let writer =
             ctx.mcap_writer()
@@ -331,17 +323,9 @@ impl McapRecorder {
         };
         let buf = self.writer.close().map_err(|e| mcap(e.to_string()))?;
         let tmp = buf.into_inner().map_err(|e| mcap(e.to_string()))?;
-        // A recording is for sharing: the usual rw-r--r--, not the temp file's private mode.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = tmp
-                .as_file()
-                .set_permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        tmp.persist(&path).map_err(|e| WriteError::Io {
+        tmp.commit().map_err(|source| WriteError::Io {
             path: path.clone(),
-            source: e.error,
+            source,
         })?;
         Ok(self.frames)
     }

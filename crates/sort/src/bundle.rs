@@ -183,17 +183,13 @@ fn part<E: std::error::Error + Send + Sync + 'static>(path: &Path) -> impl FnOnc
 /// The novelty model's file in a bundle.
 pub const NOVELTY_FILE: &str = "novelty.json";
 
-/// Write `text` to `path` through a temporary file in the same directory.
+/// Write `text` to `path` atomically ([`gpsort_atomic::write`]).
 fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
     let io = |source| Error::Io {
         path: path.to_owned(),
         source,
     };
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    std::io::Write::write_all(&mut tmp, text.as_bytes()).map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+    gpsort_atomic::write(path, text.as_bytes()).map_err(io)
 }
 
 impl Bundle {

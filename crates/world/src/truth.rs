@@ -2,7 +2,6 @@
 //! convention), everything else — camera, table, each object's category, instance and pose —
 //! in a sidecar JSON document.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use gpsort_cloud::Cloud;
@@ -91,20 +90,13 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
-/// Write `bytes` atomically: a temporary file in the same directory, then a rename.
+/// Write `bytes` to `path` atomically ([`gpsort_atomic::write`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     let err = |source| WriteError {
         path: path.to_owned(),
         source,
     };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(err)?;
-    tmp.write_all(bytes).map_err(err)?;
-    tmp.persist(path).map_err(|e| err(e.error))?;
-    Ok(())
+    gpsort_atomic::write(path, bytes).map_err(err)
 }
 
 impl GroundTruth {

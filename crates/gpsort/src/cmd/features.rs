@@ -114,23 +114,19 @@ pub fn with_threads<T: Send>(
     Ok(b.build()?.install(f))
 }
 
-/// Write `contents` to `path` atomically: a temporary file in the same directory, then a rename.
+/// Write `contents` to `path` atomically ([`gpsort_atomic::AtomicFile`]).
 pub fn write_atomic(
     path: &Path,
     contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
     let ctx = || format!("{}: cannot write", path.display());
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(ctx)?;
+    let mut tmp = gpsort_atomic::AtomicFile::create(path).with_context(ctx)?;
     {
-        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        let mut w = std::io::BufWriter::new(tmp.file());
         contents(&mut w).with_context(ctx)?;
         w.flush().with_context(ctx)?;
     }
-    tmp.persist(path).map_err(|e| e.error).with_context(ctx)?;
+    tmp.commit().with_context(ctx)?;
     Ok(())
 }
 

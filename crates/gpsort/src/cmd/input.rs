@@ -3,7 +3,6 @@
 //! conventions of `gpsort_cloud::frame`, moved into gpsort's camera frame for the stages and
 //! with the move back for what is reported. See `docs/io.md`.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -198,32 +197,5 @@ pub fn hint(scene: &Scene, e: &gpsort_segment::Error) -> String {
 /// Write `ids` (row-major, `width × height`) as a 16-bit greyscale PNG, atomically.
 pub fn write_id_png(path: &Path, width: usize, height: usize, ids: &[u16]) -> Result<()> {
     let bytes = gpsort_cloud::io::depth_png::encode(width, height, ids, path)?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".gpsort-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .with_context(|| {
-            format!(
-                "{}: cannot create a temporary file beside it",
-                path.display()
-            )
-        })?;
-    tmp.write_all(&bytes)
-        .and_then(|()| tmp.as_file().sync_all())
-        .with_context(|| format!("writing {}", path.display()))?;
-    // tempfile creates files private to the user; a label image is ordinary data.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    tmp.persist(path)
-        .map_err(|e| anyhow!("{}: {}", path.display(), e.error))?;
-    Ok(())
+    gpsort_atomic::write(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }

@@ -814,7 +814,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let report = run_report(&args, &stats, &back_times, mailbox, points.into_inner());
     print_report(&report);
     if let Some(p) = &args.stats_json {
-        std::fs::write(p, serde_json::to_string_pretty(&report)?)
+        gpsort_atomic::write(p, serde_json::to_string_pretty(&report)?.as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
     }
     if let (Some(r), Some(path)) = (recorder, &args.record) {
