@@ -60,7 +60,7 @@ PY
 }
 cpu_of() { awk '{print $1 + $2}' "$1"; }
 
-for mode in "" "--threads 2" "--no-table-prior"; do
+for mode in "--threads 1" "--threads 2" "--threads 1 --no-table-prior"; do
   /usr/bin/time -f "%U %S" -o "$tmp/cpu" "$bin" serve --bag "$tmp/ros2_scene.mcap" --topic "$topic" \
     --model "$model" $mode --stats-json "$tmp/s.json" 2>/dev/null
   summary "$tmp/s.json" "$(cpu_of "$tmp/cpu")" "recording, as fast as possible ${mode:-(1 thread, table prior)}"
@@ -72,7 +72,7 @@ if command -v rosmaster >/dev/null 2>&1; then
   master=$!
   trap 'kill $master 2>/dev/null; rm -rf "$tmp"' EXIT
   sleep 2
-  for run in "15" "15 --threads 2" "15 --threads 2 --when-behind drop-oldest" "30" "30 --threads 2"; do
+  for run in "15 --threads 1" "15 --threads 2" "15 --threads 2 --when-behind drop-oldest" "30 --threads 1" "30 --threads 2"; do
     read -r hz mode <<<"$run"
     {
       ROS_MASTER_URI="http://127.0.0.1:$port/" ROS_HOSTNAME=127.0.0.1 /usr/bin/time -f "%U %S" -o "$tmp/cpu" \

@@ -48,7 +48,7 @@ done
 domain=$((150 + $$ % 50))
 echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); net.core.rmem_max $(cat /proc/sys/net/core/rmem_max); ${#plain[@]} real scenes, 15 frames each in turn; model $model; ROS 2 domain $domain, loopback"
 # rate, node QoS, socket buffer of both sides (bytes), thread mode
-runs=${ROS2_RUNS-"15 reliable 8388608;15 reliable 8388608 --threads 2;30 reliable 8388608 --threads 2;15 reliable 262144;15 sensor-data 8388608;30 sensor-data 8388608 --threads 2"}
+runs=${ROS2_RUNS-"15 reliable 8388608 --threads 1;15 reliable 8388608 --threads 2;30 reliable 8388608 --threads 2;15 reliable 262144;15 sensor-data 8388608;30 sensor-data 8388608 --threads 2"}
 IFS=";" read -ra runs <<<"$runs"
 for run in "${runs[@]}"; do
   read -r hz qos buf mode <<<"$run"

@@ -136,7 +136,8 @@ fn segment_a_depth_png_and_a_minus_z_scene_in_their_own_frames() {
 #[test]
 fn classify_a_depth_png_writes_labels_matching_the_json() {
     let dir = tempfile::tempdir().unwrap();
-    let prefix = dir.path().join("mug");
+    // Into a directory that does not exist yet: classify makes it.
+    let prefix = dir.path().join("new/dir/mug");
     let v = json_ok(
         gpsort()
             .arg("classify")
@@ -153,7 +154,7 @@ fn classify_a_depth_png_writes_labels_matching_the_json() {
     );
     let objects = v.as_array().unwrap();
     assert!(!objects.is_empty());
-    let (w, h, ids) = png_u16(&dir.path().join("mug.labels.png"));
+    let (w, h, ids) = png_u16(&dir.path().join("new/dir/mug.labels.png"));
     assert_eq!((w, h), (640, 480));
     for o in objects {
         let id = o["id"].as_u64().unwrap() as u16;

@@ -279,6 +279,11 @@ pub fn run(args: Args) -> Result<()> {
         p.push(ext);
         PathBuf::from(p)
     };
+    // `--out results/scene` into a directory that does not exist yet: make it, as the report
+    // writer does, rather than fail after the results were printed.
+    if let Some(dir) = prefix.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let w = write_outputs(
         &scene.input,
         &seg,

@@ -139,11 +139,12 @@ pub struct ServeArgs {
     /// Stop after this many seconds without a message (live mode; default: never).
     #[arg(long)]
     pub idle_timeout: Option<f64>,
-    /// 1: each frame through every stage in turn (segmentation and FPFH still use both cores
-    /// inside). 2: segment frame t + 1 on one thread while frame t is described, classified
-    /// and published on another. On a shared 2-core machine both kept up equally at 15 Hz and
-    /// 1 had the lower latency (docs/ros.md); measure yours with bench/ros/pipeline.sh.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    /// 2: segment frame t + 1 on one thread while frame t is described, classified and
+    /// published on another. 1: each frame through every stage in turn (segmentation and FPFH
+    /// still use both cores inside). With the demo's full model on 2 idle cores at 15 Hz, 2
+    /// kept up (15.0 frames/s, p50 61 ms) and 1 did not (11.8, 18 of 90 dropped; docs/ros.md);
+    /// measure yours with bench/ros/pipeline.sh.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(1..=2))]
     pub threads: u8,
     /// Live, when the back stage is still busy with frame t as frame t + 1 is segmented:
     /// `wait` for it (the subscription's one-slot mailbox then drops the oldest unread
