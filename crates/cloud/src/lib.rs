@@ -10,6 +10,7 @@ pub mod filter;
 pub mod frame;
 pub mod io;
 pub mod kdtree;
+pub mod mosd;
 
 pub use cloud::{
     Cloud, ExtraField, Normals, Point, RgbStorage, Rgba, ScalarType, Subset, Viewpoint,

@@ -1,6 +1,7 @@
 //! What this crate is told about a scene: plain data, per object its points, class, probability,
 //! colour and box. How those were computed is someone else's business.
 
+use gpsort_cloud::mosd::MosdLabel;
 use gpsort_cloud::{Cloud, Point, Rgba};
 
 use crate::pointcloud2::{Datatype, Header, PointCloud2, PointField};
@@ -209,8 +210,8 @@ pub fn labelled_pointcloud2(
 }
 
 /// A stand-in labeller for tests and benches, not perception: it reads the ground truth that
-/// comes with the cloud's `label` channel in the mOSD convention (1..=9 table, label / 10 = object
-/// id for labels from 20). Each object is called `object <id>` with probability 1 and drawn in
+/// comes with the cloud's `label` channel in the mOSD convention ([`gpsort_cloud::mosd`]: 1..=9
+/// table, label / 10 = object id for labels from 20). Each object is called `object <id>` with probability 1 and drawn in
 /// the instance colour of its id. A cloud without labels has no table and no objects.
 pub fn truth_labelling(cloud: &Cloud) -> Labelling {
     let Some(labels) = cloud.labels() else {
@@ -222,10 +223,10 @@ pub fn truth_labelling(cloud: &Cloud) -> Labelling {
         if !cloud.is_valid(i) {
             continue;
         }
-        match l {
-            1..=9 => table.push(i as u32),
-            l if l >= 20 => by_id.entry(l / 10).or_default().push(i as u32),
-            _ => {}
+        match gpsort_cloud::mosd::decode(l) {
+            MosdLabel::Table => table.push(i as u32),
+            MosdLabel::Object(id) => by_id.entry(id).or_default().push(i as u32),
+            MosdLabel::Ignore => {}
         }
     }
     let objects = by_id

@@ -36,10 +36,11 @@ pub enum Truth {
 /// The modified Object Segmentation Database's labels: 0 ignore, 1–9 table, ≥ 20 object
 /// `label / 10` (so the parts 40, 41 of a severely occluded object are one object, 4).
 pub fn mosd_truth(label: u32) -> Truth {
-    match label {
-        1..=9 => Truth::Table,
-        l if l >= 20 => Truth::Object(l / 10),
-        _ => Truth::Ignore,
+    use gpsort_cloud::mosd::{MosdLabel, decode};
+    match decode(label) {
+        MosdLabel::Table => Truth::Table,
+        MosdLabel::Object(n) => Truth::Object(n),
+        MosdLabel::Ignore => Truth::Ignore,
     }
 }
 

@@ -3,6 +3,7 @@
 //! versus depth, invalid pixels on the table and at object edges, and point density on objects
 //! at equal distance.
 
+use gpsort_cloud::mosd::{MosdLabel, decode};
 use gpsort_cloud::{Cloud, KdTree, Neighbour};
 
 /// Depth bins for the per-depth measures, metres: `[lo, hi)`.
@@ -48,11 +49,11 @@ pub struct Realism {
 }
 
 fn is_table(l: u32) -> bool {
-    (1..10).contains(&l)
+    decode(l) == MosdLabel::Table
 }
 
 fn is_object(l: u32) -> bool {
-    l >= 20
+    matches!(decode(l), MosdLabel::Object(_))
 }
 
 /// Measure a labelled organized cloud. Returns `None` if it is not organized, has no labels,
@@ -129,7 +130,7 @@ pub fn measure(cloud: &Cloud) -> Option<Realism> {
             tree.radius_unsorted(p, DENSITY_RADIUS, &mut out);
             let same = out
                 .iter()
-                .filter(|nb| labels[obj[nb.index as usize].0] / 10 == labels[*i] / 10)
+                .filter(|nb| decode(labels[obj[nb.index as usize].0]) == decode(labels[*i]))
                 .count();
             dens[b].0 += 1;
             dens[b].1 += same as f64;

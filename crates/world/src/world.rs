@@ -23,17 +23,16 @@ pub const TABLE_LABEL: u32 = 1;
 /// Label of edge clutter (a "table part" in mOSD's convention: not an object to sort).
 pub const CLUTTER_LABEL: u32 = 2;
 
-/// The mOSD label of object `id` (20, 30, …).
+/// The mOSD label of object `id` (20, 30, …): mOSD's object number `id + 2`.
 pub const fn object_label(id: u32) -> u32 {
-    10 * (id + 2)
+    gpsort_cloud::mosd::object_label(id + 2)
 }
 
 /// The object id of an mOSD label, if it is an object's.
 pub const fn object_of_label(label: u32) -> Option<u32> {
-    if label >= 20 {
-        Some(label / 10 - 2)
-    } else {
-        None
+    match gpsort_cloud::mosd::decode(label) {
+        gpsort_cloud::mosd::MosdLabel::Object(n) => Some(n - 2),
+        _ => None,
     }
 }
 
