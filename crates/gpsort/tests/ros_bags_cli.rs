@@ -7,17 +7,12 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
-use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 use assert_cmd::Command;
-use gpsort_classify::{ClassMap, GpOptions, SvmOptions};
-use gpsort_features::{Encoder, KMeansParams};
-use gpsort_sort::bundle::Bundle;
-use gpsort_sort::training::{self, DescriptorSpec};
-use gpsort_world::capture::CaptureSpec;
-use gpsort_world::{Category, procedural};
 use serde_json::Value;
+
+mod common;
 
 const TOPIC: &str = "/camera/depth_registered/points";
 
@@ -31,63 +26,10 @@ fn gpsort() -> Command {
     Command::cargo_bin("gpsort").unwrap()
 }
 
-/// A real model, trained here the way `gpsort demo` trains one but small: one procedural
-/// instance per category, 8 turntable views each, a 32-word codebook (a few seconds); its
-/// codes carry the view's shape above the table, as the demo's do.
+/// The tests' small real model (`common`), without "unknown": these tests compare what
+/// `serve` and `classify` call each object, and `serve`'s labels do not say "unknown" yet.
 fn model() -> &'static Path {
-    static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &MODEL
-        .get_or_init(|| {
-            let dir = tempfile::tempdir().unwrap();
-            let seed = 7;
-            let models: Vec<_> = Category::ALL
-                .iter()
-                .map(|&c| Arc::new(procedural::generate(c, seed).unwrap()))
-                .collect();
-            let capture = CaptureSpec {
-                yaw_step_deg: 45.0,
-                ..CaptureSpec::default()
-            };
-            let spec = DescriptorSpec {
-                shape: true,
-                ..DescriptorSpec::default()
-            };
-            let (views, _) =
-                training::describe_views(&models, &capture, &spec, seed, || {}).unwrap();
-            let names = ClassMap {
-                names: Category::ALL.iter().map(|c| c.name().to_string()).collect(),
-            };
-            let kmeans = KMeansParams {
-                k: 32,
-                seed,
-                ..KMeansParams::default()
-            };
-            let codebook = training::learn_codebook(&views, 60, &kmeans).unwrap();
-            let bow = training::encode_views(&views, &codebook, Encoder::HardMax).unwrap();
-            let x = training::with_shape(&bow, &views);
-            let y = training::labels(&views, &names).unwrap();
-            let gp = training::fit_gp(&x, &y, &names, &GpOptions::default()).unwrap();
-            let svm_opts = SvmOptions {
-                hyper: Some((10.0, 0.5)),
-                ..SvmOptions::default()
-            };
-            let svm = training::fit_svm(&x, &y, &names, &svm_opts).unwrap();
-            let bundle = Bundle {
-                descriptors: spec,
-                codebook,
-                encoder: Encoder::HardMax,
-                gp,
-                svm,
-                seed,
-                calibration: None,
-                novelty: None,
-                split: None,
-            };
-            let path = dir.path().join("model");
-            bundle.save(&path).unwrap();
-            (dir, path)
-        })
-        .1
+    common::model_without_novelty()
 }
 
 fn run_ok(cmd: &mut Command) -> (String, String) {

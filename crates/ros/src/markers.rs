@@ -100,28 +100,34 @@ pub fn markers(labelling: &Labelling, frame_id: &str) -> Vec<Marker> {
     out
 }
 
+/// The fields ROS 1 and ROS 2 markers share, from `ns` to `color`: namespace, id, type,
+/// action, pose (position, identity orientation), scale and colour.
+fn write_shape(w: &mut Writer, m: &Marker) {
+    w.string(&m.ns);
+    w.i32(m.id);
+    w.i32(m.kind);
+    w.i32(m.action);
+    for v in m.position {
+        w.f64(v);
+    }
+    for v in [0.0, 0.0, 0.0, 1.0] {
+        w.f64(v);
+    }
+    for v in m.scale {
+        w.f64(v);
+    }
+    for v in m.colour {
+        w.f32(v);
+    }
+}
+
 /// Serialize a MarkerArray (ROS 1).
 pub fn encode_ros1(markers: &[Marker], header: &Header) -> Vec<u8> {
     let mut w = Writer::ros1(256 * markers.len() + 16);
     w.u32(markers.len() as u32);
     for m in markers {
         write_header(&mut w, header);
-        w.string(&m.ns);
-        w.i32(m.id);
-        w.i32(m.kind);
-        w.i32(m.action);
-        for v in m.position {
-            w.f64(v);
-        }
-        for v in [0.0, 0.0, 0.0, 1.0] {
-            w.f64(v);
-        }
-        for v in m.scale {
-            w.f64(v);
-        }
-        for v in m.colour {
-            w.f32(v);
-        }
+        write_shape(&mut w, m);
         w.i32(0); // lifetime: forever (until the next DELETEALL)
         w.i32(0);
         w.u8(0); // frame_locked
@@ -150,22 +156,7 @@ pub fn encode_cdr(markers: &[Marker], header: &Header) -> Vec<u8> {
         w.u32(header.stamp.sec);
         w.u32(header.stamp.nanosec);
         w.string(&header.frame_id);
-        w.string(&m.ns);
-        w.i32(m.id);
-        w.i32(m.kind);
-        w.i32(m.action);
-        for v in m.position {
-            w.f64(v);
-        }
-        for v in [0.0, 0.0, 0.0, 1.0] {
-            w.f64(v);
-        }
-        for v in m.scale {
-            w.f64(v);
-        }
-        for v in m.colour {
-            w.f32(v);
-        }
+        write_shape(&mut w, m);
         w.i32(0); // lifetime (builtin_interfaces/Duration): forever, until the next DELETEALL
         w.u32(0);
         w.u8(0); // frame_locked

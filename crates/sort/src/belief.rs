@@ -45,6 +45,13 @@ impl Belief {
         self.novelty.is_some_and(|n| n > 1.0)
     }
 
+    /// The class the object is called: the most probable one, or `None` when it is like none
+    /// of the trained classes ([`Belief::is_unknown`]) or there is no evidence at all (a
+    /// fragment, a view too thin to describe: no view fused).
+    pub fn called(&self) -> Option<usize> {
+        (self.views > 0 && !self.is_unknown()).then(|| self.best().0)
+    }
+
     /// The uniform belief over `n` classes (no evidence).
     pub fn uniform(n: usize) -> Self {
         Belief {
@@ -149,6 +156,15 @@ fn normalised(mut p: Vec<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_object_is_called_its_best_class_unless_unknown_or_without_evidence() {
+        let b = Belief::new(vec![0.2, 0.7, 0.1], None);
+        assert_eq!(b.called(), Some(1));
+        assert_eq!(b.clone().with_novelty(Some(0.9)).called(), Some(1));
+        assert_eq!(b.with_novelty(Some(1.2)).called(), None);
+        assert_eq!(Belief::uniform(3).called(), None);
+    }
 
     #[test]
     fn fusing_agreeing_views_sharpens_and_disagreeing_views_flatten() {

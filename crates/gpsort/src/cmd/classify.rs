@@ -119,14 +119,11 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
         .iter()
         .enumerate()
         .map(|(i, d)| {
-            let (c, p) = d.belief.best();
-            // No evidence (a fragment, or too thin to describe) is no class either.
-            let described = d.belief.views > 0;
-            let class = if d.belief.is_unknown() || !described {
-                "unknown".to_string()
-            } else {
-                classes[c].clone()
-            };
+            let (_, p) = d.belief.best();
+            let class = d
+                .belief
+                .called()
+                .map_or_else(|| "unknown".to_string(), |c| classes[c].clone());
             ObjectReport {
                 id: i + 1,
                 points: d.pixels.len(),
@@ -139,7 +136,7 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
                     .zip(d.belief.proba.clone())
                     .collect(),
                 novelty: d.belief.novelty,
-                described,
+                described: d.belief.views > 0,
                 latent_variance: d.belief.latent_var,
             }
         })
