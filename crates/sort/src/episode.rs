@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::clearance::dist2;
 use crate::perception::BoxError;
-use crate::table::ObjectKey;
+use crate::table::{ObjectKey, Reply, Request};
 use crate::tracker::Tracker;
 use crate::{Bin, Decision, Perception, Policy, Table};
 
@@ -75,6 +75,8 @@ pub struct Step {
     pub decision: Decision,
     /// The object acted on and its true class.
     pub acted_on: Option<(ObjectKey, Option<usize>)>,
+    /// The hand's reply (`None` when nothing was asked of it: a stop, a phantom).
+    pub reply: Option<Reply>,
     /// What happened (e.g. "binned correctly", "no free space").
     pub result: String,
 }
@@ -101,6 +103,14 @@ pub struct Outcome {
     pub observations: usize,
     /// Per true class: (objects, correctly binned).
     pub per_class: Vec<(usize, usize)>,
+    /// Whether the table knew its objects and their classes, so that `correct`, `wrong`,
+    /// `left` and `per_class` mean something (a real table's episode is logged, not scored:
+    /// `objects` is then what the first observation saw).
+    pub scored: bool,
+    /// Actions the hand tried and could not carry out.
+    pub failed: usize,
+    /// Instructions the hand disputed ("that is not what I see").
+    pub disputed: usize,
 }
 
 /// A finished episode: its outcome and every step.
@@ -128,11 +138,12 @@ pub fn run_episode(
     let mut tracker = Tracker::new(config.track_gate);
     let initial = table.objects_on_table();
     let mut outcome = Outcome {
-        objects: initial.len(),
+        objects: initial.as_ref().map_or(0, Vec::len),
         per_class: vec![(0, 0); classes],
+        scored: initial.is_some(),
         ..Outcome::default()
     };
-    for &o in &initial {
+    for &o in initial.iter().flatten() {
         if let Some(c) = table.truth(o).filter(|&c| c < classes) {
             outcome.per_class[c].0 += 1;
         }
@@ -140,9 +151,13 @@ pub fn run_episode(
     let mut steps = Vec::new();
     let mut must_observe = true;
     let mut binned: Vec<(ObjectKey, Bin)> = Vec::new();
-    let budget = config.actions_per_object * initial.len().max(1);
+    // A table that cannot count its objects gets its budget from what the first look saw.
+    let mut budget = initial
+        .as_ref()
+        .map(|i| config.actions_per_object * i.len().max(1));
     let mut first_seen: Option<usize> = None;
-    while outcome.picks + outcome.moves < budget {
+    let mut picks_retried = 0;
+    while budget.is_none_or(|b| spent(&outcome, b) < b) {
         let observation = if must_observe {
             let cloud = table.observe().map_err(Error::Table)?;
             let detections = perception.perceive(&cloud).map_err(Error::Perception)?;
@@ -167,62 +182,144 @@ pub fn run_episode(
         } else {
             None
         };
+        let active = tracker.active();
+        if budget.is_none() {
+            outcome.objects = active.len();
+            budget = Some(config.actions_per_object * active.len().max(1));
+        }
+        let budget_now = budget.expect("set above");
         // Resolve targets now, against the observation the decision is based on.
         // Keep one action per object still seen for picking it: without this reserve a policy
         // that keeps finding looks worth taking (or an object that splits into fresh segments
         // after every move) could spend the whole budget moving and sort nothing.
         // Objects hidden in a heap surface only as others are picked, so the reserve also
-        // counts what the first look saw and has not been picked yet.
-        let first_seen = *first_seen.get_or_insert(tracker.tracks().len());
-        let reserve = tracker
-            .tracks()
-            .len()
-            .max(first_seen.saturating_sub(outcome.picks));
-        let spent = outcome.picks + outcome.moves;
-        let may_move = budget - spent > reserve;
-        let decision = policy.decide(tracker.tracks(), may_move, &mut rng);
+        // counts what the first look saw and has not been picked yet (a pick that failed or
+        // was disputed took nothing).
+        let first_seen = *first_seen.get_or_insert(active.len());
+        let picked = outcome.picks - picks_retried;
+        let reserve = active.len().max(first_seen.saturating_sub(picked));
+        let spent = spent(&outcome, budget_now);
+        if spent >= budget_now {
+            break;
+        }
+        let may_move = budget_now - spent > reserve;
+        let decision = policy.decide(&active, may_move, &mut rng);
         // `bin` is `Some` for a pick, `None` for a move.
-        let (track_id, bin, target) = match &decision {
+        let (track_id, bin) = match &decision {
             Decision::Stop => {
                 steps.push(Step {
                     index: steps.len(),
                     observation,
                     decision,
                     acted_on: None,
-                    result: "table clear".into(),
+                    reply: None,
+                    result: if active.is_empty() && !tracker.tracks().is_empty() {
+                        "only objects the goal leaves on the table".into()
+                    } else {
+                        "table clear".into()
+                    },
                 });
                 break;
             }
-            Decision::Bin { track, bin, .. } => {
-                (*track, Some(*bin), resolve(&tracker, table, *track))
-            }
-            Decision::Move { track, .. } => (*track, None, resolve(&tracker, table, *track)),
+            Decision::Bin { track, bin, .. } => (*track, Some(*bin)),
+            Decision::Move { track, .. } => (*track, None),
         };
+        let track = tracker
+            .get(track_id)
+            .expect("policies choose existing tracks")
+            .clone();
+        let target = table.resolve(&track.detection);
         let acted_on = target.map(|k| (k, table.truth(k)));
-        let result = match (bin, target) {
+        let request = Request {
+            step: steps.len(),
+            track: track_id,
+            detection: &track.detection,
+            belief: &track.fused,
+            reason: decision.reason(),
+        };
+        let (reply, result) = match (bin, target) {
             (Some(bin), Some(key)) => {
-                table.pick(key, bin).map_err(Error::Table)?;
-                outcome.picks += 1;
-                tracker.remove(track_id);
-                binned.push((key, bin));
-                must_observe = policy.observes_after_pick();
-                judge(table.truth(key), bin, classes).describe().to_string()
+                let reply = table.pick(key, bin, &request).map_err(Error::Table)?;
+                let result = match &reply {
+                    Reply::Left => {
+                        tracker.leave(track_id);
+                        must_observe = false;
+                        "left on the table by the goal".to_string()
+                    }
+                    _ => {
+                        outcome.picks += 1;
+                        match &reply {
+                            Reply::Done { .. } | Reply::NoSpace => {
+                                tracker.remove(track_id);
+                                binned.push((key, bin));
+                                must_observe = policy.observes_after_pick();
+                                if outcome.scored {
+                                    judge(table.truth(key), bin, classes).describe().to_string()
+                                } else {
+                                    format!("put in {bin:?}")
+                                }
+                            }
+                            Reply::Failed(why) => {
+                                outcome.failed += 1;
+                                picks_retried += 1;
+                                must_observe = true;
+                                format!("pick failed: {why}")
+                            }
+                            Reply::Disputed(why) => {
+                                outcome.disputed += 1;
+                                picks_retried += 1;
+                                tracker.refused(track_id, bin);
+                                must_observe = true;
+                                format!("disputed: {why}")
+                            }
+                            Reply::Left => unreachable!("handled above"),
+                        }
+                    }
+                };
+                (Some(reply), result)
             }
             (None, Some(key)) => {
                 outcome.moves += 1;
                 let seed = config.seed ^ (steps.len() as u64 + 1).wrapping_mul(0x9E37_79B9);
-                match table.move_to_clear_spot(key, seed).map_err(Error::Table)? {
-                    Some(to) => {
-                        tracker.moved(track_id, to);
+                let reply = table
+                    .move_to_clear_spot(key, seed, &request)
+                    .map_err(Error::Table)?;
+                let result = match &reply {
+                    Reply::Done { at: Some(to) } => {
+                        tracker.moved(track_id, *to);
                         must_observe = true;
                         "moved to a clear spot".to_string()
                     }
-                    None => {
+                    Reply::Done { at: None } => {
+                        tracker.moved_somewhere(track_id);
+                        must_observe = true;
+                        "moved somewhere clear".to_string()
+                    }
+                    Reply::NoSpace => {
                         tracker.mark_immovable(track_id);
                         must_observe = false;
                         "no free space: left where it is".to_string()
                     }
-                }
+                    Reply::Failed(why) => {
+                        outcome.failed += 1;
+                        must_observe = true;
+                        format!("move failed: {why}")
+                    }
+                    Reply::Disputed(why) => {
+                        // "There is no such object here": a phantom, or two objects seen as
+                        // one. Forget the track and look again.
+                        outcome.disputed += 1;
+                        tracker.remove(track_id);
+                        must_observe = true;
+                        format!("disputed: {why}")
+                    }
+                    Reply::Left => {
+                        tracker.leave(track_id);
+                        must_observe = false;
+                        "left on the table by the goal".to_string()
+                    }
+                };
+                (Some(reply), result)
             }
             (_, None) => {
                 // A grasp at nothing: count the wasted action and look again.
@@ -233,7 +330,7 @@ pub fn run_episode(
                 }
                 tracker.remove(track_id);
                 must_observe = true;
-                "nothing there to take (phantom segment)".to_string()
+                (None, "nothing there to take (phantom segment)".to_string())
             }
         };
         steps.push(Step {
@@ -241,12 +338,13 @@ pub fn run_episode(
             observation,
             decision,
             acted_on,
+            reply,
             result,
         });
-        if table.objects_on_table().is_empty() && tracker.tracks().is_empty() {
+        if table.objects_on_table().is_some_and(|o| o.is_empty()) && tracker.tracks().is_empty() {
             break;
         }
-        if !must_observe && tracker.tracks().is_empty() {
+        if !must_observe && tracker.active().is_empty() {
             // A single-shot plan is used up; what it missed stays on the table.
             break;
         }
@@ -258,6 +356,19 @@ pub fn run_episode(
         outcome,
         steps,
     })
+}
+
+/// Actions spent of a budget: an action the hand could not carry out or disputed is retried
+/// without using the budget up (one failed grasp must not leave an object unsorted), until
+/// such retries alone would have spent it (a hand that always fails ends the episode).
+fn spent(outcome: &Outcome, budget: usize) -> usize {
+    let actions = outcome.picks + outcome.moves;
+    let retries = outcome.failed + outcome.disputed;
+    if retries >= budget {
+        actions
+    } else {
+        actions - retries
+    }
 }
 
 /// An object the loop has just put alone on a clear spot can come back in pieces (segmentation
@@ -290,11 +401,6 @@ fn merge_placed(
         }
     }
     Ok(detections)
-}
-
-fn resolve(tracker: &Tracker, table: &impl Table, track: usize) -> Option<ObjectKey> {
-    let t = tracker.get(track).expect("policies choose existing tracks");
-    table.resolve(&t.detection)
 }
 
 /// Whether a bin was the right one for an object.
@@ -331,6 +437,10 @@ fn judge(truth: Option<usize>, bin: Bin, classes: usize) -> Verdict {
 }
 
 fn score(outcome: &mut Outcome, table: &impl Table, binned: &[(ObjectKey, Bin)], classes: usize) {
+    let Some(left) = table.objects_on_table() else {
+        outcome.unknown = binned.iter().filter(|(_, b)| *b == Bin::Unknown).count();
+        return;
+    };
     for &(key, bin) in binned {
         let truth = table.truth(key).filter(|&c| c < classes);
         if judge(truth, bin, classes).is_correct() {
@@ -345,5 +455,5 @@ fn score(outcome: &mut Outcome, table: &impl Table, binned: &[(ObjectKey, Bin)],
             outcome.unknown += 1;
         }
     }
-    outcome.left = table.objects_on_table().len();
+    outcome.left = left.len();
 }

@@ -216,6 +216,24 @@ pub enum Decision {
     Stop,
 }
 
+impl Decision {
+    /// Why the policy chose this (empty for a stop).
+    pub fn reason(&self) -> &str {
+        match self {
+            Decision::Bin { reason, .. } | Decision::Move { reason, .. } => reason,
+            Decision::Stop => "",
+        }
+    }
+
+    /// The track acted on (`None` for a stop).
+    pub fn track(&self) -> Option<usize> {
+        match self {
+            Decision::Bin { track, .. } | Decision::Move { track, .. } => Some(*track),
+            Decision::Stop => None,
+        }
+    }
+}
+
 /// A policy with its shared settings.
 #[derive(Clone, Debug)]
 pub struct Policy {
@@ -236,6 +254,11 @@ pub struct Policy {
     /// The isolate policy also trusts the first look at an object standing clear where it was
     /// found when its confidence exceeds this (1 or more: never; views in a heap mislead).
     pub first_look_tau: f64,
+    /// Put an object the model calls unknown (every view of it like none of the trained
+    /// classes, [`Belief::is_unknown`]) into the unknown bin instead of its most probable
+    /// class. Off in the paper's study, whose policies bin by class probabilities alone; on for
+    /// a real table, where the goal says what happens to unknown objects.
+    pub bin_unknown: bool,
 }
 
 /// Default [`Policy::clear_gap`]: the simulated world leaves 2 cm around an object it moves,
@@ -253,6 +276,7 @@ impl Policy {
             view_model: ViewModel::symmetric(classes, 0.8),
             clear_gap: CLEAR_GAP,
             first_look_tau: 1.0,
+            bin_unknown: false,
         }
     }
 
@@ -265,6 +289,49 @@ impl Policy {
     /// Choose the next action for the current tracks. With `may_move` false no object is moved
     /// (the loop reserves its last actions for picking what is still on the table).
     pub fn decide(&self, tracks: &[Track], may_move: bool, rng: &mut impl rand::Rng) -> Decision {
+        let decision = self.choose(tracks, may_move, rng);
+        self.heed_the_hand(tracks, may_move, decision)
+    }
+
+    /// The unknown bin for an object the model calls unknown (with [`Policy::bin_unknown`]),
+    /// and no bin the hand has refused for an object: it is moved for a new look, or, when it
+    /// cannot be, goes to the unknown bin.
+    fn heed_the_hand(&self, tracks: &[Track], may_move: bool, decision: Decision) -> Decision {
+        let Decision::Bin {
+            track,
+            mut bin,
+            mut reason,
+        } = decision
+        else {
+            return decision;
+        };
+        let t = tracks
+            .iter()
+            .find(|t| t.id == track)
+            .expect("policies choose existing tracks");
+        if self.bin_unknown && matches!(bin, Bin::Class(_)) && t.fused.is_unknown() {
+            bin = Bin::Unknown;
+            reason = format!(
+                "{reason}, but like none of the trained classes (novelty {:.2})",
+                t.fused.novelty.unwrap_or(f64::NAN)
+            );
+        }
+        if t.refused.contains(&bin) {
+            if self.can_move(t, may_move) {
+                return Decision::Move {
+                    track,
+                    reason: format!("the hand refused {bin:?}: another look"),
+                };
+            }
+            if bin != Bin::Unknown {
+                reason = format!("the hand refused {bin:?} and it cannot be moved");
+                bin = Bin::Unknown;
+            }
+        }
+        Decision::Bin { track, bin, reason }
+    }
+
+    fn choose(&self, tracks: &[Track], may_move: bool, rng: &mut impl rand::Rng) -> Decision {
         if tracks.is_empty() {
             return Decision::Stop;
         }
@@ -524,6 +591,9 @@ mod tests {
             new_pose: false,
             moves,
             immovable: false,
+            spot_known: true,
+            refused: Vec::new(),
+            left: false,
         }
     }
 
@@ -678,5 +748,48 @@ mod tests {
         assert!((vm.p[0][0] - 0.9).abs() < 1e-12);
         assert!((vm.p[0][1] - 0.1).abs() < 1e-12);
         assert!((vm.p[1].iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_refused_bin_is_never_chosen_again_and_unknown_objects_go_to_the_unknown_bin() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut p = Policy::new(PolicyKind::GpIpm { tau: 0.9 }, 2);
+        let mut t = track(0, vec![0.97, 0.03], 0);
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&t), true, &mut rng),
+            Decision::Bin {
+                bin: Bin::Class(0),
+                ..
+            }
+        ));
+        t.refused.push(Bin::Class(0));
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&t), true, &mut rng),
+            Decision::Move { track: 0, .. }
+        ));
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&t), false, &mut rng),
+            Decision::Bin {
+                bin: Bin::Unknown,
+                ..
+            }
+        ));
+        let mut novel = track(1, vec![0.97, 0.03], 0);
+        novel.fused = novel.fused.clone().with_novelty(Some(1.4));
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&novel), true, &mut rng),
+            Decision::Bin {
+                bin: Bin::Class(0),
+                ..
+            }
+        ));
+        p.bin_unknown = true;
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&novel), true, &mut rng),
+            Decision::Bin {
+                bin: Bin::Unknown,
+                ..
+            }
+        ));
     }
 }

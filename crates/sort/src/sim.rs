@@ -2,11 +2,11 @@
 //! ground truth stripped off, and actions are resolved to the world's objects through the
 //! truth that perception never sees.
 
-use gpsort_cloud::{Cloud, Point};
+use gpsort_cloud::Cloud;
 use gpsort_world::{Camera, Observation, World, object_of_label};
 
 use crate::perception::{BoxError, Detection};
-use crate::table::{Bin, ObjectKey, Table};
+use crate::table::{Bin, ObjectKey, Reply, Request, Table};
 
 /// Bin number the world records for the unknown bin.
 pub const UNKNOWN_BIN: u32 = u32::MAX;
@@ -83,22 +83,23 @@ impl Table for SimTable {
             .map(|(id, _)| id)
     }
 
-    fn pick(&mut self, object: ObjectKey, bin: Bin) -> Result<(), BoxError> {
+    fn pick(&mut self, object: ObjectKey, bin: Bin, _: &Request) -> Result<Reply, BoxError> {
         let bin = match bin {
             Bin::Class(c) => c as u32,
             Bin::Unknown => UNKNOWN_BIN,
         };
         self.world.pick(object, bin)?;
-        Ok(())
+        Ok(Reply::Done { at: None })
     }
 
     fn move_to_clear_spot(
         &mut self,
         object: ObjectKey,
         seed: u64,
-    ) -> Result<Option<Point>, BoxError> {
+        _: &Request,
+    ) -> Result<Reply, BoxError> {
         let Some(placed) = self.world.move_to_clear_spot(object, seed)? else {
-            return Ok(None);
+            return Ok(Reply::NoSpace);
         };
         // Expect the object's middle, not its base, where the sensor will see it.
         let half = self
@@ -106,11 +107,13 @@ impl Table for SimTable {
             .object(object)
             .map_or(0.0, |o| o.model.height() / 2.0);
         let p = placed.position;
-        Ok(Some(self.camera.to_camera([p[0], p[1], p[2] + half])))
+        Ok(Reply::Done {
+            at: Some(self.camera.to_camera([p[0], p[1], p[2] + half])),
+        })
     }
 
-    fn objects_on_table(&self) -> Vec<ObjectKey> {
-        self.world.on_table()
+    fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
+        Some(self.world.on_table())
     }
 
     fn truth(&self, object: ObjectKey) -> Option<usize> {

@@ -1,12 +1,12 @@
 //! Keeping track of which detection is which object across observations, from geometry alone
 //! (no ground truth): nearest centroid within a gate, with a moved object expected at the spot
-//! it was moved to.
+//! it was moved to, or (when a person moved it "somewhere clear") at the clearest new segment.
 
 use gpsort_cloud::Point;
 use serde::Serialize;
 
 use crate::clearance::dist2;
-use crate::{Belief, Detection};
+use crate::{Belief, Bin, Detection};
 
 /// One object followed across observations.
 #[derive(Clone, Debug, Serialize)]
@@ -31,6 +31,13 @@ pub struct Track {
     pub moves: usize,
     /// True once a move failed for lack of space.
     pub immovable: bool,
+    /// Whether the spot it was last moved to is known ([`Tracker::moved`]) or not
+    /// ([`Tracker::moved_somewhere`]).
+    pub spot_known: bool,
+    /// Bins the hand refused for this object ("that is not what I see").
+    pub refused: Vec<Bin>,
+    /// The sorting goal leaves this object on the table: no more actions on it.
+    pub left: bool,
 }
 
 /// Associates detections with tracks.
@@ -94,6 +101,31 @@ impl Tracker {
                 claimed[t] = true;
             }
         }
+        // An object a person moved "somewhere clear" is where nothing was before: it takes the
+        // new segment standing clearest of the others (the instruction asked for a clear spot).
+        for (t, track) in self.tracks.iter().enumerate() {
+            if claimed[t] || !track.new_pose || track.spot_known {
+                continue;
+            }
+            let new_segment = (0..detections.len())
+                .filter(|&d| det_track[d].is_none())
+                .filter(|&d| {
+                    self.tracks.iter().all(|o| {
+                        dist2(&detections[d].centroid, &o.detection.centroid)
+                            > self.gate * self.gate
+                    })
+                })
+                .max_by(|&a, &b| {
+                    detections[a]
+                        .clearance
+                        .total_cmp(&detections[b].clearance)
+                        .then(b.cmp(&a))
+                });
+            if let Some(d) = new_segment {
+                det_track[d] = Some(t);
+                claimed[t] = true;
+            }
+        }
         let old = std::mem::take(&mut self.tracks);
         for (det, t) in detections.into_iter().zip(det_track) {
             let track = match t {
@@ -118,6 +150,9 @@ impl Tracker {
                         detection: det,
                         moves: prev.moves,
                         immovable: prev.immovable,
+                        spot_known: true,
+                        refused: prev.refused.clone(),
+                        left: prev.left,
                     }
                 }
                 None => {
@@ -132,6 +167,9 @@ impl Tracker {
                         detection: det,
                         moves: 0,
                         immovable: false,
+                        spot_known: true,
+                        refused: Vec::new(),
+                        left: false,
                     }
                 }
             };
@@ -143,7 +181,7 @@ impl Tracker {
     pub fn placed_spots(&self) -> Vec<Point> {
         self.tracks
             .iter()
-            .filter(|t| t.new_pose)
+            .filter(|t| t.new_pose && t.spot_known)
             .map(|t| t.detection.centroid)
             .collect()
     }
@@ -163,8 +201,40 @@ impl Tracker {
         if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
             t.moves += 1;
             t.new_pose = true;
+            t.spot_known = true;
             t.detection.centroid = to;
         }
+    }
+
+    /// Record that a track's object was moved to a spot the loop does not know (a person put it
+    /// "somewhere clear"): the next observation gives it the clearest new segment.
+    pub fn moved_somewhere(&mut self, id: usize) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.moves += 1;
+            t.new_pose = true;
+            t.spot_known = false;
+        }
+    }
+
+    /// Record that the hand refused to put a track's object into `bin`.
+    pub fn refused(&mut self, id: usize, bin: Bin) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id)
+            && !t.refused.contains(&bin)
+        {
+            t.refused.push(bin);
+        }
+    }
+
+    /// Record that the goal leaves a track's object on the table.
+    pub fn leave(&mut self, id: usize) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.left = true;
+        }
+    }
+
+    /// The tracks the loop may still act on (not left on the table by the goal).
+    pub fn active(&self) -> Vec<Track> {
+        self.tracks.iter().filter(|t| !t.left).cloned().collect()
     }
 
     /// Record that a track's object could not be moved.
@@ -241,6 +311,21 @@ mod tests {
         tr.update(vec![det([0.49, 0.1, 1.0], 0.2), det([0.01, 0.0, 1.0], 0.6)]);
         assert_eq!(tr.get(a).unwrap().fused.views, 1);
         assert_eq!(tr.get(b).unwrap().fused.views, 2);
+        // A person moved b somewhere the loop does not know: it takes the clearest new segment,
+        // not a nearer one that stands in a heap.
+        tr.moved_somewhere(b);
+        let mut crowded = det([0.3, 0.3, 1.0], 0.5);
+        crowded.clearance = 0.001;
+        tr.update(vec![
+            det([0.01, 0.0, 1.0], 0.6),
+            crowded,
+            det([-0.6, 0.4, 1.0], 0.1),
+        ]);
+        let tb = tr.get(b).unwrap();
+        assert_eq!(tb.moves, 2);
+        assert_eq!(tb.detection.centroid, [-0.6, 0.4, 1.0]);
+        assert_eq!(tb.fused.views, 3);
+        assert_eq!(tr.tracks().len(), 3);
         // An object that vanished is dropped; a new one gets a new id.
         tr.update(vec![det([0.9, 0.0, 1.0], 0.5)]);
         assert_eq!(tr.tracks().len(), 1);

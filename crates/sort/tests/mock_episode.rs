@@ -4,7 +4,7 @@
 use gpsort_cloud::{Cloud, Point, RgbStorage, Rgba};
 use gpsort_sort::experiment::{self, compare, summarise};
 use gpsort_sort::perception::BoxError;
-use gpsort_sort::table::ObjectKey;
+use gpsort_sort::table::{ObjectKey, Reply, Request};
 use gpsort_sort::{
     Belief, Bin, Detection, EpisodeConfig, Perception, Policy, PolicyKind, Table, run_episode,
 };
@@ -72,18 +72,19 @@ impl Table for MockTable {
         self.objects.iter().any(|o| o.key == key).then_some(key)
     }
 
-    fn pick(&mut self, object: ObjectKey, _bin: Bin) -> Result<(), BoxError> {
+    fn pick(&mut self, object: ObjectKey, _bin: Bin, _: &Request) -> Result<Reply, BoxError> {
         self.objects.retain(|o| o.key != object);
-        Ok(())
+        Ok(Reply::Done { at: None })
     }
 
     fn move_to_clear_spot(
         &mut self,
         object: ObjectKey,
         _seed: u64,
-    ) -> Result<Option<Point>, BoxError> {
+        _: &Request,
+    ) -> Result<Reply, BoxError> {
         if self.moved as usize >= self.free_spots {
-            return Ok(None);
+            return Ok(Reply::NoSpace);
         }
         self.moved += 1;
         let spot = [5.0 + self.moved as f32, 1.0, 1.0];
@@ -95,11 +96,11 @@ impl Table for MockTable {
         o.pos = spot;
         o.views += 1;
         o.occluded = false;
-        Ok(Some(spot))
+        Ok(Reply::Done { at: Some(spot) })
     }
 
-    fn objects_on_table(&self) -> Vec<ObjectKey> {
-        self.objects.iter().map(|o| o.key).collect()
+    fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
+        Some(self.objects.iter().map(|o| o.key).collect())
     }
 
     fn truth(&self, object: ObjectKey) -> Option<usize> {
@@ -457,4 +458,95 @@ fn when_heap_views_are_confidently_wrong_isolate_beats_gp_ipm_with_fewer_actions
         );
     }
     assert!(s[3].correct.mean > 0.95, "isolate bins {}", s[3].correct);
+}
+
+/// The mock table behind a hand that misses its first grasp, disputes the bin of the second
+/// object it is asked to pick, and (optionally) cannot count the table, like a person at a real
+/// one: a move lands "somewhere clear" that the loop is not told.
+struct PersonHand {
+    table: MockTable,
+    picks_asked: usize,
+    counts: bool,
+    disputed: Option<(usize, Bin)>,
+}
+
+impl Table for PersonHand {
+    fn observe(&mut self) -> Result<Cloud, BoxError> {
+        self.table.observe()
+    }
+
+    fn resolve(&self, d: &Detection) -> Option<ObjectKey> {
+        self.table.resolve(d)
+    }
+
+    fn pick(&mut self, object: ObjectKey, bin: Bin, r: &Request) -> Result<Reply, BoxError> {
+        self.picks_asked += 1;
+        match self.picks_asked {
+            1 => Ok(Reply::Failed("it slipped".into())),
+            2 => {
+                self.disputed = Some((r.track, bin));
+                Ok(Reply::Disputed("that is not what I see".into()))
+            }
+            _ => {
+                assert_ne!(
+                    self.disputed,
+                    Some((r.track, bin)),
+                    "a disputed bin is not asked for again"
+                );
+                self.table.pick(object, bin, r)
+            }
+        }
+    }
+
+    fn move_to_clear_spot(
+        &mut self,
+        object: ObjectKey,
+        seed: u64,
+        r: &Request,
+    ) -> Result<Reply, BoxError> {
+        match self.table.move_to_clear_spot(object, seed, r)? {
+            Reply::Done { .. } if !self.counts => Ok(Reply::Done { at: None }),
+            reply => Ok(reply),
+        }
+    }
+
+    fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
+        self.counts.then(|| self.table.objects_on_table()).flatten()
+    }
+
+    fn truth(&self, object: ObjectKey) -> Option<usize> {
+        self.table.truth(object)
+    }
+}
+
+#[test]
+fn failed_and_disputed_actions_are_retried_and_logged_and_a_real_table_is_logged_not_scored() {
+    for counts in [true, false] {
+        let (table, mut p) = scene(11, 6, 0.0, 100);
+        let mut hand = PersonHand {
+            table,
+            picks_asked: 0,
+            counts,
+            disputed: None,
+        };
+        let ep = run_episode(
+            &mut hand,
+            &mut p,
+            &policy("gp-ipm:0.9"),
+            &EpisodeConfig::default(),
+        )
+        .unwrap();
+        let o = &ep.outcome;
+        assert_eq!((o.failed, o.disputed), (1, 1), "counts {counts}");
+        assert!(hand.table.objects.is_empty(), "counts {counts}: {o:?}");
+        assert_eq!(o.objects, 6);
+        assert_eq!(o.scored, counts);
+        if counts {
+            assert_eq!(o.correct + o.wrong, 6);
+        } else {
+            assert_eq!(o.correct + o.wrong, 0, "nothing is judged without truth");
+        }
+        assert!(ep.steps.iter().any(|s| s.result.starts_with("pick failed")));
+        assert!(ep.steps.iter().any(|s| s.result.starts_with("disputed")));
+    }
 }
