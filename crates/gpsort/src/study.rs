@@ -20,7 +20,7 @@ use gpsort_sort::training::{self, DescriptorSpec, ViewDescriptors};
 use gpsort_sort::{Detection, Table};
 use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
 use gpsort_world::capture::{CaptureSpec, SensorVariety, Split, split_instances};
-use gpsort_world::{Arrangement, Category, ObjectModel, SceneSpec, World, procedural};
+use gpsort_world::{Arrangement, Category, Hand, ObjectModel, SceneSpec, World, procedural};
 
 use crate::cmd::progress;
 
@@ -801,7 +801,9 @@ pub fn pipeline<C: gpsort_sort::pipeline::ViewClassifier>(
 }
 
 /// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from
-/// `objects`; `label` names the run on the progress bar.
+/// `objects`, acting with `hand` (its draws seeded by each scene's seed, which is the
+/// episode's); `label` names the run on the progress bar. Intervals are by instance.
+#[allow(clippy::too_many_arguments)]
 pub fn sorting(
     condition: &Condition,
     objects: &[Arc<ObjectModel>],
@@ -809,11 +811,12 @@ pub fn sorting(
     classifier: &SavedModel,
     policies: &[Policy],
     seeds: &[u64],
+    hand: &Hand,
     label: &str,
 ) -> Result<Vec<PolicyRuns>> {
     let bar = progress((seeds.len() * policies.len()) as u64, label);
     let names = classes().names;
-    let runs = experiment::run(
+    let runs = experiment::run_by_instance(
         seeds,
         policies,
         &EpisodeConfig::default(),
@@ -821,10 +824,11 @@ pub fn sorting(
             let world = scene(condition, objects, seed).map_err(|e| e.to_string())?;
             let camera = world.default_camera();
             Ok((
-                SimTable::new(world, camera, names.clone()),
+                SimTable::new(world, camera, names.clone()).with_hand(*hand, seed),
                 pipeline(describer, classifier),
             ))
         },
+        |table: &SimTable, key| table.world().object(key).map(|o| o.model.instance.clone()),
         |_| bar.inc(1),
     )?;
     bar.finish_and_clear();

@@ -165,17 +165,40 @@ pub struct Scorecard {
 /// the interval is that of the mean over clusters at `level`, from `resamples` resamples of
 /// the clusters drawn with `seed`. No cluster gives NaN; one gives a zero-width interval.
 pub fn cluster_bootstrap(rates: &[f64], resamples: usize, level: f64, seed: u64) -> Interval {
-    let n = rates.len();
+    // A mean over clusters is the ratio with one unit of weight per cluster (the same draws
+    // and the same sums, so the same interval).
+    cluster_bootstrap_ratio(rates, &vec![1.0; rates.len()], resamples, level, seed)
+}
+
+/// The percentile cluster bootstrap of a pooled ratio `Σ num / Σ den`: cluster `i` (an
+/// instance) contributes `num[i]` (e.g. its objects correctly binned) and `den[i]` (its
+/// objects); resampling draws whole clusters with replacement, so the objects of one instance
+/// are one sample, not independent draws. No cluster (or no weight) gives NaN; one cluster
+/// gives a zero-width interval.
+pub fn cluster_bootstrap_ratio(
+    num: &[f64],
+    den: &[f64],
+    resamples: usize,
+    level: f64,
+    seed: u64,
+) -> Interval {
+    assert_eq!(
+        num.len(),
+        den.len(),
+        "one numerator and denominator per cluster"
+    );
+    let n = num.len();
     let nan = Interval {
         mean: f64::NAN,
         lo: f64::NAN,
         hi: f64::NAN,
         n,
     };
-    if n == 0 {
+    let total: f64 = den.iter().sum();
+    if n == 0 || total <= 0.0 {
         return nan;
     }
-    let mean = rates.iter().sum::<f64>() / n as f64;
+    let mean = num.iter().sum::<f64>() / total;
     if n == 1 || resamples == 0 {
         return Interval {
             mean,
@@ -186,7 +209,14 @@ pub fn cluster_bootstrap(rates: &[f64], resamples: usize, level: f64, seed: u64)
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut means: Vec<f64> = (0..resamples)
-        .map(|_| (0..n).map(|_| rates[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+        .map(|_| {
+            let (a, b) = (0..n).fold((0.0, 0.0), |(a, b), _| {
+                let i = rng.random_range(0..n);
+                (a + num[i], b + den[i])
+            });
+            // A resample of clusters without weight has no ratio: count it as the estimate.
+            if b > 0.0 { a / b } else { mean }
+        })
         .collect();
     means.sort_by(f64::total_cmp);
     let alpha = (1.0 - level) / 2.0;

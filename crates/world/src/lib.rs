@@ -7,12 +7,14 @@
 //!
 //! Start with [`World::new`] (a scene from a library of [`ObjectModel`]s, from
 //! [`procedural::library`] and/or [`load_library`]), look with [`World::observe`] and act with
-//! [`World::pick`] and [`World::move_to_clear_spot`]. [`capture::capture`] is the training
+//! [`World::pick`] and [`World::move_to_clear_spot`] (an oracle hand), or with [`World::pick_with`]
+//! and [`World::move_with`] and a [`Hand`] that fails the way real ones do ([`hand`]). [`capture::capture`] is the training
 //! capture protocol; [`realism::measure`] compares simulated and real scenes.
 
 pub mod capture;
 pub mod distractors;
 pub mod events;
+pub mod hand;
 pub mod load;
 pub mod mesh;
 pub mod model;
@@ -23,6 +25,9 @@ pub mod sensor;
 pub mod truth;
 pub mod world;
 
+pub use hand::{
+    Disturbance, DisturbanceKind, Grasp, Hand, HandModel, Landing, MoveOutcome, PickOutcome,
+};
 pub use load::{LoadedMesh, MeshError, MeshOptions, MeshWarning, load_mesh};
 pub use mesh::{Mesh, UpAxis};
 pub use model::{Category, Library, ModelError, ObjectModel, Origin, Surface, load_library};

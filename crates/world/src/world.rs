@@ -118,7 +118,7 @@ pub struct WorldObject {
     pub status: Status,
     /// Pose (world from model) when last settled.
     pub pose: Pose,
-    body: Option<RigidBodyHandle>,
+    pub(crate) body: Option<RigidBodyHandle>,
 }
 
 impl WorldObject {
@@ -212,8 +212,8 @@ const DENSITY: f32 = 250.0;
 pub struct World {
     spec: SceneSpec,
     seed: u64,
-    physics: PhysicsWorld,
-    objects: Vec<WorldObject>,
+    pub(crate) physics: PhysicsWorld,
+    pub(crate) objects: Vec<WorldObject>,
     statics: Vec<RenderItem>,
     frames: u64,
 }
@@ -501,6 +501,43 @@ impl World {
     ) -> Result<Option<Placement>, ActionError> {
         let body = self.body_on_table(id)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let Some((x, y, yaw)) = self.choose_clear_spot(id, &mut rng) else {
+            return Ok(None);
+        };
+        let pose = upright(x, y, yaw);
+        let b = &mut self.physics.bodies[body];
+        b.set_position(pose, true);
+        b.set_linvel(Vec3::ZERO, true);
+        b.set_angvel(Vec3::ZERO, true);
+        self.physics.wake_up_all(true);
+        let settle = self.settle();
+        let position = self.objects[id as usize].pose.translation.to_array();
+        Ok(Some(Placement {
+            position,
+            yaw,
+            settle,
+        }))
+    }
+
+    /// A clear spot for object `id` and a yaw for it, `(x, y, yaw)`, drawn with `rng` from the
+    /// free spots of [`World::clear_spots`]; `None` if there is none.
+    pub(crate) fn choose_clear_spot(
+        &self,
+        id: u32,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(f32, f32, f32)> {
+        let free = self.clear_spots(id);
+        if free.is_empty() {
+            return None;
+        }
+        let (x, y) = free[rng.random_range(0..free.len())];
+        let yaw = rng.random_range(0.0..std::f32::consts::TAU);
+        Some((x, y, yaw))
+    }
+
+    /// Spots on a 1 cm grid of the placement region where object `id`, stood upright, keeps
+    /// the scene's gap from every other object's footprint.
+    fn clear_spots(&self, id: u32) -> Vec<(f32, f32)> {
         let radius = self.objects[id as usize].model.footprint_radius();
         let others: Vec<[f32; 4]> = self
             .objects
@@ -527,24 +564,7 @@ impl World {
             }
             y += step;
         }
-        if free.is_empty() {
-            return Ok(None);
-        }
-        let (x, y) = free[rng.random_range(0..free.len())];
-        let yaw = rng.random_range(0.0..std::f32::consts::TAU);
-        let pose = upright(x, y, yaw);
-        let b = &mut self.physics.bodies[body];
-        b.set_position(pose, true);
-        b.set_linvel(Vec3::ZERO, true);
-        b.set_angvel(Vec3::ZERO, true);
-        self.physics.wake_up_all(true);
-        let settle = self.settle();
-        let position = self.objects[id as usize].pose.translation.to_array();
-        Ok(Some(Placement {
-            position,
-            yaw,
-            settle,
-        }))
+        free
     }
 
     /// Stand an object upright at (`x`, `y`) with `yaw`, without physics (a turntable).
@@ -631,7 +651,7 @@ impl World {
         fallen
     }
 
-    fn body_on_table(&self, id: u32) -> Result<RigidBodyHandle, ActionError> {
+    pub(crate) fn body_on_table(&self, id: u32) -> Result<RigidBodyHandle, ActionError> {
         let o = self
             .objects
             .get(id as usize)
@@ -643,7 +663,7 @@ impl World {
     }
 
     /// The xy bounds `[x0, y0, x1, y1]` of a body's colliders.
-    fn footprint(&self, body: RigidBodyHandle) -> [f32; 4] {
+    pub(crate) fn footprint(&self, body: RigidBodyHandle) -> [f32; 4] {
         let mut r = [
             f32::INFINITY,
             f32::INFINITY,
@@ -683,7 +703,7 @@ pub fn default_camera() -> Camera {
     )
 }
 
-fn upright(x: f32, y: f32, yaw: f32) -> Pose {
+pub(crate) fn upright(x: f32, y: f32, yaw: f32) -> Pose {
     Pose::from_parts(Vec3::new(x, y, 0.0005), Quat::from_rotation_z(yaw))
 }
 

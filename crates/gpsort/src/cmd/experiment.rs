@@ -5,9 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use gpsort_sort::bundle::Bundle;
-use gpsort_sort::experiment::{PolicyRuns, compare, summarise};
+use gpsort_sort::experiment::{PolicyRuns, compare, summarise_with};
 use gpsort_sort::recognition::{evaluate_views, per_instance};
+use gpsort_sort::scorecard::DEFAULT_RESAMPLES;
 use gpsort_sort::training;
+use gpsort_world::Hand;
 use serde::Serialize;
 
 use crate::study::{self, CONDITIONS, DemoIdentity};
@@ -59,6 +61,14 @@ struct SortingArgs {
     /// Also run every policy with the SVM's probabilities.
     #[arg(long)]
     svm: bool,
+    /// Hands, comma-separated: oracle (does exactly what it is told, the paper's study),
+    /// realistic (misses, drops and disturbs with the documented probabilities of
+    /// gpsort_world::HandModel; docs/world.md).
+    #[arg(long, value_delimiter = ',', default_values_t = ["oracle".to_string(), "realistic".to_string()])]
+    hands: Vec<String>,
+    /// Seed of the cluster bootstrap of the intervals.
+    #[arg(long, default_value_t = gpsort_sort::experiment::BOOTSTRAP_SEED)]
+    bootstrap_seed: u64,
     #[command(flatten)]
     demo: DemoIdentity,
     /// Where the CSV and JSON go.
@@ -69,6 +79,7 @@ struct SortingArgs {
 #[derive(Serialize)]
 struct Row<'a> {
     condition: &'a str,
+    hand: &'a str,
     classifier: &'a str,
     policy: &'a str,
     seed: u64,
@@ -80,6 +91,7 @@ struct Row<'a> {
     picks: usize,
     moves: usize,
     observations: usize,
+    failed: usize,
 }
 
 /// Run `gpsort experiment`.
@@ -106,6 +118,11 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .as_ref()
             .map(|c| if svm { &c.svm } else { &c.gp })
     };
+    let hands: Vec<Hand> = args
+        .hands
+        .iter()
+        .map(|h| h.parse::<Hand>())
+        .collect::<Result<_, _>>()?;
     let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     let seeds: Vec<u64> = (0..args.scenes as u64)
         .map(|s| cfg.seed * 10_000 + s)
@@ -118,6 +135,14 @@ fn sorting(args: SortingArgs) -> Result<()> {
         seeds.last().copied().unwrap_or(0),
         set.unknown.len()
     );
+    eprintln!(
+        "hands: {} (each episode's hand draws from its scene seed); intervals: cluster bootstrap \
+         over instances, {} resamples, seed {}",
+        args.hands.join(", "),
+        DEFAULT_RESAMPLES,
+        args.bootstrap_seed
+    );
+    let summarise = |r: &PolicyRuns| summarise_with(r, args.bootstrap_seed, DEFAULT_RESAMPLES);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let describer = bundle.describer();
@@ -138,45 +163,59 @@ fn sorting(args: SortingArgs) -> Result<()> {
         eprintln!("{name} policies: {}", names.join(", "));
     }
     let mut rows = Vec::new();
-    let mut all: Vec<(String, &str, Vec<PolicyRuns>)> = Vec::new();
+    let mut all: Vec<(String, &str, &str, Vec<PolicyRuns>)> = Vec::new();
     for name in &args.conditions {
         let cond = CONDITIONS
             .iter()
             .find(|c| c.name == name)
             .with_context(|| format!("unknown condition {name:?}: uncluttered or cluttered"))?;
-        for (cname, model, policies) in &classifiers {
-            let runs = study::sorting(
-                cond,
-                &set.unknown,
-                &describer,
-                model,
-                policies,
-                &seeds,
-                &format!("{} {cname}", cond.name),
-            )?;
-            all.push((cond.name.to_string(), cname, runs));
+        for hand in &hands {
+            for (cname, model, policies) in &classifiers {
+                let runs = study::sorting(
+                    cond,
+                    &set.unknown,
+                    &describer,
+                    model,
+                    policies,
+                    &seeds,
+                    hand,
+                    &format!("{} {} {cname}", cond.name, hand.name()),
+                )?;
+                all.push((cond.name.to_string(), hand.name(), cname, runs));
+            }
         }
     }
     println!(
-        "{:<12} {:<4} {:<16} {:>24} {:>10} {:>9} {:>9}",
-        "condition", "clf", "policy", "correct (95% CI)", "pooled", "act/obj", "obs/obj"
+        "{:<12} {:<9} {:<4} {:<16} {:>24} {:>10} {:>24} {:>9} {:>9}",
+        "condition",
+        "hand",
+        "clf",
+        "policy",
+        "correct (95% CI)",
+        "pooled",
+        "act/obj (95% CI)",
+        "obs/obj",
+        "fail/obj"
     );
-    for (cond, cname, runs) in &all {
+    for (cond, hand, cname, runs) in &all {
         for r in runs {
             let s = summarise(r);
             println!(
-                "{:<12} {:<4} {:<16} {:>24} {:>10} {:>9.2} {:>9.2}",
+                "{:<12} {:<9} {:<4} {:<16} {:>24} {:>10} {:>24} {:>9.2} {:>9.2}",
                 cond,
+                hand,
                 cname,
                 s.policy,
                 s.correct.to_string(),
                 format!("{}/{}", s.correct_objects, s.objects),
-                s.actions_per_object.mean,
-                s.observations_per_object.mean
+                s.actions_per_object.to_string(),
+                s.observations_per_object.mean,
+                s.failed_per_object
             );
             for (seed, o) in r.seeds.iter().zip(&r.outcomes) {
                 rows.push(Row {
                     condition: cond,
+                    hand,
                     classifier: cname,
                     policy: &r.policy,
                     seed: *seed,
@@ -188,6 +227,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
                     picks: o.picks,
                     moves: o.moves,
                     observations: o.observations,
+                    failed: o.failed,
                 });
             }
         }
@@ -196,7 +236,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
             runs.iter().find(|r| r.policy == "random"),
         ) {
             println!(
-                "{cond} {cname}: gp-ipm − random (paired) = {}",
+                "{cond} {hand} {cname}: gp-ipm − random (paired over scenes) = {}",
                 compare(a, b)
             );
         }
@@ -206,7 +246,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
                 .filter(|r| !r.policy.starts_with("gp-ipm") && r.policy != "random")
             {
                 println!(
-                    "{cond} {cname}: {} − {} (paired) = {}",
+                    "{cond} {hand} {cname}: {} − {} (paired over scenes) = {}",
                     r.policy,
                     base.policy,
                     compare(r, base)
@@ -215,12 +255,13 @@ fn sorting(args: SortingArgs) -> Result<()> {
         }
     }
     let mut csv = String::from(
-        "condition,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations\n",
+        "condition,hand,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations,failed\n",
     );
     for r in &rows {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.condition,
+            r.hand,
             r.classifier,
             r.policy,
             r.seed,
@@ -231,14 +272,15 @@ fn sorting(args: SortingArgs) -> Result<()> {
             r.left,
             r.picks,
             r.moves,
-            r.observations
+            r.observations,
+            r.failed
         ));
     }
     let csv_path = args.out.join("episodes.csv");
     gpsort_show::write_atomic(&csv_path, csv.as_bytes())?;
     let summaries: Vec<_> = all
         .iter()
-        .flat_map(|(c, n, runs)| runs.iter().map(move |r| (c, n, summarise(r))))
+        .flat_map(|(c, h, n, runs)| runs.iter().map(move |r| (c, h, n, summarise(r))))
         .collect();
     let json_path = args.out.join("summary.json");
     gpsort_show::write_atomic(

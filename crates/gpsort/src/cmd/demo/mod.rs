@@ -19,6 +19,8 @@ use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
 use gpsort_sort::recognition::{Evaluation, InstanceScore, per_instance};
 use gpsort_sort::stats::Interval;
 
+use gpsort_world::Hand;
+
 use crate::study::{self, CONDITIONS, StudyConfig};
 
 mod ablation;
@@ -53,6 +55,9 @@ const ABLATION_VIEWS: usize = 700;
 
 /// Thresholds of the τ sweep.
 const TAU_SWEEP: [f64; 5] = [0.4, 0.55, 0.7, 0.85, 0.95];
+
+/// Conditions the demo also sorts with the realistic hand.
+const REALISTIC_CONDITIONS: [&str; 1] = ["cluttered"];
 
 const PAPER_SVM: f64 = 0.75;
 const PAPER_GP: f64 = 0.79;
@@ -161,6 +166,7 @@ pub fn run(args: Args) -> Result<()> {
             gp,
             &gp_policies,
             &seeds,
+            &Hand::Oracle,
             &format!("{} GP", cond.name),
         )?;
         let svm_runs = study::sorting(
@@ -170,10 +176,32 @@ pub fn run(args: Args) -> Result<()> {
             svm,
             &svm_policies,
             &seeds,
+            &Hand::Oracle,
             &format!("{} SVM", cond.name),
         )?;
         sorting.push((cond.name, gp_runs, svm_runs));
     }
+    // The realistic hand on the cluttered tables only, GP policies: where failures matter
+    // (heap-buried objects, neighbours to disturb) and what the target is stated on; both
+    // conditions and the SVM would add more than half again to the demo's sorting time.
+    let hand = Hand::realistic();
+    let realistic: Vec<(&str, Vec<PolicyRuns>)> = CONDITIONS
+        .iter()
+        .filter(|c| REALISTIC_CONDITIONS.contains(&c.name))
+        .map(|cond| {
+            let runs = study::sorting(
+                cond,
+                &set.unknown,
+                &describer,
+                gp,
+                &gp_policies,
+                &seeds,
+                &hand,
+                &format!("{} GP, realistic hand", cond.name),
+            )?;
+            Ok((cond.name, runs))
+        })
+        .collect::<Result<_>>()?;
 
     let (subset, subset_what) = crate::ablation::training_subset(&views.train, ABLATION_VIEWS);
     eprintln!("ablations on {subset_what}");
@@ -191,6 +219,7 @@ pub fn run(args: Args) -> Result<()> {
         gp,
         &sweep_policies,
         sweep_seeds,
+        &Hand::Oracle,
         "τ sweep",
     )?;
 
@@ -218,7 +247,7 @@ pub fn run(args: Args) -> Result<()> {
             ),
         )
         .meta("scenes per condition", &scenes.to_string());
-    headline(&mut report, &trained.gp, &trained.svm, &sorting)?;
+    headline(&mut report, &trained.gp, &trained.svm, &sorting, &realistic)?;
     recognition_section(
         &mut report,
         &classes,
@@ -227,7 +256,7 @@ pub fn run(args: Args) -> Result<()> {
         (trained.gp_tau, trained.svm_tau),
     )?;
     novelty_section(&mut report, &trained)?;
-    sorting_section(&mut report, &classes, &sorting)?;
+    sorting_section(&mut report, &classes, &sorting, &realistic)?;
     ablation::section(
         &mut report,
         &outcomes,
@@ -282,17 +311,22 @@ fn find<'a>(runs: &'a [PolicyRuns], name: &str) -> Option<&'a PolicyRuns> {
 }
 
 type Sorting<'a> = [(&'a str, Vec<PolicyRuns>, Vec<PolicyRuns>)];
+/// GP runs under the realistic hand, per condition.
+type Realistic<'a> = [(&'a str, Vec<PolicyRuns>)];
 
 fn headline(
     report: &mut Report,
     gp: &Evaluation,
     svm: &Evaluation,
     sorting: &Sorting,
+    realistic: &Realistic,
 ) -> Result<()> {
     report.section("Headline numbers");
     report.paragraph(
         "Each gpsort number is on objects the classifiers never saw, with a 95% interval \
-         (Wilson for rates, Student-t over scenes for sorting).",
+         (Wilson for recognition rates; for sorting, a cluster bootstrap over instances, \
+         the objects of one instance counted as one sample, and Student-t over paired \
+         scenes for differences between policies).",
     );
     let mut rows = vec![
         Comparison::new(
@@ -325,7 +359,7 @@ fn headline(
                     what,
                     Some(paper),
                     &pct(&s.correct),
-                    "objects correctly binned, mean over scenes",
+                    "objects correctly binned, all scenes pooled",
                 ));
             }
         }
@@ -370,8 +404,40 @@ fn headline(
             ));
         }
     }
+    if let Some((_, runs)) = realistic.iter().find(|s| s.0 == "cluttered") {
+        rows.extend(realistic_headline(runs));
+    }
     report.comparison("headline", "The paper's numbers beside gpsort's", &rows)?;
     Ok(())
+}
+
+/// The best policy under the realistic hand against GP-IPM under it, on cluttered tables.
+fn realistic_headline(runs: &[PolicyRuns]) -> Vec<Comparison> {
+    let sums: Vec<(&PolicyRuns, Summary)> = runs.iter().map(|r| (r, summarise(r))).collect();
+    let best = sums
+        .iter()
+        .max_by(|a, b| a.1.correct.mean.total_cmp(&b.1.correct.mean));
+    let gp_ipm = sums.iter().find(|(r, _)| r.policy.starts_with("gp-ipm"));
+    let mut rows = Vec::new();
+    if let Some((_, b)) = best {
+        let versus = gp_ipm.map_or(String::new(), |(_, g)| {
+            format!(
+                " (GP-IPM: {} correct, {:.2} actions per object)",
+                pct(&g.correct),
+                g.actions_per_object.mean
+            )
+        });
+        rows.push(Comparison::new(
+            &format!("best policy ({}), cluttered, realistic hand", b.policy),
+            None,
+            &pct(&b.correct),
+            &format!(
+                "{:.2} actions per object, {:.2} failed{versus}",
+                b.actions_per_object.mean, b.failed_per_object
+            ),
+        ));
+    }
+    rows
 }
 
 fn recognition_section(
@@ -585,36 +651,57 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
     Ok(())
 }
 
-fn summary_row(cond: &str, classifier: &str, s: &Summary, paper: &str) -> Vec<String> {
+fn summary_row(cond: &str, hand: &str, classifier: &str, s: &Summary, paper: &str) -> Vec<String> {
     vec![
         cond.to_string(),
+        hand.to_string(),
         s.policy.clone(),
         classifier.to_string(),
         pct(&s.correct),
         format!("{}/{}", s.correct_objects, s.objects),
-        format!("{:.2}", s.actions_per_object.mean),
+        format!(
+            "{:.2} [{:.2}, {:.2}]",
+            s.actions_per_object.mean, s.actions_per_object.lo, s.actions_per_object.hi
+        ),
+        format!("{:.2}", s.failed_per_object),
         format!("{:.2}", s.observations_per_object.mean),
         paper.to_string(),
     ]
 }
 
-fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -> Result<()> {
+fn sorting_section(
+    report: &mut Report,
+    classes: &[String],
+    sorting: &Sorting,
+    realistic: &Realistic,
+) -> Result<()> {
     report.section("Sorting the table (Table I)");
-    report.paragraph(
+    report.paragraph(&format!(
         "Every policy runs on the same seeded scenes of unseen instances; scenes are built \
          and settled by physics, observed by the simulated Kinect, and perceived end to end \
-         (segmentation → FPFH → Bag-of-Words → classifier).",
-    );
+         (segmentation → FPFH → Bag-of-Words → classifier). The oracle hand does exactly what \
+         it is told (the paper's study); the realistic hand misses grasps (more often for \
+         small, flat and buried objects), loses objects, drags or topples neighbours, and sets \
+         moved objects down off target, tilted or lying, with the probabilities documented in \
+         docs/world.md (run on the {} tables with the GP). Rates pool all objects; intervals \
+         are a cluster bootstrap over instances ({} resamples, seed {}), the objects of one \
+         instance one sample.",
+        REALISTIC_CONDITIONS.join(" and "),
+        gpsort_sort::scorecard::DEFAULT_RESAMPLES,
+        gpsort_sort::experiment::BOOTSTRAP_SEED
+    ));
     let mut t = Table::new(
         "table1",
-        "Objects correctly binned (mean over scenes, 95% interval), actions and observations per object",
+        "Objects correctly binned (all objects pooled, 95% interval by instance), actions, failed actions and observations per object",
         &[
             "condition",
+            "hand",
             "policy",
             "classifier",
             "correct",
             "pooled",
             "actions/object",
+            "failed/object",
             "observations/object",
             "paper",
         ],
@@ -628,8 +715,13 @@ fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -
                     ("cluttered", "GP", "random") => "8/14",
                     _ => "—",
                 };
-                t.row(&summary_row(cond, cls, &s, paper));
+                t.row(&summary_row(cond, "oracle", cls, &s, paper));
             }
+        }
+    }
+    for (cond, runs) in realistic {
+        for r in runs {
+            t.row(&summary_row(cond, "realistic", "GP", &summarise(r), "—"));
         }
     }
     report.table(t)?;
@@ -688,7 +780,7 @@ fn sorting_section(report: &mut Report, classes: &[String], sorting: &Sorting) -
         "table1-bars",
         &img,
         "sorting results per policy",
-        "Bars: mean over scenes; whiskers: 95% interval; diamonds: the paper's Table I.",
+        "Bars: all objects pooled; whiskers: 95% interval by instance; diamonds: the paper's Table I (oracle hand).",
     )?;
     // Accuracy against effort: the trade-off each policy makes.
     let series: Vec<LineSeries> = sorting
