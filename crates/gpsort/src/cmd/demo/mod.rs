@@ -58,6 +58,8 @@ const TAU_SWEEP: [f64; 5] = [0.4, 0.55, 0.7, 0.85, 0.95];
 
 /// Conditions the demo also sorts with the realistic hand.
 const REALISTIC_CONDITIONS: [&str; 1] = ["cluttered"];
+/// Policies the demo runs with the realistic hand: the paper's two and the best.
+const REALISTIC_POLICIES: [&str; 3] = ["random", "gp-ipm", "isolate"];
 
 const PAPER_SVM: f64 = 0.75;
 const PAPER_GP: f64 = 0.79;
@@ -181,10 +183,21 @@ pub fn run(args: Args) -> Result<()> {
         )?;
         sorting.push((cond.name, gp_runs, svm_runs));
     }
-    // The realistic hand on the cluttered tables only, GP policies: where failures matter
-    // (heap-buried objects, neighbours to disturb) and what the target is stated on; both
-    // conditions and the SVM would add more than half again to the demo's sorting time.
+    // The realistic hand on the cluttered tables only, with the GP and the paper's two
+    // policies and the best: where failures matter (buried objects, neighbours to disturb) and
+    // what the target is stated on. All six GP policies there took 7 CPU-minutes on the 12
+    // scenes (3.5 min of the demo's wall time on 2 cores); these three take about half.
     let hand = Hand::realistic();
+    let realistic_policies: Vec<gpsort_sort::Policy> = gp_policies
+        .iter()
+        .filter(|p| {
+            let name = p.kind.to_string();
+            REALISTIC_POLICIES
+                .iter()
+                .any(|r| name.split(':').next() == Some(*r))
+        })
+        .cloned()
+        .collect();
     let realistic: Vec<(&str, Vec<PolicyRuns>)> = CONDITIONS
         .iter()
         .filter(|c| REALISTIC_CONDITIONS.contains(&c.name))
@@ -194,7 +207,7 @@ pub fn run(args: Args) -> Result<()> {
                 &set.unknown,
                 &describer,
                 gp,
-                &gp_policies,
+                &realistic_policies,
                 &seeds,
                 &hand,
                 &format!("{} GP, realistic hand", cond.name),
@@ -683,10 +696,12 @@ fn sorting_section(
          it is told (the paper's study); the realistic hand misses grasps (more often for \
          small, flat and buried objects), loses objects, drags or topples neighbours, and sets \
          moved objects down off target, tilted or lying, with the probabilities documented in \
-         docs/world.md (run on the {} tables with the GP). Rates pool all objects; intervals \
+         docs/world.md (run on the {} tables with the GP and the policies {}; \
+         `gpsort experiment sorting` runs every policy under both hands). Rates pool all objects; intervals \
          are a cluster bootstrap over instances ({} resamples, seed {}), the objects of one \
          instance one sample.",
         REALISTIC_CONDITIONS.join(" and "),
+        REALISTIC_POLICIES.join(", "),
         gpsort_sort::scorecard::DEFAULT_RESAMPLES,
         gpsort_sort::experiment::BOOTSTRAP_SEED
     ));
