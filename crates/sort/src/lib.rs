@@ -4,7 +4,8 @@
 //!
 //! The loop meets the rest of the system through two traits: [`Perception`] turns a depth
 //! observation into detections with class beliefs, and [`Table`] is the world it acts on (the
-//! simulated table, or a robot). It knows nothing about file formats or how results are drawn,
+//! simulated table in `sim`, or a real one in `live`: a camera and a person or robot following
+//! instructions towards a `goal`). It knows nothing about file formats or how results are drawn,
 //! and policies never see ground truth: only the episode log and the score do.
 
 pub mod belief;
@@ -14,7 +15,9 @@ pub mod classifier;
 pub mod clearance;
 pub mod episode;
 pub mod experiment;
+pub mod goal;
 pub mod labelled;
+pub mod live;
 pub mod novelty;
 pub mod perception;
 pub mod pipeline;

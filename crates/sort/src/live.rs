@@ -1,0 +1,606 @@
+//! A real table as the loop's [`Table`]: frames come from a camera, and a hand — a person
+//! following instructions on a page, or a robot — carries out the actions and says how they
+//! went.
+//!
+//! The loop cannot count a real table's objects or know their classes: what is there is what
+//! the camera sees, so its episodes are logged, not scored ([`Table::objects_on_table`] is
+//! `None`). A moved object's new spot is not known either ("somewhere clear"): the tracker
+//! finds it as the clearest new segment.
+//!
+//! Faults have defined reactions, each logged and shown to the operator: no frame for a while
+//! (wait, then give up with an error naming the camera), a frame that cannot be used (no
+//! table in it: wait for the next), a frame taken while things still move (wait until two
+//! frames agree, or no new one comes), no answer to an instruction (the action counts as
+//! failed and the loop looks again), "could not" and "that is not what I see" (the loop looks
+//! again and re-plans; a disputed bin is not asked for again).
+
+use std::time::{Duration, Instant};
+
+use gpsort_cloud::{Cloud, Point};
+use serde::Serialize;
+
+use crate::Belief;
+use crate::goal::{Goal, UnknownRule};
+use crate::perception::{BoxError, Detection};
+use crate::table::{Bin, ObjectKey, Reply, Request, Table};
+
+/// Where frames come from: a live topic, a recording, a folder frames arrive in.
+pub trait Camera {
+    /// The next frame, waiting at most `wait`; `Ok(None)` if none came.
+    fn next_frame(&mut self, wait: Duration) -> Result<Option<Cloud>, BoxError>;
+
+    /// What the camera is, for messages ("folder frames/", "ROS 2 topic /points").
+    fn name(&self) -> String;
+}
+
+/// What the hand is asked to do.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Action {
+    /// Put the object into this bin.
+    Bin {
+        /// The bin's name, from the goal.
+        bin: String,
+    },
+    /// The object is like none of the trained classes: say what it is by putting it where it
+    /// belongs.
+    Ask,
+    /// Move the object somewhere clear, turned, so that it can be looked at again.
+    Move,
+}
+
+/// One instruction, with everything a person or a robot needs to carry it out.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Instruction {
+    /// Unique within a run; a reply names it.
+    pub id: u64,
+    /// The step of the episode.
+    pub step: usize,
+    /// The action.
+    pub action: Action,
+    /// The instruction in words ("put the mug (0.97) in bin 2").
+    pub text: String,
+    /// The track the object is followed by (its number in the pictures).
+    pub track: usize,
+    /// The class the object is called (`None`: unknown, or no evidence).
+    pub label: Option<String>,
+    /// The most probable class and its probability, all views fused.
+    pub best: (String, f64),
+    /// How unlike the training views the object is (above 1: unknown).
+    pub novelty: Option<f64>,
+    /// Centroid of the object's points, in the camera frame (metres).
+    pub centroid: Point,
+    /// The object's points in the latest frame (indices into it).
+    pub pixels: Vec<u32>,
+    /// Why the policy chose this.
+    pub reason: String,
+}
+
+/// The hand's answer to an instruction.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "answer", content = "note", rename_all = "snake_case")]
+pub enum Answer {
+    /// Done as asked.
+    Done,
+    /// Tried and could not.
+    CouldNot(String),
+    /// The object is not what the instruction says ("that is not what I see").
+    NotWhatISee(String),
+}
+
+/// What the operator is told while no instruction is open.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "state", content = "message", rename_all = "snake_case")]
+pub enum Status {
+    /// Waiting for a settled frame.
+    Looking(String),
+    /// A fault the operator may act on (the camera stopped, no table in view).
+    Problem(String),
+}
+
+/// The person or robot that carries out instructions.
+pub trait Operator {
+    /// Show a status (nothing to do right now).
+    fn status(&mut self, status: &Status);
+
+    /// Give an instruction and wait for the answer, at most `timeout` (`Ok(None)`: no
+    /// answer in time).
+    fn instruct(
+        &mut self,
+        instruction: &Instruction,
+        timeout: Option<Duration>,
+    ) -> Result<Option<Answer>, BoxError>;
+}
+
+/// Timing and tolerances of a real table.
+#[derive(Clone, Debug)]
+pub struct LiveConfig {
+    /// A frame is settled when the next one agrees with it: no more than `settle_share` of
+    /// the pixels valid in either changed depth by more than `settle_depth` metres (or
+    /// validity) — or when no new frame comes for `quiet`.
+    pub settle_depth: f32,
+    /// See `settle_depth`.
+    pub settle_share: f64,
+    /// See `settle_depth`.
+    pub quiet: Duration,
+    /// No frame for this long: tell the operator the camera seems to have stopped.
+    pub camera_warn: Duration,
+    /// No usable frame for this long: give up.
+    pub camera_give_up: Duration,
+    /// No answer to an instruction for this long: the action counts as failed (`None`: wait
+    /// for ever, as for a person who may step away).
+    pub answer_timeout: Option<Duration>,
+}
+
+impl Default for LiveConfig {
+    fn default() -> Self {
+        LiveConfig {
+            settle_depth: 0.01,
+            settle_share: 0.01,
+            quiet: Duration::from_millis(700),
+            camera_warn: Duration::from_secs(5),
+            camera_give_up: Duration::from_secs(120),
+            answer_timeout: None,
+        }
+    }
+}
+
+/// Why a frame cannot be used, as a screen says (e.g. "no table plane found").
+pub type Screen = Box<dyn FnMut(&Cloud) -> Result<(), String>>;
+
+/// One thing the hand did, for the summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct Done {
+    /// The instruction.
+    pub instruction: Instruction,
+    /// The answer (`None`: none in time).
+    pub answer: Option<Answer>,
+    /// Seconds from the instruction to the answer.
+    pub seconds: f64,
+}
+
+/// A real table seen by `camera`, acted on by `operator`, sorted towards `goal`.
+pub struct LiveTable<C, O> {
+    camera: C,
+    operator: O,
+    goal: Goal,
+    config: LiveConfig,
+    screen: Screen,
+    /// Centroids of the latest observation's detections that were given keys.
+    keys: Vec<Point>,
+    key_base: u32,
+    next_id: u64,
+    /// Every instruction and its answer, in order.
+    pub done: Vec<Done>,
+    /// Faults met (camera silences, unusable frames), for the summary.
+    pub faults: Vec<String>,
+}
+
+impl<C: Camera, O: Operator> LiveTable<C, O> {
+    /// A table; `screen` refuses frames perception cannot use (checked before every
+    /// observation is handed on).
+    pub fn new(camera: C, operator: O, goal: Goal, config: LiveConfig, screen: Screen) -> Self {
+        LiveTable {
+            camera,
+            operator,
+            goal,
+            config,
+            screen,
+            keys: Vec::new(),
+            key_base: 0,
+            next_id: 0,
+            done: Vec::new(),
+            faults: Vec::new(),
+        }
+    }
+
+    /// The operator, for the caller's last words to it.
+    pub fn operator_mut(&mut self) -> &mut O {
+        &mut self.operator
+    }
+
+    /// The goal.
+    pub fn goal(&self) -> &Goal {
+        &self.goal
+    }
+
+    fn fault(&mut self, message: String) {
+        tracing::warn!("{message}");
+        self.operator.status(&Status::Problem(message.clone()));
+        self.faults.push(message);
+    }
+
+    /// The next frame, waiting through silences until `camera_give_up`.
+    fn wait_for_frame(&mut self, since: Instant) -> Result<Cloud, BoxError> {
+        let mut warned = false;
+        loop {
+            if let Some(f) = self.camera.next_frame(Duration::from_millis(250))? {
+                return Ok(f);
+            }
+            let waited = since.elapsed();
+            if waited >= self.config.camera_give_up {
+                return Err(format!(
+                    "{} sent no usable frame for {:.0} s: giving up",
+                    self.camera.name(),
+                    waited.as_secs_f64()
+                )
+                .into());
+            }
+            if !warned && waited >= self.config.camera_warn {
+                warned = true;
+                self.fault(format!(
+                    "no frame from {} for {:.0} s: is the camera running? waiting",
+                    self.camera.name(),
+                    waited.as_secs_f64()
+                ));
+            }
+        }
+    }
+
+    /// A frame after which the scene stopped changing.
+    fn settled_frame(&mut self, since: Instant) -> Result<Cloud, BoxError> {
+        let mut candidate = self.wait_for_frame(since)?;
+        loop {
+            match self.camera.next_frame(self.config.quiet)? {
+                None => return Ok(candidate),
+                Some(next) => {
+                    let same = agree(&candidate, &next, &self.config);
+                    candidate = next;
+                    if same {
+                        return Ok(candidate);
+                    }
+                }
+            }
+        }
+    }
+
+    fn ask(&mut self, request: &Request, action: Action) -> Result<Reply, BoxError> {
+        let instruction = self.instruction(request, action);
+        tracing::info!("instruction {}: {}", instruction.id, instruction.text);
+        let started = Instant::now();
+        let answer = self
+            .operator
+            .instruct(&instruction, self.config.answer_timeout)?;
+        let reply = match &answer {
+            Some(Answer::Done) => Reply::Done { at: None },
+            Some(Answer::CouldNot(why)) => Reply::Failed(or(why, "the operator could not")),
+            Some(Answer::NotWhatISee(why)) => {
+                Reply::Disputed(or(why, "the operator says that is not what they see"))
+            }
+            None => {
+                let message = format!(
+                    "no answer to instruction {} within {:.0} s: counted as failed, looking again",
+                    instruction.id,
+                    started.elapsed().as_secs_f64()
+                );
+                self.fault(message.clone());
+                Reply::Failed(message)
+            }
+        };
+        self.done.push(Done {
+            instruction,
+            answer,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+        Ok(reply)
+    }
+
+    fn instruction(&mut self, request: &Request, action: Action) -> Instruction {
+        self.next_id += 1;
+        let classes = self.goal.classes();
+        let belief: &Belief = request.belief;
+        let (best, p) = belief.best();
+        let best_name = classes.get(best).cloned().unwrap_or_default();
+        let label = belief.called().and_then(|c| classes.get(c).cloned());
+        let text = match &action {
+            Action::Bin { bin } => match &label {
+                Some(name) => format!("put the {name} ({p:.2}) in {bin}"),
+                None => format!("put the unknown object (#{}) in {bin}", request.track),
+            },
+            Action::Ask => format!(
+                "what is object #{}? It is like none of the trained classes{}: put it where it \
+                 belongs",
+                request.track,
+                belief
+                    .novelty
+                    .map(|n| format!(" (novelty {n:.2})"))
+                    .unwrap_or_default()
+            ),
+            Action::Move => format!(
+                "move the unsure object #{} ({best_name}? {p:.2}) somewhere clear, turned",
+                request.track
+            ),
+        };
+        Instruction {
+            id: self.next_id,
+            step: request.step,
+            action,
+            text,
+            track: request.track,
+            label,
+            best: (best_name, p),
+            novelty: belief.novelty,
+            centroid: request.detection.centroid,
+            pixels: request.detection.pixels.clone(),
+            reason: request.reason.to_string(),
+        }
+    }
+}
+
+fn or(s: &str, default: &str) -> String {
+    if s.trim().is_empty() {
+        default.to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
+    fn observe(&mut self) -> Result<Cloud, BoxError> {
+        self.operator.status(&Status::Looking(format!(
+            "waiting for a settled frame from {}",
+            self.camera.name()
+        )));
+        let since = Instant::now();
+        loop {
+            let frame = self.settled_frame(since)?;
+            match (self.screen)(&frame) {
+                Ok(()) => {
+                    self.key_base += self.keys.len() as u32;
+                    self.keys.clear();
+                    return Ok(frame);
+                }
+                Err(why) => {
+                    self.fault(format!(
+                        "cannot use this frame ({why}): waiting for the next one"
+                    ));
+                    if since.elapsed() >= self.config.camera_give_up {
+                        return Err(format!(
+                            "{} sent no usable frame for {:.0} s (last: {why})",
+                            self.camera.name(),
+                            since.elapsed().as_secs_f64()
+                        )
+                        .into());
+                    }
+                }
+            }
+        }
+    }
+
+    /// Every detection is an object: a person or a robot at the table resolves what it is.
+    fn resolve(&self, detection: &Detection) -> Option<ObjectKey> {
+        let at = self
+            .keys
+            .iter()
+            .position(|k| *k == detection.centroid)
+            .unwrap_or(self.keys.len());
+        Some(self.key_base + at as u32)
+    }
+
+    fn pick(&mut self, _: ObjectKey, bin: Bin, request: &Request) -> Result<Reply, BoxError> {
+        self.remember(request.detection.centroid);
+        let action = match bin {
+            Bin::Class(c) => Action::Bin {
+                bin: self.goal.bin_of(c).to_string(),
+            },
+            Bin::Unknown => match self.goal.unknown().clone() {
+                UnknownRule::Leave => return Ok(Reply::Left),
+                UnknownRule::Ask => Action::Ask,
+                UnknownRule::Bin(bin) => Action::Bin { bin },
+            },
+        };
+        self.ask(request, action)
+    }
+
+    fn move_to_clear_spot(
+        &mut self,
+        _: ObjectKey,
+        _: u64,
+        request: &Request,
+    ) -> Result<Reply, BoxError> {
+        self.remember(request.detection.centroid);
+        self.ask(request, Action::Move)
+    }
+
+    fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
+        None
+    }
+
+    fn truth(&self, _: ObjectKey) -> Option<usize> {
+        None
+    }
+}
+
+impl<C, O> LiveTable<C, O> {
+    fn remember(&mut self, centroid: Point) {
+        if !self.keys.contains(&centroid) {
+            self.keys.push(centroid);
+        }
+    }
+}
+
+/// Whether two frames show the same still scene (see [`LiveConfig::settle_depth`]). Frames of
+/// different shapes never agree; unorganized clouds agree when their valid counts and
+/// centroids do.
+fn agree(a: &Cloud, b: &Cloud, config: &LiveConfig) -> bool {
+    if a.len() != b.len() || a.width() != b.width() {
+        return false;
+    }
+    if !a.is_organized() {
+        let (ca, cb) = (centroid(a), centroid(b));
+        let (na, nb) = (a.valid_count() as f64, b.valid_count() as f64);
+        return (na - nb).abs() <= config.settle_share * na.max(nb)
+            && ca
+                .iter()
+                .zip(&cb)
+                .all(|(x, y)| (x - y).abs() <= config.settle_depth);
+    }
+    let mut either = 0usize;
+    let mut changed = 0usize;
+    for i in 0..a.len() {
+        match (a.point(i), b.point(i)) {
+            (Some(p), Some(q)) => {
+                either += 1;
+                if (p[2] - q[2]).abs() > config.settle_depth {
+                    changed += 1;
+                }
+            }
+            (None, None) => {}
+            _ => {
+                either += 1;
+                changed += 1;
+            }
+        }
+    }
+    changed as f64 <= config.settle_share * either.max(1) as f64
+}
+
+fn centroid(c: &Cloud) -> [f32; 3] {
+    let mut s = [0.0f64; 3];
+    let mut n = 0.0;
+    for (_, p) in c.valid_points() {
+        for k in 0..3 {
+            s[k] += p[k] as f64;
+        }
+        n += 1.0;
+    }
+    s.map(|v| (v / f64::max(n, 1.0)) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::VecDeque;
+
+    fn frame(z: f32, moving: usize) -> Cloud {
+        let pts = (0..100)
+            .map(|i| [i as f32 * 0.01, 0.0, if i < moving { z + 0.1 } else { z }])
+            .collect();
+        Cloud::organized(10, 10, pts)
+    }
+
+    /// Frames queued with a gap (`None`: no frame within that wait).
+    struct Script(VecDeque<Option<Cloud>>);
+
+    impl Camera for Script {
+        fn next_frame(&mut self, _: Duration) -> Result<Option<Cloud>, BoxError> {
+            Ok(self.0.pop_front().flatten())
+        }
+        fn name(&self) -> String {
+            "script".into()
+        }
+    }
+
+    struct Log(Vec<Status>);
+
+    impl Operator for Log {
+        fn status(&mut self, s: &Status) {
+            self.0.push(s.clone());
+        }
+        fn instruct(
+            &mut self,
+            _: &Instruction,
+            _: Option<Duration>,
+        ) -> Result<Option<Answer>, BoxError> {
+            Ok(None)
+        }
+    }
+
+    fn table(frames: Vec<Option<Cloud>>, screen: Screen) -> LiveTable<Script, Log> {
+        let classes: Vec<String> = vec!["a".into(), "b".into()];
+        LiveTable::new(
+            Script(frames.into()),
+            Log(Vec::new()),
+            Goal::one_bin_per_class(&classes),
+            LiveConfig {
+                camera_warn: Duration::ZERO,
+                camera_give_up: Duration::from_millis(50),
+                ..LiveConfig::default()
+            },
+            screen,
+        )
+    }
+
+    #[test]
+    fn a_frame_is_taken_once_the_scene_stops_moving() {
+        // A hand in view (30 pixels change between frames), then two frames that agree.
+        let frames = vec![
+            Some(frame(1.0, 30)),
+            Some(frame(1.0, 0)),
+            Some(frame(1.0, 30)),
+            Some(frame(1.2, 0)),
+            Some(frame(1.2, 0)),
+        ];
+        let mut t = table(frames, Box::new(|_| Ok(())));
+        let f = t.observe().unwrap();
+        assert_eq!(f.point(0).unwrap()[2], 1.2);
+        // A single new frame and then quiet is settled too.
+        let mut t = table(vec![Some(frame(1.5, 0)), None], Box::new(|_| Ok(())));
+        assert_eq!(t.observe().unwrap().point(0).unwrap()[2], 1.5);
+    }
+
+    #[test]
+    fn unusable_frames_and_a_silent_camera_are_reported_not_hidden() {
+        // The first settled frame has no table; the second is fine.
+        let frames = vec![Some(frame(0.2, 0)), None, Some(frame(1.0, 0)), None];
+        let mut t = table(
+            frames,
+            Box::new(|c| {
+                if c.point(0).unwrap()[2] < 0.5 {
+                    Err("no table plane found".into())
+                } else {
+                    Ok(())
+                }
+            }),
+        );
+        assert_eq!(t.observe().unwrap().point(0).unwrap()[2], 1.0);
+        assert_eq!(t.faults.len(), 1);
+        assert!(t.faults[0].contains("no table plane found"));
+        // A camera that never sends anything: a warning, then an error naming it.
+        let mut t = table(vec![], Box::new(|_| Ok(())));
+        let e = t.observe().unwrap_err().to_string();
+        assert!(e.contains("script sent no usable frame"), "{e}");
+        assert!(t.faults.iter().any(|f| f.contains("is the camera running")));
+        assert!(
+            t.operator
+                .0
+                .iter()
+                .any(|s| matches!(s, Status::Problem(m) if m.contains("camera")))
+        );
+    }
+
+    #[test]
+    fn instructions_name_the_goal_bin_and_an_unanswered_one_counts_as_failed() {
+        let classes: Vec<String> = vec!["mug".into(), "bowl".into()];
+        let goal = Goal::parse("mug -> bin 2; * -> bin 1; unknown -> leave", &classes).unwrap();
+        let mut t = table(vec![], Box::new(|_| Ok(())));
+        t.goal = goal;
+        let det = Detection {
+            pixels: vec![1, 2, 3],
+            centroid: [0.1, 0.0, 1.0],
+            belief: Belief::new(vec![0.97, 0.03], None),
+            clearance: 0.1,
+        };
+        let belief = det.belief.clone();
+        let request = Request {
+            step: 4,
+            track: 7,
+            detection: &det,
+            belief: &belief,
+            reason: "confident",
+        };
+        let reply = t.pick(0, Bin::Class(0), &request).unwrap();
+        assert!(matches!(reply, Reply::Failed(m) if m.contains("no answer")));
+        assert_eq!(t.done[0].instruction.text, "put the mug (0.97) in bin 2");
+        assert_eq!(t.done[0].instruction.pixels, vec![1, 2, 3]);
+        assert_eq!(t.pick(0, Bin::Unknown, &request).unwrap(), Reply::Left);
+        assert_eq!(t.done.len(), 1, "leaving an object asks nothing");
+        t.move_to_clear_spot(0, 0, &request).unwrap();
+        assert!(
+            t.done[1]
+                .instruction
+                .text
+                .starts_with("move the unsure object #7 (mug? 0.97)")
+        );
+    }
+}
