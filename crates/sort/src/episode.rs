@@ -256,7 +256,7 @@ pub fn run_episode(
                                 if outcome.scored {
                                     judge(table.truth(key), bin, classes).describe().to_string()
                                 } else {
-                                    format!("put in {bin:?}")
+                                    format!("put in {bin}")
                                 }
                             }
                             Reply::Failed(why) => {

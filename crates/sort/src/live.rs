@@ -70,7 +70,11 @@ pub struct Instruction {
     pub novelty: Option<f64>,
     /// Centroid of the object's points, in the camera frame (metres).
     pub centroid: Point,
-    /// The object's points in the latest frame (indices into it).
+    /// How many points of the latest frame the object has.
+    pub points: usize,
+    /// The object's points in the latest frame (indices into it; not in the JSON, which
+    /// carries `points` and `centroid`).
+    #[serde(skip)]
     pub pixels: Vec<u32>,
     /// Why the policy chose this.
     pub reason: String,
@@ -157,6 +161,9 @@ pub struct Done {
     pub answer: Option<Answer>,
     /// Seconds from the instruction to the answer.
     pub seconds: f64,
+    /// Seconds from the settled frame being handed on to this instruction being given
+    /// (perception and decision: what the operator waits for after the camera settles).
+    pub latency: f64,
 }
 
 /// A real table seen by `camera`, acted on by `operator`, sorted towards `goal`.
@@ -170,6 +177,7 @@ pub struct LiveTable<C, O> {
     keys: Vec<Point>,
     key_base: u32,
     next_id: u64,
+    observed_at: Instant,
     /// Every instruction and its answer, in order.
     pub done: Vec<Done>,
     /// Faults met (camera silences, unusable frames), for the summary.
@@ -189,6 +197,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             keys: Vec::new(),
             key_base: 0,
             next_id: 0,
+            observed_at: Instant::now(),
             done: Vec::new(),
             faults: Vec::new(),
         }
@@ -258,6 +267,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
         let instruction = self.instruction(request, action);
         tracing::info!("instruction {}: {}", instruction.id, instruction.text);
         let started = Instant::now();
+        let latency = self.observed_at.elapsed().as_secs_f64();
         let answer = self
             .operator
             .instruct(&instruction, self.config.answer_timeout)?;
@@ -281,6 +291,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             instruction,
             answer,
             seconds: started.elapsed().as_secs_f64(),
+            latency,
         });
         Ok(reply)
     }
@@ -297,7 +308,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
                 Some(name) => format!("put the {name} ({p:.2}) in {bin}"),
                 None => format!("put the unknown object (#{}) in {bin}", request.track),
             },
-            Action::Ask => format!(
+            Action::Ask if belief.is_unknown() => format!(
                 "what is object #{}? It is like none of the trained classes{}: put it where it \
                  belongs",
                 request.track,
@@ -305,6 +316,16 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
                     .novelty
                     .map(|n| format!(" (novelty {n:.2})"))
                     .unwrap_or_default()
+            ),
+            Action::Ask => format!(
+                "what is object #{}? It looked like a {best_name} ({p:.2}), but not to you: put it \
+                 where it belongs",
+                request.track
+            ),
+            Action::Move if belief.views == 0 => format!(
+                "move object #{} somewhere clear, turned: too little of it is in view to say what \
+                 it is",
+                request.track
             ),
             Action::Move => format!(
                 "move the unsure object #{} ({best_name}? {p:.2}) somewhere clear, turned",
@@ -321,6 +342,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             best: (best_name, p),
             novelty: belief.novelty,
             centroid: request.detection.centroid,
+            points: request.detection.pixels.len(),
             pixels: request.detection.pixels.clone(),
             reason: request.reason.to_string(),
         }
@@ -348,6 +370,7 @@ impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
                 Ok(()) => {
                     self.key_base += self.keys.len() as u32;
                     self.keys.clear();
+                    self.observed_at = Instant::now();
                     return Ok(frame);
                 }
                 Err(why) => {

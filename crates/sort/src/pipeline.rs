@@ -294,7 +294,30 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
     }
 
     fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
+        Ok(self.perceive_scene(cloud)?.1)
+    }
+
+    fn merge(&mut self, cloud: &Cloud, parts: &[Detection]) -> Result<Option<Detection>, BoxError> {
+        self.merge_parts(cloud, parts)
+    }
+}
+
+impl<C: ViewClassifier> Pipeline<C> {
+    /// [`Perception::perceive`], also giving the indices of the table's points (for pictures
+    /// of the observation).
+    pub fn perceive_scene(
+        &mut self,
+        cloud: &Cloud,
+    ) -> Result<(Vec<u32>, Vec<Detection>), BoxError> {
         let (seg, detections) = self.detect(cloud)?;
+        let table = seg.as_ref().map_or_else(Vec::new, |s| {
+            s.labels
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| **l == gpsort_segment::LABEL_TABLE)
+                .map(|(i, _)| i as u32)
+                .collect()
+        });
         self.last = seg.map(|seg| LastObservation {
             table: TablePlane::new(seg.table.plane.normal, seg.table.plane.d),
             segments: seg
@@ -304,10 +327,14 @@ impl<C: ViewClassifier> Perception for Pipeline<C> {
                 .map(|o| o.indices)
                 .collect(),
         });
-        Ok(detections)
+        Ok((table, detections))
     }
 
-    fn merge(&mut self, cloud: &Cloud, parts: &[Detection]) -> Result<Option<Detection>, BoxError> {
+    fn merge_parts(
+        &mut self,
+        cloud: &Cloud,
+        parts: &[Detection],
+    ) -> Result<Option<Detection>, BoxError> {
         let Some(last) = &self.last else {
             return Ok(None);
         };

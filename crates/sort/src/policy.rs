@@ -320,11 +320,11 @@ impl Policy {
             if self.can_move(t, may_move) {
                 return Decision::Move {
                     track,
-                    reason: format!("the hand refused {bin:?}: another look"),
+                    reason: format!("the hand refused {bin}: another look"),
                 };
             }
             if bin != Bin::Unknown {
-                reason = format!("the hand refused {bin:?} and it cannot be moved");
+                reason = format!("the hand refused {bin} and it cannot be moved");
                 bin = Bin::Unknown;
             }
         }

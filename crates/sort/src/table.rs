@@ -16,6 +16,15 @@ pub enum Bin {
     Unknown,
 }
 
+impl std::fmt::Display for Bin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Bin::Class(c) => write!(f, "the bin of class {c}"),
+            Bin::Unknown => write!(f, "the unknown bin"),
+        }
+    }
+}
+
 /// A physical object, as the table names it. Policies never see these: the loop uses them to
 /// carry out actions and to score the episode.
 pub type ObjectKey = u32;

@@ -17,6 +17,7 @@ pub mod scene;
 pub mod segment;
 pub mod serve;
 pub mod sort;
+pub mod sort_live;
 pub mod train;
 
 use indicatif::{ProgressBar, ProgressStyle};

@@ -1,6 +1,7 @@
 //! `gpsort sort`: replay one sorting episode on a seeded simulated table and write what a person
 //! wants to look at — a picture per observation with every object coloured by class and
-//! confidence and the action taken, and the full step log as JSON.
+//! confidence and the action taken, and the full step log as JSON. With `--live SOURCE` the
+//! table is a real one and a person sorts it, instructed on a web page (`sort_live`).
 
 use std::path::PathBuf;
 
@@ -16,30 +17,76 @@ use crate::study::{self, CONDITIONS, DemoIdentity};
 /// Arguments of `gpsort sort`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene seed (as listed by `gpsort experiment sorting`).
-    #[arg(long)]
-    scene: u64,
+    /// Scene seed of a simulated table (as listed by `gpsort experiment sorting`).
+    #[arg(long, required_unless_present = "live", conflicts_with = "live")]
+    scene: Option<u64>,
+    /// Sort a real table: a folder frames arrive in (PCD, PLY or depth PNG with
+    /// NAME-intrinsics.json, as `classify` reads them; write each atomically), `ros1:TOPIC` or
+    /// `ros2:TOPIC` (sensor_msgs/PointCloud2). The operator follows on a local web page.
+    #[arg(long, value_name = "SOURCE")]
+    pub live: Option<String>,
+    /// With --live: the sorting goal, e.g. "mug,bowl -> bin 2; * -> bin 1; unknown -> ask"
+    /// (`unknown -> leave | ask | BIN`; default: one bin per class and an unknown bin). See
+    /// docs/sort.md.
+    #[arg(long, requires = "live")]
+    pub goal: Option<String>,
+    /// With --live: where the operator page listens (port 0: any free port).
+    #[arg(long, default_value = "127.0.0.1:8088", requires = "live")]
+    pub page: String,
+    /// With --live: seconds to wait for an answer before counting the action as failed
+    /// (default: wait for ever — a person may step away; set it for a robot).
+    #[arg(long, value_name = "SECONDS", requires = "live")]
+    pub answer_timeout: Option<f64>,
+    /// With --live: give up when the camera sends no usable frame for this long.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 120.0,
+        requires = "live"
+    )]
+    pub camera_timeout: f64,
+    /// With --live: at the end, keep the page up until its summary has been shown, at most
+    /// this long (not at all if nobody opened the page).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 10.0,
+        requires = "live"
+    )]
+    pub linger: f64,
+    /// With --live: actions allowed per object the first look saw.
+    #[arg(long, default_value_t = 3, requires = "live")]
+    pub actions_per_object: usize,
+    #[command(flatten)]
+    pub scene_input: super::input::SceneArgs,
     /// A model directory written by `gpsort demo` (`OUT/model`).
     #[arg(long)]
-    model: PathBuf,
+    pub model: PathBuf,
     /// `cluttered` (14 objects in a heap) or `uncluttered` (9 apart).
     #[arg(long, default_value = "cluttered", value_parser = ["cluttered", "uncluttered"])]
     condition: String,
-    /// Policy: single-shot, random, gp-ipm[:TAU], fused[:TAU], info-gain[:GAIN], isolate[:TAU].
-    #[arg(long, default_value = "gp-ipm")]
-    policy: String,
+    /// Policy: single-shot, random, gp-ipm[:TAU], fused[:TAU], info-gain[:GAIN], isolate[:TAU]
+    /// (default: gp-ipm, the paper's, on a simulated table; isolate, the best in simulation,
+    /// with --live).
+    #[arg(long)]
+    pub policy: Option<String>,
     /// Classifier of the model to use.
     #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
-    classifier: String,
+    pub classifier: String,
+    /// (With --live, `--seed` seeds the policy's random choices.)
     #[command(flatten)]
-    demo: DemoIdentity,
+    pub demo: DemoIdentity,
     /// Output directory for the pictures and the log.
     #[arg(long, default_value = "out/episode")]
-    out: PathBuf,
+    pub out: PathBuf,
 }
 
 /// Run `gpsort sort`.
 pub fn run(args: Args) -> Result<()> {
+    if let Some(live) = args.live.clone() {
+        return super::sort_live::run(args, &live);
+    }
+    let scene = args.scene.expect("clap requires --scene without --live");
     let bundle = Bundle::load(&args.model)?;
     let (_, set) = args.demo.study_of(&bundle, &args.model)?;
     let condition = CONDITIONS
@@ -47,7 +94,7 @@ pub fn run(args: Args) -> Result<()> {
         .find(|c| c.name == args.condition)
         .expect("clap checked the condition");
     let classes = bundle.classes().to_vec();
-    let world = study::scene(condition, &set.unknown, args.scene)?;
+    let world = study::scene(condition, &set.unknown, scene)?;
     let camera = world.default_camera();
     let mut table = SimTable::new(world, camera, classes.clone());
     table.keep_observations = true;
@@ -66,7 +113,7 @@ pub fn run(args: Args) -> Result<()> {
         }
     });
     let policy = study::policies(
-        std::slice::from_ref(&args.policy),
+        &[args.policy.clone().unwrap_or_else(|| "gp-ipm".into())],
         calibration,
         classes.len(),
     )?
@@ -74,14 +121,14 @@ pub fn run(args: Args) -> Result<()> {
     let kind = policy.kind;
     eprintln!(
         "gpsort sort: scene {} ({}), policy {kind}, classifier {}, seed {}",
-        args.scene, condition.name, args.classifier, args.scene
+        scene, condition.name, args.classifier, scene
     );
     let episode = run_episode(
         &mut table,
         &mut perception,
         &policy,
         &EpisodeConfig {
-            seed: args.scene,
+            seed: scene,
             ..EpisodeConfig::default()
         },
     )?;
@@ -138,7 +185,7 @@ pub fn run(args: Args) -> Result<()> {
     let o = &episode.outcome;
     println!(
         "scene {}: {}/{} correctly binned, {} wrong, {} left; {} picks, {} moves, {} observations",
-        args.scene, o.correct, o.objects, o.wrong, o.left, o.picks, o.moves, o.observations
+        scene, o.correct, o.objects, o.wrong, o.left, o.picks, o.moves, o.observations
     );
     eprintln!("wrote {} pictures and {}", observed.len(), log.display());
     Ok(())

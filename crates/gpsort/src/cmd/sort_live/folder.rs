@@ -1,0 +1,123 @@
+//! A folder that frames arrive in, as the live loop's camera: every new PCD, PLY or depth PNG
+//! (with its intrinsics, as `classify` reads one) is a frame, oldest first. For cameras without
+//! ROS, and for tests that record a table frame by frame.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime};
+
+use gpsort_cloud::Cloud;
+use gpsort_sort::live::Camera;
+use gpsort_sort::perception::BoxError;
+
+use crate::cmd::input::SceneArgs;
+
+/// Frames arriving in a folder.
+pub struct FolderCamera {
+    dir: PathBuf,
+    scene: SceneArgs,
+    /// The newest frame handed on: only files after it count as new.
+    last: Option<(SystemTime, PathBuf)>,
+    /// Files that could not be read, so each is reported once.
+    bad: Vec<PathBuf>,
+}
+
+impl FolderCamera {
+    /// Watch `dir`; frames are read as `scene` says (intrinsics, frame convention). The first
+    /// frame is the newest one already there, if any.
+    pub fn new(dir: &Path, scene: SceneArgs) -> anyhow::Result<FolderCamera> {
+        if !dir.is_dir() {
+            anyhow::bail!(
+                "{}: not a folder (give --live FOLDER, ros1:TOPIC or ros2:TOPIC)",
+                dir.display()
+            );
+        }
+        let mut camera = FolderCamera {
+            dir: dir.to_owned(),
+            scene,
+            last: None,
+            bad: Vec::new(),
+        };
+        let existing = camera.new_frames().map_err(|e| anyhow::anyhow!("{e}"))?;
+        if existing.len() > 1 {
+            // Start from the newest frame already there, not a backlog.
+            camera.last = existing.get(existing.len() - 2).cloned();
+        }
+        Ok(camera)
+    }
+
+    /// Frame files newer than the last one handed on, oldest first.
+    fn new_frames(&self) -> Result<Vec<(SystemTime, PathBuf)>, BoxError> {
+        let entries =
+            std::fs::read_dir(&self.dir).map_err(|e| format!("{}: {e}", self.dir.display()))?;
+        let mut frames: Vec<(SystemTime, PathBuf)> = entries
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| is_frame(p))
+            .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
+            .filter(|f| self.last.as_ref().is_none_or(|l| f > l))
+            .collect();
+        frames.sort();
+        Ok(frames)
+    }
+
+    fn read(&self, path: &Path) -> anyhow::Result<Cloud> {
+        Ok(self.scene.load(path)?.camera)
+    }
+}
+
+/// A frame file: a cloud or a depth PNG, not a colour or mask PNG beside one, not a file still
+/// being written (gpsort's and most tools' temporary names start with a dot).
+fn is_frame(p: &Path) -> bool {
+    let Some(name) = p.file_name().and_then(|n| n.to_str()) else {
+        return false;
+    };
+    if name.starts_with('.') || name.ends_with('~') || name.ends_with(".tmp") {
+        return false;
+    }
+    let lower = name.to_ascii_lowercase();
+    lower.ends_with(".pcd")
+        || lower.ends_with(".ply")
+        || (lower.ends_with(".png")
+            && ![
+                "-color.png",
+                "-colour.png",
+                "-rgb.png",
+                "-mask.png",
+                "-labels.png",
+            ]
+            .iter()
+            .any(|s| lower.ends_with(s)))
+}
+
+impl Camera for FolderCamera {
+    fn next_frame(&mut self, wait: Duration) -> Result<Option<Cloud>, BoxError> {
+        let until = Instant::now() + wait;
+        loop {
+            for (time, path) in self.new_frames()? {
+                self.last = Some((time, path.clone()));
+                match self.read(&path) {
+                    Ok(cloud) => {
+                        tracing::debug!("frame {}", path.display());
+                        return Ok(Some(cloud));
+                    }
+                    Err(e) => {
+                        // A bad frame is skipped, never the end of the loop.
+                        if !self.bad.contains(&path) {
+                            tracing::warn!("skipping frame {}: {e:#}", path.display());
+                            self.bad.push(path);
+                        }
+                    }
+                }
+            }
+            let now = Instant::now();
+            if now >= until {
+                return Ok(None);
+            }
+            std::thread::sleep((until - now).min(Duration::from_millis(50)));
+        }
+    }
+
+    fn name(&self) -> String {
+        format!("folder {}", self.dir.display())
+    }
+}

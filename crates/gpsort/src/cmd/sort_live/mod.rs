@@ -1,0 +1,526 @@
+//! `gpsort sort --live SOURCE`: Algorithm 1 on a real table. Frames come from a folder they
+//! arrive in, or a live ROS 1 / ROS 2 topic; the operator follows the loop on a local web page
+//! (the view coloured by class, the one instruction now, buttons for done / could not / that is
+//! not what I see); at the end the log, a picture per instruction and a summary are written.
+
+mod folder;
+mod page;
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use anyhow::{Context, Result, anyhow};
+use gpsort_cloud::Cloud;
+use gpsort_show::{ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View};
+use gpsort_sort::bundle::Bundle;
+use gpsort_sort::goal::Goal;
+use gpsort_sort::live::{Answer, Camera, Instruction, LiveConfig, LiveTable, Operator, Status};
+use gpsort_sort::perception::BoxError;
+use gpsort_sort::pipeline::{Pipeline, ViewClassifier};
+use gpsort_sort::{Detection, Episode, EpisodeConfig, Perception, run_episode};
+use serde::Serialize;
+
+use self::folder::FolderCamera;
+use self::page::{ObjectRow, Page};
+use super::sort::Args;
+use crate::study;
+
+/// Where frames come from, as `--live` names it.
+enum Source<'a> {
+    Folder(&'a Path),
+    Ros1(&'a str),
+    Ros2(&'a str),
+}
+
+fn source(arg: &str) -> Source<'_> {
+    if let Some(t) = arg.strip_prefix("ros1:") {
+        Source::Ros1(t)
+    } else if let Some(t) = arg.strip_prefix("ros2:") {
+        Source::Ros2(t)
+    } else {
+        Source::Folder(Path::new(arg))
+    }
+}
+
+/// Run `gpsort sort --live`.
+pub fn run(args: Args, live: &str) -> Result<()> {
+    let bundle = Bundle::load(&args.model)?;
+    let classes = bundle.classes().to_vec();
+    let goal = match &args.goal {
+        Some(text) => Goal::parse(text, &classes).context("--goal")?,
+        None => Goal::one_bin_per_class(&classes),
+    };
+    let mut policy = study::policies(
+        &[args.policy.clone().unwrap_or_else(|| "isolate".into())],
+        bundle.calibration.as_ref().map(|c| {
+            if args.classifier == "gp" {
+                &c.gp
+            } else {
+                &c.svm
+            }
+        }),
+        classes.len(),
+    )?
+    .remove(0);
+    // A real table's goal says where unknown objects go.
+    policy.bin_unknown = true;
+    let config = LiveConfig {
+        answer_timeout: args.answer_timeout.map(Duration::from_secs_f64),
+        camera_give_up: Duration::from_secs_f64(args.camera_timeout),
+        ..LiveConfig::default()
+    };
+    let page = Arc::new(Page::start(&args.page, goal.to_string())?);
+    eprintln!("gpsort sort: operator page at http://{}/", page.addr());
+    eprintln!(
+        "gpsort sort: goal \"{goal}\", policy {}, classifier {}, seed {}",
+        policy.kind, args.classifier, args.demo.seed
+    );
+    let describer = bundle.describer();
+    let model = if args.classifier == "gp" {
+        &bundle.gp
+    } else {
+        &bundle.svm
+    };
+    let run = Run {
+        args: &args,
+        page: page.clone(),
+        classes: &classes,
+        goal,
+        config,
+        policy,
+        pipeline: study::pipeline(&describer, model),
+    };
+    let result = match source(live) {
+        Source::Folder(dir) => {
+            let camera = FolderCamera::new(dir, args.scene_input.clone())?;
+            run.go(camera)
+        }
+        Source::Ros1(topic) => {
+            let node = gpsort_ros::ros1::Node::start(gpsort_ros::ros1::NodeConfig::from_env(
+                "gpsort_sort",
+            ))
+            .context("starting the ROS 1 node")?;
+            let out = no_outputs();
+            let next = gpsort_ros::serve::ros1_source(&node, topic, &out, None)?;
+            run.go(RosCamera::new(next, format!("ROS 1 topic {topic}"), &args))
+        }
+        Source::Ros2(topic) => {
+            let cfg = gpsort_ros::ros2::Ros2Config::from_env("gpsort_sort")?;
+            let node = gpsort_ros::ros2::Ros2Node::start(cfg).context("starting the ROS 2 node")?;
+            let out = no_outputs();
+            let (next, _) = gpsort_ros::serve::ros2_source(&node, topic, &out, None)?;
+            run.go(RosCamera::new(next, format!("ROS 2 topic {topic}"), &args))
+        }
+    };
+    page.linger(Duration::from_secs_f64(args.linger));
+    drop(page);
+    result
+}
+
+fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
+    gpsort_ros::serve::Outputs {
+        ros1: None,
+        ros2: None,
+        live: None,
+        record: None,
+        table_colour: gpsort_show::palette::TABLE,
+        other_colour: gpsort_show::palette::UNLABELLED,
+    }
+}
+
+/// A live topic as the loop's camera.
+struct RosCamera<F> {
+    next: F,
+    name: String,
+    frame: super::input::FrameArg,
+}
+
+impl<F: FnMut() -> gpsort_ros::staged::Next> RosCamera<F> {
+    fn new(next: F, name: String, args: &Args) -> Self {
+        RosCamera {
+            next,
+            name,
+            frame: args.scene_input.frame,
+        }
+    }
+}
+
+impl<F: FnMut() -> gpsort_ros::staged::Next> Camera for RosCamera<F> {
+    fn next_frame(&mut self, wait: Duration) -> Result<Option<Cloud>, BoxError> {
+        use gpsort_ros::staged::Next;
+        let until = std::time::Instant::now() + wait;
+        loop {
+            match (self.next)() {
+                Next::Frame(input) => {
+                    let scene = super::input::SceneArgs {
+                        frame: self.frame,
+                        ..Default::default()
+                    };
+                    let (convention, _) = scene
+                        .convention(Path::new(&self.name), &input.cloud)
+                        .map_err(|e| e.to_string())?;
+                    return Ok(Some(
+                        gpsort_cloud::frame::to_camera(&input.cloud, convention).0,
+                    ));
+                }
+                Next::Skip(why) => tracing::warn!("{}: skipping a message: {why}", self.name),
+                Next::End => return Err(format!("{} ended", self.name).into()),
+                Next::Idle => {}
+            }
+            if std::time::Instant::now() >= until {
+                return Ok(None);
+            }
+        }
+    }
+
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// The latest observation, for the pictures.
+#[derive(Default)]
+struct LastView {
+    cloud: Option<Cloud>,
+    table: Vec<u32>,
+    detections: Vec<Detection>,
+}
+
+/// What one run shares.
+struct Run<'a, C: ViewClassifier> {
+    args: &'a Args,
+    page: Arc<Page>,
+    classes: &'a [String],
+    goal: Goal,
+    config: LiveConfig,
+    policy: gpsort_sort::Policy,
+    pipeline: Pipeline<C>,
+}
+
+impl<C: ViewClassifier> Run<'_, C> {
+    fn go(self, camera: impl Camera) -> Result<()> {
+        let out = &self.args.out;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let last = Arc::new(Mutex::new(LastView::default()));
+        let palette = ClassPalette::new(self.classes);
+        let segment_params = self.pipeline.segment.clone();
+        let screen =
+            Box::new(
+                move |cloud: &Cloud| match gpsort_segment::segment(cloud, &segment_params) {
+                    Ok(_) => Ok(()),
+                    Err(e) => Err(e.to_string()),
+                },
+            );
+        let operator = Showing {
+            inner: self.page.operator(),
+            page: self.page.clone(),
+            last: last.clone(),
+            palette: palette.clone(),
+            classes: self.classes.to_vec(),
+            out: out.clone(),
+        };
+        let mut table = LiveTable::new(camera, operator, self.goal.clone(), self.config, screen);
+        let mut perception = Watching {
+            pipeline: self.pipeline,
+            last,
+            page: self.page.clone(),
+            palette,
+            classes: self.classes.to_vec(),
+        };
+        let episode = run_episode(
+            &mut table,
+            &mut perception,
+            &self.policy,
+            &EpisodeConfig {
+                seed: self.args.demo.seed,
+                actions_per_object: self.args.actions_per_object,
+                ..EpisodeConfig::default()
+            },
+        );
+        let episode = match episode {
+            Ok(e) => e,
+            Err(e) => {
+                // What was done before the fault is still worth keeping.
+                let summary = summary(&table, None, &self.goal);
+                write_json(&out.join("summary.json"), &summary)?;
+                self.page.finish(serde_json::to_value(&summary)?);
+                return Err(anyhow!("the sorting loop stopped: {e}"));
+            }
+        };
+        write_json(&out.join("episode.json"), &episode)?;
+        let summary = summary(&table, Some(&episode), &self.goal);
+        write_json(&out.join("summary.json"), &summary)?;
+        self.page.finish(serde_json::to_value(&summary)?);
+        println!("{}", summary.text);
+        eprintln!(
+            "wrote {}, {} and {} pictures",
+            out.join("episode.json").display(),
+            out.join("summary.json").display(),
+            summary.instructions.len()
+        );
+        Ok(())
+    }
+}
+
+/// Perception that also shows every observation on the page.
+struct Watching<C: ViewClassifier> {
+    pipeline: Pipeline<C>,
+    last: Arc<Mutex<LastView>>,
+    page: Arc<Page>,
+    palette: ClassPalette,
+    classes: Vec<String>,
+}
+
+impl<C: ViewClassifier> Perception for Watching<C> {
+    fn classes(&self) -> &[String] {
+        self.pipeline.classes()
+    }
+
+    fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
+        let (table, detections) = self.pipeline.perceive_scene(cloud)?;
+        let rows = rows(&detections, &self.classes);
+        if let Some(png) = picture(
+            cloud,
+            &table,
+            &detections,
+            None,
+            &self.palette,
+            &self.classes,
+        ) {
+            self.page.show_view(png, rows);
+        }
+        *self.last.lock().expect("view lock") = LastView {
+            cloud: Some(cloud.clone()),
+            table,
+            detections: detections.clone(),
+        };
+        Ok(detections)
+    }
+
+    fn merge(&mut self, cloud: &Cloud, parts: &[Detection]) -> Result<Option<Detection>, BoxError> {
+        self.pipeline.merge(cloud, parts)
+    }
+}
+
+/// The page's operator, showing the object an instruction is about and keeping a picture of
+/// each instruction.
+struct Showing<O> {
+    inner: O,
+    page: Arc<Page>,
+    last: Arc<Mutex<LastView>>,
+    palette: ClassPalette,
+    classes: Vec<String>,
+    out: std::path::PathBuf,
+}
+
+impl<O: Operator> Operator for Showing<O> {
+    fn status(&mut self, status: &Status) {
+        self.inner.status(status);
+    }
+
+    fn instruct(
+        &mut self,
+        instruction: &Instruction,
+        timeout: Option<Duration>,
+    ) -> Result<Option<Answer>, BoxError> {
+        let png = {
+            let last = self.last.lock().expect("view lock");
+            last.cloud.as_ref().and_then(|cloud| {
+                picture(
+                    cloud,
+                    &last.table,
+                    &last.detections,
+                    Some(instruction),
+                    &self.palette,
+                    &self.classes,
+                )
+                .map(|png| (png, rows(&last.detections, &self.classes)))
+            })
+        };
+        if let Some((png, rows)) = png {
+            let path = self
+                .out
+                .join(format!("instruction{:03}.png", instruction.id));
+            gpsort_atomic::write(&path, &png).map_err(|e| format!("{}: {e}", path.display()))?;
+            self.page.show_view(png, rows);
+        }
+        self.inner.instruct(instruction, timeout)
+    }
+}
+
+fn rows(detections: &[Detection], classes: &[String]) -> Vec<ObjectRow> {
+    detections
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let (best, p) = d.belief.best();
+            ObjectRow {
+                number: i + 1,
+                label: d
+                    .belief
+                    .called()
+                    .map_or("unknown".to_string(), |c| classes[c].clone()),
+                confidence: if d.belief.called().is_some() { p } else { 0.0 },
+                novelty: d.belief.novelty,
+                points: d.pixels.len(),
+            }
+            .with_best(&classes[best])
+        })
+        .collect()
+}
+
+impl ObjectRow {
+    /// An unknown object still shows what it looks most like.
+    fn with_best(mut self, best: &str) -> ObjectRow {
+        if self.label == "unknown" && !best.is_empty() {
+            self.label = format!("unknown (most like {best})");
+        }
+        self
+    }
+}
+
+/// The view coloured by class, the instruction's object marked; `None` for an unorganized
+/// cloud (no sensor view to draw).
+fn picture(
+    cloud: &Cloud,
+    table: &[u32],
+    detections: &[Detection],
+    instruction: Option<&Instruction>,
+    palette: &ClassPalette,
+    classes: &[String],
+) -> Option<Vec<u8>> {
+    if !cloud.is_organized() {
+        return None;
+    }
+    let views: Vec<ObjectView> = detections
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let (c, p) = d.belief.best();
+            let target = instruction.filter(|ins| ins.pixels == d.pixels);
+            let text = match (target, d.belief.called()) {
+                (Some(ins), _) => format!(">> #{} {} {p:.2} <<", ins.track, classes[c]),
+                (None, Some(_)) => format!("{} {} {p:.2}", i + 1, classes[c]),
+                (None, None) => format!("{} unknown", i + 1),
+            };
+            ObjectView {
+                points: &d.pixels,
+                label: Label::Class {
+                    index: c,
+                    confidence: Some(p as f32),
+                },
+                text,
+            }
+        })
+        .collect();
+    let mut img = gpsort_show::semantic_picture(
+        cloud,
+        table,
+        &views,
+        palette,
+        View::Sensor(OrganizedStyle::default()),
+        13.0,
+    )
+    .map_err(|e| tracing::warn!("no picture of this view: {e}"))
+    .ok()?;
+    if let Some(ins) = instruction {
+        img.draw_label(
+            6,
+            6,
+            &ins.text,
+            &LabelStyle {
+                text_px: 15.0,
+                background: Some(gpsort_cloud::Rgba::rgb(255, 255, 255)),
+                ..LabelStyle::default()
+            },
+        );
+    }
+    img.to_png()
+        .map_err(|e| tracing::warn!("no picture of this view: {e}"))
+        .ok()
+}
+
+/// What went where, how sure, how many actions.
+#[derive(Serialize)]
+struct Summary {
+    goal: String,
+    text: String,
+    instructions: Vec<gpsort_sort::live::Done>,
+    outcome: Option<gpsort_sort::Outcome>,
+    faults: Vec<String>,
+    latency_seconds: Option<LatencySummary>,
+}
+
+#[derive(Serialize)]
+struct LatencySummary {
+    median: f64,
+    max: f64,
+}
+
+fn summary<Ca: Camera, O: Operator>(
+    table: &LiveTable<Ca, O>,
+    episode: Option<&Episode>,
+    goal: &Goal,
+) -> Summary {
+    let done = &table.done;
+    let binned: Vec<&gpsort_sort::live::Done> = done
+        .iter()
+        .filter(|d| d.answer == Some(Answer::Done))
+        .filter(|d| !matches!(d.instruction.action, gpsort_sort::live::Action::Move))
+        .collect();
+    let mut lines = Vec::new();
+    for d in &binned {
+        lines.push(format!("  {}", d.instruction.text));
+    }
+    let head = match episode {
+        Some(e) => {
+            let o = &e.outcome;
+            let still = e
+                .steps
+                .iter()
+                .rev()
+                .find_map(|s| s.observation.as_ref())
+                .map_or(0, |obs| obs.len())
+                .saturating_sub(usize::from(
+                    e.steps.last().is_some_and(|s| s.observation.is_none()),
+                ));
+            format!(
+                "sorted {} objects ({} seen at first): {} picks, {} moves, {} failed, {} disputed, {} observations{}",
+                binned.len(),
+                o.objects,
+                o.picks,
+                o.moves,
+                o.failed,
+                o.disputed,
+                o.observations,
+                match e.steps.last().map(|s| s.result.as_str()) {
+                    Some("table clear") => "; the table is clear".to_string(),
+                    _ => format!("; about {still} object(s) may be left on the table"),
+                }
+            )
+        }
+        None => format!("stopped after {} instructions", done.len()),
+    };
+    let mut latencies: Vec<f64> = done.iter().map(|d| d.latency).collect();
+    latencies.sort_by(f64::total_cmp);
+    Summary {
+        goal: goal.to_string(),
+        text: std::iter::once(head)
+            .chain(lines)
+            .collect::<Vec<_>>()
+            .join("\n"),
+        instructions: done.clone(),
+        outcome: episode.map(|e| e.outcome.clone()),
+        faults: table.faults.clone(),
+        latency_seconds: (!latencies.is_empty()).then(|| LatencySummary {
+            median: latencies[latencies.len() / 2],
+            max: *latencies.last().expect("not empty"),
+        }),
+    }
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+    gpsort_atomic::write(path, serde_json::to_string_pretty(value)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}

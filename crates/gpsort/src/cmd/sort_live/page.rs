@@ -1,0 +1,321 @@
+//! The operator's page: a small HTTP server on the local machine that shows the current view
+//! coloured by class, each object's label and confidence, the one instruction now and the
+//! buttons to answer it, and the [`Operator`] that waits for those answers.
+//!
+//! Routes: `GET /` the page; `GET /state` everything it shows, as JSON; `GET /view.png` the
+//! latest picture; `POST /answer` with `{"instruction": ID, "answer": "done" | "could_not" |
+//! "not_what_i_see", "note": "..."}`. A script or a robot can use the same routes.
+
+use std::io::Read;
+use std::net::SocketAddr;
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow};
+use gpsort_sort::live::{Answer, Instruction, Operator, Status};
+use gpsort_sort::perception::BoxError;
+use serde::{Deserialize, Serialize};
+
+const PAGE: &str = include_str!("operator.html");
+
+/// One object of the current view, as the page lists it.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObjectRow {
+    /// Its number in the picture (its detection's index in this view).
+    pub number: usize,
+    /// The class it is called, or "unknown".
+    pub label: String,
+    /// The probability of its most probable class.
+    pub confidence: f64,
+    /// Its novelty figure (above 1: unknown).
+    pub novelty: Option<f64>,
+    /// Points in view.
+    pub points: usize,
+}
+
+/// Everything the page shows.
+#[derive(Clone, Debug, Default, Serialize)]
+struct PageState {
+    goal: String,
+    status: Option<Status>,
+    instruction: Option<Instruction>,
+    picture: u64,
+    objects: Vec<ObjectRow>,
+    history: Vec<String>,
+    finished: Option<serde_json::Value>,
+}
+
+#[derive(Default)]
+struct Shared {
+    state: PageState,
+    png: Option<Arc<Vec<u8>>>,
+    answer: Option<(u64, Answer)>,
+    /// Whether anyone has looked at the page, and whether they have seen the summary.
+    looked: bool,
+    saw_summary: bool,
+}
+
+/// The running page.
+pub struct Page {
+    shared: Arc<(Mutex<Shared>, Condvar)>,
+    server: Arc<tiny_http::Server>,
+    thread: Option<JoinHandle<()>>,
+    addr: SocketAddr,
+}
+
+#[derive(Deserialize)]
+struct AnswerBody {
+    instruction: u64,
+    answer: String,
+    #[serde(default)]
+    note: String,
+}
+
+impl Page {
+    /// Serve the page on `addr` (port 0: any free port), showing `goal`.
+    pub fn start(addr: &str, goal: String) -> Result<Page> {
+        let server = tiny_http::Server::http(addr)
+            .map_err(|e| anyhow!("cannot serve the operator page on {addr}: {e}"))?;
+        let bound = server
+            .server_addr()
+            .to_ip()
+            .context("the operator page is not on an IP address")?;
+        let server = Arc::new(server);
+        let shared = Arc::new((
+            Mutex::new(Shared {
+                state: PageState {
+                    goal,
+                    ..PageState::default()
+                },
+                ..Shared::default()
+            }),
+            Condvar::new(),
+        ));
+        let thread = {
+            let (server, shared) = (server.clone(), shared.clone());
+            std::thread::Builder::new()
+                .name("operator-page".into())
+                .spawn(move || serve(&server, &shared))
+                .context("starting the operator page")?
+        };
+        Ok(Page {
+            shared,
+            server,
+            thread: Some(thread),
+            addr: bound,
+        })
+    }
+
+    /// Where the page is.
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Show a new picture and its objects.
+    pub fn show_view(&self, png: Vec<u8>, objects: Vec<ObjectRow>) {
+        let mut s = self.shared.0.lock().expect("page lock");
+        s.png = Some(Arc::new(png));
+        s.state.picture += 1;
+        s.state.objects = objects;
+    }
+
+    /// Show the run's summary: the loop is over.
+    pub fn finish(&self, summary: serde_json::Value) {
+        let mut s = self.shared.0.lock().expect("page lock");
+        s.state.instruction = None;
+        s.state.status = None;
+        s.state.finished = Some(summary);
+    }
+
+    /// Keep the page up until whoever follows it has seen the summary, at most `max` (not at
+    /// all when nobody ever opened it).
+    pub fn linger(&self, max: Duration) {
+        let until = Instant::now() + max;
+        while Instant::now() < until {
+            {
+                let s = self.shared.0.lock().expect("page lock");
+                if !s.looked || s.saw_summary {
+                    return;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// The operator that answers through this page.
+    pub fn operator(&self) -> PageOperator {
+        PageOperator {
+            shared: self.shared.clone(),
+        }
+    }
+}
+
+impl Drop for Page {
+    fn drop(&mut self) {
+        self.server.unblock();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The person at the page.
+pub struct PageOperator {
+    shared: Arc<(Mutex<Shared>, Condvar)>,
+}
+
+impl Operator for PageOperator {
+    fn status(&mut self, status: &Status) {
+        let mut s = self.shared.0.lock().expect("page lock");
+        s.state.status = Some(status.clone());
+    }
+
+    fn instruct(
+        &mut self,
+        instruction: &Instruction,
+        timeout: Option<Duration>,
+    ) -> Result<Option<Answer>, BoxError> {
+        let (lock, answered) = &*self.shared;
+        let mut s = lock.lock().expect("page lock");
+        s.state.status = None;
+        s.state.instruction = Some(instruction.clone());
+        s.answer = None;
+        let until = timeout.map(|t| Instant::now() + t);
+        let answer = loop {
+            if let Some((id, a)) = s.answer.take()
+                && id == instruction.id
+            {
+                break Some(a);
+            }
+            match until {
+                None => s = answered.wait(s).expect("page lock"),
+                Some(u) => {
+                    let now = Instant::now();
+                    if now >= u {
+                        break None;
+                    }
+                    s = answered.wait_timeout(s, u - now).expect("page lock").0;
+                }
+            }
+        };
+        s.state.instruction = None;
+        let said = match &answer {
+            Some(Answer::Done) => "done".to_string(),
+            Some(Answer::CouldNot(n)) => format!("could not ({n})"),
+            Some(Answer::NotWhatISee(n)) => format!("not what I see ({n})"),
+            None => "no answer".to_string(),
+        };
+        s.state
+            .history
+            .push(format!("{}. {} — {said}", instruction.id, instruction.text));
+        Ok(answer)
+    }
+}
+
+fn serve(server: &tiny_http::Server, shared: &(Mutex<Shared>, Condvar)) {
+    for mut request in server.incoming_requests() {
+        let response = respond(&mut request, shared);
+        if let Err(e) = request.respond(response) {
+            tracing::debug!("operator page: {e}");
+        }
+    }
+}
+
+type Response = tiny_http::Response<std::io::Cursor<Vec<u8>>>;
+
+fn respond(request: &mut tiny_http::Request, shared: &(Mutex<Shared>, Condvar)) -> Response {
+    let path = request.url().split('?').next().unwrap_or("/").to_string();
+    match (request.method(), path.as_str()) {
+        (tiny_http::Method::Get, "/") => with_type(
+            tiny_http::Response::from_string(PAGE),
+            "text/html; charset=utf-8",
+        ),
+        (tiny_http::Method::Get, "/state") => {
+            let mut s = shared.0.lock().expect("page lock");
+            s.looked = true;
+            s.saw_summary |= s.state.finished.is_some();
+            json(200, &s.state)
+        }
+        (tiny_http::Method::Get, "/view.png") => {
+            let png = shared.0.lock().expect("page lock").png.clone();
+            match png {
+                Some(p) => with_type(tiny_http::Response::from_data(p.to_vec()), "image/png"),
+                None => json(404, &serde_json::json!({"error": "no picture yet"})),
+            }
+        }
+        (tiny_http::Method::Post, "/answer") => {
+            let mut body = String::new();
+            if request
+                .as_reader()
+                .take(64 * 1024)
+                .read_to_string(&mut body)
+                .is_err()
+            {
+                return json(400, &serde_json::json!({"error": "unreadable body"}));
+            }
+            answer(&body, shared)
+        }
+        _ => json(
+            404,
+            &serde_json::json!({"error": format!("no route {path}")}),
+        ),
+    }
+}
+
+/// Take an answer to the open instruction; anything else is refused with why.
+fn answer(body: &str, shared: &(Mutex<Shared>, Condvar)) -> Response {
+    let parsed: AnswerBody = match serde_json::from_str(body) {
+        Ok(b) => b,
+        Err(e) => {
+            return json(
+                400,
+                &serde_json::json!({"error": format!("bad answer: {e}")}),
+            );
+        }
+    };
+    let answer = match parsed.answer.as_str() {
+        "done" => Answer::Done,
+        "could_not" => Answer::CouldNot(parsed.note),
+        "not_what_i_see" => Answer::NotWhatISee(parsed.note),
+        other => {
+            return json(
+                400,
+                &serde_json::json!({"error": format!(
+                    "answer {other:?}: say done, could_not or not_what_i_see"
+                )}),
+            );
+        }
+    };
+    let (lock, answered) = shared;
+    let mut s = lock.lock().expect("page lock");
+    let open = s.state.instruction.as_ref().map(|i| i.id);
+    if open != Some(parsed.instruction) || s.answer.is_some() {
+        return json(
+            409,
+            &serde_json::json!({"error": format!(
+                "instruction {} is not open (open: {})",
+                parsed.instruction,
+                open.map_or("none".to_string(), |i| i.to_string())
+            )}),
+        );
+    }
+    s.answer = Some((parsed.instruction, answer));
+    answered.notify_all();
+    json(200, &serde_json::json!({"ok": true}))
+}
+
+fn json(code: u16, value: &impl Serialize) -> Response {
+    let body = serde_json::to_vec(value).unwrap_or_default();
+    with_type(
+        tiny_http::Response::from_data(body).with_status_code(code),
+        "application/json",
+    )
+}
+
+fn with_type(r: Response, content_type: &str) -> Response {
+    r.with_header(
+        tiny_http::Header::from_bytes("Content-Type", content_type).expect("valid header"),
+    )
+    .with_header(tiny_http::Header::from_bytes("Cache-Control", "no-store").expect("valid header"))
+}

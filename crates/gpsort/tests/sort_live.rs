@@ -1,0 +1,389 @@
+//! `gpsort sort --live FOLDER` against a table it cannot see inside: a simulated table in this
+//! test process plays camera and operator. It writes each frame into the folder, reads the
+//! instruction from the operator page (its JSON, and the page itself in headless Chromium),
+//! carries it out in `gpsort-world` — a pick into the bin the instruction names, a move to a
+//! clear spot — and answers through the page's own route. Everything between the two goes
+//! through files and HTTP only, as with a person at a real table. Under `CI` a missing Chromium
+//! is a failure, not a skip.
+
+mod common;
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use gpsort_world::{Arrangement, Category, SceneSpec, World, object_of_label, procedural};
+use serde_json::Value;
+
+fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+}
+
+/// One HTTP exchange with the page (`Connection: close`): status code and body.
+fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let (code, bytes) = http_bytes(addr, method, path, body);
+    (code, String::from_utf8(bytes).unwrap())
+}
+
+fn http_bytes(addr: &str, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut reply = Vec::new();
+    s.read_to_end(&mut reply).unwrap();
+    let split = reply.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    let head = String::from_utf8_lossy(&reply[..split]);
+    let code = head.split_whitespace().nth(1).unwrap().parse().unwrap();
+    (code, reply[split + 4..].to_vec())
+}
+
+fn state(addr: &str) -> Value {
+    let (code, body) = http(addr, "GET", "/state", "");
+    assert_eq!(code, 200, "{body}");
+    serde_json::from_str(&body).unwrap()
+}
+
+/// The simulated table: the world, its camera, and the frames written so far.
+struct Sim {
+    world: World,
+    camera: gpsort_world::Camera,
+    frames: usize,
+    /// The centroid (camera frame) of each object in the latest frame.
+    centroids: HashMap<u32, [f32; 3]>,
+}
+
+impl Sim {
+    fn snap(&mut self, dir: &Path) {
+        let obs = self.world.observe(&self.camera);
+        let mut sums: HashMap<u32, ([f64; 3], f64)> = HashMap::new();
+        let labels = obs.cloud.labels().unwrap().to_vec();
+        for (i, p) in obs.cloud.valid_points() {
+            if let Some(id) = object_of_label(labels[i]) {
+                let e = sums.entry(id).or_default();
+                for k in 0..3 {
+                    e.0[k] += p[k] as f64;
+                }
+                e.1 += 1.0;
+            }
+        }
+        self.centroids = sums
+            .into_iter()
+            .map(|(id, (s, n))| (id, s.map(|v| (v / n) as f32)))
+            .collect();
+        let mut cloud = obs.cloud;
+        cloud.clear_labels();
+        // gpsort's own write is atomic: the folder never shows a half-written frame.
+        gpsort_cloud::io::write(&dir.join(format!("frame{:03}.pcd", self.frames)), &cloud).unwrap();
+        self.frames += 1;
+    }
+
+    /// The object whose points in the latest frame are centred nearest `c`.
+    fn object_at(&self, c: [f32; 3]) -> u32 {
+        let d2 = |p: &[f32; 3]| (0..3).map(|k| (p[k] - c[k]).powi(2)).sum::<f32>();
+        *self
+            .centroids
+            .iter()
+            .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+            .unwrap()
+            .0
+    }
+}
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+    }
+}
+
+fn dump_dom(browser: &str, url: &str, profile: &Path) -> String {
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=3000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(url)
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The value of attribute `name` in the element with id `id` of a dumped DOM.
+fn attr_of(dom: &str, id: &str, name: &str) -> Option<String> {
+    let at = dom.find(&format!("id=\"{id}\""))?;
+    let start = dom[..at].rfind('<')?;
+    let end = at + dom[at..].find('>')?;
+    let tag = &dom[start..end];
+    let key = format!("{name}=\"");
+    let v = tag.find(&key)? + key.len();
+    Some(tag[v..v + tag[v..].find('"')?].to_string())
+}
+
+#[test]
+fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
+    let browser = chromium();
+    if browser.is_none() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have chromium (apt-get install chromium) for the operator page test"
+        );
+    }
+    let model = common::model();
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&frames).unwrap();
+
+    // The objects the common model was trained on (one per category), four of them apart.
+    let models: Vec<_> = Category::ALL
+        .iter()
+        .map(|&c| Arc::new(procedural::generate(c, 7).unwrap()))
+        .collect();
+    let spec = SceneSpec {
+        objects: 4,
+        arrangement: Arrangement::Uncluttered,
+        ..SceneSpec::default()
+    };
+    let (world, _) = World::new(spec, &models, 31).unwrap();
+    let camera = world.default_camera();
+    let mut sim = Sim {
+        world,
+        camera,
+        frames: 0,
+        centroids: HashMap::new(),
+    };
+    let start: Vec<u32> = sim.world.on_table();
+    assert_eq!(start.len(), 4);
+    sim.snap(&frames);
+
+    let goal = "mug,bowl -> bin 2; * -> bin 1; unknown -> ask";
+    let mut child = Killed(
+        Command::new(env!("CARGO_BIN_EXE_gpsort"))
+            .args(["sort", "--live"])
+            .arg(&frames)
+            .args(["--model"])
+            .arg(model)
+            .args(["--goal", goal, "--page", "127.0.0.1:0", "--out"])
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut err = BufReader::new(child.0.stderr.take().unwrap());
+    let mut line = String::new();
+    let addr = loop {
+        line.clear();
+        assert!(err.read_line(&mut line).unwrap() > 0, "gpsort exited early");
+        if let Some(rest) = line.strip_prefix("gpsort sort: operator page at http://") {
+            break rest.trim().trim_end_matches('/').to_string();
+        }
+    };
+    let log = std::thread::spawn(move || {
+        let mut rest = String::new();
+        err.read_to_string(&mut rest).unwrap();
+        rest
+    });
+
+    // Ask for a bin that does not fit what the instruction is about: refused with why.
+    let (code, body) = http(
+        &addr,
+        "POST",
+        "/answer",
+        r#"{"instruction": 99, "answer": "done"}"#,
+    );
+    assert_eq!(code, 409, "{body}");
+    let (code, body) = http(&addr, "POST", "/answer", "not json");
+    assert_eq!(code, 400, "{body}");
+
+    let deadline = Instant::now() + Duration::from_secs(600);
+    let mut answered = 0u64;
+    let mut disputed: Option<(u64, String)> = None;
+    let mut binned: Vec<(u32, String)> = Vec::new();
+    let mut page_checked = false;
+    let mut could_not = false;
+    let summary = loop {
+        assert!(Instant::now() < deadline, "the loop did not finish in time");
+        let s = state(&addr);
+        if !s["finished"].is_null() {
+            break s["finished"].clone();
+        }
+        let Some(ins) = s["instruction"]
+            .as_object()
+            .filter(|i| i["id"].as_u64() > Some(answered))
+        else {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        };
+        let id = ins["id"].as_u64().unwrap();
+        let text = ins["text"].as_str().unwrap().to_string();
+        if let (Some(b), false) = (browser, page_checked) {
+            // The page as a person sees it: the instruction, and buttons that answer it.
+            let dom = dump_dom(b, &format!("http://{addr}/"), &dir.path().join("profile"));
+            assert!(
+                dom.contains(&text),
+                "the page does not show {text:?}:\n{dom}"
+            );
+            assert_eq!(
+                attr_of(&dom, "done", "data-instruction"),
+                Some(id.to_string())
+            );
+            assert_eq!(
+                attr_of(&dom, "done", "data-answer").as_deref(),
+                Some("done")
+            );
+            assert_eq!(
+                attr_of(&dom, "not-what", "data-answer").as_deref(),
+                Some("not_what_i_see")
+            );
+            assert!(attr_of(&dom, "view", "src").is_some_and(|s| s.starts_with("/view.png")));
+            assert!(
+                dom.contains(
+                    "Goal: bottle,milk_carton,juice_box -&gt; bin 1; bowl,mug -&gt; bin 2"
+                ),
+                "the page does not show the goal:\n{dom}"
+            );
+            let (code, png) = http_bytes(&addr, "GET", "/view.png", "");
+            assert_eq!(code, 200);
+            assert!(png.starts_with(b"\x89PNG"), "/view.png is no PNG");
+            page_checked = true;
+        }
+        let target = sim.object_at(serde_json::from_value(ins["centroid"].clone()).unwrap());
+        let answer = match ins["action"]["kind"].as_str().unwrap() {
+            "bin" | "ask" if disputed.is_none() => {
+                // "That is not what I see", once: the loop must look again, not repeat it.
+                disputed = Some((ins["track"].as_u64().unwrap(), text.clone()));
+                "not_what_i_see"
+            }
+            "move" if !could_not => {
+                could_not = true;
+                "could_not"
+            }
+            "bin" => {
+                let bin = ins["action"]["bin"].as_str().unwrap().to_string();
+                let number: u32 = bin.trim_start_matches("bin ").parse().unwrap_or(9);
+                sim.world.pick(target, number).unwrap();
+                binned.push((target, bin));
+                "done"
+            }
+            "ask" => {
+                sim.world.pick(target, 0).unwrap();
+                binned.push((target, "asked".into()));
+                "done"
+            }
+            "move" => {
+                sim.world
+                    .move_to_clear_spot(target, 1000 + id)
+                    .unwrap()
+                    .expect("room on a table of four");
+                "done"
+            }
+            other => panic!("unknown action {other}"),
+        };
+        if let Some((track, first)) = &disputed
+            && answer == "done"
+            && ins["track"].as_u64() == Some(*track)
+        {
+            assert_ne!(&text, first, "a disputed instruction was given again");
+        }
+        // The camera keeps sending: a new frame after every answer, as a real one would.
+        sim.snap(&frames);
+        let (code, body) = http(
+            &addr,
+            "POST",
+            "/answer",
+            &format!(r#"{{"instruction": {id}, "answer": "{answer}", "note": "test"}}"#),
+        );
+        assert_eq!(code, 200, "{body}");
+        answered = id;
+    };
+    let status = child.0.wait().unwrap();
+    let stderr = log.join().unwrap();
+    assert!(status.success(), "gpsort sort --live failed: {stderr}");
+    assert!(
+        browser.is_none() || page_checked,
+        "no instruction reached the page"
+    );
+
+    // Every object left the table, each into the bin the goal gives its class (the model
+    // was trained on these very objects, so most are named right).
+    assert!(
+        sim.world.on_table().is_empty(),
+        "left: {:?}",
+        sim.world.on_table()
+    );
+    assert_eq!(binned.len(), 4);
+    let right = binned
+        .iter()
+        .filter(|(id, bin)| {
+            let cat = &sim.world.object(*id).unwrap().model.category;
+            let want = if cat == "mug" || cat == "bowl" {
+                "bin 2"
+            } else {
+                "bin 1"
+            };
+            bin == want
+        })
+        .count();
+    assert!(
+        right >= 2,
+        "only {right} of 4 in the goal's bin: {binned:?}"
+    );
+
+    // The summary and the log: what was asked, answered, and how the loop reacted.
+    let written: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    // (The page's JSON and the file's print the f32 centroids differently; the rest is equal.)
+    assert_eq!(written["text"], summary["text"]);
+    assert_eq!(written["outcome"], summary["outcome"]);
+    let outcome = &summary["outcome"];
+    assert_eq!(outcome["scored"], Value::Bool(false));
+    assert_eq!(outcome["disputed"], 1);
+    assert_eq!(outcome["failed"], 1);
+    // What the first look saw: the four objects, perhaps a piece of one more.
+    assert!(outcome["objects"].as_u64().unwrap() >= 4, "{outcome}");
+    let instructions = summary["instructions"].as_array().unwrap();
+    assert_eq!(instructions.len() as u64, answered);
+    assert!(
+        summary["text"]
+            .as_str()
+            .unwrap()
+            .contains("the table is clear")
+    );
+    assert!(summary["latency_seconds"]["median"].as_f64().unwrap() >= 0.0);
+    for k in 1..=answered {
+        assert!(out.join(format!("instruction{k:03}.png")).is_file());
+    }
+    let episode: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("episode.json")).unwrap()).unwrap();
+    assert_eq!(
+        episode["steps"].as_array().unwrap().last().unwrap()["result"],
+        "table clear"
+    );
+}
