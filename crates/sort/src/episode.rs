@@ -79,6 +79,10 @@ pub struct Step {
     pub reply: Option<Reply>,
     /// What happened (e.g. "binned correctly", "no free space").
     pub result: String,
+    /// What the loop noticed in this step's observation and how it reacted (e.g. an object
+    /// where one was just picked).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// How an episode ended up.
@@ -157,13 +161,26 @@ pub fn run_episode(
         .map(|i| config.actions_per_object * i.len().max(1));
     let mut first_seen: Option<usize> = None;
     let mut picks_retried = 0;
+    // Where objects were picked since the last look (track, centroid).
+    let mut picked_at: Vec<(usize, gpsort_cloud::Point)> = Vec::new();
     while budget.is_none_or(|b| spent(&outcome, b) < b) {
+        let mut notes = Vec::new();
         let observation = if must_observe {
             let cloud = table.observe().map_err(Error::Table)?;
             let detections = perception.perceive(&cloud).map_err(Error::Perception)?;
             let detections = merge_placed(perception, &cloud, &tracker, policy, detections)?;
             outcome.observations += 1;
+            let before: Vec<usize> = tracker.tracks().iter().map(|t| t.id).collect();
             tracker.update(detections);
+            notes = reappeared(&tracker, &before, &picked_at, config.track_gate);
+            for n in &notes {
+                if outcome.scored {
+                    tracing::debug!("{n}");
+                } else {
+                    tracing::warn!("{n}");
+                }
+            }
+            picked_at.clear();
             Some(
                 tracker
                     .tracks()
@@ -213,6 +230,7 @@ pub fn run_episode(
                     decision,
                     acted_on: None,
                     reply: None,
+                    notes,
                     result: if active.is_empty() && !tracker.tracks().is_empty() {
                         "only objects the goal leaves on the table".into()
                     } else {
@@ -250,6 +268,7 @@ pub fn run_episode(
                         outcome.picks += 1;
                         match &reply {
                             Reply::Done { .. } | Reply::NoSpace => {
+                                picked_at.push((track_id, track.detection.centroid));
                                 tracker.remove(track_id);
                                 binned.push((key, bin));
                                 must_observe = policy.observes_after_pick();
@@ -340,6 +359,7 @@ pub fn run_episode(
             acted_on,
             reply,
             result,
+            notes,
         });
         if table.objects_on_table().is_some_and(|o| o.is_empty()) && tracker.tracks().is_empty() {
             break;
@@ -356,6 +376,33 @@ pub fn run_episode(
         outcome,
         steps,
     })
+}
+
+/// Notes on objects seen where one was just picked: it was put back, or the pick took
+/// something else. The loop treats it as a new object (a new track, decided afresh).
+fn reappeared(
+    tracker: &Tracker,
+    before: &[usize],
+    picked_at: &[(usize, gpsort_cloud::Point)],
+    gate: f32,
+) -> Vec<String> {
+    tracker
+        .tracks()
+        .iter()
+        .filter(|t| !before.contains(&t.id))
+        .filter_map(|t| {
+            picked_at
+                .iter()
+                .find(|(_, at)| dist2(at, &t.detection.centroid) <= gate * gate)
+                .map(|(old, _)| {
+                    format!(
+                        "an object (#{}) is where #{old} was just picked: put back, or the pick \
+                         took something else? treated as a new object",
+                        t.id
+                    )
+                })
+        })
+        .collect()
 }
 
 /// Actions spent of a budget: an action the hand could not carry out or disputed is retried

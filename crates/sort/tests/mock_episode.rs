@@ -550,3 +550,58 @@ fn failed_and_disputed_actions_are_retried_and_logged_and_a_real_table_is_logged
         assert!(ep.steps.iter().any(|s| s.result.starts_with("disputed")));
     }
 }
+
+/// A person who says "done" to the first pick but puts the object back where it was.
+struct PutsBack {
+    table: MockTable,
+    put_back: bool,
+}
+
+impl Table for PutsBack {
+    fn observe(&mut self) -> Result<Cloud, BoxError> {
+        self.table.observe()
+    }
+    fn resolve(&self, d: &Detection) -> Option<ObjectKey> {
+        self.table.resolve(d)
+    }
+    fn pick(&mut self, object: ObjectKey, bin: Bin, r: &Request) -> Result<Reply, BoxError> {
+        if !self.put_back {
+            self.put_back = true;
+            return Ok(Reply::Done { at: None });
+        }
+        self.table.pick(object, bin, r)
+    }
+    fn move_to_clear_spot(&mut self, o: ObjectKey, s: u64, r: &Request) -> Result<Reply, BoxError> {
+        self.table.move_to_clear_spot(o, s, r)
+    }
+    fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
+        None
+    }
+    fn truth(&self, _: ObjectKey) -> Option<usize> {
+        None
+    }
+}
+
+#[test]
+fn an_object_back_where_one_was_picked_is_noted_and_decided_afresh() {
+    let (table, mut p) = scene(5, 3, 0.0, 100);
+    let mut t = PutsBack {
+        table,
+        put_back: false,
+    };
+    let ep = run_episode(
+        &mut t,
+        &mut p,
+        &policy("gp-ipm:0.5"),
+        &EpisodeConfig::default(),
+    )
+    .unwrap();
+    let noted: Vec<&String> = ep.steps.iter().flat_map(|s| &s.notes).collect();
+    assert_eq!(noted.len(), 1, "{noted:?}");
+    assert!(noted[0].contains("was just picked"));
+    assert!(
+        t.table.objects.is_empty(),
+        "the object put back is sorted after all"
+    );
+    assert_eq!(ep.outcome.picks, 4);
+}

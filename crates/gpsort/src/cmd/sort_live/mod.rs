@@ -512,7 +512,16 @@ fn summary<Ca: Camera, O: Operator>(
             .join("\n"),
         instructions: done.clone(),
         outcome: episode.map(|e| e.outcome.clone()),
-        faults: table.faults.clone(),
+        faults: table
+            .faults
+            .iter()
+            .cloned()
+            .chain(
+                episode
+                    .into_iter()
+                    .flat_map(|e| e.steps.iter().flat_map(|s| s.notes.clone())),
+            )
+            .collect(),
         latency_seconds: (!latencies.is_empty()).then(|| LatencySummary {
             median: latencies[latencies.len() / 2],
             max: *latencies.last().expect("not empty"),
