@@ -70,6 +70,9 @@ pub struct Instruction {
     pub novelty: Option<f64>,
     /// Centroid of the object's points, in the camera frame (metres).
     pub centroid: Point,
+    /// The axis-aligned box of the object's points, `[min, max]`, in the camera frame
+    /// (metres): with the centroid, what a grasp planner needs to find it.
+    pub bbox: Option<[Point; 2]>,
     /// How many points of the latest frame the object has.
     pub points: usize,
     /// The object's points in the latest frame (indices into it; not in the JSON, which
@@ -178,6 +181,7 @@ pub struct LiveTable<C, O> {
     key_base: u32,
     next_id: u64,
     observed_at: Instant,
+    last_frame: Option<Cloud>,
     /// Every instruction and its answer, in order.
     pub done: Vec<Done>,
     /// Faults met (camera silences, unusable frames), for the summary.
@@ -198,6 +202,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             key_base: 0,
             next_id: 0,
             observed_at: Instant::now(),
+            last_frame: None,
             done: Vec::new(),
             faults: Vec::new(),
         }
@@ -342,6 +347,10 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             best: (best_name, p),
             novelty: belief.novelty,
             centroid: request.detection.centroid,
+            bbox: self
+                .last_frame
+                .as_ref()
+                .and_then(|f| bounding_box(f, &request.detection.pixels)),
             points: request.detection.pixels.len(),
             pixels: request.detection.pixels.clone(),
             reason: request.reason.to_string(),
@@ -371,6 +380,7 @@ impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
                     self.key_base += self.keys.len() as u32;
                     self.keys.clear();
                     self.observed_at = Instant::now();
+                    self.last_frame = Some(frame.clone());
                     return Ok(frame);
                 }
                 Err(why) => {
@@ -476,6 +486,17 @@ fn agree(a: &Cloud, b: &Cloud, config: &LiveConfig) -> bool {
         }
     }
     changed as f64 <= config.settle_share * either.max(1) as f64
+}
+
+fn bounding_box(c: &Cloud, pixels: &[u32]) -> Option<[Point; 2]> {
+    let mut points = pixels.iter().filter_map(|&i| c.point(i as usize));
+    let first = points.next()?;
+    Some(points.fold([first, first], |[lo, hi], p| {
+        [
+            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+        ]
+    }))
 }
 
 fn centroid(c: &Cloud) -> [f32; 3] {

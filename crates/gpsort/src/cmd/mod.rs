@@ -13,6 +13,7 @@ pub mod info;
 pub mod input;
 pub mod learn;
 pub mod predict;
+pub mod robot_sim;
 pub mod scene;
 pub mod segment;
 pub mod serve;

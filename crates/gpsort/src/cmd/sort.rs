@@ -30,6 +30,11 @@ pub struct Args {
     /// docs/sort.md.
     #[arg(long, requires = "live")]
     pub goal: Option<String>,
+    /// With --live: a robot carries the instructions out instead of a person: `ros2` sends
+    /// each as JSON on /gpsort/instruction (std_msgs/String) and waits for the answer on
+    /// /gpsort/answer (docs/live.md). The page follows along.
+    #[arg(long, value_parser = ["ros2"], requires = "live")]
+    pub robot: Option<String>,
     /// With --live: where the operator page listens (port 0: any free port).
     #[arg(long, default_value = "127.0.0.1:8088", requires = "live")]
     pub page: String,

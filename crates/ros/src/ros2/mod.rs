@@ -21,6 +21,7 @@
 //! (keep-last-1 writers never wait for it).
 
 pub mod adapters;
+pub mod text;
 
 use std::collections::HashMap;
 use std::net::{IpAddr, Ipv4Addr};

@@ -5,6 +5,7 @@
 
 mod folder;
 mod page;
+pub mod robot;
 
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -23,6 +24,7 @@ use serde::Serialize;
 
 use self::folder::FolderCamera;
 use self::page::{ObjectRow, Page};
+use self::robot::{InputFrame, Ros2Robot};
 use super::sort::Args;
 use crate::study;
 
@@ -65,8 +67,13 @@ pub fn run(args: Args, live: &str) -> Result<()> {
     .remove(0);
     // A real table's goal says where unknown objects go.
     policy.bin_unknown = true;
+    let robot = args.robot.is_some();
     let config = LiveConfig {
-        answer_timeout: args.answer_timeout.map(Duration::from_secs_f64),
+        // A person may step away; a robot that does not answer in two minutes has a fault.
+        answer_timeout: args
+            .answer_timeout
+            .or(robot.then_some(120.0))
+            .map(Duration::from_secs_f64),
         camera_give_up: Duration::from_secs_f64(args.camera_timeout),
         ..LiveConfig::default()
     };
@@ -91,10 +98,26 @@ pub fn run(args: Args, live: &str) -> Result<()> {
         policy,
         pipeline: study::pipeline(&describer, model),
     };
-    let result = match source(live) {
+    let source = source(live);
+    let node2 = if matches!(source, Source::Ros2(_)) || robot {
+        let cfg = gpsort_ros::ros2::Ros2Config::from_env("gpsort_sort")?;
+        Some(gpsort_ros::ros2::Ros2Node::start(cfg).context("starting the ROS 2 node")?)
+    } else {
+        None
+    };
+    let frame: InputFrame = Arc::new(Mutex::new(None));
+    let hand = || -> Result<Hand<'_>> {
+        Ok(match &node2 {
+            Some(node) if robot => {
+                Hand::Robot(Box::new(Ros2Robot::new(node, frame.clone(), page.clone())?))
+            }
+            _ => Hand::Person(page.operator()),
+        })
+    };
+    let result = match source {
         Source::Folder(dir) => {
             let camera = FolderCamera::new(dir, args.scene_input.clone())?;
-            run.go(camera)
+            run.go(camera, hand()?)
         }
         Source::Ros1(topic) => {
             let node = gpsort_ros::ros1::Node::start(gpsort_ros::ros1::NodeConfig::from_env(
@@ -103,14 +126,15 @@ pub fn run(args: Args, live: &str) -> Result<()> {
             .context("starting the ROS 1 node")?;
             let out = no_outputs();
             let next = gpsort_ros::serve::ros1_source(&node, topic, &out, None)?;
-            run.go(RosCamera::new(next, format!("ROS 1 topic {topic}"), &args))
+            let name = format!("ROS 1 topic {topic}");
+            run.go(RosCamera::new(next, name, &args, frame.clone()), hand()?)
         }
         Source::Ros2(topic) => {
-            let cfg = gpsort_ros::ros2::Ros2Config::from_env("gpsort_sort")?;
-            let node = gpsort_ros::ros2::Ros2Node::start(cfg).context("starting the ROS 2 node")?;
+            let node = node2.as_ref().expect("started above for a ros2 source");
             let out = no_outputs();
-            let (next, _) = gpsort_ros::serve::ros2_source(&node, topic, &out, None)?;
-            run.go(RosCamera::new(next, format!("ROS 2 topic {topic}"), &args))
+            let (next, _) = gpsort_ros::serve::ros2_source(node, topic, &out, None)?;
+            let name = format!("ROS 2 topic {topic}");
+            run.go(RosCamera::new(next, name, &args, frame.clone()), hand()?)
         }
     };
     page.linger(Duration::from_secs_f64(args.linger));
@@ -129,19 +153,50 @@ fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
     }
 }
 
+/// Who carries the instructions out.
+enum Hand<'n> {
+    /// A person at the page.
+    Person(page::PageOperator),
+    /// A robot over ROS 2 (the page follows).
+    Robot(Box<Ros2Robot<'n>>),
+}
+
+impl Operator for Hand<'_> {
+    fn status(&mut self, status: &Status) {
+        match self {
+            Hand::Person(p) => p.status(status),
+            Hand::Robot(r) => r.status(status),
+        }
+    }
+
+    fn instruct(
+        &mut self,
+        instruction: &Instruction,
+        timeout: Option<Duration>,
+    ) -> Result<Option<Answer>, BoxError> {
+        match self {
+            Hand::Person(p) => p.instruct(instruction, timeout),
+            Hand::Robot(r) => r.instruct(instruction, timeout),
+        }
+    }
+}
+
 /// A live topic as the loop's camera.
 struct RosCamera<F> {
     next: F,
     name: String,
     frame: super::input::FrameArg,
+    /// The latest frame's `frame_id` and move into gpsort's camera frame, for the robot.
+    input_frame: InputFrame,
 }
 
 impl<F: FnMut() -> gpsort_ros::staged::Next> RosCamera<F> {
-    fn new(next: F, name: String, args: &Args) -> Self {
+    fn new(next: F, name: String, args: &Args, input_frame: InputFrame) -> Self {
         RosCamera {
             next,
             name,
             frame: args.scene_input.frame,
+            input_frame,
         }
     }
 }
@@ -160,9 +215,11 @@ impl<F: FnMut() -> gpsort_ros::staged::Next> Camera for RosCamera<F> {
                     let (convention, _) = scene
                         .convention(Path::new(&self.name), &input.cloud)
                         .map_err(|e| e.to_string())?;
-                    return Ok(Some(
-                        gpsort_cloud::frame::to_camera(&input.cloud, convention).0,
-                    ));
+                    let (cloud, to_camera) =
+                        gpsort_cloud::frame::to_camera(&input.cloud, convention);
+                    *self.input_frame.lock().expect("frame lock") =
+                        Some((input.header.frame_id.clone(), to_camera));
+                    return Ok(Some(cloud));
                 }
                 Next::Skip(why) => tracing::warn!("{}: skipping a message: {why}", self.name),
                 Next::End => return Err(format!("{} ended", self.name).into()),
@@ -199,7 +256,7 @@ struct Run<'a, C: ViewClassifier> {
 }
 
 impl<C: ViewClassifier> Run<'_, C> {
-    fn go(self, camera: impl Camera) -> Result<()> {
+    fn go(self, camera: impl Camera, hand: impl Operator) -> Result<()> {
         let out = &self.args.out;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let last = Arc::new(Mutex::new(LastView::default()));
@@ -213,7 +270,7 @@ impl<C: ViewClassifier> Run<'_, C> {
                 },
             );
         let operator = Showing {
-            inner: self.page.operator(),
+            inner: hand,
             page: self.page.clone(),
             last: last.clone(),
             palette: palette.clone(),

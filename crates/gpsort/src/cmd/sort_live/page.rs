@@ -143,6 +143,25 @@ impl Page {
         }
     }
 
+    /// Show an instruction someone else (a robot) carries out: the page only follows.
+    pub fn show_instruction(&self, instruction: &Instruction) {
+        let mut s = self.shared.0.lock().expect("page lock");
+        s.state.status = None;
+        s.state.instruction = Some(instruction.clone());
+    }
+
+    /// Record how an instruction shown with [`Page::show_instruction`] went.
+    pub fn record_answer(&self, instruction: &Instruction, answer: Option<&Answer>) {
+        let mut s = self.shared.0.lock().expect("page lock");
+        s.state.instruction = None;
+        s.state.history.push(format!(
+            "{}. {} — {}",
+            instruction.id,
+            instruction.text,
+            said(answer)
+        ));
+    }
+
     /// The operator that answers through this page.
     pub fn operator(&self) -> PageOperator {
         PageOperator {
@@ -200,16 +219,22 @@ impl Operator for PageOperator {
             }
         };
         s.state.instruction = None;
-        let said = match &answer {
-            Some(Answer::Done) => "done".to_string(),
-            Some(Answer::CouldNot(n)) => format!("could not ({n})"),
-            Some(Answer::NotWhatISee(n)) => format!("not what I see ({n})"),
-            None => "no answer".to_string(),
-        };
-        s.state
-            .history
-            .push(format!("{}. {} — {said}", instruction.id, instruction.text));
+        s.state.history.push(format!(
+            "{}. {} — {}",
+            instruction.id,
+            instruction.text,
+            said(answer.as_ref())
+        ));
         Ok(answer)
+    }
+}
+
+fn said(answer: Option<&Answer>) -> String {
+    match answer {
+        Some(Answer::Done) => "done".to_string(),
+        Some(Answer::CouldNot(n)) => format!("could not ({n})"),
+        Some(Answer::NotWhatISee(n)) => format!("not what I see ({n})"),
+        None => "no answer".to_string(),
     }
 }
 
