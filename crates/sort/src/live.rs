@@ -167,6 +167,8 @@ pub struct Done {
     /// Seconds from the settled frame being handed on to this instruction being given
     /// (perception and decision: what the operator waits for after the camera settles).
     pub latency: f64,
+    /// Seconds the observation before this instruction waited for a settled, usable frame.
+    pub settle: f64,
 }
 
 /// A real table seen by `camera`, acted on by `operator`, sorted towards `goal`.
@@ -181,6 +183,7 @@ pub struct LiveTable<C, O> {
     key_base: u32,
     next_id: u64,
     observed_at: Instant,
+    settle: f64,
     last_frame: Option<Cloud>,
     /// Every instruction and its answer, in order.
     pub done: Vec<Done>,
@@ -202,6 +205,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             key_base: 0,
             next_id: 0,
             observed_at: Instant::now(),
+            settle: 0.0,
             last_frame: None,
             done: Vec::new(),
             faults: Vec::new(),
@@ -297,6 +301,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             answer,
             seconds: started.elapsed().as_secs_f64(),
             latency,
+            settle: self.settle,
         });
         Ok(reply)
     }
@@ -380,6 +385,7 @@ impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
                     self.key_base += self.keys.len() as u32;
                     self.keys.clear();
                     self.observed_at = Instant::now();
+                    self.settle = since.elapsed().as_secs_f64();
                     self.last_frame = Some(frame.clone());
                     return Ok(frame);
                 }
