@@ -27,6 +27,7 @@ pub mod scorecard;
 pub mod sim;
 pub mod stats;
 pub mod table;
+pub mod teach;
 pub mod tracker;
 pub mod training;
 pub mod views;

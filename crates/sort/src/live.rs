@@ -47,6 +47,14 @@ pub enum Action {
     Ask,
     /// Move the object somewhere clear, turned, so that it can be looked at again.
     Move,
+    /// Put a new object alone on the table (teaching a category).
+    Place,
+    /// Turn the object on the spot about its vertical axis by about this many degrees
+    /// (teaching a category: the paper's training views, one every 20°).
+    Turn {
+        /// Degrees.
+        degrees: f64,
+    },
 }
 
 /// One instruction, with everything a person or a robot needs to carry it out.
@@ -341,6 +349,8 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
                 "move the unsure object #{} ({best_name}? {p:.2}) somewhere clear, turned",
                 request.track
             ),
+            // The sorting loop never asks these (teaching does, with its own words).
+            Action::Place | Action::Turn { .. } => request.reason.to_string(),
         };
         Instruction {
             id: self.next_id,

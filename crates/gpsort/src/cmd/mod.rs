@@ -19,6 +19,7 @@ pub mod segment;
 pub mod serve;
 pub mod sort;
 pub mod sort_live;
+pub mod teach;
 pub mod train;
 
 use indicatif::{ProgressBar, ProgressStyle};

@@ -3,8 +3,8 @@
 //! (the view coloured by class, the one instruction now, buttons for done / could not / that is
 //! not what I see); at the end the log, a picture per instruction and a summary are written.
 
-mod folder;
-mod page;
+pub mod folder;
+pub mod page;
 pub mod robot;
 
 use std::path::Path;
@@ -29,13 +29,13 @@ use super::sort::Args;
 use crate::study;
 
 /// Where frames come from, as `--live` names it.
-enum Source<'a> {
+pub enum Source<'a> {
     Folder(&'a Path),
     Ros1(&'a str),
     Ros2(&'a str),
 }
 
-fn source(arg: &str) -> Source<'_> {
+pub fn source(arg: &str) -> Source<'_> {
     if let Some(t) = arg.strip_prefix("ros1:") {
         Source::Ros1(t)
     } else if let Some(t) = arg.strip_prefix("ros2:") {
@@ -142,7 +142,7 @@ pub fn run(args: Args, live: &str) -> Result<()> {
     result
 }
 
-fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
+pub fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
     gpsort_ros::serve::Outputs {
         ros1: None,
         ros2: None,
@@ -182,7 +182,7 @@ impl Operator for Hand<'_> {
 }
 
 /// A live topic as the loop's camera.
-struct RosCamera<F> {
+pub struct RosCamera<F> {
     next: F,
     name: String,
     frame: super::input::FrameArg,
@@ -191,11 +191,21 @@ struct RosCamera<F> {
 }
 
 impl<F: FnMut() -> gpsort_ros::staged::Next> RosCamera<F> {
-    fn new(next: F, name: String, args: &Args, input_frame: InputFrame) -> Self {
+    pub fn new(next: F, name: String, args: &Args, input_frame: InputFrame) -> Self {
+        RosCamera::with_frame(next, name, args.scene_input.frame, input_frame)
+    }
+
+    /// A camera over `next`, whose clouds are in convention `frame`.
+    pub fn with_frame(
+        next: F,
+        name: String,
+        frame: super::input::FrameArg,
+        input_frame: InputFrame,
+    ) -> Self {
         RosCamera {
             next,
             name,
-            frame: args.scene_input.frame,
+            frame,
             input_frame,
         }
     }
@@ -439,7 +449,7 @@ impl ObjectRow {
 
 /// The view coloured by class, the instruction's object marked; `None` for an unorganized
 /// cloud (no sensor view to draw).
-fn picture(
+pub fn picture(
     cloud: &Cloud,
     table: &[u32],
     detections: &[Detection],
