@@ -75,7 +75,7 @@ struct Summary {
 /// Run `gpsort teach`.
 pub fn run(args: Args) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
-    if bundle.classes().iter().any(|c| *c == args.name) {
+    if bundle.classes().contains(&args.name) {
         bail!(
             "{:?} is already a class of {} (classes: {})",
             args.name,
@@ -132,10 +132,13 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// The object the operator shows: the largest segment with a code.
+/// An object shown: its points in the frame, their centroid, its code.
+type Shown = (Vec<u32>, gpsort_cloud::Point, Vec<f32>);
+
 fn shown_object(
     frame: &Cloud,
     describer: &gpsort_sort::pipeline::Describer,
-) -> Result<Option<(Vec<u32>, gpsort_cloud::Point, Vec<f32>)>> {
+) -> Result<Option<Shown>> {
     let params = gpsort_segment::Params::default();
     let (_, objects) = describe_scene(frame, &params, describer, study::MIN_OBJECT_POINTS)
         .map_err(|e| anyhow!("{e}"))?;
