@@ -26,10 +26,10 @@ fn gpsort() -> Command {
     Command::cargo_bin("gpsort").unwrap()
 }
 
-/// The tests' small real model (`common`), without "unknown": these tests compare what
-/// `serve` and `classify` call each object, and `serve`'s labels do not say "unknown" yet.
+/// The tests' small real model (`common`), with "unknown": these tests compare what `serve`
+/// and `classify` call each object, "unknown" included.
 fn model() -> &'static Path {
-    common::model_without_novelty()
+    common::model()
 }
 
 fn run_ok(cmd: &mut Command) -> (String, String) {

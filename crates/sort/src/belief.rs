@@ -6,6 +6,9 @@ use serde::Serialize;
 /// cannot veto a class forever when views are fused.
 const LOG_FLOOR: f64 = 1e-6;
 
+/// What an object is called when [`Belief::called`] names no class.
+pub const UNKNOWN: &str = "unknown";
+
 /// What the classifier believes about one object view (or, fused, about one object).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Belief {
@@ -50,6 +53,14 @@ impl Belief {
     /// fragment, a view too thin to describe: no view fused).
     pub fn called(&self) -> Option<usize> {
         (self.views > 0 && !self.is_unknown()).then(|| self.best().0)
+    }
+
+    /// The name the object is called by: its class among `classes` (in the order of the
+    /// probabilities), or [`UNKNOWN`].
+    pub fn called_name<'a>(&self, classes: &'a [String]) -> &'a str {
+        self.called()
+            .and_then(|c| classes.get(c))
+            .map_or(UNKNOWN, String::as_str)
     }
 
     /// The uniform belief over `n` classes (no evidence).
@@ -164,6 +175,14 @@ mod tests {
         assert_eq!(b.clone().with_novelty(Some(0.9)).called(), Some(1));
         assert_eq!(b.with_novelty(Some(1.2)).called(), None);
         assert_eq!(Belief::uniform(3).called(), None);
+        let names = ["a".to_string(), "b".to_string()];
+        assert_eq!(Belief::new(vec![0.2, 0.8], None).called_name(&names), "b");
+        assert_eq!(
+            Belief::new(vec![0.2, 0.8], None)
+                .with_novelty(Some(1.5))
+                .called_name(&names),
+            UNKNOWN
+        );
     }
 
     #[test]

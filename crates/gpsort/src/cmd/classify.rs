@@ -120,10 +120,7 @@ fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
         .enumerate()
         .map(|(i, d)| {
             let (_, p) = d.belief.best();
-            let class = d
-                .belief
-                .called()
-                .map_or_else(|| "unknown".to_string(), |c| classes[c].clone());
+            let class = d.belief.called_name(classes).to_string();
             ObjectReport {
                 id: i + 1,
                 points: d.pixels.len(),

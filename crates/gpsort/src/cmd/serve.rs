@@ -20,6 +20,7 @@ use gpsort_segment::Segmentation;
 use gpsort_show::ClassPalette;
 use gpsort_show::palette;
 use gpsort_sort::Detection;
+use gpsort_sort::belief::UNKNOWN;
 use gpsort_sort::perception::BoxError;
 use gpsort_sort::pipeline::ViewClassifier;
 use gpsort_sort::pipeline::{Pipeline, describe_objects};
@@ -359,8 +360,9 @@ pub fn segment_for<C>(
     }
 }
 
-/// Detections as the ROS crate's plain data: best class, its probability, the class colour
-/// shaded by that probability; the table's points when a segmentation is given.
+/// Detections as the ROS crate's plain data: the class an object is called (or "unknown",
+/// drawn in the palette's unknown colour), its most probable class's probability, the class
+/// colour shaded by that probability; the table's points when a segmentation is given.
 pub fn labelling_of(
     cloud: &Cloud,
     seg: Option<&Segmentation>,
@@ -371,8 +373,13 @@ pub fn labelling_of(
         .into_iter()
         .map(|d| {
             let (class, p) = d.belief.best();
-            let colour = palette::shade(palette.colour(class), p as f32);
-            LabelledObject::new(cloud, d.pixels, palette.name(class), p, colour)
+            match d.belief.called() {
+                Some(_) => {
+                    let colour = palette::shade(palette.colour(class), p as f32);
+                    LabelledObject::new(cloud, d.pixels, palette.name(class), p, colour)
+                }
+                None => LabelledObject::new(cloud, d.pixels, UNKNOWN, p, palette.unknown),
+            }
         })
         .collect();
     Labelling {

@@ -16,21 +16,12 @@ use gpsort_world::{Category, distractors, procedural};
 /// instance per category, 8 turntable views each, a 32-word codebook (a few seconds); its
 /// codes carry the view's shape above the table, as the demo's do, and "unknown" is
 /// calibrated against four simulated distractors.
-#[allow(dead_code)] // each test file compiles this module on its own and uses one of the two
 pub fn model() -> &'static Path {
     static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &MODEL.get_or_init(|| train(true)).1
+    &MODEL.get_or_init(train).1
 }
 
-/// The same model without a novelty calibration: every object gets its most probable class
-/// (what a model from before "unknown" existed does).
-#[allow(dead_code)] // each test file compiles this module on its own and uses one of the two
-pub fn model_without_novelty() -> &'static Path {
-    static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &MODEL.get_or_init(|| train(false)).1
-}
-
-fn train(with_novelty: bool) -> (tempfile::TempDir, PathBuf) {
+fn train() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let seed = 7;
     let models: Vec<_> = Category::ALL
@@ -64,7 +55,7 @@ fn train(with_novelty: bool) -> (tempfile::TempDir, PathBuf) {
         ..SvmOptions::default()
     };
     let svm = training::fit_svm(&x, &y, &names, &svm_opts).unwrap();
-    let novelty = with_novelty.then(|| {
+    let novelty = Some({
         let others: Vec<_> = distractors::generate_all(4, seed)
             .unwrap()
             .into_iter()

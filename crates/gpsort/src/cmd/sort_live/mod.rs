@@ -424,10 +424,7 @@ fn rows(detections: &[Detection], classes: &[String]) -> Vec<ObjectRow> {
             let (best, p) = d.belief.best();
             ObjectRow {
                 number: i + 1,
-                label: d
-                    .belief
-                    .called()
-                    .map_or("unknown".to_string(), |c| classes[c].clone()),
+                label: d.belief.called_name(classes).to_string(),
                 confidence: if d.belief.called().is_some() { p } else { 0.0 },
                 novelty: d.belief.novelty,
                 points: d.pixels.len(),
@@ -440,7 +437,7 @@ fn rows(detections: &[Detection], classes: &[String]) -> Vec<ObjectRow> {
 impl ObjectRow {
     /// An unknown object still shows what it looks most like.
     fn with_best(mut self, best: &str) -> ObjectRow {
-        if self.label == "unknown" && !best.is_empty() {
+        if self.label == gpsort_sort::belief::UNKNOWN && !best.is_empty() {
             self.label = format!("unknown (most like {best})");
         }
         self
