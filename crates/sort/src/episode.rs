@@ -173,6 +173,12 @@ pub fn run_episode(
             let before: Vec<usize> = tracker.tracks().iter().map(|t| t.id).collect();
             tracker.update(detections);
             notes = reappeared(&tracker, &before, &picked_at, config.track_gate);
+            notes.extend(tracker.take_unmoved().into_iter().map(|t| {
+                format!(
+                    "#{t} was to be moved but is where it was: its view is not counted as new \
+                     (was another object moved?)"
+                )
+            }));
             for n in &notes {
                 if outcome.scored {
                     tracing::debug!("{n}");

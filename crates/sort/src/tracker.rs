@@ -46,6 +46,7 @@ pub struct Tracker {
     tracks: Vec<Track>,
     next_id: usize,
     gate: f32,
+    unmoved: Vec<usize>,
 }
 
 /// How much wider the gate is for an object the loop has just moved.
@@ -58,6 +59,7 @@ impl Tracker {
             tracks: Vec::new(),
             next_id: 0,
             gate,
+            unmoved: Vec::new(),
         }
     }
 
@@ -133,7 +135,15 @@ impl Tracker {
                     let prev = &old[t];
                     let mut poses = prev.poses.clone();
                     let mut pose_clearance = prev.pose_clearance.clone();
-                    if prev.new_pose || poses.is_empty() {
+                    // Said to be moved "somewhere clear", yet where it was: not a new pose, so
+                    // not new evidence (a person may have moved another object instead).
+                    let unmoved = prev.new_pose
+                        && !prev.spot_known
+                        && dist2(&det.centroid, &prev.detection.centroid) <= self.gate * self.gate;
+                    if unmoved {
+                        self.unmoved.push(prev.id);
+                    }
+                    if (prev.new_pose && !unmoved) || poses.is_empty() {
                         poses.push(det.belief.clone());
                         pose_clearance.push(det.clearance);
                     } else {
@@ -175,6 +185,12 @@ impl Tracker {
             };
             self.tracks.push(track);
         }
+    }
+
+    /// Tracks whose object was said to be moved to an unknown spot but was seen where it was,
+    /// since the last call (their views were not counted as new).
+    pub fn take_unmoved(&mut self) -> Vec<usize> {
+        std::mem::take(&mut self.unmoved)
     }
 
     /// Where the objects moved since the last observation are expected.
@@ -326,6 +342,12 @@ mod tests {
         assert_eq!(tb.detection.centroid, [-0.6, 0.4, 1.0]);
         assert_eq!(tb.fused.views, 3);
         assert_eq!(tr.tracks().len(), 3);
+        // Said to be moved, but still where it was: not a new view.
+        tr.moved_somewhere(b);
+        tr.update(vec![det([-0.6, 0.41, 1.0], 0.9)]);
+        assert_eq!(tr.take_unmoved(), vec![b]);
+        assert_eq!(tr.get(b).unwrap().fused.views, 3);
+        assert!(tr.take_unmoved().is_empty());
         // An object that vanished is dropped; a new one gets a new id.
         tr.update(vec![det([0.9, 0.0, 1.0], 0.5)]);
         assert_eq!(tr.tracks().len(), 1);
