@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use pathfinding::prelude::{Matrix, kuhn_munkres};
 use serde::Serialize;
 
-use crate::pipeline::{LABEL_FIRST_OBJECT, LABEL_TABLE};
+use crate::segmentation::{LABEL_FIRST_OBJECT, LABEL_TABLE};
 
 /// What a ground-truth label means.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -30,6 +30,8 @@ mod occlusion;
 mod pipeline;
 mod plane;
 mod prism;
+mod segmentation;
+mod table;
 
 pub use cluster::{
     ClusterParams, euclidean_clusters, euclidean_clusters_with, organized_euclidean_clusters,
@@ -39,10 +41,11 @@ pub use fragment::{FRAGMENT_LENGTH, FRAGMENT_WIDTH};
 pub use geom::Plane;
 pub use hull::{Hull, TableFrame};
 pub use normals::{NormalParams, knn_normals, organized_normals, pixel_normal};
-pub use pipeline::{
-    Error, LABEL_FIRST_OBJECT, LABEL_NONE, LABEL_TABLE, Method, Object, PRIOR_MAX_SHIFT,
-    PRIOR_MAX_TURN_DEG, PRIOR_MIN_SUPPORT, Params, Segmentation, Table, TableSource, Timings,
-    segment, segment_with_table,
-};
+pub use pipeline::{segment, segment_with_table};
 pub use plane::{AxisConstraint, PlaneFit, RansacParams, fit_plane, refine_plane, refit_plane};
 pub use prism::prism_mask;
+pub use segmentation::{
+    Error, LABEL_FIRST_OBJECT, LABEL_NONE, LABEL_TABLE, Method, Object, Params, Segmentation,
+    Table, TableSource, Timings,
+};
+pub use table::{PRIOR_MAX_SHIFT, PRIOR_MAX_TURN_DEG, PRIOR_MIN_SUPPORT};

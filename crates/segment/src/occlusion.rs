@@ -11,7 +11,7 @@ use gpsort_cloud::Cloud;
 
 use crate::cluster::DisjointSets;
 use crate::hull::TableFrame;
-use crate::pipeline::LABEL_TABLE;
+use crate::segmentation::LABEL_TABLE;
 
 /// Tops of the two parts agree within this, metres.
 const SAME_TOP: f32 = 0.02;
