@@ -20,7 +20,7 @@ cd "$(dirname "$0")/../.."
 model=${1:-/tmp/demo/model}
 seconds=${2:-6}
 topic=/camera/depth_registered/points
-learn=${MOSD_LEARN:-/work/shared/data/scenes/mosd/learn}
+learn=${MOSD_LEARN:-../shared/data/scenes/mosd/learn}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 target=${CARGO_TARGET_DIR:-target}
