@@ -13,10 +13,13 @@ pub mod info;
 pub mod input;
 pub mod learn;
 pub mod predict;
+pub mod robot_sim;
 pub mod scene;
 pub mod segment;
 pub mod serve;
 pub mod sort;
+pub mod sort_live;
+pub mod teach;
 pub mod train;
 
 use indicatif::{ProgressBar, ProgressStyle};
