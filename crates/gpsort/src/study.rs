@@ -674,11 +674,9 @@ pub fn train(
         evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(err("SVM test"))?;
     let t = Instant::now();
     let describer = Describer {
-        fpfh: views.descriptors.fpfh,
-        voxel: views.descriptors.voxel,
+        spec: views.descriptors.clone(),
         codebook: codebook.clone(),
         encoder,
-        shape: views.descriptors.shape,
         novelty: None,
     };
     let clutter = clutter_views(known, &describer, calibration_scenes(cfg.quick), cfg.seed)?;

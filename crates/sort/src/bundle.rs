@@ -201,11 +201,9 @@ impl Bundle {
     /// The describer for this bundle's codebook and settings.
     pub fn describer(&self) -> Describer {
         Describer {
-            fpfh: self.descriptors.fpfh,
-            voxel: self.descriptors.voxel,
+            spec: self.descriptors.clone(),
             codebook: self.codebook.clone(),
             encoder: self.encoder,
-            shape: self.descriptors.shape,
             novelty: self.novelty.clone(),
         }
     }

@@ -422,7 +422,7 @@ pub fn describe(
     table: &Plane,
     spec: &DescriptorSpec,
 ) -> Result<ViewDescriptors, DescribeError> {
-    let rows = Describer::rows_of(object, &spec.fpfh, spec.voxel)?;
+    let rows = Describer::rows_of(object, spec)?;
     let shape = shape::describe_cloud(object, table)?;
     Ok(ViewDescriptors {
         category: view.category.clone(),

@@ -4,7 +4,7 @@
 use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::voxel_grid;
 use gpsort_features::shape::{self, Plane as TablePlane, SHAPE_LEN};
-use gpsort_features::{Codebook, Encoder, FpfhParams, describe};
+use gpsort_features::{Codebook, Encoder, describe};
 use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
 
 use std::sync::Arc;
@@ -13,6 +13,7 @@ use crate::Belief;
 use crate::clearance::clearances;
 use crate::novelty::NoveltyModel;
 use crate::perception::{BoxError, Detection, Perception};
+use crate::training::DescriptorSpec;
 
 /// Anything that turns one view's code into a class belief (the GP, the SVM, …).
 pub trait ViewClassifier {
@@ -32,17 +33,14 @@ pub trait ViewClassifier {
 /// Turns an object's points into its Bag-of-Words code.
 #[derive(Clone, Debug)]
 pub struct Describer {
-    /// FPFH (and normal) parameters.
-    pub fpfh: FpfhParams,
-    /// Voxel leaf (metres) applied to each object view before description; `None` keeps the
-    /// sensor's resolution.
-    pub voxel: Option<f32>,
+    /// How views are described: FPFH and normal parameters, the voxel leaf applied to each
+    /// object view first, whether codes carry the view's global shape ([`shape_block`]) —
+    /// the one spec training used, carried here rather than copied field by field.
+    pub spec: DescriptorSpec,
     /// The codebook.
     pub codebook: Codebook,
     /// The encoder.
     pub encoder: Encoder,
-    /// Append the view's global shape (height, footprint; [`shape_block`]) to its code.
-    pub shape: bool,
     /// How unlike the training views a code is ([`crate::novelty`]); `None` for models
     /// without a novelty calibration.
     pub novelty: Option<Arc<NoveltyModel>>,
@@ -79,18 +77,14 @@ pub enum DescribeError {
 impl Describer {
     /// The FPFH rows of an object view, flattened (after the optional voxel grid).
     pub fn descriptors(&self, object: &Cloud) -> Result<Vec<f32>, DescribeError> {
-        Self::rows_of(object, &self.fpfh, self.voxel)
+        Self::rows_of(object, &self.spec)
     }
 
-    /// The valid FPFH rows of `object`, flattened, after an optional voxel grid.
-    pub fn rows_of(
-        object: &Cloud,
-        fpfh: &FpfhParams,
-        voxel: Option<f32>,
-    ) -> Result<Vec<f32>, DescribeError> {
-        let d = match voxel {
-            Some(leaf) => describe(&voxel_grid(object, [leaf; 3], 0)?.cloud, fpfh)?,
-            None => describe(object, fpfh)?,
+    /// The valid FPFH rows of `object`, flattened, after the spec's voxel grid (if any).
+    pub fn rows_of(object: &Cloud, spec: &DescriptorSpec) -> Result<Vec<f32>, DescribeError> {
+        let d = match spec.voxel {
+            Some(leaf) => describe(&voxel_grid(object, [leaf; 3], 0)?.cloud, &spec.fpfh)?,
+            None => describe(object, &spec.fpfh)?,
         };
         if d.valid_count() == 0 {
             return Err(DescribeError::NoDescriptors(0));
@@ -122,7 +116,7 @@ impl Describer {
     ) -> Result<Vec<f32>, DescribeError> {
         let rows = self.descriptors(object)?;
         let mut code = self.encoder.encode(&self.codebook, &rows)?;
-        if self.shape {
+        if self.spec.shape {
             let table = table.ok_or(DescribeError::NoTable)?;
             code.extend(shape_block(&shape::describe_cloud(object, table)?));
         }

@@ -80,7 +80,7 @@ pub fn describe_views(
                     return;
                 }
                 let table = Plane::new(v.table_plane.0, v.table_plane.1);
-                let described = Describer::rows_of(&v.cloud, &spec.fpfh, spec.voxel)
+                let described = Describer::rows_of(&v.cloud, spec)
                     .and_then(|rows| Ok((rows, shape::describe_cloud(&v.cloud, &table)?)));
                 match described {
                     Ok((rows, shape)) => out.push(ViewDescriptors {

@@ -422,7 +422,7 @@ impl Stages {
                 // A first prediction forms the GP's predictive factors (≈ 0.3 s at n ≈ 1200);
                 // do it before the first frame arrives, not while frames queue behind it.
                 let width = describer.codebook.k()
-                    + if describer.shape {
+                    + if describer.spec.shape {
                         gpsort_features::shape::SHAPE_LEN
                     } else {
                         0
