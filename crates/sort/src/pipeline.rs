@@ -124,6 +124,15 @@ impl Describer {
     }
 }
 
+/// Time one frame's description and classification took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimes {
+    /// Cutting out each object, FPFH and the code.
+    pub describe: std::time::Duration,
+    /// The classifier.
+    pub classify: std::time::Duration,
+}
+
 /// Segmentation, description and classification in one [`Perception`].
 pub struct Pipeline<C> {
     /// Segmentation parameters.
@@ -246,9 +255,45 @@ impl<C: ViewClassifier> Pipeline<C> {
         &self,
         cloud: &Cloud,
     ) -> Result<(Option<Segmentation>, Vec<Detection>), BoxError> {
-        let (seg, objects) =
-            describe_scene(cloud, &self.segment, &self.describer, self.min_points)?;
-        Ok((seg, self.classify_objects(objects)?))
+        let Some(seg) = self.segment_scene(cloud)? else {
+            return Ok((None, Vec::new()));
+        };
+        let (detections, _) = self.classify_segmented(cloud, &seg)?;
+        Ok((Some(seg), detections))
+    }
+
+    /// The first half of [`Pipeline::detect`]: segment `cloud` (`None` when it has no valid
+    /// point at all: an empty scene is an answer, not a failure). Split out, with
+    /// [`Pipeline::classify_segmented`], so that a stream can segment one frame while it
+    /// classifies the one before.
+    pub fn segment_scene(&self, cloud: &Cloud) -> Result<Option<Segmentation>, BoxError> {
+        match segment(cloud, &self.segment) {
+            Ok(s) => Ok(Some(s)),
+            Err(gpsort_segment::Error::NoValidPoints { .. }) => Ok(None),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// The second half of [`Pipeline::detect`]: describe and classify the objects of `seg`
+    /// (of at least `min_points` points, in the segmentation's order; a view too thin to
+    /// describe gets a uniform belief), with the time each step took.
+    pub fn classify_segmented(
+        &self,
+        cloud: &Cloud,
+        seg: &Segmentation,
+    ) -> Result<(Vec<Detection>, StepTimes), BoxError> {
+        let t = std::time::Instant::now();
+        let objects = describe_objects(cloud, seg, &self.describer, self.min_points)?;
+        let describe = t.elapsed();
+        let t = std::time::Instant::now();
+        let detections = self.classify_objects(objects)?;
+        Ok((
+            detections,
+            StepTimes {
+                describe,
+                classify: t.elapsed(),
+            },
+        ))
     }
 
     /// Classify described objects, all codes in one batch (the GP's cost amortises over the

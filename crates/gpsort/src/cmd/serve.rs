@@ -22,8 +22,8 @@ use gpsort_show::palette;
 use gpsort_sort::Detection;
 use gpsort_sort::belief::UNKNOWN;
 use gpsort_sort::perception::BoxError;
+use gpsort_sort::pipeline::Pipeline;
 use gpsort_sort::pipeline::ViewClassifier;
-use gpsort_sort::pipeline::{Pipeline, describe_objects};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -311,29 +311,6 @@ pub fn per_message_path(prefix: &Path, index: u64, ext: &str) -> PathBuf {
     PathBuf::from(p)
 }
 
-/// Classify the objects of an already segmented cloud exactly as [`Pipeline::detect`] does
-/// (objects of at least `min_points` points, in the segmentation's order; a view too thin to
-/// describe gets a uniform belief). Split out so that segmentation and classification can
-/// run on different threads.
-pub fn classify_segmented<C: ViewClassifier>(
-    pipeline: &Pipeline<C>,
-    cloud: &Cloud,
-    seg: &Segmentation,
-    timing: Option<&mut StageTimes>,
-) -> Result<Vec<Detection>, BoxError> {
-    let mut times = StageTimes::default();
-    let t = Instant::now();
-    let objects = describe_objects(cloud, seg, &pipeline.describer, pipeline.min_points)?;
-    times.describe += t.elapsed();
-    let t = Instant::now();
-    let out = pipeline.classify_objects(objects)?;
-    times.classify += t.elapsed();
-    if let Some(t) = timing {
-        *t = times;
-    }
-    Ok(out)
-}
-
 /// Time spent on one frame's perception, by step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimes {
@@ -345,19 +322,6 @@ pub struct StageTimes {
     pub segment: Option<gpsort_segment::Timings>,
     /// Where the table plane came from.
     pub table_source: Option<gpsort_segment::TableSource>,
-}
-
-/// Segment with [`Pipeline::detect`]'s rule: a cloud without any valid point is an empty
-/// scene, not an error.
-pub fn segment_for<C>(
-    pipeline: &Pipeline<C>,
-    cloud: &Cloud,
-) -> Result<Option<Segmentation>, BoxError> {
-    match gpsort_segment::segment(cloud, &pipeline.segment) {
-        Ok(s) => Ok(Some(s)),
-        Err(gpsort_segment::Error::NoValidPoints { .. }) => Ok(None),
-        Err(e) => Err(e.into()),
-    }
 }
 
 /// Detections as the ROS crate's plain data: the class an object is called (or "unknown",
@@ -447,7 +411,7 @@ impl Stages {
             return Ok(None);
         };
         let Some(prior) = prior else {
-            return segment_for(pipeline, cloud);
+            return pipeline.segment_scene(cloud);
         };
         let seg = match prior.as_ref() {
             Some(table) => {
@@ -460,7 +424,7 @@ impl Stages {
                     }
                 }
             }
-            None => segment_for(pipeline, cloud)?,
+            None => pipeline.segment_scene(cloud)?,
         };
         *prior = seg.as_ref().map(|s| s.table.clone());
         Ok(seg)
@@ -472,7 +436,9 @@ impl Stages {
                 let Some(seg) = seg else {
                     return Ok(Labelling::default());
                 };
-                let d = classify_segmented(pipeline, cloud, &seg, Some(times))?;
+                let (d, steps) = pipeline.classify_segmented(cloud, &seg)?;
+                times.describe = steps.describe;
+                times.classify = steps.classify;
                 times.segment = Some(seg.timings);
                 times.table_source = Some(seg.table_source);
                 Ok(labelling_of(cloud, Some(&seg), d, palette))
