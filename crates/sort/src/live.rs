@@ -145,6 +145,17 @@ pub struct LiveConfig {
     /// No answer to an instruction for this long: the action counts as failed (`None`: wait
     /// for ever, as for a person who may step away).
     pub answer_timeout: Option<Duration>,
+    /// Set (by a Ctrl-C handler, say) to end the run: waits for a frame end with an error,
+    /// so that the caller can still write what was done.
+    pub stop: Option<&'static std::sync::atomic::AtomicBool>,
+}
+
+impl LiveConfig {
+    /// Whether the run was asked to stop.
+    pub fn stopped(&self) -> bool {
+        self.stop
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 impl Default for LiveConfig {
@@ -156,6 +167,7 @@ impl Default for LiveConfig {
             camera_warn: Duration::from_secs(5),
             camera_give_up: Duration::from_secs(120),
             answer_timeout: None,
+            stop: None,
         }
     }
 }
@@ -240,6 +252,9 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
     fn wait_for_frame(&mut self, since: Instant) -> Result<Cloud, BoxError> {
         let mut warned = false;
         loop {
+            if self.config.stopped() {
+                return Err("stopped while waiting for a frame".into());
+            }
             if let Some(f) = self.camera.next_frame(Duration::from_millis(250))? {
                 return Ok(f);
             }
@@ -293,6 +308,16 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             Some(Answer::CouldNot(why)) => Reply::Failed(or(why, "the operator could not")),
             Some(Answer::NotWhatISee(why)) => {
                 Reply::Disputed(or(why, "the operator says that is not what they see"))
+            }
+            None if self.config.stopped() => {
+                self.done.push(Done {
+                    instruction,
+                    answer: None,
+                    seconds: started.elapsed().as_secs_f64(),
+                    latency,
+                    settle: self.settle,
+                });
+                return Err("stopped before the instruction was answered".into());
             }
             None => {
                 let message = format!(

@@ -46,6 +46,26 @@ pub fn init_logging(verbose: u8) {
         .init();
 }
 
+/// A flag that the first Ctrl-C sets (a second one ends the process at once), for loops that
+/// should stop cleanly and say what they did.
+pub fn ctrl_c() -> &'static std::sync::atomic::AtomicBool {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        let installed = ctrlc::set_handler(|| {
+            if FLAG.swap(true, Ordering::Relaxed) {
+                std::process::exit(130);
+            }
+            eprintln!("gpsort: stopping (Ctrl-C again to quit at once)");
+        });
+        if let Err(e) = installed {
+            tracing::warn!("Ctrl-C will end the process without a summary: {e}");
+        }
+    });
+    &FLAG
+}
+
 /// A progress bar on stderr in gpsort's style; hidden when stderr is not a terminal.
 pub fn progress(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);

@@ -154,8 +154,10 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
     let turn = args.turn.unwrap_or(360.0 / args.views as f64);
     let config = LiveConfig {
         camera_give_up: Duration::from_secs_f64(args.camera_timeout),
+        stop: Some(super::ctrl_c()),
         ..LiveConfig::default()
     };
+    let stop = config.stop;
     let segment = gpsort_segment::Params::default();
     let screen = Box::new(move |c: &Cloud| {
         gpsort_segment::segment(c, &segment)
@@ -165,12 +167,12 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
     let classes = bundle.classes().to_vec();
     let mut table = LiveTable::new(
         camera,
-        page.operator(),
+        page.operator(stop),
         Goal::one_bin_per_class(&classes),
         config,
         screen,
     );
-    let mut operator = page.operator();
+    let mut operator = page.operator(stop);
     let captures = args.out.join("captures").join(name).join("taught");
     std::fs::create_dir_all(&captures)
         .with_context(|| format!("creating {}", captures.display()))?;
@@ -226,7 +228,14 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
                 );
                 break;
             }
-            Some(Answer::NotWhatISee(_)) | None => continue,
+            Some(Answer::NotWhatISee(_)) => continue,
+            None if stop.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed)) => {
+                bail!(
+                    "stopped (Ctrl-C) after {} views: the model is unchanged",
+                    codes.len()
+                )
+            }
+            None => continue,
         }
         let frame = table.observe().map_err(|e| anyhow!("{e}"))?;
         let Some((pixels, centroid, code)) = shown_object(&frame, &describer)? else {

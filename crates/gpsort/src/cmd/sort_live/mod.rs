@@ -75,8 +75,11 @@ pub fn run(args: Args, live: &str) -> Result<()> {
             .or(robot.then_some(120.0))
             .map(Duration::from_secs_f64),
         camera_give_up: Duration::from_secs_f64(args.camera_timeout),
+        // Ctrl-C ends the run with what was done written out.
+        stop: Some(super::ctrl_c()),
         ..LiveConfig::default()
     };
+    let stop = config.stop;
     let page = Arc::new(Page::start(&args.page, goal.to_string())?);
     eprintln!("gpsort sort: operator page at http://{}/", page.addr());
     eprintln!(
@@ -108,10 +111,13 @@ pub fn run(args: Args, live: &str) -> Result<()> {
     let frame: InputFrame = Arc::new(Mutex::new(None));
     let hand = || -> Result<Hand<'_>> {
         Ok(match &node2 {
-            Some(node) if robot => {
-                Hand::Robot(Box::new(Ros2Robot::new(node, frame.clone(), page.clone())?))
-            }
-            _ => Hand::Person(page.operator()),
+            Some(node) if robot => Hand::Robot(Box::new(Ros2Robot::new(
+                node,
+                frame.clone(),
+                page.clone(),
+                stop,
+            )?)),
+            _ => Hand::Person(page.operator(stop)),
         })
     };
     let result = match source {

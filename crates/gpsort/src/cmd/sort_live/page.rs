@@ -162,10 +162,12 @@ impl Page {
         ));
     }
 
-    /// The operator that answers through this page.
-    pub fn operator(&self) -> PageOperator {
+    /// The operator that answers through this page; waiting for an answer ends (as
+    /// "no answer") when `stop` is set.
+    pub fn operator(&self, stop: Option<&'static std::sync::atomic::AtomicBool>) -> PageOperator {
         PageOperator {
             shared: self.shared.clone(),
+            stop,
         }
     }
 }
@@ -182,6 +184,7 @@ impl Drop for Page {
 /// The person at the page.
 pub struct PageOperator {
     shared: Arc<(Mutex<Shared>, Condvar)>,
+    stop: Option<&'static std::sync::atomic::AtomicBool>,
 }
 
 impl Operator for PageOperator {
@@ -207,16 +210,23 @@ impl Operator for PageOperator {
             {
                 break Some(a);
             }
-            match until {
-                None => s = answered.wait(s).expect("page lock"),
-                Some(u) => {
-                    let now = Instant::now();
-                    if now >= u {
-                        break None;
-                    }
-                    s = answered.wait_timeout(s, u - now).expect("page lock").0;
-                }
+            if self
+                .stop
+                .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+            {
+                break None;
             }
+            // Wake now and then to notice a stop.
+            let now = Instant::now();
+            let wake = now + Duration::from_millis(250);
+            let wake = until.map_or(wake, |u| u.min(wake));
+            if until.is_some_and(|u| now >= u) {
+                break None;
+            }
+            s = answered
+                .wait_timeout(s, wake.saturating_duration_since(now))
+                .expect("page lock")
+                .0;
         };
         s.state.instruction = None;
         s.state.history.push(format!(

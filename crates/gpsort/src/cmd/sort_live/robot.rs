@@ -46,11 +46,17 @@ pub struct Ros2Robot<'n> {
     answers: TextSubscription,
     frame: InputFrame,
     page: Arc<Page>,
+    stop: Option<&'static std::sync::atomic::AtomicBool>,
 }
 
 impl<'n> Ros2Robot<'n> {
     /// Advertise the instruction topic and subscribe to the answers.
-    pub fn new(node: &'n Ros2Node, frame: InputFrame, page: Arc<Page>) -> anyhow::Result<Self> {
+    pub fn new(
+        node: &'n Ros2Node,
+        frame: InputFrame,
+        page: Arc<Page>,
+        stop: Option<&'static std::sync::atomic::AtomicBool>,
+    ) -> anyhow::Result<Self> {
         node.advertise(INSTRUCTION_TOPIC, STRING)?;
         let answers = node.subscribe_text(ANSWER_TOPIC)?;
         Ok(Ros2Robot {
@@ -58,6 +64,7 @@ impl<'n> Ros2Robot<'n> {
             answers,
             frame,
             page,
+            stop,
         })
     }
 
@@ -108,7 +115,10 @@ impl Operator for Ros2Robot<'_> {
                 self.node.publish(INSTRUCTION_TOPIC, payload.clone());
                 sent = Some(Instant::now());
             }
-            if timeout.is_some_and(|t| started.elapsed() >= t) {
+            let stopped = self
+                .stop
+                .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
+            if stopped || timeout.is_some_and(|t| started.elapsed() >= t) {
                 break None;
             }
             let Some(message) = self.answers.next(Duration::from_millis(200)) else {
