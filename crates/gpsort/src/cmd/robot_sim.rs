@@ -14,6 +14,7 @@ use anyhow::{Context, Result};
 use gpsort_ros::pointcloud2::{Header, PointCloud2, Stamp};
 use gpsort_ros::ros2::text::{STRING, encode_string};
 use gpsort_ros::ros2::{POINTCLOUD2, Ros2Config, Ros2Node};
+use gpsort_world::hand::{Hand, MoveOutcome, PickOutcome};
 use gpsort_world::{Arrangement, Camera, Category, SceneSpec, World, object_of_label, procedural};
 use serde::Serialize;
 use serde_json::Value;
@@ -44,6 +45,10 @@ pub struct Args {
     /// Keep a JSON record of the table and every action here (rewritten after each action).
     #[arg(long)]
     report: Option<PathBuf>,
+    /// `oracle` (every action done exactly) or `realistic` (grasps miss, objects slip, land
+    /// tilted or fall off, with gpsort-world's documented probabilities; docs/world.md).
+    #[arg(long, default_value = "oracle")]
+    hand: gpsort_world::hand::Hand,
     /// Exit this many seconds after the table became empty (default: run until stopped).
     #[arg(long, value_name = "SECONDS")]
     exit_when_clear: Option<f64>,
@@ -149,6 +154,7 @@ fn bin_number(name: &str, bins: &mut Vec<String>) -> u32 {
 /// Carry out one instruction; the answer and what was done.
 fn carry_out(
     world: &mut World,
+    hand: &Hand,
     frame: &Frame,
     ins: &Value,
     bins: &mut Vec<String>,
@@ -167,6 +173,13 @@ fn carry_out(
         answer: "done".into(),
         note: String::new(),
     };
+    let seed = 0x5eed ^ id;
+    let pick = |world: &mut World, t: u32, n: u32| match world.pick_with(t, n, hand, seed) {
+        Ok(PickOutcome::Picked { .. }) => Ok(()),
+        Ok(PickOutcome::Missed { .. }) => Err("the grasp missed".to_string()),
+        Ok(PickOutcome::Slipped { .. }) => Err("it slipped out of the gripper".to_string()),
+        Err(e) => Err(e.to_string()),
+    };
     let result: Result<(), String> = match (kind.as_str(), target) {
         (_, None) => Err("nothing there".into()),
         ("bin", Some(t)) => {
@@ -176,17 +189,19 @@ fn carry_out(
                 .to_string();
             action.bin = Some(bin.clone());
             let n = bin_number(&bin, bins);
-            world.pick(t, n).map(|_| ()).map_err(|e| e.to_string())
+            pick(world, t, n)
         }
         ("ask", Some(t)) => {
             // A robot cannot say what it is: it goes to the place for objects it was asked about.
             action.bin = Some("asked".into());
             let n = bin_number("asked", bins);
-            world.pick(t, n).map(|_| ()).map_err(|e| e.to_string())
+            pick(world, t, n)
         }
-        ("move", Some(t)) => match world.move_to_clear_spot(t, 0x5eed ^ id) {
-            Ok(Some(_)) => Ok(()),
-            Ok(None) => Err("no free space".into()),
+        ("move", Some(t)) => match world.move_with(t, hand, seed) {
+            Ok(MoveOutcome::Placed { .. }) => Ok(()),
+            Ok(MoveOutcome::NoSpace) => Err("no free space".into()),
+            Ok(MoveOutcome::Missed { .. }) => Err("the grasp missed".into()),
+            Ok(MoveOutcome::SlidOff) => Err("dropped it off the table".into()),
             Err(e) => Err(e.to_string()),
         },
         (other, Some(_)) => Err(format!("unknown action {other:?}")),
@@ -236,10 +251,11 @@ pub fn run(args: Args) -> Result<()> {
     node.advertise(ANSWER_TOPIC, STRING)?;
     let mut instructions = node.subscribe_text(INSTRUCTION_TOPIC)?;
     eprintln!(
-        "gpsort robot-sim: {} objects ({}, seed {}), frames on {} at {} Hz; instructions on {INSTRUCTION_TOPIC}",
+        "gpsort robot-sim: {} objects ({}, seed {}), {} hand, frames on {} at {} Hz; instructions on {INSTRUCTION_TOPIC}",
         world.on_table().len(),
         args.condition,
         args.seed,
+        args.hand,
         args.topic,
         args.rate
     );
@@ -271,7 +287,8 @@ pub fn run(args: Args) -> Result<()> {
                 let id = ins["id"].as_u64().unwrap_or(0);
                 // A repeated instruction is answered from the record, never carried out twice.
                 if let std::collections::hash_map::Entry::Vacant(slot) = answered.entry(id) {
-                    let (answer, action) = carry_out(&mut world, &frame, &ins, &mut bins);
+                    let (answer, action) =
+                        carry_out(&mut world, &args.hand, &frame, &ins, &mut bins);
                     eprintln!(
                         "instruction {id}: {} → {}{}",
                         ins["text"].as_str().unwrap_or(""),
