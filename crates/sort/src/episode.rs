@@ -273,7 +273,7 @@ pub fn run_episode(
                     _ => {
                         outcome.picks += 1;
                         match &reply {
-                            Reply::Done { .. } | Reply::NoSpace => {
+                            Reply::Done { .. } | Reply::Fallen { .. } | Reply::NoSpace => {
                                 picked_at.push((track_id, track.detection.centroid));
                                 tracker.remove(track_id);
                                 binned.push((key, bin));
@@ -319,6 +319,11 @@ pub fn run_episode(
                         tracker.moved_somewhere(track_id);
                         must_observe = true;
                         "moved somewhere clear".to_string()
+                    }
+                    Reply::Fallen { at } => {
+                        tracker.moved_fallen(track_id, *at);
+                        must_observe = true;
+                        "moved, but it did not land standing: that view is not trusted".to_string()
                     }
                     Reply::NoSpace => {
                         tracker.mark_immovable(track_id);

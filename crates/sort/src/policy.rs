@@ -594,6 +594,7 @@ mod tests {
             spot_known: true,
             refused: Vec::new(),
             left: false,
+            fallen: false,
         }
     }
 

@@ -157,9 +157,18 @@ impl Table for SimTable {
         }
         Ok(match self.world.move_with(object, &self.hand, seed)? {
             // Where it really settled (tilted, lying, or against another object).
-            MoveOutcome::Placed { centre, .. } => Reply::Done {
-                at: Some(self.camera.to_camera(centre)),
-            },
+            MoveOutcome::Placed {
+                centre, landing, ..
+            } => {
+                let at = Some(self.camera.to_camera(centre));
+                // The hand knows how it set the object down, as a robot checking its
+                // placement would.
+                if landing == gpsort_world::hand::Landing::Upright {
+                    Reply::Done { at }
+                } else {
+                    Reply::Fallen { at }
+                }
+            }
             MoveOutcome::NoSpace => Reply::NoSpace,
             MoveOutcome::Missed { probability } => {
                 Reply::Failed(format!("the grasp missed (p = {probability:.2})"))

@@ -55,6 +55,13 @@ pub enum Reply {
         /// The new centroid, in the observation frame.
         at: Option<Point>,
     },
+    /// A move was done, but the object did not come to rest standing (tilted or lying, as a
+    /// robot that checks its placement can tell): a view of it there is unlike the training
+    /// views, which all stand upright, so the loop does not trust it as a placed view.
+    Fallen {
+        /// The new centroid, in the observation frame, if known.
+        at: Option<Point>,
+    },
     /// A move found no free space: the object is where it was.
     NoSpace,
     /// The hand tried and could not (a grasp that missed, an object out of reach): the object

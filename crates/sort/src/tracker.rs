@@ -38,6 +38,9 @@ pub struct Track {
     pub refused: Vec<Bin>,
     /// The sorting goal leaves this object on the table: no more actions on it.
     pub left: bool,
+    /// Its last move left it tilted or lying: the view of that pose is not trusted as a view
+    /// of an object standing clear.
+    pub fallen: bool,
 }
 
 /// Associates detections with tracks.
@@ -145,10 +148,13 @@ impl Tracker {
                     }
                     if (prev.new_pose && !unmoved) || poses.is_empty() {
                         poses.push(det.belief.clone());
-                        pose_clearance.push(det.clearance);
+                        // A pose it fell into is fused as evidence, never trusted as a view
+                        // of it standing clear (see `placed_clear_belief`).
+                        pose_clearance.push(if prev.fallen { 0.0 } else { det.clearance });
                     } else {
                         *poses.last_mut().expect("not empty") = det.belief.clone();
-                        *pose_clearance.last_mut().expect("parallel to poses") = det.clearance;
+                        *pose_clearance.last_mut().expect("parallel to poses") =
+                            if prev.fallen { 0.0 } else { det.clearance };
                     }
                     Track {
                         id: prev.id,
@@ -163,6 +169,7 @@ impl Tracker {
                         spot_known: true,
                         refused: prev.refused.clone(),
                         left: prev.left,
+                        fallen: prev.fallen,
                     }
                 }
                 None => {
@@ -180,6 +187,7 @@ impl Tracker {
                         spot_known: true,
                         refused: Vec::new(),
                         left: false,
+                        fallen: false,
                     }
                 }
             };
@@ -218,6 +226,7 @@ impl Tracker {
             t.moves += 1;
             t.new_pose = true;
             t.spot_known = true;
+            t.fallen = false;
             t.detection.centroid = to;
         }
     }
@@ -229,6 +238,18 @@ impl Tracker {
             t.moves += 1;
             t.new_pose = true;
             t.spot_known = false;
+            t.fallen = false;
+        }
+    }
+
+    /// Record that a track's object was moved to `to` but did not land standing.
+    pub fn moved_fallen(&mut self, id: usize, to: Option<Point>) {
+        match to {
+            Some(p) => self.moved(id, p),
+            None => self.moved_somewhere(id),
+        }
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.fallen = true;
         }
     }
 
@@ -352,5 +373,29 @@ mod tests {
         tr.update(vec![det([0.9, 0.0, 1.0], 0.5)]);
         assert_eq!(tr.tracks().len(), 1);
         assert!(tr.tracks()[0].id > b.max(a));
+    }
+
+    #[test]
+    fn a_pose_the_object_fell_into_is_fused_but_never_trusted_as_standing_clear() {
+        let mut tr = Tracker::new(0.03);
+        tr.update(vec![det([0.0, 0.0, 1.0], 0.6)]);
+        let id = tr.tracks()[0].id;
+        tr.moved_fallen(id, Some([0.3, 0.0, 1.0]));
+        tr.update(vec![det([0.3, 0.0, 1.0], 0.9)]);
+        let t = tr.get(id).unwrap();
+        assert_eq!(t.fused.views, 2, "the fallen view is still evidence");
+        assert!(
+            t.placed_clear_belief(0.01).is_none(),
+            "but not a trusted placed view"
+        );
+        // Seen again where it lies: still untrusted.
+        tr.update(vec![det([0.3, 0.0, 1.0], 0.9)]);
+        assert!(tr.get(id).unwrap().placed_clear_belief(0.01).is_none());
+        // Moved again and standing: trusted.
+        tr.moved(id, [0.6, 0.0, 1.0]);
+        tr.update(vec![det([0.6, 0.0, 1.0], 0.8)]);
+        let t = tr.get(id).unwrap();
+        assert_eq!(t.fused.views, 3);
+        assert_eq!(t.placed_clear_belief(0.01).unwrap().views, 1);
     }
 }
