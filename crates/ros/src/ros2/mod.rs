@@ -306,17 +306,7 @@ impl Ros2Node {
 
     /// Subscribe to a PointCloud2 topic.
     pub fn subscribe_pointcloud2(&self, topic: &str) -> Result<Subscription, Ros2Error> {
-        // The topic's QoS too: the receive cache takes its limits from the topic first.
-        let q = reader_qos(self.config.qos == Qos::SensorData);
-        let t = self.topic(topic, POINTCLOUD2, &q)?;
-        let mut reader = self
-            .subscriber
-            .create_simple_datareader_no_key::<SampleIn, SampleIn>(&t, Some(q))
-            .map_err(|e| create(format!("a reader for {topic}"))(e.to_string()))?;
-        let poll = mio1::Poll::new().map_err(|e| create("a poll")(e.to_string()))?;
-        poll.registry()
-            .register(&mut reader, mio1::Token(0), mio1::Interest::READABLE)
-            .map_err(|e| create("a poll registration")(e.to_string()))?;
+        let (reader, poll) = self.reader::<SampleIn>(topic, POINTCLOUD2)?;
         Ok(Subscription {
             reader,
             poll,
@@ -324,6 +314,29 @@ impl Ros2Node {
             last_seq: HashMap::new(),
             stats: SubscriptionStats::default(),
         })
+    }
+
+    /// A keep-last-1 reader of `topic` (the node's QoS) and a poll it wakes when readable.
+    fn reader<D>(
+        &self,
+        topic: &str,
+        ty: MsgType,
+    ) -> Result<(rustdds::no_key::SimpleDataReader<D, D>, mio1::Poll), Ros2Error>
+    where
+        D: 'static + rustdds::no_key::DeserializerAdapter<D>,
+    {
+        // The topic's QoS too: the receive cache takes its limits from the topic first.
+        let q = reader_qos(self.config.qos == Qos::SensorData);
+        let t = self.topic(topic, ty, &q)?;
+        let mut reader = self
+            .subscriber
+            .create_simple_datareader_no_key::<D, D>(&t, Some(q))
+            .map_err(|e| create(format!("a reader for {topic}"))(e.to_string()))?;
+        let poll = mio1::Poll::new().map_err(|e| create("a poll")(e.to_string()))?;
+        poll.registry()
+            .register(&mut reader, mio1::Token(0), mio1::Interest::READABLE)
+            .map_err(|e| create("a poll registration")(e.to_string()))?;
+        Ok((reader, poll))
     }
 
     /// Wait, at most `max_wait` per topic, until every reliable subscriber has acknowledged
@@ -361,6 +374,23 @@ impl Ros2Node {
             self.publish_failed.load(Ordering::Relaxed),
         )
     }
+}
+
+/// Wait on a reader's poll until it is readable, at most 50 ms at a time and never past
+/// `deadline` (woken by the reader's notification; the bounded wait re-checks regardless).
+/// `false` once the deadline has passed.
+fn wait_readable(poll: &mut mio1::Poll, events: &mut mio1::Events, deadline: Instant) -> bool {
+    let left = deadline.saturating_duration_since(Instant::now());
+    if left.is_zero() {
+        return false;
+    }
+    if let Err(e) = poll.poll(events, Some(left.min(Duration::from_millis(50))))
+        && e.kind() != std::io::ErrorKind::Interrupted
+    {
+        tracing::warn!("ROS 2: poll: {e}");
+        std::thread::sleep(left.min(Duration::from_millis(10)));
+    }
+    true
 }
 
 /// `/a/b/c` → (`/a/b`, `c`); `c` → (`/`, `c`).
@@ -425,18 +455,8 @@ impl Subscription {
                     return Some((Err(DecodeError::Transport(format!("{e:?}"))), started));
                 }
             }
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() {
+            if !wait_readable(&mut self.poll, &mut self.events, deadline) {
                 return None;
-            }
-            // Woken by the reader's notification; the bounded wait re-checks regardless.
-            if let Err(e) = self
-                .poll
-                .poll(&mut self.events, Some(left.min(Duration::from_millis(50))))
-                && e.kind() != std::io::ErrorKind::Interrupted
-            {
-                tracing::warn!("ROS 2: poll: {e}");
-                std::thread::sleep(left.min(Duration::from_millis(10)));
             }
         }
     }

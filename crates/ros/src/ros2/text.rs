@@ -8,7 +8,7 @@ use rustdds::RepresentationIdentifier;
 use rustdds::mio1;
 use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter};
 
-use super::{MsgType, Ros2Error, Ros2Node, create, reader_qos};
+use super::{MsgType, Ros2Error, Ros2Node, wait_readable};
 use crate::DecodeError;
 use crate::wire::{Cursor, Writer};
 
@@ -85,16 +85,7 @@ pub struct TextSubscription {
 impl Ros2Node {
     /// Subscribe to a `std_msgs/String` topic.
     pub fn subscribe_text(&self, topic: &str) -> Result<TextSubscription, Ros2Error> {
-        let q = reader_qos(self.config.qos == super::Qos::SensorData);
-        let t = self.topic(topic, STRING, &q)?;
-        let mut reader = self
-            .subscriber
-            .create_simple_datareader_no_key::<TextIn, TextIn>(&t, Some(q))
-            .map_err(|e| create(format!("a reader for {topic}"))(e.to_string()))?;
-        let poll = mio1::Poll::new().map_err(|e| create("a poll")(e.to_string()))?;
-        poll.registry()
-            .register(&mut reader, mio1::Token(0), mio1::Interest::READABLE)
-            .map_err(|e| create("a poll registration")(e.to_string()))?;
+        let (reader, poll) = self.reader::<TextIn>(topic, STRING)?;
         Ok(TextSubscription {
             reader,
             poll,
@@ -114,17 +105,8 @@ impl TextSubscription {
                 Ok(None) => {}
                 Err(e) => return Some(Err(DecodeError::Transport(format!("{e:?}")))),
             }
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() {
+            if !wait_readable(&mut self.poll, &mut self.events, deadline) {
                 return None;
-            }
-            if let Err(e) = self
-                .poll
-                .poll(&mut self.events, Some(left.min(Duration::from_millis(50))))
-                && e.kind() != std::io::ErrorKind::Interrupted
-            {
-                tracing::warn!("ROS 2: poll: {e}");
-                std::thread::sleep(left.min(Duration::from_millis(10)));
             }
         }
     }
