@@ -2,19 +2,11 @@
 //! decode and every table must have rows. Runs when `chromium` is on PATH; under `CI` a missing
 //! browser is a failure, not a skip.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn chromium() -> Option<&'static str> {
-    ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|b| {
-            Command::new(b)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
-}
+use std::path::Path;
+
+use common::{chromium, dump_dom};
 
 fn attr<'a>(dom: &'a str, name: &str) -> Option<&'a str> {
     let key = format!("{name}=\"");
@@ -53,24 +45,12 @@ fn quick_report_loads_every_figure_and_table_in_chromium() {
     let html = out.join("report.html");
     assert!(html.is_file());
     let profile = dir.path().join("profile");
-    let dump = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--virtual-time-budget=10000",
-            "--dump-dom",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("file://{}", html.display()))
-        .output()
-        .unwrap();
-    let dom = String::from_utf8_lossy(&dump.stdout);
+    let dom = dump_dom(
+        browser,
+        &format!("file://{}", html.display()),
+        &profile,
+        10000,
+    );
     assert_eq!(
         attr(&dom, "data-checked"),
         Some("yes"),

@@ -10,14 +10,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-struct Killed(std::process::Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use common::Killed;
 
 #[test]
 fn sort_live_sorts_a_simulated_robots_table_over_ros2_only() {

@@ -9,49 +9,16 @@
 mod common;
 
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use gpsort_world::{Arrangement, Category, SceneSpec, World, object_of_label, procedural};
 use serde_json::Value;
 
-fn chromium() -> Option<&'static str> {
-    ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|b| {
-            Command::new(b)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
-}
-
-/// One HTTP exchange with the page (`Connection: close`): status code and body.
-fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
-    let (code, bytes) = http_bytes(addr, method, path, body);
-    (code, String::from_utf8(bytes).unwrap())
-}
-
-fn http_bytes(addr: &str, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
-        body.len()
-    )
-    .unwrap();
-    let mut reply = Vec::new();
-    s.read_to_end(&mut reply).unwrap();
-    let split = reply.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
-    let head = String::from_utf8_lossy(&reply[..split]);
-    let code = head.split_whitespace().nth(1).unwrap().parse().unwrap();
-    (code, reply[split + 4..].to_vec())
-}
+use common::{Killed, chromium, dump_dom, http, http_bytes};
 
 fn state(addr: &str) -> Value {
     let (code, body) = http(addr, "GET", "/state", "");
@@ -103,35 +70,6 @@ impl Sim {
             .unwrap()
             .0
     }
-}
-
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-    }
-}
-
-fn dump_dom(browser: &str, url: &str, profile: &Path) -> String {
-    let out = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--virtual-time-budget=3000",
-            "--dump-dom",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(url)
-        .output()
-        .unwrap();
-    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 /// The value of attribute `name` in the element with id `id` of a dumped DOM.
@@ -245,7 +183,12 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
         let text = ins["text"].as_str().unwrap().to_string();
         if let (Some(b), false) = (browser, page_checked) {
             // The page as a person sees it: the instruction, and buttons that answer it.
-            let dom = dump_dom(b, &format!("http://{addr}/"), &dir.path().join("profile"));
+            let dom = dump_dom(
+                b,
+                &format!("http://{addr}/"),
+                &dir.path().join("profile"),
+                3000,
+            );
             assert!(
                 dom.contains(&text),
                 "the page does not show {text:?}:\n{dom}"

@@ -1,7 +1,14 @@
 //! What several CLI test files share: a small real model, trained the way `gpsort demo` trains
-//! one (the same recipe as `ros_bags_cli.rs`).
+//! one (the same recipe as `ros_bags_cli.rs`); Debian's headless Chromium; a plain HTTP
+//! exchange with gpsort's operator page; a child process that dies with the test.
 
+// Each test file compiles this module on its own and uses only part of it.
+#![allow(dead_code)]
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
 use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
 use std::sync::{Arc, OnceLock};
 
 use gpsort_classify::{ClassMap, GpOptions, SvmOptions};
@@ -88,4 +95,75 @@ fn train() -> (tempfile::TempDir, PathBuf) {
     let path = dir.path().join("model");
     bundle.save(&path).unwrap();
     (dir, path)
+}
+
+/// Debian's Chromium (or another Chromium) on PATH, if there is one.
+pub fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+}
+
+/// The DOM of `url` after `budget_ms` of virtual time in headless `browser`, with a fresh
+/// profile in `profile` and the flags a machine without network needs.
+pub fn dump_dom(browser: &str, url: &str, profile: &Path, budget_ms: u32) -> String {
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--dump-dom",
+        ])
+        .arg(format!("--virtual-time-budget={budget_ms}"))
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(url)
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// One HTTP exchange (`Connection: close`): the status code and the body's bytes.
+pub fn http_bytes(addr: &str, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(20)))
+        .unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut reply = Vec::new();
+    s.read_to_end(&mut reply).unwrap();
+    let split = reply.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    let head = String::from_utf8_lossy(&reply[..split]);
+    let code = head.split_whitespace().nth(1).unwrap().parse().unwrap();
+    (code, reply[split + 4..].to_vec())
+}
+
+/// [`http_bytes`] with a text body.
+pub fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let (code, bytes) = http_bytes(addr, method, path, body);
+    (code, String::from_utf8(bytes).unwrap())
+}
+
+/// A child process killed and reaped when dropped, so that a failing test leaves nothing
+/// running.
+pub struct Killed(pub Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
