@@ -3,6 +3,7 @@
 //! scikit-learn's `GaussianProcessClassifier` solves for each class.
 
 use crate::error::{ClassifyError, Result, invalid};
+use crate::inference::{Draws, HyperGradient, Inference, Mode, PlugIn, Posterior};
 use crate::kernel::RbfKernel;
 use crate::laplace::NewtonOptions;
 use crate::likelihood::{log_sigmoid, sigmoid};
@@ -10,7 +11,8 @@ use crate::linalg::{
     cholesky_in_place, gemm, inverse_from_cholesky, solve_lower_in_place,
     solve_lower_transpose_in_place, sum_log_diag,
 };
-use crate::predict::gauss_hermite;
+use crate::predict::{ProbabilityMethod, gauss_hermite};
+use crate::predictor::{Moments, PredictPrecision};
 use faer::{Mat, MatRef, Par};
 
 /// The binary Laplace approximation at the mode.
@@ -170,4 +172,144 @@ pub fn proba_binary(mean: f64, var: f64, nodes: usize) -> Result<f64> {
         .zip(&w)
         .map(|(z, w)| w * sigmoid(mean + sd * z))
         .sum())
+}
+
+/// The binary Laplace inference: targets ±1 (class 1 is +1), one latent per point, and no
+/// warm start (Newton from f = 0 costs one factorisation per step and converges in a few).
+pub struct BinaryLaplace {
+    targets: Vec<f64>,
+}
+
+impl BinaryLaplace {
+    /// For labels in {0, 1}.
+    pub fn new(y: &[usize]) -> Self {
+        Self {
+            targets: y.iter().map(|&l| if l == 1 { 1.0 } else { -1.0 }).collect(),
+        }
+    }
+}
+
+impl Inference for BinaryLaplace {
+    fn latents(&self) -> usize {
+        1
+    }
+
+    fn find_mode(
+        &self,
+        k: MatRef<'_, f64>,
+        scale: &[f64],
+        _warm: Option<MatRef<'_, f64>>,
+        newton: &NewtonOptions,
+    ) -> Result<Box<dyn Mode>> {
+        if scale.iter().any(|&s| s != 1.0) {
+            return Err(invalid("the binary model has one latent: no class scales"));
+        }
+        Ok(Box::new(find_mode_binary(k, &self.targets, newton)?))
+    }
+
+    /// Newton's method again: as cheap as reading the factors back.
+    fn rebuild(
+        &self,
+        k: MatRef<'_, f64>,
+        scale: &[f64],
+        _f_hat: Mat<f64>,
+        newton: &NewtonOptions,
+    ) -> Result<Box<dyn Mode>> {
+        self.find_mode(k, scale, None, newton)
+    }
+
+    fn warm_start(&self, _f: MatRef<'_, f64>) -> Option<Mat<f64>> {
+        None
+    }
+}
+
+impl Mode for BinaryMode {
+    fn logq(&self) -> f64 {
+        self.logq
+    }
+
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    fn gradient(
+        &mut self,
+        x: MatRef<'_, f64>,
+        kernel: &RbfKernel,
+        k: MatRef<'_, f64>,
+        _scale: &[f64],
+        par: Par,
+    ) -> Result<HyperGradient> {
+        Ok(HyperGradient {
+            kernel: gradient_binary(x, kernel, k, self, par),
+            class_log_amplitude: Vec::new(),
+        })
+    }
+
+    fn into_warm(self: Box<Self>) -> Option<Mat<f64>> {
+        None
+    }
+
+    fn into_posterior(self: Box<Self>, _scale: &[f64]) -> (Mat<f64>, Box<dyn Posterior>) {
+        let f = Mat::from_fn(self.f.len(), 1, |i, _| self.f[i]);
+        (f, self)
+    }
+}
+
+/// The mode is all prediction needs (Algorithm 3.2).
+impl Posterior for BinaryMode {
+    fn moments(&self, ks: MatRef<'_, f64>, prior_var: f64, par: Par) -> Moments {
+        let (mu, var) = latent_binary(ks, prior_var, self, par);
+        let mean = Mat::from_fn(mu.len(), 1, |j, _| mu[j]);
+        let cov = var.iter().map(|&v| Mat::from_fn(1, 1, |_, _| v)).collect();
+        (mean, cov)
+    }
+
+    /// Plug-in σ(μ), or σ integrated over N(μ, σ²) by Gauss–Hermite quadrature (64 nodes for
+    /// the methods that have none: one dimension needs no Monte Carlo).
+    fn probabilities(
+        &self,
+        mean: MatRef<'_, f64>,
+        cov: &[Mat<f64>],
+        method: ProbabilityMethod,
+        _draws: Draws<'_>,
+    ) -> Result<Mat<f64>> {
+        let nodes = match method {
+            ProbabilityMethod::GaussHermite { nodes } => nodes,
+            _ => 64,
+        };
+        let m = mean.nrows();
+        let mut proba = Mat::<f64>::zeros(m, 2);
+        for j in 0..m {
+            let p1 = match method {
+                ProbabilityMethod::PlugIn => sigmoid(mean[(j, 0)]),
+                _ => proba_binary(mean[(j, 0)], cov[j][(0, 0)], nodes)?,
+            };
+            proba[(j, 0)] = 1.0 - p1;
+            proba[(j, 1)] = p1;
+        }
+        Ok(proba)
+    }
+
+    /// The variance is one number per point anyway: the moments, then σ(μ).
+    fn plug_in(&self, ks: MatRef<'_, f64>, prior_var: f64, par: Par) -> PlugIn {
+        let (mu, var) = latent_binary(ks, prior_var, self, par);
+        let m = mu.len();
+        let mut proba = Mat::<f64>::zeros(m, 2);
+        for j in 0..m {
+            let p1 = sigmoid(mu[j]);
+            proba[(j, 0)] = 1.0 - p1;
+            proba[(j, 1)] = p1;
+        }
+        (Mat::from_fn(m, 1, |j, _| mu[j]), proba, var)
+    }
+
+    /// Nothing to convert: the binary model keeps only n×n factors used once per batch.
+    fn with_precision(
+        self: Box<Self>,
+        _precision: PredictPrecision,
+        _par: Par,
+    ) -> Box<dyn Posterior> {
+        self
+    }
 }

@@ -1,93 +1,24 @@
 //! The Gaussian-process classifier: hyper-parameters by L-BFGS on log q (with restarts and
 //! warm-started Newton), the Laplace fit at the optimum, and predictions with uncertainty.
-//! Two classes use the binary logistic model (the special case); more use the softmax one.
+//! The Laplace inference — binary logistic for two classes (the special case), softmax for more —
+//! is chosen by [`crate::inference::for_classes`]; this module only sees its interface.
 
-use crate::binary::{BinaryMode, find_mode_binary, gradient_binary, latent_binary, proba_binary};
 use crate::error::{Result, invalid};
+use crate::hyper::HyperLayout;
+pub use crate::hyper::split_hyper;
+use crate::inference::{Inference, Mode, Posterior, for_classes};
 use crate::kernel::RbfKernel;
-use crate::laplace::{
-    LaplaceMode, NewtonOptions, ScaledGradient, factorize_scaled, find_mode_scaled,
-    gradient_scaled, one_hot, unit_scales,
-};
-use crate::optimize::{LbfgsOptions, minimize_box};
-use crate::predict::{ProbabilityMethod, class_probabilities, entropy, normal_draws};
-use crate::predictor::{PredictPrecision, PredictiveFactors};
+use crate::laplace::{NewtonOptions, unit_scales};
+use crate::optimize::minimize_box;
+pub use crate::options::{COARSE_MIN, DataOptions, GpOptions, ModelOptions, OptimiserOptions};
+use crate::predict::{ProbabilityMethod, entropy, normal_draws};
+use crate::predictor::PredictPrecision;
 pub use crate::select::LooReport;
 use crate::select::{Selection, loo_select};
 use faer::{Mat, MatRef, Par};
 use rand::{RngExt, SeedableRng};
 use std::cell::RefCell;
 use std::sync::{Arc, Mutex};
-
-/// Settings of [`GpClassifier::fit`].
-#[derive(Clone, Debug)]
-pub struct GpOptions {
-    /// One length-scale per feature (ARD) instead of one shared; without a `start`, optimised
-    /// from the isotropic optimum.
-    pub ard: bool,
-    /// One amplitude per class (block c of the prior is α_c² exp(−½ Σ (x_k−x'_k)²/β_k²)) instead
-    /// of one shared; the log-parameters are then `[log α_1 … log α_C, log β…]`, and without a
-    /// `start` they are optimised from the isotropic optimum. Softmax model only (≥ 3 classes).
-    pub class_amplitudes: bool,
-    /// Fixed log-parameters, `[log α, log β…]` (or as `class_amplitudes` says): skip the
-    /// optimisation.
-    pub theta: Option<Vec<f64>>,
-    /// Optimiser start (default: α = 1, β = median pairwise distance).
-    pub start: Option<Vec<f64>>,
-    /// Extra optimiser starts drawn at random (seeded) around the default start (for ARD,
-    /// around the start of its isotropic stage).
-    pub restarts: usize,
-    /// Seed of every random choice (restarts, subset).
-    pub seed: u64,
-    /// Box on every log-parameter.
-    pub bounds: (f64, f64),
-    /// L-BFGS settings.
-    pub lbfgs: LbfgsOptions,
-    /// Newton settings of the final fit (the optimiser loosens `tol_f` to 1e-5).
-    pub newton: NewtonOptions,
-    /// Train on a seeded, class-stratified subset of this many points (the "subset of data"
-    /// approximation for large training sets); `None` uses all points.
-    pub subset: Option<usize>,
-    /// Coarse-to-fine start: when there are at least 2·[`COARSE_MIN`] points and no `start`,
-    /// the optimiser starts from the optimum on a seeded class-stratified quarter of the data
-    /// (found the same way, recursively), which costs about 1/64 of an evaluation per
-    /// evaluation and saves most of the far-from-optimum steps. The result is the optimum of
-    /// the full data either way; only the path to it changes.
-    pub coarse: bool,
-    /// How the hyper-parameters are chosen: the evidence (default) or, from its optimum, the
-    /// plug-in rule's leave-one-out log-loss ([`crate::select`]).
-    pub selection: Selection,
-    /// Largest number of Brent iterations of the LOO search (one Laplace fit each).
-    pub loo_iterations: u64,
-}
-
-/// Smallest subset the coarse-to-fine start optimises on.
-pub const COARSE_MIN: usize = 100;
-
-impl Default for GpOptions {
-    fn default() -> Self {
-        Self {
-            ard: false,
-            class_amplitudes: false,
-            theta: None,
-            start: None,
-            restarts: 0,
-            seed: 0,
-            bounds: (-10.0, 10.0),
-            // log q needs no more than ~1e-8 relative accuracy for hyper-parameters (scipy's
-            // L-BFGS-B default, which scikit-learn uses, stops at 2.2e-9).
-            lbfgs: LbfgsOptions {
-                ftol: 1e-8,
-                ..LbfgsOptions::default()
-            },
-            newton: NewtonOptions::default(),
-            subset: None,
-            coarse: true,
-            selection: Selection::Evidence,
-            loo_iterations: 12,
-        }
-    }
-}
 
 /// One optimiser evaluation, reported to the observer of [`GpClassifier::fit_observed`].
 #[derive(Clone, Debug)]
@@ -157,14 +88,6 @@ pub struct Summary {
     pub latent_var: Vec<f64>,
 }
 
-enum Fitted {
-    Multi {
-        a: Mat<f64>,
-        pred: PredictiveFactors,
-    },
-    Binary(BinaryMode),
-}
-
 /// Monte Carlo draws with the (draws, seed) they were generated for.
 type CachedDraws = (usize, u64, Arc<Mat<f64>>);
 
@@ -178,7 +101,8 @@ pub struct GpClassifier {
     y: Vec<usize>,
     classes: usize,
     f_hat: Mat<f64>,
-    fitted: Fitted,
+    /// What prediction needs, from the inference the classes called for.
+    posterior: Box<dyn Posterior>,
     logq: f64,
     newton_steps: usize,
     prepared: crate::kernel::PreparedRows,
@@ -188,84 +112,6 @@ pub struct GpClassifier {
     /// The Monte Carlo draws of the last (draws, seed) asked for, so that predicting one view
     /// at a time does not regenerate them.
     draws: Mutex<Option<CachedDraws>>,
-}
-
-fn binary_targets(y: &[usize]) -> Vec<f64> {
-    y.iter().map(|&l| if l == 1 { 1.0 } else { -1.0 }).collect()
-}
-
-/// Default start: α = 1 and β = median pairwise distance of (up to 200) training points.
-pub fn default_theta(x: MatRef<'_, f64>, ard: bool) -> Vec<f64> {
-    let n = x.nrows().min(200);
-    let mut d = Vec::new();
-    for i in 0..n {
-        for j in 0..i {
-            let s: f64 = (0..x.ncols())
-                .map(|k| (x[(i, k)] - x[(j, k)]).powi(2))
-                .sum();
-            d.push(s.sqrt());
-        }
-    }
-    d.sort_by(f64::total_cmp);
-    let med = d
-        .get(d.len() / 2)
-        .copied()
-        .filter(|v| *v > 0.0)
-        .unwrap_or(1.0);
-    let p = if ard { x.ncols() } else { 1 };
-    let mut theta = vec![0.0];
-    theta.extend(std::iter::repeat_n(med.ln(), p));
-    theta
-}
-
-/// The optimiser's log-parameters as a kernel and class scales: `[log α, log β…]` with every
-/// scale 1, or with `class_amplitudes` `[log α_1 … log α_C, log β…]` as a kernel of amplitude 1
-/// and scales α_c².
-pub fn split_hyper(
-    theta: &[f64],
-    classes: usize,
-    class_amplitudes: bool,
-    dim: usize,
-) -> Result<(RbfKernel, Vec<f64>)> {
-    if !class_amplitudes {
-        let kernel = RbfKernel::from_theta(theta.to_vec(), dim)?;
-        return Ok((kernel, unit_scales(classes)));
-    }
-    if classes < 3 {
-        return Err(invalid(
-            "one amplitude per class needs the softmax model (3 or more classes)",
-        ));
-    }
-    if theta.len() <= classes {
-        return Err(invalid(format!(
-            "{classes} class log-amplitudes and the length-scales needed, got {} log-parameters",
-            theta.len()
-        )));
-    }
-    let mut kt = vec![0.0];
-    kt.extend_from_slice(&theta[classes..]);
-    let kernel = RbfKernel::from_theta(kt, dim)?;
-    if theta[..classes].iter().any(|t| !t.is_finite()) {
-        return Err(invalid("class log-amplitudes must be finite"));
-    }
-    let scale = theta[..classes].iter().map(|t| (2.0 * t).exp()).collect();
-    Ok((kernel, scale))
-}
-
-/// How many leading log-parameters are amplitudes: one per class with `class_amplitudes`,
-/// else one (the rest are length-scales).
-pub fn amplitude_count(class_amplitudes: bool, classes: usize) -> usize {
-    if class_amplitudes { classes } else { 1 }
-}
-
-/// An isotropic `[log α, log β]` laid out as `opts` asks: α copied to every class with
-/// `class_amplitudes`, β to every feature with `ard`.
-fn expand_hyper(iso: &[f64], classes: usize, dim: usize, opts: &GpOptions) -> Vec<f64> {
-    let amplitudes = amplitude_count(opts.class_amplitudes, classes);
-    let betas = if opts.ard { dim } else { 1 };
-    let mut theta = vec![iso[0]; amplitudes];
-    theta.extend(std::iter::repeat_n(iso[1], betas));
-    theta
 }
 
 /// A seeded class-stratified subset of `m` row indices.
@@ -309,7 +155,7 @@ impl GpClassifier {
         observe: &mut dyn FnMut(&Evaluation),
     ) -> Result<(Self, FitReport)> {
         validate(x, y, classes)?;
-        if let Some(m) = opts.subset.filter(|&m| m < x.nrows()) {
+        if let Some(m) = opts.data.subset.filter(|&m| m < x.nrows()) {
             let idx = stratified_subset(y, classes, m, opts.seed);
             tracing::info!(
                 subset = idx.len(),
@@ -318,10 +164,8 @@ impl GpClassifier {
             );
             let xs = Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)]);
             let ys: Vec<usize> = idx.iter().map(|&i| y[i]).collect();
-            let sub = GpOptions {
-                subset: None,
-                ..opts.clone()
-            };
+            let mut sub = opts.clone();
+            sub.data.subset = None;
             return Self::fit_observed(xs.as_ref(), &ys, classes, &sub, par, observe);
         }
         let mut newton = opts.newton;
@@ -330,17 +174,17 @@ impl GpClassifier {
             Some(t) => (t.clone(), FitReport::default(), None),
             None => optimise(x, y, classes, opts, &newton, observe)?,
         };
-        if opts.selection == Selection::LooPlugIn && opts.theta.is_none() {
+        if opts.optimiser.selection == Selection::LooPlugIn && opts.theta.is_none() {
             let mut count = 0;
             let newton_steps = report.newton_steps;
             let choice = loo_select(
                 x,
                 y,
                 classes,
-                opts.class_amplitudes,
+                opts.model.class_amplitudes,
                 &theta,
                 warm.take(),
-                (opts.bounds, 0.02, opts.loo_iterations),
+                (opts.optimiser.bounds, 0.02, opts.optimiser.loo_iterations),
                 &optimiser_newton(&newton),
                 &mut |t, loo| {
                     count += 1;
@@ -359,7 +203,7 @@ impl GpClassifier {
             theta = choice.theta;
             warm = choice.warm;
         }
-        let (kernel, scale) = split_hyper(&theta, classes, opts.class_amplitudes, x.ncols())?;
+        let (kernel, scale) = split_hyper(&theta, classes, opts.model.class_amplitudes, x.ncols())?;
         let model = Self::fit_at(
             (kernel, scale),
             x.to_owned(),
@@ -382,17 +226,13 @@ impl GpClassifier {
         f_start: Option<&Mat<f64>>,
         newton: &NewtonOptions,
     ) -> Result<Self> {
-        let warm = f_start.filter(|_| classes > 2).map(|f| {
-            // a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
-            let pi = crate::laplace::softmax_rows(f.as_ref());
-            &one_hot(&y, classes) - &pi
-        });
+        let warm = f_start.and_then(|f| for_classes(&y, classes).warm_start(f.as_ref()));
         let scale = unit_scales(classes);
         Self::fit_at((kernel, scale), x, y, classes, warm, newton)
     }
 
     /// [`GpClassifier::at`] with class scales (block c of the prior is `scale[c]`·K) and
-    /// Newton warm-started from a = K̃⁻¹f (softmax model only).
+    /// Newton warm-started from a = K̃⁻¹f (where the inference uses one).
     fn fit_at(
         (kernel, scale): (RbfKernel, Vec<f64>),
         x: Mat<f64>,
@@ -405,44 +245,43 @@ impl GpClassifier {
         kernel.check_dim(x.ncols())?;
         let par = newton.par;
         let k = kernel.gram(x.as_ref(), par);
-        let (fitted, f_hat, logq, newton_steps) = if classes == 2 {
-            if scale.iter().any(|&s| s != 1.0) {
-                return Err(invalid("the binary model has one latent: no class scales"));
-            }
-            let m = find_mode_binary(k.as_ref(), &binary_targets(&y), newton)?;
-            let f = Mat::from_fn(m.f.len(), 1, |i, _| m.f[i]);
-            let (lq, it) = (m.logq, m.iterations);
-            (Fitted::Binary(m), f, lq, it)
-        } else {
-            let mut m = find_mode_scaled(
-                k.as_ref(),
-                &scale,
-                &y,
-                classes,
-                warm.as_ref().map(|a| a.as_ref()),
-                newton,
-            )?;
-            let factors = m.factors.take().expect("factors at the mode");
-            let pred =
-                PredictiveFactors::new_scaled(factors, PredictPrecision::default(), scale.clone());
-            (Fitted::Multi { a: m.a, pred }, m.f, m.logq, m.iterations)
-        };
+        let mode = for_classes(&y, classes).find_mode(
+            k.as_ref(),
+            &scale,
+            warm.as_ref().map(|a| a.as_ref()),
+            newton,
+        )?;
+        drop(k);
+        Ok(Self::at_mode((kernel, scale), x, y, classes, mode, par))
+    }
+
+    /// The classifier of a Laplace fit.
+    fn at_mode(
+        (kernel, scale): (RbfKernel, Vec<f64>),
+        x: Mat<f64>,
+        y: Vec<usize>,
+        classes: usize,
+        mode: Box<dyn Mode>,
+        par: Par,
+    ) -> Self {
+        let (logq, newton_steps) = (mode.logq(), mode.iterations());
+        let (f_hat, posterior) = mode.into_posterior(&scale);
         let prepared = kernel.prepare(x.as_ref());
-        Ok(Self {
+        Self {
             kernel,
             scale,
             x,
             y,
             classes,
             f_hat,
-            fitted,
+            posterior,
             logq,
             newton_steps,
             prepared,
             method: ProbabilityMethod::default(),
             par,
             draws: Mutex::new(None),
-        })
+        }
     }
 
     /// The kernel (of amplitude 1 when fitted with one amplitude per class; see
@@ -462,13 +301,16 @@ impl GpClassifier {
     /// The fitted log-parameters in the layout of [`GpOptions::theta`]: `[log α, log β…]`, or
     /// `[log α_1 … log α_C, log β…]` with class amplitudes.
     pub fn hyper(&self) -> Vec<f64> {
-        if !self.has_class_amplitudes() {
-            return self.kernel.theta.clone();
-        }
-        let base = self.kernel.theta[0];
-        let mut t: Vec<f64> = self.scale.iter().map(|s| 0.5 * s.ln() + base).collect();
-        t.extend_from_slice(&self.kernel.theta[1..]);
-        t
+        self.hyper_layout().join(&self.kernel, &self.scale)
+    }
+    /// The layout of [`GpClassifier::hyper`].
+    pub fn hyper_layout(&self) -> HyperLayout {
+        HyperLayout::new(
+            self.classes,
+            self.x.ncols(),
+            self.kernel.is_ard(),
+            self.has_class_amplitudes(),
+        )
     }
     /// Training rows.
     pub fn train_x(&self) -> MatRef<'_, f64> {
@@ -498,10 +340,7 @@ impl GpClassifier {
     /// Store the matrices used for prediction in `precision` (see [`PredictPrecision`]; the
     /// binary model has nothing to convert).
     pub fn with_predict_precision(mut self, precision: PredictPrecision) -> Self {
-        if let Fitted::Multi { a, pred } = self.fitted {
-            let pred = pred.with_precision(precision, self.par);
-            self.fitted = Fitted::Multi { a, pred };
-        }
+        self.posterior = self.posterior.with_precision(precision, self.par);
         self
     }
 
@@ -542,7 +381,7 @@ impl GpClassifier {
         z: MatRef<'_, f64>,
         method: ProbabilityMethod,
     ) -> Result<Summary> {
-        let (Fitted::Multi { a, pred }, ProbabilityMethod::PlugIn) = (&self.fitted, method) else {
+        if method != ProbabilityMethod::PlugIn {
             let p = self.predict(z, method)?;
             return Ok(Summary {
                 mean: p.mean,
@@ -550,30 +389,16 @@ impl GpClassifier {
                 entropy: p.entropy,
                 latent_var: p.latent_var,
             });
-        };
+        }
         self.check_features(z)?;
         let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
-        let (mean, latent_var) = pred.mean_and_contrast_variance(
-            ks.as_ref(),
-            self.kernel.variance(),
-            a.as_ref(),
-            self.par,
-        );
-        let c = self.classes;
-        let mut proba = Mat::<f64>::zeros(z.nrows(), c);
-        let mut entropies = Vec::with_capacity(z.nrows());
-        for j in 0..z.nrows() {
-            let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
-            let p = crate::likelihood::softmax(&mu);
-            entropies.push(entropy(&p));
-            for k in 0..c {
-                proba[(j, k)] = p[k];
-            }
-        }
+        let (mean, proba, latent_var) =
+            self.posterior
+                .plug_in(ks.as_ref(), self.kernel.variance(), self.par);
         Ok(Summary {
             mean,
+            entropy: row_entropies(&proba),
             proba,
-            entropy: entropies,
             latent_var,
         })
     }
@@ -583,50 +408,15 @@ impl GpClassifier {
     pub fn predict(&self, z: MatRef<'_, f64>, method: ProbabilityMethod) -> Result<Prediction> {
         self.check_features(z)?;
         let ks = self.kernel.cross_prepared(&self.prepared, z, self.par);
-        let m = z.nrows();
-        let c = self.classes;
-        let mut proba = Mat::<f64>::zeros(m, c);
-        let (mean, cov) = match &self.fitted {
-            Fitted::Binary(bm) => {
-                let (mu, var) = latent_binary(ks.as_ref(), self.kernel.variance(), bm, self.par);
-                let nodes = match method {
-                    ProbabilityMethod::GaussHermite { nodes } => nodes,
-                    _ => 64,
-                };
-                for j in 0..m {
-                    let p1 = match method {
-                        ProbabilityMethod::PlugIn => crate::likelihood::sigmoid(mu[j]),
-                        _ => proba_binary(mu[j], var[j], nodes)?,
-                    };
-                    proba[(j, 0)] = 1.0 - p1;
-                    proba[(j, 1)] = p1;
-                }
-                let mean = Mat::from_fn(m, 1, |j, _| mu[j]);
-                let cov = var.iter().map(|&v| Mat::from_fn(1, 1, |_, _| v)).collect();
-                (mean, cov)
-            }
-            Fitted::Multi { a, pred } => {
-                let (mean, cov) =
-                    pred.moments(ks.as_ref(), self.kernel.variance(), a.as_ref(), self.par);
-                let draws = match method {
-                    ProbabilityMethod::MonteCarlo { draws, seed } => {
-                        Some(self.cached_draws(draws, seed))
-                    }
-                    _ => None,
-                };
-                for j in 0..m {
-                    let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
-                    let p = class_probabilities(&mu, cov[j].as_ref(), method, draws.as_deref())?;
-                    for k in 0..c {
-                        proba[(j, k)] = p[k];
-                    }
-                }
-                (mean, cov)
-            }
-        };
-        let entropy = (0..m)
-            .map(|j| entropy(&(0..c).map(|k| proba[(j, k)]).collect::<Vec<_>>()))
-            .collect();
+        let (mean, cov) = self
+            .posterior
+            .moments(ks.as_ref(), self.kernel.variance(), self.par);
+        let proba = self
+            .posterior
+            .probabilities(mean.as_ref(), &cov, method, &|draws, seed| {
+                self.cached_draws(draws, seed)
+            })?;
+        let entropy = row_entropies(&proba);
         let latent_var = cov.iter().map(contrast_variance).collect();
         Ok(Prediction {
             mean,
@@ -636,6 +426,19 @@ impl GpClassifier {
             latent_var,
         })
     }
+}
+
+/// Predictive entropy of every row of `proba`.
+fn row_entropies(proba: &Mat<f64>) -> Vec<f64> {
+    (0..proba.nrows())
+        .map(|j| {
+            entropy(
+                &(0..proba.ncols())
+                    .map(|k| proba[(j, k)])
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .collect()
 }
 
 /// trace(PΣP)/(C−1), P = I − 11ᵀ/C; Σ itself for a 1×1 covariance.
@@ -672,25 +475,6 @@ fn validate(x: MatRef<'_, f64>, y: &[usize], classes: usize) -> Result<()> {
     Ok(())
 }
 
-/// One Laplace fit of the softmax model at the log-parameters `theta` (laid out as
-/// `class_amplitudes` says), warm-started from a = `warm`, and the gradient of log q there:
-/// one evaluation of the optimiser or of the LOO search. The mode keeps f̂, â, π̂ and log q;
-/// its factors are consumed by the gradient.
-pub(crate) fn softmax_evaluation(
-    x: MatRef<'_, f64>,
-    y: &[usize],
-    classes: usize,
-    (theta, class_amplitudes): (&[f64], bool),
-    warm: Option<MatRef<'_, f64>>,
-    newton: &NewtonOptions,
-) -> Result<(LaplaceMode, ScaledGradient)> {
-    let (kernel, scale) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
-    let k = kernel.gram(x, newton.par);
-    let mut m = find_mode_scaled(k.as_ref(), &scale, y, classes, warm, newton)?;
-    let g = gradient_scaled(x, &kernel, k.as_ref(), &scale, &mut m, newton.par)?;
-    Ok((m, g))
-}
-
 /// The Newton settings of the evaluations before the final fit (looser in f: the
 /// hyper-parameters need no more).
 fn optimiser_newton(newton: &NewtonOptions) -> NewtonOptions {
@@ -704,48 +488,31 @@ fn optimiser_newton(newton: &NewtonOptions) -> NewtonOptions {
 #[allow(clippy::too_many_arguments)]
 fn objective(
     x: MatRef<'_, f64>,
-    y: &[usize],
-    classes: usize,
+    (inference, classes): (&dyn Inference, usize),
     theta: &[f64],
     class_amplitudes: bool,
     warm: &RefCell<Option<Mat<f64>>>,
     newton: &NewtonOptions,
     steps: &mut usize,
 ) -> Result<(f64, Vec<f64>)> {
-    let (lq, g) = if classes == 2 {
-        let (kernel, _) = split_hyper(theta, classes, class_amplitudes, x.ncols())?;
-        let k = kernel.gram(x, newton.par);
-        let m = find_mode_binary(k.as_ref(), &binary_targets(y), newton)?;
-        *steps += m.iterations;
-        (
-            m.logq,
-            gradient_binary(x, &kernel, k.as_ref(), &m, newton.par),
-        )
-    } else {
-        let start = warm.borrow();
-        let (m, sg) = softmax_evaluation(
-            x,
-            y,
-            classes,
-            (theta, class_amplitudes),
-            start.as_ref().map(|a| a.as_ref()),
-            newton,
-        )?;
-        drop(start);
-        *steps += m.iterations;
-        let iterations = m.iterations;
-        let g = if class_amplitudes {
-            // The kernel's own log α is fixed at 0; each class has its own.
-            let mut g = sg.class_log_amplitude;
-            g.extend_from_slice(&sg.kernel[1..]);
-            g
-        } else {
-            sg.kernel
-        };
-        *warm.borrow_mut() = Some(m.a);
-        tracing::debug!(iterations, "Newton steps");
-        (m.logq, g)
-    };
+    let layout = HyperLayout::of(theta, classes, x.ncols(), class_amplitudes)?;
+    let (kernel, scale) = layout.split(theta)?;
+    let k = kernel.gram(x, newton.par);
+    let start = warm.borrow();
+    let mut m = inference.find_mode(
+        k.as_ref(),
+        &scale,
+        start.as_ref().map(|a| a.as_ref()),
+        newton,
+    )?;
+    drop(start);
+    let iterations = m.iterations();
+    *steps += iterations;
+    tracing::debug!(iterations, "Newton steps");
+    let g = m.gradient(x, &kernel, k.as_ref(), &scale, newton.par)?;
+    let lq = m.logq();
+    *warm.borrow_mut() = m.into_warm();
+    let g = layout.gradient(g.kernel, g.class_log_amplitude);
     tracing::debug!(?theta, logq = lq, "objective");
     Ok((-lq, g.into_iter().map(|v| -v).collect()))
 }
@@ -761,15 +528,22 @@ fn optimise(
     newton: &NewtonOptions,
     observe: &mut dyn FnMut(&Evaluation),
 ) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
-    let mut lbfgs = opts.lbfgs.clone();
+    let mut lbfgs = opts.optimiser.lbfgs.clone();
+    let layout = HyperLayout::new(
+        classes,
+        x.ncols(),
+        opts.model.ard,
+        opts.model.class_amplitudes,
+    );
+    let inference = for_classes(y, classes);
     // ARD and class amplitudes start from the isotropic optimum (`isotropic_start`), unless
     // given a start.
-    let staged = opts.start.is_none() && (opts.ard || opts.class_amplitudes);
+    let staged = opts.optimiser.start.is_none() && (opts.model.ard || opts.model.class_amplitudes);
     // The isotropic stage: its evaluations, Newton steps and last â.
     let mut before = (0, 0, None);
-    let t0 = match &opts.start {
+    let t0 = match &opts.optimiser.start {
         Some(t) => {
-            split_hyper(t, classes, opts.class_amplitudes, x.ncols())?;
+            HyperLayout::of(t, classes, x.ncols(), opts.model.class_amplitudes)?.split(t)?;
             t.clone()
         }
         None if staged => {
@@ -778,26 +552,26 @@ fn optimise(
             before = (report.evaluations, report.newton_steps, warm);
             t
         }
-        None if opts.coarse && x.nrows() >= 2 * COARSE_MIN => {
+        None if opts.data.coarse && x.nrows() >= 2 * COARSE_MIN => {
             let t = coarse_start(x, y, classes, opts, newton)?;
             // Close to the optimum: a unit first step would overshoot.
             lbfgs.first_step = lbfgs.first_step.min(0.25);
             t
         }
-        None => default_theta(x, opts.ard),
+        None => layout.default_theta(x),
     };
     let mut starts = vec![t0.clone()];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     // An ARD fit spends its restarts in the isotropic stage: a random jump in hundreds of
     // length-scales lands in the poor optima that stage exists to avoid (and one with class
     // amplitudes, whose start is the isotropic optimum too).
-    let restarts = if staged { 0 } else { opts.restarts };
+    let restarts = if staged { 0 } else { opts.optimiser.restarts };
     for _ in 0..restarts {
         starts.push(t0.iter().map(|v| v + rng.random_range(-2.0..2.0)).collect());
     }
     let p = t0.len();
-    let lo = vec![opts.bounds.0; p];
-    let hi = vec![opts.bounds.1; p];
+    let lo = vec![opts.optimiser.bounds.0; p];
+    let hi = vec![opts.optimiser.bounds.1; p];
     let loose = optimiser_newton(newton);
     let mut best: Option<BestStart> = None;
     let (mut evaluations, mut newton_steps, mut warm_first) = before;
@@ -809,10 +583,9 @@ fn optimise(
             |t| {
                 let r = objective(
                     x,
-                    y,
-                    classes,
+                    (inference.as_ref(), classes),
                     t,
-                    opts.class_amplitudes,
+                    opts.model.class_amplitudes,
                     &warm,
                     &loose,
                     &mut newton_steps,
@@ -884,19 +657,25 @@ fn isotropic_start(
     observe: &mut dyn FnMut(&Evaluation),
 ) -> Result<(Vec<f64>, FitReport, Option<Mat<f64>>)> {
     let iso = GpOptions {
-        ard: false,
-        class_amplitudes: false,
+        model: ModelOptions::default(),
         ..opts.clone()
     };
     let (t, report, warm) = optimise(x, y, classes, &iso, newton, observe)?;
+    let layout = HyperLayout::new(
+        classes,
+        x.ncols(),
+        opts.model.ard,
+        opts.model.class_amplitudes,
+    );
+    let (log_alpha, log_beta) = layout.isotropic().parts(&t);
     tracing::info!(
         logq = report.logq,
         evaluations = report.evaluations,
-        alpha = t[0].exp(),
-        beta = t[1].exp(),
+        alpha = log_alpha[0].exp(),
+        beta = log_beta[0].exp(),
         "isotropic start"
     );
-    Ok((expand_hyper(&t, classes, x.ncols(), opts), report, warm))
+    Ok((layout.expand(&t), report, warm))
 }
 
 /// The optimum on a class-stratified quarter of the data (recursively coarse-started).
@@ -911,10 +690,8 @@ fn coarse_start(
     let idx = stratified_subset(y, classes, m, opts.seed ^ 0xC0A5E);
     let xs = Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)]);
     let ys: Vec<usize> = idx.iter().map(|&i| y[i]).collect();
-    let sub = GpOptions {
-        restarts: 0,
-        ..opts.clone()
-    };
+    let mut sub = opts.clone();
+    sub.optimiser.restarts = 0;
     match optimise(xs.as_ref(), &ys, classes, &sub, newton, &mut |_| {}) {
         Ok((t, report, _)) => {
             tracing::info!(
@@ -927,7 +704,13 @@ fn coarse_start(
         }
         Err(e) => {
             tracing::warn!("coarse start failed ({e}); using the default start");
-            Ok(default_theta(x, opts.ard))
+            Ok(HyperLayout::new(
+                classes,
+                x.ncols(),
+                opts.model.ard,
+                opts.model.class_amplitudes,
+            )
+            .default_theta(x))
         }
     }
 }
@@ -951,39 +734,13 @@ impl GpClassifier {
             par,
             ..Default::default()
         };
-        let expect = if classes == 2 { 1 } else { classes };
-        if f_hat.nrows() != x.nrows() || f_hat.ncols() != expect {
+        let inference = for_classes(&y, classes);
+        if f_hat.nrows() != x.nrows() || f_hat.ncols() != inference.latents() {
             return Err(invalid("stored mode does not match the training data"));
         }
-        if classes == 2 {
-            // The binary fit is cheap (one factorisation per step); refit from scratch.
-            return Self::fit_at((kernel, scale), x, y, classes, None, &newton);
-        }
         let k = kernel.gram(x.as_ref(), par);
-        let pi = crate::laplace::softmax_rows(f_hat.as_ref());
-        let factors = factorize_scaled(k.as_ref(), &scale, pi.as_ref(), par)?;
-        drop(k);
-        let a = &one_hot(&y, classes) - &pi;
-        let logq = crate::laplace::psi(f_hat.as_ref(), a.as_ref(), &y)
-            - factors.sum_z
-            - factors.sum_log_diag_m;
-        let pred =
-            PredictiveFactors::new_scaled(factors, PredictPrecision::default(), scale.clone());
-        let prepared = kernel.prepare(x.as_ref());
-        Ok(Self {
-            kernel,
-            scale,
-            x,
-            y,
-            classes,
-            f_hat,
-            fitted: Fitted::Multi { a, pred },
-            logq,
-            newton_steps: 0,
-            prepared,
-            method: ProbabilityMethod::default(),
-            par,
-            draws: Mutex::new(None),
-        })
+        let mode = inference.rebuild(k.as_ref(), &scale, f_hat, &newton)?;
+        drop((k, inference));
+        Ok(Self::at_mode((kernel, scale), x, y, classes, mode, par))
     }
 }

@@ -44,6 +44,23 @@ impl RbfKernel {
         Ok(Self { theta })
     }
 
+    /// Kernel from its log-amplitude and log-length-scales (one, or `dim`).
+    pub fn from_parts(log_amplitude: f64, log_length_scales: &[f64], dim: usize) -> Result<Self> {
+        let mut theta = vec![log_amplitude];
+        theta.extend_from_slice(log_length_scales);
+        Self::from_theta(theta, dim)
+    }
+
+    /// log α.
+    pub fn log_amplitude(&self) -> f64 {
+        self.theta[0]
+    }
+
+    /// log β_1 … log β_p.
+    pub fn log_length_scales(&self) -> &[f64] {
+        &self.theta[1..]
+    }
+
     /// Whether there is one length-scale per dimension.
     pub fn is_ard(&self) -> bool {
         self.theta.len() > 2

@@ -14,12 +14,15 @@
 //! 1 for every class). Scales cost nothing in the cost model: they multiply columns.
 
 use crate::error::{ClassifyError, Result, invalid};
+use crate::inference::{Draws, HyperGradient, Inference, Mode, PlugIn, Posterior};
 use crate::kernel::RbfKernel;
 use crate::likelihood::{log_sum_exp, softmax_into};
 use crate::linalg::{
     chol_solve_in_place, cholesky_in_place, gemm, inverse_from_cholesky_owned,
     solve_lower_in_place, sum_log_diag, symmetrize_from_lower,
 };
+use crate::predict::{ProbabilityMethod, class_probabilities};
+use crate::predictor::{Moments, PredictPrecision, PredictiveFactors};
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
@@ -676,7 +679,7 @@ pub struct ScaledGradient {
     /// With respect to log α_c, the log-amplitude of class c alone (block c = α_c² K/α²);
     /// these sum to `kernel[0]`.
     pub class_log_amplitude: Vec<f64>,
-    /// The C×C posterior covariance of the latents at each training point, Σ_i[a,b] =
+    /// The C×C posterior covariance of the latents at each training point, Σ_i\[a,b\] =
     /// Cov(f_i^a, f_i^b) under the Laplace approximation (n·C·C numbers, point-major then
     /// row-major); what [`crate::loo`] needs.
     pub posterior_blocks: Vec<f64>,
@@ -688,7 +691,7 @@ pub struct ScaledGradient {
 /// For θ_c = log α_c, ∂K̃/∂θ_c = 2 K_c in block c only, so the explicit part is
 /// a_cᵀ K_c a_c − tr(Q_cc K_c) and the implicit one 2 r_cᵀ K_c a_c. The trace needs no n³ work:
 /// Q K̃ = W Σ, and with W_cb = δ_cb D_c − D_c D_b (diagonal blocks)
-/// tr((WΣ)_cc) = Σ_i π_ic (Σ_i[c,c] − Σ_b π_ib Σ_i[b,c]) from the per-point C×C blocks of Σ
+/// tr((WΣ)_cc) = Σ_i π_ic (Σ_i\[c,c\] − Σ_b π_ib Σ_i\[b,c\]) from the per-point C×C blocks of Σ
 /// that the implicit term needs anyway.
 pub fn gradient_scaled(
     x: MatRef<'_, f64>,
@@ -907,4 +910,172 @@ pub fn gradient_scaled(
         class_log_amplitude,
         posterior_blocks: sig,
     })
+}
+
+/// The softmax Laplace inference (Algorithm 3.3), warm-started from a = y − π(f) of a nearby
+/// mode.
+pub struct SoftmaxLaplace {
+    y: Vec<usize>,
+    classes: usize,
+}
+
+impl SoftmaxLaplace {
+    /// For labels in 0..classes.
+    pub fn new(y: &[usize], classes: usize) -> Self {
+        Self {
+            y: y.to_vec(),
+            classes,
+        }
+    }
+}
+
+impl Inference for SoftmaxLaplace {
+    fn latents(&self) -> usize {
+        self.classes
+    }
+
+    fn find_mode(
+        &self,
+        k: MatRef<'_, f64>,
+        scale: &[f64],
+        warm: Option<MatRef<'_, f64>>,
+        newton: &NewtonOptions,
+    ) -> Result<Box<dyn Mode>> {
+        let m = find_mode_scaled(k, scale, &self.y, self.classes, warm, newton)?;
+        Ok(Box::new(m))
+    }
+
+    /// The factors at f̂ directly: one factorisation instead of Newton's several.
+    fn rebuild(
+        &self,
+        k: MatRef<'_, f64>,
+        scale: &[f64],
+        f_hat: Mat<f64>,
+        newton: &NewtonOptions,
+    ) -> Result<Box<dyn Mode>> {
+        let pi = softmax_rows(f_hat.as_ref());
+        let factors = factorize_scaled(k, scale, pi.as_ref(), newton.par)?;
+        let a = &one_hot(&self.y, self.classes) - &pi;
+        let psi = psi(f_hat.as_ref(), a.as_ref(), &self.y);
+        let logq = psi - factors.sum_z - factors.sum_log_diag_m;
+        Ok(Box::new(LaplaceMode {
+            f: f_hat,
+            a,
+            pi,
+            psi,
+            logq,
+            iterations: 0,
+            factorisations: 1,
+            cg_products: 0,
+            factors: Some(factors),
+        }))
+    }
+
+    /// a0 = y − softmax(f0) is K⁻¹ f at a mode; a good warm start for a nearby one.
+    fn warm_start(&self, f: MatRef<'_, f64>) -> Option<Mat<f64>> {
+        let pi = softmax_rows(f);
+        Some(&one_hot(&self.y, self.classes) - &pi)
+    }
+}
+
+impl Mode for LaplaceMode {
+    fn logq(&self) -> f64 {
+        self.logq
+    }
+
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    fn gradient(
+        &mut self,
+        x: MatRef<'_, f64>,
+        kernel: &RbfKernel,
+        k: MatRef<'_, f64>,
+        scale: &[f64],
+        par: Par,
+    ) -> Result<HyperGradient> {
+        let g = gradient_scaled(x, kernel, k, scale, self, par)?;
+        Ok(HyperGradient {
+            kernel: g.kernel,
+            class_log_amplitude: g.class_log_amplitude,
+        })
+    }
+
+    fn into_warm(self: Box<Self>) -> Option<Mat<f64>> {
+        Some(self.a)
+    }
+
+    fn into_posterior(mut self: Box<Self>, scale: &[f64]) -> (Mat<f64>, Box<dyn Posterior>) {
+        let factors = self.factors.take().expect("factors at the mode");
+        let pred =
+            PredictiveFactors::new_scaled(factors, PredictPrecision::default(), scale.to_vec());
+        let LaplaceMode { f, a, .. } = *self;
+        (f, Box::new(SoftmaxPosterior { a, pred }))
+    }
+}
+
+/// What softmax prediction needs (Algorithm 3.4): a = y − π̂ and the predictive factors.
+pub struct SoftmaxPosterior {
+    a: Mat<f64>,
+    pred: PredictiveFactors,
+}
+
+impl Posterior for SoftmaxPosterior {
+    fn moments(&self, ks: MatRef<'_, f64>, prior_var: f64, par: Par) -> Moments {
+        self.pred.moments(ks, prior_var, self.a.as_ref(), par)
+    }
+
+    fn probabilities(
+        &self,
+        mean: MatRef<'_, f64>,
+        cov: &[Mat<f64>],
+        method: ProbabilityMethod,
+        draws: Draws<'_>,
+    ) -> Result<Mat<f64>> {
+        let (m, c) = (mean.nrows(), mean.ncols());
+        let draws = match method {
+            ProbabilityMethod::MonteCarlo { draws: d, seed } => Some(draws(d, seed)),
+            _ => None,
+        };
+        let mut proba = Mat::<f64>::zeros(m, c);
+        for j in 0..m {
+            let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
+            let p = class_probabilities(&mu, cov[j].as_ref(), method, draws.as_deref())?;
+            for k in 0..c {
+                proba[(j, k)] = p[k];
+            }
+        }
+        Ok(proba)
+    }
+
+    /// The mean and the contrast variance straight from the factors ([`crate::predictor`]):
+    /// n² flops per point for the variance instead of 3C n² for Σ*.
+    fn plug_in(&self, ks: MatRef<'_, f64>, prior_var: f64, par: Par) -> PlugIn {
+        let (mean, latent_var) =
+            self.pred
+                .mean_and_contrast_variance(ks, prior_var, self.a.as_ref(), par);
+        let (m, c) = (mean.nrows(), mean.ncols());
+        let mut proba = Mat::<f64>::zeros(m, c);
+        for j in 0..m {
+            let mu: Vec<f64> = (0..c).map(|k| mean[(j, k)]).collect();
+            let p = crate::likelihood::softmax(&mu);
+            for k in 0..c {
+                proba[(j, k)] = p[k];
+            }
+        }
+        (mean, proba, latent_var)
+    }
+
+    fn with_precision(
+        self: Box<Self>,
+        precision: PredictPrecision,
+        par: Par,
+    ) -> Box<dyn Posterior> {
+        let SoftmaxPosterior { a, pred } = *self;
+        Box::new(SoftmaxPosterior {
+            a,
+            pred: pred.with_precision(precision, par),
+        })
+    }
 }

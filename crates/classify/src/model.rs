@@ -1,3 +1,6 @@
+//! One estimator interface for every classifier ([`Classifier`] to predict, [`Estimator`] to fit,
+//! save and load), in the spirit of scikit-learn's, and the model files behind it.
+//!
 //! Model files: an 8-byte magic, a format version, the payload length and its CRC-32, then
 //! the postcard-encoded model. Written atomically (temporary file in the same directory, then
 //! rename); a foreign, truncated, corrupt or newer file is refused with a message saying which.
@@ -7,11 +10,12 @@
 //! still read every model they could represent.
 
 use crate::dataset::ClassMap;
-use crate::error::{ClassifyError, Result};
+use crate::error::{ClassifyError, Result, invalid};
 use crate::gp::GpClassifier;
 use crate::kernel::RbfKernel;
+use crate::options::GpOptions;
 use crate::predict::ProbabilityMethod;
-use crate::svm::Svm;
+use crate::svm::{Svm, SvmOptions};
 use faer::{Mat, MatRef, Par};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -28,6 +32,46 @@ pub trait Classifier {
     fn n_classes(&self) -> usize;
     /// Probabilities (m×C) at the rows of `x`.
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+    /// Probabilities at the rows of `x` and, where the model has one, its uncertainty there.
+    fn predict(&self, x: MatRef<'_, f64>) -> Result<Predicted>;
+}
+
+/// What [`Classifier::predict`] returns.
+#[derive(Clone, Debug)]
+pub struct Predicted {
+    /// Class probabilities (m×C).
+    pub proba: Mat<f64>,
+    /// The model's own uncertainty per row (`None` for the SVM, which has none).
+    pub uncertainty: Option<Uncertainty>,
+}
+
+/// A GP's uncertainty at m points (see [`crate::Prediction`]).
+#[derive(Clone, Debug)]
+pub struct Uncertainty {
+    /// Latent contrast variance: large far from the training data.
+    pub latent_var: Vec<f64>,
+    /// Predictive entropy of the probabilities, in nats.
+    pub entropy: Vec<f64>,
+}
+
+/// A classifier that can be fitted, saved and loaded.
+pub trait Estimator: Classifier + Sized {
+    /// Settings of [`Estimator::fit`].
+    type Options;
+    /// Fit to rows `x` with labels `y` in 0..classes.
+    fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &Self::Options) -> Result<Self>;
+    /// The model file of this classifier with class names `names`.
+    fn to_bytes(&self, names: &ClassMap) -> Result<Vec<u8>>;
+    /// This kind of classifier out of a loaded model file, with its class names.
+    fn from_saved(saved: SavedModel) -> Result<(Self, ClassMap)>;
+    /// Save atomically with class names `names`.
+    fn save(&self, names: &ClassMap, path: &Path) -> Result<()> {
+        write_atomic(path, &self.to_bytes(names)?)
+    }
+    /// Load from a model file, refusing one of another kind.
+    fn load(path: &Path, par: Par) -> Result<(Self, ClassMap)> {
+        Self::from_saved(SavedModel::load(path, par)?)
+    }
 }
 
 impl Classifier for GpClassifier {
@@ -37,6 +81,34 @@ impl Classifier for GpClassifier {
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         Ok(self.predict_summary(x, self.method)?.proba)
     }
+    fn predict(&self, x: MatRef<'_, f64>) -> Result<Predicted> {
+        let s = self.predict_summary(x, self.method)?;
+        Ok(Predicted {
+            proba: s.proba,
+            uncertainty: Some(Uncertainty {
+                latent_var: s.latent_var,
+                entropy: s.entropy,
+            }),
+        })
+    }
+}
+
+/// The GP's parallelism is its Newton options' (`opts.newton.par`).
+impl Estimator for GpClassifier {
+    type Options = GpOptions;
+    fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &GpOptions) -> Result<Self> {
+        Ok(GpClassifier::fit(x, y, classes, opts, opts.newton.par)?.0)
+    }
+    fn to_bytes(&self, names: &ClassMap) -> Result<Vec<u8>> {
+        let (payload, version) = gp_payload(self);
+        encode(names, payload, version)
+    }
+    fn from_saved(saved: SavedModel) -> Result<(Self, ClassMap)> {
+        match saved.model {
+            Model::Gp(g) => Ok((*g, saved.classes)),
+            Model::Svm(_) => Err(invalid("the model file holds an SVM, not a GP")),
+        }
+    }
 }
 
 impl Classifier for Svm {
@@ -45,6 +117,28 @@ impl Classifier for Svm {
     }
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         Svm::predict_proba(self, x)
+    }
+    fn predict(&self, x: MatRef<'_, f64>) -> Result<Predicted> {
+        Ok(Predicted {
+            proba: Svm::predict_proba(self, x)?,
+            uncertainty: None,
+        })
+    }
+}
+
+impl Estimator for Svm {
+    type Options = SvmOptions;
+    fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &SvmOptions) -> Result<Self> {
+        Svm::fit(x, y, classes, opts)
+    }
+    fn to_bytes(&self, names: &ClassMap) -> Result<Vec<u8>> {
+        encode(names, Payload::Svm(self.clone()), 1)
+    }
+    fn from_saved(saved: SavedModel) -> Result<(Self, ClassMap)> {
+        match saved.model {
+            Model::Svm(s) => Ok((s, saved.classes)),
+            Model::Gp(_) => Err(invalid("the model file holds a GP, not an SVM")),
+        }
     }
 }
 
@@ -56,6 +150,16 @@ pub enum Model {
     Svm(Svm),
 }
 
+/// Settings of [`Model`]'s [`Estimator::fit`]: which kind, with its own settings.
+#[derive(Clone, Debug)]
+pub enum FitOptions {
+    /// Fit a GP.
+    Gp(GpOptions),
+    /// Fit an SVM.
+    Svm(SvmOptions),
+}
+
+/// The one place that dispatches on the kind of model.
 impl Classifier for Model {
     fn n_classes(&self) -> usize {
         match self {
@@ -68,6 +172,31 @@ impl Classifier for Model {
             Model::Gp(m) => Classifier::predict_proba(m.as_ref(), x),
             Model::Svm(m) => Classifier::predict_proba(m, x),
         }
+    }
+    fn predict(&self, x: MatRef<'_, f64>) -> Result<Predicted> {
+        match self {
+            Model::Gp(m) => Classifier::predict(m.as_ref(), x),
+            Model::Svm(m) => Classifier::predict(m, x),
+        }
+    }
+}
+
+impl Estimator for Model {
+    type Options = FitOptions;
+    fn fit(x: MatRef<'_, f64>, y: &[usize], classes: usize, opts: &FitOptions) -> Result<Self> {
+        Ok(match opts {
+            FitOptions::Gp(o) => Model::Gp(Box::new(Estimator::fit(x, y, classes, o)?)),
+            FitOptions::Svm(o) => Model::Svm(Estimator::fit(x, y, classes, o)?),
+        })
+    }
+    fn to_bytes(&self, names: &ClassMap) -> Result<Vec<u8>> {
+        match self {
+            Model::Gp(m) => m.to_bytes(names),
+            Model::Svm(m) => m.to_bytes(names),
+        }
+    }
+    fn from_saved(saved: SavedModel) -> Result<(Self, ClassMap)> {
+        Ok((saved.model, saved.classes))
     }
 }
 
@@ -121,42 +250,46 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// A GP's payload and the lowest format version that holds it.
+fn gp_payload(g: &GpClassifier) -> (Payload, u32) {
+    let state = GpState {
+        theta: g.kernel().theta.clone(),
+        n: g.train_x().nrows(),
+        d: g.train_x().ncols(),
+        x: flat(g.train_x()),
+        y: g.train_y().to_vec(),
+        classes: g.classes(),
+        f_cols: g.f_hat().ncols(),
+        f_hat: flat(g.f_hat().as_ref()),
+        method: g.method,
+    };
+    if g.has_class_amplitudes() {
+        (Payload::GpScaled(state, g.class_scale().to_vec()), 2)
+    } else {
+        (Payload::Gp(state), 1)
+    }
+}
+
+/// The file: header (magic, `version`, length, CRC-32), then the postcard body.
+fn encode(names: &ClassMap, payload: Payload, version: u32) -> Result<Vec<u8>> {
+    let body = postcard::to_stdvec(&FileBody {
+        classes: names.clone(),
+        payload,
+    })
+    .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
+    let mut out = Vec::with_capacity(HEADER + body.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&u32::to_le_bytes(version));
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
 impl SavedModel {
     /// Encode to the file format.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let (payload, version) = match &self.model {
-            Model::Gp(g) => {
-                let state = GpState {
-                    theta: g.kernel().theta.clone(),
-                    n: g.train_x().nrows(),
-                    d: g.train_x().ncols(),
-                    x: flat(g.train_x()),
-                    y: g.train_y().to_vec(),
-                    classes: g.classes(),
-                    f_cols: g.f_hat().ncols(),
-                    f_hat: flat(g.f_hat().as_ref()),
-                    method: g.method,
-                };
-                if g.has_class_amplitudes() {
-                    (Payload::GpScaled(state, g.class_scale().to_vec()), 2)
-                } else {
-                    (Payload::Gp(state), 1)
-                }
-            }
-            Model::Svm(s) => (Payload::Svm(s.clone()), 1),
-        };
-        let body = postcard::to_stdvec(&FileBody {
-            classes: self.classes.clone(),
-            payload,
-        })
-        .map_err(|e| ClassifyError::Invalid(format!("cannot encode model: {e}")))?;
-        let mut out = Vec::with_capacity(HEADER + body.len());
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&u32::to_le_bytes(version));
-        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
-        out.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
-        out.extend_from_slice(&body);
-        Ok(out)
+        self.model.to_bytes(&self.classes)
     }
 
     /// Save atomically.

@@ -14,8 +14,10 @@
 //! Laplace fit plus the posterior blocks, about one ML-II evaluation.
 
 use crate::error::{ClassifyError, Result, invalid};
-use crate::gp::{amplitude_count, softmax_evaluation};
-use crate::laplace::NewtonOptions;
+use crate::hyper::HyperLayout;
+use crate::laplace::{
+    LaplaceMode, NewtonOptions, ScaledGradient, find_mode_scaled, gradient_scaled,
+};
 use crate::loo::loo_plugin;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::brent::BrentOpt;
@@ -67,13 +69,12 @@ type Observer<'a> = &'a mut dyn FnMut(&[f64], f64);
 /// The LOO objective of a log-amplitude shift: one Laplace fit per call, warm-started from the
 /// previous one.
 struct LooCost<'a> {
-    /// The ML-II log-parameters and how many leading entries are amplitudes.
+    /// The ML-II log-parameters and their layout.
     theta0: Vec<f64>,
-    amplitudes: usize,
+    layout: HyperLayout,
     x: MatRef<'a, f64>,
     y: &'a [usize],
     classes: usize,
-    class_amplitudes: bool,
     bounds: (f64, f64),
     newton: NewtonOptions,
     warm: RefCell<Option<Mat<f64>>>,
@@ -84,11 +85,7 @@ struct LooCost<'a> {
 impl LooCost<'_> {
     /// θ with every amplitude entry shifted by `shift`.
     fn shifted(&self, shift: f64) -> Vec<f64> {
-        let mut t = self.theta0.clone();
-        for v in &mut t[..self.amplitudes] {
-            *v += shift;
-        }
-        t
+        self.layout.shift_amplitudes(&self.theta0, shift)
     }
 
     fn loo(&self, theta: &[f64]) -> Result<(f64, Mat<f64>)> {
@@ -97,7 +94,7 @@ impl LooCost<'_> {
             self.x,
             self.y,
             self.classes,
-            (theta, self.class_amplitudes),
+            (theta, self.layout),
             start.as_ref().map(|a| a.as_ref()),
             &self.newton,
         )?;
@@ -160,11 +157,10 @@ pub fn loo_select(
     }
     let cost = LooCost {
         theta0: theta0.to_vec(),
-        amplitudes: amplitude_count(class_amplitudes, classes),
+        layout: HyperLayout::of(theta0, classes, x.ncols(), class_amplitudes)?,
         x,
         y,
         classes,
-        class_amplitudes,
         bounds,
         newton: *newton,
         warm: RefCell::new(warm),
@@ -211,4 +207,23 @@ pub fn loo_select(
             evidence_theta: theta0.to_vec(),
         },
     })
+}
+
+/// One Laplace fit of the softmax model at the log-parameters `theta` (laid out as `layout`
+/// says), warm-started from a = `warm`, and the gradient of log q there:
+/// one evaluation of the LOO search. The mode keeps f̂, â, π̂ and log q;
+/// its factors are consumed by the gradient.
+fn softmax_evaluation(
+    x: MatRef<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    (theta, layout): (&[f64], HyperLayout),
+    warm: Option<MatRef<'_, f64>>,
+    newton: &NewtonOptions,
+) -> Result<(LaplaceMode, ScaledGradient)> {
+    let (kernel, scale) = layout.split(theta)?;
+    let k = kernel.gram(x, newton.par);
+    let mut m = find_mode_scaled(k.as_ref(), &scale, y, classes, warm, newton)?;
+    let g = gradient_scaled(x, &kernel, k.as_ref(), &scale, &mut m, newton.par)?;
+    Ok((m, g))
 }

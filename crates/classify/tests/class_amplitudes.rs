@@ -10,7 +10,8 @@ use gpsort_classify::laplace::{
 };
 use gpsort_classify::model::MAGIC;
 use gpsort_classify::{
-    ClassMap, GpClassifier, GpOptions, Mat, Model, Par, ProbabilityMethod, SavedModel,
+    ClassMap, DataOptions, GpClassifier, GpOptions, Mat, Model, ModelOptions, Par,
+    ProbabilityMethod, SavedModel,
 };
 use rand::{RngExt, SeedableRng};
 
@@ -113,7 +114,10 @@ fn mode_and_predictive_moments_match_dense_algebra() {
     let theta = [-0.4, 0.1, 0.5, 0.9, -0.2];
     let (kern, scale) = split_hyper(&theta, C, true, 5).unwrap();
     let opts = GpOptions {
-        class_amplitudes: true,
+        model: ModelOptions {
+            class_amplitudes: true,
+            ..ModelOptions::default()
+        },
         theta: Some(theta.to_vec()),
         ..GpOptions::default()
     };
@@ -199,12 +203,18 @@ fn mode_and_predictive_moments_match_dense_algebra() {
 fn optimised_class_amplitudes_climb_from_the_shared_optimum_and_round_trip() {
     let (x, y) = problem(5, 60);
     let shared = GpOptions {
-        coarse: false,
+        data: DataOptions {
+            coarse: false,
+            ..DataOptions::default()
+        },
         ..GpOptions::default()
     };
     let (g0, r0) = GpClassifier::fit(x.as_ref(), &y, C, &shared, Par::Seq).unwrap();
     let opts = GpOptions {
-        class_amplitudes: true,
+        model: ModelOptions {
+            class_amplitudes: true,
+            ..ModelOptions::default()
+        },
         ..shared.clone()
     };
     let (g1, r1) = GpClassifier::fit(x.as_ref(), &y, C, &opts, Par::Seq).unwrap();
@@ -258,7 +268,10 @@ fn class_amplitudes_are_refused_for_two_classes() {
     let (x, y) = problem(9, 30);
     let y2: Vec<usize> = y.iter().map(|&l| l % 2).collect();
     let opts = GpOptions {
-        class_amplitudes: true,
+        model: ModelOptions {
+            class_amplitudes: true,
+            ..ModelOptions::default()
+        },
         theta: Some(vec![0.1, 0.2, 0.0]),
         ..GpOptions::default()
     };

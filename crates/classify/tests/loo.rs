@@ -4,7 +4,9 @@
 use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::{NewtonOptions, find_mode, gradient_scaled, unit_scales};
 use gpsort_classify::loo::loo_plugin;
-use gpsort_classify::{GpClassifier, GpOptions, Mat, Par, ProbabilityMethod, Selection};
+use gpsort_classify::{
+    DataOptions, GpClassifier, GpOptions, Mat, Par, ProbabilityMethod, Selection,
+};
 use rand::{RngExt, SeedableRng};
 
 const C: usize = 3;
@@ -85,14 +87,15 @@ fn cavity_means_approximate_refits_without_the_point() {
 fn loo_selection_moves_only_the_amplitude_and_never_raises_the_loo_loss() {
     let (x, y) = problem(4, 90);
     let evidence = GpOptions {
-        coarse: false,
+        data: DataOptions {
+            coarse: false,
+            ..DataOptions::default()
+        },
         ..GpOptions::default()
     };
     let (g0, r0) = GpClassifier::fit(x.as_ref(), &y, C, &evidence, Par::Seq).unwrap();
-    let opts = GpOptions {
-        selection: Selection::LooPlugIn,
-        ..evidence.clone()
-    };
+    let mut opts = evidence.clone();
+    opts.optimiser.selection = Selection::LooPlugIn;
     let (g1, r1) = GpClassifier::fit(x.as_ref(), &y, C, &opts, Par::Seq).unwrap();
     let loo = r1.loo.expect("a LOO report");
     assert!(loo.chosen <= loo.start, "{} > {}", loo.chosen, loo.start);

@@ -200,7 +200,7 @@ fn bin1_binary_logistic_mode_logq_gradient_and_prediction() {
 }
 
 fn check_optimiser(name: &str) {
-    use gpsort_classify::gp::{GpClassifier, GpOptions};
+    use gpsort_classify::gp::{GpClassifier, GpOptions, ModelOptions, OptimiserOptions};
     let r = load(name);
     let x = mat(&r["X_train"]);
     let y = labels(&r["y_train"]);
@@ -208,9 +208,15 @@ fn check_optimiser(name: &str) {
     let opt = &r["opt"];
     let bounds = vec1(&opt["bounds"]);
     let opts = GpOptions {
-        ard: r["ard"].as_bool().unwrap(),
-        start: Some(vec1(&opt["theta0"])),
-        bounds: (bounds[0], bounds[1]),
+        model: ModelOptions {
+            ard: r["ard"].as_bool().unwrap(),
+            ..Default::default()
+        },
+        optimiser: OptimiserOptions {
+            start: Some(vec1(&opt["theta0"])),
+            bounds: (bounds[0], bounds[1]),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let (model, report) = GpClassifier::fit(x.as_ref(), &y, classes, &opts, Par::Seq).unwrap();

@@ -6,7 +6,7 @@
 
 use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::{NewtonOptions, find_mode, gradient};
-use gpsort_classify::{GpClassifier, GpOptions, Mat, Par};
+use gpsort_classify::{DataOptions, GpClassifier, GpOptions, Mat, Par};
 use rand::{RngExt, SeedableRng};
 
 fn problem(n: usize, classes: usize, d: usize, seed: u64) -> (Mat<f64>, Vec<usize>) {
@@ -119,7 +119,10 @@ fn coarse_to_fine_start_reaches_the_same_optimum() {
     let (x, y) = problem(240, 3, 4, 11);
     let coarse = GpOptions::default();
     let plain = GpOptions {
-        coarse: false,
+        data: DataOptions {
+            coarse: false,
+            ..DataOptions::default()
+        },
         ..GpOptions::default()
     };
     let (a, ra) = GpClassifier::fit(x.as_ref(), &y, 3, &coarse, Par::Seq).unwrap();

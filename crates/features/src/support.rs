@@ -13,9 +13,21 @@
 //! scored by the fraction of normals within [`ALIGN_DEG`] of being a side or a top of it, the
 //! best scoring candidate wins, and its sign is chosen so that the sensor is above it. When
 //! the normals cannot be estimated, the direction towards the sensor is the fallback.
+//!
+//! Round objects (bottles with shoulders, bowls, cans) are surfaces of revolution, and their
+//! sloped walls pull the scatter matrix's directions off the axis. Every normal line of a
+//! surface of revolution meets its axis, so the axis is also found as the line that the normal
+//! lines meet best ([`revolution_axis`], a linear least-squares problem in the line's Plücker
+//! coordinates). It replaces the winning candidate when more normals are consistent with a
+//! surface of revolution about it (within [`ALIGN_DEG`] of the plane through the axis and the
+//! point) than are sides or tops of the candidate: a box's faces are not (its side normals
+//! turn up to 45° away from such planes towards the edges), a bowl's sloped walls are neither
+//! sides nor tops.
 //! `docs/io.md` gives the method's measured error on real object views.
 
 use gpsort_cloud::{Cloud, Point};
+
+use faer::linalg::solvers::Solve;
 
 use crate::normals::{NormalParams, estimate_normals};
 use crate::shape::Plane;
@@ -50,7 +62,8 @@ pub struct Support {
     pub plane: Plane,
     /// How `up` was found.
     pub source: UpSource,
-    /// Fraction of normals that are a side or a top of `up` (0 when not from normals).
+    /// Fraction of normals consistent with `up`: sides or tops of it, or, when `up` is a round
+    /// object's axis, normals of a surface of revolution about it (0 when not from normals).
     pub consistency: f32,
 }
 
@@ -63,20 +76,20 @@ fn unit(a: Point) -> Option<Point> {
     (n.is_finite() && n > 1e-9).then(|| a.map(|v| v / n))
 }
 
-/// Mean of the valid points.
-fn centroid(cloud: &Cloud) -> Option<Point> {
+/// Mean of `points`, in f64; `None` for none.
+fn mean(points: impl Iterator<Item = Point>) -> Option<[f64; 3]> {
     let mut s = [0.0f64; 3];
     let mut n = 0usize;
-    for (_, p) in cloud.valid_points() {
+    for p in points {
         for k in 0..3 {
             s[k] += f64::from(p[k]);
         }
         n += 1;
     }
-    (n > 0).then(|| s.map(|v| (v / n as f64) as f32))
+    (n > 0).then(|| s.map(|v| v / n as f64))
 }
 
-/// The plane with upward normal `up` through the [`BOTTOM_QUANTILE`] of the valid points'
+/// The plane with upward normal `up` through the `BOTTOM_QUANTILE` of the valid points'
 /// heights; `None` for a cloud without valid points or a zero `up`.
 pub fn support_plane(cloud: &Cloud, up: Point) -> Option<Plane> {
     let up = unit(up)?;
@@ -113,23 +126,143 @@ fn consistency(normals: &[Point], up: Point) -> f32 {
     ok as f32 / normals.len().max(1) as f32
 }
 
+/// An axis of revolution, in the frame of the points it was fitted to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Revolution {
+    /// Unit direction (its sign is arbitrary).
+    pub axis: Point,
+    /// The point of the axis nearest the points' centroid.
+    pub point: Point,
+    /// How well the axis is determined: the least-squares cost of the best axis over that of
+    /// the best axis perpendicular to it (0: only this axis fits; near 1: others fit as well,
+    /// as any axis through a sphere's centre does for a spherical bowl).
+    pub ambiguity: f64,
+}
+
+/// The axis of the surface of revolution whose normal lines `points` + t·`normals` meet best:
+/// the unit `a` (with moment `m`) minimising Σ ((pᵢ × nᵢ)·a + nᵢ·m)², points taken about their
+/// centroid. For each `a` the best `m` is linear in it, which leaves the smallest eigenvector
+/// of a 3×3 Schur complement. `None` for fewer than 10 normals or a degenerate system.
+pub fn revolution_axis(points: &[Point], normals: &[Point]) -> Option<Revolution> {
+    if points.len() < 10 || points.len() != normals.len() {
+        return None;
+    }
+    let n = points.len() as f64;
+    let c = mean(points.iter().copied())?;
+    // v = [p × n, n]: the residual of point i is v · [a, m].
+    let mut m = [[0.0f64; 6]; 6];
+    for (p, nn) in points.iter().zip(normals) {
+        let q = [0, 1, 2].map(|k| f64::from(p[k]) - c[k]);
+        let nv = nn.map(f64::from);
+        let v = [
+            q[1] * nv[2] - q[2] * nv[1],
+            q[2] * nv[0] - q[0] * nv[2],
+            q[0] * nv[1] - q[1] * nv[0],
+            nv[0],
+            nv[1],
+            nv[2],
+        ];
+        for i in 0..6 {
+            for j in 0..6 {
+                m[i][j] += v[i] * v[j];
+            }
+        }
+    }
+    // m = −M_bb⁻¹ M_ba a; M_bb (the normals' scatter) is singular for a pure cylinder (no
+    // normal along the axis): a small ridge keeps the moment finite there.
+    let ridge = 1e-9 * n;
+    let bb = faer::Mat::<f64>::from_fn(3, 3, |i, j| {
+        m[3 + i][3 + j] + if i == j { ridge } else { 0.0 }
+    });
+    let ba = faer::Mat::<f64>::from_fn(3, 3, |i, j| m[3 + i][j]);
+    let aa = faer::Mat::<f64>::from_fn(3, 3, |i, j| m[i][j]);
+    let moment_of = bb.as_ref().full_piv_lu().solve(ba.as_ref());
+    let schur = &aa - ba.transpose() * &moment_of;
+    let sym = faer::Mat::<f64>::from_fn(3, 3, |i, j| 0.5 * (schur[(i, j)] + schur[(j, i)]));
+    let eig = sym.self_adjoint_eigen(faer::Side::Lower).ok()?;
+    // Eigenvalues come in ascending order: the first column is the best axis.
+    let u = eig.U();
+    let a = [u[(0, 0)], u[(1, 0)], u[(2, 0)]];
+    let mo: [f64; 3] =
+        std::array::from_fn(|i| -(0..3).map(|j| moment_of[(i, j)] * a[j]).sum::<f64>());
+    // The axis point nearest the centroid: a × m for a unit a.
+    let p0 = [
+        a[1] * mo[2] - a[2] * mo[1],
+        a[2] * mo[0] - a[0] * mo[2],
+        a[0] * mo[1] - a[1] * mo[0],
+    ];
+    let axis = unit(a.map(|v| v as f32))?;
+    let point = [0, 1, 2].map(|k| (c[k] + p0[k]) as f32);
+    let (best, next) = (eig.S()[0].max(0.0), eig.S()[1]);
+    let ambiguity = if next > 0.0 { best / next } else { 1.0 };
+    point.iter().all(|v| v.is_finite()).then_some(Revolution {
+        axis,
+        point,
+        ambiguity,
+    })
+}
+
+/// Fraction of `normals` (at `points`) within [`ALIGN_DEG`] of the plane through the axis and
+/// their point — what a surface of revolution about `rev` has everywhere. A normal along the
+/// axis (a top) is such a normal too.
+fn revolution_consistency(points: &[Point], normals: &[Point], rev: &Revolution) -> f32 {
+    let s = ALIGN_DEG.to_radians().sin();
+    let a = rev.axis;
+    let ok = points
+        .iter()
+        .zip(normals)
+        .filter(|(p, n)| {
+            let q = [0, 1, 2].map(|k| p[k] - rev.point[k]);
+            let along = dot(q, a);
+            let radial = [0, 1, 2].map(|k| q[k] - along * a[k]);
+            // The normal of the plane through the axis and the point: the azimuthal direction.
+            let azimuth = [
+                a[1] * radial[2] - a[2] * radial[1],
+                a[2] * radial[0] - a[0] * radial[2],
+                a[0] * radial[1] - a[1] * radial[0],
+            ];
+            match unit(azimuth) {
+                Some(t) => dot(**n, t).abs() <= s,
+                // A point on the axis: any normal fits.
+                None => true,
+            }
+        })
+        .count();
+    ok as f32 / normals.len().max(1) as f32
+}
+
+/// A round object's axis is used only when it is this well determined
+/// ([`Revolution::ambiguity`] at most this), chosen on simulated views
+/// (`cargo run --release -p gpsort-compose --example support_sim`).
+pub const MAX_AMBIGUITY: f64 = 0.5;
+
 /// Estimate the support of one object view (see the module documentation). `sensor` is where
 /// the camera was, in the cloud's frame (the cloud's viewpoint origin when `None`). `None`
 /// only for a cloud without valid points.
 pub fn estimate_up(cloud: &Cloud, sensor: Option<Point>) -> Option<Support> {
-    let c = centroid(cloud)?;
+    estimate_up_with(cloud, sensor, MAX_AMBIGUITY)
+}
+
+/// [`estimate_up`], using a round object's axis only when its ambiguity is at most
+/// `max_ambiguity` (0: never; 1: whenever it fits more normals).
+pub fn estimate_up_with(
+    cloud: &Cloud,
+    sensor: Option<Point>,
+    max_ambiguity: f64,
+) -> Option<Support> {
+    let c = mean(cloud.valid_points().map(|(_, p)| p))?.map(|v| v as f32);
     let sensor = sensor.unwrap_or(cloud.viewpoint().origin);
     let towards = unit([sensor[0] - c[0], sensor[1] - c[1], sensor[2] - c[2]]);
-    let normals: Vec<Point> = estimate_normals(cloud, &NormalParams::knn(NORMAL_K))
-        .map(|n| {
-            n.normal
-                .iter()
-                .zip(&n.valid)
-                .filter(|(_, v)| **v)
-                .map(|(n, _)| *n)
-                .collect()
-        })
-        .unwrap_or_default();
+    // Each point with a normal, and the normal.
+    let (points, normals): (Vec<Point>, Vec<Point>) =
+        estimate_normals(cloud, &NormalParams::knn(NORMAL_K))
+            .map(|n| {
+                (0..cloud.len())
+                    .filter(|&i| n.valid[i])
+                    .filter_map(|i| Some((cloud.point(i)?, n.normal[i])))
+                    .unzip()
+            })
+            .unwrap_or_default();
     let best = (normals.len() >= 10)
         .then(|| {
             let mut m = [[0.0f64; 3]; 3];
@@ -148,6 +281,17 @@ pub fn estimate_up(cloud: &Cloud, sensor: Option<Point>) -> Option<Support> {
                 .filter_map(unit)
                 .map(|a| (consistency(&normals, a), a))
                 .max_by(|x, y| x.0.total_cmp(&y.0))
+        })
+        .map(|(score, axis)| {
+            // A round object's own axis, if more of its normals fit a surface of revolution
+            // about it than fit sides and tops of the candidate.
+            let round = revolution_axis(&points, &normals)
+                .filter(|r| r.ambiguity <= max_ambiguity && max_ambiguity > 0.0)
+                .map(|r| (revolution_consistency(&points, &normals, &r), r.axis));
+            match round {
+                Some((fit, a)) if fit > score => (fit, a),
+                _ => (score, axis),
+            }
         });
     let (up, source, score) = match (best, towards) {
         (Some((score, axis)), t) => {
@@ -233,5 +377,75 @@ mod tests {
         assert_eq!(s.up, [0.0, 1.0, 0.0]);
         assert!(given_up(&cloud, [0.0; 3]).is_none());
         assert!(estimate_up(&Cloud::from_points(vec![]), None).is_none());
+    }
+
+    /// The front half of a bowl-like frustum (radius 3 cm at the bottom, 8 cm at the rim,
+    /// 6 cm high: walls sloped 40°) and its inside, standing on y = 0 at z = 1, tilted about x by
+    /// `tilt`: points and their exact normals. Its axis is the tilted +y.
+    fn bowl(tilt: f32) -> (Vec<Point>, Vec<Point>) {
+        let (s, c) = tilt.sin_cos();
+        let turn = |p: Point| [p[0], c * p[1] - s * p[2], s * p[1] + c * p[2]];
+        let (mut pts, mut nrm) = (Vec::new(), Vec::new());
+        let slope = (0.08 - 0.03) / 0.06;
+        for i in 0..80 {
+            let a = std::f32::consts::PI * (1.0 + i as f32 / 79.0);
+            for j in 0..30 {
+                let h = 0.06 * j as f32 / 29.0;
+                let r = 0.03 + slope * h;
+                // Outside wall facing the camera, and the far inside wall seen over the rim.
+                for (side, a) in [(1.0f32, a), (-1.0, a + std::f32::consts::PI)] {
+                    let p = [r * a.cos(), h, 1.0 + r * a.sin()];
+                    let n = unit([side * a.cos(), -side * slope, side * a.sin()]).unwrap();
+                    pts.push(turn(p));
+                    nrm.push(turn(n));
+                }
+            }
+        }
+        (pts, nrm)
+    }
+
+    #[test]
+    fn the_axis_of_a_surface_of_revolution_is_where_its_normal_lines_meet() {
+        for tilt in [0.0f32, 0.4, -0.9] {
+            let (p, n) = bowl(tilt);
+            let axis = revolution_axis(&p, &n).unwrap().axis;
+            let truth = [0.0, tilt.cos(), tilt.sin()];
+            let err = angle_deg(axis, truth).min(angle_deg(axis.map(|v| -v), truth));
+            assert!(err < 0.5, "tilt {tilt}: axis {axis:?}, {err}° off");
+        }
+        // Too few normals, or mismatched lists: no answer.
+        let (p, n) = bowl(0.0);
+        assert!(revolution_axis(&p[..5], &n[..5]).is_none());
+        assert!(revolution_axis(&p, &n[1..]).is_none());
+    }
+
+    #[test]
+    fn a_bowl_s_up_is_its_axis_and_a_box_keeps_its_faces() {
+        let (p, _) = bowl(0.0);
+        let s = estimate_up(&Cloud::from_points(p), Some([0.0, 0.6, 0.0])).unwrap();
+        assert!(angle_deg(s.up, [0.0, 1.0, 0.0]) < 5.0, "{:?}", s.up);
+        // A juice box 10 × 4 × 12 cm standing on y = 0, its front, right side and top in view
+        // (points every 2.5 mm): up is +y.
+        let mut b = Vec::new();
+        let steps =
+            |len: f32| (0..=(len / 0.0025).round() as usize).map(move |i| i as f32 * 0.0025);
+        for u in steps(0.10) {
+            for v in steps(0.12) {
+                b.push([-0.05 + u, v, 0.95]);
+            }
+            for w in steps(0.04) {
+                b.push([-0.05 + u, 0.12, 0.95 + w]);
+            }
+        }
+        for w in steps(0.04) {
+            for v in steps(0.12) {
+                b.push([0.05, v, 0.95 + w]);
+            }
+        }
+        // (The best fitting axis of revolution of these faces is nearly the optical axis; the
+        // faces' own directions win, a few degrees off from normals blurred at the edges.)
+        let s = estimate_up(&Cloud::from_points(b), Some([0.2, 0.6, 0.0])).unwrap();
+        assert!(angle_deg(s.up, [0.0, 1.0, 0.0]) < 8.0, "{:?}", s.up);
+        assert!(s.consistency > 0.9, "{s:?}");
     }
 }

@@ -332,40 +332,9 @@ fn bad_recordings_get_clear_messages() {
 }
 
 /// A child process killed when dropped (a test that fails leaves nothing running).
-struct KillOnDrop(Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn have_ros1() -> bool {
-    let ok = |c: &mut std::process::Command| c.output().is_ok_and(|o| o.status.success());
-    ok(std::process::Command::new("/usr/bin/python3").args([
-        "-c",
-        "import rospy, sensor_msgs.msg, visualization_msgs.msg",
-    ])) && ok(std::process::Command::new("sh").args(["-c", "command -v rosmaster"]))
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 #[test]
 fn serve_ros1_with_a_real_model_agrees_with_classify() {
-    if !have_ros1() {
-        if std::env::var_os("CI").is_some() {
-            panic!(
-                "CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy python3-sensor-msgs python3-visualization-msgs"
-            );
-        }
-        eprintln!("skipping: Debian's ROS 1 (rosmaster, rospy) not installed");
+    if !common::ros1() {
         return;
     }
     // The real 640x480 Kinect scene, as `gpsort classify` sees it.
@@ -385,25 +354,8 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
     let cloud = gpsort_cloud::io::read(&scene).unwrap();
     gpsort_cloud::io::write_pcd(&plain, &cloud, gpsort_cloud::io::PcdEncoding::Binary).unwrap();
 
-    let port = free_port();
-    let uri = format!("http://127.0.0.1:{port}/");
-    let master = KillOnDrop(
-        std::process::Command::new("rosmaster")
-            .args(["--core", "-p", &port.to_string()])
-            .env("ROS_HOME", dir.path())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start rosmaster"),
-    );
-    let start = Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "rosmaster did not come up"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let master = common::rosmaster(dir.path());
+    let uri = master.uri.clone();
     let node = std::process::Command::new(assert_cmd::cargo::cargo_bin("gpsort"))
         .args([
             "serve",
@@ -503,7 +455,7 @@ fn serve_ros2_with_a_real_model_agrees_with_classify() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut node = KillOnDrop(node);
+    let mut node = common::Killed(node);
     // Read the node's log while it runs, so that it can never block on a full pipe.
     let mut log = node.0.stderr.take().unwrap();
     let log = std::thread::spawn(move || {

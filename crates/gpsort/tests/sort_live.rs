@@ -15,7 +15,7 @@ use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use gpsort_world::{Arrangement, Category, SceneSpec, World, object_of_label, procedural};
+use gpsort_world::{Arrangement, Category, SceneSpec, World, procedural};
 use serde_json::Value;
 
 use common::{Killed, chromium, dump_dom, http, http_bytes};
@@ -38,25 +38,13 @@ struct Sim {
 impl Sim {
     fn snap(&mut self, dir: &Path) {
         let obs = self.world.observe(&self.camera);
-        let mut sums: HashMap<u32, ([f64; 3], f64)> = HashMap::new();
-        let labels = obs.cloud.labels().unwrap().to_vec();
-        for (i, p) in obs.cloud.valid_points() {
-            if let Some(id) = object_of_label(labels[i]) {
-                let e = sums.entry(id).or_default();
-                for k in 0..3 {
-                    e.0[k] += p[k] as f64;
-                }
-                e.1 += 1.0;
-            }
-        }
-        self.centroids = sums
-            .into_iter()
-            .map(|(id, (s, n))| (id, s.map(|v| (v / n) as f32)))
-            .collect();
+        self.centroids = obs.object_centroids();
         let mut cloud = obs.cloud;
         cloud.clear_labels();
-        // gpsort's own write is atomic: the folder never shows a half-written frame.
-        gpsort_cloud::io::write(&dir.join(format!("frame{:03}.pcd", self.frames)), &cloud).unwrap();
+        // gpsort's own write is atomic: the folder never shows a half-written frame. Binary,
+        // uncompressed: its data block is a PointCloud2's (the ROS 1 camera peer sends it so).
+        let path = dir.join(format!("frame{:03}.pcd", self.frames));
+        gpsort_cloud::io::write_pcd(&path, &cloud, gpsort_cloud::io::PcdEncoding::Binary).unwrap();
         self.frames += 1;
     }
 
@@ -83,22 +71,9 @@ fn attr_of(dom: &str, id: &str, name: &str) -> Option<String> {
     Some(tag[v..v + tag[v..].find('"')?].to_string())
 }
 
-#[test]
-fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
-    let browser = chromium();
-    if browser.is_none() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have chromium (apt-get install chromium) for the operator page test"
-        );
-    }
-    let model = common::model();
-    let dir = tempfile::tempdir().unwrap();
-    let frames = dir.path().join("frames");
-    let out = dir.path().join("out");
-    std::fs::create_dir_all(&frames).unwrap();
-
-    // The objects the common model was trained on (one per category), four of them apart.
+/// Four of the common model's objects (one per category it was trained on), apart, and the
+/// first frame of them in `frames`.
+fn table_of_four(frames: &Path) -> Sim {
     let models: Vec<_> = Category::ALL
         .iter()
         .map(|&c| Arc::new(procedural::generate(c, 7).unwrap()))
@@ -116,19 +91,28 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
         frames: 0,
         centroids: HashMap::new(),
     };
-    let start: Vec<u32> = sim.world.on_table();
-    assert_eq!(start.len(), 4);
-    sim.snap(&frames);
+    assert_eq!(sim.world.on_table().len(), 4);
+    sim.snap(frames);
+    sim
+}
 
-    let goal = "mug,bowl -> bin 2; * -> bin 1; unknown -> ask";
+/// `gpsort sort --live SOURCE` with the common model, `goal` and the page on a free port;
+/// the page's address, and the rest of its stderr once it ends.
+fn start_sort(
+    source: &std::ffi::OsStr,
+    goal: &str,
+    out: &Path,
+    env: &[(&str, &str)],
+) -> (Killed, String, std::thread::JoinHandle<String>) {
     let mut child = Killed(
         Command::new(env!("CARGO_BIN_EXE_gpsort"))
             .args(["sort", "--live"])
-            .arg(&frames)
+            .arg(source)
             .args(["--model"])
-            .arg(model)
+            .arg(common::model())
             .args(["--goal", goal, "--page", "127.0.0.1:0", "--out"])
-            .arg(&out)
+            .arg(out)
+            .envs(env.iter().copied())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -148,6 +132,92 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
         err.read_to_string(&mut rest).unwrap();
         rest
     });
+    (child, addr, log)
+}
+
+/// Carry out instruction `ins` as asked — a pick into the bin it names (an object asked about
+/// goes to bin 0), a move to a clear spot — recording what was binned where; the answer.
+fn carry_out(sim: &mut Sim, ins: &Value, binned: &mut Vec<(u32, String)>) -> &'static str {
+    let id = ins["id"].as_u64().unwrap();
+    let target = sim.object_at(serde_json::from_value(ins["centroid"].clone()).unwrap());
+    match ins["action"]["kind"].as_str().unwrap() {
+        "bin" => {
+            let bin = ins["action"]["bin"].as_str().unwrap().to_string();
+            let number: u32 = bin.trim_start_matches("bin ").parse().unwrap_or(9);
+            sim.world.pick(target, number).unwrap();
+            binned.push((target, bin));
+        }
+        "ask" => {
+            sim.world.pick(target, 0).unwrap();
+            binned.push((target, "asked".into()));
+        }
+        "move" => {
+            sim.world
+                .move_to_clear_spot(target, 1000 + id)
+                .unwrap()
+                .expect("room on a table of four");
+        }
+        other => panic!("unknown action {other}"),
+    }
+    "done"
+}
+
+/// Answer instruction `id` on the page.
+fn answer(addr: &str, id: u64, answer: &str) {
+    let (code, body) = http(
+        addr,
+        "POST",
+        "/answer",
+        &format!(r#"{{"instruction": {id}, "answer": "{answer}", "note": "test"}}"#),
+    );
+    assert_eq!(code, 200, "{body}");
+}
+
+/// Follow the page until the loop finishes: each new instruction goes to `act`, which carries
+/// it out (or not) and says the answer, which is then given on the page. The loop's summary
+/// and the number of instructions answered.
+fn follow(addr: &str, mut act: impl FnMut(&Value) -> &'static str) -> (Value, u64) {
+    let deadline = Instant::now() + Duration::from_secs(600);
+    let mut answered = 0u64;
+    loop {
+        assert!(Instant::now() < deadline, "the loop did not finish in time");
+        let s = state(addr);
+        if !s["finished"].is_null() {
+            return (s["finished"].clone(), answered);
+        }
+        let Some(ins) = s["instruction"]
+            .as_object()
+            .filter(|i| i["id"].as_u64() > Some(answered))
+        else {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        };
+        let ins = Value::Object(ins.clone());
+        let id = ins["id"].as_u64().unwrap();
+        let reply = act(&ins);
+        answer(addr, id, reply);
+        answered = id;
+    }
+}
+
+#[test]
+fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
+    let browser = chromium();
+    if browser.is_none() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have chromium (apt-get install chromium) for the operator page test"
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&frames).unwrap();
+
+    let mut sim = table_of_four(&frames);
+
+    let goal = "mug,bowl -> bin 2; * -> bin 1; unknown -> ask";
+    let (mut child, addr, log) = start_sort(frames.as_os_str(), goal, &out, &[]);
 
     // Ask for a bin that does not fit what the instruction is about: refused with why.
     let (code, body) = http(
@@ -160,25 +230,11 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
     let (code, body) = http(&addr, "POST", "/answer", "not json");
     assert_eq!(code, 400, "{body}");
 
-    let deadline = Instant::now() + Duration::from_secs(600);
-    let mut answered = 0u64;
     let mut disputed: Option<(u64, String)> = None;
     let mut binned: Vec<(u32, String)> = Vec::new();
     let mut page_checked = false;
     let mut could_not = false;
-    let summary = loop {
-        assert!(Instant::now() < deadline, "the loop did not finish in time");
-        let s = state(&addr);
-        if !s["finished"].is_null() {
-            break s["finished"].clone();
-        }
-        let Some(ins) = s["instruction"]
-            .as_object()
-            .filter(|i| i["id"].as_u64() > Some(answered))
-        else {
-            std::thread::sleep(Duration::from_millis(100));
-            continue;
-        };
+    let (summary, answered) = follow(&addr, |ins| {
         let id = ins["id"].as_u64().unwrap();
         let text = ins["text"].as_str().unwrap().to_string();
         if let (Some(b), false) = (browser, page_checked) {
@@ -217,7 +273,6 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
             assert!(png.starts_with(b"\x89PNG"), "/view.png is no PNG");
             page_checked = true;
         }
-        let target = sim.object_at(serde_json::from_value(ins["centroid"].clone()).unwrap());
         let answer = match ins["action"]["kind"].as_str().unwrap() {
             "bin" | "ask" if disputed.is_none() => {
                 // "That is not what I see", once: the loop must look again, not repeat it.
@@ -228,26 +283,7 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
                 could_not = true;
                 "could_not"
             }
-            "bin" => {
-                let bin = ins["action"]["bin"].as_str().unwrap().to_string();
-                let number: u32 = bin.trim_start_matches("bin ").parse().unwrap_or(9);
-                sim.world.pick(target, number).unwrap();
-                binned.push((target, bin));
-                "done"
-            }
-            "ask" => {
-                sim.world.pick(target, 0).unwrap();
-                binned.push((target, "asked".into()));
-                "done"
-            }
-            "move" => {
-                sim.world
-                    .move_to_clear_spot(target, 1000 + id)
-                    .unwrap()
-                    .expect("room on a table of four");
-                "done"
-            }
-            other => panic!("unknown action {other}"),
+            _ => carry_out(&mut sim, ins, &mut binned),
         };
         if let Some((track, first)) = &disputed
             && answer == "done"
@@ -257,15 +293,8 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
         }
         // The camera keeps sending: a new frame after every answer, as a real one would.
         sim.snap(&frames);
-        let (code, body) = http(
-            &addr,
-            "POST",
-            "/answer",
-            &format!(r#"{{"instruction": {id}, "answer": "{answer}", "note": "test"}}"#),
-        );
-        assert_eq!(code, 200, "{body}");
-        answered = id;
-    };
+        answer
+    });
     let status = child.0.wait().unwrap();
     let stderr = log.join().unwrap();
     assert!(status.success(), "gpsort sort --live failed: {stderr}");
@@ -328,5 +357,85 @@ fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
     assert_eq!(
         episode["steps"].as_array().unwrap().last().unwrap()["result"],
         "table clear"
+    );
+}
+
+/// The same table seen through ROS 1: Debian's rospy publishes the frames as a camera driver
+/// would (`ros_camera_peer.py`, through a rosmaster of this test), `sort --live ros1:TOPIC`
+/// subscribes, and the person still follows the page.
+#[test]
+fn a_table_seen_over_ros1_is_sorted_by_a_person() {
+    if !common::ros1() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&frames).unwrap();
+    let mut sim = table_of_four(&frames);
+    let master = common::rosmaster(dir.path());
+    let env = [
+        ("ROS_MASTER_URI", master.uri.as_str()),
+        ("ROS_HOSTNAME", "127.0.0.1"),
+        ("ROS_HOME", dir.path().to_str().unwrap()),
+    ];
+    let camera = Killed(
+        Command::new("/usr/bin/python3")
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros_camera_peer.py"))
+            .arg(&frames)
+            .arg("/camera/points")
+            .envs(env)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let (mut child, addr, log) = start_sort(
+        std::ffi::OsStr::new("ros1:/camera/points"),
+        "* -> bin 1; unknown -> ask",
+        &out,
+        &env,
+    );
+    let mut binned = Vec::new();
+    let (summary, answered) = follow(&addr, |ins| {
+        let reply = carry_out(&mut sim, ins, &mut binned);
+        sim.snap(&frames);
+        reply
+    });
+    let status = child.0.wait().unwrap();
+    let stderr = log.join().unwrap();
+    assert!(status.success(), "gpsort sort --live failed: {stderr}");
+    std::fs::write(frames.join("stop"), b"").unwrap();
+    let mut camera = camera;
+    let peer = camera.0.wait().unwrap();
+    let mut said = String::new();
+    camera
+        .0
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut said)
+        .unwrap();
+    assert!(peer.success(), "the rospy camera failed");
+    assert!(said.starts_with("published "), "{said}");
+
+    assert!(
+        sim.world.on_table().is_empty(),
+        "left: {:?}",
+        sim.world.on_table()
+    );
+    assert_eq!(binned.len(), 4, "{binned:?}");
+    let outcome = &summary["outcome"];
+    assert_eq!(outcome["scored"], Value::Bool(false));
+    assert_eq!(
+        summary["instructions"].as_array().unwrap().len() as u64,
+        answered
+    );
+    assert!(
+        summary["text"]
+            .as_str()
+            .unwrap()
+            .contains("the table is clear"),
+        "{summary}"
     );
 }

@@ -290,3 +290,15 @@ pub struct Segmentation {
     /// Stage times.
     pub timings: Timings,
 }
+
+impl Segmentation {
+    /// Indices of the input points labelled as table, in order.
+    pub fn table_indices(&self) -> Vec<u32> {
+        self.labels
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| **l == LABEL_TABLE)
+            .map(|(i, _)| i as u32)
+            .collect()
+    }
+}

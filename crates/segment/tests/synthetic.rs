@@ -48,6 +48,10 @@ fn separated_objects_are_found_with_their_geometry() {
         assert!(s.f_measure > 0.9, "{:?}: {s:?}", params.method);
         assert_eq!(s.detected_075, 1.0, "{:?}: {s:?}", params.method);
         assert!(s.table_iou > 0.97, "{s:?}");
+        let table = seg.table_indices();
+        assert_eq!(table.len(), seg.table.inliers);
+        assert!(table.is_sorted());
+        assert!(table.iter().all(|&i| seg.labels[i as usize] == LABEL_TABLE));
         // Plane: normal towards the camera, offset = camera height above the table.
         let (n, d) = scene.table_plane();
         let p = seg.table.plane;

@@ -258,7 +258,10 @@ pub fn run_episode(
             step: steps.len(),
             track: track_id,
             detection: &track.detection,
-            belief: &track.fused,
+            belief: match &decision {
+                Decision::Bin { on, .. } => on,
+                _ => &track.fused,
+            },
             reason: decision.reason(),
         };
         let (reply, result) = match (bin, target) {

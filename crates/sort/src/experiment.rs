@@ -4,16 +4,17 @@
 //! The same instance appears in many scenes, and an instance that looks like another class is
 //! binned wrongly in most of them: its objects are one sample, not independent draws. So the
 //! rates and actions per object are pooled over all objects with a percentile **cluster
-//! bootstrap** over instances ([`crate::scorecard::cluster_bootstrap_ratio`], the machinery of
+//! bootstrap** over instances ([`crate::stats::cluster_bootstrap_ratio`], the machinery of
 //! the recognition scorecard), seeded, the seed recorded in the [`Summary`].
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::episode::{self, Episode, EpisodeConfig, Outcome};
 use crate::perception::BoxError;
-use crate::scorecard::{DEFAULT_RESAMPLES, cluster_bootstrap_ratio};
-use crate::stats::{Interval, mean_ci, paired_diff_ci};
+use crate::stats::{DEFAULT_RESAMPLES, Interval, cluster_bootstrap_ratio, mean_ci};
 use crate::table::{ObjectKey, Reply};
 use crate::{Bin, Decision, Perception, Policy, Table, run_episode};
 
@@ -330,16 +331,141 @@ fn by_instance(objects: &[&ObjectResult]) -> Vec<Cluster> {
     clusters
 }
 
-/// The paired difference in per-scene fraction correct, `a − b`, with a 95% t interval over
-/// scenes (the pairing unit: both policies met the same table). Both runs must cover the same
-/// seeds in the same order.
+/// The difference in the share of objects binned right, `a − b`, on the same scenes, with a 95%
+/// percentile interval from a *pigeonhole* bootstrap (Owen, 2007): an object's outcome depends
+/// on its scene (the heap it was in) and on its instance (how it looks), so scenes and
+/// instances are both resampled, independently, and each object weighs the product of its
+/// scene's and its instance's draws. Seeded with [`BOOTSTRAP_SEED`]. Both runs must cover the
+/// same seeds in the same order; objects are paired by scene and key.
 pub fn compare(a: &PolicyRuns, b: &PolicyRuns) -> Interval {
+    compare_with(a, b, BOOTSTRAP_SEED, DEFAULT_RESAMPLES)
+}
+
+/// [`compare`] with a bootstrap of `resamples` drawn with `seed`.
+pub fn compare_with(a: &PolicyRuns, b: &PolicyRuns, seed: u64, resamples: usize) -> Interval {
     assert_eq!(a.seeds, b.seeds, "compare runs on the same scenes");
-    let frac = |r: &PolicyRuns| -> Vec<f64> {
-        r.outcomes
-            .iter()
-            .map(|o| o.correct as f64 / o.objects.max(1) as f64)
-            .collect()
+    // (scene, instance, a's correct − b's) per object present in both.
+    let mut instances: Vec<&str> = Vec::new();
+    let mut objects: Vec<(usize, usize, f64)> = Vec::new();
+    for (s, (oa, ob)) in a.objects.iter().zip(&b.objects).enumerate() {
+        for x in oa {
+            let Some(y) = ob.iter().find(|y| y.key == x.key) else {
+                continue;
+            };
+            let i = match instances.iter().position(|n| *n == x.instance) {
+                Some(i) => i,
+                None => {
+                    instances.push(&x.instance);
+                    instances.len() - 1
+                }
+            };
+            let d = f64::from(u8::from(x.correct)) - f64::from(u8::from(y.correct));
+            objects.push((s, i, d));
+        }
+    }
+    let scenes = a.objects.len();
+    let n = objects.len();
+    let mean = objects.iter().map(|o| o.2).sum::<f64>() / n.max(1) as f64;
+    let interval = |lo, hi| Interval {
+        mean,
+        lo,
+        hi,
+        n: instances.len(),
     };
-    paired_diff_ci(&frac(a), &frac(b), 0.95)
+    if n == 0 {
+        return Interval {
+            mean: f64::NAN,
+            lo: f64::NAN,
+            hi: f64::NAN,
+            n: 0,
+        };
+    }
+    if resamples == 0 || (scenes < 2 && instances.len() < 2) {
+        return interval(mean, mean);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ DIFFERENCE_STREAM);
+    let draw = |k: usize, rng: &mut ChaCha8Rng| -> Vec<f64> {
+        let mut w = vec![0.0; k];
+        for _ in 0..k {
+            w[rng.random_range(0..k)] += 1.0;
+        }
+        w
+    };
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let ws = draw(scenes, &mut rng);
+            let wi = draw(instances.len(), &mut rng);
+            let (num, den) = objects.iter().fold((0.0, 0.0), |(num, den), &(s, i, d)| {
+                let w = ws[s] * wi[i];
+                (num + w * d, den + w)
+            });
+            // A draw that keeps no object has no difference: count it as the estimate.
+            if den > 0.0 { num / den } else { mean }
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * resamples as f64).ceil() as usize).clamp(1, resamples) - 1];
+    interval(at(0.025).min(mean), at(0.975).max(mean))
+}
+
+/// Mixed into the bootstrap seed for differences, apart from the summaries' streams.
+const DIFFERENCE_STREAM: u64 = 0xd1ff;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs of one policy on two scenes: `right[s][k]` says whether object `k` of scene `s`
+    /// (of instance `instances[k]`) ended in its bin.
+    fn runs(policy: &str, instances: &[&str], right: &[Vec<bool>]) -> PolicyRuns {
+        PolicyRuns {
+            policy: policy.into(),
+            seeds: (0..right.len() as u64).collect(),
+            outcomes: Vec::new(),
+            objects: right
+                .iter()
+                .map(|scene| {
+                    scene
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &correct)| ObjectResult {
+                            key: k as ObjectKey,
+                            instance: instances[k].into(),
+                            truth: Some(0),
+                            correct,
+                            actions: 1.0,
+                        })
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_difference_is_of_pooled_shares_and_resamples_scenes_and_instances_not_objects() {
+        // Eight objects of eight instances, two scenes: a right 16/16, b right 8/16.
+        let many: Vec<String> = (0..8).map(|k| format!("i{k}")).collect();
+        let many: Vec<&str> = many.iter().map(String::as_str).collect();
+        let all = vec![vec![true; 8]; 2];
+        let half = vec![[true, false].repeat(4); 2];
+        let d = compare_with(&runs("a", &many, &all), &runs("b", &many, &half), 1, 500);
+        assert_eq!((d.mean, d.n), (0.5, 8));
+        assert!(d.lo > 0.1 && d.hi <= 1.0, "{d}");
+        // The same objects from two instances only (each four times per scene): the same
+        // difference, but two samples, so a far wider interval.
+        let two = ["x", "y", "x", "y", "x", "y", "x", "y"];
+        let d2 = compare_with(&runs("a", &two, &all), &runs("b", &two, &half), 1, 500);
+        assert_eq!((d2.mean, d2.n), (0.5, 2));
+        assert!(d2.hi - d2.lo > d.hi - d.lo, "{d2} vs {d}");
+        // Against itself: zero, of zero width.
+        let z = compare_with(&runs("a", &many, &half), &runs("a", &many, &half), 1, 500);
+        assert_eq!((z.lo, z.mean, z.hi), (0.0, 0.0, 0.0));
+        // Scenes that differ (a wins everything on the first, nothing on the second) widen
+        // it too: the scene is resampled as well.
+        let mixed = vec![vec![true; 8], vec![false; 8]];
+        let none = vec![vec![false; 8]; 2];
+        let s = compare_with(&runs("a", &many, &mixed), &runs("b", &many, &none), 1, 500);
+        assert_eq!(s.mean, 0.5);
+        assert!(s.lo <= 0.0 && s.hi >= 1.0 - 1e-12, "{s}");
+    }
 }

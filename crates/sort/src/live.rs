@@ -33,6 +33,17 @@ pub trait Camera {
     fn name(&self) -> String;
 }
 
+/// A camera chosen at run time (a folder or a topic) is a camera.
+impl<C: Camera + ?Sized> Camera for Box<C> {
+    fn next_frame(&mut self, wait: Duration) -> Result<Option<Cloud>, BoxError> {
+        (**self).next_frame(wait)
+    }
+
+    fn name(&self) -> String {
+        (**self).name()
+    }
+}
+
 /// What the hand is asked to do.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -97,6 +108,9 @@ pub struct Instruction {
 pub enum Answer {
     /// Done as asked.
     Done,
+    /// Moved as asked, but the object came to rest tilted or on its side (a robot can tell
+    /// from its grasp; `note` says how): its next view is not one of it standing clear.
+    DoneFallen(String),
     /// Tried and could not.
     CouldNot(String),
     /// The object is not what the instruction says ("that is not what I see").
@@ -295,8 +309,15 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
         }
     }
 
-    fn ask(&mut self, request: &Request, action: Action) -> Result<Reply, BoxError> {
-        let instruction = self.instruction(request, action);
+    /// Give the instruction for `action` (a bin for `class`, when it is a class's) and take
+    /// the answer as the reply.
+    fn ask(
+        &mut self,
+        request: &Request,
+        action: Action,
+        class: Option<usize>,
+    ) -> Result<Reply, BoxError> {
+        let instruction = self.instruction(request, action, class);
         tracing::info!("instruction {}: {}", instruction.id, instruction.text);
         let started = Instant::now();
         let latency = self.observed_at.elapsed().as_secs_f64();
@@ -305,6 +326,7 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
             .instruct(&instruction, self.config.answer_timeout)?;
         let reply = match &answer {
             Some(Answer::Done) => Reply::Done { at: None },
+            Some(Answer::DoneFallen(_)) => Reply::Fallen { at: None },
             Some(Answer::CouldNot(why)) => Reply::Failed(or(why, "the operator could not")),
             Some(Answer::NotWhatISee(why)) => {
                 Reply::Disputed(or(why, "the operator says that is not what they see"))
@@ -339,17 +361,30 @@ impl<C: Camera, O: Operator> LiveTable<C, O> {
         Ok(reply)
     }
 
-    fn instruction(&mut self, request: &Request, action: Action) -> Instruction {
+    fn instruction(
+        &mut self,
+        request: &Request,
+        action: Action,
+        class: Option<usize>,
+    ) -> Instruction {
         self.next_id += 1;
         let classes = self.goal.classes();
         let belief: &Belief = request.belief;
         let (best, p) = belief.best();
         let best_name = classes.get(best).cloned().unwrap_or_default();
-        let label = belief.called().and_then(|c| classes.get(c).cloned());
+        // A pick names the class its bin is for (the policy's choice, which may rest on other
+        // views than the best of this belief); anything else names what the object looks like.
+        let label = match &action {
+            Action::Bin { .. } => class.and_then(|c| classes.get(c).cloned()),
+            _ => belief.called().and_then(|c| classes.get(c).cloned()),
+        };
         let text = match &action {
-            Action::Bin { bin } => match &label {
-                Some(name) => format!("put the {name} ({p:.2}) in {bin}"),
-                None => format!("put the unknown object (#{}) in {bin}", request.track),
+            Action::Bin { bin } => match (&label, class) {
+                (Some(name), Some(c)) => format!(
+                    "put the {name} ({:.2}) in {bin}",
+                    belief.proba.get(c).copied().unwrap_or(f64::NAN)
+                ),
+                _ => format!("put the unknown object (#{}) in {bin}", request.track),
             },
             Action::Ask if belief.is_unknown() => format!(
                 "what is object #{}? It is like none of the trained classes{}: put it where it \
@@ -453,17 +488,20 @@ impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
 
     fn pick(&mut self, _: ObjectKey, bin: Bin, request: &Request) -> Result<Reply, BoxError> {
         self.remember(request.detection.centroid);
-        let action = match bin {
-            Bin::Class(c) => Action::Bin {
-                bin: self.goal.bin_of(c).to_string(),
-            },
+        let (action, class) = match bin {
+            Bin::Class(c) => (
+                Action::Bin {
+                    bin: self.goal.bin_of(c).to_string(),
+                },
+                Some(c),
+            ),
             Bin::Unknown => match self.goal.unknown().clone() {
                 UnknownRule::Leave => return Ok(Reply::Left),
-                UnknownRule::Ask => Action::Ask,
-                UnknownRule::Bin(bin) => Action::Bin { bin },
+                UnknownRule::Ask => (Action::Ask, None),
+                UnknownRule::Bin(bin) => (Action::Bin { bin }, None),
             },
         };
-        self.ask(request, action)
+        self.ask(request, action, class)
     }
 
     fn move_to_clear_spot(
@@ -473,7 +511,7 @@ impl<C: Camera, O: Operator> Table for LiveTable<C, O> {
         request: &Request,
     ) -> Result<Reply, BoxError> {
         self.remember(request.detection.centroid);
-        self.ask(request, Action::Move)
+        self.ask(request, Action::Move, None)
     }
 
     fn objects_on_table(&self) -> Option<Vec<ObjectKey>> {
@@ -576,7 +614,8 @@ mod tests {
         }
     }
 
-    struct Log(Vec<Status>);
+    /// Statuses shown, and the answers to give in turn (then none).
+    struct Log(Vec<Status>, VecDeque<Answer>);
 
     impl Operator for Log {
         fn status(&mut self, s: &Status) {
@@ -587,7 +626,7 @@ mod tests {
             _: &Instruction,
             _: Option<Duration>,
         ) -> Result<Option<Answer>, BoxError> {
-            Ok(None)
+            Ok(self.1.pop_front())
         }
     }
 
@@ -595,7 +634,7 @@ mod tests {
         let classes: Vec<String> = vec!["a".into(), "b".into()];
         LiveTable::new(
             Script(frames.into()),
-            Log(Vec::new()),
+            Log(Vec::new(), VecDeque::new()),
             Goal::one_bin_per_class(&classes),
             LiveConfig {
                 camera_warn: Duration::ZERO,
@@ -680,12 +719,50 @@ mod tests {
         assert_eq!(t.done[0].instruction.pixels, vec![1, 2, 3]);
         assert_eq!(t.pick(0, Bin::Unknown, &request).unwrap(), Reply::Left);
         assert_eq!(t.done.len(), 1, "leaving an object asks nothing");
+        // The bin's class is named, with its confidence, even when this belief's best is
+        // another (the policy chose on other views).
+        t.pick(0, Bin::Class(1), &request).unwrap();
+        assert_eq!(t.done[1].instruction.text, "put the bowl (0.03) in bin 1");
+        assert_eq!(t.done[1].instruction.label.as_deref(), Some("bowl"));
         t.move_to_clear_spot(0, 0, &request).unwrap();
         assert!(
-            t.done[1]
+            t.done[2]
                 .instruction
                 .text
                 .starts_with("move the unsure object #7 (mug? 0.97)")
         );
+    }
+
+    #[test]
+    fn every_answer_becomes_the_reply_the_loop_acts_on() {
+        let mut t = table(vec![], Box::new(|_| Ok(())));
+        t.operator.1 = VecDeque::from([
+            Answer::Done,
+            Answer::DoneFallen("it landed on its side".into()),
+            Answer::CouldNot(String::new()),
+            Answer::NotWhatISee("a cup".into()),
+        ]);
+        let det = Detection {
+            pixels: vec![1],
+            centroid: [0.0, 0.0, 1.0],
+            belief: Belief::new(vec![0.5, 0.5], None),
+            clearance: 0.0,
+        };
+        let belief = det.belief.clone();
+        let request = Request {
+            step: 0,
+            track: 1,
+            detection: &det,
+            belief: &belief,
+            reason: "unsure",
+        };
+        let mut replies = Vec::new();
+        for _ in 0..4 {
+            replies.push(t.move_to_clear_spot(0, 0, &request).unwrap());
+        }
+        assert_eq!(replies[0], Reply::Done { at: None });
+        assert_eq!(replies[1], Reply::Fallen { at: None });
+        assert!(matches!(&replies[2], Reply::Failed(m) if m == "the operator could not"));
+        assert!(matches!(&replies[3], Reply::Disputed(m) if m == "a cup"));
     }
 }

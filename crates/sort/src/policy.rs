@@ -204,6 +204,11 @@ pub enum Decision {
         bin: Bin,
         /// Why, for the log.
         reason: String,
+        /// The belief the choice rests on: the trusted views' for `isolate`, the fused one for
+        /// the threshold policies, the latest for single-shot. An instruction names the bin's
+        /// class with this confidence. (Not logged: the episode log keeps its fields.)
+        #[serde(skip)]
+        on: Belief,
     },
     /// Move the object of a track to a clear spot and look again.
     Move {
@@ -301,6 +306,7 @@ impl Policy {
             track,
             mut bin,
             mut reason,
+            on,
         } = decision
         else {
             return decision;
@@ -328,7 +334,12 @@ impl Policy {
                 bin = Bin::Unknown;
             }
         }
-        Decision::Bin { track, bin, reason }
+        Decision::Bin {
+            track,
+            bin,
+            reason,
+            on,
+        }
     }
 
     fn choose(&self, tracks: &[Track], may_move: bool, rng: &mut impl rand::Rng) -> Decision {
@@ -530,6 +541,7 @@ impl Policy {
                 track: t.id,
                 bin: Bin::Unknown,
                 reason: format!("still unsure ({conf:.3} < {floor}) after {} moves", t.moves),
+                on: belief.clone(),
             },
             _ => Decision::Bin {
                 track: t.id,
@@ -542,6 +554,7 @@ impl Policy {
                         String::new()
                     }
                 ),
+                on: belief.clone(),
             },
         }
     }
@@ -551,6 +564,7 @@ impl Policy {
             track: t.id,
             bin: Bin::Class(belief.best().0),
             reason,
+            on: belief.clone(),
         }
     }
 }

@@ -1,6 +1,10 @@
 //! Summaries with uncertainty: means with Student-t confidence intervals, paired differences,
-//! and Wilson intervals for proportions.
+//! Wilson intervals for proportions, and the percentile cluster bootstrap (of a mean over
+//! clusters, or of a pooled ratio) for samples that come in clusters, such as the views or the
+//! objects of one instance.
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
@@ -93,6 +97,78 @@ pub fn wilson(successes: usize, n: usize, level: f64) -> Interval {
         mean: p,
         lo: (centre - half).max(0.0),
         hi: (centre + half).min(1.0),
+        n,
+    }
+}
+
+/// Resamples of the cluster bootstrap unless told otherwise.
+pub const DEFAULT_RESAMPLES: usize = 2000;
+
+/// The percentile cluster bootstrap of a mean: `rates` holds one value per cluster (instance);
+/// the interval is that of the mean over clusters at `level`, from `resamples` resamples of
+/// the clusters drawn with `seed`. No cluster gives NaN; one gives a zero-width interval.
+pub fn cluster_bootstrap(rates: &[f64], resamples: usize, level: f64, seed: u64) -> Interval {
+    // A mean over clusters is the ratio with one unit of weight per cluster (the same draws
+    // and the same sums, so the same interval).
+    cluster_bootstrap_ratio(rates, &vec![1.0; rates.len()], resamples, level, seed)
+}
+
+/// The percentile cluster bootstrap of a pooled ratio `Σ num / Σ den`: cluster `i` (an
+/// instance) contributes `num[i]` (e.g. its objects correctly binned) and `den[i]` (its
+/// objects); resampling draws whole clusters with replacement, so the objects of one instance
+/// are one sample, not independent draws. No cluster (or no weight) gives NaN; one cluster
+/// gives a zero-width interval.
+pub fn cluster_bootstrap_ratio(
+    num: &[f64],
+    den: &[f64],
+    resamples: usize,
+    level: f64,
+    seed: u64,
+) -> Interval {
+    assert_eq!(
+        num.len(),
+        den.len(),
+        "one numerator and denominator per cluster"
+    );
+    let n = num.len();
+    let nan = Interval {
+        mean: f64::NAN,
+        lo: f64::NAN,
+        hi: f64::NAN,
+        n,
+    };
+    let total: f64 = den.iter().sum();
+    if n == 0 || total <= 0.0 {
+        return nan;
+    }
+    let mean = num.iter().sum::<f64>() / total;
+    if n == 1 || resamples == 0 {
+        return Interval {
+            mean,
+            lo: mean,
+            hi: mean,
+            n,
+        };
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let (a, b) = (0..n).fold((0.0, 0.0), |(a, b), _| {
+                let i = rng.random_range(0..n);
+                (a + num[i], b + den[i])
+            });
+            // A resample of clusters without weight has no ratio: count it as the estimate.
+            if b > 0.0 { a / b } else { mean }
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let alpha = (1.0 - level) / 2.0;
+    // The order statistics bracketing the α and 1 − α quantiles (nearest rank).
+    let at = |q: f64| means[((q * resamples as f64).ceil() as usize).clamp(1, resamples) - 1];
+    Interval {
+        mean,
+        lo: at(alpha).min(mean),
+        hi: at(1.0 - alpha).max(mean),
         n,
     }
 }

@@ -40,7 +40,8 @@ pub struct Request<'a> {
     pub track: usize,
     /// The object's latest detection (points of the latest observation, centroid).
     pub detection: &'a Detection,
-    /// What the loop believes about the object (all its views fused).
+    /// What the loop believes about the object: for a pick, the belief the policy's choice of
+    /// bin rests on (`Decision::Bin::on`); for a move, all its views fused.
     pub belief: &'a Belief,
     /// Why the policy chose this action.
     pub reason: &'a str,

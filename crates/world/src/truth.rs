@@ -80,6 +80,28 @@ pub struct Observation {
     pub truth: GroundTruth,
 }
 
+impl Observation {
+    /// The centroid (camera frame) of the visible points of each object in view, by object id:
+    /// where a robot or a person who sees the table would say each object is.
+    pub fn object_centroids(&self) -> std::collections::HashMap<u32, [f32; 3]> {
+        let mut sums: std::collections::HashMap<u32, ([f64; 3], f64)> = Default::default();
+        if let Some(labels) = self.cloud.labels() {
+            for (i, p) in self.cloud.valid_points() {
+                if let Some(id) = crate::world::object_of_label(labels[i]) {
+                    let e = sums.entry(id).or_default();
+                    for k in 0..3 {
+                        e.0[k] += f64::from(p[k]);
+                    }
+                    e.1 += 1.0;
+                }
+            }
+        }
+        sums.into_iter()
+            .map(|(id, (s, n))| (id, s.map(|v| (v / n) as f32)))
+            .collect()
+    }
+}
+
 /// A file could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {source}")]

@@ -2,31 +2,13 @@
 //! realistic hand fails at its documented rates, more for small, flat and buried objects, and
 //! what it disturbs moves physically.
 
+mod common;
+
 use std::sync::Arc;
 
-use gpsort_world::mesh::cuboid;
 use gpsort_world::*;
 
-fn model(category: Category, seed: u64) -> Arc<ObjectModel> {
-    Arc::new(procedural::generate(category, seed).unwrap())
-}
-
-fn box_model(name: &str, lo: [f32; 3], hi: [f32; 3]) -> Arc<ObjectModel> {
-    Arc::new(
-        ObjectModel::new(
-            "box",
-            name,
-            cuboid(lo, hi, 0),
-            vec![Surface {
-                rgb: [200, 10, 10],
-                shiny: false,
-            }],
-            Vec::new(),
-            Origin::Procedural { seed: 0 },
-        )
-        .unwrap(),
-    )
-}
+use common::{box_model, model};
 
 /// A big upright box (10 × 10 × 20 cm) and a small flat one (2 × 2 × 1 cm), apart.
 fn big_and_small() -> World {

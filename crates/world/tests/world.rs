@@ -1,34 +1,16 @@
 //! Behaviour of the simulated world: the sensor against known geometry and its noise model,
 //! scenes and their physics, actions, and the capture protocol.
 
+mod common;
+
 use std::sync::Arc;
 
 use gpsort_world::capture::{CaptureSpec, capture};
-use gpsort_world::mesh::cuboid;
 use gpsort_world::realism::measure;
 use gpsort_world::world::{CLUTTER_LABEL, TABLE_LABEL};
 use gpsort_world::*;
 
-fn model(category: Category, seed: u64) -> Arc<ObjectModel> {
-    Arc::new(procedural::generate(category, seed).unwrap())
-}
-
-fn box_model(lo: [f32; 3], hi: [f32; 3]) -> Arc<ObjectModel> {
-    Arc::new(
-        ObjectModel::new(
-            "box",
-            "test/box",
-            cuboid(lo, hi, 0),
-            vec![Surface {
-                rgb: [200, 10, 10],
-                shiny: false,
-            }],
-            Vec::new(),
-            Origin::Procedural { seed: 0 },
-        )
-        .unwrap(),
-    )
-}
+use common::{box_model, model};
 
 /// Bitwise equality of two clouds (NaN != NaN defeats `==`).
 fn same_cloud(a: &gpsort_cloud::Cloud, b: &gpsort_cloud::Cloud) -> bool {
@@ -47,7 +29,7 @@ fn top_camera() -> Camera {
 fn exact_depth_of_a_plane_matches_the_pinhole_equations() {
     // A 2 m square slab with its top at z = 0, seen from 1 m: every pixel's depth is 1 m and
     // its point is ((u - cx) z / fx, (v - cy) z / fy, z).
-    let slab = box_model([-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
+    let slab = box_model("test/box", [-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
     let item = RenderItem {
         model: slab,
         pose: Pose::IDENTITY,
@@ -69,8 +51,8 @@ fn exact_depth_of_a_plane_matches_the_pinhole_equations() {
 
 #[test]
 fn a_box_on_the_plane_shows_its_top_at_its_height_and_hides_the_plane() {
-    let slab = box_model([-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
-    let block = box_model([-0.05, -0.05, 0.0], [0.05, 0.05, 0.2]);
+    let slab = box_model("test/box", [-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
+    let block = box_model("test/box", [-0.05, -0.05, 0.0], [0.05, 0.05, 0.2]);
     let items = vec![
         RenderItem {
             model: slab,
@@ -97,7 +79,7 @@ fn a_box_on_the_plane_shows_its_top_at_its_height_and_hides_the_plane() {
 #[test]
 fn noise_on_a_plane_has_the_modelled_spread_and_quantisation() {
     // A wall 1 m in front of the camera, seen head on.
-    let wall = box_model([-2.0, -2.0, -0.05], [2.0, 2.0, 0.0]);
+    let wall = box_model("test/box", [-2.0, -2.0, -0.05], [2.0, 2.0, 0.0]);
     let item = RenderItem {
         model: wall,
         pose: Pose::IDENTITY,
@@ -134,8 +116,8 @@ fn noise_on_a_plane_has_the_modelled_spread_and_quantisation() {
 fn projector_shadows_fall_on_the_side_away_from_the_projector() {
     // A tall box on a table, camera looking down: with the projector at +x of the camera,
     // the table just left (−u) of the box is in shadow and the right side is lit.
-    let slab = box_model([-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
-    let block = box_model([-0.03, -0.03, 0.0], [0.03, 0.03, 0.3]);
+    let slab = box_model("test/box", [-1.0, -1.0, -0.05], [1.0, 1.0, 0.0]);
+    let block = box_model("test/box", [-0.03, -0.03, 0.0], [0.03, 0.03, 0.3]);
     let items = vec![
         RenderItem {
             model: slab,
@@ -180,7 +162,7 @@ fn projector_shadows_fall_on_the_side_away_from_the_projector() {
 
 #[test]
 fn grazing_surfaces_and_specular_highlights_lose_returns() {
-    let plane = box_model([-3.0, -3.0, -0.05], [3.0, 3.0, 0.0]);
+    let plane = box_model("test/box", [-3.0, -3.0, -0.05], [3.0, 3.0, 0.0]);
     let item = |shiny: bool, tilt: f32| {
         let mut m = (*plane).clone();
         m.surfaces[0].shiny = shiny;
@@ -292,6 +274,27 @@ fn scenes_are_deterministic_labelled_like_mosd_and_apart_when_uncluttered() {
             assert!((c[k] - o.pose_camera.translation[k]).abs() < 1e-4);
         }
     }
+    // Each visible object's centroid is that of its labelled points, near its pose (objects
+    // are at most ~25 cm across) and in front of the camera.
+    let centroids = oa.object_centroids();
+    for o in oa.truth.objects.iter().filter(|o| o.valid_points > 0) {
+        let c = centroids[&o.id];
+        let t = o.pose_camera.translation;
+        let d = (0..3).map(|k| (c[k] - t[k]).powi(2)).sum::<f32>().sqrt();
+        assert!(
+            d < 0.25 && c[2] > 0.0,
+            "object {} at {c:?}, pose {t:?}",
+            o.id
+        );
+    }
+    assert_eq!(
+        centroids.len(),
+        oa.truth
+            .objects
+            .iter()
+            .filter(|o| o.valid_points > 0)
+            .count()
+    );
     // Each new observation draws fresh noise.
     assert!(!same_cloud(&a.observe(&cam).cloud, &oa.cloud));
 }
@@ -611,12 +614,12 @@ fn the_shared_meshes_in_centimetres_are_refused_by_name() {
 fn step_scene() -> (Vec<RenderItem>, Camera) {
     let items = vec![
         RenderItem {
-            model: box_model([-2.0, -2.0, -0.05], [2.0, 2.0, 0.0]),
+            model: box_model("test/box", [-2.0, -2.0, -0.05], [2.0, 2.0, 0.0]),
             pose: Pose::IDENTITY,
             label: 1,
         },
         RenderItem {
-            model: box_model([-0.1, -0.1, 0.0], [0.1, 0.1, 0.2]),
+            model: box_model("test/box", [-0.1, -0.1, 0.0], [0.1, 0.1, 0.2]),
             pose: Pose::IDENTITY,
             label: 20,
         },

@@ -17,16 +17,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use gpsort_cloud::Cloud;
+use gpsort_compose::bundle::Bundle;
 use gpsort_ros::McapRecorder;
 use gpsort_segment::Segmentation;
 use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::Detection;
-use gpsort_sort::bundle::Bundle;
 use serde::Serialize;
 
 use super::input::{SceneArgs, write_id_png};
 use super::serve::{RecordingArgs, for_each_frame, labelling_of, per_message_path};
-use crate::study;
+use gpsort_compose::study;
 
 /// Arguments of `gpsort classify`.
 #[derive(clap::Args)]
@@ -179,7 +179,7 @@ fn write_outputs(
     ply: PathBuf,
     png: PathBuf,
 ) -> Result<Written> {
-    let table = study::table_indices(seg);
+    let table = seg.table_indices();
     let views: Vec<ObjectView> = detections
         .iter()
         .zip(objects)
@@ -339,11 +339,11 @@ fn write_labels(path: &Path, cloud: &Cloud, detections: &[Detection]) -> Result<
 /// `--object`: one segmented object, classified as a scene with one object.
 fn run_object(
     args: &Args,
-    perception: &gpsort_sort::pipeline::Pipeline<&gpsort_classify::SavedModel>,
+    perception: &gpsort_compose::pipeline::Pipeline<&gpsort_classify::SavedModel>,
     classes: &[String],
 ) -> Result<()> {
     use gpsort_cloud::frame::{Convention, Rigid};
-    use gpsort_sort::views::ObjectView;
+    use gpsort_compose::views::ObjectView;
     let path = &args.scene;
     let name = path.display().to_string();
     let (input, _) = args.input.read_input(path)?;
@@ -382,7 +382,7 @@ fn run_object(
     let centroid: [f32; 3] = std::array::from_fn(|k| {
         view.cloud.valid_points().map(|(_, p)| p[k]).sum::<f32>() / n as f32
     });
-    let object = gpsort_sort::pipeline::DescribedObject {
+    let object = gpsort_compose::pipeline::DescribedObject {
         pixels: (0..n as u32).collect(),
         centroid: back.apply(centroid),
         code: Some(code),
@@ -397,7 +397,7 @@ fn run_object(
 /// Every selected message of a recording, in turn.
 fn run_recording(
     args: &Args,
-    perception: &gpsort_sort::pipeline::Pipeline<&gpsort_classify::SavedModel>,
+    perception: &gpsort_compose::pipeline::Pipeline<&gpsort_classify::SavedModel>,
     classes: &[String],
     palette: &ClassPalette,
 ) -> Result<()> {

@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use gpsort_cloud::io;
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::labelled;
+use gpsort_compose::scorecard::{self, Scorecard, ViewOutcome};
 use gpsort_segment::eval::{MeanScore, SceneScore, mosd_subset, mosd_truth, score};
-use gpsort_sort::bundle::Bundle;
-use gpsort_sort::labelled;
-use gpsort_sort::scorecard::{self, Scorecard, ViewOutcome};
 use serde::Serialize;
 
 use super::segment::SegmentParams;
@@ -68,7 +68,7 @@ struct RecArgs {
     #[arg(long, default_value_t = 2016)]
     seed: u64,
     /// Bootstrap resamples.
-    #[arg(long, default_value_t = gpsort_sort::scorecard::DEFAULT_RESAMPLES)]
+    #[arg(long, default_value_t = gpsort_sort::stats::DEFAULT_RESAMPLES)]
     resamples: usize,
 }
 

@@ -4,15 +4,16 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use gpsort_sort::bundle::Bundle;
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::recognition::{evaluate_views, per_instance};
+use gpsort_compose::training;
 use gpsort_sort::experiment::{PolicyRuns, compare, summarise_with};
-use gpsort_sort::recognition::{evaluate_views, per_instance};
-use gpsort_sort::scorecard::DEFAULT_RESAMPLES;
-use gpsort_sort::training;
+use gpsort_sort::stats::DEFAULT_RESAMPLES;
 use gpsort_world::Hand;
 use serde::Serialize;
 
-use crate::study::{self, CONDITIONS, DemoIdentity};
+use crate::cmd::identity::DemoIdentity;
+use gpsort_compose::study::{self, CONDITIONS};
 
 /// Arguments of `gpsort experiment`.
 #[derive(clap::Args)]
@@ -180,6 +181,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
                     &seeds,
                     hand,
                     &format!("{} {} {cname}", cond.name, hand.name()),
+                    &crate::cmd::Bars,
                 )?;
                 all.push((cond.name.to_string(), hand.name(), cname, runs));
             }
@@ -236,7 +238,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
             runs.iter().find(|r| r.policy == "random"),
         ) {
             println!(
-                "{cond} {hand} {cname}: gp-ipm − random (paired over scenes) = {}",
+                "{cond} {hand} {cname}: gp-ipm − random (same scenes; scenes and instances resampled) = {}",
                 compare(a, b)
             );
         }
@@ -246,7 +248,7 @@ fn sorting(args: SortingArgs) -> Result<()> {
                 .filter(|r| !r.policy.starts_with("gp-ipm") && r.policy != "random")
             {
                 println!(
-                    "{cond} {hand} {cname}: {} − {} (paired over scenes) = {}",
+                    "{cond} {hand} {cname}: {} − {} (same scenes; scenes and instances resampled) = {}",
                     r.policy,
                     base.policy,
                     compare(r, base)
@@ -302,7 +304,8 @@ fn recognition(args: RecognitionArgs) -> Result<()> {
         set.unknown.len(),
         cfg.seed
     );
-    let test = study::describe_test_views(&cfg, &set.unknown, &bundle.descriptors)?;
+    let test =
+        study::describe_test_views(&cfg, &set.unknown, &bundle.descriptors, &crate::cmd::Bars)?;
     let x = training::codes(
         &test,
         &bundle.codebook,

@@ -9,6 +9,7 @@ pub mod eval;
 pub mod evaluate;
 pub mod experiment;
 pub mod features;
+pub mod identity;
 pub mod info;
 pub mod input;
 pub mod learn;
@@ -22,6 +23,7 @@ pub mod sort_live;
 pub mod teach;
 pub mod train;
 
+use gpsort_compose::progress::{Progress, Stage};
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Route `tracing` to stderr; `-v` raises the level, `RUST_LOG` overrides it.
@@ -76,4 +78,51 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
     );
     bar.set_message(what.to_string());
     bar
+}
+
+/// The study's progress as gpsort's bars on stderr, one bar per stage.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Bars;
+
+/// A stage's bar, cleared when the stage ends.
+struct StageBar(ProgressBar);
+
+impl Progress for Bars {
+    fn stage(&self, len: u64, what: &str) -> Box<dyn Stage + '_> {
+        Box::new(StageBar(progress(len, what)))
+    }
+}
+
+impl Stage for StageBar {
+    fn step(&self) {
+        self.0.inc(1);
+    }
+}
+
+impl Drop for StageBar {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// Each detection as a picture's object: coloured by its most probable class, shaded by its
+/// confidence, labelled "class 0.93".
+pub fn object_views<'a>(
+    detections: &'a [gpsort_sort::Detection],
+    classes: &[String],
+) -> Vec<gpsort_show::ObjectView<'a>> {
+    detections
+        .iter()
+        .map(|d| {
+            let (c, p) = d.belief.best();
+            gpsort_show::ObjectView {
+                points: &d.pixels,
+                label: gpsort_show::Label::Class {
+                    index: c,
+                    confidence: Some(p as f32),
+                },
+                text: format!("{} {:.2}", classes[c], p),
+            }
+        })
+        .collect()
 }

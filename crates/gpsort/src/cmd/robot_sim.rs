@@ -14,8 +14,8 @@ use anyhow::{Context, Result};
 use gpsort_ros::pointcloud2::{Header, PointCloud2, Stamp};
 use gpsort_ros::ros2::text::{STRING, encode_string};
 use gpsort_ros::ros2::{POINTCLOUD2, Ros2Config, Ros2Node};
-use gpsort_world::hand::{Hand, MoveOutcome, PickOutcome};
-use gpsort_world::{Arrangement, Camera, Category, SceneSpec, World, object_of_label, procedural};
+use gpsort_world::hand::{Hand, Landing, MoveOutcome, PickOutcome};
+use gpsort_world::{Arrangement, Camera, Category, SceneSpec, World, procedural};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -92,18 +92,7 @@ struct Frame {
 
 fn snap(world: &mut World, camera: &Camera, index: u32) -> Frame {
     let obs = world.observe(camera);
-    let mut sums: HashMap<u32, ([f64; 3], f64)> = HashMap::new();
-    if let Some(labels) = obs.cloud.labels() {
-        for (i, p) in obs.cloud.valid_points() {
-            if let Some(id) = object_of_label(labels[i]) {
-                let e = sums.entry(id).or_default();
-                for k in 0..3 {
-                    e.0[k] += f64::from(p[k]);
-                }
-                e.1 += 1.0;
-            }
-        }
-    }
+    let centroids = obs.object_centroids();
     let mut cloud = obs.cloud;
     cloud.clear_labels();
     let header = Header {
@@ -117,10 +106,7 @@ fn snap(world: &mut World, camera: &Camera, index: u32) -> Frame {
     };
     Frame {
         cdr: gpsort_ros::codec::encode_cdr(&PointCloud2::from_cloud(&cloud, header)),
-        centroids: sums
-            .into_iter()
-            .map(|(id, (s, n))| (id, s.map(|v| (v / n) as f32)))
-            .collect(),
+        centroids,
     }
 }
 
@@ -174,13 +160,14 @@ fn carry_out(
         note: String::new(),
     };
     let seed = 0x5eed ^ id;
+    // Ok(Some(how)): done, but the object came to rest tilted or lying.
     let pick = |world: &mut World, t: u32, n: u32| match world.pick_with(t, n, hand, seed) {
-        Ok(PickOutcome::Picked { .. }) => Ok(()),
+        Ok(PickOutcome::Picked { .. }) => Ok(None),
         Ok(PickOutcome::Missed { .. }) => Err("the grasp missed".to_string()),
         Ok(PickOutcome::Slipped { .. }) => Err("it slipped out of the gripper".to_string()),
         Err(e) => Err(e.to_string()),
     };
-    let result: Result<(), String> = match (kind.as_str(), target) {
+    let result: Result<Option<String>, String> = match (kind.as_str(), target) {
         (_, None) => Err("nothing there".into()),
         ("bin", Some(t)) => {
             let bin = ins["action"]["bin"]
@@ -198,7 +185,11 @@ fn carry_out(
             pick(world, t, n)
         }
         ("move", Some(t)) => match world.move_with(t, hand, seed) {
-            Ok(MoveOutcome::Placed { .. }) => Ok(()),
+            Ok(MoveOutcome::Placed { landing, .. }) => Ok(match landing {
+                Landing::Upright => None,
+                Landing::Tilted => Some("it landed tilted".to_string()),
+                Landing::Lying => Some("it landed on its side".to_string()),
+            }),
             Ok(MoveOutcome::NoSpace) => Err("no free space".into()),
             Ok(MoveOutcome::Missed { .. }) => Err("the grasp missed".into()),
             Ok(MoveOutcome::SlidOff) => Err("dropped it off the table".into()),
@@ -207,7 +198,11 @@ fn carry_out(
         (other, Some(_)) => Err(format!("unknown action {other:?}")),
     };
     let answer = match result {
-        Ok(()) => "done",
+        Ok(None) => "done",
+        Ok(Some(how)) => {
+            action.note = how;
+            "done_fallen"
+        }
         Err(note) if target.is_none() => {
             action.note = note;
             "not_what_i_see"

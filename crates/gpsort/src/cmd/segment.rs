@@ -380,7 +380,7 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
             }
             if let Some(rec) = recorder.as_mut() {
                 let labelling = gpsort_ros::Labelling {
-                    table: crate::study::table_indices(&seg),
+                    table: seg.table_indices(),
                     objects: seg
                         .objects
                         .iter()

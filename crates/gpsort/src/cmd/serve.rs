@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
+use gpsort_compose::pipeline::Pipeline;
+use gpsort_compose::pipeline::ViewClassifier;
 use gpsort_ros::ros1::{Node, NodeConfig};
 use gpsort_ros::ros2::{Ros2Config, Ros2Node};
 use gpsort_ros::serve::{Outputs, ros1_source, ros2_source};
@@ -22,8 +24,6 @@ use gpsort_show::palette;
 use gpsort_sort::Detection;
 use gpsort_sort::belief::UNKNOWN;
 use gpsort_sort::perception::BoxError;
-use gpsort_sort::pipeline::Pipeline;
-use gpsort_sort::pipeline::ViewClassifier;
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -347,7 +347,7 @@ pub fn labelling_of(
         })
         .collect();
     Labelling {
-        table: seg.map(crate::study::table_indices).unwrap_or_default(),
+        table: seg.map(|s| s.table_indices()).unwrap_or_default(),
         objects,
     }
 }
@@ -375,7 +375,7 @@ impl Stages {
                         "--labeller model needs --model DIR (a bundle from `gpsort demo` or `gpsort train`), or use --labeller truth"
                     );
                 };
-                let bundle = gpsort_sort::bundle::Bundle::load(dir)
+                let bundle = gpsort_compose::bundle::Bundle::load(dir)
                     .with_context(|| format!("loading the model bundle {}", dir.display()))?;
                 let describer = bundle.describer();
                 let classifier = match args.classifier {
@@ -395,7 +395,7 @@ impl Stages {
                     .classify(&vec![0.0; width])
                     .map_err(|e| anyhow::anyhow!("warming up the classifier: {e}"))?;
                 // The same settings as `gpsort classify`, so both give the same answer.
-                let pipeline = Box::new(crate::study::pipeline(&describer, classifier));
+                let pipeline = Box::new(gpsort_compose::study::pipeline(&describer, classifier));
                 Stages::Model { pipeline, palette }
             }
         })

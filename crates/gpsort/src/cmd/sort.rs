@@ -7,12 +7,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow};
 use gpsort_cloud::Rgba;
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::sim::SimTable;
 use gpsort_show::{ClassPalette, LabelStyle, OrganizedStyle, View, semantic_picture};
-use gpsort_sort::bundle::Bundle;
-use gpsort_sort::sim::SimTable;
 use gpsort_sort::{Decision, EpisodeConfig, run_episode};
 
-use crate::study::{self, CONDITIONS, DemoIdentity};
+use crate::cmd::identity::DemoIdentity;
+use gpsort_compose::study::{self, CONDITIONS};
 
 /// Arguments of `gpsort sort`.
 #[derive(clap::Args)]
@@ -152,8 +153,8 @@ pub fn run(args: Args) -> Result<()> {
         let (seg, dets) = perception
             .detect(&cloud)
             .map_err(|e| anyhow!("re-perceiving observation {k}: {e}"))?;
-        let table_idx = seg.as_ref().map(study::table_indices).unwrap_or_default();
-        let views = study::object_views(&dets, &classes);
+        let table_idx = seg.as_ref().map(|s| s.table_indices()).unwrap_or_default();
+        let views = crate::cmd::object_views(&dets, &classes);
         let mut img = semantic_picture(
             &cloud,
             &table_idx,

@@ -1,7 +1,7 @@
 //! `gpsort teach NAME --live SOURCE --model MODEL --out NEW`: teach a model a new category by
 //! showing it one object. The operator page asks for the object alone on the table, then to
 //! turn it step by step; each settled frame's object is described with the model's own
-//! codebook; the category is added (`gpsort_sort::teach`) and the new model written. The views
+//! codebook; the category is added (`gpsort_compose::teach`) and the new model written. The views
 //! are kept as object clouds in `NEW/captures/NAME/taught/` — the layout `gpsort learn` reads —
 //! so that a full training can use them later.
 
@@ -12,19 +12,19 @@ use std::time::Duration;
 use anyhow::{Context, Result, anyhow, bail};
 use gpsort_classify::Mat;
 use gpsort_cloud::Cloud;
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::pipeline::describe_scene;
 use gpsort_show::ClassPalette;
-use gpsort_sort::bundle::Bundle;
 use gpsort_sort::goal::Goal;
 use gpsort_sort::live::{Action, Answer, Camera, Instruction, LiveConfig, LiveTable, Operator};
-use gpsort_sort::pipeline::describe_scene;
 use gpsort_sort::{Belief, Detection, Table};
 use serde::Serialize;
 
 use super::input::SceneArgs;
-use super::sort_live::folder::FolderCamera;
+use super::sort_live::camera::{self, Nodes, Source};
 use super::sort_live::page::{ObjectRow, Page};
-use super::sort_live::{RosCamera, Source, no_outputs, picture, source};
-use crate::study;
+use super::sort_live::picture;
+use gpsort_compose::study;
 
 /// Arguments of `gpsort teach`.
 #[derive(clap::Args)]
@@ -91,42 +91,10 @@ pub fn run(args: Args) -> Result<()> {
         format!("teach the model a new category: {}", args.name),
     )?);
     eprintln!("gpsort teach: operator page at http://{}/", page.addr());
-    let result = match source(&args.live) {
-        Source::Folder(dir) => teach(
-            &args,
-            &bundle,
-            &page,
-            FolderCamera::new(dir, args.scene.clone())?,
-        ),
-        Source::Ros1(topic) => {
-            let node = gpsort_ros::ros1::Node::start(gpsort_ros::ros1::NodeConfig::from_env(
-                "gpsort_teach",
-            ))
-            .context("starting the ROS 1 node")?;
-            let next = gpsort_ros::serve::ros1_source(&node, topic, &no_outputs(), None)?;
-            let frame = Arc::new(Mutex::new(None));
-            let camera = RosCamera::with_frame(
-                next,
-                format!("ROS 1 topic {topic}"),
-                args.scene.frame,
-                frame,
-            );
-            teach(&args, &bundle, &page, camera)
-        }
-        Source::Ros2(topic) => {
-            let cfg = gpsort_ros::ros2::Ros2Config::from_env("gpsort_teach")?;
-            let node = gpsort_ros::ros2::Ros2Node::start(cfg).context("starting the ROS 2 node")?;
-            let (next, _) = gpsort_ros::serve::ros2_source(&node, topic, &no_outputs(), None)?;
-            let frame = Arc::new(Mutex::new(None));
-            let camera = RosCamera::with_frame(
-                next,
-                format!("ROS 2 topic {topic}"),
-                args.scene.frame,
-                frame,
-            );
-            teach(&args, &bundle, &page, camera)
-        }
-    };
+    let source = Source::of(&args.live);
+    let nodes = Nodes::start(&source, false, "gpsort_teach")?;
+    let camera = camera::open(&source, &nodes, &args.scene, Arc::new(Mutex::new(None)))?;
+    let result = teach(&args, &bundle, &page, camera);
     page.linger(Duration::from_secs_f64(args.linger));
     result
 }
@@ -137,7 +105,7 @@ type Shown = (Vec<u32>, gpsort_cloud::Point, Vec<f32>);
 
 fn shown_object(
     frame: &Cloud,
-    describer: &gpsort_sort::pipeline::Describer,
+    describer: &gpsort_compose::pipeline::Describer,
 ) -> Result<Option<Shown>> {
     let params = gpsort_segment::Params::default();
     let (_, objects) = describe_scene(frame, &params, describer, study::MIN_OBJECT_POINTS)
@@ -220,7 +188,8 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
             .instruct(&instruction, None)
             .map_err(|e| anyhow!("{e}"))?
         {
-            Some(Answer::Done) => {}
+            // A view of it lying is still a view of it.
+            Some(Answer::Done | Answer::DoneFallen(_)) => {}
             Some(Answer::CouldNot(why)) => {
                 eprintln!(
                     "gpsort teach: the operator stopped ({why}); teaching with {} views",
@@ -283,7 +252,7 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
     if codes.is_empty() {
         bail!("no view of the {name} was taken: the model is unchanged");
     }
-    let taught = gpsort_sort::teach::add_category(bundle, name, &codes)?;
+    let taught = gpsort_compose::teach::add_category(bundle, name, &codes)?;
     taught
         .save(&args.out)
         .with_context(|| format!("saving the model to {}", args.out.display()))?;

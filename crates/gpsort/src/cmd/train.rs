@@ -1,10 +1,10 @@
 //! `gpsort train`: train a GP or SVM classifier on a feature CSV and save the model.
 
 use anyhow::{Context, bail};
-use gpsort_classify::gp::amplitude_count;
+use gpsort_classify::hyper::HyperLayout;
 use gpsort_classify::{
-    ClassMap, Dataset, GpClassifier, GpOptions, Model, ProbabilityMethod, SavedModel, Selection,
-    Svm, SvmOptions,
+    ClassMap, DataOptions, Dataset, GpClassifier, GpOptions, Model, ModelOptions, OptimiserOptions,
+    ProbabilityMethod, SavedModel, Selection, Svm, SvmOptions,
 };
 use std::path::PathBuf;
 use std::time::Instant;
@@ -94,7 +94,8 @@ fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>
 /// `--hyper` for the GP as log-parameters in [`GpOptions::theta`]'s layout: amplitudes (one, or
 /// one per class), then length-scales (one, or one per feature; one is copied with `--ard`).
 fn gp_hyper(h: &[f64], args: &Args, classes: usize, dim: usize) -> anyhow::Result<Vec<f64>> {
-    let amplitudes = amplitude_count(args.class_amplitudes, classes);
+    let layout = HyperLayout::new(classes, dim, args.ard, args.class_amplitudes);
+    let amplitudes = layout.amplitudes();
     let betas = h.len().saturating_sub(amplitudes);
     let fits = betas == 1 || (args.ard && betas == dim);
     if !fits || h.iter().any(|v| v.is_nan() || *v <= 0.0) {
@@ -109,13 +110,7 @@ fn gp_hyper(h: &[f64], args: &Args, classes: usize, dim: usize) -> anyhow::Resul
             h.len()
         );
     }
-    let mut theta: Vec<f64> = h[..amplitudes].iter().map(|v| v.ln()).collect();
-    if args.ard && betas == 1 {
-        theta.extend(std::iter::repeat_n(h[amplitudes].ln(), dim));
-    } else {
-        theta.extend(h[amplitudes..].iter().map(|v| v.ln()));
-    }
-    Ok(theta)
+    Ok(layout.from_values(&h[..amplitudes], &h[amplitudes..]))
 }
 
 /// Comma-separated exponentials of log-parameters.
@@ -144,39 +139,48 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Some(h) => Some(gp_hyper(h, &args, c, d)?),
             };
             let opts = GpOptions {
-                ard: args.ard,
-                class_amplitudes: args.class_amplitudes,
-                selection: match args.select {
-                    Select::Evidence => Selection::Evidence,
-                    Select::Loo => Selection::LooPlugIn,
+                model: ModelOptions {
+                    ard: args.ard,
+                    class_amplitudes: args.class_amplitudes,
+                },
+                optimiser: OptimiserOptions {
+                    selection: match args.select {
+                        Select::Evidence => Selection::Evidence,
+                        Select::Loo => Selection::LooPlugIn,
+                    },
+                    restarts: args.restarts,
+                    ..Default::default()
                 },
                 theta,
-                restarts: args.restarts,
                 seed: args.seed,
-                subset: args.subset,
+                data: DataOptions {
+                    subset: args.subset,
+                    ..Default::default()
+                },
                 ..Default::default()
             };
             let starts = 1 + args.restarts;
-            let bar = super::progress((starts * opts.lbfgs.max_iter) as u64, "optimising");
+            let max_iter = opts.optimiser.lbfgs.max_iter;
+            let bar = super::progress((starts * max_iter) as u64, "optimising");
             if opts.theta.is_some() {
                 bar.set_length(0);
             }
             let (mut gp, report) =
                 GpClassifier::fit_observed(data.x.as_ref(), &y, c, &opts, par, &mut |e| {
-                    bar.set_position((e.start * opts.lbfgs.max_iter + e.evaluation) as u64);
+                    bar.set_position((e.start * max_iter + e.evaluation) as u64);
                     bar.set_message(format!("log q {:.3}", e.logq));
                 })
                 .with_context(|| format!("training a GP on {}", args.features.display()))?;
             bar.finish_and_clear();
             gp.method = ProbabilityMethod::parse(&args.method, args.draws, args.seed, 10)?;
             let th = gp.hyper();
-            let amplitudes = amplitude_count(gp.has_class_amplitudes(), c);
+            let (amplitudes, length_scales) = gp.hyper_layout().parts(&th);
             eprintln!(
                 "train: GP log q = {:.6}, final fit {} Newton steps, alpha = {}, beta = {}, {} evaluations over {} start(s){}",
                 gp.logq(),
                 gp.newton_steps(),
-                exp_list(&th[..amplitudes]),
-                exp_list(&th[amplitudes..]),
+                exp_list(amplitudes),
+                exp_list(length_scales),
                 report.evaluations,
                 report.starts.max(1),
                 if report.message.is_empty() {

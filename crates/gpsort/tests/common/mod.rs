@@ -1,6 +1,7 @@
 //! What several CLI test files share: a small real model, trained the way `gpsort demo` trains
 //! one (the same recipe as `ros_bags_cli.rs`); Debian's headless Chromium; a plain HTTP
-//! exchange with gpsort's operator page; a child process that dies with the test.
+//! exchange with gpsort's operator page; a child process that dies with the test; Debian's
+//! ROS 1 master for the tests that talk to rospy.
 
 // Each test file compiles this module on its own and uses only part of it.
 #![allow(dead_code)]
@@ -8,14 +9,15 @@
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, OnceLock};
+use std::time::{Duration, Instant};
 
 use gpsort_classify::{ClassMap, GpOptions, SvmOptions};
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::novelty;
+use gpsort_compose::training::{self, DescriptorSpec};
 use gpsort_features::{Encoder, KMeansParams};
-use gpsort_sort::bundle::Bundle;
-use gpsort_sort::novelty;
-use gpsort_sort::training::{self, DescriptorSpec};
 use gpsort_world::capture::CaptureSpec;
 use gpsort_world::{Category, distractors, procedural};
 
@@ -165,5 +167,66 @@ impl Drop for Killed {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+/// Whether Debian's ROS 1 (rosmaster, rospy and the message packages the peers import) is
+/// installed. Under `CI` its absence is a failure, not a skip.
+pub fn ros1() -> bool {
+    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
+    let here = ok(Command::new("/usr/bin/python3").args([
+        "-c",
+        "import rospy, sensor_msgs.msg, visualization_msgs.msg",
+    ])) && ok(Command::new("sh").args(["-c", "command -v rosmaster"]));
+    if !here {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy \
+             python3-sensor-msgs python3-visualization-msgs"
+        );
+        eprintln!("skipping: Debian's ROS 1 (rosmaster, rospy) not installed");
+    }
+    here
+}
+
+/// A TCP port nobody listens on right now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A ROS 1 master of this test alone, on a free port, stopped when dropped.
+pub struct RosMaster {
+    /// `ROS_MASTER_URI` for the nodes of the test.
+    pub uri: String,
+    _process: Killed,
+}
+
+/// Start `rosmaster --core` (logs under `home`) and wait until it accepts connections.
+pub fn rosmaster(home: &Path) -> RosMaster {
+    let port = free_port();
+    let process = Killed(
+        Command::new("rosmaster")
+            .args(["--core", "-p", &port.to_string()])
+            .env("ROS_HOME", home)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start rosmaster"),
+    );
+    let start = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "rosmaster did not come up"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    RosMaster {
+        uri: format!("http://127.0.0.1:{port}/"),
+        _process: process,
     }
 }

@@ -6,7 +6,7 @@ use gpsort_show::plots::{LinePlot, LinePoint, LineSeries, XScale, line_plot};
 use gpsort_show::report::{Report, Table};
 use gpsort_sort::experiment::{PolicyRuns, summarise};
 
-use crate::ablation::{Group, Outcome};
+use gpsort_compose::ablation::{Group, Outcome};
 
 use super::pct;
 

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use gpsort_compose::recognition::{Evaluation, InstanceScore, per_instance};
 use gpsort_show::plots::{
     BarSeries, CellShading, ConfusionMatrix, GroupedBars, LinePlot, LinePoint, LineSeries,
     ReliabilitySeries, StripPoint, XScale, confidence_strip, confusion_matrix, grouped_bars,
@@ -16,12 +17,11 @@ use gpsort_show::plots::{
 use gpsort_show::report::{Comparison, Report, Table};
 use gpsort_show::{ClassPalette, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
-use gpsort_sort::recognition::{Evaluation, InstanceScore, per_instance};
 use gpsort_sort::stats::Interval;
 
 use gpsort_world::Hand;
 
-use crate::study::{self, CONDITIONS, StudyConfig};
+use gpsort_compose::study::{self, CONDITIONS, StudyConfig};
 
 mod ablation;
 mod real;
@@ -50,7 +50,7 @@ pub struct Args {
 }
 
 /// Training views the ablation variants may use before they are thinned (see
-/// [`crate::ablation::training_subset`]).
+/// [`gpsort_compose::ablation::training_subset`]).
 const ABLATION_VIEWS: usize = 700;
 
 /// Thresholds of the τ sweep.
@@ -90,7 +90,7 @@ pub fn run(args: Args) -> Result<()> {
         set.unknown.len(),
         set.skipped.len()
     );
-    let views = study::describe(&cfg, &set)?;
+    let views = study::describe(&cfg, &set, &crate::cmd::Bars)?;
     eprintln!(
         "views: {} training, {} test ({} too thin to describe), described in {:.1?}",
         views.train.len(),
@@ -98,7 +98,14 @@ pub fn run(args: Args) -> Result<()> {
         views.skipped,
         views.took
     );
-    let trained = study::train(&cfg, &set.known, &views, cfg.encoder, cfg.codebook_k)?;
+    let trained = study::train(
+        &cfg,
+        &set.known,
+        &views,
+        cfg.encoder,
+        cfg.codebook_k,
+        &crate::cmd::Bars,
+    )?;
     eprintln!(
         "recognition on unseen instances: GP {}, SVM {}",
         trained.gp.accuracy, trained.svm.accuracy
@@ -170,6 +177,7 @@ pub fn run(args: Args) -> Result<()> {
             &seeds,
             &Hand::Oracle,
             &format!("{} GP", cond.name),
+            &crate::cmd::Bars,
         )?;
         let svm_runs = study::sorting(
             cond,
@@ -180,6 +188,7 @@ pub fn run(args: Args) -> Result<()> {
             &seeds,
             &Hand::Oracle,
             &format!("{} SVM", cond.name),
+            &crate::cmd::Bars,
         )?;
         sorting.push((cond.name, gp_runs, svm_runs));
     }
@@ -211,14 +220,22 @@ pub fn run(args: Args) -> Result<()> {
                 &seeds,
                 &hand,
                 &format!("{} GP, realistic hand", cond.name),
+                &crate::cmd::Bars,
             )?;
             Ok((cond.name, runs))
         })
         .collect::<Result<_>>()?;
 
-    let (subset, subset_what) = crate::ablation::training_subset(&views.train, ABLATION_VIEWS);
+    let (subset, subset_what) =
+        gpsort_compose::ablation::training_subset(&views.train, ABLATION_VIEWS);
     eprintln!("ablations on {subset_what}");
-    let outcomes = crate::ablation::run(&cfg, &views, &subset, &trained.bundle.codebook)?;
+    let outcomes = gpsort_compose::ablation::run(
+        &cfg,
+        &views,
+        &subset,
+        &trained.bundle.codebook,
+        &crate::cmd::Bars,
+    )?;
     // τ swept on a third of the cluttered scenes (at least one), GP-IPM only.
     let sweep_seeds = &seeds[..(seeds.len() / 3).max(1).min(seeds.len())];
     let sweep_policies: Vec<gpsort_sort::Policy> = TAU_SWEEP
@@ -234,6 +251,7 @@ pub fn run(args: Args) -> Result<()> {
         sweep_seeds,
         &Hand::Oracle,
         "τ sweep",
+        &crate::cmd::Bars,
     )?;
 
     let mut report = Report::new("gpsort: GP-IPM reproduced and extended");
@@ -300,7 +318,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// A paired difference of two rates, in points with its interval.
+/// A difference of two rates on the same scenes, in points with its interval.
 fn points(d: &Interval) -> String {
     format!(
         "{:+.1} points [{:+.1}, {:+.1}]",
@@ -338,8 +356,8 @@ fn headline(
     report.paragraph(
         "Each gpsort number is on objects the classifiers never saw, with a 95% interval \
          (Wilson for recognition rates; for sorting, a cluster bootstrap over instances, \
-         the objects of one instance counted as one sample, and Student-t over paired \
-         scenes for differences between policies).",
+         the objects of one instance counted as one sample; for the difference between two \
+         policies on the same scenes, a pigeonhole bootstrap resampling scenes and instances).",
     );
     let mut rows = vec![
         Comparison::new(
@@ -392,7 +410,7 @@ fn headline(
         if let (Some(a), Some(b)) = (find(gp_runs, "gp-ipm"), find(gp_runs, "random")) {
             let d = compare(a, b);
             rows.push(Comparison::new(
-                "GP-IPM − random, cluttered (paired)",
+                "GP-IPM − random, cluttered (same scenes)",
                 Some("+28.6 points (2 scenes)"),
                 &points(&d),
                 if d.lo > 0.0 {
@@ -406,7 +424,7 @@ fn headline(
             && !a.policy.starts_with("gp-ipm")
         {
             rows.push(Comparison::new(
-                &format!("{} − GP-IPM, cluttered (paired)", a.policy),
+                &format!("{} − GP-IPM, cluttered (same scenes)", a.policy),
                 None,
                 &points(&compare(a, b)),
                 &format!(
@@ -608,8 +626,8 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
     let c = &n.calibration;
     report.section("Unknown objects (simulated)");
     let how = match n.method {
-        gpsort_sort::novelty::Method::Distance => "the mean distance of its code to the {k} nearest training codes",
-        gpsort_sort::novelty::Method::Ratio => {
+        gpsort_compose::novelty::Method::Distance => "the mean distance of its code to the {k} nearest training codes",
+        gpsort_compose::novelty::Method::Ratio => {
             "the mean distance of its code to the {k} nearest training codes, divided by that to the {k} nearest simulated distractor codes,"
         }
     }
@@ -620,7 +638,7 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
          bananas, tools, toys, balls), never on real frames: at most {:.0}% of held-out in-class \
          views may be called unknown. Every number in this section is simulated.",
         n.threshold,
-        100.0 * gpsort_sort::novelty::MAX_FALSE_UNKNOWN
+        100.0 * gpsort_compose::novelty::MAX_FALSE_UNKNOWN
     ));
     let mut t = Table::new(
         "novelty-table",
@@ -702,7 +720,7 @@ fn sorting_section(
          instance one sample.",
         REALISTIC_CONDITIONS.join(" and "),
         REALISTIC_POLICIES.join(", "),
-        gpsort_sort::scorecard::DEFAULT_RESAMPLES,
+        gpsort_sort::stats::DEFAULT_RESAMPLES,
         gpsort_sort::experiment::BOOTSTRAP_SEED
     ));
     let mut t = Table::new(
@@ -842,7 +860,7 @@ fn picture_section(
     report: &mut Report,
     classes: &[String],
     set: &study::ObjectSet,
-    describer: &gpsort_sort::pipeline::Describer,
+    describer: &gpsort_compose::pipeline::Describer,
     gp: &gpsort_classify::SavedModel,
     seed: u64,
 ) -> Result<()> {
@@ -859,8 +877,8 @@ fn picture_section(
         .map_err(|e| anyhow::anyhow!("perceiving the picture's scene: {e}"))?;
     let seg = seg.context("the picture's scene has no valid point")?;
     let palette = ClassPalette::new(classes);
-    let table_idx = study::table_indices(&seg);
-    let views = study::object_views(&dets, classes);
+    let table_idx = seg.table_indices();
+    let views = crate::cmd::object_views(&dets, classes);
     let img = semantic_picture(
         &cloud,
         &table_idx,

@@ -9,16 +9,16 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::labelled::{self, LabelledView, ViewSource};
+use gpsort_compose::recognition::Evaluation;
+use gpsort_compose::scorecard::{Scorecard, UNKNOWN, ViewOutcome};
 use gpsort_show::camera::{Camera, Intrinsics};
 use gpsort_show::report::{Report, Table};
 use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, SplatStyle, View};
-use gpsort_sort::bundle::Bundle;
-use gpsort_sort::labelled::{self, LabelledView, ViewSource};
-use gpsort_sort::recognition::Evaluation;
-use gpsort_sort::scorecard::{Scorecard, UNKNOWN, ViewOutcome};
 
 use crate::cmd::eval::{Recognised, percent, recognise};
-use crate::study;
+use gpsort_compose::study;
 
 /// The real data, relative to the directory the demo runs in (the repository's root).
 const REAL: &str = "data/real";
@@ -242,7 +242,7 @@ fn picture(
     match (&lv.source, &object.pixels) {
         (ViewSource::Scene { depth, .. }, Some(pixels)) => {
             let dir = depth.parent().unwrap_or(Path::new("."));
-            let (frame, _) = gpsort_sort::views::load_frame_stem(dir, &lv.name)
+            let (frame, _) = gpsort_compose::views::load_frame_stem(dir, &lv.name)
                 .map_err(|e| anyhow!("{e}"))?
                 .context("the frame's depth image went missing")?;
             let views = [ObjectView {
@@ -337,7 +337,7 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
                 continue;
             }
         };
-        let objects = study::object_views(&dets, classes);
+        let objects = crate::cmd::object_views(&dets, classes);
         let list: Vec<String> = objects.iter().map(|o| o.text.clone()).collect();
         t.row(&[name.clone(), dets.len().to_string(), list.join(", ")]);
         if !cloud.is_organized() {
@@ -345,7 +345,7 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         }
         let img = gpsort_show::semantic_picture(
             &cloud,
-            &study::table_indices(&seg),
+            &seg.table_indices(),
             &objects,
             &palette,
             View::Sensor(OrganizedStyle::default()),

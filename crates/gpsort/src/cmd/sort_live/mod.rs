@@ -3,6 +3,7 @@
 //! (the view coloured by class, the one instruction now, buttons for done / could not / that is
 //! not what I see); at the end the log, a picture per instruction and a summary are written.
 
+pub mod camera;
 pub mod folder;
 pub mod page;
 pub mod robot;
@@ -13,37 +14,20 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, anyhow};
 use gpsort_cloud::Cloud;
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::pipeline::{Pipeline, ViewClassifier};
 use gpsort_show::{ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View};
-use gpsort_sort::bundle::Bundle;
 use gpsort_sort::goal::Goal;
 use gpsort_sort::live::{Answer, Camera, Instruction, LiveConfig, LiveTable, Operator, Status};
 use gpsort_sort::perception::BoxError;
-use gpsort_sort::pipeline::{Pipeline, ViewClassifier};
 use gpsort_sort::{Detection, Episode, EpisodeConfig, Perception, run_episode};
 use serde::Serialize;
 
-use self::folder::FolderCamera;
+use self::camera::{Nodes, Source};
 use self::page::{ObjectRow, Page};
 use self::robot::{InputFrame, Ros2Robot};
 use super::sort::Args;
-use crate::study;
-
-/// Where frames come from, as `--live` names it.
-pub enum Source<'a> {
-    Folder(&'a Path),
-    Ros1(&'a str),
-    Ros2(&'a str),
-}
-
-pub fn source(arg: &str) -> Source<'_> {
-    if let Some(t) = arg.strip_prefix("ros1:") {
-        Source::Ros1(t)
-    } else if let Some(t) = arg.strip_prefix("ros2:") {
-        Source::Ros2(t)
-    } else {
-        Source::Folder(Path::new(arg))
-    }
-}
+use gpsort_compose::study;
 
 /// Run `gpsort sort --live`.
 pub fn run(args: Args, live: &str) -> Result<()> {
@@ -101,65 +85,25 @@ pub fn run(args: Args, live: &str) -> Result<()> {
         policy,
         pipeline: study::pipeline(&describer, model),
     };
-    let source = source(live);
-    let node2 = if matches!(source, Source::Ros2(_)) || robot {
-        let cfg = gpsort_ros::ros2::Ros2Config::from_env("gpsort_sort")?;
-        Some(gpsort_ros::ros2::Ros2Node::start(cfg).context("starting the ROS 2 node")?)
-    } else {
-        None
-    };
+    let source = Source::of(live);
+    let nodes = Nodes::start(&source, robot, "gpsort_sort")?;
     let frame: InputFrame = Arc::new(Mutex::new(None));
-    let hand = || -> Result<Hand<'_>> {
-        Ok(match &node2 {
-            Some(node) if robot => Hand::Robot(Box::new(Ros2Robot::new(
-                node,
-                frame.clone(),
-                page.clone(),
-                stop,
-            )?)),
-            _ => Hand::Person(page.operator(stop)),
-        })
+    let hand = match &nodes.ros2 {
+        Some(node) if robot => Hand::Robot(Box::new(Ros2Robot::new(
+            node,
+            frame.clone(),
+            page.clone(),
+            stop,
+        )?)),
+        _ => Hand::Person(page.operator(stop)),
     };
-    let result = match source {
-        Source::Folder(dir) => {
-            let camera = FolderCamera::new(dir, args.scene_input.clone())?;
-            run.go(camera, hand()?)
-        }
-        Source::Ros1(topic) => {
-            let node = gpsort_ros::ros1::Node::start(gpsort_ros::ros1::NodeConfig::from_env(
-                "gpsort_sort",
-            ))
-            .context("starting the ROS 1 node")?;
-            let out = no_outputs();
-            let next = gpsort_ros::serve::ros1_source(&node, topic, &out, None)?;
-            let name = format!("ROS 1 topic {topic}");
-            run.go(RosCamera::new(next, name, &args, frame.clone()), hand()?)
-        }
-        Source::Ros2(topic) => {
-            let node = node2.as_ref().expect("started above for a ros2 source");
-            let out = no_outputs();
-            let (next, _) = gpsort_ros::serve::ros2_source(node, topic, &out, None)?;
-            let name = format!("ROS 2 topic {topic}");
-            run.go(RosCamera::new(next, name, &args, frame.clone()), hand()?)
-        }
-    };
+    let camera = camera::open(&source, &nodes, &args.scene_input, frame.clone())?;
+    let result = run.go(camera, hand);
     page.linger(Duration::from_secs_f64(args.linger));
     drop(page);
     result
 }
 
-pub fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
-    gpsort_ros::serve::Outputs {
-        ros1: None,
-        ros2: None,
-        live: None,
-        record: None,
-        table_colour: gpsort_show::palette::TABLE,
-        other_colour: gpsort_show::palette::UNLABELLED,
-    }
-}
-
-/// Who carries the instructions out.
 enum Hand<'n> {
     /// A person at the page.
     Person(page::PageOperator),
@@ -184,71 +128,6 @@ impl Operator for Hand<'_> {
             Hand::Person(p) => p.instruct(instruction, timeout),
             Hand::Robot(r) => r.instruct(instruction, timeout),
         }
-    }
-}
-
-/// A live topic as the loop's camera.
-pub struct RosCamera<F> {
-    next: F,
-    name: String,
-    frame: super::input::FrameArg,
-    /// The latest frame's `frame_id` and move into gpsort's camera frame, for the robot.
-    input_frame: InputFrame,
-}
-
-impl<F: FnMut() -> gpsort_ros::staged::Next> RosCamera<F> {
-    pub fn new(next: F, name: String, args: &Args, input_frame: InputFrame) -> Self {
-        RosCamera::with_frame(next, name, args.scene_input.frame, input_frame)
-    }
-
-    /// A camera over `next`, whose clouds are in convention `frame`.
-    pub fn with_frame(
-        next: F,
-        name: String,
-        frame: super::input::FrameArg,
-        input_frame: InputFrame,
-    ) -> Self {
-        RosCamera {
-            next,
-            name,
-            frame,
-            input_frame,
-        }
-    }
-}
-
-impl<F: FnMut() -> gpsort_ros::staged::Next> Camera for RosCamera<F> {
-    fn next_frame(&mut self, wait: Duration) -> Result<Option<Cloud>, BoxError> {
-        use gpsort_ros::staged::Next;
-        let until = std::time::Instant::now() + wait;
-        loop {
-            match (self.next)() {
-                Next::Frame(input) => {
-                    let scene = super::input::SceneArgs {
-                        frame: self.frame,
-                        ..Default::default()
-                    };
-                    let (convention, _) = scene
-                        .convention(Path::new(&self.name), &input.cloud)
-                        .map_err(|e| e.to_string())?;
-                    let (cloud, to_camera) =
-                        gpsort_cloud::frame::to_camera(&input.cloud, convention);
-                    *self.input_frame.lock().expect("frame lock") =
-                        Some((input.header.frame_id.clone(), to_camera));
-                    return Ok(Some(cloud));
-                }
-                Next::Skip(why) => tracing::warn!("{}: skipping a message: {why}", self.name),
-                Next::End => return Err(format!("{} ended", self.name).into()),
-                Next::Idle => {}
-            }
-            if std::time::Instant::now() >= until {
-                return Ok(None);
-            }
-        }
-    }
-
-    fn name(&self) -> String {
-        self.name.clone()
     }
 }
 

@@ -242,6 +242,7 @@ impl Operator for PageOperator {
 fn said(answer: Option<&Answer>) -> String {
     match answer {
         Some(Answer::Done) => "done".to_string(),
+        Some(Answer::DoneFallen(n)) => format!("done, it fell over ({n})"),
         Some(Answer::CouldNot(n)) => format!("could not ({n})"),
         Some(Answer::NotWhatISee(n)) => format!("not what I see ({n})"),
         None => "no answer".to_string(),
@@ -311,13 +312,14 @@ fn answer(body: &str, shared: &(Mutex<Shared>, Condvar)) -> Response {
     };
     let answer = match parsed.answer.as_str() {
         "done" => Answer::Done,
+        "done_fallen" => Answer::DoneFallen(parsed.note),
         "could_not" => Answer::CouldNot(parsed.note),
         "not_what_i_see" => Answer::NotWhatISee(parsed.note),
         other => {
             return json(
                 400,
                 &serde_json::json!({"error": format!(
-                    "answer {other:?}: say done, could_not or not_what_i_see"
+                    "answer {other:?}: say done, done_fallen, could_not or not_what_i_see"
                 )}),
             );
         }

@@ -33,7 +33,8 @@ pub type InputFrame = Arc<Mutex<Option<(String, Rigid)>>>;
 pub struct RobotAnswer {
     /// The instruction's `id`.
     pub instruction: u64,
-    /// `done`, `could_not` or `not_what_i_see`.
+    /// `done`, `done_fallen` (moved, but it landed tilted or lying), `could_not` or
+    /// `not_what_i_see`.
     pub answer: String,
     /// Why, for the log.
     #[serde(default)]
@@ -130,10 +131,11 @@ impl Operator for Ros2Robot<'_> {
             match parsed {
                 Ok(a) if a.instruction == instruction.id => match a.answer.as_str() {
                     "done" => break Some(Answer::Done),
+                    "done_fallen" => break Some(Answer::DoneFallen(a.note)),
                     "could_not" => break Some(Answer::CouldNot(a.note)),
                     "not_what_i_see" => break Some(Answer::NotWhatISee(a.note)),
                     other => tracing::warn!(
-                        "{ANSWER_TOPIC}: answer {other:?} to instruction {}: expected done, could_not or not_what_i_see",
+                        "{ANSWER_TOPIC}: answer {other:?} to instruction {}: expected done, done_fallen, could_not or not_what_i_see",
                         a.instruction
                     ),
                 },

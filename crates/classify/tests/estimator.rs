@@ -1,0 +1,82 @@
+//! The estimator interface: every kind fits, predicts, saves and loads through the same traits,
+//! writes the same bytes as `SavedModel`, and refuses a model file of another kind.
+
+use gpsort_classify::{
+    ClassMap, Estimator, FitOptions, GpClassifier, GpOptions, Mat, Model, Par, SavedModel, Svm,
+    SvmOptions,
+};
+
+fn blobs(n: usize, classes: usize) -> (Mat<f64>, Vec<usize>) {
+    let y: Vec<usize> = (0..n).map(|i| i % classes).collect();
+    let x = Mat::from_fn(n, 3, |i, j| {
+        (if j == y[i] % 3 {
+            2.0 * y[i] as f64
+        } else {
+            0.0
+        }) + ((i * 7 + j * 3) as f64).sin()
+    });
+    (x, y)
+}
+
+fn names(c: usize) -> ClassMap {
+    ClassMap {
+        names: (0..c).map(|k| format!("class{k}")).collect(),
+    }
+}
+
+/// Fit, predict, save and load one kind through the traits only.
+fn round_trip<E: Estimator>(opts: &E::Options, classes: usize, uncertain: bool) -> E {
+    let (x, y) = blobs(36, classes);
+    let model = E::fit(x.as_ref(), &y, classes, opts).unwrap();
+    assert_eq!(model.n_classes(), classes);
+    let p = model.predict(x.as_ref()).unwrap();
+    assert_eq!(p.proba, model.predict_proba(x.as_ref()).unwrap());
+    assert_eq!(p.uncertainty.is_some(), uncertain);
+    if let Some(u) = &p.uncertainty {
+        assert_eq!(u.latent_var.len(), x.nrows());
+        assert_eq!(u.entropy.len(), x.nrows());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.model");
+    model.save(&names(classes), &path).unwrap();
+    let (back, got) = E::load(&path, Par::Seq).unwrap();
+    assert_eq!(got, names(classes));
+    assert_eq!(back.predict_proba(x.as_ref()).unwrap(), p.proba);
+    assert_eq!(back.to_bytes(&got).unwrap(), std::fs::read(&path).unwrap());
+    model
+}
+
+#[test]
+fn every_kind_fits_predicts_saves_and_loads_through_the_traits() {
+    let gp_opts = GpOptions {
+        theta: Some(vec![0.5, 0.3]),
+        ..Default::default()
+    };
+    let svm_opts = SvmOptions {
+        hyper: Some((1.0, 0.5)),
+        ..Default::default()
+    };
+    for classes in [2, 3] {
+        let gp: GpClassifier = round_trip(&gp_opts, classes, true);
+        let svm: Svm = round_trip(&svm_opts, classes, false);
+        round_trip::<Model>(&FitOptions::Gp(gp_opts.clone()), classes, true);
+        round_trip::<Model>(&FitOptions::Svm(svm_opts.clone()), classes, false);
+        // The same bytes as the file of a SavedModel.
+        let gp_bytes = gp.to_bytes(&names(classes)).unwrap();
+        let saved = SavedModel {
+            classes: names(classes),
+            model: Model::Gp(Box::new(gp)),
+        };
+        assert_eq!(saved.to_bytes().unwrap(), gp_bytes);
+        // A file of the other kind is refused.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("gp.model");
+        saved.save(&path).unwrap();
+        let Err(err) = Svm::load(&path, Par::Seq) else {
+            panic!("a GP is not an SVM")
+        };
+        assert!(err.to_string().contains("not an SVM"), "{err}");
+        svm.save(&names(classes), &path).unwrap();
+        assert!(GpClassifier::load(&path, Par::Seq).is_err());
+    }
+}

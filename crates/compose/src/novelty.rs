@@ -1,0 +1,469 @@
+//! "Like none of the trained classes": how far a view's code lies from the training views'
+//! codes, and the threshold above which the object is called unknown.
+//!
+//! The score of a code is its mean Euclidean distance to its [`NoveltyModel::k`] nearest
+//! training codes (Bag-of-Words plus scaled shape, the classifier's own input), or that
+//! distance over the one to the nearest simulated distractor codes ([`Method::Ratio`], a
+//! nearest-neighbour "other" class); calibration keeps the one that separates held-out
+//! distractors best. It does not depend on the classifier, so the GP and the SVM share it. Why
+//! this and not the GP's predictive variance is measured in `docs/classify.md`.
+//!
+//! The threshold comes from training data only ([`calibrate`]): instance-grouped folds score
+//! each held-out in-class view against the other folds' codes, and simulated distractor
+//! objects (no class) against the codes of the folds their instance is not dealt to; the
+//! threshold is the one that best separates the two (largest detection minus false-unknown
+//! rate) among those calling at most [`MAX_FALSE_UNKNOWN`] of the in-class views unknown.
+//!
+//! Codes are compared by brute force: with 250–300 dimensions a k-d tree visits nearly every
+//! leaf anyway, and one query against ~1500 training codes is ≈ 0.4 M multiply-adds.
+
+use serde::{Deserialize, Serialize};
+
+/// Neighbours whose distances are averaged (one neighbour alone is noisy: a single odd
+/// training view would make everything near it familiar).
+pub const NEIGHBOURS: usize = 5;
+
+/// Largest share of held-out in-class views the calibrated threshold may call unknown.
+pub const MAX_FALSE_UNKNOWN: f64 = 0.05;
+
+/// How a code's neighbours make its score.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The mean distance to the nearest training codes.
+    #[default]
+    Distance,
+    /// That distance divided by the mean distance to the nearest distractor codes: a
+    /// nearest-neighbour "other" class. A real sensor moves every code away from the
+    /// simulated ones; the ratio cancels what moves both distances alike.
+    Ratio,
+}
+
+/// The training codes and the calibrated threshold.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NoveltyModel {
+    /// How the score is made.
+    #[serde(default)]
+    pub method: Method,
+    /// Code length.
+    pub dim: usize,
+    /// Training codes, row-major, `dim` values each.
+    pub codes: Vec<f32>,
+    /// Distractor codes, row-major ([`Method::Ratio`] only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other: Vec<f32>,
+    /// Neighbours averaged.
+    pub k: usize,
+    /// Scores above this are unknown.
+    pub threshold: f64,
+    /// What the threshold did on the held-out folds it was chosen on.
+    pub calibration: NoveltyCalibration,
+}
+
+/// The held-out evidence for a threshold.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NoveltyCalibration {
+    /// Held-out in-class views scored.
+    pub in_class: usize,
+    /// Of them, called unknown at the threshold.
+    pub in_class_unknown: usize,
+    /// Held-out distractor views scored.
+    pub distractors: usize,
+    /// Of them, called unknown.
+    pub distractors_unknown: usize,
+    /// Area under the ROC curve of the score, distractors against in-class views.
+    pub auroc: f64,
+    /// The same for each method tried, in [`Method`] order (distance, ratio).
+    #[serde(default)]
+    pub auroc_by_method: Vec<(Method, f64)>,
+}
+
+/// Why a novelty model cannot be built or used.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum NoveltyError {
+    /// No training codes, or codes of unequal or zero length.
+    #[error("novelty needs training codes of one non-zero length: {0}")]
+    BadCodes(String),
+    /// A code of another length than the model's.
+    #[error("code has {got} values; the novelty model's have {want}")]
+    Length {
+        /// The model's code length.
+        want: usize,
+        /// The code's.
+        got: usize,
+    },
+    /// The held-out scores cannot fix a threshold.
+    #[error("cannot calibrate the novelty threshold: {0}")]
+    Calibration(String),
+}
+
+/// Mean distance from `code` to its `k` nearest rows of `codes` (`dim` values each), skipping
+/// rows for which `skip` says so.
+fn knn_score(
+    codes: &[f32],
+    dim: usize,
+    k: usize,
+    code: &[f32],
+    skip: impl Fn(usize) -> bool,
+) -> f64 {
+    // The k smallest squared distances, kept sorted (k is small).
+    let mut best: Vec<f64> = Vec::with_capacity(k + 1);
+    for (i, row) in codes.chunks_exact(dim).enumerate() {
+        if skip(i) {
+            continue;
+        }
+        let d2: f64 = row
+            .iter()
+            .zip(code)
+            .map(|(a, b)| {
+                let d = f64::from(*a) - f64::from(*b);
+                d * d
+            })
+            .sum();
+        if best.len() < k || d2 < best[best.len() - 1] {
+            let at = best.partition_point(|&b| b <= d2);
+            best.insert(at, d2);
+            best.truncate(k);
+        }
+    }
+    if best.is_empty() {
+        return f64::INFINITY;
+    }
+    best.iter().map(|d| d.sqrt()).sum::<f64>() / best.len() as f64
+}
+
+/// Distance to the training codes over distance to the distractors (a code on a distractor
+/// is infinitely novel; one on both is not).
+fn ratio(near: f64, other: f64) -> f64 {
+    if other > 0.0 {
+        near / other
+    } else if near > 0.0 {
+        f64::INFINITY
+    } else {
+        1.0
+    }
+}
+
+fn check_codes(codes: &[Vec<f32>]) -> Result<usize, NoveltyError> {
+    let dim = codes
+        .first()
+        .map(Vec::len)
+        .ok_or_else(|| NoveltyError::BadCodes("none given".into()))?;
+    if dim == 0 || codes.iter().any(|c| c.len() != dim) {
+        return Err(NoveltyError::BadCodes("lengths differ or are zero".into()));
+    }
+    Ok(dim)
+}
+
+impl NoveltyModel {
+    /// The raw score of `code`: mean distance to its `k` nearest training codes.
+    pub fn score(&self, code: &[f32]) -> Result<f64, NoveltyError> {
+        if code.len() != self.dim {
+            return Err(NoveltyError::Length {
+                want: self.dim,
+                got: code.len(),
+            });
+        }
+        let near = knn_score(&self.codes, self.dim, self.k, code, |_| false);
+        Ok(match self.method {
+            Method::Distance => near,
+            Method::Ratio => ratio(
+                near,
+                knn_score(&self.other, self.dim, self.k, code, |_| false),
+            ),
+        })
+    }
+
+    /// The score as a multiple of the threshold: above 1 is unknown ([`gpsort_sort::Belief::novelty`]).
+    pub fn novelty(&self, code: &[f32]) -> Result<f64, NoveltyError> {
+        Ok(self.score(code)? / self.threshold)
+    }
+
+    /// Training codes held.
+    pub fn len(&self) -> usize {
+        self.codes.len() / self.dim.max(1)
+    }
+
+    /// Whether it holds no training code.
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+}
+
+/// Held-out scores: every in-class code against the codes of the folds it is not in, and every
+/// distractor code against the codes of the folds its own fold number is not.
+#[derive(Clone, Debug, Default)]
+pub struct HeldOut {
+    /// Scores of held-out in-class views.
+    pub in_class: Vec<f64>,
+    /// Scores of held-out distractor views.
+    pub distractors: Vec<f64>,
+}
+
+/// Score the training codes (`fold[i]` is code `i`'s instance fold) and the distractor codes
+/// (`distractor_fold[j]` likewise) out of fold: against the training and distractor codes of
+/// the other folds only.
+pub fn held_out_scores(
+    method: Method,
+    codes: &[Vec<f32>],
+    fold: &[usize],
+    distractors: &[Vec<f32>],
+    distractor_fold: &[usize],
+    k: usize,
+) -> Result<HeldOut, NoveltyError> {
+    let dim = check_codes(codes)?;
+    if fold.len() != codes.len() || distractor_fold.len() != distractors.len() {
+        return Err(NoveltyError::BadCodes("one fold per code".into()));
+    }
+    if distractors.iter().any(|c| c.len() != dim) {
+        return Err(NoveltyError::BadCodes(
+            "distractor codes of another length".into(),
+        ));
+    }
+    let flat: Vec<f32> = codes.iter().flatten().copied().collect();
+    let dflat: Vec<f32> = distractors.iter().flatten().copied().collect();
+    let score = |code: &[f32], f: usize| {
+        let near = knn_score(&flat, dim, k, code, |i| fold[i] == f);
+        match method {
+            Method::Distance => near,
+            Method::Ratio => ratio(
+                near,
+                knn_score(&dflat, dim, k, code, |j| distractor_fold[j] == f),
+            ),
+        }
+    };
+    Ok(HeldOut {
+        in_class: codes.iter().zip(fold).map(|(c, &f)| score(c, f)).collect(),
+        distractors: distractors
+            .iter()
+            .zip(distractor_fold)
+            .map(|(c, &f)| score(c, f))
+            .collect(),
+    })
+}
+
+/// Area under the ROC curve: the probability that a random distractor scores above a random
+/// in-class view (ties count half).
+pub fn auroc(in_class: &[f64], distractors: &[f64]) -> f64 {
+    if in_class.is_empty() || distractors.is_empty() {
+        return f64::NAN;
+    }
+    let mut wins = 0.0;
+    for &d in distractors {
+        for &c in in_class {
+            wins += if d > c {
+                1.0
+            } else if d == c {
+                0.5
+            } else {
+                0.0
+            };
+        }
+    }
+    wins / (in_class.len() * distractors.len()) as f64
+}
+
+/// The threshold with the largest (distractors above) − (in-class above) share among those
+/// that put at most `max_false_unknown` of the in-class scores above it; candidates are the
+/// midpoints between consecutive distinct scores, and above the largest in-class score.
+pub fn choose_threshold(
+    held: &HeldOut,
+    max_false_unknown: f64,
+) -> Result<(f64, NoveltyCalibration), NoveltyError> {
+    let finite = |v: &[f64]| v.iter().all(|s| s.is_finite());
+    if held.in_class.is_empty() || held.distractors.is_empty() {
+        return Err(NoveltyError::Calibration(
+            "needs held-out in-class and distractor scores".into(),
+        ));
+    }
+    if !finite(&held.in_class) || !finite(&held.distractors) {
+        return Err(NoveltyError::Calibration(
+            "a held-out score is not finite".into(),
+        ));
+    }
+    let mut all: Vec<f64> = held
+        .in_class
+        .iter()
+        .chain(&held.distractors)
+        .copied()
+        .collect();
+    all.sort_by(f64::total_cmp);
+    all.dedup();
+    let mut candidates: Vec<f64> = all.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+    candidates.push(all[all.len() - 1] * 1.000_001 + 1e-12);
+    let above = |v: &[f64], t: f64| v.iter().filter(|&&s| s > t).count();
+    let (n_in, n_out) = (held.in_class.len() as f64, held.distractors.len() as f64);
+    let mut best: Option<(f64, f64)> = None;
+    for t in candidates {
+        let fu = above(&held.in_class, t) as f64 / n_in;
+        if fu > max_false_unknown {
+            continue;
+        }
+        let j = above(&held.distractors, t) as f64 / n_out - fu;
+        // Ties go to the lower threshold: more distractors caught for the same margin.
+        if best.is_none_or(|(_, bj)| j > bj) {
+            best = Some((t, j));
+        }
+    }
+    let (t, _) = best.ok_or_else(|| NoveltyError::Calibration("no threshold qualifies".into()))?;
+    Ok((
+        t,
+        NoveltyCalibration {
+            in_class: held.in_class.len(),
+            in_class_unknown: above(&held.in_class, t),
+            distractors: held.distractors.len(),
+            distractors_unknown: above(&held.distractors, t),
+            auroc: auroc(&held.in_class, &held.distractors),
+            auroc_by_method: Vec::new(),
+        },
+    ))
+}
+
+/// The novelty model of `codes` (all training views), with its threshold calibrated out of
+/// fold as the module documentation says. Each [`Method`] is calibrated; the one whose
+/// held-out scores separate distractors from in-class views best (largest AUROC) is kept.
+pub fn calibrate(
+    codes: &[Vec<f32>],
+    fold: &[usize],
+    distractors: &[Vec<f32>],
+    distractor_fold: &[usize],
+    k: usize,
+    max_false_unknown: f64,
+) -> Result<NoveltyModel, NoveltyError> {
+    let dim = check_codes(codes)?;
+    let mut tried = Vec::new();
+    for method in [Method::Distance, Method::Ratio] {
+        let held = held_out_scores(method, codes, fold, distractors, distractor_fold, k)?;
+        let (threshold, calibration) = choose_threshold(&held, max_false_unknown)?;
+        tried.push((method, threshold, calibration));
+    }
+    let by_method: Vec<(Method, f64)> = tried.iter().map(|(m, _, c)| (*m, c.auroc)).collect();
+    // Ties keep the simpler distance.
+    let (method, threshold, mut calibration) = tried
+        .into_iter()
+        .reduce(|a, b| if b.2.auroc > a.2.auroc { b } else { a })
+        .expect("two methods tried");
+    calibration.auroc_by_method = by_method;
+    if !(threshold.is_finite() && threshold > 0.0) {
+        return Err(NoveltyError::Calibration(format!(
+            "threshold {threshold} is not positive and finite (duplicate codes?)"
+        )));
+    }
+    Ok(NoveltyModel {
+        method,
+        dim,
+        codes: codes.iter().flatten().copied().collect(),
+        other: match method {
+            Method::Ratio => distractors.iter().flatten().copied().collect(),
+            Method::Distance => Vec::new(),
+        },
+        k,
+        threshold,
+        calibration,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn knn_score_is_the_mean_distance_to_the_nearest_codes() {
+        let codes = [0.0f32, 0.0, 3.0, 0.0, 0.0, 4.0, 10.0, 10.0];
+        // From the origin: 0, 3, 4, √200 → mean of the two nearest is 1.5.
+        assert_eq!(knn_score(&codes, 2, 2, &[0.0, 0.0], |_| false), 1.5);
+        // Skipping the first row: 3 and 4.
+        assert_eq!(knn_score(&codes, 2, 2, &[0.0, 0.0], |i| i == 0), 3.5);
+        // Asking for more neighbours than rows averages all.
+        let all = knn_score(&codes, 2, 9, &[0.0, 0.0], |_| false);
+        assert!((all - (7.0 + 200f64.sqrt()) / 4.0).abs() < 1e-12);
+        assert!(knn_score(&codes, 2, 2, &[0.0, 0.0], |_| true).is_infinite());
+    }
+
+    #[test]
+    fn auroc_counts_pairs() {
+        assert_eq!(auroc(&[0.0, 1.0], &[2.0, 3.0]), 1.0);
+        assert_eq!(auroc(&[2.0, 3.0], &[0.0, 1.0]), 0.0);
+        assert_eq!(auroc(&[1.0], &[1.0]), 0.5);
+        assert_eq!(auroc(&[0.0, 2.0], &[1.0]), 0.5);
+    }
+
+    #[test]
+    fn threshold_separates_when_it_can_and_respects_the_false_unknown_cap() {
+        // Separable: any threshold in (1, 5) is perfect; the lowest midpoint, 3, is chosen.
+        let held = HeldOut {
+            in_class: vec![0.5, 1.0, 0.8],
+            distractors: vec![5.0, 6.0],
+        };
+        let (t, cal) = choose_threshold(&held, 0.05).unwrap();
+        assert_eq!(t, 3.0);
+        assert_eq!((cal.in_class_unknown, cal.distractors_unknown), (0, 2));
+        assert_eq!(cal.auroc, 1.0);
+        // Overlap: 20 in-class scores 1..=20, distractors 15..=24. With at most 5% false
+        // unknowns (one view) the threshold sits between 19 and 20.
+        let held = HeldOut {
+            in_class: (1..=20).map(f64::from).collect(),
+            distractors: (15..=24).map(f64::from).collect(),
+        };
+        let (t, cal) = choose_threshold(&held, 0.05).unwrap();
+        assert_eq!(t, 19.5);
+        assert_eq!((cal.in_class_unknown, cal.distractors_unknown), (1, 5));
+        // With a 25% cap, 5 in-class views may be lost: the best J is at 15.5 (25% lost, 90%
+        // found: J = 0.65) over 19.5 (0.45).
+        let (t, _) = choose_threshold(&held, 0.25).unwrap();
+        assert_eq!(t, 15.5);
+    }
+
+    #[test]
+    fn calibration_refuses_what_it_cannot_use() {
+        let e = choose_threshold(
+            &HeldOut {
+                in_class: vec![1.0],
+                distractors: vec![],
+            },
+            0.05,
+        );
+        assert!(matches!(e, Err(NoveltyError::Calibration(_))));
+        assert!(matches!(
+            calibrate(&[], &[], &[], &[], 3, 0.05),
+            Err(NoveltyError::BadCodes(_))
+        ));
+        assert!(matches!(
+            calibrate(&[vec![1.0], vec![1.0, 2.0]], &[0, 1], &[], &[], 3, 0.05),
+            Err(NoveltyError::BadCodes(_))
+        ));
+    }
+
+    /// Two tight clusters of in-class codes in four folds and distractors far away: held out,
+    /// in-class views score about their cluster's spread and distractors their distance, so the
+    /// calibrated model calls the distractors (and new far codes) unknown and new cluster
+    /// codes known, with a novelty of score / threshold.
+    #[test]
+    fn calibrated_model_calls_far_codes_unknown() {
+        let mut codes = Vec::new();
+        let mut fold = Vec::new();
+        for i in 0..40 {
+            let c = if i % 2 == 0 { 0.0 } else { 1.0 };
+            let wobble = 0.01 * (i as f32 % 7.0);
+            codes.push(vec![c + wobble, c - wobble, 0.0]);
+            fold.push((i / 2) % 4);
+        }
+        let distractors: Vec<Vec<f32>> = (0..8)
+            .map(|i| vec![0.5, 0.5, 2.0 + 0.1 * i as f32])
+            .collect();
+        let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
+        let m = calibrate(&codes, &fold, &distractors, &dfold, 3, 0.05).unwrap();
+        assert_eq!(m.len(), 40);
+        assert_eq!(m.calibration.auroc_by_method.len(), 2);
+        assert_eq!(m.calibration.distractors_unknown, 8);
+        assert_eq!(m.calibration.in_class_unknown, 0);
+        assert!(m.novelty(&[0.02, -0.01, 0.0]).unwrap() < 1.0);
+        assert!(m.novelty(&[0.5, 0.5, 3.0]).unwrap() > 1.0);
+        let s = m.score(&[0.5, 0.5, 3.0]).unwrap();
+        assert!((m.novelty(&[0.5, 0.5, 3.0]).unwrap() - s / m.threshold).abs() < 1e-12);
+        assert_eq!(
+            m.score(&[1.0]),
+            Err(NoveltyError::Length { want: 3, got: 1 })
+        );
+    }
+}

@@ -1,0 +1,963 @@
+//! The paper's study in simulation, shared by `demo`, `experiment`, `sort` and `learn`: build
+//! the object library, capture and describe the training views, learn the codebook, train the GP
+//! and the SVM, evaluate them on unseen instances, calibrate the policies and "unknown", and run
+//! sorting episodes under Table I's conditions.
+//!
+//! Everything here is seeded by [`StudyConfig::seed`]; long stages report through a
+//! [`Progress`], and failures say which stage failed ([`StudyError`]).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use gpsort_classify::{
+    ClassMap, GpOptions, Model, ModelOptions, OptimiserOptions, SavedModel, SvmOptions,
+};
+use gpsort_features::{Encoder, KMeansParams};
+use gpsort_sort::experiment::{self, PolicyRuns};
+use gpsort_sort::perception::BoxError;
+use gpsort_sort::{Detection, Table};
+use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
+use gpsort_world::capture::{CaptureSpec, SensorVariety, Split, split_instances};
+use gpsort_world::{Arrangement, Category, Hand, ObjectModel, SceneSpec, World, procedural};
+
+use crate::bundle::{Bundle, Calibrations, StudySplit};
+use crate::calibrate::{self, PolicyCalibration, SceneView};
+use crate::novelty::{self, NoveltyModel};
+use crate::pipeline::{Describer, Pipeline, ViewClassifier, describe_scene};
+use crate::progress::Progress;
+use crate::recognition::{Evaluation, evaluate_views};
+use crate::sim::SimTable;
+use crate::training::{self, DescriptorSpec, ViewDescriptors};
+
+/// A stage of the study failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// `what` failed for the reason in `source`.
+    #[error("{what}: {source}")]
+    Stage {
+        /// The stage, e.g. "capturing views".
+        what: String,
+        /// Why.
+        #[source]
+        source: BoxError,
+    },
+    /// A policy name that is none of the policies.
+    #[error(transparent)]
+    Policy(#[from] gpsort_sort::policy::UnknownPolicy),
+}
+
+/// Results of the study's stages.
+pub type Result<T> = std::result::Result<T, StudyError>;
+
+/// Turns a stage's error into a [`StudyError`] naming the stage.
+pub(crate) fn at<E: Into<BoxError>>(what: impl Into<String>) -> impl FnOnce(E) -> StudyError {
+    let what = what.into();
+    move |e| StudyError::Stage {
+        what,
+        source: e.into(),
+    }
+}
+
+/// How big the study is.
+#[derive(Clone, Debug)]
+pub struct StudyConfig {
+    /// The quick first look (smaller everything).
+    pub quick: bool,
+    /// Seed of everything.
+    pub seed: u64,
+    /// Procedural instances per category.
+    pub per_category: usize,
+    /// Mesh directory (`<category>/<file>`), if any.
+    pub meshes: Option<PathBuf>,
+    /// Share of each category's instances held out as unseen.
+    pub unknown_fraction: f32,
+    /// Camera elevations of the capture, degrees.
+    pub elevations: Vec<f32>,
+    /// Codebook size.
+    pub codebook_k: usize,
+    /// Descriptors sampled per training view for the codebook.
+    pub sample_per_view: usize,
+    /// Encoder.
+    pub encoder: Encoder,
+    /// Extra GP optimiser starts.
+    pub gp_restarts: usize,
+    /// Append the views' global shape to their codes.
+    pub shape: bool,
+    /// Simulated out-of-class objects whose views calibrate "unknown" ([`gpsort_world::distractors`]).
+    pub distractors: usize,
+    /// Draw the sensor, distance, elevation and resolution per view (sim-to-real training).
+    pub sensor_variety: bool,
+}
+
+impl StudyConfig {
+    /// The full study, or a quick first look.
+    pub fn new(quick: bool, seed: u64, meshes: Option<PathBuf>) -> Self {
+        StudyConfig {
+            quick,
+            seed,
+            // Procedural instances per class; the 18 shipped meshes add the rest of the variety.
+            per_category: if quick { 4 } else { 6 },
+            meshes,
+            unknown_fraction: 0.3,
+            elevations: if quick { vec![30.0] } else { vec![20.0, 40.0] },
+            codebook_k: 256,
+            sample_per_view: if quick { 60 } else { 150 },
+            encoder: Encoder::HardMax,
+            gp_restarts: if quick { 0 } else { 1 },
+            // gpsort's design; the paper's (Bag-of-Words alone) is an ablation row.
+            shape: true,
+            distractors: if quick { 12 } else { 30 },
+            sensor_variety: true,
+        }
+    }
+
+    /// How the study fits its GP: hyper-parameters by evidence, with its extra starts.
+    pub fn gp_options(&self) -> GpOptions {
+        GpOptions {
+            optimiser: OptimiserOptions {
+                restarts: self.gp_restarts,
+                ..OptimiserOptions::default()
+            },
+            seed: self.seed,
+            ..GpOptions::default()
+        }
+    }
+
+    /// How the study fits its SVM: C and γ by cross-validation.
+    pub fn svm_options(&self) -> SvmOptions {
+        SvmOptions {
+            seed: self.seed,
+            ..SvmOptions::default()
+        }
+    }
+
+    /// The turntable capture of every training and test view.
+    pub fn capture(&self) -> CaptureSpec {
+        CaptureSpec {
+            elevations_deg: self.elevations.clone(),
+            variety: self.sensor_variety.then(SensorVariety::default),
+            ..CaptureSpec::default()
+        }
+    }
+
+    /// The capture of the distractors: the same sensors, a third of the turntable steps (their
+    /// views only calibrate a threshold).
+    pub fn distractor_capture(&self) -> CaptureSpec {
+        CaptureSpec {
+            yaw_step_deg: 60.0,
+            ..self.capture()
+        }
+    }
+
+    /// The mesh directory as the bundle records it.
+    pub fn meshes_label(&self) -> Option<String> {
+        self.meshes.as_ref().map(|p| p.display().to_string())
+    }
+}
+
+/// The objects of the study, split into seen and unseen instances.
+pub struct ObjectSet {
+    /// Instances the classifiers train on.
+    pub known: Vec<Arc<ObjectModel>>,
+    /// Instances kept apart for testing.
+    pub unknown: Vec<Arc<ObjectModel>>,
+    /// Mesh files that could not be used, with why.
+    pub skipped: Vec<String>,
+    /// Out-of-class objects (category `other`) for the novelty calibration.
+    pub distractors: Vec<Arc<ObjectModel>>,
+}
+
+/// The class names, in the paper's order.
+pub fn classes() -> ClassMap {
+    ClassMap {
+        names: Category::ALL.iter().map(|c| c.name().to_string()).collect(),
+    }
+}
+
+/// Procedural instances plus the meshes of `cfg.meshes`, split by instance.
+pub fn object_set(cfg: &StudyConfig) -> Result<ObjectSet> {
+    let mut models: Vec<Arc<ObjectModel>> = Vec::new();
+    for cat in Category::ALL {
+        for k in 0..cfg.per_category as u64 {
+            let seed = cfg.seed.wrapping_mul(1000).wrapping_add(k);
+            models.push(Arc::new(
+                procedural::generate(cat, seed).map_err(at("procedural objects"))?,
+            ));
+        }
+    }
+    let mut skipped = Vec::new();
+    if let Some(dir) = &cfg.meshes {
+        let lib = gpsort_world::load_library(dir)
+            .map_err(at(format!("reading meshes from {}", dir.display())))?;
+        for s in &lib.skipped {
+            skipped.push(format!("{}: {}", s.path.display(), s.error));
+        }
+        let names = classes();
+        for m in lib.models {
+            if names.index(&m.category).is_some() {
+                models.push(Arc::new(m));
+            } else {
+                skipped.push(format!(
+                    "{}: category {:?} is not a class",
+                    m.instance, m.category
+                ));
+            }
+        }
+    }
+    let ids: Vec<(String, String)> = models
+        .iter()
+        .map(|m| (m.category.clone(), m.instance.clone()))
+        .collect();
+    let split = split_instances(&ids, cfg.unknown_fraction, cfg.seed);
+    let (unknown, known) = models
+        .into_iter()
+        .partition(|m| split.get(&m.instance) == Some(&Split::Unknown));
+    let distractors = gpsort_world::distractors::generate_all(cfg.distractors, cfg.seed)
+        .map_err(at("distractor objects"))?
+        .into_iter()
+        .map(Arc::new)
+        .collect();
+    Ok(ObjectSet {
+        known,
+        unknown,
+        skipped,
+        distractors,
+    })
+}
+
+/// The views of a study, described.
+pub struct Views {
+    /// Training views (known instances).
+    pub train: Vec<ViewDescriptors>,
+    /// Test views (unseen instances).
+    pub test: Vec<ViewDescriptors>,
+    /// Views of the distractors (no class).
+    pub distractors: Vec<ViewDescriptors>,
+    /// Views too thin to describe.
+    pub skipped: usize,
+    /// How views were described.
+    pub descriptors: DescriptorSpec,
+    /// Time taken.
+    pub took: Duration,
+}
+
+/// Capture and describe every view of every object.
+pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> Result<Views> {
+    let capture = cfg.capture();
+    let descriptors = DescriptorSpec {
+        shape: cfg.shape,
+        ..DescriptorSpec::default()
+    };
+    let dcapture = cfg.distractor_capture();
+    let total = (set.known.len() + set.unknown.len()) * capture.views_per_object()
+        + set.distractors.len() * dcapture.views_per_object();
+    let bar = progress.stage(total as u64, "views");
+    let start = Instant::now();
+    let (train, s1) =
+        training::describe_views(&set.known, &capture, &descriptors, cfg.seed, || bar.step())
+            .map_err(at("capturing views"))?;
+    let (test, s2) = training::describe_views(
+        &set.unknown,
+        &capture,
+        &descriptors,
+        cfg.seed ^ TEST_NOISE,
+        || bar.step(),
+    )
+    .map_err(at("capturing views"))?;
+    let (distractors, s3) = training::describe_views(
+        &set.distractors,
+        &dcapture,
+        &descriptors,
+        cfg.seed ^ DISTRACTOR_NOISE,
+        || bar.step(),
+    )
+    .map_err(at("capturing views"))?;
+    drop(bar);
+    Ok(Views {
+        train,
+        test,
+        distractors,
+        skipped: s1 + s2 + s3,
+        descriptors,
+        took: start.elapsed(),
+    })
+}
+
+/// The turntable views of `unknown` that [`describe`] takes as the test set (same capture,
+/// same noise seeds), described as `descriptors` says.
+pub fn describe_test_views(
+    cfg: &StudyConfig,
+    unknown: &[Arc<ObjectModel>],
+    descriptors: &DescriptorSpec,
+    progress: &dyn Progress,
+) -> Result<Vec<ViewDescriptors>> {
+    let capture = cfg.capture();
+    let bar = progress.stage((unknown.len() * capture.views_per_object()) as u64, "views");
+    let (views, _) = training::describe_views(
+        unknown,
+        &capture,
+        descriptors,
+        cfg.seed ^ TEST_NOISE,
+        || bar.step(),
+    )
+    .map_err(at("capturing views"))?;
+    drop(bar);
+    Ok(views)
+}
+
+/// Views of `cfg`'s simulated distractors (objects of no class), described as `descriptors`
+/// says, with the same capture and noise seeds as [`describe`] gives them.
+pub fn describe_distractors(
+    cfg: &StudyConfig,
+    descriptors: &DescriptorSpec,
+    progress: &dyn Progress,
+) -> Result<Vec<ViewDescriptors>> {
+    let objects: Vec<Arc<ObjectModel>> =
+        gpsort_world::distractors::generate_all(cfg.distractors, cfg.seed)
+            .map_err(at("distractor objects"))?
+            .into_iter()
+            .map(Arc::new)
+            .collect();
+    let capture = cfg.distractor_capture();
+    let bar = progress.stage(
+        (objects.len() * capture.views_per_object()) as u64,
+        "distractor views",
+    );
+    let (views, _) = training::describe_views(
+        &objects,
+        &capture,
+        descriptors,
+        cfg.seed ^ DISTRACTOR_NOISE,
+        || bar.step(),
+    )
+    .map_err(at("capturing distractor views"))?;
+    drop(bar);
+    Ok(views)
+}
+
+/// Mixed into the study seed for the test views' sensor noise.
+const TEST_NOISE: u64 = 0xFEED;
+/// Mixed into the study seed for the distractor views' sensor noise.
+const DISTRACTOR_NOISE: u64 = 0xD157;
+
+/// A trained bundle and how it does on unseen instances.
+pub struct Trained {
+    /// Codebook, GP and SVM.
+    pub bundle: Bundle,
+    /// GP on the test views.
+    pub gp: Evaluation,
+    /// SVM on the test views.
+    pub svm: Evaluation,
+    /// Time for the codebook.
+    pub codebook_took: Duration,
+    /// Time to train the GP (hyper-parameters included).
+    pub gp_took: Duration,
+    /// Time to train the SVM (cross-validation included).
+    pub svm_took: Duration,
+    /// Time for the calibration cross-validation of both classifiers.
+    pub calibration_took: Duration,
+    /// The GP's confidence threshold τ for the interactive policies (see `calibrate_policies`).
+    pub gp_tau: f64,
+    /// The SVM's τ.
+    pub svm_tau: f64,
+    /// The novelty methods compared on held-out training and distractor views.
+    pub novelty_methods: NoveltyComparison,
+}
+
+/// Folds of the instance-grouped cross-validation that calibrates the policies.
+pub const CALIBRATION_FOLDS: usize = 4;
+
+/// Held-out accuracy τ must reach: an object is binned when views as confident as it were
+/// right this often on instances the classifier had not seen.
+pub const TAU_TARGET: f64 = 0.95;
+
+/// Cluttered scenes of training instances whose segmented objects calibrate the policies.
+pub fn calibration_scenes(quick: bool) -> usize {
+    if quick { 4 } else { 8 }
+}
+
+/// The objects of cluttered scenes built from `known` instances, segmented and described as
+/// the sorting loop sees them, each with the class and instance it mostly covers. Scene seeds
+/// are `seed · 10000 + 5000 + s`, apart from the sorting experiment's.
+pub fn clutter_views(
+    known: &[Arc<ObjectModel>],
+    describer: &Describer,
+    scenes: usize,
+    seed: u64,
+) -> Result<Vec<SceneView>> {
+    let names = classes();
+    let mut out = Vec::new();
+    for s in 0..scenes as u64 {
+        let world = scene(&CONDITIONS[1], known, seed * 10_000 + 5_000 + s)?;
+        let camera = world.default_camera();
+        let mut table = SimTable::new(world, camera, names.names.clone());
+        let cloud = table.observe().map_err(at("calibration scene"))?;
+        let params = gpsort_segment::Params::default();
+        let (_, objects) = describe_scene(&cloud, &params, describer, MIN_OBJECT_POINTS)
+            .map_err(at("calibration scene"))?;
+        for o in objects {
+            let Some(code) = o.code else { continue };
+            let probe = Detection {
+                pixels: o.pixels,
+                centroid: o.centroid,
+                belief: gpsort_sort::Belief::uniform(names.names.len()),
+                clearance: o.clearance,
+            };
+            let Some(key) = table.resolve(&probe) else {
+                continue;
+            };
+            let model = &table.world().objects()[key as usize].model;
+            if let Some(truth) = names.index(&model.category) {
+                out.push(SceneView {
+                    code,
+                    truth,
+                    instance: model.instance.clone(),
+                    clearance: o.clearance,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Calibrate both classifiers for the policies: instance-grouped cross-validation on the
+/// training views at the final models' hyper-parameters (so each fold costs one fit, not an
+/// optimisation); then τ and the view model from held-out beliefs — on the objects of
+/// cluttered scenes of training instances, each classified by the fold model that never saw
+/// it, because that is what the sorting loop meets (isolated turntable views are easier).
+fn calibrate_policies(
+    xtr: &gpsort_classify::Mat<f64>,
+    ytr: &[usize],
+    views: &[ViewDescriptors],
+    clutter: &[SceneView],
+    gp: &SavedModel,
+    svm: &SavedModel,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<(Calibrations, calibrate::CrossValidation)> {
+    let names = classes();
+    let c = names.names.len();
+    let bar = progress.stage(2 * CALIBRATION_FOLDS as u64, "calibration folds");
+    let (gp_cv, svm_cv) = cross_validate_at(
+        xtr,
+        ytr,
+        views,
+        CALIBRATION_FOLDS,
+        &names,
+        (gp, svm),
+        seed,
+        &|| bar.step(),
+    )?;
+    drop(bar);
+    let settle = |cv: &calibrate::CrossValidation| -> Result<PolicyCalibration> {
+        let turntable = calibrate::calibrate(&cv.heldout, c, TAU_TARGET);
+        let scenes = cv
+            .classify_heldout(clutter)
+            .map_err(at("calibration scenes"))?;
+        if scenes.views.len() < MIN_CLUTTER_VIEWS {
+            return Ok(PolicyCalibration {
+                placed_tau: Some(turntable.tau),
+                ..turntable
+            });
+        }
+        // τ from what the loop first meets (objects in a heap); the view model from what a
+        // look after a move gives (an object alone at a clear spot, like a turntable view).
+        let mut cal = calibrate::calibrate(&scenes, c, TAU_TARGET);
+        cal.source = format!(
+            "τ: {} objects of cluttered training scenes; view model: {} turntable views",
+            scenes.views.len(),
+            cv.heldout.views.len()
+        );
+        cal.view_model = turntable.view_model;
+        cal.turntable_accuracy = Some(turntable.heldout_accuracy);
+        // The isolate policy: an object it placed alone looks like a turntable view; a first
+        // look at an object found standing clear in a heap is trusted only if such held-out
+        // objects reached the target.
+        cal.placed_tau = Some(turntable.tau);
+        let clear: Vec<SceneView> = clutter
+            .iter()
+            .filter(|v| v.clearance >= gpsort_sort::policy::CLEAR_GAP)
+            .cloned()
+            .collect();
+        let clear = cv
+            .classify_heldout(&clear)
+            .map_err(at("calibration scenes"))?;
+        cal.first_look_tau =
+            calibrate::strict_threshold(&clear, c, TAU_TARGET, MIN_CLUTTER_VIEWS / 2);
+        Ok(cal)
+    };
+    Ok((
+        Calibrations {
+            gp: settle(&gp_cv)?,
+            svm: settle(&svm_cv)?,
+        },
+        gp_cv,
+    ))
+}
+
+/// Both classifiers cross-validated by instance (`folds` instance-grouped folds) at the final
+/// models' hyper-parameters, so that each fold costs one fit, not an optimisation: the GP keeps
+/// its kernel and, when it has them, its per-class amplitudes; the SVM its C and γ. `on_fold`
+/// is called before each fit.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cross_validate_at(
+    x: &gpsort_classify::Mat<f64>,
+    y: &[usize],
+    views: &[ViewDescriptors],
+    folds: usize,
+    names: &ClassMap,
+    (gp, svm): (&SavedModel, &SavedModel),
+    seed: u64,
+    on_fold: &dyn Fn(),
+) -> Result<(calibrate::CrossValidation, calibrate::CrossValidation)> {
+    let gp_opts = match &gp.model {
+        Model::Gp(g) => GpOptions {
+            theta: Some(g.hyper()),
+            model: ModelOptions {
+                ard: g.kernel().is_ard(),
+                class_amplitudes: g.has_class_amplitudes(),
+            },
+            seed,
+            ..GpOptions::default()
+        },
+        _ => return Err(at("calibration")("the GP slot holds another model")),
+    };
+    let svm_opts = match &svm.model {
+        Model::Svm(m) => SvmOptions {
+            hyper: Some((m.c, m.gamma)),
+            seed,
+            ..SvmOptions::default()
+        },
+        _ => return Err(at("calibration")("the SVM slot holds another model")),
+    };
+    let gp_cv = calibrate::cross_validate(x.as_ref(), y, views, folds, |x, y| {
+        on_fold();
+        training::fit_gp(&x.to_owned(), y, names, &gp_opts)
+    })
+    .map_err(at("GP cross-validation"))?;
+    let svm_cv = calibrate::cross_validate(x.as_ref(), y, views, folds, |x, y| {
+        on_fold();
+        training::fit_svm(&x.to_owned(), y, names, &svm_opts)
+    })
+    .map_err(at("SVM cross-validation"))?;
+    Ok((gp_cv, svm_cv))
+}
+
+/// How well a novelty score separates held-out distractor views from held-out in-class views
+/// (area under the ROC curve), for each candidate method, on training data only.
+#[derive(Clone, Debug)]
+pub struct NoveltyComparison {
+    /// Mean distance to the 5 nearest training codes.
+    pub distance: f64,
+    /// That over the mean distance to the 5 nearest distractor codes.
+    pub ratio: f64,
+    /// The method the model uses (the better of the two).
+    pub chosen: novelty::Method,
+    /// The GP's latent predictive variance.
+    pub gp_variance: f64,
+    /// One minus the GP's largest class probability.
+    pub gp_confidence: f64,
+}
+
+/// The rows of a code matrix.
+fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
+    (0..x.nrows())
+        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
+        .collect()
+}
+
+/// Each distractor view's calibration fold: its instance's, dealt round-robin.
+fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
+    let mut instances: Vec<&str> = distractor_views
+        .iter()
+        .map(|v| v.instance.as_str())
+        .collect();
+    instances.dedup();
+    distractor_views
+        .iter()
+        .map(|v| instances.iter().position(|i| *i == v.instance).unwrap_or(0) % CALIBRATION_FOLDS)
+        .collect()
+}
+
+/// The novelty model of training codes `x` (one row per view of `views`), its threshold from
+/// instance-grouped folds (the policy calibration's folds) against the distractor codes `xd`
+/// (one row per view of `distractor_views`), dealt to folds round-robin by instance.
+pub fn novelty_model(
+    x: &gpsort_classify::Mat<f64>,
+    views: &[ViewDescriptors],
+    xd: &gpsort_classify::Mat<f64>,
+    distractor_views: &[ViewDescriptors],
+) -> Result<NoveltyModel> {
+    novelty::calibrate(
+        &code_rows(x),
+        &calibrate::instance_folds(views, CALIBRATION_FOLDS),
+        &code_rows(xd),
+        &distractor_folds(distractor_views),
+        novelty::NEIGHBOURS,
+        novelty::MAX_FALSE_UNKNOWN,
+    )
+    .map_err(at("novelty"))
+}
+
+/// [`novelty_model`], and the candidate methods (the GP's own uncertainty among them)
+/// compared on the same held-out views.
+fn calibrate_novelty(
+    xtr: &gpsort_classify::Mat<f64>,
+    views: &[ViewDescriptors],
+    distractors: &gpsort_classify::Mat<f64>,
+    distractor_views: &[ViewDescriptors],
+    gp_cv: &calibrate::CrossValidation,
+) -> Result<(NoveltyModel, NoveltyComparison)> {
+    let model = novelty_model(xtr, views, distractors, distractor_views)?;
+    let dcodes = code_rows(distractors);
+    let dfold = distractor_folds(distractor_views);
+    // The GP's own uncertainty on the same held-out views: in-class views from the
+    // cross-validation, distractors from the fold model of their fold.
+    let in_var: Vec<f64> = gp_cv
+        .heldout
+        .views
+        .iter()
+        .map(|p| p.latent_var.unwrap_or(0.0))
+        .collect();
+    let in_conf: Vec<f64> = gp_cv
+        .heldout
+        .views
+        .iter()
+        .map(|p| 1.0 - p.predicted().1)
+        .collect();
+    let (mut d_var, mut d_conf) = (Vec::new(), Vec::new());
+    for (code, &f) in dcodes.iter().zip(&dfold) {
+        let b = gp_cv.models[f]
+            .classify(code)
+            .map_err(at("novelty comparison"))?;
+        d_var.push(b.latent_var.unwrap_or(0.0));
+        d_conf.push(1.0 - b.best().1);
+    }
+    let of = |m: novelty::Method| {
+        model
+            .calibration
+            .auroc_by_method
+            .iter()
+            .find(|(k, _)| *k == m)
+            .map_or(f64::NAN, |(_, a)| *a)
+    };
+    let comparison = NoveltyComparison {
+        distance: of(novelty::Method::Distance),
+        ratio: of(novelty::Method::Ratio),
+        chosen: model.method,
+        gp_variance: novelty::auroc(&in_var, &d_var),
+        gp_confidence: novelty::auroc(&in_conf, &d_conf),
+    };
+    Ok((model, comparison))
+}
+
+/// Fewer segmented objects than this and the policies are calibrated on turntable views.
+const MIN_CLUTTER_VIEWS: usize = 30;
+
+/// Learn the codebook and both classifiers on the training views; evaluate on the test views.
+pub fn train(
+    cfg: &StudyConfig,
+    known: &[Arc<ObjectModel>],
+    views: &Views,
+    encoder: Encoder,
+    k: usize,
+    progress: &dyn Progress,
+) -> Result<Trained> {
+    let names = classes();
+    let t = Instant::now();
+    let kmeans = KMeansParams {
+        k,
+        seed: cfg.seed,
+        ..KMeansParams::default()
+    };
+    let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)
+        .map_err(at("codebook"))?;
+    let codebook_took = t.elapsed();
+    let shape = views.descriptors.shape;
+    let xtr = training::codes(&views.train, &codebook, encoder, shape).map_err(at("encoding"))?;
+    let xte = training::codes(&views.test, &codebook, encoder, shape).map_err(at("encoding"))?;
+    let ytr = training::labels(&views.train, &names).map_err(at("labels"))?;
+    let yte = training::labels(&views.test, &names).map_err(at("labels"))?;
+    let t = Instant::now();
+    let gp_opts = cfg.gp_options();
+    let gp = training::fit_gp(&xtr, &ytr, &names, &gp_opts).map_err(at("GP"))?;
+    let gp_took = t.elapsed();
+    let t = Instant::now();
+    let svm_opts = cfg.svm_options();
+    let svm = training::fit_svm(&xtr, &ytr, &names, &svm_opts).map_err(at("SVM"))?;
+    let svm_took = t.elapsed();
+    let gp_eval = evaluate_views(&gp, xte.as_ref(), &yte, &views.test).map_err(at("GP test"))?;
+    let svm_eval = evaluate_views(&svm, xte.as_ref(), &yte, &views.test).map_err(at("SVM test"))?;
+    let t = Instant::now();
+    let describer = Describer {
+        spec: views.descriptors.clone(),
+        codebook: codebook.clone(),
+        encoder,
+        novelty: None,
+    };
+    let clutter = clutter_views(known, &describer, calibration_scenes(cfg.quick), cfg.seed)?;
+    let (calibration, gp_cv) = calibrate_policies(
+        &xtr,
+        &ytr,
+        &views.train,
+        &clutter,
+        &gp,
+        &svm,
+        cfg.seed,
+        progress,
+    )?;
+    let xd =
+        training::codes(&views.distractors, &codebook, encoder, shape).map_err(at("encoding"))?;
+    let (novelty, novelty_methods) =
+        calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, &gp_cv)?;
+    let calibration_took = t.elapsed();
+    let mut known_ids: Vec<String> = known.iter().map(|m| m.instance.clone()).collect();
+    known_ids.sort();
+    let (gp_tau, svm_tau) = (calibration.gp.tau, calibration.svm.tau);
+    let bundle = Bundle {
+        descriptors: views.descriptors.clone(),
+        codebook,
+        encoder,
+        gp,
+        svm,
+        seed: cfg.seed,
+        calibration: Some(calibration),
+        novelty: Some(Arc::new(novelty)),
+        split: Some(StudySplit {
+            seed: cfg.seed,
+            quick: cfg.quick,
+            meshes: cfg.meshes_label(),
+            known: known_ids,
+        }),
+    };
+    Ok(Trained {
+        bundle,
+        gp: gp_eval,
+        svm: svm_eval,
+        codebook_took,
+        gp_took,
+        svm_took,
+        calibration_took,
+        gp_tau,
+        svm_tau,
+        novelty_methods,
+    })
+}
+
+/// Policies from their names (all five when `specs` is empty), set up with a classifier's
+/// calibration when the bundle has one: its τ for `gp-ipm`/`fused` named without a τ, and its
+/// view model for `info-gain`.
+pub fn policies(
+    specs: &[String],
+    calibration: Option<&PolicyCalibration>,
+    classes: usize,
+) -> Result<Vec<Policy>> {
+    let named: Vec<(PolicyKind, bool)> = if specs.is_empty() {
+        PolicyKind::all().into_iter().map(|k| (k, false)).collect()
+    } else {
+        specs
+            .iter()
+            .map(|s| Ok((s.parse::<PolicyKind>()?, s.contains(':'))))
+            .collect::<Result<_>>()?
+    };
+    Ok(named
+        .into_iter()
+        .map(|(kind, explicit)| match calibration {
+            Some(c) => c.policy(kind, explicit),
+            None => Policy::new(kind, classes),
+        })
+        .collect())
+}
+
+/// A sorting condition of Table I.
+#[derive(Clone, Copy, Debug)]
+pub struct Condition {
+    /// Name in tables.
+    pub name: &'static str,
+    /// Objects per scene.
+    pub objects: usize,
+    /// Arrangement.
+    pub arrangement: Arrangement,
+}
+
+/// The paper's two conditions: 9 objects apart, 14 in a heap.
+pub const CONDITIONS: [Condition; 2] = [
+    Condition {
+        name: "uncluttered",
+        objects: 9,
+        arrangement: Arrangement::Uncluttered,
+    },
+    Condition {
+        name: "cluttered",
+        objects: 14,
+        arrangement: Arrangement::Cluttered,
+    },
+];
+
+/// The world of scene `seed` under `condition`, made of `objects`.
+pub fn scene(condition: &Condition, objects: &[Arc<ObjectModel>], seed: u64) -> Result<World> {
+    let spec = SceneSpec {
+        objects: condition.objects,
+        arrangement: condition.arrangement,
+        ..SceneSpec::default()
+    };
+    let (world, _) = World::new(spec, objects, seed)
+        .map_err(at(format!("building {} scene {seed}", condition.name)))?;
+    Ok(world)
+}
+
+/// Segments smaller than this are sensor debris, not objects.
+pub const MIN_OBJECT_POINTS: usize = 150;
+
+/// The perception pipeline of a bundle with one of its classifiers.
+pub fn pipeline<C: ViewClassifier>(describer: &Describer, classifier: C) -> Pipeline<C> {
+    Pipeline::new(
+        gpsort_segment::Params::default(),
+        describer.clone(),
+        classifier,
+        MIN_OBJECT_POINTS,
+    )
+}
+
+/// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from
+/// `objects`, acting with `hand` (its draws seeded by each scene's seed, which is the
+/// episode's); `label` names the run's progress stage. Intervals are by instance.
+#[allow(clippy::too_many_arguments)]
+pub fn sorting(
+    condition: &Condition,
+    objects: &[Arc<ObjectModel>],
+    describer: &Describer,
+    classifier: &SavedModel,
+    policies: &[Policy],
+    seeds: &[u64],
+    hand: &Hand,
+    label: &str,
+    progress: &dyn Progress,
+) -> Result<Vec<PolicyRuns>> {
+    let bar = progress.stage((seeds.len() * policies.len()) as u64, label);
+    let names = classes().names;
+    let runs = experiment::run_by_instance(
+        seeds,
+        policies,
+        &EpisodeConfig::default(),
+        |seed| {
+            let world = scene(condition, objects, seed).map_err(|e| e.to_string())?;
+            let camera = world.default_camera();
+            Ok((
+                SimTable::new(world, camera, names.clone()).with_hand(*hand, seed),
+                pipeline(describer, classifier),
+            ))
+        },
+        |table: &SimTable, key| table.world().object(key).map(|o| o.model.instance.clone()),
+        |_| bar.step(),
+    )
+    .map_err(at("sorting"))?;
+    drop(bar);
+    Ok(runs)
+}
+
+/// Write a bundle into `dir/model`.
+pub fn save_bundle(bundle: &Bundle, dir: &Path) -> Result<PathBuf> {
+    let path = dir.join("model");
+    bundle
+        .save(&path)
+        .map_err(at(format!("saving the model to {}", path.display())))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn view(category: &str, instance: &str) -> ViewDescriptors {
+        ViewDescriptors {
+            category: category.into(),
+            instance: instance.into(),
+            view: 0,
+            points: 0,
+            rows: Vec::new(),
+            shape: Default::default(),
+        }
+    }
+
+    fn calibration(tau: f64) -> PolicyCalibration {
+        PolicyCalibration {
+            tau,
+            target: TAU_TARGET,
+            heldout_accuracy: 0.9,
+            views: 10,
+            above_tau: 5,
+            view_model: gpsort_sort::ViewModel::symmetric(5, 0.9),
+            source: String::new(),
+            turntable_accuracy: None,
+            placed_tau: Some(0.6),
+            first_look_tau: None,
+        }
+    }
+
+    #[test]
+    fn policies_by_name_take_the_calibrated_tau_unless_one_is_named() {
+        let all = policies(&[], None, 5).unwrap();
+        let kinds: Vec<PolicyKind> = all.iter().map(|p| p.kind).collect();
+        assert_eq!(kinds, PolicyKind::all());
+
+        let cal = calibration(0.83);
+        let named = ["gp-ipm".to_string(), "gp-ipm:0.5".into(), "isolate".into()];
+        let got: Vec<PolicyKind> = policies(&named, Some(&cal), 5)
+            .unwrap()
+            .iter()
+            .map(|p| p.kind)
+            .collect();
+        assert_eq!(
+            got,
+            [
+                PolicyKind::GpIpm { tau: 0.83 },
+                PolicyKind::GpIpm { tau: 0.5 },
+                PolicyKind::Isolate { tau: 0.6 },
+            ]
+        );
+        let bad = policies(&["greedy".to_string()], None, 5).unwrap_err();
+        assert!(matches!(bad, StudyError::Policy(_)), "{bad}");
+    }
+
+    #[test]
+    fn distractor_views_of_one_instance_share_a_fold() {
+        let views: Vec<ViewDescriptors> = ["a", "a", "b", "c", "c", "d", "e", "e"]
+            .iter()
+            .map(|i| view("other", i))
+            .collect();
+        assert_eq!(distractor_folds(&views), [0, 0, 1, 2, 2, 3, 0, 0]);
+    }
+
+    #[test]
+    fn the_object_set_is_seeded_and_never_tests_on_a_training_instance() {
+        let cfg = StudyConfig::new(true, 7, None);
+        let set = object_set(&cfg).unwrap();
+        let known: Vec<&str> = set.known.iter().map(|m| m.instance.as_str()).collect();
+        let unknown: Vec<&str> = set.unknown.iter().map(|m| m.instance.as_str()).collect();
+        assert_eq!(known.len() + unknown.len(), 5 * cfg.per_category);
+        assert!(unknown.iter().all(|u| !known.contains(u)));
+        for category in classes().names {
+            let held_out = set.unknown.iter().filter(|m| m.category == category);
+            assert!(held_out.count() >= 1, "{category} has unseen instances");
+        }
+        assert_eq!(set.distractors.len(), cfg.distractors);
+
+        let again = object_set(&cfg).unwrap();
+        let again: Vec<&str> = again.unknown.iter().map(|m| m.instance.as_str()).collect();
+        assert_eq!(unknown, again);
+    }
+
+    #[test]
+    fn a_scene_holds_its_condition_s_objects() {
+        let set = object_set(&StudyConfig::new(true, 7, None)).unwrap();
+        let world = scene(&CONDITIONS[0], &set.known, 3).unwrap();
+        assert_eq!(world.objects().len(), CONDITIONS[0].objects);
+        let err = scene(&CONDITIONS[1], &[], 3).unwrap_err();
+        assert!(
+            err.to_string().starts_with("building cluttered scene 3"),
+            "{err}"
+        );
+    }
+}
