@@ -1,11 +1,11 @@
 //! The stages composed into what the commands run: a depth view segmented, described and
 //! classified (`pipeline`, with the `classifier` adapters and `novelty`'s "unknown"), the
 //! simulated table the loop acts on (`sim`), training sets captured in simulation (`training`),
-//! recognition scores (`recognition`, `scorecard`), the calibration of the policies (`calibrate`),
-//! model directories (`bundle`), real labelled views (`views`, `labelled`), a model learnt from
-//! a user's own captures (`learn`), new categories taught by showing (`teach`), and the paper's
-//! study in simulation with its design ablations (`study`, `ablation`), whose long stages report
-//! through `progress`.
+//! recognition scores (`recognition`, `scorecard`; `real` scores a labelled directory of real
+//! views), the calibration of the policies (`calibrate`), model directories (`bundle`), real
+//! labelled views (`views`, `labelled`), a model learnt from a user's own captures (`learn`),
+//! new categories taught by showing (`teach`), and the paper's study in simulation with its
+//! design ablations (`study`, `ablation`), whose long stages report through `progress`.
 //!
 //! This is the one crate that knows every stage from `gpsort-cloud` to `gpsort-sort`; the
 //! stages do not know about each other through it. It must not know about drawing or transport
@@ -20,6 +20,7 @@ pub mod learn;
 pub mod novelty;
 pub mod pipeline;
 pub mod progress;
+pub mod real;
 pub mod recognition;
 pub mod scorecard;
 pub mod sim;

@@ -5,6 +5,12 @@
 pub trait Progress: Sync {
     /// A stage of `len` steps called `what` begins; it ends when the returned [`Stage`] drops.
     fn stage(&self, len: u64, what: &str) -> Box<dyn Stage + '_>;
+
+    /// A line of result the user reads as the work goes (a stage's outcome, where the output
+    /// went); shown between stages, never over a bar. Nothing by default.
+    fn say(&self, line: &str) {
+        let _ = line;
+    }
 }
 
 /// One stage under way. Steps may be counted from several threads (episodes run in parallel).

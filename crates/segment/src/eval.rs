@@ -314,6 +314,34 @@ pub fn mosd_subset(scene: usize) -> Option<&'static str> {
     }
 }
 
+/// The subsets a summary reports, in order: mOSD's four ([`mosd_subset`]) and `other` for
+/// scenes outside them.
+pub const SUBSETS: [&str; 5] = ["boxes", "stacked", "occluded", "cylindrical", "other"];
+
+/// Mean scores per subset of [`SUBSETS`] that has scenes, in that order, then `mean` over
+/// every scene: the table `gpsort eval segmentation` prints. A scene's subset is its name in
+/// `scenes`; one outside [`SUBSETS`] counts in the mean only.
+pub fn by_subset<'a>(
+    scenes: impl IntoIterator<Item = (&'a str, &'a SceneScore)> + Clone,
+) -> Vec<(String, MeanScore)> {
+    let of = |want: Option<&str>| {
+        MeanScore::of(
+            scenes
+                .clone()
+                .into_iter()
+                .filter(|(s, _)| want.is_none_or(|w| *s == w))
+                .map(|(_, score)| score),
+        )
+    };
+    let mut out: Vec<(String, MeanScore)> = SUBSETS
+        .iter()
+        .map(|s| (s.to_string(), of(Some(s))))
+        .filter(|(_, m)| m.scenes > 0)
+        .collect();
+    out.push(("mean".to_string(), of(None)));
+    out
+}
+
 /// Mean scores over a set of scenes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct MeanScore {
@@ -358,6 +386,32 @@ impl MeanScore {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subsets_average_their_own_scenes_and_the_mean_all() {
+        let truth = [1, 1, 20, 20, 30, 30];
+        let perfect = score(&truth, &[1, 1, 2, 2, 3, 3], mosd_truth).unwrap();
+        // Both objects merged: F = 1/2 for the two-object scene.
+        let merged = score(&truth, &[1, 1, 2, 2, 2, 2], mosd_truth).unwrap();
+        assert!(merged.f_measure < 1.0);
+        let rows = [
+            ("boxes", &perfect),
+            ("boxes", &merged),
+            ("cylindrical", &perfect),
+            ("not a subset", &merged),
+        ];
+        let summary = by_subset(rows.iter().copied());
+        let names: Vec<&str> = summary.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["boxes", "cylindrical", "mean"]);
+        let boxes = summary[0].1;
+        assert_eq!(boxes.scenes, 2);
+        assert!((boxes.f_measure - (1.0 + merged.f_measure) / 2.0).abs() < 1e-12);
+        assert_eq!(summary[1].1.scenes, 1);
+        assert_eq!(summary[1].1.f_measure, 1.0);
+        let mean = summary[2].1;
+        assert_eq!(mean.scenes, 4);
+        assert!((mean.f_measure - (2.0 + 2.0 * merged.f_measure) / 4.0).abs() < 1e-12);
+    }
 
     #[test]
     fn perfect_prediction_scores_one() {

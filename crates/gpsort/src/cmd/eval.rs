@@ -7,9 +7,10 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use gpsort_cloud::io;
 use gpsort_compose::bundle::Bundle;
-use gpsort_compose::labelled;
-use gpsort_compose::scorecard::{self, Scorecard, ViewOutcome};
-use gpsort_segment::eval::{MeanScore, SceneScore, mosd_subset, mosd_truth, score};
+use gpsort_compose::real::{Recognised, recognise};
+use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
+use gpsort_report::percent;
+use gpsort_segment::eval::{MeanScore, SceneScore, by_subset, mosd_subset, mosd_truth, score};
 use serde::Serialize;
 
 use super::segment::SegmentParams;
@@ -202,23 +203,13 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let subsets = ["boxes", "stacked", "occluded", "cylindrical", "other"];
     let mut summary: BTreeMap<String, Vec<(String, MeanScore)>> = BTreeMap::new();
     for m in &methods {
-        let of = |want: Option<&str>| {
-            MeanScore::of(
-                rows.iter()
-                    .filter(|r| &r.method == m && want.is_none_or(|w| r.subset == w))
-                    .map(|r| &r.score),
-            )
-        };
-        let mut v: Vec<(String, MeanScore)> = subsets
+        let scenes = rows
             .iter()
-            .map(|s| (s.to_string(), of(Some(s))))
-            .filter(|(_, s)| s.scenes > 0)
-            .collect();
-        v.push(("mean".to_string(), of(None)));
-        summary.insert(m.clone(), v);
+            .filter(|r| &r.method == m)
+            .map(|r| (r.subset, &r.score));
+        summary.insert(m.clone(), by_subset(scenes));
     }
     if a.json {
         #[derive(Serialize)]
@@ -283,63 +274,6 @@ fn print_table(methods: &[String], summary: &BTreeMap<String, Vec<(String, MeanS
     }
 }
 
-/// Labelled real views classified and scored: what `eval recognition` and the demo's "Real
-/// data" section report.
-pub(crate) struct Recognised {
-    /// The scores.
-    pub card: Scorecard,
-    /// Every classified view.
-    pub views: Vec<ViewOutcome>,
-    /// Entries and views that could not be used, with why.
-    pub problems: Vec<labelled::Problem>,
-}
-
-/// List, read, describe and classify every view under `dir` with `classifier` of `bundle`,
-/// and score the result (bootstrap with `seed`).
-pub(crate) fn recognise(
-    dir: &Path,
-    bundle: &Bundle,
-    classifier: &gpsort_classify::SavedModel,
-    resamples: usize,
-    seed: u64,
-) -> anyhow::Result<Recognised> {
-    let listing = labelled::list(dir)?;
-    let mut problems = listing.problems.clone();
-    let views: Vec<&labelled::LabelledView> = listing.views.iter().collect();
-    let bar = super::progress(views.len() as u64, "views");
-    let (classified, failed) =
-        labelled::classify(&views, &bundle.describer(), classifier, || bar.inc(1))
-            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-    bar.finish_and_clear();
-    problems.extend(failed);
-    let classes = bundle.classes();
-    let outcomes: Vec<ViewOutcome> = classified
-        .iter()
-        .map(|(v, b)| {
-            let truth = classes.iter().position(|c| c == &v.category);
-            ViewOutcome::new(&v.category, &v.instance, &v.name, truth, b)
-        })
-        .collect();
-    if outcomes.is_empty() {
-        bail!(
-            "{}: no view could be read and described ({} problems: {})",
-            dir.display(),
-            problems.len(),
-            problems
-                .iter()
-                .map(|p| p.to_string())
-                .collect::<Vec<_>>()
-                .join("; ")
-        );
-    }
-    let card = scorecard::score(&outcomes, classes, resamples, 0.95, seed);
-    Ok(Recognised {
-        card,
-        views: outcomes,
-        problems,
-    })
-}
-
 fn recognition(a: RecArgs) -> anyhow::Result<()> {
     let bundle = Bundle::load(&a.model)?;
     let classifier = if a.classifier == "gp" {
@@ -351,7 +285,14 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
         "gpsort eval recognition: bootstrap seed {}, {} resamples",
         a.seed, a.resamples
     );
-    let r = recognise(&a.dir, &bundle, classifier, a.resamples, a.seed)?;
+    let r = recognise(
+        &a.dir,
+        &bundle,
+        classifier,
+        a.resamples,
+        a.seed,
+        &crate::cmd::Bars,
+    )?;
     for p in &r.problems {
         tracing::warn!("{p}");
     }
@@ -379,19 +320,6 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
     }
     print_recognition(&r);
     Ok(())
-}
-
-/// A rate with its interval, in percent.
-pub(crate) fn percent(i: &gpsort_sort::stats::Interval) -> String {
-    if i.mean.is_nan() {
-        return "—".into();
-    }
-    format!(
-        "{:5.1}% [{:5.1}, {:5.1}]",
-        100.0 * i.mean,
-        100.0 * i.lo,
-        100.0 * i.hi
-    )
 }
 
 fn print_recognition(r: &Recognised) {

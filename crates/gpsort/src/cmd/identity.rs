@@ -18,7 +18,7 @@ pub struct DemoIdentity {
     /// The model came from `gpsort demo --quick`.
     #[arg(long)]
     pub quick: bool,
-    /// Mesh directory the demo used (default `data/meshes` when present).
+    /// Mesh directory the demo used (default: `./data/meshes`, else the source tree's).
     #[arg(long)]
     pub meshes: Option<PathBuf>,
 }
@@ -26,11 +26,11 @@ pub struct DemoIdentity {
 impl DemoIdentity {
     /// The study configuration of that demo run.
     pub fn config(&self) -> StudyConfig {
-        let meshes = self
-            .meshes
-            .clone()
-            .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir()));
-        StudyConfig::new(self.quick, self.seed, meshes)
+        StudyConfig::new(
+            self.quick,
+            self.seed,
+            crate::cmd::data::meshes(self.meshes.as_deref()),
+        )
     }
 
     /// The study of that demo run and its objects, refusing settings that rebuild another

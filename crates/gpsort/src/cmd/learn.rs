@@ -45,7 +45,7 @@ pub struct Args {
     /// distractors for calibrating "unknown".
     #[arg(long)]
     quick: bool,
-    /// With --with-sim: mesh directory (default `data/meshes` when present).
+    /// With --with-sim: mesh directory (default: `./data/meshes`, else the source tree's).
     #[arg(long)]
     meshes: Option<PathBuf>,
     /// More category names that hold objects of none of the classes (besides `other`).
@@ -62,9 +62,7 @@ pub fn run(args: Args) -> Result<()> {
     let cfg = StudyConfig::new(
         args.quick,
         args.seed,
-        args.meshes
-            .clone()
-            .or_else(|| Some(PathBuf::from("data/meshes")).filter(|d| d.is_dir())),
+        crate::cmd::data::meshes(args.meshes.as_deref()),
     );
     eprintln!("gpsort learn: seed {}", args.seed);
     let listing = labelled::list(&args.dir)?;

@@ -2,6 +2,7 @@
 
 pub mod classify;
 pub mod codebook;
+pub mod data;
 pub mod dataset;
 pub mod demo;
 pub mod encode;
@@ -91,6 +92,10 @@ impl Progress for Bars {
     fn stage(&self, len: u64, what: &str) -> Box<dyn Stage + '_> {
         Box::new(StageBar(progress(len, what)))
     }
+
+    fn say(&self, line: &str) {
+        eprintln!("{line}");
+    }
 }
 
 impl Stage for StageBar {
@@ -103,26 +108,4 @@ impl Drop for StageBar {
     fn drop(&mut self) {
         self.0.finish_and_clear();
     }
-}
-
-/// Each detection as a picture's object: coloured by its most probable class, shaded by its
-/// confidence, labelled "class 0.93".
-pub fn object_views<'a>(
-    detections: &'a [gpsort_sort::Detection],
-    classes: &[String],
-) -> Vec<gpsort_show::ObjectView<'a>> {
-    detections
-        .iter()
-        .map(|d| {
-            let (c, p) = d.belief.best();
-            gpsort_show::ObjectView {
-                points: &d.pixels,
-                label: gpsort_show::Label::Class {
-                    index: c,
-                    confidence: Some(p as f32),
-                },
-                text: format!("{} {:.2}", classes[c], p),
-            }
-        })
-        .collect()
 }

@@ -154,7 +154,7 @@ pub fn run(args: Args) -> Result<()> {
             .detect(&cloud)
             .map_err(|e| anyhow!("re-perceiving observation {k}: {e}"))?;
         let table_idx = seg.as_ref().map(|s| s.table_indices()).unwrap_or_default();
-        let views = crate::cmd::object_views(&dets, &classes);
+        let views = gpsort_report::pictures::object_views(&dets, &classes);
         let mut img = semantic_picture(
             &cloud,
             &table_idx,

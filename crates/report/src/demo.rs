@@ -1,13 +1,13 @@
-//! `gpsort demo`: the paper reproduced from one command, as a report people can read.
+//! The demo: the paper reproduced from one call, as a report people can read.
 //!
-//! Builds the training set from procedural objects and the shipped meshes (20° views), trains
+//! Builds the training set from procedural objects and the given meshes (20° views), trains
 //! the codebook, the GP and the SVM, evaluates them on unseen instances, runs the sorting
 //! experiment, and writes `DIR/report.html`, `DIR/report.md` and the model `DIR/model`.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use gpsort_compose::progress::Progress;
 use gpsort_compose::recognition::{Evaluation, InstanceScore, per_instance};
 use gpsort_show::plots::{
     BarSeries, CellShading, ConfusionMatrix, GroupedBars, LinePlot, LinePoint, LineSeries,
@@ -17,36 +17,49 @@ use gpsort_show::plots::{
 use gpsort_show::report::{Comparison, Report, Table};
 use gpsort_show::{ClassPalette, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::experiment::{PolicyRuns, Summary, compare, summarise};
-use gpsort_sort::stats::Interval;
-
 use gpsort_world::Hand;
 
 use gpsort_compose::study::{self, CONDITIONS, StudyConfig};
 
-mod ablation;
-mod real;
+use crate::pictures::object_views;
+use crate::{ReportError, Result, ablation, pct, points, real};
 
-/// Arguments of `gpsort demo`.
-#[derive(clap::Args)]
-pub struct Args {
+/// What a demo run does and where its output goes.
+#[derive(Clone, Debug)]
+pub struct DemoConfig {
     /// Where the report and the model go.
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+    pub out: PathBuf,
     /// A first look: fewer objects, one camera elevation, few scenes.
-    #[arg(long)]
-    quick: bool,
+    pub quick: bool,
     /// Seed of every random choice (printed and written in the report).
-    #[arg(long, default_value_t = 2016)]
-    seed: u64,
-    /// Object meshes laid out as `<category>/<file>` (default: `data/meshes` when present).
-    #[arg(long)]
-    meshes: Option<PathBuf>,
-    /// Scenes per condition in the sorting experiment (default 2 with --quick, 12 without).
-    #[arg(long)]
-    scenes: Option<usize>,
+    pub seed: u64,
+    /// Object meshes laid out as `<category>/<file>`; `None` builds procedural objects only.
+    pub meshes: Option<PathBuf>,
+    /// Real captures of the "Real data" section, laid out as the repository's `data/real`;
+    /// `None` leaves the section saying there were none.
+    pub real: Option<PathBuf>,
+    /// Scenes per condition in the sorting experiment (default 2 when quick, 12 otherwise).
+    pub scenes: Option<usize>,
     /// Stop after training and saving the model (no experiments, no report).
-    #[arg(long)]
-    model_only: bool,
+    pub model_only: bool,
+    /// The command that started the run, recorded in the report.
+    pub command_line: String,
+}
+
+/// What a demo run wrote.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The model directory.
+    pub model: PathBuf,
+    /// The report, as HTML and as Markdown (`None` with [`DemoConfig::model_only`]).
+    pub report: Option<(PathBuf, PathBuf)>,
+}
+
+/// A line for the user, through `progress`.
+macro_rules! say {
+    ($progress:expr, $($fmt:tt)*) => {
+        $progress.say(&format!($($fmt)*))
+    };
 }
 
 /// Training views the ablation variants may use before they are thinned (see
@@ -64,34 +77,37 @@ const REALISTIC_POLICIES: [&str; 3] = ["random", "gp-ipm", "isolate"];
 const PAPER_SVM: f64 = 0.75;
 const PAPER_GP: f64 = 0.79;
 
-/// Run `gpsort demo`.
-pub fn run(args: Args) -> Result<()> {
+/// Run the demo as `config` says, reporting to `progress`.
+pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
     let start = Instant::now();
-    let meshes = args.meshes.clone().or_else(|| {
-        let d = PathBuf::from("data/meshes");
-        d.is_dir().then_some(d)
-    });
+    let args = config;
+    let (meshes, real) = (&config.meshes, &config.real);
     let cfg = StudyConfig::new(args.quick, args.seed, meshes.clone());
-    eprintln!(
-        "gpsort demo: seed {}, {} mode, meshes {}",
+    say!(
+        progress,
+        "gpsort demo: seed {}, {} mode, meshes {}, real data {}",
         cfg.seed,
         if args.quick { "quick" } else { "full" },
         meshes
             .as_deref()
-            .map_or("none (procedural only)".into(), |p| p.display().to_string())
+            .map_or("none (procedural only)".into(), |p| p.display().to_string()),
+        real.as_deref()
+            .map_or("none".into(), |p| p.display().to_string())
     );
     std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+        .map_err(|e| ReportError::step(format!("creating {}", args.out.display()), e))?;
 
     let set = study::object_set(&cfg)?;
-    eprintln!(
+    say!(
+        progress,
         "objects: {} known and {} unseen instances ({} mesh files skipped)",
         set.known.len(),
         set.unknown.len(),
         set.skipped.len()
     );
-    let views = study::describe(&cfg, &set, &crate::cmd::Bars)?;
-    eprintln!(
+    let views = study::describe(&cfg, &set, progress)?;
+    say!(
+        progress,
         "views: {} training, {} test ({} too thin to describe), described in {:.1?}",
         views.train.len(),
         views.test.len(),
@@ -104,15 +120,18 @@ pub fn run(args: Args) -> Result<()> {
         &views,
         cfg.encoder,
         cfg.codebook_k,
-        &crate::cmd::Bars,
+        progress,
     )?;
-    eprintln!(
+    say!(
+        progress,
         "recognition on unseen instances: GP {}, SVM {}",
-        trained.gp.accuracy, trained.svm.accuracy
+        trained.gp.accuracy,
+        trained.svm.accuracy
     );
     if let Some(n) = &trained.bundle.novelty {
         let c = &n.calibration;
-        eprintln!(
+        say!(
+            progress,
             "novelty (simulated, held-out folds): threshold {:.3}; {}/{} distractor views and {}/{} in-class views unknown; \
              AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?}",
             n.threshold,
@@ -129,12 +148,16 @@ pub fn run(args: Args) -> Result<()> {
     }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
     if args.model_only {
-        eprintln!(
+        say!(
+            progress,
             "wrote the model to {} in {:.1?}",
             model_dir.display(),
             start.elapsed()
         );
-        return Ok(());
+        return Ok(Outcome {
+            model: model_dir,
+            report: None,
+        });
     }
 
     let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 12 });
@@ -144,12 +167,14 @@ pub fn run(args: Args) -> Result<()> {
     let classes = study::classes().names;
     // τ and the view model on each classifier's own confidence scale, from held-out training
     // views (study::calibrate_policies).
-    let cal = trained
-        .bundle
-        .calibration
-        .as_ref()
-        .context("a freshly trained bundle is calibrated")?;
-    eprintln!(
+    let cal = trained.bundle.calibration.as_ref().ok_or_else(|| {
+        ReportError::step(
+            "the sorting experiments",
+            "the trained model is not calibrated",
+        )
+    })?;
+    say!(
+        progress,
         "policy calibration from held-out training views: GP τ = {:.3}, SVM τ = {:.3} \
          (views above τ right ≥ {:.0}% of the time)",
         cal.gp.tau,
@@ -177,7 +202,7 @@ pub fn run(args: Args) -> Result<()> {
             &seeds,
             &Hand::Oracle,
             &format!("{} GP", cond.name),
-            &crate::cmd::Bars,
+            progress,
         )?;
         let svm_runs = study::sorting(
             cond,
@@ -188,7 +213,7 @@ pub fn run(args: Args) -> Result<()> {
             &seeds,
             &Hand::Oracle,
             &format!("{} SVM", cond.name),
-            &crate::cmd::Bars,
+            progress,
         )?;
         sorting.push((cond.name, gp_runs, svm_runs));
     }
@@ -220,7 +245,7 @@ pub fn run(args: Args) -> Result<()> {
                 &seeds,
                 &hand,
                 &format!("{} GP, realistic hand", cond.name),
-                &crate::cmd::Bars,
+                progress,
             )?;
             Ok((cond.name, runs))
         })
@@ -228,14 +253,9 @@ pub fn run(args: Args) -> Result<()> {
 
     let (subset, subset_what) =
         gpsort_compose::ablation::training_subset(&views.train, ABLATION_VIEWS);
-    eprintln!("ablations on {subset_what}");
-    let outcomes = gpsort_compose::ablation::run(
-        &cfg,
-        &views,
-        &subset,
-        &trained.bundle.codebook,
-        &crate::cmd::Bars,
-    )?;
+    say!(progress, "ablations on {subset_what}");
+    let outcomes =
+        gpsort_compose::ablation::run(&cfg, &views, &subset, &trained.bundle.codebook, progress)?;
     // τ swept on a third of the cluttered scenes (at least one), GP-IPM only.
     let sweep_seeds = &seeds[..(seeds.len() / 3).max(1).min(seeds.len())];
     let sweep_policies: Vec<gpsort_sort::Policy> = TAU_SWEEP
@@ -251,13 +271,13 @@ pub fn run(args: Args) -> Result<()> {
         sweep_seeds,
         &Hand::Oracle,
         "τ sweep",
-        &crate::cmd::Bars,
+        progress,
     )?;
 
     let mut report = Report::new("gpsort: GP-IPM reproduced and extended");
     report
         .seed(cfg.seed)
-        .command_line(&std::env::args().collect::<Vec<_>>().join(" "))
+        .command_line(&config.command_line)
         .meta("gpsort version", env!("CARGO_PKG_VERSION"))
         .meta(
             "objects",
@@ -299,42 +319,29 @@ pub fn run(args: Args) -> Result<()> {
     picture_section(&mut report, &classes, &set, &describer, gp, cfg.seed)?;
     real::section(
         &mut report,
+        real.as_deref(),
         &trained.bundle,
         (&trained.gp, &trained.svm),
         cfg.seed,
+        progress,
     )?;
     setup_section(&mut report, &cfg, &views, &trained, start)?;
     let written = report.write(&args.out)?;
     if let Some(line) = gpsort_world::events::take().summary() {
-        eprintln!("{line}");
+        progress.say(&line);
     }
-    eprintln!(
+    say!(
+        progress,
         "wrote {} and {} (model in {}) in {:.1?}",
         written.html.display(),
         written.markdown.display(),
         model_dir.display(),
         start.elapsed()
     );
-    Ok(())
-}
-
-/// A difference of two rates on the same scenes, in points with its interval.
-fn points(d: &Interval) -> String {
-    format!(
-        "{:+.1} points [{:+.1}, {:+.1}]",
-        100.0 * d.mean,
-        100.0 * d.lo,
-        100.0 * d.hi
-    )
-}
-
-fn pct(i: &Interval) -> String {
-    format!(
-        "{:.1}% [{:.1}, {:.1}]",
-        100.0 * i.mean,
-        100.0 * i.lo,
-        100.0 * i.hi
-    )
+    Ok(Outcome {
+        model: model_dir,
+        report: Some((written.html, written.markdown)),
+    })
 }
 
 fn find<'a>(runs: &'a [PolicyRuns], name: &str) -> Option<&'a PolicyRuns> {
@@ -874,11 +881,13 @@ fn picture_section(
     let perception = study::pipeline(describer, gp);
     let (seg, dets) = perception
         .detect(&cloud)
-        .map_err(|e| anyhow::anyhow!("perceiving the picture's scene: {e}"))?;
-    let seg = seg.context("the picture's scene has no valid point")?;
+        .map_err(|e| ReportError::step("perceiving the picture's scene", e))?;
+    let seg = seg.ok_or_else(|| {
+        ReportError::step("perceiving the picture's scene", "it has no valid point")
+    })?;
     let palette = ClassPalette::new(classes);
     let table_idx = seg.table_indices();
-    let views = crate::cmd::object_views(&dets, classes);
+    let views = object_views(&dets, classes);
     let img = semantic_picture(
         &cloud,
         &table_idx,

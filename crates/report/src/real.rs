@@ -1,6 +1,6 @@
 //! The demo's "Real data" section: the demo's model on the real object views of
-//! `data/real/objects` (labelled; scored as `gpsort eval recognition` scores them) and on the
-//! real scenes of `data/real/scenes` (no labels: shown, not scored), a picture of each, and the
+//! `<real>/objects` (labelled; scored as `gpsort eval recognition` scores them) and on the
+//! real scenes of `<real>/scenes` (no labels: shown, not scored), a picture of each, and the
 //! simulated numbers beside the real ones, each labelled with what it was measured on.
 //!
 //! It costs seconds: a few dozen views and two scenes, described and classified once per
@@ -8,7 +8,6 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled::{self, LabelledView, ViewSource};
 use gpsort_compose::recognition::Evaluation;
@@ -17,48 +16,51 @@ use gpsort_show::camera::{Camera, Intrinsics};
 use gpsort_show::report::{Report, Table};
 use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, SplatStyle, View};
 
-use crate::cmd::eval::{Recognised, percent, recognise};
-use gpsort_compose::study;
+use gpsort_compose::progress::Progress;
+use gpsort_compose::real::{Recognised, recognise};
 
-/// The real data, relative to the directory the demo runs in (the repository's root).
-const REAL: &str = "data/real";
+use crate::{ReportError, Result, percent};
+use gpsort_compose::study;
 
 /// Bootstrap resamples of the section's intervals.
 const RESAMPLES: usize = 2000;
 
-/// Add the section; without `data/real` it says so and adds nothing else.
-pub(super) fn section(
+/// Add the section on the real data under `root` (the repository's `data/real` layout);
+/// without it the section says so and adds nothing else.
+pub fn section(
     report: &mut Report,
+    root: Option<&Path>,
     bundle: &Bundle,
     sim: (&Evaluation, &Evaluation),
     seed: u64,
+    progress: &dyn Progress,
 ) -> Result<()> {
     report.section("Real data");
-    let root = PathBuf::from(REAL);
-    let objects = root.join("objects");
-    if !objects.is_dir() {
-        report.paragraph(&format!(
-            "{} is not here (run the demo from the repository's root): no real data was \
-             classified.",
-            objects.display()
-        ));
+    let Some(objects) = root.map(|r| r.join("objects")).filter(|o| o.is_dir()) else {
+        report.paragraph(
+            "No real data was found (data/real, here or in the source tree; `--real DIR` names \
+             it): no real data was classified.",
+        );
         return Ok(());
-    }
-    report.paragraph(
+    };
+    let root = objects.parent().unwrap_or(&objects).to_path_buf();
+    report.paragraph(&format!(
         "Everything above is measured in gpsort's simulator. Here the same model meets real \
-         sensors: the labelled object views of data/real/objects (RealSense-class RGB-D frames \
-         with object masks, iCub partial views, PCL's Kinect milk carton; data/real/README.md \
-         names every file and source) and the two real scenes of data/real/scenes. Nothing \
-         here was used to train or tune anything. Real rates are means over instances (each \
-         object counts once), with 95% intervals by cluster bootstrap over instances; with \
-         this few objects they are wide. Objects of the category \"other\" are of none of the \
-         classes and should be called unknown.",
-    );
-    let gp = recognise(&objects, bundle, &bundle.gp, RESAMPLES, seed)?;
-    let svm = recognise(&objects, bundle, &bundle.svm, RESAMPLES, seed)?;
-    comparison_table(report, sim, (&gp.card, &svm.card), seed)?;
+         sensors: the labelled object views of {objects} (in the repository's data/real: \
+         RealSense-class RGB-D frames with object masks, iCub partial views, PCL's Kinect \
+         milk carton; its README.md names every file and source) and the real scenes of \
+         {scenes}. Nothing here was used to train or tune anything. Real rates are means over \
+         instances (each object counts once), with 95% intervals by cluster bootstrap over \
+         instances; with this few objects they are wide. Objects of the category \"other\" are \
+         of none of the classes and should be called unknown.",
+        objects = objects.display(),
+        scenes = root.join("scenes").display(),
+    ));
+    let gp = recognise(&objects, bundle, &bundle.gp, RESAMPLES, seed, progress)?;
+    let svm = recognise(&objects, bundle, &bundle.svm, RESAMPLES, seed, progress)?;
+    comparison_table(report, &objects, sim, (&gp.card, &svm.card), seed)?;
     instance_table(report, bundle.classes(), &gp, &svm)?;
-    object_pictures(report, bundle.classes(), &gp)?;
+    object_pictures(report, &objects, bundle.classes(), &gp)?;
     scenes(report, bundle, &root.join("scenes"))?;
     Ok(())
 }
@@ -66,6 +68,7 @@ pub(super) fn section(
 /// Simulated and real numbers side by side, each row saying what it was measured on.
 fn comparison_table(
     report: &mut Report,
+    objects: &Path,
     sim: (&Evaluation, &Evaluation),
     real: (&Scorecard, &Scorecard),
     seed: u64,
@@ -104,8 +107,9 @@ fn comparison_table(
     report.table(t)?;
     report.paragraph(&format!(
         "Simulated: the demo's test views (instances held out of training, rendered by the \
-         simulated Kinect). Real: data/real/objects, one view per object. Bootstrap seed \
-         {seed}, {RESAMPLES} resamples."
+         simulated Kinect). Real: {}, one view per object. Bootstrap seed {seed}, \
+         {RESAMPLES} resamples.",
+        objects.display()
     ));
     Ok(())
 }
@@ -195,9 +199,14 @@ fn object_camera(cloud: &gpsort_cloud::Cloud, up: [f32; 3]) -> Result<Camera> {
 
 /// One picture per real object view: the frame it was cut from with the object coloured by
 /// the GP's class, or the object cloud alone seen from its sensor.
-fn object_pictures(report: &mut Report, classes: &[String], gp: &Recognised) -> Result<()> {
+fn object_pictures(
+    report: &mut Report,
+    objects: &Path,
+    classes: &[String],
+    gp: &Recognised,
+) -> Result<()> {
     let palette = ClassPalette::new(classes);
-    let listing = labelled::list(Path::new(REAL).join("objects").as_path())?;
+    let listing = labelled::list(objects)?;
     for v in &gp.views {
         let Some(lv) = listing
             .views
@@ -206,8 +215,9 @@ fn object_pictures(report: &mut Report, classes: &[String], gp: &Recognised) -> 
         else {
             continue;
         };
-        let (img, what) = picture(lv, v, classes, &palette)
-            .with_context(|| format!("picture of {}", lv.source.path().display()))?;
+        let (img, what) = picture(lv, v, classes, &palette).map_err(|e| {
+            ReportError::step(format!("picture of {}", lv.source.path().display()), e)
+        })?;
         let id = format!("real-{}-{}", v.instance.replace(['/', '.'], "-"), v.view);
         report.figure(
             &id,
@@ -229,7 +239,7 @@ fn picture(
     classes: &[String],
     palette: &ClassPalette,
 ) -> Result<(gpsort_show::Image, &'static str)> {
-    let object = labelled::load(lv).map_err(|e| anyhow!("{e}"))?;
+    let object = labelled::load(lv).map_err(|e| ReportError::step("reading the view", e))?;
     let label = if v.unknown {
         Label::Unknown
     } else {
@@ -243,8 +253,10 @@ fn picture(
         (ViewSource::Scene { depth, .. }, Some(pixels)) => {
             let dir = depth.parent().unwrap_or(Path::new("."));
             let (frame, _) = gpsort_compose::views::load_frame_stem(dir, &lv.name)
-                .map_err(|e| anyhow!("{e}"))?
-                .context("the frame's depth image went missing")?;
+                .map_err(|e| ReportError::step("reading the view's frame", e))?
+                .ok_or_else(|| {
+                    ReportError::step("reading the view's frame", "its depth image went missing")
+                })?;
             let views = [ObjectView {
                 points: pixels,
                 label,
@@ -319,11 +331,11 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
             .file_name()
             .map_or(String::new(), |n| n.to_string_lossy().to_string());
         let outcome = gpsort_cloud::io::read(path)
-            .map_err(|e| anyhow!("{e}"))
+            .map_err(|e| e.to_string())
             .and_then(|cloud| {
                 let (seg, dets) = perception
                     .detect(&cloud)
-                    .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
                 Ok((cloud, seg, dets))
             });
         let (cloud, seg, dets) = match outcome {
@@ -333,11 +345,11 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
                 continue;
             }
             Err(e) => {
-                t.row(&[name, "—".into(), format!("failed: {e:#}")]);
+                t.row(&[name, "—".into(), format!("failed: {e}")]);
                 continue;
             }
         };
-        let objects = crate::cmd::object_views(&dets, classes);
+        let objects = crate::pictures::object_views(&dets, classes);
         let list: Vec<String> = objects.iter().map(|o| o.text.clone()).collect();
         t.row(&[name.clone(), dets.len().to_string(), list.join(", ")]);
         if !cloud.is_organized() {

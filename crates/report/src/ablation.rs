@@ -1,18 +1,17 @@
 //! The report's ablation section: the design choices measured one at a time (encoder, codebook
 //! size, kernel), and the threshold τ swept on cluttered tables.
 
-use anyhow::Result;
 use gpsort_show::plots::{LinePlot, LinePoint, LineSeries, XScale, line_plot};
 use gpsort_show::report::{Report, Table};
 use gpsort_sort::experiment::{PolicyRuns, summarise};
 
 use gpsort_compose::ablation::{Group, Outcome};
 
-use super::pct;
+use crate::{Result, pct};
 
 /// Write the ablation tables and plots. `subset` says which training views the variants used;
 /// `sweep` holds the τ sweep's runs (one per τ) and the calibrated τ.
-pub(super) fn section(
+pub fn section(
     report: &mut Report,
     outcomes: &[Outcome],
     subset: &str,
