@@ -5,7 +5,7 @@ use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::voxel_grid;
 use gpsort_features::shape::{self, Plane as TablePlane, SHAPE_LEN};
 use gpsort_features::{Codebook, Encoder, describe};
-use gpsort_segment::{Params as SegmentParams, Segmentation, segment};
+use gpsort_segment::{Params as SegmentParams, Segmentation, Table, segment, segment_with_table};
 
 use std::sync::Arc;
 
@@ -274,6 +274,16 @@ impl<C: ViewClassifier> Pipeline<C> {
         }
     }
 
+    /// [`Pipeline::segment_scene`] for a stream of frames from one camera
+    /// ([`segment_following`] with this pipeline's parameters).
+    pub fn segment_following(
+        &self,
+        cloud: &Cloud,
+        prior: &mut Option<Table>,
+    ) -> Result<Option<Segmentation>, BoxError> {
+        segment_following(cloud, &self.segment, prior)
+    }
+
     /// The second half of [`Pipeline::detect`]: describe and classify the objects of `seg`
     /// (of at least `min_points` points, in the segmentation's order; a view too thin to
     /// describe gets a uniform belief), with the time each step took.
@@ -439,5 +449,86 @@ impl<T: ViewClassifier + ?Sized> ViewClassifier for &T {
 
     fn classify_all(&self, codes: &[&[f32]]) -> Result<Vec<Belief>, BoxError> {
         (**self).classify_all(codes)
+    }
+}
+
+/// Segment one frame of a stream from one camera: start from the table `prior` found in the
+/// previous frame — verified and refined, searched for again when it no longer fits
+/// ([`segment_with_table`]) — and leave this frame's table in it for the next. A frame with
+/// no valid point gives `None` and one that fails an error; both clear `prior`, so that the
+/// next frame searches afresh rather than trusting a table nobody saw since.
+pub fn segment_following(
+    cloud: &Cloud,
+    params: &SegmentParams,
+    prior: &mut Option<Table>,
+) -> Result<Option<Segmentation>, BoxError> {
+    let found = match prior.as_ref() {
+        Some(table) => segment_with_table(cloud, params, table),
+        None => segment(cloud, params),
+    };
+    let seg = match found {
+        Ok(s) => Some(s),
+        Err(gpsort_segment::Error::NoValidPoints { .. }) => None,
+        Err(e) => {
+            *prior = None;
+            return Err(e.into());
+        }
+    };
+    *prior = seg.as_ref().map(|s| s.table.clone());
+    Ok(seg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gpsort_segment::TableSource;
+
+    /// A real mOSD scene (Kinect), shipped with the repository.
+    fn scene() -> Cloud {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd/learn33.pcd");
+        gpsort_cloud::io::read(&path).expect("data/mosd/learn33.pcd")
+    }
+
+    #[test]
+    fn a_stream_searches_once_then_follows_its_table_and_forgets_it_on_an_empty_frame() {
+        let cloud = scene();
+        let params = SegmentParams::default();
+        let mut prior = None;
+        let first = segment_following(&cloud, &params, &mut prior)
+            .unwrap()
+            .expect("a segmentation");
+        assert_eq!(first.table_source, TableSource::Search);
+        assert_eq!(prior.as_ref(), Some(&first.table));
+        let second = segment_following(&cloud, &params, &mut prior)
+            .unwrap()
+            .expect("a segmentation");
+        assert_eq!(second.table_source, TableSource::Prior);
+        // The same frame again: the table it follows is the one it found.
+        assert_eq!(second.objects.len(), first.objects.len());
+        let dot: f32 = first
+            .table
+            .plane
+            .normal
+            .iter()
+            .zip(second.table.plane.normal)
+            .map(|(x, y)| x * y)
+            .sum();
+        assert!(dot > 0.999, "{dot}");
+        // A frame with nothing valid: no segmentation, and the next frame searches again.
+        let mut empty = cloud.clone();
+        for i in 0..empty.len() {
+            empty.invalidate(i);
+        }
+        assert!(
+            segment_following(&empty, &params, &mut prior)
+                .unwrap()
+                .is_none()
+        );
+        assert!(prior.is_none());
+        let again = segment_following(&cloud, &params, &mut prior)
+            .unwrap()
+            .expect("a segmentation");
+        assert_eq!(again.table_source, TableSource::Search);
     }
 }

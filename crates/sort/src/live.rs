@@ -20,6 +20,7 @@ use gpsort_cloud::{Cloud, Point};
 use serde::Serialize;
 
 use crate::Belief;
+use crate::episode::{Episode, Outcome};
 use crate::goal::{Goal, UnknownRule};
 use crate::perception::{BoxError, Detection};
 use crate::table::{Bin, ObjectKey, Reply, Request, Table};
@@ -531,6 +532,102 @@ impl<C, O> LiveTable<C, O> {
     }
 }
 
+/// What a live run did, for its `summary.json` and the operator page's last screen.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// The goal, in its text form.
+    pub goal: String,
+    /// For a person: one line of counts, then one line per object binned.
+    pub text: String,
+    /// Every instruction and its answer, in order.
+    pub instructions: Vec<Done>,
+    /// The episode's outcome, when the loop ran to its end.
+    pub outcome: Option<Outcome>,
+    /// Faults met: the table's (camera silences, unusable frames) and the loop's notes.
+    pub faults: Vec<String>,
+    /// Seconds from a settled frame to its instruction (`None` before the first).
+    pub latency_seconds: Option<LatencySummary>,
+}
+
+/// The median and worst of a run's latencies.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LatencySummary {
+    /// The median (the upper one of an even count).
+    pub median: f64,
+    /// The longest.
+    pub max: f64,
+}
+
+impl<C, O> LiveTable<C, O> {
+    /// What went where, how sure, how many actions: `episode` is the finished run, or `None`
+    /// when the loop stopped on a fault (what was done before it is still summarised).
+    pub fn summary(&self, episode: Option<&Episode>) -> Summary {
+        let binned: Vec<&Done> = self
+            .done
+            .iter()
+            .filter(|d| d.answer == Some(Answer::Done))
+            .filter(|d| !matches!(d.instruction.action, Action::Move))
+            .collect();
+        let head = match episode {
+            Some(e) => episode_line(e, binned.len()),
+            None => format!("stopped after {} instructions", self.done.len()),
+        };
+        let mut latencies: Vec<f64> = self.done.iter().map(|d| d.latency).collect();
+        latencies.sort_by(f64::total_cmp);
+        Summary {
+            goal: self.goal.to_string(),
+            text: std::iter::once(head)
+                .chain(binned.iter().map(|d| format!("  {}", d.instruction.text)))
+                .collect::<Vec<_>>()
+                .join("\n"),
+            instructions: self.done.clone(),
+            outcome: episode.map(|e| e.outcome.clone()),
+            faults: self
+                .faults
+                .iter()
+                .cloned()
+                .chain(
+                    episode
+                        .into_iter()
+                        .flat_map(|e| e.steps.iter().flat_map(|s| s.notes.clone())),
+                )
+                .collect(),
+            latency_seconds: latencies.last().map(|&max| LatencySummary {
+                median: latencies[latencies.len() / 2],
+                max,
+            }),
+        }
+    }
+}
+
+/// The summary's first line for a finished episode with `binned` objects put in bins.
+fn episode_line(e: &Episode, binned: usize) -> String {
+    let o = &e.outcome;
+    // Objects the last observation saw, less the one the last (unobserved) step removed.
+    let still = e
+        .steps
+        .iter()
+        .rev()
+        .find_map(|s| s.observation.as_ref())
+        .map_or(0, |obs| obs.len())
+        .saturating_sub(usize::from(
+            e.steps.last().is_some_and(|s| s.observation.is_none()),
+        ));
+    format!(
+        "sorted {binned} objects ({} seen at first): {} picks, {} moves, {} failed, {} disputed, {} observations{}",
+        o.objects,
+        o.picks,
+        o.moves,
+        o.failed,
+        o.disputed,
+        o.observations,
+        match e.steps.last().map(|s| s.result.as_str()) {
+            Some("table clear") => "; the table is clear".to_string(),
+            _ => format!("; about {still} object(s) may be left on the table"),
+        }
+    )
+}
+
 /// Whether two frames show the same still scene (see [`LiveConfig::settle_depth`]). Frames of
 /// different shapes never agree; unorganized clouds agree when their valid counts and
 /// centroids do.
@@ -731,6 +828,78 @@ mod tests {
                 .text
                 .starts_with("move the unsure object #7 (mug? 0.97)")
         );
+    }
+
+    #[test]
+    fn the_summary_lists_what_was_binned_and_the_worst_wait() {
+        let classes: Vec<String> = vec!["mug".into(), "bowl".into()];
+        let mut t = table(vec![], Box::new(|_| Ok(())));
+        t.goal = Goal::parse("mug -> bin 2; * -> bin 1; unknown -> leave", &classes).unwrap();
+        t.operator.1 =
+            VecDeque::from([Answer::Done, Answer::Done, Answer::CouldNot("stuck".into())]);
+        let det = Detection {
+            pixels: vec![4, 5],
+            centroid: [0.0, 0.0, 1.0],
+            belief: Belief::new(vec![0.9, 0.1], None),
+            clearance: 0.1,
+        };
+        let belief = det.belief.clone();
+        let request = Request {
+            step: 0,
+            track: 2,
+            detection: &det,
+            belief: &belief,
+            reason: "confident",
+        };
+        t.pick(0, Bin::Class(0), &request).unwrap();
+        t.move_to_clear_spot(0, 0, &request).unwrap();
+        t.pick(0, Bin::Class(1), &request).unwrap();
+        for (d, latency) in t.done.iter_mut().zip([0.3, 0.1, 0.2]) {
+            d.latency = latency;
+        }
+        t.faults.push("the camera was silent".into());
+
+        // Stopped on a fault: only what was done.
+        let s = t.summary(None);
+        assert_eq!(s.goal, t.goal.to_string());
+        assert_eq!(
+            s.text,
+            "stopped after 3 instructions\n  put the mug (0.90) in bin 2"
+        );
+        assert_eq!(s.instructions.len(), 3);
+        assert!(s.outcome.is_none());
+        assert_eq!(s.faults, ["the camera was silent"]);
+        assert_eq!(
+            s.latency_seconds,
+            Some(LatencySummary {
+                median: 0.2,
+                max: 0.3
+            })
+        );
+
+        // A finished episode: its counts first, and its notes among the faults. A move that
+        // was done is not a binned object; a pick that could not be done is not either.
+        let episode = Episode {
+            policy: "isolate".into(),
+            seed: 1,
+            outcome: Outcome {
+                objects: 3,
+                picks: 2,
+                moves: 1,
+                failed: 1,
+                observations: 4,
+                ..Outcome::default()
+            },
+            steps: vec![],
+        };
+        let s = t.summary(Some(&episode));
+        let first = s.text.lines().next().unwrap();
+        assert_eq!(
+            first,
+            "sorted 1 objects (3 seen at first): 2 picks, 1 moves, 1 failed, 0 disputed, 4 observations; about 0 object(s) may be left on the table"
+        );
+        assert_eq!(s.text.lines().count(), 2);
+        assert_eq!(s.outcome.unwrap().picks, 2);
     }
 
     #[test]

@@ -410,24 +410,10 @@ impl Stages {
         let Stages::Model { pipeline, .. } = self else {
             return Ok(None);
         };
-        let Some(prior) = prior else {
-            return pipeline.segment_scene(cloud);
-        };
-        let seg = match prior.as_ref() {
-            Some(table) => {
-                match gpsort_segment::segment_with_table(cloud, &pipeline.segment, table) {
-                    Ok(s) => Some(s),
-                    Err(gpsort_segment::Error::NoValidPoints { .. }) => None,
-                    Err(e) => {
-                        *prior = None;
-                        return Err(e.into());
-                    }
-                }
-            }
-            None => pipeline.segment_scene(cloud)?,
-        };
-        *prior = seg.as_ref().map(|s| s.table.clone());
-        Ok(seg)
+        match prior {
+            Some(prior) => pipeline.segment_following(cloud, prior),
+            None => pipeline.segment_scene(cloud),
+        }
     }
 
     fn back(&self, cloud: &Cloud, seg: Mid, times: &mut StageTimes) -> Result<Labelling, BoxError> {

@@ -23,8 +23,8 @@ use serde::Serialize;
 use super::input::SceneArgs;
 use super::sort_live::camera::{self, Nodes, Source};
 use super::sort_live::page::{ObjectRow, Page};
-use super::sort_live::picture;
 use gpsort_compose::study;
+use gpsort_report::pictures::instruction_picture as picture;
 
 /// Arguments of `gpsort teach`.
 #[derive(clap::Args)]

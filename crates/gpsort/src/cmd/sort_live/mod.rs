@@ -16,11 +16,12 @@ use anyhow::{Context, Result, anyhow};
 use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::pipeline::{Pipeline, ViewClassifier};
-use gpsort_show::{ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View};
+use gpsort_report::pictures::instruction_picture as picture;
+use gpsort_show::ClassPalette;
 use gpsort_sort::goal::Goal;
 use gpsort_sort::live::{Answer, Camera, Instruction, LiveConfig, LiveTable, Operator, Status};
 use gpsort_sort::perception::BoxError;
-use gpsort_sort::{Detection, Episode, EpisodeConfig, Perception, run_episode};
+use gpsort_sort::{Detection, EpisodeConfig, Perception, run_episode};
 use serde::Serialize;
 
 use self::camera::{Nodes, Source};
@@ -194,14 +195,14 @@ impl<C: ViewClassifier> Run<'_, C> {
             Ok(e) => e,
             Err(e) => {
                 // What was done before the fault is still worth keeping.
-                let summary = summary(&table, None, &self.goal);
+                let summary = table.summary(None);
                 write_json(&out.join("summary.json"), &summary)?;
                 self.page.finish(serde_json::to_value(&summary)?);
                 return Err(anyhow!("the sorting loop stopped: {e}"));
             }
         };
         write_json(&out.join("episode.json"), &episode)?;
-        let summary = summary(&table, Some(&episode), &self.goal);
+        let summary = table.summary(Some(&episode));
         write_json(&out.join("summary.json"), &summary)?;
         self.page.finish(serde_json::to_value(&summary)?);
         println!("{}", summary.text);
@@ -326,155 +327,6 @@ impl ObjectRow {
             self.label = format!("unknown (most like {best})");
         }
         self
-    }
-}
-
-/// The view coloured by class, the instruction's object marked; `None` for an unorganized
-/// cloud (no sensor view to draw).
-pub fn picture(
-    cloud: &Cloud,
-    table: &[u32],
-    detections: &[Detection],
-    instruction: Option<&Instruction>,
-    palette: &ClassPalette,
-    classes: &[String],
-) -> Option<Vec<u8>> {
-    if !cloud.is_organized() {
-        return None;
-    }
-    let views: Vec<ObjectView> = detections
-        .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            let (c, p) = d.belief.best();
-            let target = instruction.filter(|ins| ins.pixels == d.pixels);
-            let text = match (target, d.belief.called()) {
-                (Some(ins), _) => format!(">> #{} {} {p:.2} <<", ins.track, classes[c]),
-                (None, Some(_)) => format!("{} {} {p:.2}", i + 1, classes[c]),
-                (None, None) => format!("{} unknown", i + 1),
-            };
-            ObjectView {
-                points: &d.pixels,
-                label: Label::Class {
-                    index: c,
-                    confidence: Some(p as f32),
-                },
-                text,
-            }
-        })
-        .collect();
-    let mut img = gpsort_show::semantic_picture(
-        cloud,
-        table,
-        &views,
-        palette,
-        View::Sensor(OrganizedStyle::default()),
-        13.0,
-    )
-    .map_err(|e| tracing::warn!("no picture of this view: {e}"))
-    .ok()?;
-    if let Some(ins) = instruction {
-        img.draw_label(
-            6,
-            6,
-            &ins.text,
-            &LabelStyle {
-                text_px: 15.0,
-                background: Some(gpsort_cloud::Rgba::rgb(255, 255, 255)),
-                ..LabelStyle::default()
-            },
-        );
-    }
-    img.to_png()
-        .map_err(|e| tracing::warn!("no picture of this view: {e}"))
-        .ok()
-}
-
-/// What went where, how sure, how many actions.
-#[derive(Serialize)]
-struct Summary {
-    goal: String,
-    text: String,
-    instructions: Vec<gpsort_sort::live::Done>,
-    outcome: Option<gpsort_sort::Outcome>,
-    faults: Vec<String>,
-    latency_seconds: Option<LatencySummary>,
-}
-
-#[derive(Serialize)]
-struct LatencySummary {
-    median: f64,
-    max: f64,
-}
-
-fn summary<Ca: Camera, O: Operator>(
-    table: &LiveTable<Ca, O>,
-    episode: Option<&Episode>,
-    goal: &Goal,
-) -> Summary {
-    let done = &table.done;
-    let binned: Vec<&gpsort_sort::live::Done> = done
-        .iter()
-        .filter(|d| d.answer == Some(Answer::Done))
-        .filter(|d| !matches!(d.instruction.action, gpsort_sort::live::Action::Move))
-        .collect();
-    let mut lines = Vec::new();
-    for d in &binned {
-        lines.push(format!("  {}", d.instruction.text));
-    }
-    let head = match episode {
-        Some(e) => {
-            let o = &e.outcome;
-            let still = e
-                .steps
-                .iter()
-                .rev()
-                .find_map(|s| s.observation.as_ref())
-                .map_or(0, |obs| obs.len())
-                .saturating_sub(usize::from(
-                    e.steps.last().is_some_and(|s| s.observation.is_none()),
-                ));
-            format!(
-                "sorted {} objects ({} seen at first): {} picks, {} moves, {} failed, {} disputed, {} observations{}",
-                binned.len(),
-                o.objects,
-                o.picks,
-                o.moves,
-                o.failed,
-                o.disputed,
-                o.observations,
-                match e.steps.last().map(|s| s.result.as_str()) {
-                    Some("table clear") => "; the table is clear".to_string(),
-                    _ => format!("; about {still} object(s) may be left on the table"),
-                }
-            )
-        }
-        None => format!("stopped after {} instructions", done.len()),
-    };
-    let mut latencies: Vec<f64> = done.iter().map(|d| d.latency).collect();
-    latencies.sort_by(f64::total_cmp);
-    Summary {
-        goal: goal.to_string(),
-        text: std::iter::once(head)
-            .chain(lines)
-            .collect::<Vec<_>>()
-            .join("\n"),
-        instructions: done.clone(),
-        outcome: episode.map(|e| e.outcome.clone()),
-        faults: table
-            .faults
-            .iter()
-            .cloned()
-            .chain(
-                episode
-                    .into_iter()
-                    .flat_map(|e| e.steps.iter().flat_map(|s| s.notes.clone())),
-            )
-            .collect(),
-        latency_seconds: (!latencies.is_empty()).then(|| LatencySummary {
-            median: latencies[latencies.len() / 2],
-            max: *latencies.last().expect("not empty"),
-        }),
     }
 }
 
