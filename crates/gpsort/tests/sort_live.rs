@@ -439,3 +439,92 @@ fn a_table_seen_over_ros1_is_sorted_by_a_person() {
         "{summary}"
     );
 }
+
+/// Whether `rosbags` (PyPI) can write the recording; under `CI` it must.
+fn have_rosbags() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import rosbags.rosbag2, numpy"])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        ok || std::env::var_os("CI").is_none(),
+        "CI must have rosbags (python3 -m pip install rosbags numpy) for the recording test"
+    );
+    ok
+}
+
+/// A recorded table replayed: a table is cleared one object at a time in `gpsort-world`, each
+/// state in two messages (a camera records many of each), and `rosbags` — the writer of ROS 2
+/// tools, not gpsort — records them as one ROS 2 MCAP. `sort --live FILE.mcap:/TOPIC` replays
+/// it a message each time the loop looks; a person answering "done" to every instruction sees
+/// the table cleared, one instruction per recorded state. A recording that ends before the
+/// table is clear stops the loop with the end named and the summary written.
+#[test]
+fn a_recorded_table_is_replayed_a_state_each_time_the_loop_looks() {
+    if !have_rosbags() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let mut sim = table_of_four(&frames);
+    sim.snap(&frames);
+    for id in sim.world.on_table() {
+        sim.world.pick(id, 1).unwrap();
+        sim.snap(&frames);
+        sim.snap(&frames);
+    }
+    assert!(sim.world.on_table().is_empty());
+    let mut pcds: Vec<_> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    pcds.sort();
+    assert_eq!(pcds.len(), 10, "five states, two messages each");
+    let record = |name: &str, files: &[std::path::PathBuf]| {
+        let mcap = dir.path().join(name);
+        let status = Command::new("python3")
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pcds_to_mcap.py"))
+            .arg(&mcap)
+            .arg("/camera/depth/points")
+            .args(files)
+            .status()
+            .unwrap();
+        assert!(status.success(), "pcds_to_mcap.py failed");
+        mcap
+    };
+    let goal = "mug,bowl -> bin 2; * -> bin 1; unknown -> ask";
+
+    // The whole recording: cleared in four instructions, one per state after the first.
+    let whole = record("table.mcap", &pcds);
+    let mut source = whole.clone().into_os_string();
+    source.push(":/camera/depth/points");
+    let out = dir.path().join("out");
+    let (mut child, addr, log) = start_sort(&source, goal, &out, &[]);
+    let (summary, answered) = follow(&addr, |_| "done");
+    let status = child.0.wait().unwrap();
+    let stderr = log.join().unwrap();
+    assert!(
+        status.success(),
+        "gpsort sort --live FILE.mcap failed: {stderr}"
+    );
+    assert_eq!(answered, 4, "{summary}");
+    let text = summary["text"].as_str().unwrap();
+    assert!(text.contains("the table is clear"), "{text}");
+
+    // Only the first two states (the only PointCloud2 topic, so no topic given): two
+    // instructions, then the recording ends and the loop says so.
+    let short = record("short.mcap", &pcds[..4]);
+    let out = dir.path().join("out-short");
+    let (mut child, addr, log) = start_sort(short.as_os_str(), goal, &out, &[]);
+    let (summary, answered) = follow(&addr, |_| "done");
+    let status = child.0.wait().unwrap();
+    let stderr = log.join().unwrap();
+    assert!(!status.success(), "a recording that ends early is a fault");
+    assert!(stderr.contains("ended after 4 frames"), "{stderr}");
+    assert_eq!(answered, 2, "{summary}");
+    let written: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let text = written["text"].as_str().unwrap();
+    assert!(text.starts_with("stopped after 2 instructions"), "{text}");
+}

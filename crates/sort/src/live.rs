@@ -145,9 +145,10 @@ pub trait Operator {
 /// Timing and tolerances of a real table.
 #[derive(Clone, Debug)]
 pub struct LiveConfig {
-    /// A frame is settled when the next one agrees with it: no more than `settle_share` of
-    /// the pixels valid in either changed depth by more than `settle_depth` metres (or
-    /// validity) — or when no new frame comes for `quiet`.
+    /// A frame is settled when the next one agrees with it — no more than `settle_share` of
+    /// the pixels valid in either finds no pixel of the other frame within one pixel of it
+    /// whose depth is within `settle_depth` metres (scaled by z² beyond 1 m, as a depth
+    /// camera's noise grows) — or when no new frame comes for `quiet`.
     pub settle_depth: f32,
     /// See `settle_depth`.
     pub settle_share: f64,
@@ -644,24 +645,41 @@ fn agree(a: &Cloud, b: &Cloud, config: &LiveConfig) -> bool {
                 .zip(&cb)
                 .all(|(x, y)| (x - y).abs() <= config.settle_depth);
     }
-    let mut either = 0usize;
-    let mut changed = 0usize;
-    for i in 0..a.len() {
-        match (a.point(i), b.point(i)) {
-            (Some(p), Some(q)) => {
-                either += 1;
-                if (p[2] - q[2]).abs() > config.settle_depth {
-                    changed += 1;
-                }
-            }
-            (None, None) => {}
-            _ => {
-                either += 1;
-                changed += 1;
+    let either = (0..a.len())
+        .filter(|&i| a.point(i).is_some() || b.point(i).is_some())
+        .count();
+    let changed = unmatched(a, b, config.settle_depth) + unmatched(b, a, config.settle_depth);
+    changed as f64 <= config.settle_share * either.max(1) as f64
+}
+
+/// Valid pixels of `a` with no valid pixel of `b` within one pixel whose depth is within
+/// `tolerance` (× z² beyond 1 m). A depth camera's frames of a still scene differ pixel by
+/// pixel — noise, quantisation, returns flickering at edges and at grazing angles: two frames
+/// of a still simulated Kinect table differ in 1.5% of their pixels by more than 1 cm or in
+/// validity, so a plain per-pixel count never let a streaming camera settle — but nearly
+/// every pixel finds its depth among its neighbours in the other frame (0.03% do not), while
+/// a hand, or an object taken away, leaves whole regions unmatched (1.8–7.6% of the pixels
+/// for one object of four).
+fn unmatched(a: &Cloud, b: &Cloud, tolerance: f32) -> usize {
+    let (w, h) = (a.width(), a.height());
+    let mut n = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let Some(p) = a.point(y * w + x) else {
+                continue;
+            };
+            let tol = tolerance * (p[2] * p[2]).max(1.0);
+            let rows = y.saturating_sub(1)..=(y + 1).min(h - 1);
+            let found = rows.into_iter().any(|yy| {
+                (x.saturating_sub(1)..=(x + 1).min(w - 1))
+                    .any(|xx| b.point(yy * w + xx).is_some_and(|q| (q[2] - p[2]).abs() <= tol))
+            });
+            if !found {
+                n += 1;
             }
         }
     }
-    changed as f64 <= config.settle_share * either.max(1) as f64
+    n
 }
 
 fn bounding_box(c: &Cloud, pixels: &[u32]) -> Option<[Point; 2]> {
@@ -740,6 +758,62 @@ mod tests {
             },
             screen,
         )
+    }
+
+    /// A 64 × 48 view of a table at 1.2 m with a 12 × 12-pixel box at 0.9 m (if `with_box`),
+    /// as a depth camera sees it: 3 mm of noise and 2% of the returns missing, drawn from
+    /// `seed`.
+    fn noisy_view(seed: u64, with_box: bool) -> Cloud {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (w, h) = (64, 48);
+        let mut pts = Vec::with_capacity(w * h);
+        let mut missing = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let on_box = with_box && (20..32).contains(&x) && (18..30).contains(&y);
+                let z = if on_box { 0.9 } else { 1.2 };
+                // The sum of three uniforms: near-Gaussian, σ = 3 mm.
+                let noise = (uniform() + uniform() + uniform() - 1.5) * 0.006;
+                pts.push([x as f32 * 0.01, y as f32 * 0.01, z + noise]);
+                if uniform() < 0.02 {
+                    missing.push(y * w + x);
+                }
+            }
+        }
+        let mut c = Cloud::organized(w, h, pts);
+        for i in missing {
+            c.invalidate(i);
+        }
+        c
+    }
+
+    #[test]
+    fn frames_of_a_still_noisy_scene_agree_and_an_object_taken_away_does_not() {
+        let config = LiveConfig::default();
+        let (a, b) = (noisy_view(1, true), noisy_view(2, true));
+        // Pixel by pixel the two differ in more than `settle_share` of the pixels (the
+        // missing returns alone are 2% in each)...
+        let differ = (0..a.len())
+            .filter(|&i| match (a.point(i), b.point(i)) {
+                (Some(p), Some(q)) => (p[2] - q[2]).abs() > config.settle_depth,
+                (None, None) => false,
+                _ => true,
+            })
+            .count();
+        assert!(differ as f64 > 2.0 * config.settle_share * a.len() as f64, "{differ}");
+        // ...but each pixel finds its depth next to it in the other frame: still.
+        assert!(agree(&a, &b, &config));
+        assert!(agree(&b, &a, &config));
+        // The box taken away (144 pixels, 4.7% of the view): not the same scene.
+        let gone = noisy_view(3, false);
+        assert!(!agree(&a, &gone, &config));
+        assert!(!agree(&gone, &a, &config));
     }
 
     #[test]

@@ -23,7 +23,8 @@ pub struct Args {
     scene: Option<u64>,
     /// Sort a real table: a folder frames arrive in (PCD, PLY or depth PNG with
     /// NAME-intrinsics.json, as `classify` reads them; write each atomically), `ros1:TOPIC` or
-    /// `ros2:TOPIC` (sensor_msgs/PointCloud2). The operator follows on a local web page.
+    /// `ros2:TOPIC` (sensor_msgs/PointCloud2), or a recording `FILE.mcap|FILE.bag[:/TOPIC]`
+    /// replayed a frame each time the loop looks. The operator follows on a local web page.
     #[arg(long, value_name = "SOURCE")]
     pub live: Option<String>,
     /// With --live: the sorting goal, e.g. "mug,bowl -> bin 2; * -> bin 1; unknown -> ask"

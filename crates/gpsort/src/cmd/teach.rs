@@ -31,7 +31,8 @@ use gpsort_report::pictures::instruction_picture as picture;
 pub struct Args {
     /// The new category's name (a class the model does not have).
     name: String,
-    /// Where frames come from, as for `sort --live`: a folder, `ros1:TOPIC` or `ros2:TOPIC`.
+    /// Where frames come from, as for `sort --live`: a folder, `ros1:TOPIC`, `ros2:TOPIC` or a
+    /// recording.
     #[arg(long, value_name = "SOURCE")]
     live: String,
     /// The model directory to teach (it is not changed).

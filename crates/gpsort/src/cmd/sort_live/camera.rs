@@ -1,5 +1,6 @@
-//! Where a live run's frames come from (`--live`: a folder, `ros1:TOPIC`, `ros2:TOPIC`), as the
-//! loop's [`Camera`]; shared by `sort --live` and `teach`.
+//! Where a live run's frames come from (`--live`: a folder, `ros1:TOPIC`, `ros2:TOPIC`, or a
+//! recording `FILE.mcap|FILE.bag[:TOPIC]`), as the loop's [`Camera`]; shared by `sort --live`
+//! and `teach`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -21,18 +22,31 @@ pub enum Source<'a> {
     Folder(&'a Path),
     Ros1(&'a str),
     Ros2(&'a str),
+    /// A ROS 1 bag or ROS 2 MCAP file, and the PointCloud2 topic (`None`: its only one).
+    Recording(&'a Path, Option<&'a str>),
 }
 
 impl Source<'_> {
-    /// The source `--live` names.
+    /// The source `--live` names: `ros1:TOPIC`, `ros2:TOPIC`, a recording file (optionally
+    /// `FILE:/TOPIC`), else a folder.
     pub fn of(arg: &str) -> Source<'_> {
         if let Some(t) = arg.strip_prefix("ros1:") {
-            Source::Ros1(t)
-        } else if let Some(t) = arg.strip_prefix("ros2:") {
-            Source::Ros2(t)
-        } else {
-            Source::Folder(Path::new(arg))
+            return Source::Ros1(t);
         }
+        if let Some(t) = arg.strip_prefix("ros2:") {
+            return Source::Ros2(t);
+        }
+        if let Some((file, _)) = arg.rsplit_once(":/")
+            && Path::new(file).is_file()
+        {
+            // The topic keeps its leading '/'.
+            return Source::Recording(Path::new(file), Some(&arg[file.len() + 1..]));
+        }
+        let path = Path::new(arg);
+        if path.is_file() {
+            return Source::Recording(path, None);
+        }
+        Source::Folder(path)
     }
 }
 
@@ -87,7 +101,96 @@ pub fn open<'n>(
             let name = format!("ROS 2 topic {topic}");
             Box::new(RosCamera::new(next, name, scene.frame, input_frame))
         }
+        Source::Recording(path, topic) => Box::new(RecordingCamera::open(
+            path,
+            *topic,
+            scene.frame,
+            input_frame,
+        )?),
     })
+}
+
+/// A recording (ROS 1 bag or ROS 2 MCAP) as the loop's camera: its PointCloud2 messages in
+/// order, each handed on when the loop asks for a frame — not at the recorded rate, so a
+/// replay does not depend on how fast the operator answers. A recorded state is taken as
+/// settled when two consecutive messages agree (a camera records many of each), or when it
+/// is the last. After the last message the camera is quiet once (the last state settles),
+/// then says the recording ended: the loop stops there with its summary.
+pub struct RecordingCamera {
+    recording: gpsort_ros::Recording,
+    name: String,
+    frame: FrameArg,
+    input_frame: InputFrame,
+    /// Frames handed on.
+    frames: u64,
+    /// The recording has no more messages; the quiet after its last has been given.
+    ended: bool,
+}
+
+impl RecordingCamera {
+    /// Open `path`, reading `topic` (`None`: the recording's only PointCloud2 topic), whose
+    /// clouds are in convention `frame`.
+    pub fn open(
+        path: &Path,
+        topic: Option<&str>,
+        frame: FrameArg,
+        input_frame: InputFrame,
+    ) -> Result<RecordingCamera> {
+        let selection = gpsort_ros::Selection {
+            topic: topic.map(str::to_string),
+            range: None,
+        };
+        let recording = gpsort_ros::Recording::open(path, &selection)
+            .with_context(|| format!("opening the recording {}", path.display()))?;
+        let name = format!("recording {} ({})", path.display(), recording.topic());
+        Ok(RecordingCamera {
+            recording,
+            name,
+            frame,
+            input_frame,
+            frames: 0,
+            ended: false,
+        })
+    }
+}
+
+impl Camera for RecordingCamera {
+    fn next_frame(&mut self, _wait: Duration) -> Result<Option<Cloud>, BoxError> {
+        if self.ended {
+            return Err(format!("{} ended after {} frames", self.name, self.frames).into());
+        }
+        loop {
+            match self.recording.next() {
+                Some(Ok(frame)) => {
+                    let scene = SceneArgs {
+                        frame: self.frame,
+                        ..Default::default()
+                    };
+                    let (convention, _) = scene
+                        .convention(Path::new(&self.name), &frame.cloud)
+                        .map_err(|e| e.to_string())?;
+                    let (cloud, to_camera) =
+                        gpsort_cloud::frame::to_camera(&frame.cloud, convention);
+                    *self.input_frame.lock().expect("frame lock") =
+                        Some((frame.header.frame_id.clone(), to_camera));
+                    self.frames += 1;
+                    return Ok(Some(cloud));
+                }
+                Some(Err(gpsort_ros::BagError::Message { index, source, .. })) => {
+                    tracing::warn!("{}: message {index} skipped: {source}", self.name);
+                }
+                Some(Err(e)) => return Err(Box::new(e)),
+                None => {
+                    self.ended = true;
+                    return Ok(None);
+                }
+            }
+        }
+    }
+
+    fn name(&self) -> String {
+        self.name.clone()
+    }
 }
 
 /// Nothing published: a live run only reads its topic.

@@ -27,7 +27,7 @@ impl FolderCamera {
     pub fn new(dir: &Path, scene: SceneArgs) -> anyhow::Result<FolderCamera> {
         if !dir.is_dir() {
             anyhow::bail!(
-                "{}: not a folder (give --live FOLDER, ros1:TOPIC or ros2:TOPIC)",
+                "{}: not a folder (give --live FOLDER, ros1:TOPIC, ros2:TOPIC or a recording FILE.mcap|FILE.bag[:/TOPIC])",
                 dir.display()
             );
         }
