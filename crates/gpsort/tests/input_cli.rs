@@ -134,6 +134,33 @@ fn segment_a_depth_png_and_a_minus_z_scene_in_their_own_frames() {
 }
 
 #[test]
+fn classify_writes_nothing_beside_its_input_without_out() {
+    // A scene in a directory of its own, as in a dataset: classified, printed, left alone.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.pcd");
+    std::fs::copy(data("scenes/table_scene_mug_stereo_textured.pcd"), &scene).unwrap();
+    let (ok, out, err) = run(gpsort()
+        .arg("classify")
+        .arg(&scene)
+        .arg("--model")
+        .arg(common::model()));
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("1 objects") || out.contains("objects"),
+        "{out}"
+    );
+    assert!(
+        err.contains("no files written") && err.contains("--out"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["scene.pcd"]);
+}
+
+#[test]
 fn classify_a_depth_png_writes_labels_matching_the_json() {
     let dir = tempfile::tempdir().unwrap();
     // Into a directory that does not exist yet: classify makes it.

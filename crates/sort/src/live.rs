@@ -671,8 +671,10 @@ fn unmatched(a: &Cloud, b: &Cloud, tolerance: f32) -> usize {
             let tol = tolerance * (p[2] * p[2]).max(1.0);
             let rows = y.saturating_sub(1)..=(y + 1).min(h - 1);
             let found = rows.into_iter().any(|yy| {
-                (x.saturating_sub(1)..=(x + 1).min(w - 1))
-                    .any(|xx| b.point(yy * w + xx).is_some_and(|q| (q[2] - p[2]).abs() <= tol))
+                (x.saturating_sub(1)..=(x + 1).min(w - 1)).any(|xx| {
+                    b.point(yy * w + xx)
+                        .is_some_and(|q| (q[2] - p[2]).abs() <= tol)
+                })
             });
             if !found {
                 n += 1;
@@ -764,7 +766,9 @@ mod tests {
     /// as a depth camera sees it: 3 mm of noise and 2% of the returns missing, drawn from
     /// `seed`.
     fn noisy_view(seed: u64, with_box: bool) -> Cloud {
-        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let mut uniform = move || {
             state = state
                 .wrapping_mul(6364136223846793005)
@@ -806,7 +810,10 @@ mod tests {
                 _ => true,
             })
             .count();
-        assert!(differ as f64 > 2.0 * config.settle_share * a.len() as f64, "{differ}");
+        assert!(
+            differ as f64 > 2.0 * config.settle_share * a.len() as f64,
+            "{differ}"
+        );
         // ...but each pixel finds its depth next to it in the other frame: still.
         assert!(agree(&a, &b, &config));
         assert!(agree(&b, &a, &config));

@@ -52,9 +52,9 @@ pub struct Args {
     #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
     classifier: String,
     /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png and, for organized input,
-    /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none; default: the scene's
-    /// name with `.classified`, beside it). For a recording: PREFIX.000042.pcd/.ply/.png per
-    /// message (none without --out). With --object: none.
+    /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none). For a recording:
+    /// PREFIX.000042.pcd/.ply/.png per message. Without --out nothing is written (the objects
+    /// are printed, or given as JSON with --json). With --object: none.
     #[arg(long)]
     out: Option<PathBuf>,
     /// For a recording: write one MCAP that Foxglove opens (input, table, objects coloured by
@@ -261,13 +261,17 @@ pub fn run(args: Args) -> Result<()> {
     }
     let objects = reports(&detections, &classes);
     print_objects(&args, &objects)?;
-    let prefix = args.out.clone().unwrap_or_else(|| {
-        let stem = args
-            .scene
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
-        args.scene.with_file_name(format!("{stem}.classified"))
-    });
+    // Nothing is written beside the input unless asked: a dataset's directory may be shared,
+    // versioned or read-only (outputs written there by default once ended up committed).
+    let Some(prefix) = args.out.clone() else {
+        if !args.json {
+            eprintln!(
+                "no files written: --out PREFIX writes the coloured clouds, the picture and the \
+                 label image"
+            );
+        }
+        return Ok(());
+    };
     let with_ext = |ext: &str| {
         let mut p = prefix.clone().into_os_string();
         p.push(ext);
