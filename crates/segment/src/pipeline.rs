@@ -29,10 +29,12 @@ pub fn segment(cloud: &Cloud, params: &Params) -> Result<Segmentation, Error> {
 ///
 /// Instead of the RANSAC search (and the search for a table under an object top), the prior
 /// plane is verified and refined on this frame: its inliers, a least-squares refit (as
-/// [`refine_plane`]). It is accepted when the refined plane keeps at least `min_table_points`
-/// inliers and at least [`PRIOR_MIN_SUPPORT`] of the prior's, turns by at most
-/// [`PRIOR_MAX_TURN_DEG`], moves by at most [`PRIOR_MAX_SHIFT`] along its normal, and meets
-/// the axis constraint if there is one; otherwise the full search runs as in [`segment`].
+/// [`refine_plane`](crate::refine_plane)). It is accepted when the refined plane keeps at
+/// least `min_table_points` inliers and at least
+/// [`PRIOR_MIN_SUPPORT`](crate::PRIOR_MIN_SUPPORT) of the prior's, turns by at most
+/// [`PRIOR_MAX_TURN_DEG`](crate::PRIOR_MAX_TURN_DEG), moves by at most
+/// [`PRIOR_MAX_SHIFT`](crate::PRIOR_MAX_SHIFT) along its normal, and meets the axis
+/// constraint if there is one; otherwise the full search runs as in [`segment`].
 /// (The support test matters: a plane that only cuts the table along a line keeps a strip of
 /// inliers, and a least-squares fit to a strip barely turns.) `Segmentation::table_source`
 /// says which happened. On an unchanged view the labels are the full search's.

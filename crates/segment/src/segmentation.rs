@@ -260,9 +260,10 @@ pub struct Timings {
 /// How the table plane of a [`Segmentation`] was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum TableSource {
-    /// RANSAC search ([`segment`]).
+    /// RANSAC search ([`segment`](crate::segment)).
     Search,
-    /// The prior plane given to [`segment_with_table`], verified and refined.
+    /// The prior plane given to [`segment_with_table`](crate::segment_with_table), verified
+    /// and refined.
     Prior,
     /// The prior did not fit this frame (the view or the table changed): searched instead.
     PriorRejected,

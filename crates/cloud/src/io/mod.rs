@@ -1,7 +1,7 @@
 //! Reading and writing point-cloud files: PCD (every encoding PCL writes), PLY points (text and
 //! binary of both byte orders) and 16-bit depth PNG with pinhole intrinsics.
 //!
-//! [`read`] picks the format from the file's first bytes (then its extension) and [`write`] from
+//! [`read`] picks the format from the file's first bytes (then its extension) and [`write`](fn@write) from
 //! the extension. Every failure is an [`Error`] that names the file; headers are checked against
 //! the file size before anything is allocated from them; writes are atomic (a temporary file in
 //! the same directory, then a rename), so a crash never leaves half a file under the real name.

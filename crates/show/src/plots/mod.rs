@@ -3,7 +3,7 @@
 //! paper's Figure 5), grouped bars with confidence-interval whiskers (Table I), and line plots
 //! with confidence bands (threshold sweeps, ablations).
 //!
-//! Every chart is returned as an [`Image`](crate::Image), so it can be written as PNG or
+//! Every chart is returned as an [`Image`], so it can be written as PNG or
 //! inlined into a [`Report`](crate::report::Report).
 
 mod backend;

@@ -64,7 +64,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<(Cloud, Header), Error> {
 /// [`RgbStorage::FloatRgb`](crate::RgbStorage) reads back as `U32Rgb`, every colour bit equal.
 ///
 /// Panics if `encoding` is binary_compressed and the points take more than 4 GiB (the format's
-/// size fields are 32-bit); [`write`] returns an error instead.
+/// size fields are 32-bit); [`write`](fn@write) returns an error instead.
 pub fn to_bytes(cloud: &Cloud, encoding: PcdEncoding) -> Vec<u8> {
     let (mut fields, table) = channels::cloud_to_table(cloud);
     if encoding == PcdEncoding::Ascii {
