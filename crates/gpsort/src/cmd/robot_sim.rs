@@ -265,6 +265,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut clear_since: Option<Instant> = None;
     loop {
         if last_frame.is_none_or(|t| t.elapsed() >= period) {
+            // Every frame is a new rendering with its own sensor noise, as a real camera's
+            // are: the loop's settle rule must find a still table in frames that differ.
+            index += 1;
+            frame = snap(&mut world, &camera, index);
             node.publish(&args.topic, frame.cdr.clone());
             last_frame = Some(Instant::now());
         }
