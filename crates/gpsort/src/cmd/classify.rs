@@ -25,7 +25,8 @@ use gpsort_sort::Detection;
 use serde::Serialize;
 
 use super::input::{SceneArgs, write_id_png};
-use super::serve::{RecordingArgs, for_each_frame, labelling_of, per_message_path};
+use super::labelling::labelling_of;
+use super::recording::{RecordingArgs, for_each_frame, per_message_path};
 use gpsort_compose::study;
 
 /// Arguments of `gpsort classify`.

@@ -132,7 +132,7 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
-    pub recording: super::serve::RecordingArgs,
+    pub recording: super::recording::RecordingArgs,
     /// Segment this many times and report the median time per stage (for benchmarks).
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
@@ -349,8 +349,11 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
         .map(gpsort_ros::McapRecorder::create)
         .transpose()?;
     let (mut done, mut failed) = (0u64, 0u64);
-    let run =
-        super::serve::for_each_frame(path, &args.recording.selection(), args.json, |f, bar| {
+    let run = super::recording::for_each_frame(
+        path,
+        &args.recording.selection(),
+        args.json,
+        |f, bar| {
             let seg = match gpsort_segment::segment(&f.cloud, params) {
                 Ok(s) => s,
                 Err(e) => {
@@ -375,7 +378,7 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
                 });
             }
             if let Some(prefix) = &args.out {
-                let p = super::serve::per_message_path(prefix, f.index, ".pcd");
+                let p = super::recording::per_message_path(prefix, f.index, ".pcd");
                 io::write_pcd(&p, &label_cloud(&f.cloud, &seg.labels), PcdEncoding::Binary)?;
             }
             if let Some(rec) = recorder.as_mut() {
@@ -407,7 +410,8 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
                 })?;
             }
             Ok(())
-        })?;
+        },
+    )?;
     eprintln!(
         "gpsort segment: {done} messages segmented, {failed} failed, {} did not decode",
         run.skipped
