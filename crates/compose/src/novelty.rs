@@ -10,7 +10,9 @@
 //!
 //! The threshold comes from training data only ([`calibrate`]): instance-grouped folds score
 //! each held-out in-class view against the other folds' codes, and simulated distractor
-//! objects (no class) against the codes of the folds their instance is not dealt to; the
+//! objects (no class) against the codes of the folds their kind is not dealt to (the caller
+//! deals the folds: `study` deals distractors by kind, so that a held-out can is never scored
+//! with other cans at hand, as a real object of no simulated kind never is); the
 //! threshold is the one that best separates the two (largest detection minus false-unknown
 //! rate) among those calling at most [`MAX_FALSE_UNKNOWN`] of the in-class views unknown.
 //!

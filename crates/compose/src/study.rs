@@ -567,22 +567,34 @@ fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
         .collect()
 }
 
-/// Each distractor view's calibration fold: its instance's, dealt round-robin.
+/// Each distractor view's calibration fold: its kind's (cans, fruit, …), dealt round-robin in
+/// the order the kinds first appear, so that a held-out distractor is scored against
+/// distractors of other kinds only. The objects a user calls "unknown" are of categories the
+/// simulator never made — a toy car, a drill, a tin of a shape no can generator draws — not
+/// new instances of a simulated distractor category; scored with its own kind's other
+/// instances at hand, a held-out distractor looks more "other" than such an object does, and the
+/// threshold chosen on it is too high. Views whose instance names no kind are dealt by
+/// instance.
 fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
-    let mut instances: Vec<&str> = distractor_views
-        .iter()
-        .map(|v| v.instance.as_str())
-        .collect();
-    instances.dedup();
+    fn group(v: &ViewDescriptors) -> &str {
+        gpsort_world::distractors::Kind::of_instance(&v.instance)
+            .map_or(v.instance.as_str(), |k| k.name())
+    }
+    let mut groups: Vec<&str> = Vec::new();
+    for v in distractor_views {
+        if !groups.contains(&group(v)) {
+            groups.push(group(v));
+        }
+    }
     distractor_views
         .iter()
-        .map(|v| instances.iter().position(|i| *i == v.instance).unwrap_or(0) % CALIBRATION_FOLDS)
+        .map(|v| groups.iter().position(|g| *g == group(v)).unwrap_or(0) % CALIBRATION_FOLDS)
         .collect()
 }
 
 /// The novelty model of training codes `x` (one row per view of `views`), its threshold from
 /// instance-grouped folds (the policy calibration's folds) against the distractor codes `xd`
-/// (one row per view of `distractor_views`), dealt to folds round-robin by instance.
+/// (one row per view of `distractor_views`), dealt to folds round-robin by kind.
 pub fn novelty_model(
     x: &gpsort_classify::Mat<f64>,
     views: &[ViewDescriptors],
@@ -922,7 +934,24 @@ mod tests {
     }
 
     #[test]
-    fn distractor_views_of_one_instance_share_a_fold() {
+    fn distractor_views_of_one_kind_share_a_fold() {
+        let views: Vec<ViewDescriptors> = [
+            "other/can/1",
+            "other/can/1",
+            "other/fruit/2",
+            "other/banana/3",
+            "other/can/7",
+            "other/tool/4",
+            "other/toy/5",
+            "other/ball/6",
+            "other/fruit/8",
+        ]
+        .iter()
+        .map(|i| view("other", i))
+        .collect();
+        // Kinds in order of appearance: can 0, fruit 1, banana 2, tool 3, toy 4 → 0, ball 5 → 1.
+        assert_eq!(distractor_folds(&views), [0, 0, 1, 2, 0, 3, 0, 1, 1]);
+        // Instances that name no kind are grouped by instance.
         let views: Vec<ViewDescriptors> = ["a", "a", "b", "c", "c", "d", "e", "e"]
             .iter()
             .map(|i| view("other", i))

@@ -642,8 +642,10 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
     report.paragraph(&format!(
         "An object is reported as unknown when {how} exceeds a threshold. The threshold ({:.3}) was chosen on instance-grouped \
          folds of the simulated training views and on simulated distractor objects (cans, fruit, \
-         bananas, tools, toys, balls), never on real frames: at most {:.0}% of held-out in-class \
-         views may be called unknown. Every number in this section is simulated.",
+         bananas, tools, toys, balls), each scored with the distractors of its own kind held out \
+         — an object a user calls unknown is of no simulated kind —, never on real frames: at \
+         most {:.0}% of held-out in-class views may be called unknown. Every number in this \
+         section is simulated.",
         n.threshold,
         100.0 * gpsort_compose::novelty::MAX_FALSE_UNKNOWN
     ));
@@ -659,7 +661,7 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
         c.in_class.to_string(),
     ]);
     t.row(&[
-        "distractors (no class)".to_string(),
+        "distractors (no class; their kind held out)".to_string(),
         share(c.distractors_unknown, c.distractors),
         c.distractors.to_string(),
     ]);

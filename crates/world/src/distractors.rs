@@ -57,6 +57,17 @@ impl Kind {
             Kind::Ball => "ball",
         }
     }
+
+    /// The kind of a distractor from its instance id (`other/<kind>/<seed>`, as [`generate`]
+    /// names it); `None` for any other id.
+    pub fn of_instance(instance: &str) -> Option<Kind> {
+        let mut parts = instance.split('/');
+        if parts.next() != Some(OTHER) {
+            return None;
+        }
+        let name = parts.next()?;
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
 }
 
 /// One distractor of `kind` from `seed`; its instance id is `other/<kind>/<seed>`.
@@ -286,5 +297,11 @@ mod tests {
         let all = generate_all(12, 3).unwrap();
         let ids: std::collections::BTreeSet<_> = all.iter().map(|m| m.instance.clone()).collect();
         assert_eq!(ids.len(), 12, "distinct instance ids");
+        // Each instance names its kind, in the order the kinds are dealt.
+        for (i, m) in all.iter().enumerate() {
+            assert_eq!(Kind::of_instance(&m.instance), Some(Kind::ALL[i % 6]));
+        }
+        assert_eq!(Kind::of_instance("mug/ikea_mug"), None);
+        assert_eq!(Kind::of_instance("other/spaceship/3"), None);
     }
 }
