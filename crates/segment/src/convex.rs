@@ -37,6 +37,12 @@ pub struct ConvexParams {
     pub crease_angle_deg: f32,
     /// Half the baseline of the crease test, pixels.
     pub crease_offset_px: usize,
+    /// Range, metres, beyond which `flat_angle_deg` and `crease_angle_deg` grow in proportion
+    /// to the depth. A normal from a fixed pixel window spans a patch ∝ z while a depth
+    /// camera's noise grows ∝ z², so its angular noise grows ∝ z: with fixed angles, objects at
+    /// 1.5 m (PCL's milk scene: the casters of a chair behind the table, 300–500 points each)
+    /// fell apart into two pieces along noise "creases" that do not exist nearer.
+    pub angle_range_m: f32,
 }
 
 impl Default for ConvexParams {
@@ -48,6 +54,7 @@ impl Default for ConvexParams {
             min_fragment: 150,
             crease_angle_deg: 25.0,
             crease_offset_px: 3,
+            angle_range_m: 1.0,
         }
     }
 }
@@ -55,6 +62,47 @@ impl Default for ConvexParams {
 impl ConvexParams {
     fn tolerance_at(&self, p: Point) -> f32 {
         self.tolerance + self.tolerance_per_m2 * p[2] * p[2]
+    }
+}
+
+/// The cosine of an angle threshold at a range (see [`ConvexParams::angle_range_m`]): that of
+/// `deg` up to `range`, then that of `deg · z / range` (below 89°), tabulated every centimetre
+/// (0.1° at most between steps) because the joining test asks for it once per neighbour pair.
+struct AngleAt {
+    near: f32,
+    range: f32,
+    far: Vec<f32>,
+}
+
+/// Step of the table, metres.
+const ANGLE_STEP_M: f32 = 0.01;
+/// The table reaches this range; beyond it the last entry holds.
+const ANGLE_TABLE_TO_M: f32 = 6.0;
+
+impl AngleAt {
+    fn new(deg: f32, range: f32) -> Self {
+        let at = |z: f32| (deg * z / range).min(89.0).to_radians().cos();
+        let far = if range > 0.0 && range < ANGLE_TABLE_TO_M {
+            let n = ((ANGLE_TABLE_TO_M - range) / ANGLE_STEP_M).ceil() as usize + 1;
+            (0..n)
+                .map(|i| at(range + i as f32 * ANGLE_STEP_M))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        AngleAt {
+            near: deg.to_radians().cos(),
+            range,
+            far,
+        }
+    }
+
+    fn cos(&self, z: f32) -> f32 {
+        if z <= self.range || self.far.is_empty() {
+            return self.near;
+        }
+        let i = ((z - self.range) / ANGLE_STEP_M).round() as usize;
+        self.far[i.min(self.far.len() - 1)]
     }
 }
 
@@ -180,7 +228,7 @@ pub fn organized_convex_segments(
     let (w, h) = (cloud.width(), cloud.height());
     let xyz = cloud.xyz_raw();
     let on = |i: usize| mask[i] && cloud.is_valid(i);
-    let cos_flat = params.flat_angle_deg.to_radians().cos();
+    let flat = AngleAt::new(params.flat_angle_deg, params.angle_range_m);
     let crease = concave_creases(cloud, mask, normals, params);
     let mut graph = Graph::new(cloud.len());
     for row in masked_rows(mask, w) {
@@ -210,7 +258,7 @@ pub fn organized_convex_segments(
                         xyz[j],
                         normals.normal[i],
                         normals.normal[j],
-                        cos_flat,
+                        flat.cos(xyz[i][2].max(xyz[j][2])),
                     );
                 graph.consider(i, j, joins);
             }
@@ -229,7 +277,7 @@ fn concave_creases(
     let (w, h) = (cloud.width() as isize, cloud.height() as isize);
     let xyz = cloud.xyz_raw();
     let k = params.crease_offset_px as isize;
-    let cos_crease = params.crease_angle_deg.to_radians().cos();
+    let crease_at = AngleAt::new(params.crease_angle_deg, params.angle_range_m);
     let mut crease = vec![false; cloud.len()];
     if k == 0 {
         return crease;
@@ -247,6 +295,7 @@ fn concave_creases(
                 continue;
             }
             let tol = 2.0 * k as f32 * params.tolerance_at(xyz[i]);
+            let cos_crease = crease_at.cos(xyz[i][2]);
             for (dr, dc) in [(0isize, 1isize), (1, 0), (1, 1), (1, -1)] {
                 let (Some(a), Some(b)) = (ok(r - dr * k, c - dc * k), ok(r + dr * k, c + dc * k))
                 else {
@@ -276,7 +325,7 @@ pub fn convex_segments(
     min: usize,
     max: usize,
 ) -> Vec<Vec<u32>> {
-    let cos_flat = params.flat_angle_deg.to_radians().cos();
+    let flat = AngleAt::new(params.flat_angle_deg, params.angle_range_m);
     let mut graph = Graph::new(points.len());
     let mut nb: Vec<Neighbour> = Vec::new();
     for (i, &p) in points.iter().enumerate() {
@@ -288,7 +337,13 @@ pub fn convex_segments(
             }
             let joins = normals.valid[i]
                 && normals.valid[j]
-                && convex_or_flat(p, points[j], normals.normal[i], normals.normal[j], cos_flat);
+                && convex_or_flat(
+                    p,
+                    points[j],
+                    normals.normal[i],
+                    normals.normal[j],
+                    flat.cos(p[2].max(points[j][2])),
+                );
             graph.consider(i, j, joins);
         }
     }
@@ -298,6 +353,26 @@ pub fn convex_segments(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn angle_thresholds_grow_with_range_beyond_the_reference() {
+        let a = AngleAt::new(10.0, 1.0);
+        let close = |x: f32, y: f32| (x - y).abs() < 1e-6;
+        for z in [0.3, 0.8, 1.0] {
+            assert!(close(a.cos(z), 10f32.to_radians().cos()), "z {z}");
+        }
+        assert!(close(a.cos(1.5), 15f32.to_radians().cos()));
+        assert!(close(a.cos(2.0), 20f32.to_radians().cos()));
+        // Beyond the table: the last entry; never past 89°.
+        assert!(close(a.cos(50.0), 60f32.to_radians().cos()));
+        let wide = AngleAt::new(40.0, 1.0);
+        assert!(close(wide.cos(3.0), 89f32.to_radians().cos()));
+        // A range of 0 switches the growth off.
+        assert!(close(
+            AngleAt::new(10.0, 0.0).cos(3.0),
+            10f32.to_radians().cos()
+        ));
+    }
 
     #[test]
     fn convexity_rule_on_a_sphere_and_in_a_bowl() {

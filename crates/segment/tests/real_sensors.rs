@@ -65,6 +65,35 @@ fn each_realsense_object_is_one_segment_matching_its_mask() {
     }
 }
 
+/// PCL's Kinect milk scene (camera looking along −z) shows, 1.5 m away behind the objects, a
+/// chair's caster and the leg it hangs from (one piece of metal and plastic, 900 points). At
+/// that range the normals of a 7 × 7 window are noisy enough to draw a fake concave seam
+/// between them; with angle thresholds that grow with range they stay one segment, and the
+/// objects near the camera are segmented as before.
+#[test]
+fn a_far_chair_leg_and_its_caster_are_one_segment() {
+    let path = frames::data_real().join("scenes/milk_cartoon_all_small_clorox.pcd");
+    let raw = gpsort_cloud::io::read(&path).unwrap();
+    let (cloud, _) =
+        gpsort_cloud::frame::to_camera(&raw, gpsort_cloud::frame::Convention::CameraGl);
+    let seg = segment(&cloud, &Params::default()).unwrap();
+    let w = seg.width;
+    let label_at = |row: usize, col: usize| seg.labels[row * w + col];
+    // Pixels (row, col) on the leg and on the caster, 23 rows apart.
+    let (leg, caster) = (label_at(31, 172), label_at(54, 166));
+    assert!(leg >= 2, "the leg is in no object: {:?}", sizes(&seg));
+    assert_eq!(leg, caster, "leg and caster apart: {:?}", sizes(&seg));
+    let o = seg.objects.iter().find(|o| o.label == leg).unwrap();
+    assert!(o.centroid[2] > 1.4, "{:?}", o.centroid);
+    // The three objects near the camera (0.6–0.8 m) are each one large segment.
+    let near = seg
+        .objects
+        .iter()
+        .filter(|o| o.centroid[2] < 1.0 && o.indices.len() > 5000)
+        .count();
+    assert_eq!(near, 3, "{:?}", sizes(&seg));
+}
+
 fn sizes(seg: &gpsort_segment::Segmentation) -> Vec<(usize, bool)> {
     seg.objects
         .iter()
