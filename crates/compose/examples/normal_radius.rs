@@ -1,0 +1,110 @@
+//! Development experiment (issue 17, the sim-to-real gap of the codes): train the study's
+//! model with normals estimated over larger radii than the default (FPFH radius / 2.5 = 1 cm)
+//! and compare, per radius, what can be chosen on — the held-out figures of the training data
+//! (the GP's held-out accuracy on instance folds, the novelty AUROC with distractors held out by
+//! kind) — and, beside them for information only, the simulated unseen-instance accuracy and
+//! the real views of `data/real/objects`.
+//!
+//! ```text
+//! cargo run --release -p gpsort-compose --example normal_radius -- [--full] [RADII_CM…]
+//! ```
+
+use std::path::PathBuf;
+
+use gpsort_compose::progress::Quiet;
+use gpsort_compose::study::{self, StudyConfig, Views};
+use gpsort_compose::training::{self, DescriptorSpec};
+use gpsort_features::NormalParams;
+
+type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let full = args.iter().any(|a| a == "--full");
+    let radii: Vec<f64> = args
+        .iter()
+        .filter(|a| !a.starts_with("--"))
+        .map(|a| a.parse::<f64>().map(|cm| cm / 100.0))
+        .collect::<Result<_, _>>()?;
+    let radii = if radii.is_empty() {
+        vec![0.01, 0.015, 0.02]
+    } else {
+        radii
+    };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    let cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
+    let set = study::object_set(&cfg)?;
+    println!(
+        "{} mode, seed {}: {} known, {} unseen instances, {} distractors",
+        if full { "full" } else { "quick" },
+        cfg.seed,
+        set.known.len(),
+        set.unknown.len(),
+        set.distractors.len()
+    );
+    for r in radii {
+        let mut spec = DescriptorSpec {
+            shape: cfg.shape,
+            ..DescriptorSpec::default()
+        };
+        spec.fpfh.normals = NormalParams::radius(r);
+        let capture = cfg.capture();
+        let (train, _) = training::describe_views(&set.known, &capture, &spec, cfg.seed, || {})?;
+        let test = study::describe_test_views(&cfg, &set.unknown, &spec, &Quiet)?;
+        let distractors = study::describe_distractors(&cfg, &spec, &Quiet)?;
+        let views = Views {
+            train,
+            test,
+            distractors,
+            skipped: 0,
+            descriptors: spec,
+            took: Default::default(),
+        };
+        let trained = study::train(
+            &cfg,
+            &set.known,
+            &views,
+            cfg.encoder,
+            cfg.codebook_k,
+            &Quiet,
+        )?;
+        let n = trained.bundle.novelty.as_ref().expect("novelty calibrated");
+        let cal = trained
+            .bundle
+            .calibration
+            .as_ref()
+            .expect("policies calibrated");
+        let dir =
+            std::env::temp_dir().join(format!("gpsort-normal-radius-{}", (r * 1000.0) as u32));
+        study::save_bundle(&trained.bundle, &dir)?;
+        let real = gpsort_compose::real::recognise(
+            &root.join("real/objects"),
+            &trained.bundle,
+            &trained.bundle.gp,
+            2000,
+            cfg.seed,
+            &Quiet,
+        )?;
+        let card = &real.card;
+        let out = card
+            .out_of_class
+            .as_ref()
+            .map_or(f64::NAN, |o| o.called_unknown.mean);
+        println!(
+            "normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), novelty AUROC {:.3} ({:?}) | \
+             info: sim unseen acc {:.3}; real in-class right {:.2}, top {:.2}, unknown {:.2}; \
+             out-of-class unknown {:.2} | model {}",
+            r * 100.0,
+            cal.gp.heldout_accuracy,
+            n.calibration.auroc,
+            n.method,
+            trained.gp.accuracy.mean,
+            card.in_class.accuracy.mean,
+            card.in_class.top_class_accuracy.mean,
+            card.in_class.unknown_rate.mean,
+            out,
+            dir.display()
+        );
+    }
+    Ok(())
+}
