@@ -19,7 +19,7 @@ use gpsort_world::{Arrangement, Camera, Category, SceneSpec, World, procedural};
 use serde::Serialize;
 use serde_json::Value;
 
-use super::sort_live::robot::{ANSWER_TOPIC, INSTRUCTION_TOPIC, RobotAnswer};
+use gpsort_live::robot::{ANSWER_TOPIC, INSTRUCTION_TOPIC, RobotAnswer};
 
 /// Arguments of `gpsort robot-sim`.
 #[derive(clap::Args)]

@@ -22,8 +22,8 @@ use serde::Serialize;
 
 use super::input::SceneArgs;
 use super::sort_live::camera::{self, Nodes, Source};
-use super::sort_live::page::{ObjectRow, Page};
 use gpsort_compose::study;
+use gpsort_live::page::{ObjectRow, Page};
 use gpsort_report::pictures::instruction_picture as picture;
 
 /// Arguments of `gpsort teach`.

@@ -14,8 +14,8 @@ use gpsort_sort::live::Camera;
 use gpsort_sort::perception::BoxError;
 
 use super::folder::FolderCamera;
-use super::robot::InputFrame;
 use crate::cmd::input::{FrameArg, SceneArgs};
+use gpsort_live::robot::InputFrame;
 
 /// Where frames come from, as `--live` names it.
 pub enum Source<'a> {

@@ -5,8 +5,6 @@
 
 pub mod camera;
 pub mod folder;
-pub mod page;
-pub mod robot;
 
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -25,10 +23,10 @@ use gpsort_sort::{Detection, EpisodeConfig, Perception, run_episode};
 use serde::Serialize;
 
 use self::camera::{Nodes, Source};
-use self::page::{ObjectRow, Page};
-use self::robot::{InputFrame, Ros2Robot};
 use super::sort::Args;
 use gpsort_compose::study;
+use gpsort_live::page::{self, ObjectRow, Page};
+use gpsort_live::robot::{InputFrame, Ros2Robot};
 
 /// Run `gpsort sort --live`.
 pub fn run(args: Args, live: &str) -> Result<()> {
@@ -308,26 +306,22 @@ fn rows(detections: &[Detection], classes: &[String]) -> Vec<ObjectRow> {
         .enumerate()
         .map(|(i, d)| {
             let (best, p) = d.belief.best();
+            let label = d.belief.called_name(classes);
             ObjectRow {
                 number: i + 1,
-                label: d.belief.called_name(classes).to_string(),
+                // An unknown object still shows what it looks most like.
+                label: match classes.get(best) {
+                    Some(b) if label == gpsort_sort::belief::UNKNOWN && !b.is_empty() => {
+                        format!("unknown (most like {b})")
+                    }
+                    _ => label.to_string(),
+                },
                 confidence: if d.belief.called().is_some() { p } else { 0.0 },
                 novelty: d.belief.novelty,
                 points: d.pixels.len(),
             }
-            .with_best(&classes[best])
         })
         .collect()
-}
-
-impl ObjectRow {
-    /// An unknown object still shows what it looks most like.
-    fn with_best(mut self, best: &str) -> ObjectRow {
-        if self.label == gpsort_sort::belief::UNKNOWN && !best.is_empty() {
-            self.label = format!("unknown (most like {best})");
-        }
-        self
-    }
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {

@@ -15,7 +15,7 @@ use gpsort_sort::live::{Answer, Instruction, Operator, Status};
 use gpsort_sort::perception::BoxError;
 use serde::{Deserialize, Serialize};
 
-use super::page::Page;
+use crate::page::Page;
 
 /// Topic the instructions go out on.
 pub const INSTRUCTION_TOPIC: &str = "/gpsort/instruction";
@@ -57,9 +57,11 @@ impl<'n> Ros2Robot<'n> {
         frame: InputFrame,
         page: Arc<Page>,
         stop: Option<&'static std::sync::atomic::AtomicBool>,
-    ) -> anyhow::Result<Self> {
-        node.advertise(INSTRUCTION_TOPIC, STRING)?;
-        let answers = node.subscribe_text(ANSWER_TOPIC)?;
+    ) -> Result<Self, crate::Error> {
+        let ros2 = |e: &dyn std::fmt::Display| crate::Error::Ros2(e.to_string());
+        node.advertise(INSTRUCTION_TOPIC, STRING)
+            .map_err(|e| ros2(&e))?;
+        let answers = node.subscribe_text(ANSWER_TOPIC).map_err(|e| ros2(&e))?;
         Ok(Ros2Robot {
             node,
             answers,

@@ -12,7 +12,6 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow};
 use gpsort_sort::live::{Answer, Instruction, Operator, Status};
 use gpsort_sort::perception::BoxError;
 use serde::{Deserialize, Serialize};
@@ -74,13 +73,16 @@ struct AnswerBody {
 
 impl Page {
     /// Serve the page on `addr` (port 0: any free port), showing `goal`.
-    pub fn start(addr: &str, goal: String) -> Result<Page> {
-        let server = tiny_http::Server::http(addr)
-            .map_err(|e| anyhow!("cannot serve the operator page on {addr}: {e}"))?;
+    pub fn start(addr: &str, goal: String) -> Result<Page, crate::Error> {
+        let failed = |why: String| crate::Error::Page {
+            addr: addr.to_string(),
+            why,
+        };
+        let server = tiny_http::Server::http(addr).map_err(|e| failed(e.to_string()))?;
         let bound = server
             .server_addr()
             .to_ip()
-            .context("the operator page is not on an IP address")?;
+            .ok_or_else(|| failed("not an IP address".into()))?;
         let server = Arc::new(server);
         let shared = Arc::new((
             Mutex::new(Shared {
@@ -97,7 +99,7 @@ impl Page {
             std::thread::Builder::new()
                 .name("operator-page".into())
                 .spawn(move || serve(&server, &shared))
-                .context("starting the operator page")?
+                .map_err(|e| failed(format!("starting its thread: {e}")))?
         };
         Ok(Page {
             shared,
@@ -355,4 +357,88 @@ fn with_type(r: Response, content_type: &str) -> Response {
         tiny_http::Header::from_bytes("Content-Type", content_type).expect("valid header"),
     )
     .with_header(tiny_http::Header::from_bytes("Cache-Control", "no-store").expect("valid header"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gpsort_sort::live::Action;
+
+    fn instruction(id: u64) -> Instruction {
+        Instruction {
+            id,
+            step: 1,
+            action: Action::Move,
+            text: "move the unsure object #1 somewhere clear".into(),
+            track: 1,
+            label: None,
+            best: ("mug".into(), 0.41),
+            novelty: Some(0.8),
+            centroid: [0.0, 0.0, 1.0],
+            bbox: None,
+            points: 10,
+            pixels: Vec::new(),
+            reason: "unsure".into(),
+        }
+    }
+
+    /// POST `body` to the page's /answer; the status code and the reply's body.
+    fn post(page: &Page, body: &str) -> (u16, String) {
+        use std::io::Write;
+        let mut s = std::net::TcpStream::connect(page.addr()).unwrap();
+        write!(
+            s,
+            "POST /answer HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+             Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            body.len()
+        )
+        .unwrap();
+        let mut reply = String::new();
+        s.read_to_string(&mut reply).unwrap();
+        let code = reply.split(' ').nth(1).unwrap().parse().unwrap();
+        let body = reply.split("\r\n\r\n").nth(1).unwrap_or("").to_string();
+        (code, body)
+    }
+
+    #[test]
+    fn the_operator_gets_only_a_well_formed_answer_to_the_open_instruction() {
+        let page = Page::start("127.0.0.1:0", "* -> bin 1".into()).unwrap();
+        let mut operator = page.operator(None);
+        // No instruction open yet: every answer is refused.
+        let (code, body) = post(&page, r#"{"instruction": 7, "answer": "done"}"#);
+        assert_eq!(code, 409, "{body}");
+        assert!(body.contains("open: none"), "{body}");
+        std::thread::scope(|scope| {
+            let waiting =
+                scope.spawn(|| operator.instruct(&instruction(7), Some(Duration::from_secs(20))));
+            // Wait until the page shows instruction 7.
+            let until = Instant::now() + Duration::from_secs(10);
+            while page.shared.0.lock().unwrap().state.instruction.is_none() {
+                assert!(Instant::now() < until, "the instruction never showed");
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            for (bad, want) in [
+                (r#"{"instruction": 6, "answer": "done"}"#, 409),
+                (r#"{"instruction": 7, "answer": "maybe"}"#, 400),
+                ("not json", 400),
+            ] {
+                let (code, body) = post(&page, bad);
+                assert_eq!(code, want, "{bad}: {body}");
+            }
+            let (code, body) = post(
+                &page,
+                r#"{"instruction": 7, "answer": "could_not", "note": "it is glued down"}"#,
+            );
+            assert_eq!(code, 200, "{body}");
+            let answer = waiting.join().unwrap().unwrap();
+            assert_eq!(answer, Some(Answer::CouldNot("it is glued down".into())));
+        });
+        // Answered: the page lists it and has no open instruction.
+        let s = page.shared.0.lock().unwrap();
+        assert!(s.state.instruction.is_none());
+        assert_eq!(
+            s.state.history,
+            ["7. move the unsure object #1 somewhere clear — could not (it is glued down)"]
+        );
+    }
 }
