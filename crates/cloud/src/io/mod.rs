@@ -11,6 +11,7 @@ mod error;
 pub mod pcd;
 pub mod ply;
 pub mod rgbd;
+pub mod scene;
 mod text;
 
 use std::fmt;

@@ -5,11 +5,10 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use gpsort_cloud::Cloud;
-use gpsort_cloud::frame::{self, Convention, Rigid};
-use gpsort_cloud::io::depth_png::CameraSpec;
-use gpsort_cloud::io::rgbd::{FrameFiles, read_frame};
+use gpsort_cloud::frame::Convention;
+use gpsort_cloud::io::scene::{SceneError, SceneOptions};
 
 /// The frame the input's coordinates are in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -46,125 +45,70 @@ pub struct SceneArgs {
     pub frame: FrameArg,
 }
 
-/// A scene as read, and in gpsort's camera frame.
-pub struct Scene {
-    /// The points as the file gives them (labels and clouds written are in this frame).
-    pub input: Cloud,
-    /// The same points in gpsort's camera frame.
-    pub camera: Cloud,
-    /// `camera = to_camera.apply(input)`.
-    pub to_camera: Rigid,
-    /// The convention the input was taken to be in.
-    pub convention: Convention,
-}
+pub use gpsort_cloud::io::scene::{Scene, is_png};
 
-impl Scene {
-    /// A point of the camera frame (a centroid) in the input's frame.
-    pub fn to_input(&self, p: [f32; 3]) -> [f32; 3] {
-        self.to_camera.inverse().apply(p)
-    }
-}
-
-/// Whether `path` is a PNG (by its first bytes, else its extension).
-pub fn is_png(path: &Path) -> bool {
-    let mut head = [0u8; 8];
-    match std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)) {
-        Ok(()) => head == *b"\x89PNG\r\n\x1a\n",
-        Err(_) => path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png")),
+impl FrameArg {
+    /// The convention this flag names (`None`: detect it).
+    pub fn convention(self) -> Option<Convention> {
+        match self {
+            FrameArg::Auto => None,
+            FrameArg::Camera => Some(Convention::Camera),
+            FrameArg::CameraGl => Some(Convention::CameraGl),
+            FrameArg::ZUp => Some(Convention::ZUp),
+        }
     }
 }
 
 impl SceneArgs {
-    /// Refuse depth-PNG options on a cloud file.
-    fn check_cloud_options(&self, path: &Path) -> Result<()> {
-        if self.intrinsics.is_some() || self.depth_scale.is_some() || self.rgb.is_some() {
-            bail!(
-                "{}: --intrinsics, --depth-scale and --rgb apply to a depth PNG; this is a point-cloud file",
-                path.display()
-            );
-        }
-        Ok(())
-    }
-
-    /// The intrinsics of the depth PNG `path`: `--intrinsics`, else `NAME-intrinsics.json`
-    /// beside `NAME-depth.png`.
-    fn camera(&self, path: &Path) -> Result<CameraSpec> {
-        if let Some(arg) = &self.intrinsics {
-            return Ok(CameraSpec::from_arg(arg)?);
-        }
-        let sibling = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .and_then(|n| n.strip_suffix("-depth.png"))
-            .map(|stem| path.with_file_name(format!("{stem}-intrinsics.json")))
-            .filter(|p| p.is_file());
-        match sibling {
-            Some(p) => {
-                tracing::info!("intrinsics from {}", p.display());
-                Ok(CameraSpec::read_json(&p)?)
-            }
-            None => bail!(
-                "{}: a depth PNG needs the camera's intrinsics: give --intrinsics fx,fy,cx,cy or --intrinsics FILE.json (keys fx, fy, cx, cy, depth_scale)",
-                path.display()
-            ),
+    /// The library's options these flags describe.
+    pub fn options(&self) -> SceneOptions {
+        SceneOptions {
+            intrinsics: self.intrinsics.clone(),
+            depth_scale: self.depth_scale,
+            rgb: self.rgb.clone(),
+            frame: self.frame.convention(),
         }
     }
 
     /// Read the scene: the cloud in its own frame (a depth PNG unprojected with the
     /// intrinsics, colour from --rgb) and whether it was a PNG.
     pub fn read_input(&self, path: &Path) -> Result<(Cloud, bool)> {
-        if !is_png(path) {
-            self.check_cloud_options(path)?;
-            return Ok((gpsort_cloud::io::read(path)?, false));
-        }
-        let camera = self.camera(path)?;
-        let files = FrameFiles {
-            depth: path.to_owned(),
-            colour: self.rgb.clone(),
-            mask: None,
-        };
-        let frame = read_frame(&files, &camera, self.depth_scale)?;
-        Ok((frame.cloud, true))
+        self.options().read_input(path).map_err(in_flags)
     }
 
     /// The convention of `cloud` (read from `path`): the flag's, or detected.
     pub fn convention(&self, path: &Path, cloud: &Cloud) -> Result<(Convention, String)> {
-        let given = |c: Convention| Ok((c, format!("--frame {}", c.name())));
-        match self.frame {
-            FrameArg::Camera => given(Convention::Camera),
-            FrameArg::CameraGl => given(Convention::CameraGl),
-            FrameArg::ZUp => given(Convention::ZUp),
-            FrameArg::Auto => {
-                let d = frame::detect(cloud);
-                match d.convention {
-                    Some(c) => Ok((c, d.reason)),
-                    None if cloud.valid_count() == 0 => Ok((Convention::Camera, d.reason)),
-                    None => Err(anyhow!(
-                        "{}: cannot tell the camera convention: {}; say it with --frame camera|camera-gl|z-up",
-                        path.display(),
-                        d.reason
-                    )),
-                }
-            }
-        }
+        self.options()
+            .convention(path, cloud)
+            .map(|(c, why)| match self.frame {
+                FrameArg::Auto => (c, why),
+                _ => (c, format!("--frame {}", c.name())),
+            })
+            .map_err(in_flags)
     }
 
     /// Read the scene and move it into gpsort's camera frame.
     pub fn load(&self, path: &Path) -> Result<Scene> {
-        let (input, _) = self.read_input(path)?;
-        let (convention, reason) = self.convention(path, &input)?;
-        if convention != Convention::Camera {
-            tracing::info!("{}: {} ({reason})", path.display(), convention.name());
-        }
-        let (camera, to_camera) = frame::to_camera(&input, convention);
-        Ok(Scene {
-            input,
-            camera,
-            to_camera,
-            convention,
-        })
+        self.options().load(path).map_err(in_flags)
+    }
+}
+
+/// A scene error in the words of the command line: what the user can type to fix it.
+fn in_flags(e: SceneError) -> anyhow::Error {
+    match e {
+        SceneError::NotAPng { path } => anyhow!(
+            "{}: --intrinsics, --depth-scale and --rgb apply to a depth PNG; this is a point-cloud file",
+            path.display()
+        ),
+        SceneError::NoIntrinsics { path } => anyhow!(
+            "{}: a depth PNG needs the camera's intrinsics: give --intrinsics fx,fy,cx,cy or --intrinsics FILE.json (keys fx, fy, cx, cy, depth_scale)",
+            path.display()
+        ),
+        SceneError::Undecided { path, reason } => anyhow!(
+            "{}: cannot tell the camera convention: {reason}; say it with --frame camera|camera-gl|z-up",
+            path.display()
+        ),
+        e @ SceneError::Read(_) => e.into(),
     }
 }
 
