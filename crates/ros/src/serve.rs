@@ -61,6 +61,20 @@ pub struct Outputs<'a> {
     pub other_colour: Rgba,
 }
 
+impl Outputs<'static> {
+    /// Nothing published: a source that is only read (the live loop's camera).
+    pub fn none() -> Self {
+        Outputs {
+            ros1: None,
+            ros2: None,
+            live: None,
+            record: None,
+            table_colour: gpsort_show::palette::TABLE,
+            other_colour: gpsort_show::palette::UNLABELLED,
+        }
+    }
+}
+
 /// Time spent on one frame, by stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameTiming {

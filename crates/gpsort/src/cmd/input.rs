@@ -1,7 +1,7 @@
-//! Scene input shared by `info`, `segment` and `classify`: a PCD/PLY cloud or a 16-bit depth
-//! PNG with intrinsics (and an optional registered colour PNG), in any of the camera
-//! conventions of `gpsort_cloud::frame`, moved into gpsort's camera frame for the stages and
-//! with the move back for what is reported. See `docs/io.md`.
+//! The scene flags shared by `info`, `segment`, `classify`, `sort --live` and `teach`: a
+//! PCD/PLY cloud or a 16-bit depth PNG with intrinsics (and an optional registered colour PNG),
+//! in any of the camera conventions of `gpsort_cloud::frame`. Reading is gpsort-cloud's
+//! (`io::scene`); here are the flags and the errors in their words. See `docs/io.md`.
 
 use std::path::{Path, PathBuf};
 

@@ -21,8 +21,8 @@ use gpsort_sort::{Belief, Detection, Table};
 use serde::Serialize;
 
 use super::input::SceneArgs;
-use super::sort_live::camera::{self, Nodes, Source};
 use gpsort_compose::study;
+use gpsort_live::camera::{self, Nodes, Source};
 use gpsort_live::page::{ObjectRow, Page};
 use gpsort_report::pictures::instruction_picture as picture;
 
@@ -94,7 +94,12 @@ pub fn run(args: Args) -> Result<()> {
     eprintln!("gpsort teach: operator page at http://{}/", page.addr());
     let source = Source::of(&args.live);
     let nodes = Nodes::start(&source, false, "gpsort_teach")?;
-    let camera = camera::open(&source, &nodes, &args.scene, Arc::new(Mutex::new(None)))?;
+    let camera = camera::open(
+        &source,
+        &nodes,
+        &args.scene.options(),
+        Arc::new(Mutex::new(None)),
+    )?;
     let result = teach(&args, &bundle, &page, camera);
     page.linger(Duration::from_secs_f64(args.linger));
     result

@@ -9,12 +9,14 @@ use gpsort_cloud::Cloud;
 use gpsort_sort::live::Camera;
 use gpsort_sort::perception::BoxError;
 
-use crate::cmd::input::SceneArgs;
+use gpsort_cloud::io::scene::SceneOptions;
+
+use crate::Error;
 
 /// Frames arriving in a folder.
 pub struct FolderCamera {
     dir: PathBuf,
-    scene: SceneArgs,
+    scene: SceneOptions,
     /// The newest frame handed on: only files after it count as new.
     last: Option<(SystemTime, PathBuf)>,
     /// Files that could not be read, so each is reported once.
@@ -24,12 +26,12 @@ pub struct FolderCamera {
 impl FolderCamera {
     /// Watch `dir`; frames are read as `scene` says (intrinsics, frame convention). The first
     /// frame is the newest one already there, if any.
-    pub fn new(dir: &Path, scene: SceneArgs) -> anyhow::Result<FolderCamera> {
+    pub fn new(dir: &Path, scene: SceneOptions) -> Result<FolderCamera, Error> {
         if !dir.is_dir() {
-            anyhow::bail!(
-                "{}: not a folder (give --live FOLDER, ros1:TOPIC, ros2:TOPIC or a recording FILE.mcap|FILE.bag[:/TOPIC])",
+            return Err(Error::Source(format!(
+                "{}: not a folder (a source is a FOLDER, ros1:TOPIC, ros2:TOPIC or a recording FILE.mcap|FILE.bag[:/TOPIC])",
                 dir.display()
-            );
+            )));
         }
         let mut camera = FolderCamera {
             dir: dir.to_owned(),
@@ -37,7 +39,9 @@ impl FolderCamera {
             last: None,
             bad: Vec::new(),
         };
-        let existing = camera.new_frames().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let existing = camera
+            .new_frames()
+            .map_err(|e| Error::Source(e.to_string()))?;
         if existing.len() > 1 {
             // Start from the newest frame already there, not a backlog.
             camera.last = existing.get(existing.len() - 2).cloned();
@@ -60,7 +64,7 @@ impl FolderCamera {
         Ok(frames)
     }
 
-    fn read(&self, path: &Path) -> anyhow::Result<Cloud> {
+    fn read(&self, path: &Path) -> Result<Cloud, gpsort_cloud::io::scene::SceneError> {
         Ok(self.scene.load(path)?.camera)
     }
 }
@@ -103,7 +107,7 @@ impl Camera for FolderCamera {
                     Err(e) => {
                         // A bad frame is skipped, never the end of the loop.
                         if !self.bad.contains(&path) {
-                            tracing::warn!("skipping frame {}: {e:#}", path.display());
+                            tracing::warn!("skipping frame {}: {e}", path.display());
                             self.bad.push(path);
                         }
                     }

@@ -3,9 +3,6 @@
 //! (the view coloured by class, the one instruction now, buttons for done / could not / that is
 //! not what I see); at the end the log, a picture per instruction and a summary are written.
 
-pub mod camera;
-pub mod folder;
-
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -22,9 +19,9 @@ use gpsort_sort::perception::BoxError;
 use gpsort_sort::{Detection, EpisodeConfig, Perception, run_episode};
 use serde::Serialize;
 
-use self::camera::{Nodes, Source};
 use super::sort::Args;
 use gpsort_compose::study;
+use gpsort_live::camera::{self, Nodes, Source};
 use gpsort_live::page::{self, ObjectRow, Page};
 use gpsort_live::robot::{InputFrame, Ros2Robot};
 
@@ -96,7 +93,7 @@ pub fn run(args: Args, live: &str) -> Result<()> {
         )?)),
         _ => Hand::Person(page.operator(stop)),
     };
-    let camera = camera::open(&source, &nodes, &args.scene_input, frame.clone())?;
+    let camera = camera::open(&source, &nodes, &args.scene_input.options(), frame.clone())?;
     let result = run.go(camera, hand);
     page.linger(Duration::from_secs_f64(args.linger));
     drop(page);

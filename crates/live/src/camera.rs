@@ -1,26 +1,30 @@
-//! Where a live run's frames come from (`--live`: a folder, `ros1:TOPIC`, `ros2:TOPIC`, or a
-//! recording `FILE.mcap|FILE.bag[:TOPIC]`), as the loop's [`Camera`]; shared by `sort --live`
-//! and `teach`.
+//! Where a live run's frames come from — a folder, `ros1:TOPIC`, `ros2:TOPIC`, or a recording
+//! `FILE.mcap|FILE.bag[:TOPIC]` — as the loop's [`Camera`]; `gpsort sort --live` and `gpsort
+//! teach` name the source the same way.
 
 use std::path::Path;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
 use gpsort_cloud::Cloud;
+use gpsort_cloud::frame::Convention;
+use gpsort_cloud::io::scene::SceneOptions;
 use gpsort_ros::ros1;
 use gpsort_ros::ros2::{Ros2Config, Ros2Node};
 use gpsort_ros::staged::Next;
 use gpsort_sort::live::Camera;
 use gpsort_sort::perception::BoxError;
 
-use super::folder::FolderCamera;
-use crate::cmd::input::{FrameArg, SceneArgs};
-use gpsort_live::robot::InputFrame;
+use crate::Error;
+use crate::folder::FolderCamera;
+use crate::robot::InputFrame;
 
 /// Where frames come from, as `--live` names it.
 pub enum Source<'a> {
+    /// A folder frames arrive in.
     Folder(&'a Path),
+    /// A ROS 1 PointCloud2 topic.
     Ros1(&'a str),
+    /// A ROS 2 PointCloud2 topic.
     Ros2(&'a str),
     /// A ROS 1 bag or ROS 2 MCAP file, and the PointCloud2 topic (`None`: its only one).
     Recording(&'a Path, Option<&'a str>),
@@ -53,23 +57,26 @@ impl Source<'_> {
 /// The middleware nodes of a live run, started once and kept for its length: ROS 1 for a
 /// `ros1:` source, ROS 2 for a `ros2:` source or a robot on ROS 2 (one node serves both).
 pub struct Nodes {
+    /// The ROS 1 node, for a `ros1:` source.
     pub ros1: Option<ros1::Node>,
+    /// The ROS 2 node, for a `ros2:` source or a robot on ROS 2.
     pub ros2: Option<Ros2Node>,
 }
 
 impl Nodes {
     /// The nodes `source` (and a ROS 2 robot, if `ros2_robot`) needs, named `name`.
-    pub fn start(source: &Source, ros2_robot: bool, name: &str) -> Result<Nodes> {
+    pub fn start(source: &Source, ros2_robot: bool, name: &str) -> Result<Nodes, Error> {
+        let failed = |what: &str, e: &dyn std::fmt::Display| Error::Source(format!("{what}: {e}"));
         let ros1 = match source {
             Source::Ros1(_) => Some(
                 ros1::Node::start(ros1::NodeConfig::from_env(name))
-                    .context("starting the ROS 1 node")?,
+                    .map_err(|e| failed("starting the ROS 1 node", &e))?,
             ),
             _ => None,
         };
         let ros2 = if matches!(source, Source::Ros2(_)) || ros2_robot {
-            let cfg = Ros2Config::from_env(name)?;
-            Some(Ros2Node::start(cfg).context("starting the ROS 2 node")?)
+            let cfg = Ros2Config::from_env(name).map_err(|e| failed("the ROS 2 settings", &e))?;
+            Some(Ros2Node::start(cfg).map_err(|e| failed("starting the ROS 2 node", &e))?)
         } else {
             None
         };
@@ -83,21 +90,26 @@ impl Nodes {
 pub fn open<'n>(
     source: &Source,
     nodes: &'n Nodes,
-    scene: &SceneArgs,
+    scene: &SceneOptions,
     input_frame: InputFrame,
-) -> Result<Box<dyn Camera + 'n>> {
-    let out = no_outputs();
+) -> Result<Box<dyn Camera + 'n>, Error> {
+    let out = gpsort_ros::serve::Outputs::none();
+    let subscribing = |topic: &str, e: &dyn std::fmt::Display| {
+        Error::Source(format!("subscribing to {topic}: {e}"))
+    };
     Ok(match source {
         Source::Folder(dir) => Box::new(FolderCamera::new(dir, scene.clone())?),
         Source::Ros1(topic) => {
             let node = nodes.ros1.as_ref().expect("started for a ros1 source");
-            let next = gpsort_ros::serve::ros1_source(node, topic, &out, None)?;
+            let next = gpsort_ros::serve::ros1_source(node, topic, &out, None)
+                .map_err(|e| subscribing(topic, &e))?;
             let name = format!("ROS 1 topic {topic}");
             Box::new(RosCamera::new(next, name, scene.frame, input_frame))
         }
         Source::Ros2(topic) => {
             let node = nodes.ros2.as_ref().expect("started for a ros2 source");
-            let (next, _) = gpsort_ros::serve::ros2_source(node, topic, &out, None)?;
+            let (next, _) = gpsort_ros::serve::ros2_source(node, topic, &out, None)
+                .map_err(|e| subscribing(topic, &e))?;
             let name = format!("ROS 2 topic {topic}");
             Box::new(RosCamera::new(next, name, scene.frame, input_frame))
         }
@@ -119,7 +131,7 @@ pub fn open<'n>(
 pub struct RecordingCamera {
     recording: gpsort_ros::Recording,
     name: String,
-    frame: FrameArg,
+    frame: Option<Convention>,
     input_frame: InputFrame,
     /// Frames handed on.
     frames: u64,
@@ -129,19 +141,19 @@ pub struct RecordingCamera {
 
 impl RecordingCamera {
     /// Open `path`, reading `topic` (`None`: the recording's only PointCloud2 topic), whose
-    /// clouds are in convention `frame`.
+    /// clouds are in convention `frame` (`None`: detected per frame).
     pub fn open(
         path: &Path,
         topic: Option<&str>,
-        frame: FrameArg,
+        frame: Option<Convention>,
         input_frame: InputFrame,
-    ) -> Result<RecordingCamera> {
+    ) -> Result<RecordingCamera, Error> {
         let selection = gpsort_ros::Selection {
             topic: topic.map(str::to_string),
             range: None,
         };
         let recording = gpsort_ros::Recording::open(path, &selection)
-            .with_context(|| format!("opening the recording {}", path.display()))?;
+            .map_err(|e| Error::Source(format!("opening the recording {}: {e}", path.display())))?;
         let name = format!("recording {} ({})", path.display(), recording.topic());
         Ok(RecordingCamera {
             recording,
@@ -162,9 +174,9 @@ impl Camera for RecordingCamera {
         loop {
             match self.recording.next() {
                 Some(Ok(frame)) => {
-                    let scene = SceneArgs {
+                    let scene = SceneOptions {
                         frame: self.frame,
-                        ..Default::default()
+                        ..SceneOptions::default()
                     };
                     let (convention, _) = scene
                         .convention(Path::new(&self.name), &frame.cloud)
@@ -193,30 +205,19 @@ impl Camera for RecordingCamera {
     }
 }
 
-/// Nothing published: a live run only reads its topic.
-pub fn no_outputs() -> gpsort_ros::serve::Outputs<'static> {
-    gpsort_ros::serve::Outputs {
-        ros1: None,
-        ros2: None,
-        live: None,
-        record: None,
-        table_colour: gpsort_show::palette::TABLE,
-        other_colour: gpsort_show::palette::UNLABELLED,
-    }
-}
-
 /// A live topic as the loop's camera.
 pub struct RosCamera<F> {
     next: F,
     name: String,
-    frame: FrameArg,
+    frame: Option<Convention>,
     /// The latest frame's `frame_id` and move into gpsort's camera frame, for the robot.
     input_frame: InputFrame,
 }
 
 impl<F: FnMut() -> Next> RosCamera<F> {
-    /// A camera over `next`, whose clouds are in convention `frame`.
-    pub fn new(next: F, name: String, frame: FrameArg, input_frame: InputFrame) -> Self {
+    /// A camera over `next`, whose clouds are in convention `frame` (`None`: detected per
+    /// frame).
+    pub fn new(next: F, name: String, frame: Option<Convention>, input_frame: InputFrame) -> Self {
         RosCamera {
             next,
             name,
@@ -232,9 +233,9 @@ impl<F: FnMut() -> Next> Camera for RosCamera<F> {
         loop {
             match (self.next)() {
                 Next::Frame(input) => {
-                    let scene = SceneArgs {
+                    let scene = SceneOptions {
                         frame: self.frame,
-                        ..Default::default()
+                        ..SceneOptions::default()
                     };
                     let (convention, _) = scene
                         .convention(Path::new(&self.name), &input.cloud)
