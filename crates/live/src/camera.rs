@@ -260,3 +260,35 @@ impl<F: FnMut() -> Next> Camera for RosCamera<F> {
         self.name.clone()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_source_is_named_as_live_names_it() {
+        assert!(matches!(
+            Source::of("ros1:/camera/points"),
+            Source::Ros1("/camera/points")
+        ));
+        assert!(matches!(
+            Source::of("ros2:/points"),
+            Source::Ros2("/points")
+        ));
+        let dir = tempfile::tempdir().unwrap();
+        let bag = dir.path().join("table.mcap");
+        std::fs::write(&bag, b"not yet a recording").unwrap();
+        let arg = bag.display().to_string();
+        assert!(matches!(Source::of(&arg), Source::Recording(p, None) if p == bag));
+        // FILE:/TOPIC: the topic keeps its slash.
+        let with_topic = format!("{arg}:/camera/depth/points");
+        assert!(matches!(
+            Source::of(&with_topic),
+            Source::Recording(p, Some("/camera/depth/points")) if p == bag
+        ));
+        // Anything else is a folder (whether it exists is the folder camera's to say).
+        let folder = dir.path().display().to_string();
+        assert!(matches!(Source::of(&folder), Source::Folder(_)));
+        assert!(matches!(Source::of("frames/"), Source::Folder(_)));
+    }
+}

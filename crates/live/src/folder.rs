@@ -125,3 +125,76 @@ impl Camera for FolderCamera {
         format!("folder {}", self.dir.display())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_finished_depth_frames_and_clouds_are_frames() {
+        for yes in ["a.pcd", "B.PLY", "x-depth.png", "frame0001.png"] {
+            assert!(is_frame(Path::new(yes)), "{yes}");
+        }
+        for no in [
+            ".a.pcd.tmp1234",
+            "a.pcd~",
+            "a.pcd.tmp",
+            "x-color.png",
+            "x-colour.png",
+            "x-rgb.png",
+            "x-mask.png",
+            "x-labels.png",
+            "notes.txt",
+            "x-intrinsics.json",
+        ] {
+            assert!(!is_frame(Path::new(no)), "{no}");
+        }
+    }
+
+    #[test]
+    fn frames_arriving_are_handed_on_oldest_first_and_a_bad_one_is_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut camera = FolderCamera::new(dir.path(), SceneOptions::default()).unwrap();
+        assert!(
+            camera
+                .next_frame(Duration::from_millis(20))
+                .unwrap()
+                .is_none()
+        );
+        let cloud = |z: f32| Cloud::organized(2, 1, vec![[0.0, 0.0, z], [0.1, 0.0, z]]);
+        let write = |name: &str, c: &Cloud| {
+            gpsort_cloud::io::pcd::write(
+                &dir.path().join(name),
+                c,
+                gpsort_cloud::io::PcdEncoding::Binary,
+            )
+            .unwrap();
+            // Distinct modification times, whatever the file system's resolution.
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        write("f1.pcd", &cloud(1.0));
+        std::fs::write(dir.path().join("f2.pcd"), b"not a cloud").unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        write("f3.pcd", &cloud(2.0));
+        let z = |c: Option<Cloud>| c.unwrap().point(0).unwrap()[2];
+        assert_eq!(z(camera.next_frame(Duration::from_secs(1)).unwrap()), 1.0);
+        assert_eq!(z(camera.next_frame(Duration::from_secs(1)).unwrap()), 2.0);
+        assert!(camera.bad.iter().any(|p| p.ends_with("f2.pcd")));
+        assert!(
+            camera
+                .next_frame(Duration::from_millis(20))
+                .unwrap()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn a_missing_folder_is_refused_naming_it() {
+        let e = FolderCamera::new(Path::new("/no/such/folder"), SceneOptions::default());
+        let e = e.err().unwrap().to_string();
+        assert!(
+            e.contains("/no/such/folder") && e.contains("not a folder"),
+            "{e}"
+        );
+    }
+}
