@@ -174,17 +174,13 @@ impl Camera for RecordingCamera {
         loop {
             match self.recording.next() {
                 Some(Ok(frame)) => {
-                    let scene = SceneOptions {
-                        frame: self.frame,
-                        ..SceneOptions::default()
-                    };
-                    let (convention, _) = scene
-                        .convention(Path::new(&self.name), &frame.cloud)
-                        .map_err(|e| e.to_string())?;
-                    let (cloud, to_camera) =
-                        gpsort_cloud::frame::to_camera(&frame.cloud, convention);
-                    *self.input_frame.lock().expect("frame lock") =
-                        Some((frame.header.frame_id.clone(), to_camera));
+                    let cloud = in_camera_frame(
+                        &self.name,
+                        self.frame,
+                        &frame.cloud,
+                        &frame.header.frame_id,
+                        &self.input_frame,
+                    )?;
                     self.frames += 1;
                     return Ok(Some(cloud));
                 }
@@ -203,6 +199,28 @@ impl Camera for RecordingCamera {
     fn name(&self) -> String {
         self.name.clone()
     }
+}
+
+/// A message's `cloud` in gpsort's camera frame: its convention `frame` (`None`: detected),
+/// and its `frame_id` with the move into the camera frame kept in `input_frame` for the robot.
+/// `source` names the camera in errors.
+fn in_camera_frame(
+    source: &str,
+    frame: Option<Convention>,
+    cloud: &Cloud,
+    frame_id: &str,
+    input_frame: &InputFrame,
+) -> Result<Cloud, BoxError> {
+    let scene = SceneOptions {
+        frame,
+        ..SceneOptions::default()
+    };
+    let (convention, _) = scene
+        .convention(Path::new(source), cloud)
+        .map_err(|e| e.to_string())?;
+    let (cloud, to_camera) = gpsort_cloud::frame::to_camera(cloud, convention);
+    *input_frame.lock().expect("frame lock") = Some((frame_id.to_string(), to_camera));
+    Ok(cloud)
 }
 
 /// A live topic as the loop's camera.
@@ -233,18 +251,14 @@ impl<F: FnMut() -> Next> Camera for RosCamera<F> {
         loop {
             match (self.next)() {
                 Next::Frame(input) => {
-                    let scene = SceneOptions {
-                        frame: self.frame,
-                        ..SceneOptions::default()
-                    };
-                    let (convention, _) = scene
-                        .convention(Path::new(&self.name), &input.cloud)
-                        .map_err(|e| e.to_string())?;
-                    let (cloud, to_camera) =
-                        gpsort_cloud::frame::to_camera(&input.cloud, convention);
-                    *self.input_frame.lock().expect("frame lock") =
-                        Some((input.header.frame_id.clone(), to_camera));
-                    return Ok(Some(cloud));
+                    return in_camera_frame(
+                        &self.name,
+                        self.frame,
+                        &input.cloud,
+                        &input.header.frame_id,
+                        &self.input_frame,
+                    )
+                    .map(Some);
                 }
                 Next::Skip(why) => tracing::warn!("{}: skipping a message: {why}", self.name),
                 Next::End => return Err(format!("{} ended", self.name).into()),
