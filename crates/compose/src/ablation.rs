@@ -106,7 +106,7 @@ pub struct Outcome {
     pub gp_took: Duration,
 }
 
-/// The variants: the paper's design (hard-max, 256 words, isotropic) and one change at a time.
+/// The variants: the main models' design (first) and one change at a time.
 pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
     let base = Variant {
         group: Group::Encoder,
@@ -116,8 +116,11 @@ pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
         shape: cfg.shape,
     };
     let mut out = Vec::new();
-    for name in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
-        let encoder: Encoder = name.parse().expect("the encoders' own names");
+    let others = ["hard-max", "hard-sum", "hard-sqrt", "llc-max", "llc-sum"]
+        .map(|name| name.parse::<Encoder>().expect("the encoders' own names"))
+        .into_iter()
+        .filter(|e| e.to_string() != base.encoder.to_string());
+    for encoder in std::iter::once(base.encoder).chain(others) {
         out.push(Variant {
             encoder,
             ..base.clone()

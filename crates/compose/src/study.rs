@@ -103,7 +103,10 @@ impl StudyConfig {
             elevations: if quick { vec![30.0] } else { vec![20.0, 40.0] },
             codebook_k: 256,
             sample_per_view: if quick { 60 } else { 150 },
-            encoder: Encoder::HardMax,
+            // The histogram's square root: chosen on the training data's held-out figures
+            // (turntable and clutter accuracy, novelty AUROC) over the paper's presence
+            // vector; measured in docs/classify.md ("Hellinger codes").
+            encoder: Encoder::HardSqrt,
             gp_restarts: if quick { 0 } else { 1 },
             // gpsort's design; the paper's (Bag-of-Words alone) is an ablation row.
             shape: true,

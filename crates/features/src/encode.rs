@@ -4,6 +4,10 @@
 //! - `hard-max`: each descriptor votes for its nearest word; a word's value is 1 if any
 //!   descriptor chose it (the paper's "words" read literally: a presence vector);
 //! - `hard-sum`: the same votes counted (the classic histogram);
+//! - `hard-sqrt`: that histogram's square root (the Hellinger map: Euclidean distance between
+//!   two codes is then the Hellinger distance between the histograms, which weighs a word a
+//!   few stray descriptors fall on far less than presence does, and a dominant word less than
+//!   the plain histogram does);
 //! - `llc-max` / `llc-sum`: locality-constrained linear coding (Wang et al., CVPR 2010, their
 //!   approximate solver): each descriptor is reconstructed from its `knn` nearest words by
 //!   least squares with the weights summing to 1, regularised by `beta · trace`; the codes are
@@ -20,13 +24,16 @@ use crate::llc::LlcBlock;
 use crate::nearest::{MAX_M, ROWS, Table, nearest_exact};
 use crate::prune::{BlockSearch, DIMS};
 
-/// An encoder, selectable by name (`"hard-max"`, `"hard-sum"`, `"llc-max"`, `"llc-sum"`).
+/// An encoder, selectable by name (`"hard-max"`, `"hard-sum"`, `"hard-sqrt"`, `"llc-max"`,
+/// `"llc-sum"`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Encoder {
     /// Nearest word, max pooling (presence).
     HardMax,
     /// Nearest word, sum pooling (histogram).
     HardSum,
+    /// Nearest word, sum pooling, square root (Hellinger).
+    HardSqrt,
     /// LLC codes, max pooling.
     LlcMax {
         /// Nearest words per descriptor (the authors use 5).
@@ -49,6 +56,7 @@ impl std::str::FromStr for Encoder {
         match s.to_ascii_lowercase().as_str() {
             "hard-max" => Ok(Encoder::HardMax),
             "hard-sum" => Ok(Encoder::HardSum),
+            "hard-sqrt" => Ok(Encoder::HardSqrt),
             "llc-max" | "llc" => Ok(Encoder::LlcMax { knn: 5, beta: 1e-4 }),
             "llc-sum" => Ok(Encoder::LlcSum { knn: 5, beta: 1e-4 }),
             _ => Err(Error::UnknownEncoder(s.to_string())),
@@ -61,9 +69,23 @@ impl std::fmt::Display for Encoder {
         f.write_str(match self {
             Encoder::HardMax => "hard-max",
             Encoder::HardSum => "hard-sum",
+            Encoder::HardSqrt => "hard-sqrt",
             Encoder::LlcMax { .. } => "llc-max",
             Encoder::LlcSum { .. } => "llc-sum",
         })
+    }
+}
+
+impl Encoder {
+    /// What the encoder does, in words (for reports).
+    pub fn words(&self) -> &'static str {
+        match self {
+            Encoder::HardMax => "hard assignment with max pooling (presence)",
+            Encoder::HardSum => "hard assignment with sum pooling (histogram)",
+            Encoder::HardSqrt => "hard assignment, the histogram's square root (Hellinger)",
+            Encoder::LlcMax { .. } => "LLC codes with max pooling",
+            Encoder::LlcSum { .. } => "LLC codes with sum pooling",
+        }
     }
 }
 
@@ -93,7 +115,7 @@ impl Encoder {
         }
         let m = self.check(codebook, rows)?;
         let step = CHUNK * codebook.dim();
-        let code = if rows.len() <= step {
+        let mut code = if rows.len() <= step {
             self.pool(codebook, rows, m)
         } else {
             let parts: Vec<Vec<f64>> = rows
@@ -110,6 +132,9 @@ impl Encoder {
             }
             code
         };
+        if matches!(self, Encoder::HardSqrt) {
+            code.iter_mut().for_each(|v| *v = v.sqrt());
+        }
         let norm = code.iter().map(|v| v * v).sum::<f64>().sqrt();
         Ok(code
             .into_iter()
@@ -123,7 +148,7 @@ impl Encoder {
     fn pool(&self, codebook: &Codebook, rows: &[f32], m: usize) -> Vec<f64> {
         let arch = pulp::Arch::new();
         match self {
-            Encoder::HardMax | Encoder::HardSum => arch.dispatch(PoolJob::<false> {
+            Encoder::HardMax | Encoder::HardSum | Encoder::HardSqrt => arch.dispatch(PoolJob::<false> {
                 encoder: self,
                 codebook,
                 rows,
@@ -154,7 +179,7 @@ impl Encoder {
             return Err(Error::NonFinite { row: pos / dim });
         }
         match *self {
-            Encoder::HardMax | Encoder::HardSum => Ok(1),
+            Encoder::HardMax | Encoder::HardSum | Encoder::HardSqrt => Ok(1),
             Encoder::LlcMax { knn, beta } | Encoder::LlcSum { knn, beta } => {
                 if knn == 0 || knn > codebook.k().min(MAX_KNN) || beta.is_nan() || beta <= 0.0 {
                     return Err(Error::BadParameter {
@@ -310,6 +335,11 @@ mod tests {
             assert!((g - w).abs() < 1e-6);
         }
         assert_eq!(Encoder::HardSum.encode(&cb, &[]).unwrap(), vec![0.0; 4]);
+        // Hellinger: √3 and √1 over √(3 + 1).
+        let sqrt = Encoder::HardSqrt.encode(&cb, &rows).unwrap();
+        for (g, w) in sqrt.iter().zip([(0.75f32).sqrt(), 0.5, 0.0, 0.0]) {
+            assert!((g - w).abs() < 1e-6);
+        }
     }
 
     /// The `m` nearest words by brute force in f64 (ties to the lower index).

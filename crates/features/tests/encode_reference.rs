@@ -108,6 +108,7 @@ fn encoders_match_brute_force_on_real_fpfh() {
             hard_checked += 1;
         }
         for (enc, want, tol) in [
+            ("hard-sqrt", normalised(sum.iter().map(|c: &f64| c.sqrt()).collect()), 1e-6),
             ("hard-sum", normalised(sum), 1e-6),
             ("hard-max", normalised(max), 1e-6),
             ("llc-sum", normalised(lsum), 1e-5),
@@ -154,7 +155,7 @@ fn codes_do_not_depend_on_the_number_of_threads() {
             .build()
             .unwrap()
     };
-    for enc in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
+    for enc in ["hard-max", "hard-sum", "hard-sqrt", "llc-max", "llc-sum"] {
         let e: Encoder = enc.parse().unwrap();
         let one = pool(1).install(|| e.encode(&cb, &rows).unwrap());
         for threads in [2, 3, 8] {

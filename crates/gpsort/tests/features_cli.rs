@@ -142,7 +142,7 @@ fn codebook_and_encode_over_a_dataset() {
         .success();
     assert_eq!(std::fs::read(&cb).unwrap(), std::fs::read(&cb2).unwrap());
 
-    for encoder in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
+    for encoder in ["hard-max", "hard-sum", "hard-sqrt", "llc-max", "llc-sum"] {
         let codes = dir.path().join(format!("{encoder}.csv"));
         gpsort()
             .arg("encode")

@@ -20,14 +20,20 @@ pub fn section(
     sweep_scenes: usize,
 ) -> Result<()> {
     report.section("Ablations: what decides the design");
+    let main = outcomes.first().map(|o| o.variant.encoder);
     report.paragraph(&format!(
-        "Each variant changes one choice of the main models' design (the first row: hard \
-         assignment with max pooling, 256 words, isotropic RBF kernel, and the view's shape \
-         above the table appended to the code unless the row says otherwise; the paper's \
-         design is the Bag-of-Words alone, the \"descriptor\" row), learns its own codebook when its size \
+        "Each variant changes one choice of the main models' design (the first row: {}, \
+         isotropic RBF kernel, and the view's shape above the table appended to the code unless \
+         the row says otherwise; the paper's design is hard assignment with max pooling and the \
+         Bag-of-Words alone), learns its own codebook when its size \
          differs, optimises the GP's hyper-parameters by evidence and the SVM's C and γ by \
          cross-validation, and is scored on every unseen test view. The variants train on \
          {subset}{}.",
+        main.map_or("—".to_string(), |e| format!(
+            "{}, {} words",
+            e.words(),
+            outcomes[0].variant.k
+        )),
         if subset.starts_with("all") {
             ""
         } else {
@@ -65,8 +71,8 @@ pub fn section(
 
 /// Accuracy against the number of words, for both classifiers.
 fn codebook_plot(report: &mut Report, outcomes: &[Outcome]) -> Result<()> {
-    // The paper's design is the encoder group's hard-max row; it is also the 256-word point.
-    let base = outcomes.iter().find(|o| o.variant.group == Group::Encoder);
+    // The main design is the first row; it is also the point of its codebook size.
+    let base = outcomes.first().filter(|o| o.variant.group == Group::Encoder);
     let mut sized: Vec<&Outcome> = outcomes
         .iter()
         .filter(|o| o.variant.group == Group::CodebookSize)
@@ -114,7 +120,10 @@ fn codebook_plot(report: &mut Report, outcomes: &[Outcome]) -> Result<()> {
         "ablation-codebook",
         &img,
         "accuracy against codebook size",
-        "Hard assignment, max pooling; bands: Wilson 95% intervals.",
+        &format!(
+            "{}; bands: Wilson 95% intervals.",
+            base.map_or("—".to_string(), |o| o.variant.encoder.words().to_string())
+        ),
     )?;
     Ok(())
 }
@@ -196,3 +205,4 @@ fn tau_sweep(
     )?;
     Ok(())
 }
+

@@ -19,7 +19,7 @@ pub struct Args {
     /// Codebook from `gpsort codebook build`.
     #[arg(long)]
     codebook: PathBuf,
-    /// hard-max, hard-sum, llc-max or llc-sum.
+    /// hard-max, hard-sum, hard-sqrt, llc-max or llc-sum.
     #[arg(long, default_value = "llc-max")]
     encoder: Encoder,
     /// Output CSV: view, then one value per word.
