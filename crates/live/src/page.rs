@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use gpsort_sort::live::{Answer, Instruction, Operator, Status};
 use gpsort_sort::perception::BoxError;
+use gpsort_sort::{Detection, Summary};
 use serde::{Deserialize, Serialize};
 
 const PAGE: &str = include_str!("operator.html");
@@ -31,6 +32,29 @@ pub struct ObjectRow {
     pub novelty: Option<f64>,
     /// Points in view.
     pub points: usize,
+}
+
+impl ObjectRow {
+    /// The page's row of one object, by the rule every output follows
+    /// ([`Detection::summary`](gpsort_sort::Detection::summary)); an object called unknown
+    /// shows what it is most like, and no confidence.
+    pub fn of(s: &Summary) -> Self {
+        ObjectRow {
+            number: s.id,
+            label: s.name(),
+            confidence: if s.is_called() { s.probability } else { 0.0 },
+            novelty: s.novelty,
+            points: s.points,
+        }
+    }
+
+    /// The rows of every detection of a view, numbered as in its picture.
+    pub fn all(detections: &[Detection], classes: &[String]) -> Vec<Self> {
+        gpsort_sort::summaries(detections, classes)
+            .iter()
+            .map(ObjectRow::of)
+            .collect()
+    }
 }
 
 /// Everything the page shows.

@@ -6,7 +6,7 @@
 //! figures) and the model directory. The sections live in their own modules: [`real`] (the
 //! simulated numbers beside the real ones) and [`ablation`] (the design ablations and τ);
 //! [`pictures`] turns detections into the objects of a picture, for the report and for the
-//! commands that draw a classified scene.
+//! commands that draw a classified scene; [`classified`] writes a classified scene's files.
 //!
 //! It knows every stage through `gpsort-compose` and draws through `gpsort-show`. It must not
 //! know about transport or the command line (`gpsort-ros`, argument parsing): the binary maps
@@ -14,6 +14,7 @@
 //! this crate reports to.
 
 pub mod ablation;
+pub mod classified;
 pub mod demo;
 pub mod pictures;
 pub mod real;

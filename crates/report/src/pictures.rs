@@ -4,26 +4,36 @@
 
 use gpsort_cloud::Cloud;
 use gpsort_show::{ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View};
-use gpsort_sort::Detection;
+use gpsort_sort::{Detection, Summary};
 use gpsort_sort::live::Instruction;
 
-/// Each detection as a picture's object: coloured by its most probable class, shaded by its
-/// confidence, labelled "class 0.93".
+/// Each detection as a picture's object, named by [`Detection::summary`]'s rule: an object
+/// called a class is coloured by it, shaded by its confidence and labelled "mug 0.93"; one
+/// called unknown is drawn in the unknown colour and labelled "unknown (most like mug)".
 pub fn object_views<'a>(detections: &'a [Detection], classes: &[String]) -> Vec<ObjectView<'a>> {
     detections
         .iter()
-        .map(|d| {
-            let (c, p) = d.belief.best();
+        .enumerate()
+        .map(|(i, d)| {
+            let s = d.summary(i + 1, classes);
             ObjectView {
                 points: &d.pixels,
-                label: Label::Class {
-                    index: c,
-                    confidence: Some(p as f32),
-                },
-                text: format!("{} {:.2}", classes[c], p),
+                label: label_of(&s),
+                text: s.label(),
             }
         })
         .collect()
+}
+
+/// How a summarised object is coloured.
+fn label_of(s: &Summary) -> Label {
+    match s.called {
+        Some(index) => Label::Class {
+            index,
+            confidence: Some(s.probability as f32),
+        },
+        None => Label::Unknown,
+    }
 }
 
 /// The view coloured by class, the instruction's object marked; `None` for an unorganized
@@ -43,19 +53,15 @@ pub fn instruction_picture(
         .iter()
         .enumerate()
         .map(|(i, d)| {
-            let (c, p) = d.belief.best();
+            let s = d.summary(i + 1, classes);
             let target = instruction.filter(|ins| ins.pixels == d.pixels);
-            let text = match (target, d.belief.called()) {
-                (Some(ins), _) => format!(">> #{} {} {p:.2} <<", ins.track, classes[c]),
-                (None, Some(_)) => format!("{} {} {p:.2}", i + 1, classes[c]),
-                (None, None) => format!("{} unknown", i + 1),
+            let text = match target {
+                Some(ins) => format!(">> #{} {} <<", ins.track, s.label()),
+                None => format!("{} {}", s.id, s.label()),
             };
             ObjectView {
                 points: &d.pixels,
-                label: Label::Class {
-                    index: c,
-                    confidence: Some(p as f32),
-                },
+                label: label_of(&s),
                 text,
             }
         })

@@ -26,6 +26,6 @@ pub mod tracker;
 
 pub use belief::Belief;
 pub use episode::{Episode, EpisodeConfig, Outcome, Step, run_episode};
-pub use perception::{Detection, Perception};
+pub use perception::{Detection, Perception, Summary, summaries};
 pub use policy::{Decision, Policy, PolicyKind, ViewModel};
 pub use table::{Bin, Table};

@@ -16,15 +16,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
 use gpsort_ros::McapRecorder;
-use gpsort_segment::Segmentation;
-use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, View, semantic_picture};
-use gpsort_sort::Detection;
+use gpsort_show::ClassPalette;
+use gpsort_sort::{Summary, summaries};
 use serde::Serialize;
 
-use super::input::{SceneArgs, write_id_png};
+use super::input::SceneArgs;
 use super::labelling::labelling_of;
 use super::recording::{RecordingArgs, for_each_frame, per_message_path};
 use gpsort_compose::study;
@@ -83,26 +81,6 @@ fn parse_up(s: &str) -> Result<[f32; 3], String> {
     Ok(up)
 }
 
-/// One object of the JSON output (the interface scripts rely on: `docs/io.md`).
-#[derive(Serialize)]
-struct ObjectReport {
-    /// 1, 2, … in the order of the output; the value of its pixels in PREFIX.labels.png.
-    id: usize,
-    points: usize,
-    /// In the input's frame.
-    centroid: [f32; 3],
-    /// The most probable class, or `unknown` when the object is like none of them.
-    class: String,
-    probability: f64,
-    probabilities: Vec<(String, f64)>,
-    /// How unlike the training views, as a multiple of the calibrated threshold (above 1:
-    /// unknown); null for a model without novelty calibration.
-    novelty: Option<f64>,
-    /// False for a fragment or a piece too thin to describe: no evidence, so no class.
-    described: bool,
-    latent_variance: Option<f64>,
-}
-
 /// One message of a recording, as a JSON line.
 #[derive(Serialize)]
 struct MessageReport<'a> {
@@ -112,36 +90,10 @@ struct MessageReport<'a> {
     frame_id: &'a str,
     width: usize,
     height: usize,
-    objects: &'a [ObjectReport],
+    objects: &'a [Summary],
 }
 
-fn reports(detections: &[Detection], classes: &[String]) -> Vec<ObjectReport> {
-    detections
-        .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            let (_, p) = d.belief.best();
-            let class = d.belief.called_name(classes).to_string();
-            ObjectReport {
-                id: i + 1,
-                points: d.pixels.len(),
-                centroid: d.centroid,
-                class,
-                probability: p,
-                probabilities: classes
-                    .iter()
-                    .cloned()
-                    .zip(d.belief.proba.clone())
-                    .collect(),
-                novelty: d.belief.novelty,
-                described: d.belief.views > 0,
-                latent_variance: d.belief.latent_var,
-            }
-        })
-        .collect()
-}
-
-fn print_table(title: &str, objects: &[ObjectReport]) {
+fn print_table(title: &str, objects: &[Summary]) {
     println!("{title}: {} objects", objects.len());
     for o in objects {
         let probs: Vec<String> = o
@@ -158,61 +110,6 @@ fn print_table(title: &str, objects: &[ObjectReport]) {
             probs.join(", ")
         );
     }
-}
-
-/// Where the coloured clouds and the picture went.
-struct Written {
-    pcd: PathBuf,
-    ply: PathBuf,
-    /// `None` for an unorganized cloud (no sensor-view picture).
-    png: Option<PathBuf>,
-}
-
-/// Write `pcd`, `ply` (the cloud coloured by class) and, for organized clouds, `png`.
-#[allow(clippy::too_many_arguments)]
-fn write_outputs(
-    cloud: &Cloud,
-    seg: &Segmentation,
-    detections: &[Detection],
-    objects: &[ObjectReport],
-    palette: &ClassPalette,
-    pcd: PathBuf,
-    ply: PathBuf,
-    png: PathBuf,
-) -> Result<Written> {
-    let table = seg.table_indices();
-    let views: Vec<ObjectView> = detections
-        .iter()
-        .zip(objects)
-        .map(|(d, o)| ObjectView {
-            points: &d.pixels,
-            label: Label::Class {
-                index: d.belief.best().0,
-                confidence: Some(o.probability as f32),
-            },
-            text: format!("{} {:.2}", o.class, o.probability),
-        })
-        .collect();
-    let pairs: Vec<(&[u32], Label)> = views.iter().map(|v| (v.points, v.label)).collect();
-    let labels = gpsort_show::labels_from_segments(cloud.len(), &table, &pairs)?;
-    let coloured = gpsort_show::export::semantic_cloud(cloud, &labels, palette, false)?;
-    gpsort_cloud::io::write(&pcd, &coloured)?;
-    gpsort_cloud::io::write(&ply, &coloured)?;
-    if !cloud.is_organized() {
-        return Ok(Written {
-            pcd,
-            ply,
-            png: None,
-        });
-    }
-    let view = View::Sensor(OrganizedStyle::default());
-    let img = semantic_picture(cloud, &table, &views, palette, view, 13.0)?;
-    img.write_png(&png)?;
-    Ok(Written {
-        pcd,
-        ply,
-        png: Some(png),
-    })
 }
 
 /// Run `gpsort classify`.
@@ -260,7 +157,7 @@ pub fn run(args: Args) -> Result<()> {
     for d in &mut detections {
         d.centroid = scene.to_input(d.centroid);
     }
-    let objects = reports(&detections, &classes);
+    let objects = summaries(&detections, &classes);
     print_objects(&args, &objects)?;
     // Nothing is written beside the input unless asked: a dataset's directory may be shared,
     // versioned or read-only (outputs written there by default once ended up committed).
@@ -273,38 +170,22 @@ pub fn run(args: Args) -> Result<()> {
         }
         return Ok(());
     };
-    let with_ext = |ext: &str| {
-        let mut p = prefix.clone().into_os_string();
-        p.push(ext);
-        PathBuf::from(p)
-    };
-    // `--out results/scene` into a directory that does not exist yet: make it, as the report
-    // writer does, rather than fail after the results were printed.
-    if let Some(dir) = prefix.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let w = write_outputs(
+    let w = gpsort_report::classified::write(
+        &prefix,
         &scene.input,
-        &seg,
+        &seg.table_indices(),
         &detections,
-        &objects,
+        &classes,
         &palette,
-        with_ext(".pcd"),
-        with_ext(".ply"),
-        with_ext(".png"),
     )?;
-    match w.png {
-        Some(png) => {
-            let labels = with_ext(".labels.png");
-            write_labels(&labels, &scene.input, &detections)?;
-            eprintln!(
-                "wrote {}, {}, {}, {}",
-                w.pcd.display(),
-                w.ply.display(),
-                png.display(),
-                labels.display()
-            );
-        }
+    match w.images {
+        Some((png, labels)) => eprintln!(
+            "wrote {}, {}, {}, {}",
+            w.pcd.display(),
+            w.ply.display(),
+            png.display(),
+            labels.display()
+        ),
         None => eprintln!(
             "wrote {}, {} (an unorganized cloud has no sensor-view picture or label image)",
             w.pcd.display(),
@@ -314,31 +195,13 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn print_objects(args: &Args, objects: &[ObjectReport]) -> Result<()> {
+fn print_objects(args: &Args, objects: &[Summary]) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(objects)?);
     } else {
         print_table(&args.scene.display().to_string(), objects);
     }
     Ok(())
-}
-
-/// `PREFIX.labels.png`: each pixel's object id (its detection's 1-based position), 0 elsewhere.
-fn write_labels(path: &Path, cloud: &Cloud, detections: &[Detection]) -> Result<()> {
-    if detections.len() > usize::from(u16::MAX) {
-        bail!(
-            "{}: {} objects do not fit a 16-bit label image",
-            path.display(),
-            detections.len()
-        );
-    }
-    let mut ids = vec![0u16; cloud.len()];
-    for (i, d) in detections.iter().enumerate() {
-        for &p in &d.pixels {
-            ids[p as usize] = (i + 1) as u16;
-        }
-    }
-    write_id_png(path, cloud.width(), cloud.height(), &ids)
 }
 
 /// `--object`: one segmented object, classified as a scene with one object.
@@ -396,7 +259,7 @@ fn run_object(
     let detections = perception
         .classify_objects(vec![object])
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    print_objects(args, &reports(&detections, classes))
+    print_objects(args, &summaries(&detections, classes))
 }
 
 /// Every selected message of a recording, in turn.
@@ -431,7 +294,7 @@ fn run_recording(
                 }
             };
             classified += 1;
-            let objects = reports(&detections, classes);
+            let objects = summaries(&detections, classes);
             if args.json {
                 let line = MessageReport {
                     message: frame.index,
@@ -448,18 +311,15 @@ fn run_recording(
                 bar.suspend(|| print_table(&what, &objects));
             }
             if let Some(prefix) = &args.out {
-                let p = |ext| per_message_path(prefix, frame.index, ext);
-                let w = write_outputs(
+                let w = gpsort_report::classified::write(
+                    &per_message_path(prefix, frame.index, ""),
                     &frame.cloud,
-                    &seg,
+                    &seg.table_indices(),
                     &detections,
-                    &objects,
+                    classes,
                     palette,
-                    p(".pcd"),
-                    p(".ply"),
-                    p(".png"),
                 )?;
-                unorganized |= w.png.is_none();
+                unorganized |= w.images.is_none();
             }
             if let Some(rec) = recorder.as_mut() {
                 let labelling = labelling_of(&frame.cloud, Some(&seg), detections, palette);
@@ -483,7 +343,7 @@ fn run_recording(
         eprintln!("(unorganized clouds: coloured clouds written, no sensor-view pictures)");
     }
     if let Some(prefix) = &args.out {
-        eprintln!("wrote {}.NNNNNN.{{pcd,ply,png}}", prefix.display());
+        eprintln!("wrote {}.NNNNNN.{{pcd,ply,png,labels.png}}", prefix.display());
     }
     if let (Some(r), Some(p)) = (recorder, &args.record) {
         let n = r.finish()?;

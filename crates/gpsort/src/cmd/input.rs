@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use gpsort_cloud::Cloud;
 use gpsort_cloud::frame::Convention;
 use gpsort_cloud::io::scene::{SceneError, SceneOptions};
@@ -136,10 +136,4 @@ pub fn hint(scene: &Scene, e: &gpsort_segment::Error) -> String {
         }
         _ => String::new(),
     }
-}
-
-/// Write `ids` (row-major, `width × height`) as a 16-bit greyscale PNG, atomically.
-pub fn write_id_png(path: &Path, width: usize, height: usize, ids: &[u16]) -> Result<()> {
-    let bytes = gpsort_cloud::io::depth_png::encode(width, height, ids, path)?;
-    gpsort_atomic::write(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }

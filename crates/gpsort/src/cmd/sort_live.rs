@@ -227,7 +227,7 @@ impl<C: ViewClassifier> Perception for Watching<C> {
 
     fn perceive(&mut self, cloud: &Cloud) -> Result<Vec<Detection>, BoxError> {
         let (table, detections) = self.pipeline.perceive_scene(cloud)?;
-        let rows = rows(&detections, &self.classes);
+        let rows = ObjectRow::all(&detections, &self.classes);
         if let Some(png) = picture(
             cloud,
             &table,
@@ -283,7 +283,7 @@ impl<O: Operator> Operator for Showing<O> {
                     &self.palette,
                     &self.classes,
                 )
-                .map(|png| (png, rows(&last.detections, &self.classes)))
+                .map(|png| (png, ObjectRow::all(&last.detections, &self.classes)))
             })
         };
         if let Some((png, rows)) = png {
@@ -295,30 +295,6 @@ impl<O: Operator> Operator for Showing<O> {
         }
         self.inner.instruct(instruction, timeout)
     }
-}
-
-fn rows(detections: &[Detection], classes: &[String]) -> Vec<ObjectRow> {
-    detections
-        .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            let (best, p) = d.belief.best();
-            let label = d.belief.called_name(classes);
-            ObjectRow {
-                number: i + 1,
-                // An unknown object still shows what it looks most like.
-                label: match classes.get(best) {
-                    Some(b) if label == gpsort_sort::belief::UNKNOWN && !b.is_empty() => {
-                        format!("unknown (most like {b})")
-                    }
-                    _ => label.to_string(),
-                },
-                confidence: if d.belief.called().is_some() { p } else { 0.0 },
-                novelty: d.belief.novelty,
-                points: d.pixels.len(),
-            }
-        })
-        .collect()
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
