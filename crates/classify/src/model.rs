@@ -34,6 +34,17 @@ pub trait Classifier {
     fn predict_proba(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
     /// Probabilities at the rows of `x` and, where the model has one, its uncertainty there.
     fn predict(&self, x: MatRef<'_, f64>) -> Result<Predicted>;
+    /// The class of each row of `x`, given its probabilities `proba` (from this model): the
+    /// most probable one unless the model decides otherwise (the SVM votes, as scikit-learn's
+    /// `SVC.predict` does).
+    fn decide(&self, x: MatRef<'_, f64>, proba: MatRef<'_, f64>) -> Vec<usize> {
+        let _ = x;
+        (0..proba.nrows())
+            .map(|i| {
+                (0..proba.ncols()).fold(0, |b, k| if proba[(i, k)] > proba[(i, b)] { k } else { b })
+            })
+            .collect()
+    }
 }
 
 /// What [`Classifier::predict`] returns.
@@ -124,6 +135,13 @@ impl Classifier for Svm {
             uncertainty: None,
         })
     }
+    /// The one-vs-one vote on the decision values, which can differ from the most probable
+    /// class of the coupled probabilities.
+    fn decide(&self, x: MatRef<'_, f64>, _proba: MatRef<'_, f64>) -> Vec<usize> {
+        (0..x.nrows())
+            .map(|i| self.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
+            .collect()
+    }
 }
 
 impl Estimator for Svm {
@@ -177,6 +195,34 @@ impl Classifier for Model {
         match self {
             Model::Gp(m) => Classifier::predict(m.as_ref(), x),
             Model::Svm(m) => Classifier::predict(m, x),
+        }
+    }
+    fn decide(&self, x: MatRef<'_, f64>, proba: MatRef<'_, f64>) -> Vec<usize> {
+        match self {
+            Model::Gp(m) => m.decide(x, proba),
+            Model::Svm(m) => m.decide(x, proba),
+        }
+    }
+}
+
+impl Model {
+    /// How a GP turns its latent moments into probabilities from now on; `false` (and
+    /// nothing changed) for a model that has no such choice (the SVM).
+    pub fn set_probability_method(&mut self, method: ProbabilityMethod) -> bool {
+        match self {
+            Model::Gp(m) => {
+                m.method = method;
+                true
+            }
+            Model::Svm(_) => false,
+        }
+    }
+
+    /// The GP's probability method, `None` for the SVM.
+    pub fn probability_method(&self) -> Option<ProbabilityMethod> {
+        match self {
+            Model::Gp(m) => Some(m.method),
+            Model::Svm(_) => None,
         }
     }
 }

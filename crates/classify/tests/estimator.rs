@@ -2,8 +2,8 @@
 //! writes the same bytes as `SavedModel`, and refuses a model file of another kind.
 
 use gpsort_classify::{
-    ClassMap, Estimator, FitOptions, GpClassifier, GpOptions, Mat, Model, Par, SavedModel, Svm,
-    SvmOptions,
+    ClassMap, Classifier, Estimator, FitOptions, GpClassifier, GpOptions, Mat, Model, Par,
+    SavedModel, Svm, SvmOptions,
 };
 
 fn blobs(n: usize, classes: usize) -> (Mat<f64>, Vec<usize>) {
@@ -79,4 +79,44 @@ fn every_kind_fits_predicts_saves_and_loads_through_the_traits() {
         svm.save(&names(classes), &path).unwrap();
         assert!(GpClassifier::load(&path, Par::Seq).is_err());
     }
+}
+
+/// `decide` is the most probable class for the GP and the one-vs-one vote for the SVM (what
+/// scikit-learn's `predict` returns), through `Model` as through the kinds themselves; only a
+/// GP takes a probability method.
+#[test]
+fn decisions_follow_each_kind_and_only_a_gp_takes_a_probability_method() {
+    let (x, y) = blobs(36, 3);
+    let gp_opts = FitOptions::Gp(GpOptions {
+        theta: Some(vec![0.5, 0.3]),
+        ..Default::default()
+    });
+    let svm_opts = FitOptions::Svm(SvmOptions {
+        hyper: Some((1.0, 0.5)),
+        ..Default::default()
+    });
+    let mut gp = Model::fit(x.as_ref(), &y, 3, &gp_opts).unwrap();
+    let mut svm = Model::fit(x.as_ref(), &y, 3, &svm_opts).unwrap();
+    let p = gp.predict_proba(x.as_ref()).unwrap();
+    let argmax: Vec<usize> = (0..p.nrows())
+        .map(|i| {
+            let row: Vec<f64> = (0..3).map(|k| p[(i, k)]).collect();
+            gpsort_classify::metrics::argmax(&row)
+        })
+        .collect();
+    assert_eq!(gp.decide(x.as_ref(), p.as_ref()), argmax);
+    let ps = svm.predict_proba(x.as_ref()).unwrap();
+    let Model::Svm(inner) = &svm else {
+        unreachable!()
+    };
+    let votes: Vec<usize> = (0..x.nrows())
+        .map(|i| inner.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
+        .collect();
+    assert_eq!(svm.decide(x.as_ref(), ps.as_ref()), votes);
+    assert!(votes.iter().zip(&y).filter(|(a, b)| a == b).count() >= 30);
+    let gh = gpsort_classify::ProbabilityMethod::parse("gh", 0, 0, 10).unwrap();
+    assert!(gp.set_probability_method(gh));
+    assert_eq!(gp.probability_method(), Some(gh));
+    assert!(!svm.set_probability_method(gh));
+    assert_eq!(svm.probability_method(), None);
 }

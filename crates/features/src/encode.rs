@@ -148,12 +148,14 @@ impl Encoder {
     fn pool(&self, codebook: &Codebook, rows: &[f32], m: usize) -> Vec<f64> {
         let arch = pulp::Arch::new();
         match self {
-            Encoder::HardMax | Encoder::HardSum | Encoder::HardSqrt => arch.dispatch(PoolJob::<false> {
-                encoder: self,
-                codebook,
-                rows,
-                m,
-            }),
+            Encoder::HardMax | Encoder::HardSum | Encoder::HardSqrt => {
+                arch.dispatch(PoolJob::<false> {
+                    encoder: self,
+                    codebook,
+                    rows,
+                    m,
+                })
+            }
             Encoder::LlcMax { .. } | Encoder::LlcSum { .. } => arch.dispatch(PoolJob::<true> {
                 encoder: self,
                 codebook,

@@ -96,7 +96,9 @@ pub enum Error {
         supported: u32,
     },
     /// An encoder name that is not one of the known ones.
-    #[error("unknown encoder {0:?}; expected one of hard-max, hard-sum, hard-sqrt, llc-max, llc-sum")]
+    #[error(
+        "unknown encoder {0:?}; expected one of hard-max, hard-sum, hard-sqrt, llc-max, llc-sum"
+    )]
     UnknownEncoder(String),
     /// An FPFH variant name that is not one of the known ones.
     #[error("unknown FPFH variant {0:?}; expected one of pcl, paper, open3d")]

@@ -108,7 +108,11 @@ fn encoders_match_brute_force_on_real_fpfh() {
             hard_checked += 1;
         }
         for (enc, want, tol) in [
-            ("hard-sqrt", normalised(sum.iter().map(|c: &f64| c.sqrt()).collect()), 1e-6),
+            (
+                "hard-sqrt",
+                normalised(sum.iter().map(|c: &f64| c.sqrt()).collect()),
+                1e-6,
+            ),
             ("hard-sum", normalised(sum), 1e-6),
             ("hard-max", normalised(max), 1e-6),
             ("llc-sum", normalised(lsum), 1e-5),

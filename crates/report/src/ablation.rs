@@ -72,7 +72,9 @@ pub fn section(
 /// Accuracy against the number of words, for both classifiers.
 fn codebook_plot(report: &mut Report, outcomes: &[Outcome]) -> Result<()> {
     // The main design is the first row; it is also the point of its codebook size.
-    let base = outcomes.first().filter(|o| o.variant.group == Group::Encoder);
+    let base = outcomes
+        .first()
+        .filter(|o| o.variant.group == Group::Encoder);
     let mut sized: Vec<&Outcome> = outcomes
         .iter()
         .filter(|o| o.variant.group == Group::CodebookSize)
@@ -205,4 +207,3 @@ fn tau_sweep(
     )?;
     Ok(())
 }
-

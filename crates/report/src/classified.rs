@@ -86,7 +86,10 @@ pub fn label_ids(len: usize, detections: &[Detection], path: &Path) -> Result<Ve
     if detections.len() > usize::from(u16::MAX) {
         return Err(ReportError::step(
             format!("writing {}", path.display()),
-            format!("{} objects do not fit a 16-bit label image", detections.len()),
+            format!(
+                "{} objects do not fit a 16-bit label image",
+                detections.len()
+            ),
         ));
     }
     let mut ids = vec![0u16; len];

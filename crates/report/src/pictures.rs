@@ -4,8 +4,8 @@
 
 use gpsort_cloud::Cloud;
 use gpsort_show::{ClassPalette, Label, LabelStyle, ObjectView, OrganizedStyle, View};
-use gpsort_sort::{Detection, Summary};
 use gpsort_sort::live::Instruction;
+use gpsort_sort::{Detection, Summary};
 
 /// Each detection as a picture's object, named by [`Detection::summary`]'s rule: an object
 /// called a class is coloured by it, shaded by its confidence and labelled "mug 0.93"; one

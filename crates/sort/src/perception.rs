@@ -169,7 +169,10 @@ mod tests {
         let s = summaries(&dets, &classes);
         assert_eq!(s.iter().map(|s| s.id).collect::<Vec<_>>(), [1, 2, 3]);
         assert_eq!((s[0].class.as_str(), s[0].called), ("mug", Some(1)));
-        assert_eq!((s[0].label().as_str(), s[0].name().as_str()), ("mug 0.80", "mug"));
+        assert_eq!(
+            (s[0].label().as_str(), s[0].name().as_str()),
+            ("mug 0.80", "mug")
+        );
         // Unknown: no class called, but the best probability and class are still reported.
         assert_eq!((s[1].class.as_str(), s[1].called), ("unknown", None));
         assert_eq!((s[1].best, s[1].probability), (0, 0.9));

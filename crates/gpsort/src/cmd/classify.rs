@@ -343,7 +343,10 @@ fn run_recording(
         eprintln!("(unorganized clouds: coloured clouds written, no sensor-view pictures)");
     }
     if let Some(prefix) = &args.out {
-        eprintln!("wrote {}.NNNNNN.{{pcd,ply,png,labels.png}}", prefix.display());
+        eprintln!(
+            "wrote {}.NNNNNN.{{pcd,ply,png,labels.png}}",
+            prefix.display()
+        );
     }
     if let (Some(r), Some(p)) = (recorder, &args.record) {
         let n = r.finish()?;

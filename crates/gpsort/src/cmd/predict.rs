@@ -2,9 +2,8 @@
 
 use super::train::parallelism;
 use anyhow::Context;
-use gpsort_classify::metrics::argmax;
 use gpsort_classify::predict::entropy;
-use gpsort_classify::{Classifier, Dataset, Model, ProbabilityMethod, SavedModel};
+use gpsort_classify::{Classifier, Dataset, ProbabilityMethod, SavedModel};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -45,13 +44,8 @@ pub struct Probabilities {
     pub predicted: Vec<usize>,
 }
 
-fn rows_argmax(p: &gpsort_classify::Mat<f64>) -> Vec<usize> {
-    (0..p.nrows())
-        .map(|i| argmax(&(0..p.ncols()).map(|k| p[(i, k)]).collect::<Vec<_>>()))
-        .collect()
-}
-
-/// Probabilities (and, for the GP, latent variances) of a loaded model on `x`.
+/// Probabilities (and, for the GP, latent variances) of a loaded model on `x`; `method`
+/// overrides the GP's stored probability method.
 pub fn probabilities(
     saved: &mut SavedModel,
     x: gpsort_classify::MatRef<'_, f64>,
@@ -59,32 +53,20 @@ pub fn probabilities(
     draws: usize,
     seed: u64,
 ) -> anyhow::Result<Probabilities> {
-    Ok(match &mut saved.model {
-        Model::Gp(gp) => {
-            if let Some(m) = method {
-                gp.method = ProbabilityMethod::parse(m, draws, seed, 10)?;
-            }
-            eprintln!("predict: GP probabilities by {:?}", gp.method);
-            let p = gp.predict(x, gp.method)?;
-            let predicted = rows_argmax(&p.proba);
-            Probabilities {
-                proba: p.proba,
-                latent_var: Some(p.latent_var),
-                predicted,
-            }
+    if let Some(m) = method {
+        let m = ProbabilityMethod::parse(m, draws, seed, 10)?;
+        if !saved.model.set_probability_method(m) {
+            anyhow::bail!("--method {m:?} applies to a GP; this model is an SVM");
         }
-        Model::Svm(svm) => {
-            // Like SVC.predict: the one-vs-one vote, which can differ from argmax of the
-            // coupled probabilities.
-            let predicted = (0..x.nrows())
-                .map(|i| svm.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
-                .collect();
-            Probabilities {
-                proba: Classifier::predict_proba(svm, x)?,
-                latent_var: None,
-                predicted,
-            }
-        }
+    }
+    if let Some(m) = saved.model.probability_method() {
+        eprintln!("predict: GP probabilities by {m:?}");
+    }
+    let p = saved.model.predict(x)?;
+    Ok(Probabilities {
+        predicted: saved.model.decide(x, p.proba.as_ref()),
+        latent_var: p.uncertainty.map(|u| u.latent_var),
+        proba: p.proba,
     })
 }
 
