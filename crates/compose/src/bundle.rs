@@ -150,6 +150,25 @@ pub struct Calibrations {
     pub svm: PolicyCalibration,
 }
 
+/// Which of a bundle's two classifiers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Which {
+    /// The Gaussian-process classifier (the paper's).
+    #[default]
+    Gp,
+    /// The SVM baseline.
+    Svm,
+}
+
+impl std::fmt::Display for Which {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Which::Gp => "gp",
+            Which::Svm => "svm",
+        })
+    }
+}
+
 /// Everything perception needs besides the segmentation parameters.
 pub struct Bundle {
     /// How views are described.
@@ -196,6 +215,30 @@ impl Bundle {
     /// Class names, shared by both classifiers.
     pub fn classes(&self) -> &[String] {
         &self.gp.classes.names
+    }
+
+    /// One of the two classifiers.
+    pub fn classifier(&self, which: Which) -> &SavedModel {
+        match which {
+            Which::Gp => &self.gp,
+            Which::Svm => &self.svm,
+        }
+    }
+
+    /// One of the two classifiers, owned (the bundle is used up).
+    pub fn into_classifier(self, which: Which) -> SavedModel {
+        match which {
+            Which::Gp => self.gp,
+            Which::Svm => self.svm,
+        }
+    }
+
+    /// That classifier's policy settings (`None` in bundles from before they existed).
+    pub fn policy_calibration(&self, which: Which) -> Option<&PolicyCalibration> {
+        self.calibration.as_ref().map(|c| match which {
+            Which::Gp => &c.gp,
+            Which::Svm => &c.svm,
+        })
     }
 
     /// The describer for this bundle's codebook and settings.
@@ -446,6 +489,25 @@ mod tests {
         plain.save(dir.path()).unwrap();
         assert!(!dir.path().join(NOVELTY_FILE).exists());
         assert!(Bundle::load(dir.path()).unwrap().novelty.is_none());
+    }
+
+    #[test]
+    fn which_picks_the_classifier_it_names() {
+        let b = small_bundle();
+        for which in [Which::Gp, Which::Svm] {
+            let want = match which {
+                Which::Gp => &b.gp,
+                Which::Svm => &b.svm,
+            };
+            assert!(std::ptr::eq(b.classifier(which), want));
+            assert!(b.policy_calibration(which).is_none());
+        }
+        assert_eq!(
+            (Which::Gp.to_string(), Which::Svm.to_string()),
+            ("gp".into(), "svm".into())
+        );
+        let svm = small_bundle().into_classifier(Which::Svm);
+        assert!(matches!(svm.model, gpsort_classify::Model::Svm(_)));
     }
 
     #[test]

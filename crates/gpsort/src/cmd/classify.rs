@@ -22,6 +22,7 @@ use gpsort_show::ClassPalette;
 use gpsort_sort::{Summary, summaries};
 use serde::Serialize;
 
+use super::ClassifierArg;
 use super::input::SceneArgs;
 use super::labelling::labelling_of;
 use super::recording::{RecordingArgs, for_each_frame, per_message_path};
@@ -48,8 +49,8 @@ pub struct Args {
     #[arg(long)]
     model: PathBuf,
     /// Which classifier of the model to use.
-    #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
-    classifier: String,
+    #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
+    classifier: ClassifierArg,
     /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png and, for organized input,
     /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none). For a recording:
     /// PREFIX.000042.pcd/.ply/.png per message. Without --out nothing is written (the objects
@@ -117,11 +118,7 @@ pub fn run(args: Args) -> Result<()> {
     let bundle = Bundle::load(&args.model)?;
     let classes = bundle.classes().to_vec();
     let describer = bundle.describer();
-    let model = if args.classifier == "gp" {
-        &bundle.gp
-    } else {
-        &bundle.svm
-    };
+    let model = bundle.classifier(args.classifier.into());
     let perception = study::pipeline(&describer, model);
     let palette = ClassPalette::new(&classes);
     if gpsort_ros::bag::is_recording(&args.scene) {

@@ -13,6 +13,7 @@ use gpsort_report::percent;
 use gpsort_segment::eval::{MeanScore, SceneScore, by_subset, mosd_subset, mosd_truth, score};
 use serde::Serialize;
 
+use super::ClassifierArg;
 use super::segment::SegmentParams;
 
 /// Arguments of `gpsort eval`.
@@ -60,8 +61,8 @@ struct RecArgs {
     #[arg(long)]
     model: PathBuf,
     /// Which classifier of the model to use.
-    #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
-    classifier: String,
+    #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
+    classifier: ClassifierArg,
     /// Print the scores, every view and the skipped files as JSON.
     #[arg(long)]
     json: bool,
@@ -276,11 +277,7 @@ fn print_table(methods: &[String], summary: &BTreeMap<String, Vec<(String, MeanS
 
 fn recognition(a: RecArgs) -> anyhow::Result<()> {
     let bundle = Bundle::load(&a.model)?;
-    let classifier = if a.classifier == "gp" {
-        &bundle.gp
-    } else {
-        &bundle.svm
-    };
+    let classifier = bundle.classifier(a.classifier.into());
     eprintln!(
         "gpsort eval recognition: bootstrap seed {}, {} resamples",
         a.seed, a.resamples
@@ -300,7 +297,7 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
         #[derive(Serialize)]
         struct Out<'a> {
             model: &'a Path,
-            classifier: &'a str,
+            classifier: String,
             #[serde(flatten)]
             card: &'a Scorecard,
             views: &'a [ViewOutcome],
@@ -310,7 +307,7 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
             "{}",
             serde_json::to_string_pretty(&Out {
                 model: &a.model,
-                classifier: &a.classifier,
+                classifier: a.classifier.to_string(),
                 card: &r.card,
                 views: &r.views,
                 skipped: r.problems.iter().map(|p| p.to_string()).collect(),

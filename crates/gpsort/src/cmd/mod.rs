@@ -26,6 +26,7 @@ pub mod sort_live;
 pub mod teach;
 pub mod train;
 
+use gpsort_compose::bundle::Which;
 use gpsort_compose::progress::{Progress, Stage};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -109,5 +110,30 @@ impl Stage for StageBar {
 impl Drop for StageBar {
     fn drop(&mut self) {
         self.0.finish_and_clear();
+    }
+}
+
+/// Which of a model bundle's classifiers a command uses (`--classifier`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClassifierArg {
+    /// Gaussian-process classifier (the paper's).
+    #[default]
+    Gp,
+    /// The SVM baseline.
+    Svm,
+}
+
+impl From<ClassifierArg> for Which {
+    fn from(c: ClassifierArg) -> Which {
+        match c {
+            ClassifierArg::Gp => Which::Gp,
+            ClassifierArg::Svm => Which::Svm,
+        }
+    }
+}
+
+impl std::fmt::Display for ClassifierArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        Which::from(*self).fmt(f)
     }
 }

@@ -12,6 +12,7 @@ use gpsort_compose::sim::SimTable;
 use gpsort_show::{ClassPalette, LabelStyle, OrganizedStyle, View, semantic_picture};
 use gpsort_sort::{Decision, EpisodeConfig, run_episode};
 
+use crate::cmd::ClassifierArg;
 use crate::cmd::identity::DemoIdentity;
 use gpsort_compose::study::{self, CONDITIONS};
 
@@ -78,8 +79,8 @@ pub struct Args {
     #[arg(long)]
     pub policy: Option<String>,
     /// Classifier of the model to use.
-    #[arg(long, default_value = "gp", value_parser = ["gp", "svm"])]
-    pub classifier: String,
+    #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
+    pub classifier: ClassifierArg,
     /// (With --live, `--seed` seeds the policy's random choices.)
     #[command(flatten)]
     pub demo: DemoIdentity,
@@ -106,19 +107,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut table = SimTable::new(world, camera, classes.clone());
     table.keep_observations = true;
     let describer = bundle.describer();
-    let model = if args.classifier == "gp" {
-        &bundle.gp
-    } else {
-        &bundle.svm
-    };
+    let model = bundle.classifier(args.classifier.into());
     let mut perception = study::pipeline(&describer, model);
-    let calibration = bundle.calibration.as_ref().map(|c| {
-        if args.classifier == "gp" {
-            &c.gp
-        } else {
-            &c.svm
-        }
-    });
+    let calibration = bundle.policy_calibration(args.classifier.into());
     let policy = study::policies(
         &[args.policy.clone().unwrap_or_else(|| "gp-ipm".into())],
         calibration,

@@ -35,13 +35,7 @@ pub fn run(args: Args, live: &str) -> Result<()> {
     };
     let mut policy = study::policies(
         &[args.policy.clone().unwrap_or_else(|| "isolate".into())],
-        bundle.calibration.as_ref().map(|c| {
-            if args.classifier == "gp" {
-                &c.gp
-            } else {
-                &c.svm
-            }
-        }),
+        bundle.policy_calibration(args.classifier.into()),
         classes.len(),
     )?
     .remove(0);
@@ -67,11 +61,7 @@ pub fn run(args: Args, live: &str) -> Result<()> {
         policy.kind, args.classifier, args.demo.seed
     );
     let describer = bundle.describer();
-    let model = if args.classifier == "gp" {
-        &bundle.gp
-    } else {
-        &bundle.svm
-    };
+    let model = bundle.classifier(args.classifier.into());
     let run = Run {
         args: &args,
         page: page.clone(),

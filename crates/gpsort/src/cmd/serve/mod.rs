@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use super::ClassifierArg;
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
 use gpsort_ros::ros1::{Node, NodeConfig};
@@ -50,15 +51,6 @@ pub enum Ros2QosArg {
     Reliable,
     /// Best effort, keep last 1.
     SensorData,
-}
-
-/// Which of the bundle's classifiers to use.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum ClassifierArg {
-    /// Gaussian-process classifier (the paper's).
-    Gp,
-    /// The SVM baseline.
-    Svm,
 }
 
 /// Arguments of `gpsort serve`.

@@ -10,7 +10,7 @@ use gpsort_segment::Segmentation;
 use gpsort_show::ClassPalette;
 use gpsort_sort::perception::BoxError;
 
-use super::{ClassifierArg, LabellerArg, ServeArgs};
+use super::{LabellerArg, ServeArgs};
 use crate::cmd::labelling::labelling_of;
 
 /// Time spent on one frame's perception, by step.
@@ -52,10 +52,7 @@ impl Stages {
                 let bundle = gpsort_compose::bundle::Bundle::load(dir)
                     .with_context(|| format!("loading the model bundle {}", dir.display()))?;
                 let describer = bundle.describer();
-                let classifier = match args.classifier {
-                    ClassifierArg::Gp => bundle.gp,
-                    ClassifierArg::Svm => bundle.svm,
-                };
+                let classifier = bundle.into_classifier(args.classifier.into());
                 let palette = ClassPalette::new(classifier.classes());
                 // A first prediction forms the GP's predictive factors (≈ 0.3 s at n ≈ 1200);
                 // do it before the first frame arrives, not while frames queue behind it.
