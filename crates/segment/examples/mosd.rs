@@ -11,23 +11,14 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use gpsort_segment::eval::{MeanScore, SceneScore, mosd_subset, mosd_truth, score};
+use gpsort_segment::scenes::{self, scene_number};
 use gpsort_segment::{Params, segment, segment_with_table};
-
-fn scene_number(p: &std::path::Path) -> Option<usize> {
-    let stem = p.file_stem()?.to_str()?;
-    let digits: String = stem.chars().skip_while(|c| !c.is_ascii_digit()).collect();
-    digits.parse().ok()
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let dir = PathBuf::from(args.next().ok_or("usage: mosd DIR [--prior]")?);
     let prior = args.any(|a| a == "--prior");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
-        .collect();
-    files.sort_by_key(|p| scene_number(p));
+    let files = scenes::list(&dir)?;
     let params = Params::default();
     let mut by_subset: BTreeMap<&str, Vec<SceneScore>> = BTreeMap::new();
     let mut all = Vec::new();

@@ -14,7 +14,8 @@
 //! and handing left-over fragments to the segment next to them. [`segment_with_table`] does
 //! the same with the table of a previous frame verified and refined instead of searched for
 //! (streams). [`eval`] scores labels against ground truth (overlap P/R/F after Hungarian
-//! matching, as on OSD, and per-object over-/under-segmentation). Design and measurements:
+//! matching, as on OSD, and per-object over-/under-segmentation); [`scenes`] scores a
+//! directory of labelled scenes with it. Design and measurements:
 //! `docs/segment.md`.
 
 mod cluster;
@@ -30,6 +31,7 @@ mod occlusion;
 mod pipeline;
 mod plane;
 mod prism;
+pub mod scenes;
 mod segmentation;
 mod table;
 

@@ -2,15 +2,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use anyhow::{Context, bail};
-use gpsort_cloud::io;
+use anyhow::bail;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::real::{Recognised, recognise};
 use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
 use gpsort_report::percent;
-use gpsort_segment::eval::{MeanScore, SceneScore, by_subset, mosd_subset, mosd_truth, score};
+use gpsort_segment::eval::MeanScore;
+use gpsort_segment::scenes::{self, Methods};
 use serde::Serialize;
 
 use super::ClassifierArg;
@@ -109,136 +108,47 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// The scene number at the end of a file stem (`learn17` → 17).
-fn scene_number(path: &Path) -> Option<usize> {
-    let stem = path.file_stem()?.to_str()?;
-    let digits: String = stem
-        .chars()
-        .rev()
-        .take_while(|c| c.is_ascii_digit())
-        .collect();
-    digits.chars().rev().collect::<String>().parse().ok()
-}
-
-#[derive(Serialize)]
-struct SceneRow {
-    scene: String,
-    subset: &'static str,
-    method: String,
-    score: SceneScore,
-}
-
 fn segmentation(a: SegArgs) -> anyhow::Result<()> {
-    let mut scenes: Vec<PathBuf> = std::fs::read_dir(&a.dir)
-        .with_context(|| format!("reading directory {}", a.dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pcd")))
-        .collect();
-    scenes.sort_by_key(|p| (scene_number(p), p.clone()));
-    if scenes.is_empty() {
-        bail!("{}: no .pcd scenes", a.dir.display());
-    }
+    let scenes = scenes::list(&a.dir)?;
     if a.no_run && a.pred.is_empty() {
         bail!("--no-run needs at least one --pred NAME=DIR");
     }
-    if let Some(dir) = &a.save {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let params = a.params.to_params();
-    let mut methods: Vec<String> = Vec::new();
+    let methods = Methods {
+        gpsort: (!a.no_run).then_some(&params),
+        save: a.save.as_deref(),
+        predictions: &a.pred,
+    };
     if !a.no_run {
-        methods.push("gpsort".to_string());
         eprintln!("gpsort eval: seed {}", params.ransac.seed);
     }
-    methods.extend(a.pred.iter().map(|(n, _)| n.clone()));
-    let mut rows: Vec<SceneRow> = Vec::new();
-    let mut seg_ms: Vec<f64> = Vec::new();
     let bar = super::progress(scenes.len() as u64, "scenes");
-    for path in &scenes {
-        let name = path
-            .file_name()
-            .expect("a file")
-            .to_string_lossy()
-            .to_string();
-        let subset = scene_number(path).and_then(mosd_subset).unwrap_or("other");
-        let cloud = io::read(path)?;
-        let Some(truth) = cloud.labels() else {
-            bail!("{}: no `label` field with ground truth", path.display());
-        };
-        if !a.no_run {
-            let t = Instant::now();
-            let labels = match gpsort_segment::segment(&cloud, &params) {
-                Ok(s) => s.labels,
-                Err(e) => {
-                    tracing::warn!("{name}: {e}");
-                    vec![0; cloud.len()]
-                }
-            };
-            seg_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            if let Some(dir) = &a.save {
-                let out = super::segment::label_cloud(&cloud, &labels);
-                io::write_pcd(&dir.join(&name), &out, io::PcdEncoding::Binary)?;
-            }
-            rows.push(SceneRow {
-                scene: name.clone(),
-                subset,
-                method: "gpsort".into(),
-                score: score(truth, &labels, mosd_truth)
-                    .with_context(|| format!("scoring {}", path.display()))?,
-            });
-        }
-        for (method, dir) in &a.pred {
-            let pred_path = dir.join(&name);
-            let pred = io::read(&pred_path)?;
-            let Some(labels) = pred.labels() else {
-                bail!("{}: no `label` field", pred_path.display());
-            };
-            rows.push(SceneRow {
-                scene: name.clone(),
-                subset,
-                method: method.clone(),
-                score: score(truth, labels, mosd_truth)
-                    .with_context(|| format!("scoring {}", pred_path.display()))?,
-            });
-        }
-        bar.inc(1);
-    }
+    let scored = scenes::score_scenes(&scenes, &methods, || bar.inc(1))?;
     bar.finish_and_clear();
-    let mut summary: BTreeMap<String, Vec<(String, MeanScore)>> = BTreeMap::new();
-    for m in &methods {
-        let scenes = rows
-            .iter()
-            .filter(|r| &r.method == m)
-            .map(|r| (r.subset, &r.score));
-        summary.insert(m.clone(), by_subset(scenes));
-    }
+    let names = methods.names();
+    let summary = scored.summary(&names);
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
             seed: u64,
-            scenes: &'a [SceneRow],
+            scenes: &'a [scenes::Row],
             summary: &'a BTreeMap<String, Vec<(String, MeanScore)>>,
             gpsort_ms_per_scene: Option<f64>,
         }
-        let mean_ms =
-            (!seg_ms.is_empty()).then(|| seg_ms.iter().sum::<f64>() / seg_ms.len() as f64);
         println!(
             "{}",
             serde_json::to_string_pretty(&Out {
                 seed: params.ransac.seed,
-                scenes: &rows,
+                scenes: &scored.rows,
                 summary: &summary,
-                gpsort_ms_per_scene: mean_ms,
+                gpsort_ms_per_scene: scored.mean_ms(),
             })?
         );
         return Ok(());
     }
-    print_table(&methods, &summary);
-    if !seg_ms.is_empty() {
-        println!(
-            "gpsort: {:.1} ms per scene (mean, including nothing but segmentation)",
-            seg_ms.iter().sum::<f64>() / seg_ms.len() as f64
-        );
+    print_table(&names, &summary);
+    if let Some(ms) = scored.mean_ms() {
+        println!("gpsort: {ms:.1} ms per scene (mean, including nothing but segmentation)");
     }
     Ok(())
 }

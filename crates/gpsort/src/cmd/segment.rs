@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::bail;
-use gpsort_cloud::Cloud;
 use gpsort_cloud::filter::{Axis, PassThrough};
 use gpsort_cloud::io::{self, PcdEncoding};
 use gpsort_segment::{AxisConstraint, Method, Params, Segmentation};
@@ -196,18 +195,6 @@ impl From<&gpsort_segment::Timings> for TimingsMs {
     }
 }
 
-/// The label cloud: the input's grid and coordinates, fields `x y z label`.
-pub fn label_cloud(input: &Cloud, labels: &[u32]) -> Cloud {
-    let mut out = if input.is_organized() {
-        Cloud::organized(input.width(), input.height(), input.xyz_raw().to_vec())
-    } else {
-        Cloud::from_points(input.xyz_raw().to_vec())
-    };
-    out.set_viewpoint(input.viewpoint());
-    out.set_labels(labels.to_vec());
-    out
-}
-
 /// Run `gpsort segment`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.repeat == 0 {
@@ -257,7 +244,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         io::write_pcd(
             out,
-            &label_cloud(&scene.input, &seg.labels),
+            &gpsort_segment::scenes::label_cloud(&scene.input, &seg.labels),
             PcdEncoding::Binary,
         )?;
     }
@@ -379,7 +366,11 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
             }
             if let Some(prefix) = &args.out {
                 let p = super::recording::per_message_path(prefix, f.index, ".pcd");
-                io::write_pcd(&p, &label_cloud(&f.cloud, &seg.labels), PcdEncoding::Binary)?;
+                io::write_pcd(
+                    &p,
+                    &gpsort_segment::scenes::label_cloud(&f.cloud, &seg.labels),
+                    PcdEncoding::Binary,
+                )?;
             }
             if let Some(rec) = recorder.as_mut() {
                 let labelling = gpsort_ros::Labelling {
