@@ -335,6 +335,23 @@ impl<C: ViewClassifier> Pipeline<C> {
             })
             .collect())
     }
+
+    /// Classify one segmented object ([`crate::views::ObjectView`]: its points and the table
+    /// under it), as a scene of one object: coded on its table, its detection's pixels every
+    /// point of the view, its centroid in the view's frame, standing alone.
+    pub fn classify_view(&self, view: &crate::views::ObjectView) -> Result<Detection, BoxError> {
+        let code = self.describer.code_on(&view.cloud, Some(&view.table))?;
+        let object = DescribedObject {
+            pixels: (0..view.cloud.len() as u32).collect(),
+            centroid: centroid_of(&view.cloud).ok_or("the view has no valid point")?,
+            code: Some(code),
+            clearance: gpsort_sort::clearance::CLEARANCE_CAP,
+        };
+        Ok(self
+            .classify_objects(vec![object])?
+            .pop()
+            .expect("one detection per object"))
+    }
 }
 
 impl<C: ViewClassifier> Perception for Pipeline<C> {

@@ -239,23 +239,11 @@ fn run_object(
         "{name}: up ({:.3}, {:.3}, {:.3}) in the input's frame ({:?})",
         up_in_input[0], up_in_input[1], up_in_input[2], view.up_source
     );
-    let code = perception
-        .describer
-        .code_on(&view.cloud, Some(&view.table))
+    let mut detection = perception
+        .classify_view(&view)
         .map_err(|e| anyhow!("{name}: {e}"))?;
-    let n = view.cloud.len();
-    let centroid: [f32; 3] = std::array::from_fn(|k| {
-        view.cloud.valid_points().map(|(_, p)| p[k]).sum::<f32>() / n as f32
-    });
-    let object = gpsort_compose::pipeline::DescribedObject {
-        pixels: (0..n as u32).collect(),
-        centroid: back.apply(centroid),
-        code: Some(code),
-        clearance: gpsort_sort::clearance::CLEARANCE_CAP,
-    };
-    let detections = perception
-        .classify_objects(vec![object])
-        .map_err(|e| anyhow!("{name}: {e}"))?;
+    detection.centroid = back.apply(detection.centroid);
+    let detections = [detection];
     print_objects(args, &summaries(&detections, classes))
 }
 
