@@ -1,6 +1,6 @@
 //! The stages composed into what the commands run: a depth view segmented, described and
 //! classified (`pipeline`, with the `classifier` adapters and `novelty`'s "unknown"), the
-//! simulated table the loop acts on (`sim`), training sets captured in simulation (`training`),
+//! simulated table the loop acts on (`sim`) and a simulated robot's hands (`robot`), training sets captured in simulation (`training`),
 //! recognition scores (`recognition`, `scorecard`; `real` scores a labelled directory of real
 //! views), the calibration of the policies (`calibrate`), model directories (`bundle`), real
 //! labelled views (`views`, `labelled`), a model learnt from a user's own captures (`learn`),
@@ -22,6 +22,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod real;
 pub mod recognition;
+pub mod robot;
 pub mod scorecard;
 pub mod sim;
 pub mod study;

@@ -17,7 +17,7 @@
 use std::time::{Duration, Instant};
 
 use gpsort_cloud::{Cloud, Point};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::Belief;
 use crate::episode::{Episode, Outcome};
@@ -46,7 +46,7 @@ impl<C: Camera + ?Sized> Camera for Box<C> {
 }
 
 /// What the hand is asked to do.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Action {
     /// Put the object into this bin.

@@ -11,15 +11,17 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use gpsort_compose::robot::{self, BinNumbers};
 use gpsort_ros::pointcloud2::{Header, PointCloud2, Stamp};
 use gpsort_ros::ros2::text::{STRING, encode_string};
 use gpsort_ros::ros2::{POINTCLOUD2, Ros2Config, Ros2Node};
-use gpsort_world::hand::{Hand, Landing, MoveOutcome, PickOutcome};
+use gpsort_sort::live::Answer;
+use gpsort_world::hand::Hand;
 use gpsort_world::{Arrangement, Camera, Category, SceneSpec, World, procedural};
 use serde::Serialize;
 use serde_json::Value;
 
-use gpsort_live::robot::{ANSWER_TOPIC, INSTRUCTION_TOPIC, RobotAnswer};
+use gpsort_live::robot::{ANSWER_TOPIC, INSTRUCTION_TOPIC, RobotAnswer, RobotInstruction};
 
 /// Arguments of `gpsort robot-sim`.
 #[derive(clap::Args)]
@@ -64,6 +66,26 @@ struct Action {
     bin: Option<String>,
     answer: String,
     note: String,
+    /// The instruction in words.
+    #[serde(skip)]
+    text: String,
+}
+
+impl Action {
+    /// The record of a payload that was no instruction.
+    fn refused(id: u64, answer: &Answer) -> Self {
+        let wire = RobotAnswer::new(id, answer);
+        Action {
+            instruction: id,
+            kind: String::new(),
+            object: None,
+            category: None,
+            bin: None,
+            answer: wire.answer,
+            note: wire.note,
+            text: String::new(),
+        }
+    }
 }
 
 /// What the report holds.
@@ -110,117 +132,39 @@ fn snap(world: &mut World, camera: &Camera, index: u32) -> Frame {
     }
 }
 
-/// The object whose visible points are centred nearest `c`, if within 8 cm.
-fn object_at(frame: &Frame, c: [f32; 3]) -> Option<u32> {
-    let d2 = |p: &[f32; 3]| (0..3).map(|k| (p[k] - c[k]).powi(2)).sum::<f32>();
-    frame
-        .centroids
-        .iter()
-        .map(|(id, p)| (*id, d2(p)))
-        .filter(|(_, d)| *d <= 0.08 * 0.08)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(id, _)| id)
-}
-
-/// Bin numbers for the world's record: `bin 2` is 2, any other name a stable number above 100.
-fn bin_number(name: &str, bins: &mut Vec<String>) -> u32 {
-    if let Some(n) = name
-        .strip_prefix("bin ")
-        .and_then(|n| n.trim().parse().ok())
-    {
-        return n;
-    }
-    let i = bins.iter().position(|b| b == name).unwrap_or_else(|| {
-        bins.push(name.to_string());
-        bins.len() - 1
-    });
-    100 + i as u32
-}
-
-/// Carry out one instruction; the answer and what was done.
+/// Carry out one instruction payload; the answer and what was done.
 fn carry_out(
     world: &mut World,
     hand: &Hand,
     frame: &Frame,
-    ins: &Value,
-    bins: &mut Vec<String>,
-) -> (RobotAnswer, Action) {
-    let id = ins["id"].as_u64().unwrap_or(0);
-    let kind = ins["action"]["kind"].as_str().unwrap_or("").to_string();
-    let centroid: Option<[f32; 3]> = serde_json::from_value(ins["centroid"].clone()).ok();
-    let target = centroid.and_then(|c| object_at(frame, c));
-    let category = target.and_then(|t| world.object(t).map(|o| o.model.category.clone()));
-    let mut action = Action {
-        instruction: id,
-        kind: kind.clone(),
-        object: target,
-        category,
-        bin: None,
-        answer: "done".into(),
-        note: String::new(),
+    text: &str,
+    bins: &mut BinNumbers,
+) -> Result<(RobotAnswer, Action), String> {
+    let ins: RobotInstruction = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let c = robot::carry_out(
+        world,
+        hand,
+        &frame.centroids,
+        &ins.action,
+        ins.centroid,
+        0x5eed ^ ins.id,
+        bins,
+    );
+    let answer = RobotAnswer::new(ins.id, &c.answer);
+    let action = Action {
+        instruction: ins.id,
+        kind: serde_json::to_value(&ins.action)
+            .ok()
+            .and_then(|v| v["kind"].as_str().map(str::to_string))
+            .unwrap_or_default(),
+        object: c.object,
+        category: c.category,
+        bin: c.bin,
+        answer: answer.answer.clone(),
+        note: answer.note.clone(),
+        text: ins.text,
     };
-    let seed = 0x5eed ^ id;
-    // Ok(Some(how)): done, but the object came to rest tilted or lying.
-    let pick = |world: &mut World, t: u32, n: u32| match world.pick_with(t, n, hand, seed) {
-        Ok(PickOutcome::Picked { .. }) => Ok(None),
-        Ok(PickOutcome::Missed { .. }) => Err("the grasp missed".to_string()),
-        Ok(PickOutcome::Slipped { .. }) => Err("it slipped out of the gripper".to_string()),
-        Err(e) => Err(e.to_string()),
-    };
-    let result: Result<Option<String>, String> = match (kind.as_str(), target) {
-        (_, None) => Err("nothing there".into()),
-        ("bin", Some(t)) => {
-            let bin = ins["action"]["bin"]
-                .as_str()
-                .unwrap_or("unknown")
-                .to_string();
-            action.bin = Some(bin.clone());
-            let n = bin_number(&bin, bins);
-            pick(world, t, n)
-        }
-        ("ask", Some(t)) => {
-            // A robot cannot say what it is: it goes to the place for objects it was asked about.
-            action.bin = Some("asked".into());
-            let n = bin_number("asked", bins);
-            pick(world, t, n)
-        }
-        ("move", Some(t)) => match world.move_with(t, hand, seed) {
-            Ok(MoveOutcome::Placed { landing, .. }) => Ok(match landing {
-                Landing::Upright => None,
-                Landing::Tilted => Some("it landed tilted".to_string()),
-                Landing::Lying => Some("it landed on its side".to_string()),
-            }),
-            Ok(MoveOutcome::NoSpace) => Err("no free space".into()),
-            Ok(MoveOutcome::Missed { .. }) => Err("the grasp missed".into()),
-            Ok(MoveOutcome::SlidOff) => Err("dropped it off the table".into()),
-            Err(e) => Err(e.to_string()),
-        },
-        (other, Some(_)) => Err(format!("unknown action {other:?}")),
-    };
-    let answer = match result {
-        Ok(None) => "done",
-        Ok(Some(how)) => {
-            action.note = how;
-            "done_fallen"
-        }
-        Err(note) if target.is_none() => {
-            action.note = note;
-            "not_what_i_see"
-        }
-        Err(note) => {
-            action.note = note;
-            "could_not"
-        }
-    };
-    action.answer = answer.into();
-    (
-        RobotAnswer {
-            instruction: id,
-            answer: answer.into(),
-            note: action.note.clone(),
-        },
-        action,
-    )
+    Ok((answer, action))
 }
 
 /// Run `gpsort robot-sim`.
@@ -260,7 +204,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut last_frame: Option<Instant> = None;
     let mut answered: HashMap<u64, RobotAnswer> = HashMap::new();
     let mut actions: Vec<Action> = Vec::new();
-    let mut bins = Vec::new();
+    let mut bins = BinNumbers::default();
     let mut last_instruction: Option<Value> = None;
     let mut clear_since: Option<Instant> = None;
     loop {
@@ -276,21 +220,27 @@ pub fn run(args: Args) -> Result<()> {
             None => {}
             Some(Err(e)) => tracing::warn!("{INSTRUCTION_TOPIC}: {e}"),
             Some(Ok(text)) => {
-                let ins: Value = match serde_json::from_str(&text) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        tracing::warn!("{INSTRUCTION_TOPIC}: not JSON: {e}");
-                        continue;
-                    }
+                let Some(id) = serde_json::from_str::<Value>(&text)
+                    .ok()
+                    .and_then(|v| v["id"].as_u64())
+                else {
+                    tracing::warn!("{INSTRUCTION_TOPIC}: not an instruction: {text}");
+                    continue;
                 };
-                let id = ins["id"].as_u64().unwrap_or(0);
                 // A repeated instruction is answered from the record, never carried out twice.
                 if let std::collections::hash_map::Entry::Vacant(slot) = answered.entry(id) {
                     let (answer, action) =
-                        carry_out(&mut world, &args.hand, &frame, &ins, &mut bins);
+                        match carry_out(&mut world, &args.hand, &frame, &text, &mut bins) {
+                            Ok(done) => done,
+                            Err(why) => {
+                                tracing::warn!("{INSTRUCTION_TOPIC}: instruction {id}: {why}");
+                                let no = Answer::CouldNot(format!("not an instruction: {why}"));
+                                (RobotAnswer::new(id, &no), Action::refused(id, &no))
+                            }
+                        };
                     eprintln!(
                         "instruction {id}: {} → {}{}",
-                        ins["text"].as_str().unwrap_or(""),
+                        action.text,
                         answer.answer,
                         if answer.note.is_empty() {
                             String::new()
@@ -305,7 +255,7 @@ pub fn run(args: Args) -> Result<()> {
                     node.publish(&args.topic, frame.cdr.clone());
                     last_frame = Some(Instant::now());
                     slot.insert(answer);
-                    last_instruction = Some(ins);
+                    last_instruction = serde_json::from_str(&text).ok();
                     if let Some(path) = &args.report {
                         write_report(path, &world, &actions, last_instruction.as_ref())?;
                     }
