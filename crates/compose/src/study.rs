@@ -835,6 +835,13 @@ pub fn pipeline<C: ViewClassifier>(describer: &Describer, classifier: C) -> Pipe
     )
 }
 
+/// The seeds of the sorting experiment's `scenes` scenes for a study seeded `seed`:
+/// `seed · 10 000 + 0, 1, …` (apart from every other stream of the study; the demo's Table I
+/// and `gpsort experiment sorting` run the same scenes).
+pub fn scene_seeds(seed: u64, scenes: usize) -> Vec<u64> {
+    (0..scenes as u64).map(|s| seed * 10_000 + s).collect()
+}
+
 /// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from
 /// `objects`, acting with `hand` (its draws seeded by each scene's seed, which is the
 /// episode's); `label` names the run's progress stage. Intervals are by instance.

@@ -161,7 +161,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
     }
 
     let scenes = args.scenes.unwrap_or(if args.quick { 2 } else { 12 });
-    let seeds: Vec<u64> = (0..scenes as u64).map(|s| cfg.seed * 10_000 + s).collect();
+    let seeds = study::scene_seeds(cfg.seed, scenes);
     let describer = trained.bundle.describer();
     let (gp, svm) = (&trained.bundle.gp, &trained.bundle.svm);
     let classes = study::classes().names;

@@ -411,6 +411,56 @@ pub fn compare_with(a: &PolicyRuns, b: &PolicyRuns, seed: u64, resamples: usize)
 /// Mixed into the bootstrap seed for differences, apart from the summaries' streams.
 const DIFFERENCE_STREAM: u64 = 0xd1ff;
 
+/// The header of [`episodes_csv`].
+pub const EPISODES_HEADER: &str = "condition,hand,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations,failed";
+
+/// One line per episode of each run, labelled by its condition, hand and classifier: the
+/// experiment's `episodes.csv` (header [`EPISODES_HEADER`]).
+pub fn episodes_csv<'a>(
+    runs: impl IntoIterator<Item = (&'a str, &'a str, &'a str, &'a PolicyRuns)>,
+) -> String {
+    let mut csv = format!("{EPISODES_HEADER}\n");
+    for (condition, hand, classifier, r) in runs {
+        for (seed, o) in r.seeds.iter().zip(&r.outcomes) {
+            csv.push_str(&format!(
+                "{condition},{hand},{classifier},{},{seed},{},{},{},{},{},{},{},{},{}\n",
+                r.policy,
+                o.objects,
+                o.correct,
+                o.wrong,
+                o.unknown,
+                o.left,
+                o.picks,
+                o.moves,
+                o.observations,
+                o.failed
+            ));
+        }
+    }
+    csv
+}
+
+/// The paired differences worth printing for one condition's runs: GP-IPM − random (the
+/// paper's), then every other policy − GP-IPM, each on the same scenes ([`compare`]). Each is
+/// `(a, b, a − b)` by policy name; policies that did not run are left out.
+pub fn comparisons(runs: &[PolicyRuns]) -> Vec<(String, String, Interval)> {
+    let gp_ipm = runs.iter().find(|r| r.policy.starts_with("gp-ipm"));
+    let random = runs.iter().find(|r| r.policy == "random");
+    let mut out = Vec::new();
+    if let (Some(a), Some(b)) = (gp_ipm, random) {
+        out.push((a.policy.clone(), b.policy.clone(), compare(a, b)));
+    }
+    if let Some(base) = gp_ipm {
+        for r in runs
+            .iter()
+            .filter(|r| !r.policy.starts_with("gp-ipm") && r.policy != "random")
+        {
+            out.push((r.policy.clone(), base.policy.clone(), compare(r, base)));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -439,6 +489,53 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn the_comparisons_are_gp_ipm_against_random_then_the_others_against_gp_ipm() {
+        let inst = ["i0", "i1"];
+        let scenes = vec![vec![true, false]; 2];
+        let all = [
+            runs("random", &inst, &scenes),
+            runs("gp-ipm:0.9", &inst, &vec![vec![true, true]; 2]),
+            runs("isolate:0.8", &inst, &scenes),
+        ];
+        let c = comparisons(&all);
+        let names: Vec<(&str, &str)> = c.iter().map(|(a, b, _)| (a.as_str(), b.as_str())).collect();
+        assert_eq!(
+            names,
+            [("gp-ipm:0.9", "random"), ("isolate:0.8", "gp-ipm:0.9")]
+        );
+        assert_eq!((c[0].2.mean, c[1].2.mean), (0.5, -0.5));
+        // Without GP-IPM there is nothing to compare with.
+        assert!(comparisons(&all[..1]).is_empty());
+    }
+
+    #[test]
+    fn the_episode_csv_has_a_line_per_scene_under_its_header() {
+        let mut r = runs("random", &["i0"], &[vec![true], vec![false]]);
+        r.outcomes = vec![
+            Outcome {
+                objects: 1,
+                correct: 1,
+                picks: 1,
+                observations: 2,
+                ..Outcome::default()
+            },
+            Outcome {
+                objects: 1,
+                wrong: 1,
+                picks: 1,
+                failed: 1,
+                ..Outcome::default()
+            },
+        ];
+        let csv = episodes_csv([("cluttered", "oracle", "GP", &r)]);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], EPISODES_HEADER);
+        assert_eq!(lines[1], "cluttered,oracle,GP,random,0,1,1,0,0,0,1,0,2,0");
+        assert_eq!(lines[2], "cluttered,oracle,GP,random,1,1,0,1,0,0,1,0,0,1");
+        assert_eq!(lines.len(), 3);
     }
 
     #[test]

@@ -4,13 +4,12 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use gpsort_compose::bundle::Bundle;
+use gpsort_compose::bundle::{Bundle, Which};
 use gpsort_compose::recognition::{evaluate_views, per_instance};
 use gpsort_compose::training;
-use gpsort_sort::experiment::{PolicyRuns, compare, summarise_with};
+use gpsort_sort::experiment::{PolicyRuns, comparisons, episodes_csv, summarise_with};
 use gpsort_sort::stats::DEFAULT_RESAMPLES;
 use gpsort_world::Hand;
-use serde::Serialize;
 
 use crate::cmd::identity::DemoIdentity;
 use gpsort_compose::study::{self, CONDITIONS};
@@ -77,24 +76,6 @@ struct SortingArgs {
     out: PathBuf,
 }
 
-#[derive(Serialize)]
-struct Row<'a> {
-    condition: &'a str,
-    hand: &'a str,
-    classifier: &'a str,
-    policy: &'a str,
-    seed: u64,
-    objects: usize,
-    correct: usize,
-    wrong: usize,
-    unknown: usize,
-    left: usize,
-    picks: usize,
-    moves: usize,
-    observations: usize,
-    failed: usize,
-}
-
 /// Run `gpsort experiment`.
 pub fn run(args: Args) -> Result<()> {
     match args.what {
@@ -113,21 +94,13 @@ fn sorting(args: SortingArgs) -> Result<()> {
             args.model.display()
         );
     }
-    let cal = |svm: bool| {
-        bundle
-            .calibration
-            .as_ref()
-            .map(|c| if svm { &c.svm } else { &c.gp })
-    };
     let hands: Vec<Hand> = args
         .hands
         .iter()
         .map(|h| h.parse::<Hand>())
         .collect::<Result<_, _>>()?;
     let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
-    let seeds: Vec<u64> = (0..args.scenes as u64)
-        .map(|s| cfg.seed * 10_000 + s)
-        .collect();
+    let seeds = study::scene_seeds(cfg.seed, args.scenes);
     eprintln!(
         "gpsort experiment sorting: {} scenes per condition from seed {} ({}..={}), {} unseen objects",
         args.scenes,
@@ -150,20 +123,27 @@ fn sorting(args: SortingArgs) -> Result<()> {
     let mut classifiers = vec![(
         "GP",
         &bundle.gp,
-        study::policies(&args.policies, cal(false), classes.len())?,
+        study::policies(
+            &args.policies,
+            bundle.policy_calibration(Which::Gp),
+            classes.len(),
+        )?,
     )];
     if args.svm {
         classifiers.push((
             "SVM",
             &bundle.svm,
-            study::policies(&args.policies, cal(true), classes.len())?,
+            study::policies(
+                &args.policies,
+                bundle.policy_calibration(Which::Svm),
+                classes.len(),
+            )?,
         ));
     }
     for (name, _, ps) in &classifiers {
         let names: Vec<String> = ps.iter().map(|p| p.kind.to_string()).collect();
         eprintln!("{name} policies: {}", names.join(", "));
     }
-    let mut rows = Vec::new();
     let mut all: Vec<(String, &str, &str, Vec<PolicyRuns>)> = Vec::new();
     for name in &args.conditions {
         let cond = CONDITIONS
@@ -214,70 +194,17 @@ fn sorting(args: SortingArgs) -> Result<()> {
                 s.observations_per_object.mean,
                 s.failed_per_object
             );
-            for (seed, o) in r.seeds.iter().zip(&r.outcomes) {
-                rows.push(Row {
-                    condition: cond,
-                    hand,
-                    classifier: cname,
-                    policy: &r.policy,
-                    seed: *seed,
-                    objects: o.objects,
-                    correct: o.correct,
-                    wrong: o.wrong,
-                    unknown: o.unknown,
-                    left: o.left,
-                    picks: o.picks,
-                    moves: o.moves,
-                    observations: o.observations,
-                    failed: o.failed,
-                });
-            }
         }
-        if let (Some(a), Some(b)) = (
-            runs.iter().find(|r| r.policy.starts_with("gp-ipm")),
-            runs.iter().find(|r| r.policy == "random"),
-        ) {
+        for (a, b, d) in comparisons(runs) {
             println!(
-                "{cond} {hand} {cname}: gp-ipm − random (same scenes; scenes and instances resampled) = {}",
-                compare(a, b)
+                "{cond} {hand} {cname}: {a} − {b} (same scenes; scenes and instances resampled) = {d}"
             );
         }
-        if let Some(base) = runs.iter().find(|r| r.policy.starts_with("gp-ipm")) {
-            for r in runs
-                .iter()
-                .filter(|r| !r.policy.starts_with("gp-ipm") && r.policy != "random")
-            {
-                println!(
-                    "{cond} {hand} {cname}: {} − {} (same scenes; scenes and instances resampled) = {}",
-                    r.policy,
-                    base.policy,
-                    compare(r, base)
-                );
-            }
-        }
     }
-    let mut csv = String::from(
-        "condition,hand,classifier,policy,seed,objects,correct,wrong,unknown,left,picks,moves,observations,failed\n",
+    let csv = episodes_csv(
+        all.iter()
+            .flat_map(|(c, h, n, runs)| runs.iter().map(move |r| (c.as_str(), *h, *n, r))),
     );
-    for r in &rows {
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.condition,
-            r.hand,
-            r.classifier,
-            r.policy,
-            r.seed,
-            r.objects,
-            r.correct,
-            r.wrong,
-            r.unknown,
-            r.left,
-            r.picks,
-            r.moves,
-            r.observations,
-            r.failed
-        ));
-    }
     let csv_path = args.out.join("episodes.csv");
     gpsort_show::write_atomic(&csv_path, csv.as_bytes())?;
     let summaries: Vec<_> = all
