@@ -75,6 +75,16 @@ pub enum Error {
         /// The cause.
         source: std::io::Error,
     },
+    /// A line of a descriptor CSV that is not one.
+    #[error("{path}:{line}: {why}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Its line, from 1.
+        line: usize,
+        /// What is wrong.
+        why: String,
+    },
     /// A codebook file that is not one, or is damaged.
     #[error("{path}: not a gpsort codebook: {why}")]
     Format {

@@ -12,6 +12,7 @@
 //! [`Encoder`], into one L2-normalised code per view. Work runs on the current rayon pool.
 
 mod codebook;
+pub mod csv;
 mod eigen;
 mod encode;
 mod error;

@@ -12,7 +12,7 @@ use gpsort_features::{Algorithm, Codebook, FPFH_LEN, KMeansParams};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::features::{DescribeArgs, read_fpfh_csv, with_threads};
+use super::features::{DescribeArgs, with_threads};
 
 /// Arguments of `gpsort codebook`.
 #[derive(clap::Args)]
@@ -104,7 +104,7 @@ pub fn collect_views(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
 /// The descriptors of one view, row-major: from a CSV as written, from a cloud computed.
 pub fn view_descriptors(path: &Path, describe: &DescribeArgs) -> anyhow::Result<Vec<f32>> {
     if path.extension().and_then(|e| e.to_str()) == Some("csv") {
-        read_fpfh_csv(path)
+        Ok(gpsort_features::csv::read(path)?)
     } else {
         Ok(describe.describe_file(path)?.to_flat())
     }

@@ -206,16 +206,13 @@ fn sorting(args: SortingArgs) -> Result<()> {
             .flat_map(|(c, h, n, runs)| runs.iter().map(move |r| (c.as_str(), *h, *n, r))),
     );
     let csv_path = args.out.join("episodes.csv");
-    gpsort_show::write_atomic(&csv_path, csv.as_bytes())?;
+    crate::cmd::write_file(&csv_path, csv.as_bytes())?;
     let summaries: Vec<_> = all
         .iter()
         .flat_map(|(c, h, n, runs)| runs.iter().map(move |r| (c, h, n, summarise(r))))
         .collect();
     let json_path = args.out.join("summary.json");
-    gpsort_show::write_atomic(
-        &json_path,
-        serde_json::to_string_pretty(&summaries)?.as_bytes(),
-    )?;
+    crate::cmd::write_json(&json_path, &summaries)?;
     if let Some(line) = gpsort_world::events::take().summary() {
         eprintln!("{line}");
     }
@@ -278,7 +275,7 @@ fn recognition(args: RecognitionArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join("recognition.json");
-    gpsort_show::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    crate::cmd::write_json(&path, &report)?;
     eprintln!("wrote {}", path.display());
     Ok(())
 }

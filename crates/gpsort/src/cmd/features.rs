@@ -12,8 +12,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
 use gpsort_features::{
-    Descriptors, FPFH_LEN, FpfhParams, FpfhVariant, NormalParams, OrganizedParams,
-    estimate_normals, fpfh, organized_normals,
+    Descriptors, FpfhParams, FpfhVariant, NormalParams, OrganizedParams, estimate_normals, fpfh,
+    organized_normals,
 };
 
 /// Arguments of `gpsort features`.
@@ -130,12 +130,6 @@ pub fn write_atomic(
     Ok(())
 }
 
-/// The CSV header of a descriptor file.
-pub fn fpfh_header() -> String {
-    let cols: Vec<String> = (0..FPFH_LEN).map(|i| format!("f{i}")).collect();
-    format!("index,{}", cols.join(","))
-}
-
 /// Run `gpsort features`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
@@ -146,19 +140,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn run_fpfh(a: FpfhArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let d = with_threads(a.threads, || a.describe.describe_file(&a.input))??;
-    write_atomic(&a.out, |w| {
-        writeln!(w, "{}", fpfh_header())?;
-        for (i, (v, ok)) in d.values.iter().zip(&d.valid).enumerate() {
-            if *ok {
-                write!(w, "{i}")?;
-                for x in v {
-                    write!(w, ",{x}")?;
-                }
-                writeln!(w)?;
-            }
-        }
-        Ok(())
-    })?;
+    gpsort_features::csv::write(&a.out, &d)?;
     eprintln!(
         "{}: {} of {} points described ({} variant, radius {} m, {} pairs) in {:.3} s -> {}",
         a.input.display(),
@@ -171,39 +153,4 @@ fn run_fpfh(a: FpfhArgs) -> anyhow::Result<()> {
         a.out.display()
     );
     Ok(())
-}
-
-/// Read a descriptor CSV written by `gpsort features fpfh` into row-major values.
-pub fn read_fpfh_csv(path: &Path) -> anyhow::Result<Vec<f32>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        if n == 0 && line.starts_with("index") {
-            continue;
-        }
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != FPFH_LEN + 1 {
-            bail!(
-                "{}:{}: expected index and {FPFH_LEN} values, found {} fields",
-                path.display(),
-                n + 1,
-                fields.len()
-            );
-        }
-        for f in &fields[1..] {
-            let v: f32 = f
-                .trim()
-                .parse()
-                .with_context(|| format!("{}:{}: {f:?} is not a number", path.display(), n + 1))?;
-            if !v.is_finite() {
-                bail!("{}:{}: non-finite value {f}", path.display(), n + 1);
-            }
-            out.push(v);
-        }
-    }
-    Ok(out)
 }

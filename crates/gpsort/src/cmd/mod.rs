@@ -137,3 +137,18 @@ impl std::fmt::Display for ClassifierArg {
         Which::from(*self).fmt(f)
     }
 }
+
+/// Write `bytes` to `path` atomically ([`gpsort_atomic::write`]), making its directory if
+/// needed (as every output of the report is), the error naming the file.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    gpsort_atomic::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Write `value` to `path` as pretty JSON, atomically.
+pub fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    write_file(path, serde_json::to_string_pretty(value)?.as_bytes())
+}

@@ -101,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let lv = latent.as_ref().map_or(String::new(), |l| l[i].to_string());
         writeln!(out, ",{},{lv}", entropy(&p))?;
     }
-    gpsort_classify::model::write_atomic(&args.out, out.as_bytes())?;
+    super::write_file(&args.out, out.as_bytes())?;
     eprintln!("predict: {} rows -> {}", proba.nrows(), args.out.display());
     Ok(())
 }

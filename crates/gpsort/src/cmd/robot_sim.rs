@@ -308,6 +308,5 @@ fn write_report(
         actions,
         last_instruction,
     };
-    gpsort_atomic::write(path, serde_json::to_string_pretty(&report)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
+    super::write_json(path, &report)
 }

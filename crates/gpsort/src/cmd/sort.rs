@@ -179,7 +179,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     bar.finish_and_clear();
     let log = args.out.join("episode.json");
-    gpsort_show::write_atomic(&log, serde_json::to_string_pretty(&episode)?.as_bytes())?;
+    crate::cmd::write_json(&log, &episode)?;
     let o = &episode.outcome;
     println!(
         "scene {}: {}/{} correctly binned, {} wrong, {} left; {} picks, {} moves, {} observations",

@@ -3,7 +3,6 @@
 //! (the view coloured by class, the one instruction now, buttons for done / could not / that is
 //! not what I see); at the end the log, a picture per instruction and a summary are written.
 
-use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -17,7 +16,6 @@ use gpsort_sort::goal::Goal;
 use gpsort_sort::live::{Answer, Camera, Instruction, LiveConfig, LiveTable, Operator, Status};
 use gpsort_sort::perception::BoxError;
 use gpsort_sort::{Detection, EpisodeConfig, Perception, run_episode};
-use serde::Serialize;
 
 use super::sort::Args;
 use gpsort_compose::study;
@@ -181,14 +179,14 @@ impl<C: ViewClassifier> Run<'_, C> {
             Err(e) => {
                 // What was done before the fault is still worth keeping.
                 let summary = table.summary(None);
-                write_json(&out.join("summary.json"), &summary)?;
+                super::write_json(&out.join("summary.json"), &summary)?;
                 self.page.finish(serde_json::to_value(&summary)?);
                 return Err(anyhow!("the sorting loop stopped: {e}"));
             }
         };
-        write_json(&out.join("episode.json"), &episode)?;
+        super::write_json(&out.join("episode.json"), &episode)?;
         let summary = table.summary(Some(&episode));
-        write_json(&out.join("summary.json"), &summary)?;
+        super::write_json(&out.join("summary.json"), &summary)?;
         self.page.finish(serde_json::to_value(&summary)?);
         println!("{}", summary.text);
         eprintln!(
@@ -285,9 +283,4 @@ impl<O: Operator> Operator for Showing<O> {
         }
         self.inner.instruct(instruction, timeout)
     }
-}
-
-fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
-    gpsort_atomic::write(path, serde_json::to_string_pretty(value)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
 }

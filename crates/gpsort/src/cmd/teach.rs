@@ -287,10 +287,7 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
         taught_views_called_it: called,
         captures: captures.clone(),
     };
-    gpsort_atomic::write(
-        &args.out.join("taught.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    super::write_json(&args.out.join("taught.json"), &summary)?;
     page.finish(serde_json::to_value(&summary)?);
     println!("{}", summary.text);
     Ok(())

@@ -337,8 +337,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let report = run_report(&args, &stats, &back_times, mailbox, points.into_inner());
     print_report(&report);
     if let Some(p) = &args.stats_json {
-        gpsort_atomic::write(p, serde_json::to_string_pretty(&report)?.as_bytes())
-            .with_context(|| format!("writing {}", p.display()))?;
+        super::write_json(p, &report)?;
     }
     if let (Some(r), Some(path)) = (recorder, &args.record) {
         let n = r.finish()?;
