@@ -287,6 +287,7 @@ mod tests {
             points: 0,
             rows: vec![],
             shape: [0.0; gpsort_features::shape::SHAPE_LEN],
+            sensor: None,
         }
     }
 

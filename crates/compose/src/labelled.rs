@@ -431,6 +431,7 @@ pub fn describe(
         points: object.valid_count(),
         rows,
         shape,
+        sensor: None,
     })
 }
 

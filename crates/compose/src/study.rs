@@ -578,7 +578,7 @@ fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
 /// instances at hand, a held-out distractor looks more "other" than such an object does, and the
 /// threshold chosen on it is too high. Views whose instance names no kind are dealt by
 /// instance.
-fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
+pub fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
     fn group(v: &ViewDescriptors) -> &str {
         gpsort_world::distractors::Kind::of_instance(&v.instance)
             .map_or(v.instance.as_str(), |k| k.name())
@@ -900,6 +900,7 @@ mod tests {
             points: 0,
             rows: Vec::new(),
             shape: Default::default(),
+            sensor: None,
         }
     }
 

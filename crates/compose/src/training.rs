@@ -55,6 +55,8 @@ pub struct ViewDescriptors {
     pub rows: Vec<f32>,
     /// The view's global shape above the table (`gpsort_features::shape`).
     pub shape: [f32; SHAPE_LEN],
+    /// The kind of simulated sensor that took it (`None`: a real view, or one fixed sensor).
+    pub sensor: Option<&'static str>,
 }
 
 /// Capture and describe every view of every model. `on_view` is called after each view (for
@@ -90,6 +92,7 @@ pub fn describe_views(
                         points: v.cloud.valid_count(),
                         rows,
                         shape,
+                        sensor: v.sensor,
                     }),
                     Err(DescribeError::NoDescriptors(_)) => skipped += 1,
                     Err(e) => failure = Some(e),

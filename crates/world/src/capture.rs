@@ -67,6 +67,9 @@ impl Default for SensorVariety {
 /// One view's camera setting, as [`SensorVariety::draw`] makes it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorDraw {
+    /// Which kind of sensor was drawn (`"kinect"`, `"stereo"`, `"tof"`); `None` for the
+    /// capture's one fixed sensor.
+    pub sensor: Option<&'static str>,
     /// Error model.
     pub noise: NoiseModel,
     /// Intrinsics.
@@ -80,10 +83,10 @@ pub struct SensorDraw {
 impl SensorVariety {
     /// The setting of one view at nominal elevation `elevation_deg`.
     pub fn draw<R: rand::RngExt>(&self, rng: &mut R, elevation_deg: f32) -> SensorDraw {
-        let mut noise = match rng.random_range(0..3u32) {
-            0 => NoiseModel::kinect(),
-            1 => NoiseModel::stereo(),
-            _ => NoiseModel::tof(),
+        let (sensor, mut noise) = match rng.random_range(0..3u32) {
+            0 => ("kinect", NoiseModel::kinect()),
+            1 => ("stereo", NoiseModel::stereo()),
+            _ => ("tof", NoiseModel::tof()),
         };
         let f = rng.random_range(self.noise_scale[0]..=self.noise_scale[1]);
         noise.axial = [noise.axial[0] * f, noise.axial[1] * f, noise.axial[2]];
@@ -110,6 +113,7 @@ impl SensorVariety {
             };
         }
         SensorDraw {
+            sensor: Some(sensor),
             noise,
             intrinsics,
             distance,
@@ -158,6 +162,8 @@ pub struct CapturedView {
     /// The table top in the camera frame: unit normal `n` pointing up and offset `d`, so that
     /// `n · p + d` is a point's height above the table.
     pub table_plane: ([f32; 3], f32),
+    /// The kind of sensor drawn for the view ([`SensorDraw::sensor`]).
+    pub sensor: Option<&'static str>,
 }
 
 /// Capture every view of `model` alone on the table, calling `sink` with each view as it is
@@ -191,6 +197,7 @@ pub fn capture(
                     elev,
                 ),
                 None => SensorDraw {
+                    sensor: None,
                     noise: spec.noise,
                     intrinsics: spec.intrinsics,
                     distance: spec.distance,
@@ -221,6 +228,7 @@ pub fn capture(
                 elevation_deg: draw.elevation_deg,
                 cloud: obs.cloud.select(idx).cloud,
                 table_plane: table_plane_in(&cam),
+                sensor: draw.sensor,
             });
             view += 1;
         }
