@@ -126,6 +126,27 @@ impl HyperLayout {
         theta
     }
 
+    /// θ from one flat list of values as a user gives them (`gpsort train --hyper`): the
+    /// amplitudes first ([`HyperLayout::amplitudes`] of them), then one length-scale, or one
+    /// per feature under ARD; every value positive. Refused, saying what is needed, otherwise.
+    pub fn from_given(&self, values: &[f64]) -> Result<Vec<f64>> {
+        let amplitudes = self.amplitudes();
+        let betas = values.len().saturating_sub(amplitudes);
+        let fits = values.len() > amplitudes && (betas == 1 || (self.ard && betas == self.dim));
+        if !fits || values.iter().any(|v| v.is_nan() || *v <= 0.0) {
+            return Err(invalid(format!(
+                "needs {amplitudes} positive amplitude(s), then one length-scale{}: got {} values {values:?}",
+                if self.ard {
+                    format!(" or {} (ARD)", self.dim)
+                } else {
+                    String::new()
+                },
+                values.len()
+            )));
+        }
+        Ok(self.from_values(&values[..amplitudes], &values[amplitudes..]))
+    }
+
     /// θ's log-amplitudes and log-length-scales.
     pub fn parts<'a>(&self, theta: &'a [f64]) -> (&'a [f64], &'a [f64]) {
         theta.split_at(self.amplitudes().min(theta.len()))
@@ -233,6 +254,37 @@ fn median_distance(x: MatRef<'_, f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn given_values_become_logs_in_the_layout_or_are_refused_saying_what_is_needed() {
+        let iso = HyperLayout::new(3, 4, false, false);
+        let t = iso.from_given(&[2.0, 0.5]).unwrap();
+        assert_eq!(t, vec![2f64.ln(), 0.5f64.ln()]);
+        // Under ARD one length-scale is copied to every feature, or one per feature is given.
+        let ard = HyperLayout::new(3, 4, true, false);
+        assert_eq!(ard.from_given(&[2.0, 0.5]).unwrap().len(), 5);
+        assert_eq!(
+            ard.from_given(&[2.0, 0.1, 0.2, 0.3, 0.4]).unwrap()[4],
+            0.4f64.ln()
+        );
+        // One amplitude per class comes first.
+        let per_class = HyperLayout::new(3, 4, false, true);
+        assert_eq!(
+            per_class.from_given(&[1.0, 2.0, 3.0, 0.5]).unwrap().len(),
+            4
+        );
+        for bad in [&[2.0][..], &[2.0, 0.5, 0.5], &[2.0, -0.5], &[f64::NAN, 0.5]] {
+            let e = iso.from_given(bad).unwrap_err().to_string();
+            assert!(e.contains("1 positive amplitude(s)"), "{bad:?}: {e}");
+        }
+        assert!(
+            ard.from_given(&[2.0, 0.5, 0.5])
+                .unwrap_err()
+                .to_string()
+                .contains("or 4 (ARD)")
+        );
+        assert!(per_class.from_given(&[1.0, 0.5]).is_err());
+    }
 
     #[test]
     fn split_and_join_are_inverse_in_every_layout() {

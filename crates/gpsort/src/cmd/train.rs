@@ -91,28 +91,6 @@ fn load(path: &std::path::Path) -> anyhow::Result<(Dataset, ClassMap, Vec<usize>
     Ok((data, classes, y))
 }
 
-/// `--hyper` for the GP as log-parameters in [`GpOptions::theta`]'s layout: amplitudes (one, or
-/// one per class), then length-scales (one, or one per feature; one is copied with `--ard`).
-fn gp_hyper(h: &[f64], args: &Args, classes: usize, dim: usize) -> anyhow::Result<Vec<f64>> {
-    let layout = HyperLayout::new(classes, dim, args.ard, args.class_amplitudes);
-    let amplitudes = layout.amplitudes();
-    let betas = h.len().saturating_sub(amplitudes);
-    let fits = betas == 1 || (args.ard && betas == dim);
-    if !fits || h.iter().any(|v| v.is_nan() || *v <= 0.0) {
-        bail!(
-            "--hyper needs {} positive amplitude(s), then one length-scale{}: got {} values {h:?}",
-            amplitudes,
-            if args.ard {
-                format!(" or {dim} (--ard)")
-            } else {
-                String::new()
-            },
-            h.len()
-        );
-    }
-    Ok(layout.from_values(&h[..amplitudes], &h[amplitudes..]))
-}
-
 /// Comma-separated exponentials of log-parameters.
 fn exp_list(t: &[f64]) -> String {
     t.iter()
@@ -136,7 +114,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Kind::Gp => {
             let theta = match &args.hyper {
                 None => None,
-                Some(h) => Some(gp_hyper(h, &args, c, d)?),
+                Some(h) => Some(
+                    HyperLayout::new(c, d, args.ard, args.class_amplitudes)
+                        .from_given(h)
+                        .context("--hyper")?,
+                ),
             };
             let opts = GpOptions {
                 model: ModelOptions {
