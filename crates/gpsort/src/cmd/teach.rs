@@ -9,19 +9,17 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use anyhow::{Context, Result, anyhow, bail};
-use gpsort_classify::Mat;
+use anyhow::{Context, Result, bail};
 use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
-use gpsort_compose::pipeline::describe_scene;
+use gpsort_compose::teach::{Showing, show};
 use gpsort_show::ClassPalette;
 use gpsort_sort::goal::Goal;
-use gpsort_sort::live::{Action, Answer, Camera, Instruction, LiveConfig, LiveTable, Operator};
+use gpsort_sort::live::{Camera, LiveConfig, LiveTable};
 use gpsort_sort::{Belief, Detection, Table};
 use serde::Serialize;
 
 use super::input::SceneArgs;
-use gpsort_compose::study;
 use gpsort_live::camera::{self, Nodes, Source};
 use gpsort_live::page::{ObjectRow, Page};
 use gpsort_report::pictures::instruction_picture as picture;
@@ -105,23 +103,6 @@ pub fn run(args: Args) -> Result<()> {
     result
 }
 
-/// The object the operator shows: the largest segment with a code.
-/// An object shown: its points in the frame, their centroid, its code.
-type Shown = (Vec<u32>, gpsort_cloud::Point, Vec<f32>);
-
-fn shown_object(
-    frame: &Cloud,
-    describer: &gpsort_compose::pipeline::Describer,
-) -> Result<Option<Shown>> {
-    let params = gpsort_segment::Params::default();
-    let (_, objects) = describe_scene(frame, &params, describer, study::MIN_OBJECT_POINTS)
-        .map_err(|e| anyhow!("{e}"))?;
-    Ok(objects
-        .into_iter()
-        .filter_map(|o| Some((o.pixels, o.centroid, o.code?)))
-        .max_by_key(|(p, ..)| p.len()))
-}
-
 fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) -> Result<()> {
     let name = &args.name;
     let describer = bundle.describer();
@@ -153,108 +134,43 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
     let mut named: Vec<String> = classes.clone();
     named.push(name.clone());
     let palette = ClassPalette::new(&named);
-    let mut codes: Vec<Vec<f32>> = Vec::new();
-    let mut id = 0u64;
-    let mut last: Option<(gpsort_cloud::Point, usize)> = None;
-    let mut misses = 0;
-    while codes.len() < args.views {
-        id += 1;
-        let (action, text) = if codes.is_empty() {
-            (
-                Action::Place,
-                format!("put the {name} alone on the table, then press Done"),
-            )
-        } else {
-            (
-                Action::Turn { degrees: turn },
-                format!(
-                    "turn the {name} on the spot by about {turn:.0}° (view {} of {}), then press Done",
-                    codes.len() + 1,
-                    args.views
-                ),
-            )
-        };
-        let (centroid, points) = last.unwrap_or(([0.0; 3], 0));
-        let instruction = Instruction {
-            id,
-            step: codes.len(),
-            action,
-            text: text.clone(),
-            track: 0,
-            label: Some(name.clone()),
-            best: (name.clone(), 1.0),
-            novelty: None,
-            centroid,
-            bbox: None,
-            points,
-            pixels: Vec::new(),
-            reason: format!("teaching {name}: {} of {} views", codes.len(), args.views),
-        };
-        match operator
-            .instruct(&instruction, None)
-            .map_err(|e| anyhow!("{e}"))?
-        {
-            // A view of it lying is still a view of it.
-            Some(Answer::Done | Answer::DoneFallen(_)) => {}
-            Some(Answer::CouldNot(why)) => {
-                eprintln!(
-                    "gpsort teach: the operator stopped ({why}); teaching with {} views",
-                    codes.len()
-                );
-                break;
+    let showing = Showing {
+        name: name.clone(),
+        views: args.views,
+        turn_deg: turn,
+    };
+    let mut taken = 0usize;
+    let shown = show(
+        &showing,
+        &describer,
+        &mut operator,
+        || table.observe(),
+        stop,
+        |frame, view| {
+            // Every view is kept as an object cloud, so that a full training can use it later.
+            let path = captures.join(format!("view{taken:02}.pcd"));
+            gpsort_cloud::io::write(&path, &frame.select(view.pixels.clone()).cloud)?;
+            taken += 1;
+            let detection = Detection {
+                pixels: view.pixels.clone(),
+                centroid: view.centroid,
+                belief: one_hot(named.len(), named.len() - 1),
+                clearance: 0.0,
+            };
+            let shown = std::slice::from_ref(&detection);
+            if let Some(png) = picture(frame, &[], shown, None, &palette, &named) {
+                page.show_view(png, ObjectRow::all(shown, &named));
             }
-            Some(Answer::NotWhatISee(_)) => continue,
-            None if stop.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed)) => {
-                bail!(
-                    "stopped (Ctrl-C) after {} views: the model is unchanged",
-                    codes.len()
-                )
-            }
-            None => continue,
-        }
-        let frame = table.observe().map_err(|e| anyhow!("{e}"))?;
-        let Some((pixels, centroid, code)) = shown_object(&frame, &describer)? else {
-            misses += 1;
-            tracing::warn!("no object to describe in this frame");
-            if misses >= 3 {
-                bail!(
-                    "no object to describe in {misses} frames in a row: is the {name} on the table, in view?"
-                );
-            }
-            continue;
-        };
-        misses = 0;
-        let view = frame.select(pixels.clone()).cloud;
-        let path = captures.join(format!("view{:02}.pcd", codes.len()));
-        gpsort_cloud::io::write(&path, &view)?;
-        let detection = Detection {
-            pixels,
-            centroid,
-            belief: one_hot(named.len(), named.len() - 1),
-            clearance: 0.0,
-        };
-        if let Some(png) = picture(
-            &frame,
-            &[],
-            std::slice::from_ref(&detection),
-            None,
-            &palette,
-            &named,
-        ) {
-            page.show_view(
-                png,
-                vec![ObjectRow {
-                    number: 1,
-                    label: name.clone(),
-                    confidence: 1.0,
-                    novelty: None,
-                    points: detection.pixels.len(),
-                }],
-            );
-        }
-        last = Some((centroid, detection.pixels.len()));
-        codes.push(code);
+            Ok(())
+        },
+    )?;
+    if let Some(why) = &shown.stopped {
+        eprintln!(
+            "gpsort teach: the operator stopped ({why}); teaching with {} views",
+            shown.codes.len()
+        );
     }
+    let codes = shown.codes;
     if codes.is_empty() {
         bail!("no view of the {name} was taken: the model is unchanged");
     }
@@ -262,16 +178,7 @@ fn teach(args: &Args, bundle: &Bundle, page: &Arc<Page>, camera: impl Camera) ->
     taught
         .save(&args.out)
         .with_context(|| format!("saving the model to {}", args.out.display()))?;
-    let rows = Mat::from_fn(codes.len(), codes[0].len(), |i, j| f64::from(codes[i][j]));
-    let proba = gpsort_classify::Classifier::predict_proba(&taught.gp.model, rows.as_ref())
-        .map_err(|e| anyhow!("checking the new model: {e}"))?;
-    let new_class = taught.classes().len() - 1;
-    let called = (0..proba.nrows())
-        .filter(|&i| {
-            (0..proba.ncols()).max_by(|&a, &b| proba[(i, a)].total_cmp(&proba[(i, b)]))
-                == Some(new_class)
-        })
-        .count();
+    let called = gpsort_compose::teach::called_last_class(&taught, &codes)?;
     let summary = Summary {
         text: format!(
             "taught {name} from {} views; {} now has {} classes ({}); {called} of the {} taught views are called {name} by the new GP (the fit on its own views, not a recognition figure)",
