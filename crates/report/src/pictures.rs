@@ -66,29 +66,38 @@ pub fn instruction_picture(
             }
         })
         .collect();
-    let mut img = gpsort_show::semantic_picture(
-        cloud,
-        table,
-        &views,
-        palette,
-        View::Sensor(OrganizedStyle::default()),
-        13.0,
-    )
-    .map_err(|e| tracing::warn!("no picture of this view: {e}"))
-    .ok()?;
-    if let Some(ins) = instruction {
+    let caption = instruction.map(|ins| (ins.text.as_str(), 15.0));
+    let img = captioned(cloud, table, &views, palette, 13.0, caption)
+        .map_err(|e| tracing::warn!("no picture of this view: {e}"))
+        .ok()?;
+    img.to_png()
+        .map_err(|e| tracing::warn!("no picture of this view: {e}"))
+        .ok()
+}
+
+/// The sensor view of `cloud` coloured by `objects` (labels `text_px` high), with `caption`
+/// (its text and size) on white in the top left corner.
+pub fn captioned(
+    cloud: &Cloud,
+    table: &[u32],
+    objects: &[ObjectView],
+    palette: &ClassPalette,
+    text_px: f32,
+    caption: Option<(&str, f32)>,
+) -> Result<gpsort_show::Image, gpsort_show::Error> {
+    let view = View::Sensor(OrganizedStyle::default());
+    let mut img = gpsort_show::semantic_picture(cloud, table, objects, palette, view, text_px)?;
+    if let Some((text, px)) = caption {
         img.draw_label(
             6,
             6,
-            &ins.text,
+            text,
             &LabelStyle {
-                text_px: 15.0,
+                text_px: px,
                 background: Some(gpsort_cloud::Rgba::rgb(255, 255, 255)),
                 ..LabelStyle::default()
             },
         );
     }
-    img.to_png()
-        .map_err(|e| tracing::warn!("no picture of this view: {e}"))
-        .ok()
+    Ok(img)
 }

@@ -6,10 +6,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow};
-use gpsort_cloud::Rgba;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::sim::SimTable;
-use gpsort_show::{ClassPalette, LabelStyle, OrganizedStyle, View, semantic_picture};
+use gpsort_show::ClassPalette;
 use gpsort_sort::{Decision, EpisodeConfig, run_episode};
 
 use crate::cmd::ClassifierArg;
@@ -147,33 +146,27 @@ pub fn run(args: Args) -> Result<()> {
             .map_err(|e| anyhow!("re-perceiving observation {k}: {e}"))?;
         let table_idx = seg.as_ref().map(|s| s.table_indices()).unwrap_or_default();
         let views = gpsort_report::pictures::object_views(&dets, &classes);
-        let mut img = semantic_picture(
-            &cloud,
-            &table_idx,
-            &views,
-            &palette,
-            View::Sensor(OrganizedStyle::default()),
-            12.0,
-        )?;
         let action = match &step.decision {
             Decision::Bin { bin, reason, .. } => {
-                format!("step {}: bin → {bin:?} ({reason})", step.index)
+                let bin = match bin {
+                    gpsort_sort::Bin::Class(c) => classes.get(*c).map_or("?", String::as_str),
+                    gpsort_sort::Bin::Unknown => "unknown",
+                };
+                format!("step {}: to the {bin} bin ({reason})", step.index)
             }
             Decision::Move { reason, .. } => {
                 format!("step {}: move to a clear spot ({reason})", step.index)
             }
             Decision::Stop => format!("step {}: table clear", step.index),
         };
-        img.draw_label(
-            6,
-            6,
-            &action,
-            &LabelStyle {
-                text_px: 14.0,
-                background: Some(Rgba::rgb(255, 255, 255)),
-                ..LabelStyle::default()
-            },
-        );
+        let img = gpsort_report::pictures::captioned(
+            &cloud,
+            &table_idx,
+            &views,
+            &palette,
+            12.0,
+            Some((&action, 14.0)),
+        )?;
         img.write_png(&args.out.join(format!("step{:03}.png", step.index)))?;
         bar.inc(1);
     }
