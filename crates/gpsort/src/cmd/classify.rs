@@ -25,7 +25,7 @@ use serde::Serialize;
 use super::ClassifierArg;
 use super::input::SceneArgs;
 use super::labelling::labelling_of;
-use super::recording::{RecordingArgs, for_each_frame, per_message_path};
+use super::recording::{RecordingArgs, Tally, for_each_frame, per_message_path, report_failure};
 use gpsort_compose::study;
 
 /// Arguments of `gpsort classify`.
@@ -260,7 +260,7 @@ fn run_recording(
         .as_deref()
         .map(McapRecorder::create)
         .transpose()?;
-    let (mut classified, mut failed, mut unorganized) = (0u64, 0u64, false);
+    let (mut tally, mut unorganized) = (Tally::default(), false);
     let run = for_each_frame(
         path,
         &args.recording.selection(),
@@ -270,15 +270,15 @@ fn run_recording(
             let (seg, detections) = match perception.detect(&frame.cloud) {
                 Ok((Some(seg), d)) => (seg, d),
                 Ok((None, _)) => {
-                    failed += 1;
+                    tally.failed += 1;
                     return report_failure(args.json, frame.index, "no valid point", bar);
                 }
                 Err(e) => {
-                    failed += 1;
+                    tally.failed += 1;
                     return report_failure(args.json, frame.index, &e.to_string(), bar);
                 }
             };
-            classified += 1;
+            tally.done += 1;
             let objects = summaries(&detections, classes);
             if args.json {
                 let line = MessageReport {
@@ -320,10 +320,6 @@ fn run_recording(
             Ok(())
         },
     )?;
-    eprintln!(
-        "gpsort classify: {classified} messages classified, {} failed, {} did not decode",
-        failed, run.skipped
-    );
     if unorganized {
         eprintln!("(unorganized clouds: coloured clouds written, no sensor-view pictures)");
     }
@@ -333,27 +329,11 @@ fn run_recording(
             prefix.display()
         );
     }
-    if let (Some(r), Some(p)) = (recorder, &args.record) {
-        let n = r.finish()?;
-        eprintln!("wrote {n} frames to {}", p.display());
-    }
-    if classified == 0 && run.frames + run.skipped > 0 {
-        bail!("{}: no message could be classified", path.display());
-    }
-    Ok(())
-}
-
-/// A message that could not be classified: a warning, and a JSON line with `--json`.
-pub(crate) fn report_failure(
-    json: bool,
-    index: u64,
-    why: &str,
-    bar: &indicatif::ProgressBar,
-) -> Result<()> {
-    bar.suspend(|| eprintln!("message {index}: {why}"));
-    if json {
-        let line = serde_json::json!({"message": index, "error": why});
-        bar.suspend(|| println!("{line}"));
-    }
-    Ok(())
+    tally.finish(
+        "gpsort classify",
+        "classified",
+        path,
+        &run,
+        recorder.zip(args.record.as_deref()),
+    )
 }

@@ -35,3 +35,25 @@ pub fn labelling_of(
         objects,
     }
 }
+
+/// Segments as the ROS crate's plain data, without classes: each object named by its label
+/// and drawn in its instance colour, with the table's points.
+pub fn segments_labelling(cloud: &Cloud, seg: &Segmentation) -> Labelling {
+    Labelling {
+        table: seg.table_indices(),
+        objects: seg
+            .objects
+            .iter()
+            .map(|o| {
+                let name = format!("object {}", o.label);
+                LabelledObject::new(
+                    cloud,
+                    o.indices.clone(),
+                    &name,
+                    1.0,
+                    palette::instance_colour(o.label),
+                )
+            })
+            .collect(),
+    }
+}

@@ -153,3 +153,49 @@ pub fn per_message_path(prefix: &Path, index: u64, ext: &str) -> PathBuf {
     p.push(format!(".{index:06}{ext}"));
     PathBuf::from(p)
 }
+
+/// A message that could not be handled: a warning, and a JSON line with `--json`.
+pub fn report_failure(json: bool, index: u64, why: &str, bar: &ProgressBar) -> anyhow::Result<()> {
+    bar.suspend(|| eprintln!("message {index}: {why}"));
+    if json {
+        let line = serde_json::json!({"message": index, "error": why});
+        bar.suspend(|| println!("{line}"));
+    }
+    Ok(())
+}
+
+/// How the messages of a recording went.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Tally {
+    /// Handled.
+    pub done: u64,
+    /// Decoded but not handled (no table, no valid point…).
+    pub failed: u64,
+}
+
+impl Tally {
+    /// Say how the run went (`command`: "gpsort classify"; `verb`: "classified"), close the
+    /// MCAP recording if one was made, and fail when no message of a non-empty selection
+    /// could be handled.
+    pub fn finish(
+        self,
+        command: &str,
+        verb: &str,
+        path: &Path,
+        run: &RecordingRun,
+        recorder: Option<(gpsort_ros::McapRecorder, &Path)>,
+    ) -> anyhow::Result<()> {
+        eprintln!(
+            "{command}: {} messages {verb}, {} failed, {} did not decode",
+            self.done, self.failed, run.skipped
+        );
+        if let Some((r, p)) = recorder {
+            let n = r.finish()?;
+            eprintln!("wrote {n} frames to {}", p.display());
+        }
+        if self.done == 0 && run.frames + run.skipped > 0 {
+            anyhow::bail!("{}: no message could be {verb}", path.display());
+        }
+        Ok(())
+    }
+}

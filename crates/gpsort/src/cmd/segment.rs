@@ -335,7 +335,7 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
         .as_deref()
         .map(gpsort_ros::McapRecorder::create)
         .transpose()?;
-    let (mut done, mut failed) = (0u64, 0u64);
+    let mut tally = super::recording::Tally::default();
     let run = super::recording::for_each_frame(
         path,
         &args.recording.selection(),
@@ -344,8 +344,8 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
             let seg = match gpsort_segment::segment(&f.cloud, params) {
                 Ok(s) => s,
                 Err(e) => {
-                    failed += 1;
-                    return super::classify::report_failure(
+                    tally.failed += 1;
+                    return super::recording::report_failure(
                         args.json,
                         f.index,
                         &e.to_string(),
@@ -353,7 +353,7 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
                     );
                 }
             };
-            done += 1;
+            tally.done += 1;
             if args.json {
                 let line =
                     serde_json::to_string(&report(path, &seg, Some((f.index, f.log_time_ns))))?;
@@ -373,24 +373,7 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
                 )?;
             }
             if let Some(rec) = recorder.as_mut() {
-                let labelling = gpsort_ros::Labelling {
-                    table: seg.table_indices(),
-                    objects: seg
-                        .objects
-                        .iter()
-                        .map(|o| {
-                            let colour = gpsort_show::palette::instance_colour(o.label);
-                            let name = format!("object {}", o.label);
-                            gpsort_ros::LabelledObject::new(
-                                &f.cloud,
-                                o.indices.clone(),
-                                &name,
-                                1.0,
-                                colour,
-                            )
-                        })
-                        .collect(),
-                };
+                let labelling = super::labelling::segments_labelling(&f.cloud, &seg);
                 rec.write(&gpsort_ros::SceneFrame {
                     time_ns: f.log_time_ns,
                     frame_id: &f.header.frame_id,
@@ -403,19 +386,14 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
             Ok(())
         },
     )?;
-    eprintln!(
-        "gpsort segment: {done} messages segmented, {failed} failed, {} did not decode",
-        run.skipped
-    );
     if let Some(prefix) = &args.out {
         eprintln!("wrote {}.NNNNNN.pcd", prefix.display());
     }
-    if let (Some(r), Some(p)) = (recorder, &args.record) {
-        let n = r.finish()?;
-        eprintln!("wrote {n} frames to {}", p.display());
-    }
-    if done == 0 && run.frames + run.skipped > 0 {
-        bail!("{}: no message could be segmented", path.display());
-    }
-    Ok(())
+    tally.finish(
+        "gpsort segment",
+        "segmented",
+        path,
+        &run,
+        recorder.zip(args.record.as_deref()),
+    )
 }
