@@ -268,6 +268,54 @@ pub fn ros2_source<'n>(
     Ok((source, stats))
 }
 
+/// A recording's frames as the staged pipeline's source: each decoded frame an
+/// [`Input`](crate::staged::Input) (its message index as the step), a message that does not
+/// decode skipped with why, the end of the file or damage to it the end (the damage kept for
+/// [`RecordingSource::into_fatal`]).
+pub struct RecordingSource {
+    rec: crate::Recording,
+    fatal: Option<crate::BagError>,
+}
+
+impl RecordingSource {
+    /// Read `rec`.
+    pub fn new(rec: crate::Recording) -> Self {
+        RecordingSource { rec, fatal: None }
+    }
+
+    /// The recording, for its size and how far it has been read.
+    pub fn recording(&self) -> &crate::Recording {
+        &self.rec
+    }
+
+    /// The next frame, skip or end.
+    pub fn next_input(&mut self) -> crate::staged::Next {
+        use crate::staged::{Input, Next};
+        let started = Instant::now();
+        match self.rec.next() {
+            None => Next::End,
+            Some(Ok(f)) => Next::Frame(Input {
+                index: f.index,
+                cloud: f.cloud,
+                header: f.header,
+                time_ns: f.log_time_ns,
+                step: u32::try_from(f.index).ok(),
+                started,
+            }),
+            Some(Err(e @ crate::BagError::Message { .. })) => Next::Skip(e.to_string()),
+            Some(Err(e)) => {
+                self.fatal = Some(e);
+                Next::End
+            }
+        }
+    }
+
+    /// The damage that ended the reading early, if any.
+    pub fn into_fatal(self) -> Option<crate::BagError> {
+        self.fatal
+    }
+}
+
 /// What a live run did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RunStats {

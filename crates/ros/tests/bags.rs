@@ -270,3 +270,51 @@ fn bags_written_now_by_rosbags_and_debian_rosbag_decode_the_same() {
     );
     check_dir(dir.path(), debian);
 }
+
+/// The staged pipeline's view of a recording: every intact frame an input numbered by its
+/// message, a message that does not decode a skip, damage the end with the error kept.
+#[test]
+fn a_recording_source_hands_on_frames_skips_bad_messages_and_keeps_the_damage() {
+    use gpsort_ros::serve::RecordingSource;
+    use gpsort_ros::staged::Next;
+    let drain = |mut src: RecordingSource| {
+        let (mut frames, mut skips) = (Vec::new(), 0);
+        loop {
+            match src.next_input() {
+                Next::Frame(input) => {
+                    assert_eq!(input.step, u32::try_from(input.index).ok());
+                    frames.push(input.index);
+                }
+                Next::Skip(_) => skips += 1,
+                Next::End => break,
+                Next::Idle => panic!("a recording is never idle"),
+            }
+        }
+        (frames, skips, src.into_fatal())
+    };
+    let whole = Recording::open(&data("ros2_scene.mcap"), &select(TOPIC)).unwrap();
+    let n = whole.expected_frames().unwrap();
+    let (frames, skips, fatal) = drain(RecordingSource::new(whole));
+    assert_eq!((frames.len() as u64, skips), (n, 0));
+    assert_eq!(frames, (0..n).collect::<Vec<_>>());
+    assert!(fatal.is_none());
+    let no_xyz = data("ros2_scene.mcap");
+    let (frames, skips, _) = drain(RecordingSource::new(
+        Recording::open(&no_xyz, &select("/no_xyz")).unwrap(),
+    ));
+    assert!(frames.is_empty() && skips > 0);
+    let dir = tempfile::tempdir().unwrap();
+    // Cut where the file still lists its topic (as the truncation test finds for each).
+    let bytes = std::fs::read(data("ros2_scene.mcap")).unwrap();
+    let cut = (1..20)
+        .rev()
+        .find_map(|k| {
+            let cut = dir.path().join(format!("cut{k}.mcap"));
+            std::fs::write(&cut, &bytes[..bytes.len() * k / 20]).unwrap();
+            Recording::open(&cut, &select(TOPIC)).ok()
+        })
+        .expect("a cut that still opens");
+    let (frames, _, fatal) = drain(RecordingSource::new(cut));
+    assert!((frames.len() as u64) < n);
+    assert!(matches!(fatal, Some(BagError::Damaged { .. })), "{fatal:?}");
+}

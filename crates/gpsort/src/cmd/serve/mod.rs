@@ -8,16 +8,16 @@ mod stages;
 use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use super::ClassifierArg;
 use anyhow::{Context, bail};
 use gpsort_cloud::Cloud;
 use gpsort_ros::ros1::{Node, NodeConfig};
 use gpsort_ros::ros2::{Ros2Config, Ros2Node};
-use gpsort_ros::serve::{Outputs, ros1_source, ros2_source};
-use gpsort_ros::staged::{Handoff, Input, Next, StagedStats, run_staged};
-use gpsort_ros::{BagError, Labelling, LiveServer, McapRecorder, Recording, Selection};
+use gpsort_ros::serve::{Outputs, RecordingSource, ros1_source, ros2_source};
+use gpsort_ros::staged::{Handoff, Next, StagedStats, run_staged};
+use gpsort_ros::{Labelling, LiveServer, McapRecorder, Recording, Selection};
 use gpsort_show::palette;
 use gpsort_sort::perception::BoxError;
 
@@ -248,32 +248,16 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
                 topic: Some(args.topic.clone()),
                 range: Some(message_range(args.first, args.count, args.messages.clone())),
             };
-            let mut rec = Recording::open(bag, &sel)?;
-            let bar = match rec.expected_frames() {
+            let mut src = RecordingSource::new(Recording::open(bag, &sel)?);
+            let by_bytes = src.recording().expected_frames().is_none();
+            let bar = match src.recording().expected_frames() {
                 Some(n) => super::progress(n, "frames"),
-                None => super::progress(rec.bytes_read().1, "bytes"),
+                None => super::progress(src.recording().bytes_read().1, "bytes"),
             };
-            let by_bytes = rec.expected_frames().is_none();
             let source = || {
-                let started = Instant::now();
-                let next = match rec.next() {
-                    None => Next::End,
-                    Some(Ok(f)) => Next::Frame(Input {
-                        index: f.index,
-                        cloud: f.cloud,
-                        header: f.header,
-                        time_ns: f.log_time_ns,
-                        step: u32::try_from(f.index).ok(),
-                        started,
-                    }),
-                    Some(Err(e @ BagError::Message { .. })) => Next::Skip(e.to_string()),
-                    Some(Err(e)) => {
-                        fatal = Some(e);
-                        Next::End
-                    }
-                };
+                let next = src.next_input();
                 if by_bytes {
-                    bar.set_position(rec.bytes_read().0);
+                    bar.set_position(src.recording().bytes_read().0);
                 } else {
                     bar.inc(1);
                 }
@@ -290,6 +274,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
                 || false,
             );
             bar.finish_and_clear();
+            fatal = src.into_fatal();
             stats
         }
         None => {
