@@ -330,9 +330,121 @@ pub fn write_index(
     crate::truth::write_atomic(path, &bytes)
 }
 
+/// Why a dataset could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// An object could not be captured.
+    #[error("capturing {instance}: {source}")]
+    Capture {
+        /// The object.
+        instance: String,
+        /// Why.
+        source: SceneError,
+    },
+    /// A view, a directory or the index could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::truth::WriteError),
+    /// A view could not be written as PCD.
+    #[error(transparent)]
+    Pcd(#[from] gpsort_cloud::io::Error),
+}
+
+/// Capture every view of every model and write a dataset under `out`: one binary PCD per view
+/// (`<category>/<instance>/view_NNN.pcd`, the instance's slashes made underscores) and
+/// `index.csv`, a row per view with its split ([`split_instances`] with `unknown_fraction`).
+/// Object `k` is captured with seed `seed + k`; `on_view` is called after each view (for
+/// progress). Returns the index rows.
+pub fn write_dataset(
+    models: &[Arc<ObjectModel>],
+    spec: &CaptureSpec,
+    unknown_fraction: f32,
+    seed: u64,
+    out: &std::path::Path,
+    mut on_view: impl FnMut(),
+) -> Result<Vec<IndexRow>, DatasetError> {
+    let pairs: Vec<(String, String)> = models
+        .iter()
+        .map(|m| (m.category.clone(), m.instance.clone()))
+        .collect();
+    let split = split_instances(&pairs, unknown_fraction, seed);
+    let mut rows = Vec::new();
+    for (k, model) in models.iter().enumerate() {
+        let rel_dir = std::path::PathBuf::from(&model.category)
+            .join(model.instance.replace(['/', '\\'], "_"));
+        let dir = out.join(&rel_dir);
+        std::fs::create_dir_all(&dir).map_err(|source| crate::truth::WriteError {
+            path: dir.clone(),
+            source,
+        })?;
+        let mut failure = None;
+        capture(model.clone(), spec, seed.wrapping_add(k as u64), |view| {
+            if failure.is_some() {
+                return;
+            }
+            let name = format!("view_{:03}.pcd", view.view);
+            let path = dir.join(&name);
+            if let Err(e) = gpsort_cloud::io::write_pcd(
+                &path,
+                &view.cloud,
+                gpsort_cloud::io::PcdEncoding::Binary,
+            ) {
+                failure = Some(e);
+                return;
+            }
+            rows.push(IndexRow {
+                file: rel_dir.join(&name).to_string_lossy().into_owned(),
+                category: model.category.clone(),
+                instance: model.instance.clone(),
+                view: view.view,
+                yaw_deg: view.yaw_deg,
+                elevation_deg: view.elevation_deg,
+                points: view.cloud.valid_count(),
+                split: split[&model.instance],
+            });
+            on_view();
+        })
+        .map_err(|source| DatasetError::Capture {
+            instance: model.instance.clone(),
+            source,
+        })?;
+        if let Some(e) = failure {
+            return Err(e.into());
+        }
+    }
+    write_index(&out.join("index.csv"), &rows)?;
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dataset_holds_a_pcd_per_view_and_an_index_that_lists_them() {
+        let models: Vec<Arc<ObjectModel>> = [crate::Category::Mug, crate::Category::Bowl]
+            .iter()
+            .flat_map(|&c| {
+                (0..2).map(move |s| Arc::new(crate::procedural::generate(c, s).unwrap()))
+            })
+            .collect();
+        let spec = CaptureSpec {
+            yaw_step_deg: 180.0,
+            ..CaptureSpec::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let mut views = 0;
+        let rows = write_dataset(&models, &spec, 0.5, 3, dir.path(), || views += 1).unwrap();
+        assert_eq!((rows.len(), views), (4 * 2, 8));
+        for r in &rows {
+            let cloud = gpsort_cloud::io::read(&dir.path().join(&r.file)).unwrap();
+            assert_eq!(cloud.valid_count(), r.points);
+        }
+        // One known and one unknown instance per category.
+        let unknown = rows.iter().filter(|r| r.split == Split::Unknown).count();
+        assert_eq!(unknown, 4);
+        let index = std::fs::read_to_string(dir.path().join("index.csv")).unwrap();
+        assert_eq!(index.lines().count(), 1 + rows.len());
+    }
 
     #[test]
     fn split_keeps_a_known_instance_per_category_and_is_seeded() {

@@ -4,9 +4,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
-use gpsort_cloud::io::{PcdEncoding, write_pcd};
-use gpsort_world::capture::{CaptureSpec, IndexRow, capture, split_instances, write_index};
+use anyhow::bail;
+use gpsort_world::capture::{CaptureSpec, write_dataset};
 
 /// Arguments of `gpsort dataset`.
 #[derive(clap::Args)]
@@ -62,57 +61,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .then(gpsort_world::capture::SensorVariety::default),
         ..CaptureSpec::default()
     };
-    let pairs: Vec<(String, String)> = lib
-        .iter()
-        .map(|m| (m.category.clone(), m.instance.clone()))
-        .collect();
-    let split = split_instances(&pairs, args.unknown_fraction, args.seed);
     let bar = super::progress((lib.len() * spec.views_per_object()) as u64, "capturing");
-    let mut rows = Vec::new();
-    for (k, model) in lib.iter().enumerate() {
-        let dir_name = model.instance.replace(['/', '\\'], "_");
-        let rel_dir = PathBuf::from(&model.category).join(&dir_name);
-        let dir = args.out.join(&rel_dir);
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut failure = None;
-        capture(
-            model.clone(),
-            &spec,
-            args.seed.wrapping_add(k as u64),
-            |view| {
-                if failure.is_some() {
-                    return;
-                }
-                let name = format!("view_{:03}.pcd", view.view);
-                if let Err(e) = write_pcd(&dir.join(&name), &view.cloud, PcdEncoding::Binary) {
-                    failure = Some(e);
-                    return;
-                }
-                rows.push(IndexRow {
-                    file: rel_dir.join(&name).to_string_lossy().into_owned(),
-                    category: model.category.clone(),
-                    instance: model.instance.clone(),
-                    view: view.view,
-                    yaw_deg: view.yaw_deg,
-                    elevation_deg: view.elevation_deg,
-                    points: view.cloud.valid_count(),
-                    split: split[&model.instance],
-                });
-                bar.inc(1);
-            },
-        )
-        .with_context(|| format!("capturing {}", model.instance))?;
-        if let Some(e) = failure {
-            return Err(e.into());
-        }
-    }
+    let rows = write_dataset(
+        &lib,
+        &spec,
+        args.unknown_fraction,
+        args.seed,
+        &args.out,
+        || bar.inc(1),
+    )?;
     bar.finish_and_clear();
     let index = args.out.join("index.csv");
-    write_index(&index, &rows)?;
-    let unknown = split
-        .values()
-        .filter(|s| **s == gpsort_world::capture::Split::Unknown)
-        .count();
+    let mut unknown: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.split == gpsort_world::capture::Split::Unknown)
+        .map(|r| r.instance.as_str())
+        .collect();
+    unknown.dedup();
+    let unknown = unknown.len();
     println!(
         "{}: {} views of {} instances ({} held out as unknown)",
         index.display(),
