@@ -2,7 +2,7 @@
 //! dimensions help the novelty distance? Candidates, chosen on the training data's held-out
 //! AUROC (in-class views by instance folds, distractors by kind, as `study` calibrates):
 //! the plain Euclidean distance (gpsort's), Fisher weights (between-class over within-class
-//! variance per dimension, shrunk towards 1) and within-instance whitening (each dimension
+//! variance per dimension, the within-class variance shrunk by adding its mean) and within-instance whitening (each dimension
 //! over its spread among views of one instance: what a new view or a new sensor moves). For
 //! information only, each one's novelty on the real views of `data/real/objects`.
 //!

@@ -108,7 +108,8 @@ impl StudyConfig {
             // vector; measured in docs/classify.md ("Hellinger codes").
             encoder: Encoder::HardSqrt,
             gp_restarts: if quick { 0 } else { 1 },
-            // gpsort's design; the paper's (Bag-of-Words alone) is an ablation row.
+            // gpsort's design; the codes without it are an ablation row (the paper's: presence
+            // vectors of the Bag-of-Words alone).
             shape: true,
             distractors: if quick { 12 } else { 30 },
             sensor_variety: true,
@@ -891,6 +892,34 @@ pub fn save_bundle(bundle: &Bundle, dir: &Path) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scene_seeds_follow_the_study_seed_and_do_not_overlap_between_studies() {
+        assert_eq!(scene_seeds(2016, 3), [20_160_000, 20_160_001, 20_160_002]);
+        let a = scene_seeds(1, 200);
+        let b = scene_seeds(2, 200);
+        assert!(a.iter().all(|s| !b.contains(s)));
+    }
+
+    #[test]
+    fn ablation_variants_start_with_the_main_design_and_try_each_encoder_once() {
+        let cfg = StudyConfig::new(true, 1, None);
+        let v = crate::ablation::variants(&cfg);
+        assert_eq!(v[0].encoder.to_string(), cfg.encoder.to_string());
+        assert_eq!(
+            (v[0].k, v[0].ard, v[0].shape),
+            (cfg.codebook_k, false, cfg.shape)
+        );
+        let mut encoders: Vec<String> = v
+            .iter()
+            .filter(|x| x.group == crate::ablation::Group::Encoder)
+            .map(|x| x.encoder.to_string())
+            .collect();
+        let n = encoders.len();
+        encoders.sort();
+        encoders.dedup();
+        assert_eq!((n, encoders.len()), (5, 5));
+    }
 
     fn view(category: &str, instance: &str) -> ViewDescriptors {
         ViewDescriptors {

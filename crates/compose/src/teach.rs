@@ -32,6 +32,9 @@ pub enum TeachError {
     /// The model's GP is not a GP.
     #[error("the model's GP classifier is missing")]
     NoGp,
+    /// The new model could not classify its own views.
+    #[error("checking the new model: {0}")]
+    Check(#[source] gpsort_classify::ClassifyError),
     /// Refitting failed.
     #[error("refitting the {what}: {source}")]
     Fit {
@@ -308,18 +311,17 @@ pub fn called_last_class(bundle: &Bundle, codes: &[Vec<f32>]) -> Result<usize, T
     let Some(d) = codes.first().map(Vec::len) else {
         return Ok(0);
     };
+    use gpsort_classify::Classifier;
     let rows = Mat::from_fn(codes.len(), d, |i, j| f64::from(codes[i][j]));
-    let proba = gpsort_classify::Classifier::predict_proba(&bundle.gp.model, rows.as_ref())
-        .map_err(|e| TeachError::Fit {
-            what: "check of the new model",
-            source: Box::new(e),
-        })?;
+    let model = &bundle.gp.model;
+    let proba = model
+        .predict_proba(rows.as_ref())
+        .map_err(TeachError::Check)?;
     let last = bundle.classes().len().saturating_sub(1);
-    Ok((0..proba.nrows())
-        .filter(|&i| {
-            (0..proba.ncols()).max_by(|&a, &b| proba[(i, a)].total_cmp(&proba[(i, b)]))
-                == Some(last)
-        })
+    Ok(model
+        .decide(rows.as_ref(), proba.as_ref())
+        .into_iter()
+        .filter(|&c| c == last)
         .count())
 }
 

@@ -10,6 +10,7 @@
 //! [`estimate_normals`], then [`fpfh()`]) gives [`Descriptors`]; a [`Codebook`] trained once with
 //! [`Codebook::train`] on descriptors sampled from training views turns them, through an
 //! [`Encoder`], into one L2-normalised code per view. Work runs on the current rayon pool.
+//! [`csv`] writes and reads the descriptor CSV of `gpsort features fpfh`.
 
 mod codebook;
 pub mod csv;

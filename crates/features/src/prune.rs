@@ -773,7 +773,7 @@ mod tests {
         assert!(pruned.table().pruning().is_some());
         let full = pruned.clone().without_pruning();
         assert!(full.table().pruning().is_none());
-        for name in ["hard-max", "hard-sum", "llc-max", "llc-sum"] {
+        for name in ["hard-max", "hard-sum", "hard-sqrt", "llc-max", "llc-sum"] {
             let enc: crate::Encoder = name.parse().unwrap();
             // Views of every length modulo the block, so short blocks are covered.
             for n in [1, 5, 6, 7, 13, 150] {

@@ -388,6 +388,34 @@ mod tests {
     use super::*;
     use gpsort_sort::live::Action;
 
+    #[test]
+    fn a_row_shows_the_class_called_or_what_an_unknown_object_is_most_like() {
+        let classes: Vec<String> = ["bottle", "mug"].map(String::from).to_vec();
+        let detection = |proba: Vec<f64>, novelty: f64| Detection {
+            pixels: vec![1, 2, 3, 4],
+            centroid: [0.0, 0.0, 1.0],
+            belief: gpsort_sort::Belief {
+                novelty: Some(novelty),
+                ..gpsort_sort::Belief::new(proba, None)
+            },
+            clearance: 0.1,
+        };
+        let rows = ObjectRow::all(
+            &[
+                detection(vec![0.1, 0.9], 0.5),
+                detection(vec![0.7, 0.3], 1.4),
+            ],
+            &classes,
+        );
+        assert_eq!((rows[0].number, rows[0].label.as_str()), (1, "mug"));
+        assert!((rows[0].confidence - 0.9).abs() < 1e-12);
+        assert_eq!(rows[1].label, "unknown (most like bottle)");
+        assert_eq!(
+            (rows[1].confidence, rows[1].novelty, rows[1].points),
+            (0.0, Some(1.4), 4)
+        );
+    }
+
     fn instruction(id: u64) -> Instruction {
         Instruction {
             id,

@@ -1,6 +1,7 @@
 //! Score the default pipeline on a directory of mOSD scenes (ground truth in the `label`
-//! field), per subset: the same numbers as `gpsort eval segmentation`, without building the
-//! binary.
+//! field), per scene with its fragments and per subset, without building the binary: the
+//! numbers of `gpsort eval segmentation` ([`gpsort_segment::scenes`]) as long as every scene
+//! segments (a scene that does not stops this example; `eval` scores it as labelled nothing).
 //!
 //!     cargo run --release -p gpsort-segment --example mosd -- DIR [--prior]
 //!

@@ -21,7 +21,7 @@ pub const GPSORT: &str = "gpsort";
 #[derive(Debug, thiserror::Error)]
 pub enum ScenesError {
     /// The directory could not be listed or an output written.
-    #[error("{}: {source}", path.display())]
+    #[error("reading or writing {}: {source}", path.display())]
     Io {
         /// The directory or file.
         path: PathBuf,
@@ -73,8 +73,9 @@ pub fn list(dir: &Path) -> Result<Vec<PathBuf>, ScenesError> {
         source,
     };
     let mut scenes = Vec::new();
-    for entry in std::fs::read_dir(dir).map_err(io_err)? {
-        let path = entry.map_err(io_err)?.path();
+    // An entry that cannot be read is no scene (as before: skipped, not fatal).
+    for entry in std::fs::read_dir(dir).map_err(io_err)?.flatten() {
+        let path = entry.path();
         if path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("pcd"))

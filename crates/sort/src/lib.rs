@@ -8,9 +8,10 @@
 //! simulated table (`gpsort_compose::sim`), a real one (`live`: a camera and a person or robot
 //! following instructions towards a `goal`) and a test's mock all plug in there.
 //!
-//! It must not know about segmentation, descriptors, classifiers, the simulated world, file
-//! formats or drawing: its only gpsort dependency is `gpsort-cloud` (the camera's frames and the
-//! detections' points). Policies never see ground truth: only the episode log and the score do.
+//! It must not know about segmentation, descriptors, classifiers, the simulated world, files
+//! or drawing: its only gpsort dependency is `gpsort-cloud` (the camera's frames and the
+//! detections' points). It writes no file: what it reports (a detection's [`Summary`], the
+//! experiment's episode CSV text, serialisable summaries) is for its callers to write. Policies never see ground truth: only the episode log and the score do.
 
 pub mod belief;
 pub mod clearance;

@@ -10,7 +10,7 @@
 //!
 //! The scene may also be a robot recording (ROS 2 MCAP or ROS 1 `.bag`): then every selected
 //! `sensor_msgs/PointCloud2` message is classified in turn, one JSON line per message with
-//! `--json`, the coloured clouds and picture per message with `--out PREFIX`, and one
+//! `--json`, the coloured clouds, picture and label image per message with `--out PREFIX`, and one
 //! Foxglove-viewable MCAP of the whole run with `--record`.
 
 use std::path::{Path, PathBuf};
@@ -53,7 +53,7 @@ pub struct Args {
     classifier: ClassifierArg,
     /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png and, for organized input,
     /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none). For a recording:
-    /// PREFIX.000042.pcd/.ply/.png per message. Without --out nothing is written (the objects
+    /// PREFIX.000042.pcd/.ply/.png/.labels.png per message. Without --out nothing is written (the objects
     /// are printed, or given as JSON with --json). With --object: none.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -320,6 +320,7 @@ fn run_recording(
             Ok(())
         },
     )?;
+    tally.report("gpsort classify", "classified", &run);
     if unorganized {
         eprintln!("(unorganized clouds: coloured clouds written, no sensor-view pictures)");
     }
@@ -329,8 +330,7 @@ fn run_recording(
             prefix.display()
         );
     }
-    tally.finish(
-        "gpsort classify",
+    tally.close(
         "classified",
         path,
         &run,

@@ -3,12 +3,13 @@
 //! `gpsort encode VIEWS... --codebook CB.json --encoder llc-max --out codes.csv` writes one CSV
 //! row per view: the view's path, then `k` L2-normalised values.
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use gpsort_features::{Codebook, Encoder};
 
 use super::codebook::{collect_views, view_descriptors};
-use super::features::{DescribeArgs, with_threads, write_atomic};
+use super::features::{DescribeArgs, with_threads};
 
 /// Arguments of `gpsort encode`.
 #[derive(clap::Args)]
@@ -50,19 +51,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    write_atomic(&a.out, |w| {
-        let cols: Vec<String> = (0..cb.k()).map(|i| format!("w{i}")).collect();
-        writeln!(w, "view,{}", cols.join(","))?;
-        for (v, code) in views.iter().zip(&codes) {
-            // Quote the path: it may contain commas.
-            write!(w, "\"{}\"", v.display().to_string().replace('"', "\"\""))?;
-            for x in code {
-                write!(w, ",{x}")?;
-            }
-            writeln!(w)?;
+    let cols: Vec<String> = (0..cb.k()).map(|i| format!("w{i}")).collect();
+    let mut csv = format!("view,{}\n", cols.join(","));
+    for (v, code) in views.iter().zip(&codes) {
+        // Quote the path: it may contain commas.
+        write!(csv, "\"{}\"", v.display().to_string().replace('"', "\"\""))?;
+        for x in code {
+            write!(csv, ",{x}")?;
         }
-        Ok(())
-    })?;
+        csv.push('\n');
+    }
+    super::write_file(&a.out, csv.as_bytes())?;
     eprintln!("encode: {} codes -> {}", codes.len(), a.out.display());
     Ok(())
 }

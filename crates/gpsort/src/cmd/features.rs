@@ -5,7 +5,6 @@
 //! the file's normal_x/normal_y/normal_z fields when it has them, otherwise they are estimated
 //! (PCA over `--normal-radius`, or `--normal-k` nearest points, or the organized-grid method).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -112,22 +111,6 @@ pub fn with_threads<T: Send>(
         b = b.num_threads(t);
     }
     Ok(b.build()?.install(f))
-}
-
-/// Write `contents` to `path` atomically ([`gpsort_atomic::AtomicFile`]).
-pub fn write_atomic(
-    path: &Path,
-    contents: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> anyhow::Result<()> {
-    let ctx = || format!("{}: cannot write", path.display());
-    let mut tmp = gpsort_atomic::AtomicFile::create(path).with_context(ctx)?;
-    {
-        let mut w = std::io::BufWriter::new(tmp.file());
-        contents(&mut w).with_context(ctx)?;
-        w.flush().with_context(ctx)?;
-    }
-    tmp.commit().with_context(ctx)?;
-    Ok(())
 }
 
 /// Run `gpsort features`.

@@ -53,10 +53,10 @@ pub fn probabilities(
     draws: usize,
     seed: u64,
 ) -> anyhow::Result<Probabilities> {
-    if let Some(m) = method {
-        let m = ProbabilityMethod::parse(m, draws, seed, 10)?;
+    if let Some(name) = method {
+        let m = ProbabilityMethod::parse(name, draws, seed, 10)?;
         if !saved.model.set_probability_method(m) {
-            anyhow::bail!("--method {m:?} applies to a GP; this model is an SVM");
+            anyhow::bail!("--method {name} applies to a GP; this model is an SVM");
         }
     }
     if let Some(m) = saved.model.probability_method() {

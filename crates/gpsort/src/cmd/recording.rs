@@ -174,21 +174,23 @@ pub struct Tally {
 }
 
 impl Tally {
-    /// Say how the run went (`command`: "gpsort classify"; `verb`: "classified"), close the
-    /// MCAP recording if one was made, and fail when no message of a non-empty selection
-    /// could be handled.
-    pub fn finish(
+    /// Say how the run went (`command`: "gpsort classify"; `verb`: "classified").
+    pub fn report(&self, command: &str, verb: &str, run: &RecordingRun) {
+        eprintln!(
+            "{command}: {} messages {verb}, {} failed, {} did not decode",
+            self.done, self.failed, run.skipped
+        );
+    }
+
+    /// Close the MCAP recording if one was made, and fail when no message of a non-empty
+    /// selection could be handled (`verb` as in [`Tally::report`]).
+    pub fn close(
         self,
-        command: &str,
         verb: &str,
         path: &Path,
         run: &RecordingRun,
         recorder: Option<(gpsort_ros::McapRecorder, &Path)>,
     ) -> anyhow::Result<()> {
-        eprintln!(
-            "{command}: {} messages {verb}, {} failed, {} did not decode",
-            self.done, self.failed, run.skipped
-        );
         if let Some((r, p)) = recorder {
             let n = r.finish()?;
             eprintln!("wrote {n} frames to {}", p.display());

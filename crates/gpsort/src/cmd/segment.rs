@@ -386,11 +386,11 @@ fn run_recording(args: &Args, params: &Params) -> anyhow::Result<()> {
             Ok(())
         },
     )?;
+    tally.report("gpsort segment", "segmented", &run);
     if let Some(prefix) = &args.out {
         eprintln!("wrote {}.NNNNNN.pcd", prefix.display());
     }
-    tally.finish(
-        "gpsort segment",
+    tally.close(
         "segmented",
         path,
         &run,
