@@ -157,6 +157,16 @@ impl Rigid {
         }
     }
 
+    /// A plane `n·q + d = 0` of the frame this motion moves points into, as the plane of the
+    /// frame it moves them from: `p` lies on the result exactly when `R p + t` lies on the
+    /// plane, i.e. `(Rᵀ n)·p + (n·t + d) = 0`.
+    pub fn plane_before(&self, plane: [f32; 4]) -> [f32; 4] {
+        let [a, b, c, d] = plane;
+        let n = self.inverse().rotate([a, b, c]);
+        let t = self.translation;
+        [n[0], n[1], n[2], d + a * t[0] + b * t[1] + c * t[2]]
+    }
+
     /// The cloud with every valid point (and normal) moved; layout, validity and every other
     /// channel unchanged; the viewpoint origin moved too.
     pub fn apply_cloud(&self, cloud: &Cloud) -> Cloud {
@@ -226,6 +236,23 @@ pub fn to_camera(cloud: &Cloud, convention: Convention) -> (Cloud, Rigid) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_plane_moved_back_holds_the_points_moved_back() {
+        let m = Rigid {
+            rotation: [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+            translation: [0.5, -0.2, 1.0],
+        };
+        // The plane z = 0.8 of the target frame, and two points on it.
+        let plane = [0.0, 0.0, 1.0, -0.8];
+        let back = m.plane_before(plane);
+        for q in [[0.1, 0.2, 0.8], [-0.4, 0.3, 0.8]] {
+            let p = m.inverse().apply(q);
+            let v = back[0] * p[0] + back[1] * p[1] + back[2] * p[2] + back[3];
+            assert!(v.abs() < 1e-6, "{v}");
+        }
+        assert_eq!(Rigid::IDENTITY.plane_before(plane), plane);
+    }
 
     fn close(a: Point, b: Point) -> bool {
         (0..3).all(|k| (a[k] - b[k]).abs() < 1e-5)

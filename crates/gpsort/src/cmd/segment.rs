@@ -261,12 +261,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Move the plane and centroids of a report on the camera frame into the input's frame (the
 /// extents stay the camera frame's axis-aligned box).
 fn in_input_frame(report: &mut Report, scene: &super::input::Scene) {
-    let m = scene.to_camera;
-    let [a, b, c, d] = report.plane;
-    // n·(R p + t) + d = (Rᵀ n)·p + (n·t + d).
-    let n = m.inverse().rotate([a, b, c]);
-    let t = m.translation;
-    report.plane = [n[0], n[1], n[2], d + a * t[0] + b * t[1] + c * t[2]];
+    report.plane = scene.to_camera.plane_before(report.plane);
     for o in &mut report.objects {
         o.centroid = scene.to_input(o.centroid);
     }
