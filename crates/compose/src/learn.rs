@@ -28,6 +28,34 @@ pub struct RealViews {
     pub problems: Vec<labelled::Problem>,
 }
 
+/// The views of `listing` split into those of classes and those of no class: the
+/// [`labelled::OUT_OF_CLASS`] category and the categories named in `out_of_class` (views of
+/// objects of no class, which test "unknown" and are never trained on).
+pub fn split_out_of_class<'a>(
+    views: &'a [LabelledView],
+    out_of_class: &[String],
+) -> (Vec<&'a LabelledView>, Vec<&'a LabelledView>) {
+    views
+        .iter()
+        .partition(|v| v.category != labelled::OUT_OF_CLASS && !out_of_class.contains(&v.category))
+}
+
+/// The categories of `views` none of whose views is among `described`: they cannot be
+/// classes.
+pub fn undescribed_categories(
+    views: &[&LabelledView],
+    described: &[ViewDescriptors],
+) -> Vec<String> {
+    let mut categories: Vec<&str> = views.iter().map(|v| v.category.as_str()).collect();
+    categories.sort_unstable();
+    categories.dedup();
+    categories
+        .into_iter()
+        .filter(|c| !described.iter().any(|d| d.category == *c))
+        .map(str::to_string)
+        .collect()
+}
+
 /// Read and describe every view of `views`; a view that fails becomes a problem.
 pub fn describe_real(
     views: &[&LabelledView],
@@ -229,6 +257,39 @@ pub fn calibrate_by_instance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn labelled(category: &str, instance: &str) -> LabelledView {
+        LabelledView {
+            category: category.into(),
+            instance: format!("{category}/{instance}"),
+            name: "view0".into(),
+            source: labelled::ViewSource::Object(format!("{category}/{instance}/view0.pcd").into()),
+        }
+    }
+
+    #[test]
+    fn out_of_class_views_are_set_apart_and_categories_without_a_described_view_named() {
+        let views = vec![
+            labelled("mug", "a"),
+            labelled("other", "car"),
+            labelled("bowl", "b"),
+            labelled("toys", "duck"),
+        ];
+        let (inside, outside) = split_out_of_class(&views, &["toys".to_string()]);
+        let names = |v: &[&LabelledView]| v.iter().map(|v| v.instance.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&inside), ["mug/a", "bowl/b"]);
+        assert_eq!(names(&outside), ["other/car", "toys/duck"]);
+        let described = vec![ViewDescriptors {
+            category: "mug".into(),
+            instance: "mug/a".into(),
+            view: 0,
+            points: 100,
+            rows: Vec::new(),
+            shape: Default::default(),
+            sensor: None,
+        }];
+        assert_eq!(undescribed_categories(&inside, &described), ["bowl"]);
+    }
 
     #[test]
     fn the_paper_s_classes_come_first_in_its_order_then_the_rest_by_name() {

@@ -15,14 +15,13 @@
 //! or undescribable views — are warned about with the file and the reason, and learning goes on
 //! with the rest; fewer than two usable classes is an error.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use gpsort_classify::ClassMap;
 use gpsort_compose::bundle::Bundle;
-use gpsort_compose::labelled::{self, LabelledView, OUT_OF_CLASS};
+use gpsort_compose::labelled::{self, OUT_OF_CLASS};
 use gpsort_compose::learn;
 use gpsort_compose::study::StudyConfig;
 use gpsort_compose::training::{DescriptorSpec, ViewDescriptors};
@@ -69,11 +68,7 @@ pub fn run(args: Args) -> Result<()> {
     for p in &listing.problems {
         tracing::warn!("{p}");
     }
-    let out_of_class = |c: &str| c == OUT_OF_CLASS || args.out_of_class.iter().any(|o| o == c);
-    let (inside, outside): (Vec<&LabelledView>, Vec<&LabelledView>) = listing
-        .views
-        .iter()
-        .partition(|v| !out_of_class(&v.category));
+    let (inside, outside) = learn::split_out_of_class(&listing.views, &args.out_of_class);
     if !outside.is_empty() {
         let mut cats: Vec<&str> = outside.iter().map(|v| v.category.as_str()).collect();
         cats.dedup();
@@ -93,20 +88,11 @@ pub fn run(args: Args) -> Result<()> {
         tracing::warn!("{p}");
     }
     // A category whose every view failed is named; the others go on.
-    let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
-    for v in &inside {
-        seen.entry(&v.category).or_default();
-    }
-    for d in &real.described {
-        *seen.get_mut(d.category.as_str()).expect("listed") += 1;
-    }
-    for (c, n) in &seen {
-        if *n == 0 {
-            tracing::warn!(
-                "{}: category {c:?} has no view that could be read and described; it is not a class",
-                args.dir.join(c).display()
-            );
-        }
+    for c in learn::undescribed_categories(&inside, &real.described) {
+        tracing::warn!(
+            "{}: category {c:?} has no view that could be read and described; it is not a class",
+            args.dir.join(&c).display()
+        );
     }
     let classes = learn::class_order(real.described.iter().map(|d| d.category.clone()));
     if classes.names.len() < 2 {
