@@ -4,7 +4,9 @@
 //! the plain Euclidean distance (gpsort's), Fisher weights (between-class over within-class
 //! variance per dimension, the within-class variance shrunk by adding its mean) and within-instance whitening (each dimension
 //! over its spread among views of one instance: what a new view or a new sensor moves). For
-//! information only, each one's novelty on the real views of `data/real/objects`.
+//! information only, each one's novelty on the real views of `data/real/objects`. Last, the
+//! plain distance with 1 to 80 neighbours averaged (what `novelty::calibrate` now chooses
+//! among).
 //!
 //! ```text
 //! cargo run --release -p gpsort-compose --example novelty_metric -- [--full]
@@ -20,6 +22,10 @@ use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, CALIBRATION_FOLDS, StudyConfig};
 use gpsort_compose::training;
 use gpsort_features::KMeansParams;
+
+/// Neighbours averaged in the weighting comparison (gpsort's fixed number until the
+/// calibration chose it; the last part of the output tries others).
+const K: usize = 5;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
@@ -93,7 +99,7 @@ fn held_out_by_sensor(
     dfold: &[usize],
     dsensor: &[Option<&str>],
 ) -> novelty::HeldOut {
-    let k = novelty::NEIGHBOURS;
+    let k = K;
     let score = |code: &[f32], f: usize, s: Option<&str>| {
         knn(codes, k, code, |j| {
             fold[j] != f && (s.is_none() || sensor[j] != s)
@@ -181,7 +187,7 @@ fn main() -> Res<()> {
             &fold,
             &scaled(&xd, &w),
             &dfold,
-            novelty::NEIGHBOURS,
+            &[K],
             novelty::MAX_FALSE_UNKNOWN,
         )?;
         let distance_auroc = model
@@ -229,6 +235,33 @@ fn main() -> Res<()> {
         }
         println!(
             "{line}\n  in-class unknown {in_unknown}/{in_n}, out-of-class unknown {out_unknown}/{out_n}"
+        );
+    }
+    // The number of neighbours averaged, for the plain distance.
+    for k in [1, 3, 5, 10, 20, 40, 80] {
+        let model = novelty::calibrate(&xtr, &fold, &xd, &dfold, &[k], novelty::MAX_FALSE_UNKNOWN)?;
+        let auroc = |m: Method| {
+            model
+                .calibration
+                .auroc_by_method
+                .iter()
+                .find(|(x, _)| *x == m)
+                .map_or(f64::NAN, |x| x.1)
+        };
+        let (mut in_unknown, mut out_unknown) = (0, 0);
+        for (inst, code) in &real {
+            let unknown = model.novelty(code)? > 1.0;
+            if inst.starts_with("other/") {
+                out_unknown += usize::from(unknown);
+            } else {
+                in_unknown += usize::from(unknown);
+            }
+        }
+        println!(
+            "k = {k}: held-out AUROC distance {:.3}, ratio {:.3} ({:?} kept) | real: in-class unknown {in_unknown}, out-of-class unknown {out_unknown}",
+            auroc(Method::Distance),
+            auroc(Method::Ratio),
+            model.method
         );
     }
     Ok(())

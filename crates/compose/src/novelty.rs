@@ -2,7 +2,7 @@
 //! codes, and the threshold above which the object is called unknown.
 //!
 //! The score of a code is its mean Euclidean distance to its [`NoveltyModel::k`] nearest
-//! training codes (Bag-of-Words plus scaled shape, the classifier's own input), or that
+//! training codes (`k` calibrated too, among [`NEIGHBOUR_CANDIDATES`]) (Bag-of-Words plus scaled shape, the classifier's own input), or that
 //! distance over the one to the nearest simulated distractor codes ([`Method::Ratio`], a
 //! nearest-neighbour "other" class); calibration keeps the one that separates held-out
 //! distractors best. It does not depend on the classifier, so the GP and the SVM share it. Why
@@ -21,9 +21,10 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Neighbours whose distances are averaged (one neighbour alone is noisy: a single odd
-/// training view would make everything near it familiar).
-pub const NEIGHBOURS: usize = 5;
+/// The numbers of neighbours whose distances may be averaged; calibration keeps the one whose
+/// held-out scores separate best (one neighbour alone is noisy: a single odd training view
+/// would make everything near it familiar; many blur a class into its neighbours).
+pub const NEIGHBOUR_CANDIDATES: &[usize] = &[1, 3, 5, 10, 20, 40, 80];
 
 /// Largest share of held-out in-class views the calibrated threshold may call unknown.
 pub const MAX_FALSE_UNKNOWN: f64 = 0.05;
@@ -75,9 +76,13 @@ pub struct NoveltyCalibration {
     pub distractors_unknown: usize,
     /// Area under the ROC curve of the score, distractors against in-class views.
     pub auroc: f64,
-    /// The same for each method tried, in [`Method`] order (distance, ratio).
+    /// The same for each method tried, in [`Method`] order (distance, ratio), at the kept
+    /// number of neighbours.
     #[serde(default)]
     pub auroc_by_method: Vec<(Method, f64)>,
+    /// The kept method's AUROC for each number of neighbours tried.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub auroc_by_k: Vec<(usize, f64)>,
 }
 
 /// Why a novelty model cannot be built or used.
@@ -108,6 +113,28 @@ fn knn_score(
     code: &[f32],
     skip: impl Fn(usize) -> bool,
 ) -> f64 {
+    prefix_mean(&knn_distances(codes, dim, k, code, skip), k)
+}
+
+/// Mean of the first `k` of the sorted distances `d` (all of them when there are fewer);
+/// infinite when there is none.
+fn prefix_mean(d: &[f64], k: usize) -> f64 {
+    let d = &d[..k.min(d.len())];
+    if d.is_empty() {
+        return f64::INFINITY;
+    }
+    d.iter().sum::<f64>() / d.len() as f64
+}
+
+/// The distances from `code` to its `k` nearest rows of `codes`, ascending, skipping rows for
+/// which `skip` says so.
+fn knn_distances(
+    codes: &[f32],
+    dim: usize,
+    k: usize,
+    code: &[f32],
+    skip: impl Fn(usize) -> bool,
+) -> Vec<f64> {
     // The k smallest squared distances, kept sorted (k is small).
     let mut best: Vec<f64> = Vec::with_capacity(k + 1);
     for (i, row) in codes.chunks_exact(dim).enumerate() {
@@ -128,10 +155,7 @@ fn knn_score(
             best.truncate(k);
         }
     }
-    if best.is_empty() {
-        return f64::INFINITY;
-    }
-    best.iter().map(|d| d.sqrt()).sum::<f64>() / best.len() as f64
+    best.into_iter().map(f64::sqrt).collect()
 }
 
 /// Distance to the training codes over distance to the distractors (a code on a distractor
@@ -213,35 +237,68 @@ pub fn held_out_scores(
     distractor_fold: &[usize],
     k: usize,
 ) -> Result<HeldOut, NoveltyError> {
-    let dim = check_codes(codes)?;
-    if fold.len() != codes.len() || distractor_fold.len() != distractors.len() {
-        return Err(NoveltyError::BadCodes("one fold per code".into()));
-    }
-    if distractors.iter().any(|c| c.len() != dim) {
-        return Err(NoveltyError::BadCodes(
-            "distractor codes of another length".into(),
-        ));
-    }
-    let flat: Vec<f32> = codes.iter().flatten().copied().collect();
-    let dflat: Vec<f32> = distractors.iter().flatten().copied().collect();
-    let score = |code: &[f32], f: usize| {
-        let near = knn_score(&flat, dim, k, code, |i| fold[i] == f);
-        match method {
-            Method::Distance => near,
-            Method::Ratio => ratio(
-                near,
-                knn_score(&dflat, dim, k, code, |j| distractor_fold[j] == f),
-            ),
+    Ok(HeldOutNeighbours::find(codes, fold, distractors, distractor_fold, k)?.scores(method, k))
+}
+
+/// Each held-out code's nearest out-of-fold codes, found once for every number of neighbours
+/// up to the largest tried: the sorted distances to the training codes and to the distractor
+/// codes of the other folds, for the in-class codes and for the distractors.
+struct HeldOutNeighbours {
+    /// Per in-class code: (to training codes, to distractor codes).
+    in_class: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Per distractor code: the same.
+    distractors: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl HeldOutNeighbours {
+    fn find(
+        codes: &[Vec<f32>],
+        fold: &[usize],
+        distractors: &[Vec<f32>],
+        distractor_fold: &[usize],
+        kmax: usize,
+    ) -> Result<Self, NoveltyError> {
+        let dim = check_codes(codes)?;
+        if fold.len() != codes.len() || distractor_fold.len() != distractors.len() {
+            return Err(NoveltyError::BadCodes("one fold per code".into()));
         }
-    };
-    Ok(HeldOut {
-        in_class: codes.iter().zip(fold).map(|(c, &f)| score(c, f)).collect(),
-        distractors: distractors
-            .iter()
-            .zip(distractor_fold)
-            .map(|(c, &f)| score(c, f))
-            .collect(),
-    })
+        if distractors.iter().any(|c| c.len() != dim) {
+            return Err(NoveltyError::BadCodes(
+                "distractor codes of another length".into(),
+            ));
+        }
+        let flat: Vec<f32> = codes.iter().flatten().copied().collect();
+        let dflat: Vec<f32> = distractors.iter().flatten().copied().collect();
+        let near = |code: &[f32], f: usize| {
+            (
+                knn_distances(&flat, dim, kmax, code, |i| fold[i] == f),
+                knn_distances(&dflat, dim, kmax, code, |j| distractor_fold[j] == f),
+            )
+        };
+        Ok(HeldOutNeighbours {
+            in_class: codes.iter().zip(fold).map(|(c, &f)| near(c, f)).collect(),
+            distractors: distractors
+                .iter()
+                .zip(distractor_fold)
+                .map(|(c, &f)| near(c, f))
+                .collect(),
+        })
+    }
+
+    /// The held-out scores of `method` with `k` neighbours (at most the largest found).
+    fn scores(&self, method: Method, k: usize) -> HeldOut {
+        let score = |(near, other): &(Vec<f64>, Vec<f64>)| {
+            let near = prefix_mean(near, k);
+            match method {
+                Method::Distance => near,
+                Method::Ratio => ratio(near, prefix_mean(other, k)),
+            }
+        };
+        HeldOut {
+            in_class: self.in_class.iter().map(score).collect(),
+            distractors: self.distractors.iter().map(score).collect(),
+        }
+    }
 }
 
 /// Area under the ROC curve: the probability that a random distractor scores above a random
@@ -317,35 +374,54 @@ pub fn choose_threshold(
             distractors_unknown: above(&held.distractors, t),
             auroc: auroc(&held.in_class, &held.distractors),
             auroc_by_method: Vec::new(),
+            auroc_by_k: Vec::new(),
         },
     ))
 }
 
 /// The novelty model of `codes` (all training views), with its threshold calibrated out of
-/// fold as the module documentation says. Each [`Method`] is calibrated; the one whose
-/// held-out scores separate distractors from in-class views best (largest AUROC) is kept.
+/// fold as the module documentation says. Each [`Method`] is calibrated with each number of
+/// neighbours in `ks`; the pair whose held-out scores separate distractors from in-class
+/// views best (largest AUROC) is kept, ties going to the distance and to fewer neighbours.
 pub fn calibrate(
     codes: &[Vec<f32>],
     fold: &[usize],
     distractors: &[Vec<f32>],
     distractor_fold: &[usize],
-    k: usize,
+    ks: &[usize],
     max_false_unknown: f64,
 ) -> Result<NoveltyModel, NoveltyError> {
     let dim = check_codes(codes)?;
+    let kmax = ks.iter().copied().max().filter(|&k| k > 0).ok_or_else(|| {
+        NoveltyError::Calibration("needs at least one number of neighbours above 0".into())
+    })?;
+    let near = HeldOutNeighbours::find(codes, fold, distractors, distractor_fold, kmax)?;
+    // (method, k, threshold, calibration) for every pair tried, in order.
     let mut tried = Vec::new();
     for method in [Method::Distance, Method::Ratio] {
-        let held = held_out_scores(method, codes, fold, distractors, distractor_fold, k)?;
-        let (threshold, calibration) = choose_threshold(&held, max_false_unknown)?;
-        tried.push((method, threshold, calibration));
+        for &k in ks.iter().filter(|&&k| k > 0) {
+            let (threshold, calibration) =
+                choose_threshold(&near.scores(method, k), max_false_unknown)?;
+            tried.push((method, k, threshold, calibration));
+        }
     }
-    let by_method: Vec<(Method, f64)> = tried.iter().map(|(m, _, c)| (*m, c.auroc)).collect();
-    // Ties keep the simpler distance.
-    let (method, threshold, mut calibration) = tried
+    let best = tried.iter().enumerate().fold(
+        0,
+        |b, (i, t)| if t.3.auroc > tried[b].3.auroc { i } else { b },
+    );
+    let (method, k, threshold, mut calibration) = tried[best].clone();
+    calibration.auroc_by_method = [Method::Distance, Method::Ratio]
         .into_iter()
-        .reduce(|a, b| if b.2.auroc > a.2.auroc { b } else { a })
-        .expect("two methods tried");
-    calibration.auroc_by_method = by_method;
+        .filter_map(|m| {
+            let t = tried.iter().find(|t| t.0 == m && t.1 == k)?;
+            Some((m, t.3.auroc))
+        })
+        .collect();
+    calibration.auroc_by_k = tried
+        .iter()
+        .filter(|t| t.0 == method)
+        .map(|t| (t.1, t.3.auroc))
+        .collect();
     if !(threshold.is_finite() && threshold > 0.0) {
         return Err(NoveltyError::Calibration(format!(
             "threshold {threshold} is not positive and finite (duplicate codes?)"
@@ -427,12 +503,47 @@ mod tests {
         );
         assert!(matches!(e, Err(NoveltyError::Calibration(_))));
         assert!(matches!(
-            calibrate(&[], &[], &[], &[], 3, 0.05),
+            calibrate(&[], &[], &[], &[], &[3], 0.05),
             Err(NoveltyError::BadCodes(_))
         ));
         assert!(matches!(
-            calibrate(&[vec![1.0], vec![1.0, 2.0]], &[0, 1], &[], &[], 3, 0.05),
+            calibrate(&[vec![1.0], vec![1.0, 2.0]], &[0, 1], &[], &[], &[3], 0.05),
             Err(NoveltyError::BadCodes(_))
+        ));
+    }
+
+    /// Neighbours found once up to the largest number serve every smaller one exactly, and
+    /// calibration keeps the number whose held-out AUROC is largest.
+    #[test]
+    fn the_number_of_neighbours_is_chosen_by_held_out_auroc() {
+        // In-class codes on a line, distractors scattered near and far.
+        let codes: Vec<Vec<f32>> = (0..40)
+            .map(|i| vec![0.1 * i as f32, (i % 3) as f32 * 0.05])
+            .collect();
+        let fold: Vec<usize> = (0..40).map(|i| (i / 4) % 4).collect();
+        let distractors: Vec<Vec<f32>> = (0..12)
+            .map(|i| vec![0.35 * i as f32, 0.3 + 0.1 * (i % 4) as f32])
+            .collect();
+        let dfold: Vec<usize> = (0..12).map(|i| i % 4).collect();
+        let near = HeldOutNeighbours::find(&codes, &fold, &distractors, &dfold, 10).unwrap();
+        for method in [Method::Distance, Method::Ratio] {
+            for k in [1, 3, 10] {
+                let once = near.scores(method, k);
+                let alone =
+                    held_out_scores(method, &codes, &fold, &distractors, &dfold, k).unwrap();
+                assert_eq!(once.in_class, alone.in_class);
+                assert_eq!(once.distractors, alone.distractors);
+            }
+        }
+        let m = calibrate(&codes, &fold, &distractors, &dfold, &[1, 3, 10], 0.05).unwrap();
+        let by_k = &m.calibration.auroc_by_k;
+        assert_eq!(by_k.iter().map(|x| x.0).collect::<Vec<_>>(), [1, 3, 10]);
+        let best = by_k.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(m.calibration.auroc, best);
+        assert_eq!(by_k.iter().find(|x| x.1 == best).map(|x| x.0), Some(m.k));
+        assert!(matches!(
+            calibrate(&codes, &fold, &distractors, &dfold, &[], 0.05),
+            Err(NoveltyError::Calibration(_))
         ));
     }
 
@@ -454,7 +565,7 @@ mod tests {
             .map(|i| vec![0.5, 0.5, 2.0 + 0.1 * i as f32])
             .collect();
         let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
-        let m = calibrate(&codes, &fold, &distractors, &dfold, 3, 0.05).unwrap();
+        let m = calibrate(&codes, &fold, &distractors, &dfold, &[3], 0.05).unwrap();
         assert_eq!(m.len(), 40);
         assert_eq!(m.calibration.auroc_by_method.len(), 2);
         assert_eq!(m.calibration.distractors_unknown, 8);

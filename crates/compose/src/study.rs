@@ -610,7 +610,7 @@ pub fn novelty_model(
         &calibrate::instance_folds(views, CALIBRATION_FOLDS),
         &code_rows(xd),
         &distractor_folds(distractor_views),
-        novelty::NEIGHBOURS,
+        novelty::NEIGHBOUR_CANDIDATES,
         novelty::MAX_FALSE_UNKNOWN,
     )
     .map_err(at("novelty"))

@@ -133,7 +133,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
         say!(
             progress,
             "novelty (simulated, held-out folds): threshold {:.3}; {}/{} distractor views and {}/{} in-class views unknown; \
-             AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?}",
+             AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?} over {} neighbours",
             n.threshold,
             c.distractors_unknown,
             c.distractors,
@@ -143,7 +143,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
             trained.novelty_methods.ratio,
             trained.novelty_methods.gp_variance,
             trained.novelty_methods.gp_confidence,
-            trained.novelty_methods.chosen
+            trained.novelty_methods.chosen,
+            n.k
         );
     }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
@@ -672,21 +673,34 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
         &["score", "AUROC"],
     );
     let m = &trained.novelty_methods;
+    let distance = format!("mean distance to the {} nearest training codes", n.k);
+    let ratio = format!(
+        "that distance over the distance to the {} nearest distractor codes",
+        n.k
+    );
     for (name, v) in [
-        ("mean distance to the 5 nearest training codes", m.distance),
-        (
-            "that distance over the distance to the 5 nearest distractor codes",
-            m.ratio,
-        ),
+        (distance.as_str(), m.distance),
+        (ratio.as_str(), m.ratio),
         ("GP latent predictive variance", m.gp_variance),
         ("GP: 1 − largest class probability", m.gp_confidence),
     ] {
         t.row(&[name.to_string(), format!("{v:.3}")]);
     }
     report.table(t)?;
+    if !c.auroc_by_k.is_empty() {
+        let mut t = Table::new(
+            "novelty-neighbours",
+            "The kept score with each number of neighbours averaged: AUROC (simulated, held out)",
+            &["neighbours", "AUROC"],
+        );
+        for (k, a) in &c.auroc_by_k {
+            t.row(&[k.to_string(), format!("{a:.3}")]);
+        }
+        report.table(t)?;
+    }
     report.paragraph(&format!(
-        "The model uses the {:?} score (the larger AUROC).",
-        m.chosen
+        "The model uses the {:?} score over {} neighbours (the largest AUROC).",
+        m.chosen, n.k
     ));
     Ok(())
 }

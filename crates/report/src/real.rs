@@ -106,9 +106,9 @@ fn comparison_table(
     }
     report.table(t)?;
     report.paragraph(&format!(
-        "Simulated: the demo's test views (instances held out of training, rendered by the \
-         simulated Kinect). Real: {}, one view per object. Bootstrap seed {seed}, \
-         {RESAMPLES} resamples.",
+        "Simulated: the demo's test views (instances held out of training, each view taken \
+         by a simulated sensor drawn for it: Kinect-, stereo- or ToF-like, 0.45–2 m away). \
+         Real: {}, one view per object. Bootstrap seed {seed}, {RESAMPLES} resamples.",
         objects.display()
     ));
     Ok(())
