@@ -552,9 +552,9 @@ pub(crate) fn cross_validate_at(
 /// (area under the ROC curve), for each candidate method, on training data only.
 #[derive(Clone, Debug)]
 pub struct NoveltyComparison {
-    /// Mean distance to the 5 nearest training codes.
+    /// Mean distance to the nearest training codes (as many as the calibration kept).
     pub distance: f64,
-    /// That over the mean distance to the 5 nearest distractor codes.
+    /// That over the mean distance to as many nearest distractor codes.
     pub ratio: f64,
     /// The method the model uses (the better of the two).
     pub chosen: novelty::Method,
