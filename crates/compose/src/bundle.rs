@@ -508,6 +508,26 @@ mod tests {
         );
         let svm = small_bundle().into_classifier(Which::Svm);
         assert!(matches!(svm.model, gpsort_classify::Model::Svm(_)));
+        // With a calibration, each classifier gets its own.
+        let cal = |tau: f64| PolicyCalibration {
+            tau,
+            target: 0.95,
+            heldout_accuracy: 0.9,
+            views: 10,
+            above_tau: 5,
+            view_model: gpsort_sort::policy::ViewModel::from_confusion(&[vec![5, 0], vec![0, 5]]),
+            source: String::new(),
+            turntable_accuracy: None,
+            placed_tau: None,
+            first_look_tau: None,
+        };
+        let mut b = small_bundle();
+        b.calibration = Some(Calibrations {
+            gp: cal(0.8),
+            svm: cal(0.6),
+        });
+        assert_eq!(b.policy_calibration(Which::Gp).map(|c| c.tau), Some(0.8));
+        assert_eq!(b.policy_calibration(Which::Svm).map(|c| c.tau), Some(0.6));
     }
 
     #[test]
