@@ -113,6 +113,11 @@ fn decisions_follow_each_kind_and_only_a_gp_takes_a_probability_method() {
         .map(|i| inner.predict_vote(&x.row(i).iter().copied().collect::<Vec<_>>()))
         .collect();
     assert_eq!(svm.decide(x.as_ref(), ps.as_ref()), votes);
+    // The vote does not read the probabilities it is given; the GP's decision follows them.
+    let reversed = Mat::from_fn(p.nrows(), 3, |i, k| p[(i, 2 - k)]);
+    assert_eq!(svm.decide(x.as_ref(), reversed.as_ref()), votes);
+    let flipped: Vec<usize> = argmax.iter().map(|&c| 2 - c).collect();
+    assert_eq!(gp.decide(x.as_ref(), reversed.as_ref()), flipped);
     assert!(votes.iter().zip(&y).filter(|(a, b)| a == b).count() >= 30);
     let gh = gpsort_classify::ProbabilityMethod::parse("gh", 0, 0, 10).unwrap();
     assert!(gp.set_probability_method(gh));
