@@ -1,11 +1,11 @@
 //! "Like none of the trained classes": how far a view's code lies from the training views'
 //! codes, and the threshold above which the object is called unknown.
 //!
-//! The score of a code is its mean Euclidean distance to its [`NoveltyModel::k`] nearest
-//! training codes (`k` calibrated too, among [`NEIGHBOUR_CANDIDATES`]) (Bag-of-Words plus scaled shape, the classifier's own input), or that
-//! distance over the one to the nearest simulated distractor codes ([`Method::Ratio`], a
-//! nearest-neighbour "other" class); calibration keeps the one that separates held-out
-//! distractors best. It does not depend on the classifier, so the GP and the SVM share it. Why
+//! The score of a code (Bag-of-Words plus scaled shape, the classifier's own input) is its
+//! mean Euclidean distance to its [`NoveltyModel::k`] nearest training codes, or that distance
+//! over the one to the nearest simulated distractor codes ([`Method::Ratio`], a
+//! nearest-neighbour "other" class); calibration keeps the method and the number of
+//! neighbours (among [`NEIGHBOUR_CANDIDATES`]) that separate held-out distractors best. It does not depend on the classifier, so the GP and the SVM share it. Why
 //! this and not the GP's predictive variance is measured in `docs/classify.md`.
 //!
 //! The threshold comes from training data only ([`calibrate`]): instance-grouped folds score
@@ -136,7 +136,7 @@ fn knn_distances(
     skip: impl Fn(usize) -> bool,
 ) -> Vec<f64> {
     // The k smallest squared distances, kept sorted (k is small).
-    let mut best: Vec<f64> = Vec::with_capacity(k + 1);
+    let mut best: Vec<f64> = Vec::with_capacity(k.min(codes.len() / dim.max(1)) + 1);
     for (i, row) in codes.chunks_exact(dim).enumerate() {
         if skip(i) {
             continue;
@@ -392,18 +392,36 @@ pub fn calibrate(
     max_false_unknown: f64,
 ) -> Result<NoveltyModel, NoveltyError> {
     let dim = check_codes(codes)?;
-    let kmax = ks.iter().copied().max().filter(|&k| k > 0).ok_or_else(|| {
+    // Ascending, once each; none above what every fold leaves to compare with (held out, a
+    // code would be scored with fewer neighbours than it is at run time).
+    let fewest = (0..=fold.iter().copied().max().unwrap_or(0))
+        .map(|f| fold.iter().filter(|&&g| g != f).count())
+        .min()
+        .unwrap_or(0);
+    let mut ks: Vec<usize> = ks.iter().copied().filter(|&k| k > 0).collect();
+    ks.sort_unstable();
+    ks.dedup();
+    if let Some(&smallest) = ks.first() {
+        ks.retain(|&k| k <= fewest.max(smallest));
+    }
+    let kmax = ks.last().copied().ok_or_else(|| {
         NoveltyError::Calibration("needs at least one number of neighbours above 0".into())
     })?;
     let near = HeldOutNeighbours::find(codes, fold, distractors, distractor_fold, kmax)?;
-    // (method, k, threshold, calibration) for every pair tried, in order.
+    // (method, k, threshold, calibration) for every pair that calibrates, in order; a pair
+    // that cannot (a ratio made infinite by a duplicated distractor) is passed over.
     let mut tried = Vec::new();
+    let mut last_error = None;
     for method in [Method::Distance, Method::Ratio] {
-        for &k in ks.iter().filter(|&&k| k > 0) {
-            let (threshold, calibration) =
-                choose_threshold(&near.scores(method, k), max_false_unknown)?;
-            tried.push((method, k, threshold, calibration));
+        for &k in &ks {
+            match choose_threshold(&near.scores(method, k), max_false_unknown) {
+                Ok((threshold, calibration)) => tried.push((method, k, threshold, calibration)),
+                Err(e) => last_error = Some(e),
+            }
         }
+    }
+    if tried.is_empty() {
+        return Err(last_error.expect("at least one pair was tried"));
     }
     let best = tried.iter().enumerate().fold(
         0,
@@ -545,6 +563,18 @@ mod tests {
             calibrate(&codes, &fold, &distractors, &dfold, &[], 0.05),
             Err(NoveltyError::Calibration(_))
         ));
+        // Candidates are taken ascending, once each, and none above the 30 codes every fold
+        // leaves to compare with.
+        let m2 = calibrate(
+            &codes,
+            &fold,
+            &distractors,
+            &dfold,
+            &[10, 1, 3, 3, 0, 50],
+            0.05,
+        )
+        .unwrap();
+        assert_eq!(m2.calibration.auroc_by_k, m.calibration.auroc_by_k);
     }
 
     /// Two tight clusters of in-class codes in four folds and distractors far away: held out,
