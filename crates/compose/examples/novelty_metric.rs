@@ -21,7 +21,6 @@ use gpsort_compose::pipeline::Describer;
 use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, CALIBRATION_FOLDS, StudyConfig};
 use gpsort_compose::training;
-use gpsort_features::KMeansParams;
 
 /// Neighbours averaged in the weighting comparison (gpsort's fixed number until the
 /// calibration chose it; the last part of the output tries others).
@@ -128,12 +127,7 @@ fn main() -> Res<()> {
     let cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
     let set = study::object_set(&cfg)?;
     let views = study::describe(&cfg, &set, &Quiet)?;
-    let kmeans = KMeansParams {
-        k: cfg.codebook_k,
-        seed: cfg.seed,
-        ..KMeansParams::default()
-    };
-    let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)?;
+    let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
     let shape = views.descriptors.shape;
     let xtr = rows(&training::codes(
         &views.train,

@@ -16,7 +16,6 @@ use gpsort_compose::pipeline::{Describer, ViewClassifier};
 use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, StudyConfig};
 use gpsort_compose::training;
-use gpsort_features::KMeansParams;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
@@ -26,12 +25,7 @@ fn main() -> Res<()> {
     let cfg = StudyConfig::new(quick, 2016, Some(root.join("meshes")));
     let set = study::object_set(&cfg)?;
     let views = study::describe(&cfg, &set, &Quiet)?;
-    let kmeans = KMeansParams {
-        k: cfg.codebook_k,
-        seed: cfg.seed,
-        ..KMeansParams::default()
-    };
-    let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)?;
+    let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
     let mut names = study::classes().names;
     names.push("other".into());
     let names = ClassMap { names };

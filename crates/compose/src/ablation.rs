@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use gpsort_classify::hyper::HyperLayout;
 use gpsort_classify::{GpOptions, Mat, Model, ModelOptions, OptimiserOptions, SvmOptions};
-use gpsort_features::{Codebook, Encoder, KMeansParams};
+use gpsort_features::{Codebook, Encoder};
 use gpsort_sort::stats::Interval;
 
 use crate::progress::Progress;
@@ -187,13 +187,7 @@ pub fn run(
         let codebook = match codebooks.iter().find(|c| c.k() == v.k) {
             Some(c) => c.clone(),
             None => {
-                let params = KMeansParams {
-                    k: v.k,
-                    seed: cfg.seed,
-                    ..KMeansParams::default()
-                };
-                let c = training::learn_codebook(train, cfg.sample_per_view, &params)
-                    .map_err(at("codebook"))?;
+                let c = cfg.learn_codebook(train, v.k).map_err(at("codebook"))?;
                 codebooks.push(c.clone());
                 c
             }

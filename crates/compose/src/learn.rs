@@ -10,7 +10,6 @@
 use std::sync::Arc;
 
 use gpsort_classify::{ClassMap, Mat, SavedModel};
-use gpsort_features::KMeansParams;
 
 use crate::bundle::{Bundle, Calibrations};
 use crate::calibrate::{self, PolicyCalibration};
@@ -156,13 +155,7 @@ pub fn fit(
             cfg.codebook_k
         );
     }
-    let kmeans = KMeansParams {
-        k,
-        seed: cfg.seed,
-        ..KMeansParams::default()
-    };
-    let codebook =
-        training::learn_codebook(views, cfg.sample_per_view, &kmeans).map_err(at("codebook"))?;
+    let codebook = cfg.learn_codebook(views, k).map_err(at("codebook"))?;
     let x = training::codes(views, &codebook, cfg.encoder, spec.shape).map_err(at("encoding"))?;
     let y = training::labels(views, classes).map_err(at("labels"))?;
     let gp_opts = cfg.gp_options();

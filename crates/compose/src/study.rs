@@ -116,6 +116,21 @@ impl StudyConfig {
         }
     }
 
+    /// A codebook of `k` words learnt from `views` as the study learns its own: from its
+    /// sample of descriptors per view, seeded with its seed.
+    pub fn learn_codebook(
+        &self,
+        views: &[ViewDescriptors],
+        k: usize,
+    ) -> std::result::Result<gpsort_features::Codebook, BoxError> {
+        let kmeans = KMeansParams {
+            k,
+            seed: self.seed,
+            ..KMeansParams::default()
+        };
+        training::learn_codebook(views, self.sample_per_view, &kmeans)
+    }
+
     /// How the study fits its GP: hyper-parameters by evidence, with its extra starts.
     pub fn gp_options(&self) -> GpOptions {
         GpOptions {
@@ -682,12 +697,8 @@ pub fn train(
 ) -> Result<Trained> {
     let names = classes();
     let t = Instant::now();
-    let kmeans = KMeansParams {
-        k,
-        seed: cfg.seed,
-        ..KMeansParams::default()
-    };
-    let codebook = training::learn_codebook(&views.train, cfg.sample_per_view, &kmeans)
+    let codebook = cfg
+        .learn_codebook(&views.train, k)
         .map_err(at("codebook"))?;
     let codebook_took = t.elapsed();
     let shape = views.descriptors.shape;
