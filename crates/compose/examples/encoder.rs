@@ -11,6 +11,8 @@
 
 use std::path::PathBuf;
 
+mod common;
+
 use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, StudyConfig};
 use gpsort_features::Encoder;
@@ -54,25 +56,15 @@ fn main() -> Res<()> {
             .calibration
             .as_ref()
             .expect("policies calibrated");
-        let dir = std::env::temp_dir().join(format!("gpsort-encoder-{encoder}-{}", cfg.codebook_k));
-        study::save_bundle(&trained.bundle, &dir)?;
-        let real = gpsort_compose::real::recognise(
-            &root.join("real/objects"),
+        let real = common::save_and_recognise_real(
             &trained.bundle,
-            &trained.bundle.gp,
-            2000,
+            &format!("gpsort-encoder-{encoder}-{}", cfg.codebook_k),
+            &root,
             cfg.seed,
-            &Quiet,
         )?;
-        let card = &real.card;
-        let out = card
-            .out_of_class
-            .as_ref()
-            .map_or(f64::NAN, |o| o.called_unknown.mean);
         println!(
             "{encoder}, k {} | choose on: GP held-out accuracy turntable {:.3}, clutter {:.3}; novelty AUROC {:.3} ({:?}), \
-             distractors unknown {}/{} | info: sim unseen acc {:.3}; real in-class right {:.2}, top {:.2}, \
-             unknown {:.2}; out-of-class unknown {:.2} | model {}",
+             distractors unknown {}/{} | info: sim unseen acc {:.3}; {real}",
             cfg.codebook_k,
             cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
             cal.gp.heldout_accuracy,
@@ -81,11 +73,6 @@ fn main() -> Res<()> {
             n.calibration.distractors_unknown,
             n.calibration.distractors,
             trained.gp.accuracy.mean,
-            card.in_class.accuracy.mean,
-            card.in_class.top_class_accuracy.mean,
-            card.in_class.unknown_rate.mean,
-            out,
-            dir.display()
         );
     }
     Ok(())

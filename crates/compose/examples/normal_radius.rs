@@ -11,6 +11,8 @@
 
 use std::path::PathBuf;
 
+mod common;
+
 use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, StudyConfig, Views};
 use gpsort_compose::training::{self, DescriptorSpec};
@@ -74,36 +76,20 @@ fn main() -> Res<()> {
             .calibration
             .as_ref()
             .expect("policies calibrated");
-        let dir =
-            std::env::temp_dir().join(format!("gpsort-normal-radius-{}", (r * 1000.0) as u32));
-        study::save_bundle(&trained.bundle, &dir)?;
-        let real = gpsort_compose::real::recognise(
-            &root.join("real/objects"),
+        let real = common::save_and_recognise_real(
             &trained.bundle,
-            &trained.bundle.gp,
-            2000,
+            &format!("gpsort-normal-radius-{}", (r * 1000.0) as u32),
+            &root,
             cfg.seed,
-            &Quiet,
         )?;
-        let card = &real.card;
-        let out = card
-            .out_of_class
-            .as_ref()
-            .map_or(f64::NAN, |o| o.called_unknown.mean);
         println!(
             "normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), novelty AUROC {:.3} ({:?}) | \
-             info: sim unseen acc {:.3}; real in-class right {:.2}, top {:.2}, unknown {:.2}; \
-             out-of-class unknown {:.2} | model {}",
+             info: sim unseen acc {:.3}; {real}",
             r * 100.0,
             cal.gp.heldout_accuracy,
             n.calibration.auroc,
             n.method,
             trained.gp.accuracy.mean,
-            card.in_class.accuracy.mean,
-            card.in_class.top_class_accuracy.mean,
-            card.in_class.unknown_rate.mean,
-            out,
-            dir.display()
         );
     }
     Ok(())
