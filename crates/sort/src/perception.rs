@@ -180,42 +180,25 @@ mod tests {
         assert!(!s[2].described && !s[2].is_called());
         assert_eq!(s[2].label(), "unknown");
         // The JSON keeps classify's field order and leaves the derived fields out.
+        const SERIALISED: [&str; 9] = [
+            "id",
+            "points",
+            "centroid",
+            "class",
+            "probability",
+            "probabilities",
+            "novelty",
+            "described",
+            "latent_variance",
+        ];
+        const DERIVED: [&str; 3] = ["called", "best", "most_like"];
         let json = serde_json::to_string(&s[1]).unwrap();
         let keys: Vec<&str> = json
             .split('"')
             .skip(1)
             .step_by(2)
-            .filter(|k| {
-                [
-                    "id",
-                    "points",
-                    "centroid",
-                    "class",
-                    "probability",
-                    "probabilities",
-                    "novelty",
-                    "described",
-                    "latent_variance",
-                    "called",
-                    "best",
-                    "most_like",
-                ]
-                .contains(k)
-            })
+            .filter(|k| SERIALISED.contains(k) || DERIVED.contains(k))
             .collect();
-        assert_eq!(
-            keys,
-            [
-                "id",
-                "points",
-                "centroid",
-                "class",
-                "probability",
-                "probabilities",
-                "novelty",
-                "described",
-                "latent_variance"
-            ]
-        );
+        assert_eq!(keys, SERIALISED);
     }
 }
