@@ -84,6 +84,24 @@ pub struct RecordingRun {
     pub skipped: u64,
 }
 
+/// A progress bar over a recording: by messages (`unit`) when it knows how many are
+/// selected, else by bytes read.
+pub fn progress(rec: &Recording, unit: &'static str) -> ProgressBar {
+    match rec.expected_frames() {
+        Some(n) => super::progress(n, unit),
+        None => super::progress(rec.bytes_read().1, "bytes"),
+    }
+}
+
+/// Move `bar` ([`progress`]) past the message just read from `rec`.
+pub fn advance(bar: &ProgressBar, rec: &Recording) {
+    if rec.expected_frames().is_some() {
+        bar.inc(1);
+    } else {
+        bar.set_position(rec.bytes_read().0);
+    }
+}
+
 /// Read the selected frames of a recording with a progress bar, calling `each` on every
 /// decoded frame. A message that does not decode is logged (and, with `json`, printed as a
 /// JSON line `{"message": i, "error": …}`) and skipped; damage to the file ends the run with an
@@ -103,11 +121,7 @@ pub fn for_each_frame(
         rec.expected_frames()
             .map_or(String::new(), |n| format!(", {n} messages selected"))
     );
-    let by_bytes = rec.expected_frames().is_none();
-    let bar = match rec.expected_frames() {
-        Some(n) => super::progress(n, "messages"),
-        None => super::progress(rec.bytes_read().1, "bytes"),
-    };
+    let bar = progress(&rec, "messages");
     let mut run = RecordingRun {
         frames: 0,
         skipped: 0,
@@ -131,11 +145,7 @@ pub fn for_each_frame(
             }
             Err(e) => fatal = Some(e),
         }
-        if by_bytes {
-            bar.set_position(rec.bytes_read().0);
-        } else {
-            bar.inc(1);
-        }
+        advance(&bar, &rec);
     }
     bar.finish_and_clear();
     if let Some(e) = fatal {

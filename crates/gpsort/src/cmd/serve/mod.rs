@@ -249,18 +249,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
                 range: Some(message_range(args.first, args.count, args.messages.clone())),
             };
             let mut src = RecordingSource::new(Recording::open(bag, &sel)?);
-            let by_bytes = src.recording().expected_frames().is_none();
-            let bar = match src.recording().expected_frames() {
-                Some(n) => super::progress(n, "frames"),
-                None => super::progress(src.recording().bytes_read().1, "bytes"),
-            };
+            let bar = super::recording::progress(src.recording(), "frames");
             let source = || {
                 let next = src.next_input();
-                if by_bytes {
-                    bar.set_position(src.recording().bytes_read().0);
-                } else {
-                    bar.inc(1);
-                }
+                super::recording::advance(&bar, src.recording());
                 next
             };
             let stats = staged(
