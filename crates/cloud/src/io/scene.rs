@@ -99,11 +99,13 @@ impl SceneOptions {
         if let Some(arg) = &self.intrinsics {
             return Ok(CameraSpec::from_arg(arg)?);
         }
+        // data/real's naming of a view's files (`FrameFiles::from_stem`).
         let sibling = path
             .file_name()
             .and_then(|n| n.to_str())
             .and_then(|n| n.strip_suffix("-depth.png"))
-            .map(|stem| path.with_file_name(format!("{stem}-intrinsics.json")))
+            .and_then(|stem| FrameFiles::from_stem(path.parent().unwrap_or(Path::new("")), stem))
+            .map(|(_, intrinsics)| intrinsics)
             .filter(|p| p.is_file());
         match sibling {
             Some(p) => {
