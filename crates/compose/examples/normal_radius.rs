@@ -1,13 +1,15 @@
 //! Development experiment (issue 17, the sim-to-real gap of the codes): train the study's
-//! model with normals estimated over larger radii than the default (FPFH radius / 2.5 = 1 cm)
-//! and compare, per radius, what can be chosen on — the held-out figures of the training data
+//! model with normals estimated over other radii (the paper's: FPFH radius / 2.5 = 1 cm; the
+//! study's since 24 Dec: 2 cm) and compare, per radius, what can be chosen on — the held-out figures of the training data
 //! (the GP's held-out accuracy on instance folds, the novelty AUROC with distractors held out by
 //! kind) — and, beside them for information only, the simulated unseen-instance accuracy and
 //! the real views of `data/real/objects`.
 //!
 //! ```text
-//! cargo run --release -p gpsort-compose --example normal_radius -- [--full] [RADII_CM…]
+//! cargo run --release -p gpsort-compose --example normal_radius -- [--full] [--fpfh CM] [RADII_CM…]
 //! ```
+//!
+//! `--fpfh` sets the FPFH radius too (default: the study's).
 
 use std::path::PathBuf;
 
@@ -15,7 +17,7 @@ mod common;
 
 use gpsort_compose::progress::Quiet;
 use gpsort_compose::study::{self, StudyConfig, Views};
-use gpsort_compose::training::{self, DescriptorSpec};
+use gpsort_compose::training;
 use gpsort_features::NormalParams;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
@@ -23,9 +25,21 @@ type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let full = args.iter().any(|a| a == "--full");
+    let fpfh_cm = args
+        .iter()
+        .position(|a| a == "--fpfh")
+        .map(|i| -> Res<f64> {
+            Ok(args
+                .get(i + 1)
+                .ok_or("--fpfh needs a radius in cm")?
+                .parse::<f64>()?)
+        })
+        .transpose()?;
     let radii: Vec<f64> = args
         .iter()
-        .filter(|a| !a.starts_with("--"))
+        .enumerate()
+        .filter(|(i, a)| !a.starts_with("--") && (*i == 0 || args[i - 1] != "--fpfh"))
+        .map(|(_, a)| a)
         .map(|a| a.parse::<f64>().map(|cm| cm / 100.0))
         .collect::<Result<_, _>>()?;
     let radii = if radii.is_empty() {
@@ -45,11 +59,12 @@ fn main() -> Res<()> {
         set.distractors.len()
     );
     for r in radii {
-        let mut spec = DescriptorSpec {
-            shape: cfg.shape,
-            ..DescriptorSpec::default()
-        };
+        let mut spec = cfg.descriptors();
+        if let Some(cm) = fpfh_cm {
+            spec.fpfh.radius = cm / 100.0;
+        }
         spec.fpfh.normals = NormalParams::radius(r);
+        let fpfh_radius = spec.fpfh.radius;
         let capture = cfg.capture();
         let (train, _) = training::describe_views(&set.known, &capture, &spec, cfg.seed, || {})?;
         let test = study::describe_test_views(&cfg, &set.unknown, &spec, &Quiet)?;
@@ -78,15 +93,21 @@ fn main() -> Res<()> {
             .expect("policies calibrated");
         let real = common::save_and_recognise_real(
             &trained.bundle,
-            &format!("gpsort-normal-radius-{}", (r * 1000.0) as u32),
+            &format!(
+                "gpsort-normal-radius-{}-fpfh-{}",
+                (r * 1000.0) as u32,
+                (fpfh_radius * 1000.0) as u32
+            ),
             &root,
             cfg.seed,
         )?;
         println!(
-            "normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), novelty AUROC {:.3} ({:?}) | \
+            "FPFH {:.1} cm, normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), {:.3} (turntable views), novelty AUROC {:.3} ({:?}) | \
              info: sim unseen acc {:.3}; {real}",
+            fpfh_radius * 100.0,
             r * 100.0,
             cal.gp.heldout_accuracy,
+            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
             n.calibration.auroc,
             n.method,
             trained.gp.accuracy.mean,

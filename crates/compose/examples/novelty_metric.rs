@@ -9,8 +9,11 @@
 //! among).
 //!
 //! ```text
-//! cargo run --release -p gpsort-compose --example novelty_metric -- [--full]
+//! cargo run --release -p gpsort-compose --example novelty_metric -- [--full] [--dump FILE.json]
 //! ```
+//!
+//! `--dump` also writes every code with its class, instance, fold and sensor (training, test,
+//! distractor and real views), for trying other detectors outside gpsort.
 
 use std::path::PathBuf;
 
@@ -149,6 +152,10 @@ fn main() -> Res<()> {
         encoder: cfg.encoder,
         novelty: None,
     };
+    let dump = std::env::args()
+        .skip_while(|a| a != "--dump")
+        .nth(1)
+        .map(PathBuf::from);
     let listing = labelled::list(&root.join("real/objects"))?;
     let mut real = Vec::new();
     for v in &listing.views {
@@ -157,6 +164,27 @@ fn main() -> Res<()> {
             v.instance.clone(),
             describer.code_on(&o.cloud, Some(&o.table))?,
         ));
+    }
+    if let Some(path) = &dump {
+        let xte = rows(&training::codes(
+            &views.test,
+            &codebook,
+            cfg.encoder,
+            shape,
+        )?);
+        let entry =
+            |v: &gpsort_compose::training::ViewDescriptors, code: &Vec<f32>, fold: usize| {
+                serde_json::json!({"class": v.category, "instance": v.instance, "fold": fold,
+                "sensor": v.sensor, "code": code})
+            };
+        let out = serde_json::json!({
+            "train": views.train.iter().zip(&xtr).zip(&fold).map(|((v, c), &f)| entry(v, c, f)).collect::<Vec<_>>(),
+            "test": views.test.iter().zip(&xte).map(|(v, c)| entry(v, c, 0)).collect::<Vec<_>>(),
+            "distractors": views.distractors.iter().zip(&xd).zip(&dfold).map(|((v, c), &f)| entry(v, c, f)).collect::<Vec<_>>(),
+            "real": real.iter().map(|(i, c)| serde_json::json!({"instance": i, "code": c})).collect::<Vec<_>>(),
+        });
+        std::fs::write(path, serde_json::to_vec(&out)?)?;
+        println!("wrote {}", path.display());
     }
     let classes: Vec<String> = views.train.iter().map(|v| v.category.clone()).collect();
     let instances: Vec<String> = views.train.iter().map(|v| v.instance.clone()).collect();

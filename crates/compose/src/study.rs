@@ -84,6 +84,11 @@ pub struct StudyConfig {
     pub gp_restarts: usize,
     /// Append the views' global shape to their codes.
     pub shape: bool,
+    /// FPFH radius, metres.
+    pub fpfh_radius: f64,
+    /// Radius of the neighbourhood each normal is estimated over, metres (below
+    /// `fpfh_radius`: the pair features compare normals inside that radius).
+    pub normal_radius: f64,
     /// Simulated out-of-class objects whose views calibrate "unknown" ([`gpsort_world::distractors`]).
     pub distractors: usize,
     /// Draw the sensor, distance, elevation and resolution per view (sim-to-real training).
@@ -111,9 +116,26 @@ impl StudyConfig {
             // gpsort's design; the codes without it are an ablation row (the paper's: presence
             // vectors of the Bag-of-Words alone).
             shape: true,
+            // Normals over 3 cm and FPFH over 3.5 cm, not the paper's 1 and 2.5 cm: chosen on
+            // the training data's held-out figures over a grid of both radii (the normals'
+            // below the FPFH's); measured in docs/classify.md ("Smoother normals").
+            fpfh_radius: 0.035,
+            normal_radius: 0.03,
             distractors: if quick { 12 } else { 30 },
             sensor_variety: true,
         }
+    }
+
+    /// How the study describes a view: [`DescriptorSpec::default`]'s FPFH variant and voxel
+    /// grid, with the study's radii and shape.
+    pub fn descriptors(&self) -> DescriptorSpec {
+        let mut spec = DescriptorSpec {
+            shape: self.shape,
+            ..DescriptorSpec::default()
+        };
+        spec.fpfh.radius = self.fpfh_radius;
+        spec.fpfh.normals = gpsort_features::NormalParams::radius(self.normal_radius);
+        spec
     }
 
     /// A codebook of `k` words learnt from `views` as the study learns its own: from its
@@ -264,10 +286,7 @@ pub struct Views {
 /// Capture and describe every view of every object.
 pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> Result<Views> {
     let capture = cfg.capture();
-    let descriptors = DescriptorSpec {
-        shape: cfg.shape,
-        ..DescriptorSpec::default()
-    };
+    let descriptors = cfg.descriptors();
     let dcapture = cfg.distractor_capture();
     let total = (set.known.len() + set.unknown.len()) * capture.views_per_object()
         + set.distractors.len() * dcapture.views_per_object();
@@ -910,6 +929,28 @@ mod tests {
         let a = scene_seeds(1, 200);
         let b = scene_seeds(2, 200);
         assert!(a.iter().all(|s| !b.contains(s)));
+    }
+
+    /// The study's radii reach the descriptors (and so every bundle it saves, `gpsort learn`'s
+    /// too); the normals stay inside the FPFH's support, and the report says both.
+    #[test]
+    fn the_study_describes_with_its_own_radii() {
+        let mut cfg = StudyConfig::new(true, 1, None);
+        let spec = cfg.descriptors();
+        assert_eq!(spec.fpfh.radius, cfg.fpfh_radius);
+        assert_eq!(
+            spec.fpfh.normals.neighbourhood,
+            gpsort_features::Neighbourhood::Radius(cfg.normal_radius)
+        );
+        assert!(cfg.normal_radius < cfg.fpfh_radius);
+        assert_eq!(spec.shape, cfg.shape);
+        assert_eq!(spec.voxel, DescriptorSpec::default().voxel);
+        cfg.fpfh_radius = 0.025;
+        cfg.normal_radius = 0.01;
+        assert_eq!(
+            cfg.descriptors().summary(),
+            "FPFH r = 0.025 m, normals over r = 0.01 m, on a 0.005 m voxel grid"
+        );
     }
 
     #[test]

@@ -40,6 +40,24 @@ impl Default for DescriptorSpec {
     }
 }
 
+impl DescriptorSpec {
+    /// The radii and grid in words, for reports ("FPFH r = 0.035 m, normals over r = 0.03 m,
+    /// on a 0.005 m voxel grid").
+    pub fn summary(&self) -> String {
+        let normals = match self.fpfh.normals.neighbourhood {
+            gpsort_features::Neighbourhood::Radius(r) => format!("r = {r} m"),
+            gpsort_features::Neighbourhood::Knn(k) => format!("the {k} nearest points"),
+        };
+        let grid = self.voxel.map_or("at full resolution".to_string(), |v| {
+            format!("on a {v} m voxel grid")
+        });
+        format!(
+            "FPFH r = {} m, normals over {normals}, {grid}",
+            self.fpfh.radius
+        )
+    }
+}
+
 /// The descriptors of one captured view.
 #[derive(Clone, Debug)]
 pub struct ViewDescriptors {

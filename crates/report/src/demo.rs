@@ -939,10 +939,9 @@ fn setup_section(
     t.row(&[
         "capture + FPFH".to_string(),
         format!(
-            "{} views; FPFH r = {} m on a {:?} m voxel grid",
+            "{} views; {}",
             views.train.len() + views.test.len(),
-            views.descriptors.fpfh.radius,
-            views.descriptors.voxel
+            views.descriptors.summary()
         ),
         format!("{:.1?}", views.took),
     ]);

@@ -11,9 +11,9 @@
 
 use crate::geom::{Moments, eigenvalues};
 
-/// A piece narrower than this (metres) is a strip: 2.5 cm, the radius of the FPFH
-/// neighbourhoods gpsort describes objects with — a strip fits in one neighbourhood across,
-/// so every descriptor on it is one of an edge.
+/// A piece narrower than this (metres) is a strip: 2.5 cm, the paper's FPFH radius (the demo's
+/// model describes with 3.5 cm) — a strip fits in one neighbourhood across, so every
+/// descriptor on it is one of an edge.
 pub const FRAGMENT_WIDTH: f32 = 0.025;
 /// A piece shorter than this (metres) is a speck: one neighbourhood's diameter.
 pub const FRAGMENT_LENGTH: f32 = 0.05;

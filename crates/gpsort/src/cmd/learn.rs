@@ -24,7 +24,7 @@ use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled::{self, OUT_OF_CLASS};
 use gpsort_compose::learn;
 use gpsort_compose::study::StudyConfig;
-use gpsort_compose::training::{DescriptorSpec, ViewDescriptors};
+use gpsort_compose::training::ViewDescriptors;
 
 use crate::cmd::Bars;
 
@@ -79,10 +79,7 @@ pub fn run(args: Args) -> Result<()> {
             cats.join(", ")
         );
     }
-    let spec = DescriptorSpec {
-        shape: cfg.shape,
-        ..DescriptorSpec::default()
-    };
+    let spec = cfg.descriptors();
     let real = learn::describe_real(&inside, &spec, &Bars);
     for p in &real.problems {
         tracing::warn!("{p}");
