@@ -386,7 +386,11 @@ impl Policy {
         let best = most_confident(tracks, &view);
         let conf = view(best).best().1;
         if conf > tau {
-            return self.bin(best, view(best), format!("confidence {conf:.3} > τ {tau}"));
+            return self.bin(
+                best,
+                view(best),
+                format!("confidence {:.d$} > τ {tau:.d$}", conf, d = digits(tau)),
+            );
         }
         let least = self.movable(tracks, may_move).min_by(|a, b| {
             view(a)
@@ -399,8 +403,9 @@ impl Policy {
             Some(t) => Decision::Move {
                 track: t.id,
                 reason: format!(
-                    "no confidence above τ {tau}; least confident {:.3}",
-                    view(t).best().1
+                    "no confidence above τ {tau:.d$}; least confident {:.d$}",
+                    view(t).best().1,
+                    d = digits(tau)
                 ),
             },
             None => self.decide_anyway(best, view(best), tau),
@@ -467,9 +472,10 @@ impl Policy {
                 t,
                 b,
                 format!(
-                    "trusted view(s) ({}): confidence {:.3} > τ {th}",
+                    "trusted view(s) ({}): confidence {:.d$} > τ {th:.d$}",
                     b.views,
-                    b.best().1
+                    b.best().1,
+                    d = digits(*th)
                 ),
             );
         }
@@ -508,8 +514,9 @@ impl Policy {
             return Decision::Move {
                 track: t.id,
                 reason: format!(
-                    "placed clear but unsure ({:.3} ≤ τ {th}): another look",
-                    b.best().1
+                    "placed clear but unsure ({:.d$} ≤ τ {th:.d$}): another look",
+                    b.best().1,
+                    d = digits(*th)
                 ),
             };
         }
@@ -547,12 +554,13 @@ impl Policy {
                 track: t.id,
                 bin: Bin::Class(class),
                 reason: format!(
-                    "out of moves: best guess {conf:.3}{}",
+                    "out of moves: best guess {conf:.d$}{}",
                     if tau > 0.0 {
-                        format!(" ≤ τ {tau}")
+                        format!(" ≤ τ {tau:.d$}", d = digits(tau))
                     } else {
                         String::new()
-                    }
+                    },
+                    d = digits(tau)
                 ),
                 on: belief.clone(),
             },
@@ -580,6 +588,17 @@ fn most_confident(tracks: &[Track], view: impl Fn(&Track) -> &Belief) -> &Track 
                 .then(b.id.cmp(&a.id))
         })
         .expect("tracks is not empty")
+}
+
+/// Decimals that show how far a threshold near 1 is from 1 (at least 3, at most 9): a
+/// calibrated τ is often 0.99998, which three decimals print as 1.000, and a reason reading
+/// "confidence 1.000 > τ 1.000" says nothing. Confidences beside it get as many.
+fn digits(tau: f64) -> usize {
+    let gap = 1.0 - tau;
+    if !(gap > 0.0 && gap < 1.0) {
+        return 3;
+    }
+    ((-gap.log10()).ceil() as usize + 1).clamp(3, 9)
 }
 
 #[cfg(test)]
@@ -726,6 +745,32 @@ mod tests {
             }
         ));
         assert_eq!(strict.decide(&[], true, &mut rng), Decision::Stop);
+    }
+
+    /// A τ near 1 prints with the digits that tell it from 1, and so does the confidence
+    /// compared with it; an ordinary τ keeps three decimals.
+    #[test]
+    fn reasons_print_a_tau_near_one_with_enough_digits() {
+        assert_eq!(digits(0.7), 3);
+        assert_eq!(digits(0.999_982_9), 6);
+        assert_eq!(digits(1.0), 3);
+        assert_eq!(digits(f64::NAN), 3);
+        assert_eq!(digits(1.0 - 1e-15), 9);
+        let p = Policy::new(PolicyKind::GpIpm { tau: 0.999_982_9 }, 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let ts = vec![track(0, vec![0.999_999, 0.000_001], 0)];
+        let Decision::Bin { reason, .. } = p.decide(&ts, true, &mut rng) else {
+            panic!("a confidence above τ is binned");
+        };
+        assert_eq!(reason, "confidence 0.999999 > τ 0.999983");
+        let ts = vec![track(0, vec![0.99, 0.01], 0)];
+        let Decision::Move { reason, .. } = p.decide(&ts, true, &mut rng) else {
+            panic!("below τ it moves");
+        };
+        assert_eq!(
+            reason,
+            "no confidence above τ 0.999983; least confident 0.990000"
+        );
     }
 
     #[test]
