@@ -1,7 +1,7 @@
 //! Score the default pipeline on a directory of mOSD scenes (ground truth in the `label`
 //! field), per scene with its fragments and per subset, without building the binary: the
-//! numbers of `gpsort eval segmentation` ([`gpsort_segment::scenes`]) as long as every scene
-//! segments (a scene that does not stops this example; `eval` scores it as labelled nothing).
+//! numbers of `gpsort eval segmentation` ([`gpsort_segment::scenes`]): a scene that cannot be
+//! segmented is reported and scored as labelled nothing, as `eval` scores it.
 //!
 //!     cargo run --release -p gpsort-segment --example mosd -- DIR [--prior]
 //!
@@ -29,26 +29,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("{}: no labels, skipped", f.display());
             continue;
         };
-        let seg = segment(&cloud, &params)?;
-        let s = score(&truth, &seg.labels, mosd_truth)?;
-        let mut line = format!(
-            "{:<14} F {:5.1}  objects {:2} / {:2}  fragments {}",
-            f.file_name().unwrap_or_default().to_string_lossy(),
+        let name = f.file_name().unwrap_or_default().to_string_lossy();
+        // (labels, what to say after the score)
+        let (labels, detail) = match segment(&cloud, &params) {
+            Ok(seg) => {
+                let mut detail = format!(
+                    "fragments {}",
+                    seg.objects.iter().filter(|o| o.fragment).count()
+                );
+                if prior {
+                    let again = segment_with_table(&cloud, &params, &seg.table)?;
+                    let differ = again
+                        .labels
+                        .iter()
+                        .zip(&seg.labels)
+                        .filter(|(a, b)| a != b)
+                        .count();
+                    detail += &format!("  prior: {:?}, {differ} labels differ", again.table_source);
+                }
+                (seg.labels, detail)
+            }
+            Err(e) => (vec![0; truth.len()], format!("not segmented: {e}")),
+        };
+        let s = score(&truth, &labels, mosd_truth)?;
+        let line = format!(
+            "{name:<14} F {:5.1}  objects {:2} / {:2}  {detail}",
             100.0 * s.f_measure,
             s.predicted_objects,
             s.true_objects,
-            seg.objects.iter().filter(|o| o.fragment).count()
         );
-        if prior {
-            let again = segment_with_table(&cloud, &params, &seg.table)?;
-            let differ = again
-                .labels
-                .iter()
-                .zip(&seg.labels)
-                .filter(|(a, b)| a != b)
-                .count();
-            line += &format!("  prior: {:?}, {differ} labels differ", again.table_source);
-        }
         println!("{line}");
         if let Some(sub) = scene_number(f).and_then(mosd_subset) {
             by_subset.entry(sub).or_default().push(s);
