@@ -325,6 +325,18 @@ impl Cloud {
         }
     }
 
+    /// Multiply every coordinate and the sensor origin by `s` (a change of unit: 0.001 reads
+    /// millimetres as metres). Invalid points stay invalid; normals, being directions, stay.
+    pub fn scale_coordinates(&mut self, s: f32) {
+        for i in 0..self.xyz.len() {
+            if self.valid[i] {
+                // set_point: a coordinate that overflows makes the point invalid.
+                self.set_point(i, self.xyz[i].map(|c| c * s));
+            }
+        }
+        self.viewpoint.origin = self.viewpoint.origin.map(|c| c * s);
+    }
+
     /// Colours, if the cloud has them.
     pub fn rgba(&self) -> Option<&[Rgba]> {
         self.rgba.as_deref()

@@ -62,3 +62,40 @@ fn a_depth_png_finds_its_intrinsics_beside_it_and_says_when_it_cannot() {
         Err(SceneError::NotAPng { .. })
     ));
 }
+
+/// A cloud stored in millimetres (PCL's stereo mug scene, written ×1000) read with its unit
+/// comes back as the metre file's points; a unit for a depth PNG, or one that is not positive,
+/// is refused naming the file.
+#[test]
+fn a_cloud_in_millimetres_is_read_into_metres() {
+    let metres = data_real().join("scenes/table_scene_mug_stereo_textured.pcd");
+    let original = gpsort_cloud::io::read(&metres).unwrap();
+    let mut mm = original.clone();
+    mm.scale_coordinates(1000.0);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("mug_mm.pcd");
+    gpsort_cloud::io::write(&path, &mm).unwrap();
+    let in_mm = SceneOptions {
+        unit: Some(0.001),
+        ..SceneOptions::default()
+    };
+    let scene = in_mm.load(&path).unwrap();
+    assert_eq!(scene.convention, Convention::Camera);
+    assert_eq!(scene.input.valid_count(), original.valid_count());
+    for ((i, p), (j, q)) in scene.input.valid_points().zip(original.valid_points()) {
+        assert_eq!(i, j);
+        assert!((0..3).all(|k| (p[k] - q[k]).abs() <= 1e-6 * q[k].abs().max(1.0)));
+    }
+    // Read as metres, the same file is 1000 times as far.
+    let as_metres = SceneOptions::default().load(&path).unwrap();
+    let (_, far) = as_metres.input.valid_points().next().unwrap();
+    let (_, near) = original.valid_points().next().unwrap();
+    assert!((far[2] / near[2] - 1000.0).abs() < 1e-2);
+    let png = data_real().join("objects/bowl/green_bowl/view0-depth.png");
+    assert!(matches!(in_mm.load(&png), Err(SceneError::BadUnit { path: p, .. }) if p == png));
+    let zero = SceneOptions {
+        unit: Some(0.0),
+        ..SceneOptions::default()
+    };
+    assert!(matches!(zero.load(&path), Err(SceneError::BadUnit { path: p, .. }) if p == path));
+}

@@ -133,6 +133,52 @@ fn segment_a_depth_png_and_a_minus_z_scene_in_their_own_frames() {
     );
 }
 
+/// PCL's milk scene written in millimetres: with `--units mm` it segments as the metre file
+/// does, centroids in metres; without, the error names the file and suggests the flag.
+#[test]
+fn segment_a_scene_stored_in_millimetres() {
+    let milk = data("scenes/milk_cartoon_all_small_clorox.pcd");
+    let mut cloud = gpsort_cloud::io::read(&milk).unwrap();
+    cloud.scale_coordinates(1000.0);
+    let dir = tempfile::tempdir().unwrap();
+    let mm = dir.path().join("milk_mm.pcd");
+    gpsort_cloud::io::write(&mm, &cloud).unwrap();
+    let metres = json_ok(gpsort().arg("segment").arg(&milk).arg("--json"));
+    let scaled = json_ok(
+        gpsort()
+            .arg("segment")
+            .arg(&mm)
+            .args(["--units", "mm", "--json"]),
+    );
+    let (a, b) = (
+        metres["objects"].as_array().unwrap(),
+        scaled["objects"].as_array().unwrap(),
+    );
+    assert_eq!(a.len(), b.len(), "{metres} {scaled}");
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x["points"], y["points"]);
+        for k in 0..3 {
+            let (p, q) = (
+                x["centroid"][k].as_f64().unwrap(),
+                y["centroid"][k].as_f64().unwrap(),
+            );
+            assert!((p - q).abs() < 1e-4, "{x} {y}");
+        }
+    }
+    let e = fails(gpsort().arg("segment").arg(&mm));
+    assert!(e.contains("milk_mm.pcd") && e.contains("--units mm"), "{e}");
+    let e = fails(
+        gpsort()
+            .arg("segment")
+            .arg(mug("depth.png"))
+            .args(["--units", "mm"]),
+    );
+    assert!(
+        e.contains("view0-depth.png") && e.contains("--depth-scale"),
+        "{e}"
+    );
+}
+
 #[test]
 fn classify_writes_nothing_beside_its_input_without_out() {
     // A scene in a directory of its own, as in a dataset: classified, printed, left alone.

@@ -26,6 +26,9 @@ pub struct SceneOptions {
     /// The convention the coordinates are in (`None`: detected from the points, see
     /// [`frame::detect`]).
     pub frame: Option<Convention>,
+    /// Metres per coordinate unit of a point-cloud file (0.001 for millimetres; `None`: 1,
+    /// metres). The points are read into metres, and results are reported in metres.
+    pub unit: Option<f32>,
 }
 
 /// A scene as read, and in gpsort's camera frame.
@@ -65,6 +68,14 @@ pub enum SceneError {
     NoIntrinsics {
         /// The file.
         path: PathBuf,
+    },
+    /// A unit for a depth PNG (its depth scale says it), or one that is not a positive number.
+    #[error("{}: {reason}", path.display())]
+    BadUnit {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
     },
     /// No convention given, and the points do not tell it.
     #[error("{}: cannot tell the camera convention: {reason}", path.display())]
@@ -127,7 +138,23 @@ impl SceneOptions {
                     path: path.to_owned(),
                 });
             }
-            return Ok((io::read(path)?, false));
+            let mut cloud = io::read(path)?;
+            if let Some(unit) = self.unit {
+                if !(unit > 0.0 && unit.is_finite()) {
+                    return Err(SceneError::BadUnit {
+                        path: path.to_owned(),
+                        reason: format!("{unit} metres per unit is not a positive number"),
+                    });
+                }
+                cloud.scale_coordinates(unit);
+            }
+            return Ok((cloud, false));
+        }
+        if self.unit.is_some() {
+            return Err(SceneError::BadUnit {
+                path: path.to_owned(),
+                reason: "a depth PNG's unit is its depth scale (raw units per metre), not a coordinate unit".into(),
+            });
         }
         let camera = self.camera(path)?;
         let files = FrameFiles {

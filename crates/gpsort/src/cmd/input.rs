@@ -25,6 +25,29 @@ pub enum FrameArg {
     ZUp,
 }
 
+/// The unit of a point-cloud file's coordinates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitArg {
+    /// Metres (PCL's, ROS's).
+    #[default]
+    M,
+    /// Centimetres.
+    Cm,
+    /// Millimetres (many industrial cameras' and object datasets' exports).
+    Mm,
+}
+
+impl UnitArg {
+    /// Metres per unit.
+    pub fn metres(self) -> f32 {
+        match self {
+            UnitArg::M => 1.0,
+            UnitArg::Cm => 0.01,
+            UnitArg::Mm => 0.001,
+        }
+    }
+}
+
 /// How to read a scene (flattened into each command's arguments).
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct SceneArgs {
@@ -43,6 +66,10 @@ pub struct SceneArgs {
     /// The frame the input's coordinates are in; results are reported in it.
     #[arg(long, value_enum, default_value_t = FrameArg::Auto)]
     pub frame: FrameArg,
+    /// The unit of a PCD/PLY file's coordinates; they are read into metres and results are
+    /// reported in metres (a depth PNG's unit is --depth-scale).
+    #[arg(long, value_enum, value_name = "UNIT")]
+    pub units: Option<UnitArg>,
 }
 
 pub use gpsort_cloud::io::scene::{Scene, is_png};
@@ -67,6 +94,7 @@ impl SceneArgs {
             depth_scale: self.depth_scale,
             rgb: self.rgb.clone(),
             frame: self.frame.convention(),
+            unit: self.units.map(UnitArg::metres),
         }
     }
 
@@ -108,6 +136,10 @@ fn in_flags(e: SceneError) -> anyhow::Error {
             "{}: cannot tell the camera convention: {reason}; say it with --frame camera|camera-gl|z-up",
             path.display()
         ),
+        SceneError::BadUnit { path, reason } => anyhow!(
+            "{}: --units: {reason} (give --depth-scale for a depth PNG)",
+            path.display()
+        ),
         e @ SceneError::Read(_) => e.into(),
     }
 }
@@ -126,9 +158,19 @@ pub fn hint(scene: &Scene, e: &gpsort_segment::Error) -> String {
                     )
                 })
                 .unwrap_or_default();
+            // A table top a few hundred units away is a file in millimetres or centimetres.
+            let far = scene
+                .camera
+                .bounds()
+                .is_some_and(|(lo, _)| lo[2].abs() > 50.0);
             format!(
-                "{z}; the input was taken as --frame {}: if the camera looks along -z try --frame camera-gl, for a robot or world frame with z up --frame z-up, or widen --z-min/--z-max",
-                scene.convention.name()
+                "{z}; the input was taken as --frame {}: if the camera looks along -z try --frame camera-gl, for a robot or world frame with z up --frame z-up, {}or widen --z-min/--z-max",
+                scene.convention.name(),
+                if far {
+                    "if the coordinates are not in metres --units mm|cm, "
+                } else {
+                    ""
+                }
             )
         }
         gpsort_segment::Error::NoTable { .. } => {
