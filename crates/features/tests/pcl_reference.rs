@@ -6,20 +6,30 @@ mod common;
 use common::{agreement, reference};
 use gpsort_features::{FpfhVariant, NormalParams, estimate_normals, fpfh};
 
-const CLUSTERS: [&str; 4] = [
-    "full_learn33_obj5",
-    "full_learn24_obj4",
-    "v5_learn0_obj2",
-    "v5_learn39_obj5",
+/// (reference, normal radius, FPFH radius): the paper's radii on four clusters, and the demo's
+/// model's (normals 3 cm, FPFH 3.5 cm: `StudyConfig::descriptors`) on the two voxel-grid ones.
+const CLUSTERS: [(&str, f64, f64); 6] = [
+    ("full_learn33_obj5", 0.01, 0.025),
+    ("full_learn24_obj4", 0.01, 0.025),
+    ("v5_learn0_obj2", 0.01, 0.025),
+    ("v5_learn39_obj5", 0.01, 0.025),
+    ("v5_learn0_obj2_r35", 0.03, 0.035),
+    ("v5_learn39_obj5_r35", 0.03, 0.035),
 ];
 
 #[test]
 fn fpfh_equals_pcl_given_the_same_points_normals_and_radius() {
     let (mut within_all, mut total) = (0.0, 0usize);
-    for name in CLUSTERS {
+    for (name, _, fpfh_radius) in CLUSTERS {
         let r = reference(name);
         let cloud = r.cloud_with_normals();
-        let d = fpfh(&cloud, cloud.normals().unwrap(), 0.025, FpfhVariant::Pcl).unwrap();
+        let d = fpfh(
+            &cloud,
+            cloud.normals().unwrap(),
+            fpfh_radius,
+            FpfhVariant::Pcl,
+        )
+        .unwrap();
         assert_eq!(d.len(), r.fpfh.len());
         let (median, mean, within, worst) = agreement(&d.values, &r.fpfh, 1e-3);
         eprintln!(
@@ -45,10 +55,10 @@ fn fpfh_equals_pcl_given_the_same_points_normals_and_radius() {
 
 #[test]
 fn pca_normals_match_pcl_closely() {
-    for name in CLUSTERS {
+    for (name, normal_radius, _) in CLUSTERS {
         let r = reference(name);
         let cloud = gpsort_cloud::Cloud::from_points(r.points.clone());
-        let n = estimate_normals(&cloud, &NormalParams::radius(0.01)).unwrap();
+        let n = estimate_normals(&cloud, &NormalParams::radius(normal_radius)).unwrap();
         let mut angles: Vec<f64> = Vec::new();
         let mut curv_diff = 0.0f64;
         for i in 0..r.points.len() {
@@ -87,11 +97,11 @@ fn end_to_end_with_gpsort_normals_is_close_to_pcl() {
     // Both pipelines from the same points: gpsort normals + gpsort FPFH against PCL normals +
     // PCL FPFH. Normals agree to ~1e-7 rad, and FPFH bins amplify that at bin edges: this
     // measures by how much, it is not the equality claim (that one is given the same normals).
-    for name in CLUSTERS {
+    for (name, normal_radius, fpfh_radius) in CLUSTERS {
         let r = reference(name);
         let cloud = gpsort_cloud::Cloud::from_points(r.points.clone());
-        let n = estimate_normals(&cloud, &NormalParams::radius(0.01)).unwrap();
-        let d = fpfh(&cloud, &n, 0.025, FpfhVariant::Pcl).unwrap();
+        let n = estimate_normals(&cloud, &NormalParams::radius(normal_radius)).unwrap();
+        let d = fpfh(&cloud, &n, fpfh_radius, FpfhVariant::Pcl).unwrap();
         let (median, mean, within, worst) = agreement(&d.values, &r.fpfh, 1e-3);
         let (_, _, within2, _) = agreement(&d.values, &r.fpfh, 1e-2);
         eprintln!(
