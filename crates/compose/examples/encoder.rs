@@ -39,14 +39,7 @@ fn main() -> Res<()> {
         cfg.codebook_k = args.get(i + 1).ok_or("--k needs a number")?.parse()?;
     }
     let set = study::object_set(&cfg)?;
-    println!(
-        "{} mode, seed {}: {} known, {} unseen instances, {} distractors",
-        if full { "full" } else { "quick" },
-        cfg.seed,
-        set.known.len(),
-        set.unknown.len(),
-        set.distractors.len()
-    );
+    common::print_study(&cfg, &set);
     let views = study::describe(&cfg, &set, &Quiet)?;
     for encoder in encoders {
         let trained = study::train(&cfg, &set.known, &views, encoder, cfg.codebook_k, &Quiet)?;

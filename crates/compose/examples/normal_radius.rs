@@ -16,9 +16,7 @@ use std::path::PathBuf;
 mod common;
 
 use gpsort_compose::progress::Quiet;
-use gpsort_compose::study::{self, StudyConfig, Views};
-use gpsort_compose::training;
-use gpsort_features::NormalParams;
+use gpsort_compose::study::{self, StudyConfig};
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
@@ -48,35 +46,15 @@ fn main() -> Res<()> {
         radii
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
-    let cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
+    let mut cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
+    if let Some(cm) = fpfh_cm {
+        cfg.fpfh_radius = cm / 100.0;
+    }
     let set = study::object_set(&cfg)?;
-    println!(
-        "{} mode, seed {}: {} known, {} unseen instances, {} distractors",
-        if full { "full" } else { "quick" },
-        cfg.seed,
-        set.known.len(),
-        set.unknown.len(),
-        set.distractors.len()
-    );
+    common::print_study(&cfg, &set);
     for r in radii {
-        let mut spec = cfg.descriptors();
-        if let Some(cm) = fpfh_cm {
-            spec.fpfh.radius = cm / 100.0;
-        }
-        spec.fpfh.normals = NormalParams::radius(r);
-        let fpfh_radius = spec.fpfh.radius;
-        let capture = cfg.capture();
-        let (train, _) = training::describe_views(&set.known, &capture, &spec, cfg.seed, || {})?;
-        let test = study::describe_test_views(&cfg, &set.unknown, &spec, &Quiet)?;
-        let distractors = study::describe_distractors(&cfg, &spec, &Quiet)?;
-        let views = Views {
-            train,
-            test,
-            distractors,
-            skipped: 0,
-            descriptors: spec,
-            took: Default::default(),
-        };
+        cfg.normal_radius = r;
+        let views = study::describe(&cfg, &set, &Quiet)?;
         let trained = study::train(
             &cfg,
             &set.known,
@@ -96,7 +74,7 @@ fn main() -> Res<()> {
             &format!(
                 "gpsort-normal-radius-{}-fpfh-{}",
                 (r * 1000.0) as u32,
-                (fpfh_radius * 1000.0) as u32
+                (cfg.fpfh_radius * 1000.0) as u32
             ),
             &root,
             cfg.seed,
@@ -104,7 +82,7 @@ fn main() -> Res<()> {
         println!(
             "FPFH {:.1} cm, normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), {:.3} (turntable views), novelty AUROC {:.3} ({:?}) | \
              info: sim unseen acc {:.3}; {real}",
-            fpfh_radius * 100.0,
+            cfg.fpfh_radius * 100.0,
             r * 100.0,
             cal.gp.heldout_accuracy,
             cal.gp.turntable_accuracy.unwrap_or(f64::NAN),

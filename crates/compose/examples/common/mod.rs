@@ -1,13 +1,26 @@
-//! What the development experiments share: a trained bundle saved where it can be looked at,
-//! and the real views of `data/real/objects` recognised with it, in one line.
+//! What the development experiments share: the line naming the study they run, a trained
+//! bundle saved where it can be looked at, and the real views of `data/real/objects`
+//! recognised with it, in one line.
 
 use std::path::Path;
 
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::progress::Quiet;
-use gpsort_compose::study;
+use gpsort_compose::study::{self, ObjectSet, StudyConfig};
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+/// The line an experiment opens with: mode, seed and the object set's sizes.
+pub fn print_study(cfg: &StudyConfig, set: &ObjectSet) {
+    println!(
+        "{} mode, seed {}: {} known, {} unseen instances, {} distractors",
+        if cfg.quick { "quick" } else { "full" },
+        cfg.seed,
+        set.known.len(),
+        set.unknown.len(),
+        set.distractors.len()
+    );
+}
 
 /// Save `bundle` under the temporary directory as `name` and recognise the real views under
 /// `data` (the repository's `data/`) with its GP; the line the experiments print ("real
