@@ -553,15 +553,15 @@ impl Policy {
             _ => Decision::Bin {
                 track: t.id,
                 bin: Bin::Class(class),
-                reason: format!(
-                    "out of moves: best guess {conf:.d$}{}",
-                    if tau > 0.0 {
-                        format!(" ≤ τ {tau:.d$}", d = digits(tau))
+                reason: {
+                    let d = digits(tau);
+                    let below = if tau > 0.0 {
+                        format!(" ≤ τ {tau:.d$}")
                     } else {
                         String::new()
-                    },
-                    d = digits(tau)
-                ),
+                    };
+                    format!("out of moves: best guess {conf:.d$}{below}")
+                },
                 on: belief.clone(),
             },
         }

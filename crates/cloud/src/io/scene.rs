@@ -98,6 +98,21 @@ pub fn is_png(path: &Path) -> bool {
     }
 }
 
+/// Why `unit` (metres per coordinate unit) cannot apply to the file, if it cannot: checked
+/// before the file is read.
+fn unit_problem(unit: f32, png: bool) -> Option<String> {
+    if png {
+        Some(
+            "a depth PNG's unit is its depth scale (raw units per metre), not a coordinate unit"
+                .into(),
+        )
+    } else if !(unit > 0.0 && unit.is_finite()) {
+        Some(format!("{unit} metres per unit is not a positive number"))
+    } else {
+        None
+    }
+}
+
 impl SceneOptions {
     /// Whether any depth-PNG option is set.
     fn has_png_options(&self) -> bool {
@@ -132,7 +147,14 @@ impl SceneOptions {
     /// The cloud in its own frame (a depth PNG unprojected with the intrinsics, colour from
     /// `rgb`) and whether it was a PNG.
     pub fn read_input(&self, path: &Path) -> Result<(Cloud, bool), SceneError> {
-        if !is_png(path) {
+        let png = is_png(path);
+        if let Some(reason) = self.unit.and_then(|unit| unit_problem(unit, png)) {
+            return Err(SceneError::BadUnit {
+                path: path.to_owned(),
+                reason,
+            });
+        }
+        if !png {
             if self.has_png_options() {
                 return Err(SceneError::NotAPng {
                     path: path.to_owned(),
@@ -140,21 +162,9 @@ impl SceneOptions {
             }
             let mut cloud = io::read(path)?;
             if let Some(unit) = self.unit {
-                if !(unit > 0.0 && unit.is_finite()) {
-                    return Err(SceneError::BadUnit {
-                        path: path.to_owned(),
-                        reason: format!("{unit} metres per unit is not a positive number"),
-                    });
-                }
                 cloud.scale_coordinates(unit);
             }
             return Ok((cloud, false));
-        }
-        if self.unit.is_some() {
-            return Err(SceneError::BadUnit {
-                path: path.to_owned(),
-                reason: "a depth PNG's unit is its depth scale (raw units per metre), not a coordinate unit".into(),
-            });
         }
         let camera = self.camera(path)?;
         let files = FrameFiles {

@@ -26,10 +26,9 @@ pub enum FrameArg {
 }
 
 /// The unit of a point-cloud file's coordinates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum UnitArg {
     /// Metres (PCL's, ROS's).
-    #[default]
     M,
     /// Centimetres.
     Cm,
