@@ -71,6 +71,29 @@ fn quick_report_loads_every_figure_and_table_in_chromium() {
         "tables without rows"
     );
     recognition_of_the_saved_model_matches_the_report(&out, &meshes);
+    every_real_scene_is_read_as_classify_reads_it(&out);
+}
+
+/// The report's real scenes go through `gpsort classify`'s reader: PCL's milk scene, whose
+/// camera looks along −z, is segmented into objects, not refused for its frame.
+fn every_real_scene_is_read_as_classify_reads_it(demo: &Path) {
+    let report = std::fs::read_to_string(demo.join("report.md")).unwrap();
+    for scene in [
+        "milk_cartoon_all_small_clorox.pcd",
+        "table_scene_mug_stereo_textured.pcd",
+    ] {
+        let row = format!("| {scene} | ");
+        let line = report
+            .lines()
+            .find(|l| l.starts_with(&row))
+            .unwrap_or_else(|| panic!("no row for {scene} in the real scenes"));
+        let objects: usize = line[row.len()..]
+            .split(" | ")
+            .next()
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{scene}: no object count in {line:?}"));
+        assert!(objects >= 1 && !line.contains("failed"), "{scene}: {line}");
+    }
 }
 
 /// `gpsort experiment recognition` re-describes the demo's unseen views from scratch: with the

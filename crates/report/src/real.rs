@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use gpsort_cloud::io::scene::SceneOptions;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled::{self, LabelledView, ViewSource};
 use gpsort_compose::recognition::Evaluation;
@@ -330,13 +331,16 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         let name = path
             .file_name()
             .map_or(String::new(), |n| n.to_string_lossy().to_string());
-        let outcome = gpsort_cloud::io::read(path)
+        // The reader of `gpsort classify`: a cloud whose camera looks along −z (PCL's milk
+        // scene) or one in a z-up frame is moved into the camera frame first.
+        let outcome = SceneOptions::default()
+            .load(path)
             .map_err(|e| e.to_string())
-            .and_then(|cloud| {
+            .and_then(|scene| {
                 let (seg, dets) = perception
-                    .detect(&cloud)
+                    .detect(&scene.camera)
                     .map_err(|e| format!("{}: {e}", path.display()))?;
-                Ok((cloud, seg, dets))
+                Ok((scene.camera, seg, dets))
             });
         let (cloud, seg, dets) = match outcome {
             Ok((c, Some(s), d)) => (c, s, d),
