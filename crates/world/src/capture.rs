@@ -1,18 +1,21 @@
 //! The paper's training capture in simulation: each object alone on the table, turned in 20°
 //! steps (18 views per camera elevation), each view cut to the object's points with the
-//! ground-truth labels; and the split of instances into known and unknown.
+//! ground-truth labels; optionally the same object dropped and come to rest lying or upside
+//! down, turned in coarser steps ([`RestingViews`]); and the split of instances into known
+//! and unknown.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use gpsort_cloud::Cloud;
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::model::ObjectModel;
 use crate::sensor::{Camera, Intrinsics, NoiseModel};
 use crate::world::{Arrangement, SceneError, SceneSpec, TableSpec, World};
+use rapier3d::math::Rotation as Quat;
 
 /// How views are taken.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,6 +33,51 @@ pub struct CaptureSpec {
     /// Draw the sensor, its distance, elevation and resolution afresh for every view
     /// ([`SensorVariety`]) instead of the fixed `noise`, `distance` and `intrinsics`.
     pub variety: Option<SensorVariety>,
+    /// Views of the object lying as it came to rest after a drop, after the upright ones
+    /// (`None`: upright only, the paper's capture).
+    pub resting: Option<RestingViews>,
+}
+
+/// Views of an object that is not upright: on a real table bottles and boxes lie on their
+/// side and mugs and bowls stand upside down, and a turntable of upright views never shows
+/// them. Each drop tilts the object (on its side, or upside down, turned about its own axis
+/// by a seeded angle), lets physics bring it to rest — a pose that cannot stand falls to one
+/// that can — and turns the table under it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestingViews {
+    /// Drops per object.
+    pub drops: usize,
+    /// Whether every other drop starts upside down (else all start on their side).
+    pub upside_down: bool,
+    /// Turntable step around each resting pose, degrees.
+    pub yaw_step_deg: f32,
+    /// Camera elevation of these views, degrees (jittered as the upright ones are).
+    pub elevation_deg: f32,
+}
+
+impl RestingViews {
+    /// Turntable yaws around a resting pose, degrees.
+    pub fn yaws_deg(&self) -> Vec<f32> {
+        turntable(self.yaw_step_deg)
+    }
+
+    /// The rotation of drop `k` before it falls: the object turned about its own axis by
+    /// `roll`, then tipped onto its side (or, odd `k` with [`RestingViews::upside_down`],
+    /// upside down), a little off square so that it does not start balanced.
+    fn tilt(&self, k: usize, roll: f32, wobble: f32) -> Quat {
+        let tip = if self.upside_down && k % 2 == 1 {
+            std::f32::consts::PI
+        } else {
+            std::f32::consts::FRAC_PI_2
+        };
+        Quat::from_rotation_x(tip + wobble) * Quat::from_rotation_z(roll)
+    }
+}
+
+/// `360 / step` evenly spaced yaws, degrees.
+fn turntable(step_deg: f32) -> Vec<f32> {
+    let n = (360.0 / step_deg.max(1.0)).round().max(1.0) as usize;
+    (0..n).map(|k| k as f32 * 360.0 / n as f32).collect()
 }
 
 /// What a simulator cannot know about the user's camera, drawn per view: the sensor kind
@@ -131,6 +179,7 @@ impl Default for CaptureSpec {
             intrinsics: Intrinsics::default(),
             noise: NoiseModel::kinect(),
             variety: None,
+            resting: None,
         }
     }
 }
@@ -138,13 +187,16 @@ impl Default for CaptureSpec {
 impl CaptureSpec {
     /// Turntable yaws, degrees.
     pub fn yaws_deg(&self) -> Vec<f32> {
-        let n = (360.0 / self.yaw_step_deg.max(1.0)).round().max(1.0) as usize;
-        (0..n).map(|k| k as f32 * 360.0 / n as f32).collect()
+        turntable(self.yaw_step_deg)
     }
 
-    /// Views per object.
+    /// Views per object (at most: a drop whose object leaves the table gives none).
     pub fn views_per_object(&self) -> usize {
         self.yaws_deg().len() * self.elevations_deg.len()
+            + self
+                .resting
+                .as_ref()
+                .map_or(0, |r| r.drops * r.yaws_deg().len())
     }
 }
 
@@ -164,10 +216,13 @@ pub struct CapturedView {
     pub table_plane: ([f32; 3], f32),
     /// The kind of sensor drawn for the view ([`SensorDraw::sensor`]).
     pub sensor: Option<&'static str>,
+    /// The drop the object lies as ([`RestingViews`]); `None` when it stands upright.
+    pub drop: Option<usize>,
 }
 
 /// Capture every view of `model` alone on the table, calling `sink` with each view as it is
-/// made (so a caller can write and drop it). Deterministic for a seed.
+/// made (so a caller can write and drop it): the upright turntable, then the resting poses of
+/// [`CaptureSpec::resting`]. Deterministic for a seed.
 pub fn capture(
     model: Arc<ObjectModel>,
     spec: &CaptureSpec,
@@ -184,56 +239,111 @@ pub fn capture(
     };
     let height = model.height();
     let (mut world, _) = World::with_models(scene, vec![model], seed)?;
-    let mut view = 0;
+    let mut shooter = Shooter {
+        spec,
+        seed,
+        view: 0,
+    };
+    let spec_err = |e: crate::world::ActionError| SceneError::Spec(e.to_string());
     for &elev in &spec.elevations_deg {
         for yaw in spec.yaws_deg() {
             world
                 .place_upright(0, 0.0, 0.0, yaw.to_radians())
-                .map_err(|e| SceneError::Spec(e.to_string()))?;
-            let noise_seed = seed.wrapping_mul(7919).wrapping_add(view as u64);
-            let draw = match &spec.variety {
-                Some(v) => v.draw(
-                    &mut ChaCha8Rng::seed_from_u64(noise_seed ^ 0x5e25_0a11),
-                    elev,
-                ),
-                None => SensorDraw {
-                    sensor: None,
-                    noise: spec.noise,
-                    intrinsics: spec.intrinsics,
-                    distance: spec.distance,
-                    elevation_deg: elev,
-                },
-            };
-            let cam = Camera::orbit(
-                draw.intrinsics,
-                [0.0, 0.0, height / 2.0],
-                draw.distance,
-                draw.elevation_deg.to_radians(),
-                0.0,
-            );
-            let obs = world.observe_with(&cam, &draw.noise, noise_seed);
-            let label = world.objects()[0].label();
-            let idx: Vec<u32> = obs
-                .cloud
-                .labels()
-                .unwrap_or(&[])
-                .iter()
-                .enumerate()
-                .filter(|(i, l)| **l == label && obs.cloud.is_valid(*i))
-                .map(|(i, _)| i as u32)
-                .collect();
-            sink(CapturedView {
-                view,
-                yaw_deg: yaw,
-                elevation_deg: draw.elevation_deg,
-                cloud: obs.cloud.select(idx).cloud,
-                table_plane: table_plane_in(&cam),
-                sensor: draw.sensor,
-            });
-            view += 1;
+                .map_err(spec_err)?;
+            let centre = [0.0, 0.0, height / 2.0];
+            sink(shooter.shoot(&world, centre, yaw, elev, None));
+        }
+    }
+    let Some(resting) = &spec.resting else {
+        return Ok(());
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0d60_9ed0);
+    for k in 0..resting.drops {
+        let roll = rng.random_range(0.0..std::f32::consts::TAU);
+        let wobble = rng.random_range(-0.15..0.15f32);
+        world
+            .drop_at(0, 0.0, 0.0, resting.tilt(k, roll, wobble))
+            .map_err(spec_err)?;
+        let object = &world.objects()[0];
+        if object.status != crate::world::Status::OnTable {
+            // It rolled off the table: no views of this drop, nor of later ones.
+            break;
+        }
+        let rest = object.pose;
+        for yaw in resting.yaws_deg() {
+            world
+                .turn_from(0, rest, yaw.to_radians())
+                .map_err(spec_err)?;
+            let centre = world.objects()[0].hull_centre();
+            sink(shooter.shoot(&world, centre, yaw, resting.elevation_deg, Some(k)));
         }
     }
     Ok(())
+}
+
+/// Takes the numbered views of one capture: the sensor drawn per view, the camera orbiting
+/// the object's centre, the object's points cut out by their labels.
+struct Shooter<'a> {
+    spec: &'a CaptureSpec,
+    seed: u64,
+    view: usize,
+}
+
+impl Shooter<'_> {
+    fn shoot(
+        &mut self,
+        world: &World,
+        centre: [f32; 3],
+        yaw: f32,
+        elev: f32,
+        drop: Option<usize>,
+    ) -> CapturedView {
+        let spec = self.spec;
+        let noise_seed = self.seed.wrapping_mul(7919).wrapping_add(self.view as u64);
+        let draw = match &spec.variety {
+            Some(v) => v.draw(
+                &mut ChaCha8Rng::seed_from_u64(noise_seed ^ 0x5e25_0a11),
+                elev,
+            ),
+            None => SensorDraw {
+                sensor: None,
+                noise: spec.noise,
+                intrinsics: spec.intrinsics,
+                distance: spec.distance,
+                elevation_deg: elev,
+            },
+        };
+        let object = &world.objects()[0];
+        let cam = Camera::orbit(
+            draw.intrinsics,
+            centre,
+            draw.distance,
+            draw.elevation_deg.to_radians(),
+            0.0,
+        );
+        let obs = world.observe_with(&cam, &draw.noise, noise_seed);
+        let label = object.label();
+        let idx: Vec<u32> = obs
+            .cloud
+            .labels()
+            .unwrap_or(&[])
+            .iter()
+            .enumerate()
+            .filter(|(i, l)| **l == label && obs.cloud.is_valid(*i))
+            .map(|(i, _)| i as u32)
+            .collect();
+        let view = CapturedView {
+            view: self.view,
+            yaw_deg: yaw,
+            elevation_deg: draw.elevation_deg,
+            cloud: obs.cloud.select(idx).cloud,
+            table_plane: table_plane_in(&cam),
+            sensor: draw.sensor,
+            drop,
+        };
+        self.view += 1;
+        view
+    }
 }
 
 /// The table top (world z = 0, up = +z) in `camera`'s frame: a camera point `p` is at world
@@ -506,5 +616,64 @@ mod tests {
         })
         .unwrap();
         assert_eq!(views, 18);
+    }
+
+    /// Heights of a view's points above its table plane, sorted.
+    fn heights(v: &CapturedView) -> Vec<f32> {
+        let (n, d) = v.table_plane;
+        let mut h: Vec<f32> = v
+            .cloud
+            .valid_points()
+            .map(|(_, p)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d)
+            .collect();
+        h.sort_by(f32::total_cmp);
+        h
+    }
+
+    #[test]
+    fn a_bottle_dropped_comes_to_rest_lying_and_its_views_follow_the_upright_ones() {
+        let model = Arc::new(crate::procedural::generate(crate::Category::Bottle, 4).unwrap());
+        let tall = model.height();
+        let spec = CaptureSpec {
+            elevations_deg: vec![30.0],
+            yaw_step_deg: 90.0,
+            resting: Some(RestingViews {
+                drops: 2,
+                upside_down: true,
+                yaw_step_deg: 120.0,
+                elevation_deg: 35.0,
+            }),
+            ..Default::default()
+        };
+        assert_eq!(spec.views_per_object(), 4 + 2 * 3);
+        let mut views = Vec::new();
+        capture(model.clone(), &spec, 9, |v| views.push(v)).unwrap();
+        assert_eq!(views.len(), 10);
+        for (i, v) in views.iter().enumerate() {
+            assert_eq!(v.view, i);
+            assert_eq!(v.drop, if i < 4 { None } else { Some((i - 4) / 3) });
+            let h = heights(v);
+            assert!(h.len() > 200, "view {i}: {} points", h.len());
+            // Robust ends, as the shape descriptor takes them: a lying object's silhouette
+            // grazes the table, where the sensor's mixed pixels fall a centimetre either side.
+            let low = h[h.len() / 100];
+            assert!(low > -0.005, "view {i}: points below the table: {low}");
+            let top = h[(h.len() * 99) / 100];
+            if v.drop.is_none() {
+                assert!((top - tall).abs() < 0.012, "upright top {top} vs {tall}");
+            } else {
+                // On its side (a bottle stood on its cap topples too): as high as it is wide.
+                assert!(
+                    top < 0.6 * tall,
+                    "view {i} of a drop: top {top}, height {tall}"
+                );
+            }
+        }
+        // The same seed drops it the same way.
+        let mut again = Vec::new();
+        capture(model, &spec, 9, |v| again.push(v)).unwrap();
+        for (a, b) in views.iter().zip(&again) {
+            assert_eq!(heights(a), heights(b));
+        }
     }
 }

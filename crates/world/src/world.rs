@@ -126,6 +126,25 @@ impl WorldObject {
     pub fn label(&self) -> u32 {
         object_label(self.id)
     }
+
+    /// The centre of the box around its collision hulls as it stands now, world frame.
+    pub fn hull_centre(&self) -> [f32; 3] {
+        let (lo, hi) = self
+            .model
+            .hulls
+            .iter()
+            .flatten()
+            .map(|p| self.pose * Vec3::from_array(*p))
+            .fold(
+                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(p), hi.max(p)),
+            );
+        if lo.is_finite() && hi.is_finite() {
+            ((lo + hi) * 0.5).to_array()
+        } else {
+            self.pose.translation.to_array()
+        }
+    }
 }
 
 /// What settling did.
@@ -571,6 +590,45 @@ impl World {
     pub fn place_upright(&mut self, id: u32, x: f32, y: f32, yaw: f32) -> Result<(), ActionError> {
         let body = self.body_on_table(id)?;
         let pose = upright(x, y, yaw);
+        self.physics.bodies[body].set_position(pose, false);
+        self.objects[id as usize].pose = pose;
+        Ok(())
+    }
+
+    /// Let an object fall from just above (`x`, `y`) with `rotation` and come to rest, as a
+    /// dropped or knocked-over object does: lying on its side, upside down, or back upright
+    /// if that pose cannot stand. The lowest point of its hull starts 3 mm above the table.
+    pub fn drop_at(
+        &mut self,
+        id: u32,
+        x: f32,
+        y: f32,
+        rotation: Quat,
+    ) -> Result<SettleReport, ActionError> {
+        let body = self.body_on_table(id)?;
+        let lowest = self.objects[id as usize]
+            .model
+            .hulls
+            .iter()
+            .flatten()
+            .map(|p| (rotation * Vec3::from_array(*p)).z)
+            .fold(f32::INFINITY, f32::min);
+        let lowest = if lowest.is_finite() { lowest } else { 0.0 };
+        let pose = Pose::from_parts(Vec3::new(x, y, 0.003 - lowest), rotation);
+        let b = &mut self.physics.bodies[body];
+        b.set_position(pose, true);
+        b.set_linvel(Vec3::ZERO, true);
+        b.set_angvel(Vec3::ZERO, true);
+        self.objects[id as usize].pose = pose;
+        self.physics.wake_up_all(true);
+        Ok(self.settle())
+    }
+
+    /// Turn a resting object about the vertical through the world origin by `yaw` from
+    /// `rest`, without physics (a turntable under an object lying as it came to rest).
+    pub fn turn_from(&mut self, id: u32, rest: Pose, yaw: f32) -> Result<(), ActionError> {
+        let body = self.body_on_table(id)?;
+        let pose = Pose::from_rotation(Quat::from_rotation_z(yaw)) * rest;
         self.physics.bodies[body].set_position(pose, false);
         self.objects[id as usize].pose = pose;
         Ok(())
