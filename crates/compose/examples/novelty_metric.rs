@@ -175,7 +175,7 @@ fn main() -> Res<()> {
         let entry =
             |v: &gpsort_compose::training::ViewDescriptors, code: &Vec<f32>, fold: usize| {
                 serde_json::json!({"class": v.category, "instance": v.instance, "fold": fold,
-                "sensor": v.sensor, "code": code})
+                "sensor": v.sensor, "view": v.view, "code": code})
             };
         let out = serde_json::json!({
             "train": views.train.iter().zip(&xtr).zip(&fold).map(|((v, c), &f)| entry(v, c, f)).collect::<Vec<_>>(),
@@ -209,8 +209,11 @@ fn main() -> Res<()> {
             &fold,
             &scaled(&xd, &w),
             &dfold,
-            &[K],
-            novelty::MAX_FALSE_UNKNOWN,
+            &novelty::Search {
+                ks: &[K],
+                shape: None,
+                ..novelty::Search::study(None)
+            },
         )?;
         let distance_auroc = model
             .calibration
@@ -261,7 +264,11 @@ fn main() -> Res<()> {
     }
     // The number of neighbours averaged, for the plain distance.
     for k in [1, 3, 5, 10, 20, 40, 80] {
-        let model = novelty::calibrate(&xtr, &fold, &xd, &dfold, &[k], novelty::MAX_FALSE_UNKNOWN)?;
+        let search = novelty::Search {
+            ks: &[k],
+            ..novelty::Search::study(None)
+        };
+        let model = novelty::calibrate(&xtr, &fold, &xd, &dfold, &search)?;
         let auroc = |m: Method| {
             model
                 .calibration

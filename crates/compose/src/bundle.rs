@@ -447,7 +447,18 @@ mod tests {
         let fold: Vec<usize> = (0..24).map(|i| (i / 2) % 4).collect();
         let distractors: Vec<Vec<f32>> = (0..8).map(|i| vec![0.1 * i as f32; 8]).collect();
         let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
-        let novelty = novelty::calibrate(&codes, &fold, &distractors, &dfold, &[3], 0.05).unwrap();
+        let novelty = novelty::calibrate(
+            &codes,
+            &fold,
+            &distractors,
+            &dfold,
+            &novelty::Search {
+                ks: &[3],
+                shape: None,
+                max_false_unknown: 0.05,
+            },
+        )
+        .unwrap();
         Bundle {
             descriptors: DescriptorSpec::default(),
             codebook,

@@ -122,14 +122,15 @@ pub fn simulated_views(
         .collect();
     let mut set = study::object_set(cfg)?;
     let keep = |m: &Arc<gpsort_world::ObjectModel>| classes.index(&m.category).is_some();
+    // Every simulated instance trains here (the demo holds some out to test): all of them
+    // are captured as the demo's training views, resting poses included.
+    let unseen = std::mem::take(&mut set.unknown);
+    set.known.extend(unseen);
     set.known.retain(keep);
-    set.unknown.retain(keep);
     let sim = study::describe(cfg, &set, progress)?;
-    let mut views = sim.train;
-    views.extend(sim.test);
     Ok(SimulatedViews {
-        views,
-        instances: set.known.len() + set.unknown.len(),
+        views: sim.train,
+        instances: set.known.len(),
         missing,
     })
 }
@@ -204,7 +205,7 @@ pub fn novelty(
     let distractors = study::describe_distractors(cfg, spec, progress)?;
     let xd = training::codes(&distractors, codebook, cfg.encoder, spec.shape)
         .map_err(at("encoding the distractor views"))?;
-    study::novelty_model(x, views, &xd, &distractors)
+    study::novelty_model(x, views, &xd, &distractors, spec.shape)
 }
 
 /// τ and the view model of both classifiers from instance-grouped cross-validation at the

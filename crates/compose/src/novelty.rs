@@ -1,12 +1,14 @@
 //! "Like none of the trained classes": how far a view's code lies from the training views'
 //! codes, and the threshold above which the object is called unknown.
 //!
-//! The score of a code (Bag-of-Words plus scaled shape, the classifier's own input) is its
-//! mean Euclidean distance to its [`NoveltyModel::k`] nearest training codes, or that distance
-//! over the one to the nearest simulated distractor codes ([`Method::Ratio`], a
-//! nearest-neighbour "other" class); calibration keeps the method and the number of
-//! neighbours (among [`NEIGHBOUR_CANDIDATES`]) that separate held-out distractors best. It does not depend on the classifier, so the GP and the SVM share it. Why
-//! this and not the GP's predictive variance is measured in `docs/classify.md`.
+//! The score of a code (Bag-of-Words plus scaled shape, the classifier's own input, the shape
+//! part weighted by [`NoveltyModel::shape`]) is its mean Euclidean distance to its
+//! [`NoveltyModel::k`] nearest training codes, or that distance over the one to the nearest
+//! simulated distractor codes ([`Method::Ratio`], a nearest-neighbour "other" class);
+//! calibration keeps the shape weight (among [`SHAPE_WEIGHT_CANDIDATES`]), the method and the
+//! number of neighbours (among [`NEIGHBOUR_CANDIDATES`]) that separate held-out distractors
+//! best. It does not depend on the classifier, so the GP and the SVM share it. Why this and
+//! not the GP's predictive variance is measured in `docs/classify.md`.
 //!
 //! The threshold comes from training data only ([`calibrate`]): instance-grouped folds score
 //! each held-out in-class view against the other folds' codes, and simulated distractor
@@ -29,6 +31,55 @@ pub const NEIGHBOUR_CANDIDATES: &[usize] = &[1, 3, 5, 10, 20, 40, 80];
 /// Largest share of held-out in-class views the calibrated threshold may call unknown.
 pub const MAX_FALSE_UNKNOWN: f64 = 0.05;
 
+/// The weights the shape part of a code may get against its Bag-of-Words in the distance
+/// (1: the classifier's own scaling). A code of an object lying on its side is near codes of
+/// other classes in its surface words but not in its size, so how much size counts is chosen
+/// on held-out scores like the number of neighbours (`docs/classify.md`, "Resting poses").
+pub const SHAPE_WEIGHT_CANDIDATES: &[f32] = &[1.0, 0.75, 1.25, 1.5, 2.0];
+
+/// Where a code's shape part starts, and its weight in the distance.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShapeWeight {
+    /// Index of the first shape value (the Bag-of-Words' length).
+    pub from: usize,
+    /// Factor on every shape value.
+    pub weight: f32,
+}
+
+impl ShapeWeight {
+    /// `code` with its shape part weighted.
+    fn apply(&self, code: &[f32]) -> Vec<f32> {
+        code.iter()
+            .enumerate()
+            .map(|(i, &v)| if i >= self.from { v * self.weight } else { v })
+            .collect()
+    }
+}
+
+/// What [`calibrate`] searches over.
+#[derive(Clone, Copy, Debug)]
+pub struct Search<'a> {
+    /// Numbers of neighbours.
+    pub ks: &'a [usize],
+    /// Where the codes' shape part starts (`None`: codes without one) and the weights to try
+    /// for it.
+    pub shape: Option<(usize, &'a [f32])>,
+    /// Largest share of held-out in-class views the threshold may call unknown.
+    pub max_false_unknown: f64,
+}
+
+impl Search<'_> {
+    /// The study's search: [`NEIGHBOUR_CANDIDATES`], [`SHAPE_WEIGHT_CANDIDATES`] when the
+    /// codes end in a shape part starting at `shape_from`, and [`MAX_FALSE_UNKNOWN`].
+    pub fn study(shape_from: Option<usize>) -> Search<'static> {
+        Search {
+            ks: NEIGHBOUR_CANDIDATES,
+            shape: shape_from.map(|f| (f, SHAPE_WEIGHT_CANDIDATES)),
+            max_false_unknown: MAX_FALSE_UNKNOWN,
+        }
+    }
+}
+
 /// How a code's neighbours make its score.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -50,9 +101,12 @@ pub struct NoveltyModel {
     pub method: Method,
     /// Code length.
     pub dim: usize,
-    /// Training codes, row-major, `dim` values each.
+    /// The weight of the codes' shape part (`None`: as the classifier scales it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<ShapeWeight>,
+    /// Training codes, row-major, `dim` values each, shape part weighted.
     pub codes: Vec<f32>,
-    /// Distractor codes, row-major ([`Method::Ratio`] only).
+    /// Distractor codes, row-major, shape part weighted ([`Method::Ratio`] only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub other: Vec<f32>,
     /// Neighbours averaged.
@@ -83,6 +137,9 @@ pub struct NoveltyCalibration {
     /// The kept method's AUROC for each number of neighbours tried.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub auroc_by_k: Vec<(usize, f64)>,
+    /// The best AUROC (over methods and neighbours) for each shape weight tried.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub auroc_by_shape_weight: Vec<(f32, f64)>,
 }
 
 /// Why a novelty model cannot be built or used.
@@ -190,6 +247,14 @@ impl NoveltyModel {
                 got: code.len(),
             });
         }
+        let weighted;
+        let code = match &self.shape {
+            Some(w) => {
+                weighted = w.apply(code);
+                &weighted[..]
+            }
+            None => code,
+        };
         let near = knn_score(&self.codes, self.dim, self.k, code, |_| false);
         Ok(match self.method {
             Method::Distance => near,
@@ -375,25 +440,83 @@ pub fn choose_threshold(
             auroc: auroc(&held.in_class, &held.distractors),
             auroc_by_method: Vec::new(),
             auroc_by_k: Vec::new(),
+            auroc_by_shape_weight: Vec::new(),
         },
     ))
 }
 
 /// The novelty model of `codes` (all training views), with its threshold calibrated out of
-/// fold as the module documentation says. Each [`Method`] is calibrated with each number of
-/// neighbours in `ks`; the pair whose held-out scores separate distractors from in-class
-/// views best (largest AUROC) is kept, ties going to the distance and to fewer neighbours.
+/// fold as the module documentation says. Each shape weight, [`Method`] and number of
+/// neighbours of `search` is calibrated; the one whose held-out scores separate distractors
+/// from in-class views best (largest AUROC) is kept, ties going to the earlier weight, to the
+/// distance and to fewer neighbours.
 pub fn calibrate(
     codes: &[Vec<f32>],
     fold: &[usize],
     distractors: &[Vec<f32>],
     distractor_fold: &[usize],
-    ks: &[usize],
-    max_false_unknown: f64,
+    search: &Search,
 ) -> Result<NoveltyModel, NoveltyError> {
     let dim = check_codes(codes)?;
-    // Ascending, once each; none above what every fold leaves to compare with (held out, a
-    // code would be scored with fewer neighbours than it is at run time).
+    let ks = neighbour_counts(fold, search.ks)?;
+    let weights: Vec<Option<ShapeWeight>> = match search.shape {
+        Some((from, ws)) if from < dim && !ws.is_empty() => ws
+            .iter()
+            .map(|&weight| Some(ShapeWeight { from, weight }))
+            .collect(),
+        _ => vec![None],
+    };
+    let weigh = |rows: &[Vec<f32>], w: &Option<ShapeWeight>| -> Vec<Vec<f32>> {
+        match w {
+            Some(w) => rows.iter().map(|c| w.apply(c)).collect(),
+            None => rows.to_vec(),
+        }
+    };
+    let mut best: Option<(Option<ShapeWeight>, Tried)> = None;
+    let mut by_weight = Vec::new();
+    let mut last_error = None;
+    for w in &weights {
+        let (wc, wd) = (weigh(codes, w), weigh(distractors, w));
+        let tried = match calibrate_weighted(&wc, fold, &wd, distractor_fold, &ks, search) {
+            Ok(t) => t,
+            Err(e) => {
+                last_error = Some(e);
+                continue;
+            }
+        };
+        if let Some(w) = w {
+            by_weight.push((w.weight, tried.calibration.auroc));
+        }
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| tried.calibration.auroc > b.calibration.auroc)
+        {
+            best = Some((*w, tried));
+        }
+    }
+    let (shape, tried) = best.ok_or_else(|| last_error.expect("at least one weight was tried"))?;
+    let mut calibration = tried.calibration;
+    calibration.auroc_by_shape_weight = by_weight;
+    let (wc, wd) = (weigh(codes, &shape), weigh(distractors, &shape));
+    Ok(NoveltyModel {
+        method: tried.method,
+        dim,
+        shape,
+        codes: wc.iter().flatten().copied().collect(),
+        other: match tried.method {
+            Method::Ratio => wd.iter().flatten().copied().collect(),
+            Method::Distance => Vec::new(),
+        },
+        k: tried.k,
+        threshold: tried.threshold,
+        calibration,
+    })
+}
+
+/// The numbers of neighbours worth trying: ascending, once each, none above what every fold
+/// leaves to compare with (held out, a code would be scored with fewer neighbours than it is
+/// at run time).
+fn neighbour_counts(fold: &[usize], ks: &[usize]) -> Result<Vec<usize>, NoveltyError> {
     let fewest = (0..=fold.iter().copied().max().unwrap_or(0))
         .map(|f| fold.iter().filter(|&&g| g != f).count())
         .min()
@@ -404,18 +527,46 @@ pub fn calibrate(
     if let Some(&smallest) = ks.first() {
         ks.retain(|&k| k <= fewest.max(smallest));
     }
-    let kmax = ks.last().copied().ok_or_else(|| {
-        NoveltyError::Calibration("needs at least one number of neighbours above 0".into())
-    })?;
+    if ks.is_empty() {
+        return Err(NoveltyError::Calibration(
+            "needs at least one number of neighbours above 0".into(),
+        ));
+    }
+    Ok(ks)
+}
+
+/// The best method and number of neighbours for codes already weighted.
+#[derive(Clone)]
+struct Tried {
+    method: Method,
+    k: usize,
+    threshold: f64,
+    calibration: NoveltyCalibration,
+}
+
+fn calibrate_weighted(
+    codes: &[Vec<f32>],
+    fold: &[usize],
+    distractors: &[Vec<f32>],
+    distractor_fold: &[usize],
+    ks: &[usize],
+    search: &Search,
+) -> Result<Tried, NoveltyError> {
+    let kmax = *ks.last().expect("neighbour_counts gives at least one");
     let near = HeldOutNeighbours::find(codes, fold, distractors, distractor_fold, kmax)?;
-    // (method, k, threshold, calibration) for every pair that calibrates, in order; a pair
-    // that cannot (a ratio made infinite by a duplicated distractor) is passed over.
+    // Every pair that calibrates, in order; a pair that cannot (a ratio made infinite by a
+    // duplicated distractor) is passed over.
     let mut tried = Vec::new();
     let mut last_error = None;
     for method in [Method::Distance, Method::Ratio] {
-        for &k in &ks {
-            match choose_threshold(&near.scores(method, k), max_false_unknown) {
-                Ok((threshold, calibration)) => tried.push((method, k, threshold, calibration)),
+        for &k in ks {
+            match choose_threshold(&near.scores(method, k), search.max_false_unknown) {
+                Ok((threshold, calibration)) => tried.push(Tried {
+                    method,
+                    k,
+                    threshold,
+                    calibration,
+                }),
                 Err(e) => last_error = Some(e),
             }
         }
@@ -423,45 +574,47 @@ pub fn calibrate(
     if tried.is_empty() {
         return Err(last_error.expect("at least one pair was tried"));
     }
-    let best = tried.iter().enumerate().fold(
-        0,
-        |b, (i, t)| if t.3.auroc > tried[b].3.auroc { i } else { b },
-    );
-    let (method, k, threshold, mut calibration) = tried[best].clone();
-    calibration.auroc_by_method = [Method::Distance, Method::Ratio]
+    let best = tried.iter().enumerate().fold(0, |b, (i, t)| {
+        if t.calibration.auroc > tried[b].calibration.auroc {
+            i
+        } else {
+            b
+        }
+    });
+    let mut kept = tried[best].clone();
+    kept.calibration.auroc_by_method = [Method::Distance, Method::Ratio]
         .into_iter()
         .filter_map(|m| {
-            let t = tried.iter().find(|t| t.0 == m && t.1 == k)?;
-            Some((m, t.3.auroc))
+            let t = tried.iter().find(|t| t.method == m && t.k == kept.k)?;
+            Some((m, t.calibration.auroc))
         })
         .collect();
-    calibration.auroc_by_k = tried
+    kept.calibration.auroc_by_k = tried
         .iter()
-        .filter(|t| t.0 == method)
-        .map(|t| (t.1, t.3.auroc))
+        .filter(|t| t.method == kept.method)
+        .map(|t| (t.k, t.calibration.auroc))
         .collect();
-    if !(threshold.is_finite() && threshold > 0.0) {
+    if !(kept.threshold.is_finite() && kept.threshold > 0.0) {
         return Err(NoveltyError::Calibration(format!(
-            "threshold {threshold} is not positive and finite (duplicate codes?)"
+            "threshold {} is not positive and finite (duplicate codes?)",
+            kept.threshold
         )));
     }
-    Ok(NoveltyModel {
-        method,
-        dim,
-        codes: codes.iter().flatten().copied().collect(),
-        other: match method {
-            Method::Ratio => distractors.iter().flatten().copied().collect(),
-            Method::Distance => Vec::new(),
-        },
-        k,
-        threshold,
-        calibration,
-    })
+    Ok(kept)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A search over `ks` neighbours, no shape part, at most 5 % false unknowns.
+    fn plain(ks: &[usize]) -> Search<'_> {
+        Search {
+            ks,
+            shape: None,
+            max_false_unknown: 0.05,
+        }
+    }
 
     #[test]
     fn knn_score_is_the_mean_distance_to_the_nearest_codes() {
@@ -521,11 +674,17 @@ mod tests {
         );
         assert!(matches!(e, Err(NoveltyError::Calibration(_))));
         assert!(matches!(
-            calibrate(&[], &[], &[], &[], &[3], 0.05),
+            calibrate(&[], &[], &[], &[], &plain(&[3])),
             Err(NoveltyError::BadCodes(_))
         ));
         assert!(matches!(
-            calibrate(&[vec![1.0], vec![1.0, 2.0]], &[0, 1], &[], &[], &[3], 0.05),
+            calibrate(
+                &[vec![1.0], vec![1.0, 2.0]],
+                &[0, 1],
+                &[],
+                &[],
+                &plain(&[3])
+            ),
             Err(NoveltyError::BadCodes(_))
         ));
     }
@@ -553,14 +712,14 @@ mod tests {
                 assert_eq!(once.distractors, alone.distractors);
             }
         }
-        let m = calibrate(&codes, &fold, &distractors, &dfold, &[1, 3, 10], 0.05).unwrap();
+        let m = calibrate(&codes, &fold, &distractors, &dfold, &plain(&[1, 3, 10])).unwrap();
         let by_k = &m.calibration.auroc_by_k;
         assert_eq!(by_k.iter().map(|x| x.0).collect::<Vec<_>>(), [1, 3, 10]);
         let best = by_k.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(m.calibration.auroc, best);
         assert_eq!(by_k.iter().find(|x| x.1 == best).map(|x| x.0), Some(m.k));
         assert!(matches!(
-            calibrate(&codes, &fold, &distractors, &dfold, &[], 0.05),
+            calibrate(&codes, &fold, &distractors, &dfold, &plain(&[])),
             Err(NoveltyError::Calibration(_))
         ));
         // Candidates are taken ascending, once each, and none above the 30 codes every fold
@@ -570,8 +729,7 @@ mod tests {
             &fold,
             &distractors,
             &dfold,
-            &[10, 1, 3, 3, 0, 50],
-            0.05,
+            &plain(&[10, 1, 3, 3, 0, 50]),
         )
         .unwrap();
         assert_eq!(m2.calibration.auroc_by_k, m.calibration.auroc_by_k);
@@ -595,7 +753,7 @@ mod tests {
             .map(|i| vec![0.5, 0.5, 2.0 + 0.1 * i as f32])
             .collect();
         let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
-        let m = calibrate(&codes, &fold, &distractors, &dfold, &[3], 0.05).unwrap();
+        let m = calibrate(&codes, &fold, &distractors, &dfold, &plain(&[3])).unwrap();
         assert_eq!(m.len(), 40);
         assert_eq!(m.calibration.auroc_by_method.len(), 2);
         assert_eq!(m.calibration.distractors_unknown, 8);
@@ -608,5 +766,66 @@ mod tests {
             m.score(&[1.0]),
             Err(NoveltyError::Length { want: 3, got: 1 })
         );
+    }
+
+    /// Codes whose last value (the "shape part") is what tells distractors apart, the first
+    /// two being noise: calibration weighs the shape part up, and a model's score of a new
+    /// code is the distance with that weight applied to the query as to the stored codes.
+    #[test]
+    fn the_shape_weight_is_chosen_by_held_out_auroc_and_applied_to_queries() {
+        // A fixed pseudo-random spread in the first two values.
+        let noise = |i: usize, j: usize| {
+            let h = ((i as f32) * 12.9898 + (j as f32) * 78.233).sin() * 43758.547;
+            2.0 * (h - h.floor())
+        };
+        let codes: Vec<Vec<f32>> = (0..40)
+            .map(|i| vec![noise(i, 0), noise(i, 1), 0.01 * (i % 5) as f32])
+            .collect();
+        let fold: Vec<usize> = (0..40).map(|i| i % 4).collect();
+        let distractors: Vec<Vec<f32>> = (0..12)
+            .map(|i| vec![noise(i, 2), noise(i, 3), 0.15 + 0.01 * (i % 3) as f32])
+            .collect();
+        let dfold: Vec<usize> = (0..12).map(|i| i % 4).collect();
+        let search = Search {
+            shape: Some((2, &[1.0, 4.0])),
+            ..plain(&[3])
+        };
+        let m = calibrate(&codes, &fold, &distractors, &dfold, &search).unwrap();
+        let by_w = &m.calibration.auroc_by_shape_weight;
+        assert_eq!(by_w.iter().map(|x| x.0).collect::<Vec<_>>(), [1.0, 4.0]);
+        assert!(by_w[1].1 > by_w[0].1, "{by_w:?}");
+        assert_eq!(
+            m.shape,
+            Some(ShapeWeight {
+                from: 2,
+                weight: 4.0
+            })
+        );
+        // The stored codes are weighted, and so is the query.
+        assert_eq!(m.codes[2], 4.0 * codes[0][2]);
+        let q = [0.1f32, 0.2, 0.05];
+        let mean_nearest = |rows: &[Vec<f32>]| {
+            let mut d: Vec<f64> = rows
+                .iter()
+                .map(|c| {
+                    let w = [1.0, 1.0, 4.0];
+                    (0..3)
+                        .map(|j| (w[j] * (f64::from(c[j]) - f64::from(q[j]))).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .collect();
+            d.sort_by(f64::total_cmp);
+            d[..m.k].iter().sum::<f64>() / m.k as f64
+        };
+        let want = match m.method {
+            Method::Distance => mean_nearest(&codes),
+            Method::Ratio => mean_nearest(&codes) / mean_nearest(&distractors),
+        };
+        assert!((m.score(&q).unwrap() - want).abs() < 1e-5);
+        // Without a shape part in the search the weight is not searched.
+        let m1 = calibrate(&codes, &fold, &distractors, &dfold, &plain(&[3])).unwrap();
+        assert_eq!(m1.shape, None);
+        assert!(m1.calibration.auroc_by_shape_weight.is_empty());
     }
 }

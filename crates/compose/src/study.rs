@@ -13,12 +13,13 @@ use std::time::{Duration, Instant};
 use gpsort_classify::{
     ClassMap, GpOptions, Model, ModelOptions, OptimiserOptions, SavedModel, SvmOptions,
 };
+use gpsort_features::shape::SHAPE_LEN;
 use gpsort_features::{Encoder, KMeansParams};
 use gpsort_sort::experiment::{self, PolicyRuns};
 use gpsort_sort::perception::BoxError;
 use gpsort_sort::{Detection, Table};
 use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
-use gpsort_world::capture::{CaptureSpec, SensorVariety, Split, split_instances};
+use gpsort_world::capture::{CaptureSpec, RestingViews, SensorVariety, Split, split_instances};
 use gpsort_world::{Arrangement, Category, Hand, ObjectModel, SceneSpec, World, procedural};
 
 use crate::bundle::{Bundle, Calibrations, StudySplit};
@@ -93,11 +94,22 @@ pub struct StudyConfig {
     pub distractors: usize,
     /// Draw the sensor, distance, elevation and resolution per view (sim-to-real training).
     pub sensor_variety: bool,
+    /// Resting poses (lying, upside down) of each training instance captured besides the
+    /// upright turntable; `None`: upright only, the paper's capture.
+    pub resting: Option<RestingViews>,
 }
 
 impl StudyConfig {
     /// The full study, or a quick first look.
     pub fn new(quick: bool, seed: u64, meshes: Option<PathBuf>) -> Self {
+        let elevations = if quick { vec![30.0] } else { vec![20.0, 40.0] };
+        let resting = Some(RestingViews {
+            drops: 3,
+            upside_down: true,
+            yaw_step_deg: RESTING_YAW_STEP_DEG,
+            // Between the upright turntable's (jittered per view as they are).
+            elevation_deg: elevations.iter().sum::<f32>() / elevations.len() as f32,
+        });
         StudyConfig {
             quick,
             seed,
@@ -105,7 +117,7 @@ impl StudyConfig {
             per_category: if quick { 4 } else { 6 },
             meshes,
             unknown_fraction: 0.3,
-            elevations: if quick { vec![30.0] } else { vec![20.0, 40.0] },
+            elevations,
             codebook_k: 256,
             sample_per_view: if quick { 60 } else { 150 },
             // The histogram's square root: chosen on the training data's held-out figures
@@ -123,6 +135,7 @@ impl StudyConfig {
             normal_radius: 0.03,
             distractors: if quick { 12 } else { 30 },
             sensor_variety: true,
+            resting,
         }
     }
 
@@ -176,6 +189,16 @@ impl StudyConfig {
     /// The turntable capture of every training and test view.
     pub fn capture(&self) -> CaptureSpec {
         CaptureSpec {
+            resting: self.resting.clone(),
+            ..self.test_capture()
+        }
+    }
+
+    /// The capture of the unseen instances' test views: the paper's upright turntable, so
+    /// that the recognition rate means what the paper's does (objects lying in a heap are
+    /// the cluttered scenes' test).
+    pub fn test_capture(&self) -> CaptureSpec {
+        CaptureSpec {
             elevations_deg: self.elevations.clone(),
             variety: self.sensor_variety.then(SensorVariety::default),
             ..CaptureSpec::default()
@@ -196,6 +219,10 @@ impl StudyConfig {
         self.meshes.as_ref().map(|p| p.display().to_string())
     }
 }
+
+/// Turntable step around each resting pose of the training capture, degrees: four views per
+/// drop (a lying object's sides differ less with yaw than an upright one's do to the camera).
+pub const RESTING_YAW_STEP_DEG: f32 = 90.0;
 
 /// The objects of the study, split into seen and unseen instances.
 pub struct ObjectSet {
@@ -286,9 +313,11 @@ pub struct Views {
 /// Capture and describe every view of every object.
 pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> Result<Views> {
     let capture = cfg.capture();
+    let test_capture = cfg.test_capture();
     let descriptors = cfg.descriptors();
     let dcapture = cfg.distractor_capture();
-    let total = (set.known.len() + set.unknown.len()) * capture.views_per_object()
+    let total = set.known.len() * capture.views_per_object()
+        + set.unknown.len() * test_capture.views_per_object()
         + set.distractors.len() * dcapture.views_per_object();
     let bar = progress.stage(total as u64, "views");
     let start = Instant::now();
@@ -297,7 +326,7 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
             .map_err(at("capturing views"))?;
     let (test, s2) = training::describe_views(
         &set.unknown,
-        &capture,
+        &test_capture,
         &descriptors,
         cfg.seed ^ TEST_NOISE,
         || bar.step(),
@@ -330,7 +359,7 @@ pub fn describe_test_views(
     descriptors: &DescriptorSpec,
     progress: &dyn Progress,
 ) -> Result<Vec<ViewDescriptors>> {
-    let capture = cfg.capture();
+    let capture = cfg.test_capture();
     let bar = progress.stage((unknown.len() * capture.views_per_object()) as u64, "views");
     let (views, _) = training::describe_views(
         unknown,
@@ -638,14 +667,16 @@ pub fn novelty_model(
     views: &[ViewDescriptors],
     xd: &gpsort_classify::Mat<f64>,
     distractor_views: &[ViewDescriptors],
+    shape: bool,
 ) -> Result<NoveltyModel> {
+    // With shape, a code ends in the view's SHAPE_LEN shape values (`training::with_shape`).
+    let shape_from = shape.then(|| x.ncols().saturating_sub(SHAPE_LEN));
     novelty::calibrate(
         &code_rows(x),
         &calibrate::instance_folds(views, CALIBRATION_FOLDS),
         &code_rows(xd),
         &distractor_folds(distractor_views),
-        novelty::NEIGHBOUR_CANDIDATES,
-        novelty::MAX_FALSE_UNKNOWN,
+        &novelty::Search::study(shape_from),
     )
     .map_err(at("novelty"))
 }
@@ -657,9 +688,10 @@ fn calibrate_novelty(
     views: &[ViewDescriptors],
     distractors: &gpsort_classify::Mat<f64>,
     distractor_views: &[ViewDescriptors],
+    shape: bool,
     gp_cv: &calibrate::CrossValidation,
 ) -> Result<(NoveltyModel, NoveltyComparison)> {
-    let model = novelty_model(xtr, views, distractors, distractor_views)?;
+    let model = novelty_model(xtr, views, distractors, distractor_views, shape)?;
     let dcodes = code_rows(distractors);
     let dfold = distractor_folds(distractor_views);
     // The GP's own uncertainty on the same held-out views: in-class views from the
@@ -756,7 +788,7 @@ pub fn train(
     let xd =
         training::codes(&views.distractors, &codebook, encoder, shape).map_err(at("encoding"))?;
     let (novelty, novelty_methods) =
-        calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, &gp_cv)?;
+        calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, shape, &gp_cv)?;
     let calibration_took = t.elapsed();
     let mut known_ids: Vec<String> = known.iter().map(|m| m.instance.clone()).collect();
     known_ids.sort();
@@ -951,6 +983,28 @@ mod tests {
             cfg.descriptors().summary(),
             "FPFH r = 0.025 m, normals over r = 0.01 m, on a 0.005 m voxel grid"
         );
+    }
+
+    /// Training instances and distractors are captured resting as well as upright; the
+    /// unseen instances' test views are the paper's upright turntable only.
+    #[test]
+    fn training_captures_resting_poses_and_the_test_stays_upright() {
+        for quick in [true, false] {
+            let cfg = StudyConfig::new(quick, 1, None);
+            let (train, test) = (cfg.capture(), cfg.test_capture());
+            let resting = train.resting.as_ref().expect("resting poses in training");
+            assert!(resting.drops > 0 && resting.upside_down);
+            assert_eq!(test.resting, None);
+            assert_eq!(
+                train.views_per_object(),
+                test.views_per_object() + resting.drops * resting.yaws_deg().len()
+            );
+            let lo = cfg.elevations.iter().copied().fold(f32::INFINITY, f32::min);
+            let hi = cfg.elevations.iter().copied().fold(0.0, f32::max);
+            assert!((lo..=hi).contains(&resting.elevation_deg));
+            assert_eq!(cfg.distractor_capture().resting.as_ref(), Some(resting));
+            assert_eq!(train.elevations_deg, test.elevations_deg);
+        }
     }
 
     #[test]

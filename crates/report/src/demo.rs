@@ -133,7 +133,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
         say!(
             progress,
             "novelty (simulated, held-out folds): threshold {:.3}; {}/{} distractor views and {}/{} in-class views unknown; \
-             AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?} over {} neighbours",
+             AUROC kNN distance {:.3}, kNN distance ratio {:.3}, GP variance {:.3}, GP 1 − max p {:.3}; using {:?} over {} neighbours{}",
             n.threshold,
             c.distractors_unknown,
             c.distractors,
@@ -144,7 +144,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
             trained.novelty_methods.gp_variance,
             trained.novelty_methods.gp_confidence,
             trained.novelty_methods.chosen,
-            n.k
+            n.k,
+            shape_weight_words(n.shape)
         );
     }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
@@ -292,10 +293,11 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
         .meta(
             "views",
             &format!(
-                "{} training, {} test (20° turntable steps at elevations {:?}°)",
+                "{} training, {} test (20° turntable steps at elevations {:?}°; {})",
                 views.train.len(),
                 views.test.len(),
-                cfg.elevations
+                cfg.elevations,
+                resting_summary(cfg.resting.as_ref())
             ),
         )
         .meta("scenes per condition", &scenes.to_string());
@@ -627,6 +629,23 @@ fn recognition_section(
 
 /// How "unknown" was calibrated, and how the candidate novelty scores compared, on simulated
 /// held-out views only.
+/// What the training capture adds to the upright turntable, in words.
+fn resting_summary(resting: Option<&gpsort_world::capture::RestingViews>) -> String {
+    match resting {
+        Some(r) if r.drops > 0 => format!(
+            "training instances also dropped {} times{} and turned in {}° steps where they came to rest; the test views upright, as the paper's",
+            r.drops,
+            if r.upside_down {
+                ", every other drop upside down,"
+            } else {
+                " onto their side"
+            },
+            r.yaw_step_deg
+        ),
+        _ => "upright only, as the paper's".to_string(),
+    }
+}
+
 fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> {
     let Some(n) = &trained.bundle.novelty else {
         return Ok(());
@@ -698,11 +717,32 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
         }
         report.table(t)?;
     }
+    if !c.auroc_by_shape_weight.is_empty() {
+        let mut t = Table::new(
+            "novelty-shape-weight",
+            "The weight of the code's shape part (height, footprint) against its Bag-of-Words in \
+             the distance: best AUROC over scores and neighbours (simulated, held out)",
+            &["shape weight", "AUROC"],
+        );
+        for (w, a) in &c.auroc_by_shape_weight {
+            t.row(&[format!("{w}"), format!("{a:.3}")]);
+        }
+        report.table(t)?;
+    }
     report.paragraph(&format!(
-        "The model uses the {:?} score over {} neighbours (the largest AUROC).",
-        m.chosen, n.k
+        "The model uses the {:?} score over {} neighbours{} (the largest AUROC).",
+        m.chosen,
+        n.k,
+        shape_weight_words(n.shape)
     ));
     Ok(())
+}
+
+/// ", the shape part weighted ×w" for a weighted novelty model, else nothing.
+fn shape_weight_words(w: Option<gpsort_compose::novelty::ShapeWeight>) -> String {
+    w.map_or(String::new(), |w| {
+        format!(", the shape part weighted ×{}", w.weight)
+    })
 }
 
 fn summary_row(cond: &str, hand: &str, classifier: &str, s: &Summary, paper: &str) -> Vec<String> {

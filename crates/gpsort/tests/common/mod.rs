@@ -81,7 +81,20 @@ fn train() -> (tempfile::TempDir, PathBuf) {
         // One fold per instance: every view is scored against the other instances.
         let fold: Vec<usize> = y.clone();
         let dfold: Vec<usize> = (0..dviews.len()).map(|i| i * 5 / dviews.len()).collect();
-        Arc::new(novelty::calibrate(&rows(&x), &fold, &rows(&xd), &dfold, &[3], 0.2).unwrap())
+        Arc::new(
+            novelty::calibrate(
+                &rows(&x),
+                &fold,
+                &rows(&xd),
+                &dfold,
+                &novelty::Search {
+                    ks: &[3],
+                    shape: None,
+                    max_false_unknown: 0.2,
+                },
+            )
+            .unwrap(),
+        )
     });
     let bundle = Bundle {
         descriptors: spec,
