@@ -42,19 +42,16 @@ fn main() -> Res<()> {
     common::print_study(&cfg, &set);
     let views = study::describe(&cfg, &set, &Quiet)?;
     for encoder in encoders {
-        let trained = study::train(&cfg, &set.known, &views, encoder, cfg.codebook_k, &Quiet)?;
-        let n = trained.bundle.novelty.as_ref().expect("novelty calibrated");
-        let cal = trained
-            .bundle
-            .calibration
-            .as_ref()
-            .expect("policies calibrated");
-        let real = common::save_and_recognise_real(
-            &trained.bundle,
+        let run = common::Run::train(
+            &cfg,
+            &set,
+            &views,
+            encoder,
+            cfg.codebook_k,
             &format!("gpsort-encoder-{encoder}-{}", cfg.codebook_k),
             &root,
-            cfg.seed,
         )?;
+        let (n, cal, real) = (run.novelty(), run.policies(), &run.real);
         println!(
             "{encoder}, k {} | choose on: GP held-out accuracy turntable {:.3}, clutter {:.3}; novelty AUROC {:.3} ({:?}), \
              distractors unknown {}/{} | info: sim unseen acc {:.3}; {real}",
@@ -65,7 +62,7 @@ fn main() -> Res<()> {
             n.method,
             n.calibration.distractors_unknown,
             n.calibration.distractors,
-            trained.gp.accuracy.mean,
+            run.trained.gp.accuracy.mean,
         );
     }
     Ok(())

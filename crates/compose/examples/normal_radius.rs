@@ -55,30 +55,20 @@ fn main() -> Res<()> {
     for r in radii {
         cfg.normal_radius = r;
         let views = study::describe(&cfg, &set, &Quiet)?;
-        let trained = study::train(
+        let run = common::Run::train(
             &cfg,
-            &set.known,
+            &set,
             &views,
             cfg.encoder,
             cfg.codebook_k,
-            &Quiet,
-        )?;
-        let n = trained.bundle.novelty.as_ref().expect("novelty calibrated");
-        let cal = trained
-            .bundle
-            .calibration
-            .as_ref()
-            .expect("policies calibrated");
-        let real = common::save_and_recognise_real(
-            &trained.bundle,
             &format!(
                 "gpsort-normal-radius-{}-fpfh-{}",
                 (r * 1000.0) as u32,
                 (cfg.fpfh_radius * 1000.0) as u32
             ),
             &root,
-            cfg.seed,
         )?;
+        let (n, cal, real) = (run.novelty(), run.policies(), &run.real);
         println!(
             "FPFH {:.1} cm, normals {:.1} cm | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), {:.3} (turntable views), novelty AUROC {:.3} ({:?}) | \
              info: sim unseen acc {:.3}; {real}",
@@ -88,7 +78,7 @@ fn main() -> Res<()> {
             cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
             n.calibration.auroc,
             n.method,
-            trained.gp.accuracy.mean,
+            run.trained.gp.accuracy.mean,
         );
     }
     Ok(())

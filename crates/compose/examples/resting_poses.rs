@@ -51,26 +51,16 @@ fn main() -> Res<()> {
         });
         let label = format!("{d}{}", if upside_down { "" } else { "side" });
         let views = study::describe(&cfg, &set, &Quiet)?;
-        let trained = study::train(
+        let run = common::Run::train(
             &cfg,
-            &set.known,
+            &set,
             &views,
             cfg.encoder,
             cfg.codebook_k,
-            &Quiet,
-        )?;
-        let n = trained.bundle.novelty.as_ref().expect("novelty calibrated");
-        let cal = trained
-            .bundle
-            .calibration
-            .as_ref()
-            .expect("policies calibrated");
-        let real = common::save_and_recognise_real(
-            &trained.bundle,
             &format!("gpsort-resting-{label}"),
             &root,
-            cfg.seed,
         )?;
+        let (n, cal, real) = (run.novelty(), run.policies(), &run.real);
         let c = &n.calibration;
         println!(
             "drops {label}: {} training views | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), {:.3} (turntable views), \
@@ -85,8 +75,8 @@ fn main() -> Res<()> {
             c.distractors,
             c.in_class_unknown,
             c.in_class,
-            trained.gp.accuracy.mean,
-            trained.svm.accuracy.mean,
+            run.trained.gp.accuracy.mean,
+            run.trained.svm.accuracy.mean,
         );
     }
     Ok(())

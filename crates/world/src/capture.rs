@@ -597,14 +597,9 @@ mod tests {
         };
         let mut views = 0;
         capture(model, &spec, 5, |v| {
-            let (n, d) = v.table_plane;
+            let (n, _) = v.table_plane;
             assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
-            let mut h: Vec<f32> = v
-                .cloud
-                .valid_points()
-                .map(|(_, p)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d)
-                .collect();
-            h.sort_by(f32::total_cmp);
+            let h = heights(&v);
             // Sensor noise is millimetres at this range.
             assert!(h[0] > -0.01, "a point below the table: {}", h[0]);
             let high = h[(h.len() * 99) / 100];

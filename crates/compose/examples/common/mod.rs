@@ -1,12 +1,14 @@
-//! What the development experiments share: the line naming the study they run, a trained
-//! bundle saved where it can be looked at, and the real views of `data/real/objects`
-//! recognised with it, in one line.
+//! What the development experiments share: the line naming the study they run, the study's
+//! model trained on their views, saved where it can be looked at, and the real views of
+//! `data/real/objects` recognised with it, in one line.
 
 use std::path::Path;
 
-use gpsort_compose::bundle::Bundle;
+use gpsort_compose::bundle::{Bundle, Calibrations};
+use gpsort_compose::novelty::NoveltyModel;
 use gpsort_compose::progress::Quiet;
-use gpsort_compose::study::{self, ObjectSet, StudyConfig};
+use gpsort_compose::study::{self, ObjectSet, StudyConfig, Trained, Views};
+use gpsort_features::Encoder;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
@@ -48,4 +50,49 @@ pub fn save_and_recognise_real(bundle: &Bundle, name: &str, data: &Path, seed: u
         card.in_class.unknown_rate.mean,
         dir.display()
     ))
+}
+
+/// One trained variant of an experiment: the study's model, what it calibrated, and the line
+/// of [`save_and_recognise_real`].
+pub struct Run {
+    /// The model and its evaluation on the unseen instances.
+    pub trained: Trained,
+    /// The real views' line.
+    pub real: String,
+}
+
+impl Run {
+    /// The study's model trained on `views` with `encoder` and a `k`-word codebook, saved as
+    /// `name` and scored on the real views under `data`.
+    pub fn train(
+        cfg: &StudyConfig,
+        set: &ObjectSet,
+        views: &Views,
+        encoder: Encoder,
+        k: usize,
+        name: &str,
+        data: &Path,
+    ) -> Res<Run> {
+        let trained = study::train(cfg, &set.known, views, encoder, k, &Quiet)?;
+        let real = save_and_recognise_real(&trained.bundle, name, data, cfg.seed)?;
+        Ok(Run { trained, real })
+    }
+
+    /// The novelty model the study calibrated.
+    pub fn novelty(&self) -> &NoveltyModel {
+        self.trained
+            .bundle
+            .novelty
+            .as_ref()
+            .expect("novelty calibrated")
+    }
+
+    /// The policies' calibration of both classifiers.
+    pub fn policies(&self) -> &Calibrations {
+        self.trained
+            .bundle
+            .calibration
+            .as_ref()
+            .expect("policies calibrated")
+    }
 }
