@@ -4,7 +4,7 @@
 //! cross-validation), and is scored on every unseen test view, exactly as the main models are.
 //!
 //! To keep `gpsort demo` within its time budget the variants train on a fixed, named subset
-//! of the training views (every other turntable step in the full study); the subset and the
+//! of the training views (every other view of each instance in the full study); the subset and the
 //! test views are the same for every variant, so the comparison is like for like.
 
 use std::time::{Duration, Instant};
@@ -146,7 +146,8 @@ pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
     out
 }
 
-/// The training views the ablations use: every other turntable step when there are more than
+/// The training views the ablations use: every other view of each instance (every other
+/// turntable step, and every other view around a resting pose) when there are more than
 /// `max_views` views, all of them otherwise. Returns the subset and its description.
 pub fn training_subset(
     train: &[ViewDescriptors],
@@ -160,7 +161,7 @@ pub fn training_subset(
     }
     let subset: Vec<ViewDescriptors> = train.iter().filter(|v| v.view % 2 == 0).cloned().collect();
     let what = format!(
-        "{} of the {} training views (every other turntable step)",
+        "{} of the {} training views (every other view of each instance)",
         subset.len(),
         train.len()
     );

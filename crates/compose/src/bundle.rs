@@ -28,8 +28,9 @@ use crate::training::DescriptorSpec;
 
 /// Name written in every bundle manifest.
 pub const FORMAT_NAME: &str = "gpsort-model-bundle";
-/// Version written by this build, and the newest it reads.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version written by this build, and the newest it reads. 2 added the novelty model; 3 lets
+/// it weight the codes' shape part (a reader of 2 would score such a model unweighted).
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Why a bundle cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -355,7 +356,12 @@ impl Bundle {
                 why: format!("not a novelty model: {e}"),
             })?;
             let width = codebook.k() + if m.shape { SHAPE_LEN } else { 0 };
+            // A weight applies to the shape part, which starts after the Bag-of-Words.
+            let bad_weight = model.shape.is_some_and(|w| {
+                !m.shape || w.from != codebook.k() || !(w.weight.is_finite() && w.weight > 0.0)
+            });
             if model.dim != width
+                || bad_weight
                 || model.codes.len() != model.dim * model.len()
                 || model.is_empty()
                 || !(model.threshold.is_finite() && model.threshold > 0.0)
@@ -366,11 +372,20 @@ impl Bundle {
                 return Err(Error::Format {
                     path: novelty_path,
                     why: format!(
-                        "novelty model of code length {} ({} values, k = {}, threshold {}) does not fit codes of length {width}",
+                        "novelty model of code length {} ({} values, k = {}, threshold {}{}) does not fit codes of length {width}{}",
                         model.dim,
                         model.codes.len(),
                         model.k,
-                        model.threshold
+                        model.threshold,
+                        model.shape.map_or(String::new(), |w| format!(
+                            ", shape part from {} weighted {}",
+                            w.from, w.weight
+                        )),
+                        if m.shape {
+                            format!(" whose shape part starts at {}", codebook.k())
+                        } else {
+                            " without a shape part".to_string()
+                        }
                     ),
                 });
             }
@@ -574,6 +589,20 @@ mod tests {
         std::fs::write(&path, "{").unwrap();
         let e = Bundle::load(dir.path()).err().unwrap().to_string();
         assert!(e.contains("not a novelty model"), "{e}");
+        // A shape weight that starts inside the Bag-of-Words, or is not a positive number.
+        small_bundle().save(dir.path()).unwrap();
+        let good: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        for shape in [
+            serde_json::json!({"from": 0, "weight": 1.5}),
+            serde_json::json!({"from": 8, "weight": -1.0}),
+        ] {
+            let mut m = good.clone();
+            m["shape"] = shape;
+            std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+            let e = Bundle::load(dir.path()).err().unwrap().to_string();
+            assert!(e.contains(NOVELTY_FILE), "{e}");
+        }
     }
 
     #[test]

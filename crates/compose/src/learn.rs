@@ -127,6 +127,8 @@ pub fn simulated_views(
     let unseen = std::mem::take(&mut set.unknown);
     set.known.extend(unseen);
     set.known.retain(keep);
+    // `novelty` captures the distractors itself.
+    set.distractors.clear();
     let sim = study::describe(cfg, &set, progress)?;
     Ok(SimulatedViews {
         views: sim.train,

@@ -265,6 +265,24 @@ impl NoveltyModel {
         })
     }
 
+    /// Add training codes (a category taught later): stored as the calibrated ones are, with
+    /// the shape part weighted.
+    pub fn add_codes(&mut self, codes: &[Vec<f32>]) -> Result<(), NoveltyError> {
+        if let Some(c) = codes.iter().find(|c| c.len() != self.dim) {
+            return Err(NoveltyError::Length {
+                want: self.dim,
+                got: c.len(),
+            });
+        }
+        for c in codes {
+            match &self.shape {
+                Some(w) => self.codes.extend(w.apply(c)),
+                None => self.codes.extend_from_slice(c),
+            }
+        }
+        Ok(())
+    }
+
     /// The score as a multiple of the threshold: above 1 is unknown ([`gpsort_sort::Belief::novelty`]).
     pub fn novelty(&self, code: &[f32]) -> Result<f64, NoveltyError> {
         Ok(self.score(code)? / self.threshold)
@@ -827,5 +845,35 @@ mod tests {
         let m1 = calibrate(&codes, &fold, &distractors, &dfold, &plain(&[3])).unwrap();
         assert_eq!(m1.shape, None);
         assert!(m1.calibration.auroc_by_shape_weight.is_empty());
+    }
+
+    /// Codes added later are weighted as the calibrated ones: a taught view is at distance
+    /// zero from itself, whatever the shape weight.
+    #[test]
+    fn added_codes_are_weighted_like_the_calibrated_ones() {
+        let mut m = NoveltyModel {
+            method: Method::Distance,
+            dim: 3,
+            shape: Some(ShapeWeight {
+                from: 2,
+                weight: 2.0,
+            }),
+            codes: vec![0.0, 0.0, 0.0],
+            other: Vec::new(),
+            k: 1,
+            threshold: 1.0,
+            calibration: NoveltyCalibration::default(),
+        };
+        let taught = vec![5.0f32, 5.0, 1.0];
+        assert!(m.score(&taught).unwrap() > 7.0);
+        m.add_codes(std::slice::from_ref(&taught)).unwrap();
+        assert_eq!(m.len(), 2);
+        assert_eq!(&m.codes[3..], &[5.0, 5.0, 2.0]);
+        assert_eq!(m.score(&taught).unwrap(), 0.0);
+        assert_eq!(
+            m.add_codes(&[vec![1.0]]),
+            Err(NoveltyError::Length { want: 3, got: 1 })
+        );
+        assert_eq!(m.len(), 2);
     }
 }

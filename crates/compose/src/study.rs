@@ -186,7 +186,7 @@ impl StudyConfig {
         }
     }
 
-    /// The turntable capture of every training and test view.
+    /// The capture of the training views: the upright turntable and the resting poses.
     pub fn capture(&self) -> CaptureSpec {
         CaptureSpec {
             resting: self.resting.clone(),
@@ -205,8 +205,9 @@ impl StudyConfig {
         }
     }
 
-    /// The capture of the distractors: the same sensors, a third of the turntable steps (their
-    /// views only calibrate a threshold).
+    /// The capture of the distractors: the same sensors and resting poses as the training
+    /// views, a third of the upright turntable steps (their views only calibrate a threshold):
+    /// half of a distractor's views are resting, a quarter of a training instance's.
     pub fn distractor_capture(&self) -> CaptureSpec {
         CaptureSpec {
             yaw_step_deg: 60.0,

@@ -35,6 +35,9 @@ pub enum TeachError {
     /// The new model could not classify its own views.
     #[error("checking the new model: {0}")]
     Check(#[source] gpsort_classify::ClassifyError),
+    /// The new views could not join the novelty model's codes.
+    #[error("adding the views to the novelty model: {0}")]
+    Novelty(#[source] crate::novelty::NoveltyError),
     /// Refitting failed.
     #[error("refitting the {what}: {source}")]
     Fit {
@@ -99,13 +102,14 @@ pub fn add_category(bundle: &Bundle, name: &str, codes: &[Vec<f32>]) -> Result<B
         ..SvmOptions::default()
     };
     let svm = training::fit_svm(&x2, &y2, &classes, &svm_opts).map_err(fit("SVM"))?;
-    let novelty = bundle.novelty.as_ref().map(|m| {
-        let mut m = (**m).clone();
-        for c in codes {
-            m.codes.extend_from_slice(c);
+    let novelty = match bundle.novelty.as_ref() {
+        Some(m) => {
+            let mut m = (**m).clone();
+            m.add_codes(codes).map_err(TeachError::Novelty)?;
+            Some(Arc::new(m))
         }
-        Arc::new(m)
-    });
+        None => None,
+    };
     Ok(Bundle {
         descriptors: bundle.descriptors.clone(),
         codebook: bundle.codebook.clone(),

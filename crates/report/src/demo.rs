@@ -627,8 +627,6 @@ fn recognition_section(
     Ok(())
 }
 
-/// How "unknown" was calibrated, and how the candidate novelty scores compared, on simulated
-/// held-out views only.
 /// What the training capture adds to the upright turntable, in words.
 fn resting_summary(resting: Option<&gpsort_world::capture::RestingViews>) -> String {
     match resting {
@@ -646,6 +644,8 @@ fn resting_summary(resting: Option<&gpsort_world::capture::RestingViews>) -> Str
     }
 }
 
+/// How "unknown" was calibrated, and how the candidate novelty scores compared, on simulated
+/// held-out views only.
 fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> {
     let Some(n) = &trained.bundle.novelty else {
         return Ok(());

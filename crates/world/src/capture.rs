@@ -657,7 +657,8 @@ mod tests {
             if v.drop.is_none() {
                 assert!((top - tall).abs() < 0.012, "upright top {top} vs {tall}");
             } else {
-                // On its side (a bottle stood on its cap topples too): as high as it is wide.
+                // On its side (this bottle, stood on its cap, topples too; some stay standing
+                // upside down): as high as it is wide.
                 assert!(
                     top < 0.6 * tall,
                     "view {i} of a drop: top {top}, height {tall}"

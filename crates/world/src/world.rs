@@ -625,7 +625,9 @@ impl World {
     }
 
     /// Turn a resting object about the vertical through the world origin by `yaw` from
-    /// `rest`, without physics (a turntable under an object lying as it came to rest).
+    /// `rest`, without physics (a turntable under an object lying as it came to rest). The
+    /// capture drops objects at the origin and they settle within centimetres of it; one that
+    /// rolled far would circle the origin, not turn in place.
     pub fn turn_from(&mut self, id: u32, rest: Pose, yaw: f32) -> Result<(), ActionError> {
         let body = self.body_on_table(id)?;
         let pose = Pose::from_rotation(Quat::from_rotation_z(yaw)) * rest;

@@ -4,7 +4,7 @@
 //!
 //! Every view is described as the demo describes its simulated views (FPFH on the demo's voxel
 //! grid, the demo's encoder, the shape above the table); the codebook is learnt from these
-//! views' descriptors (with `--with-sim`, also from the simulated turntable capture of the same
+//! views' descriptors (with `--with-sim`, also from the simulated training capture of the same
 //! categories, which then trains the classifiers too); the GP and the SVM are fitted; τ and the
 //! view model of the policies are calibrated by instance-grouped cross-validation, when there
 //! are enough instances for it.
@@ -37,7 +37,8 @@ pub struct Args {
     /// The model directory to write.
     #[arg(long)]
     out: PathBuf,
-    /// Also train on the simulated turntable capture of the same categories (the demo's).
+    /// Also train on the simulated training capture of the same categories (the demo's:
+    /// upright turntable and resting poses).
     #[arg(long)]
     with_sim: bool,
     /// The quick demo's smaller capture with --with-sim, and 12 rather than 30 simulated
@@ -130,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The demo's simulated turntable views of the categories of `classes` that the simulator
+/// The demo's simulated training views of the categories of `classes` that the simulator
 /// has, said on stderr.
 fn simulated_views(cfg: &StudyConfig, classes: &ClassMap) -> Result<Vec<ViewDescriptors>> {
     let sim = learn::simulated_views(cfg, classes, &Bars)?;
