@@ -143,6 +143,57 @@ fn dataset_captures_turntable_views_with_an_index_and_a_split() {
     }
 }
 
+/// `--resting N`: after each instance's upright views, N drops of four views each, marked in
+/// the index's `drop` column (empty for the upright views).
+#[test]
+fn dataset_adds_resting_views_marked_by_their_drop() {
+    let dir = tempfile::tempdir().unwrap();
+    gpsort()
+        .args([
+            "dataset",
+            "--procedural",
+            "1",
+            "--yaw-step",
+            "180",
+            "--resting",
+            "2",
+            "--seed",
+            "3",
+            "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(dir.path().join("index.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // 5 categories × 1 instance × (2 upright + 2 drops × 4 views), unless a drop rolled off.
+    assert!(
+        rows.len() <= 5 * 10 && rows.len() >= 5 * 6,
+        "{} rows",
+        rows.len()
+    );
+    for category in ["bottle", "milk_carton", "bowl", "mug", "juice_box"] {
+        let drops: Vec<&str> = rows
+            .iter()
+            .filter(|r| r[col("category")] == category)
+            .map(|r| r[col("drop")])
+            .collect();
+        assert_eq!(&drops[..2], ["", ""], "{category}: upright first");
+        assert!(
+            drops[2..].iter().all(|d| *d == "0" || *d == "1"),
+            "{category}: {drops:?}"
+        );
+        assert_eq!(drops.iter().filter(|d| **d == "0").count(), 4, "{category}");
+    }
+    for r in rows.iter().filter(|r| !r[col("drop")].is_empty()) {
+        let view = gpsort_cloud::io::read(&dir.path().join(r[col("file")])).unwrap();
+        assert!(view.valid_count() > 100, "{}", r[col("file")]);
+    }
+}
+
 #[test]
 fn dataset_reads_the_project_meshes_and_names_a_bad_one() {
     let dir = tempfile::tempdir().unwrap();

@@ -418,6 +418,8 @@ pub struct IndexRow {
     pub points: usize,
     /// Known or unknown instance.
     pub split: Split,
+    /// The drop the object lies as ([`RestingViews`]); empty when it stands upright.
+    pub drop: Option<usize>,
 }
 
 /// Write index rows as CSV with a header, atomically.
@@ -510,6 +512,7 @@ pub fn write_dataset(
                 elevation_deg: view.elevation_deg,
                 points: view.cloud.valid_count(),
                 split: split[&model.instance],
+                drop: view.drop,
             });
             on_view();
         })

@@ -1,11 +1,12 @@
 //! `gpsort dataset`: the paper's training capture in simulation — each object alone on the
 //! table, turned in 20° steps at one or more camera elevations, each view cut to the object's
-//! points and written as PCD, with an index CSV (file, category, instance, view, split).
+//! points and written as PCD, with an index CSV (file, category, instance, view, split, drop);
+//! with `--resting N`, also the object dropped N times and turned where it comes to rest.
 
 use std::path::PathBuf;
 
 use anyhow::bail;
-use gpsort_world::capture::{CaptureSpec, write_dataset};
+use gpsort_world::capture::{CaptureSpec, RestingViews, write_dataset};
 
 /// Arguments of `gpsort dataset`.
 #[derive(clap::Args)]
@@ -40,6 +41,11 @@ pub struct Args {
     /// `gpsort demo` trains (see docs/world.md).
     #[arg(long)]
     pub sensor_variety: bool,
+    /// Also drop each object this many times (on its side, every other drop upside down), let
+    /// it come to rest and turn it there in 90° steps at the middle of --elevations, as the
+    /// demo's training capture does with 3 (docs/world.md, "Resting poses").
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub resting: usize,
 }
 
 /// Run `gpsort dataset`.
@@ -59,6 +65,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         variety: args
             .sensor_variety
             .then(gpsort_world::capture::SensorVariety::default),
+        resting: (args.resting > 0).then(|| RestingViews {
+            drops: args.resting,
+            upside_down: true,
+            yaw_step_deg: gpsort_compose::study::RESTING_YAW_STEP_DEG,
+            elevation_deg: args.elevations.iter().sum::<f32>() / args.elevations.len() as f32,
+        }),
         ..CaptureSpec::default()
     };
     let bar = super::progress((lib.len() * spec.views_per_object()) as u64, "capturing");
