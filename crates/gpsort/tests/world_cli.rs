@@ -110,14 +110,10 @@ fn dataset_captures_turntable_views_with_an_index_and_a_split() {
         .arg(dir.path())
         .assert()
         .success();
-    // Our index has no quoted fields (ids and paths hold no commas), so a split suffices.
-    let text = std::fs::read_to_string(dir.path().join("index.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let Index { header, rows } = Index::read(dir.path());
     for col in ["file", "category", "instance", "view", "split"] {
         assert!(header.iter().any(|h| h == col), "{col} in {header:?}");
     }
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(
         rows.len(),
         5 * 2 * 3,
@@ -131,7 +127,7 @@ fn dataset_captures_turntable_views_with_an_index_and_a_split() {
         "one of the two instances of each category is held out"
     );
     for r in rows.iter().step_by(4) {
-        let view = gpsort_cloud::io::read(&dir.path().join(r[col("file")])).unwrap();
+        let view = gpsort_cloud::io::read(&dir.path().join(&r[col("file")])).unwrap();
         assert!(!view.is_organized());
         assert!(
             view.valid_count() > 300,
@@ -140,6 +136,27 @@ fn dataset_captures_turntable_views_with_an_index_and_a_split() {
             view.valid_count()
         );
         assert!(view.labels().unwrap().iter().all(|&l| l == 20));
+    }
+}
+
+/// A dataset's `index.csv`: its header and rows. Our index has no quoted fields (ids and
+/// paths hold no commas), so a split suffices.
+struct Index {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Index {
+    fn read(dir: &Path) -> Index {
+        let text = std::fs::read_to_string(dir.join("index.csv")).unwrap();
+        let mut lines = text
+            .lines()
+            .map(|l| l.split(',').map(String::from).collect());
+        let header = lines.next().unwrap();
+        Index {
+            header,
+            rows: lines.collect(),
+        }
     }
 }
 
@@ -164,11 +181,8 @@ fn dataset_adds_resting_views_marked_by_their_drop() {
         .arg(dir.path())
         .assert()
         .success();
-    let text = std::fs::read_to_string(dir.path().join("index.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let Index { header, rows } = Index::read(dir.path());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     // 5 categories × 1 instance × (2 upright + 2 drops × 4 views), unless a drop rolled off.
     assert!(
         rows.len() <= 5 * 10 && rows.len() >= 5 * 6,
@@ -179,7 +193,7 @@ fn dataset_adds_resting_views_marked_by_their_drop() {
         let drops: Vec<&str> = rows
             .iter()
             .filter(|r| r[col("category")] == category)
-            .map(|r| r[col("drop")])
+            .map(|r| r[col("drop")].as_str())
             .collect();
         assert_eq!(&drops[..2], ["", ""], "{category}: upright first");
         assert!(
@@ -189,7 +203,7 @@ fn dataset_adds_resting_views_marked_by_their_drop() {
         assert_eq!(drops.iter().filter(|d| **d == "0").count(), 4, "{category}");
     }
     for r in rows.iter().filter(|r| !r[col("drop")].is_empty()) {
-        let view = gpsort_cloud::io::read(&dir.path().join(r[col("file")])).unwrap();
+        let view = gpsort_cloud::io::read(&dir.path().join(&r[col("file")])).unwrap();
         assert!(view.valid_count() > 100, "{}", r[col("file")]);
     }
 }
