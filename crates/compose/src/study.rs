@@ -103,13 +103,7 @@ impl StudyConfig {
     /// The full study, or a quick first look.
     pub fn new(quick: bool, seed: u64, meshes: Option<PathBuf>) -> Self {
         let elevations = if quick { vec![30.0] } else { vec![20.0, 40.0] };
-        let resting = Some(RestingViews {
-            drops: 3,
-            upside_down: true,
-            yaw_step_deg: RESTING_YAW_STEP_DEG,
-            // Between the upright turntable's (jittered per view as they are).
-            elevation_deg: elevations.iter().sum::<f32>() / elevations.len() as f32,
-        });
+        let resting = Some(RestingViews::among(3, &elevations));
         StudyConfig {
             quick,
             seed,
@@ -220,10 +214,6 @@ impl StudyConfig {
         self.meshes.as_ref().map(|p| p.display().to_string())
     }
 }
-
-/// Turntable step around each resting pose of the training capture, degrees: four views per
-/// drop (a lying object's sides differ less with yaw than an upright one's do to the camera).
-pub const RESTING_YAW_STEP_DEG: f32 = 90.0;
 
 /// The objects of the study, split into seen and unseen instances.
 pub struct ObjectSet {

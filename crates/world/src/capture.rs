@@ -56,6 +56,22 @@ pub struct RestingViews {
 }
 
 impl RestingViews {
+    /// Turntable step around each resting pose of gpsort's captures, degrees: four views per
+    /// drop (a lying object's sides differ less with yaw than an upright one's do to the camera).
+    pub const YAW_STEP_DEG: f32 = 90.0;
+
+    /// `drops` drops, every other one upside down, turned in [`RestingViews::YAW_STEP_DEG`]
+    /// steps and seen from the mean of the upright turntable's `elevations_deg` (jittered per
+    /// view as those are).
+    pub fn among(drops: usize, elevations_deg: &[f32]) -> RestingViews {
+        RestingViews {
+            drops,
+            upside_down: true,
+            yaw_step_deg: Self::YAW_STEP_DEG,
+            elevation_deg: elevations_deg.iter().sum::<f32>() / elevations_deg.len().max(1) as f32,
+        }
+    }
+
     /// Turntable yaws around a resting pose, degrees.
     pub fn yaws_deg(&self) -> Vec<f32> {
         turntable(self.yaw_step_deg)

@@ -515,24 +515,6 @@ impl World {
         Ok(())
     }
 
-    fn set_still(&mut self, body: RigidBodyHandle, pose: Pose) {
-        let b = &mut self.physics.bodies[body];
-        b.set_position(pose, true);
-        b.set_linvel(Vec3::ZERO, true);
-        b.set_angvel(Vec3::ZERO, true);
-    }
-
-    /// The lowest z of object `id`'s hull points turned by `rotation` (model origin at 0).
-    fn lowest(&self, id: u32, rotation: Quat) -> f32 {
-        self.objects[id as usize]
-            .model
-            .hulls
-            .iter()
-            .flatten()
-            .map(|p| (rotation * Vec3::from_array(*p)).z)
-            .fold(f32::INFINITY, f32::min)
-    }
-
     /// The world bounds of a body's colliders.
     fn bounds(&self, body: RigidBodyHandle) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);

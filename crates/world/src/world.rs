@@ -129,16 +129,7 @@ impl WorldObject {
 
     /// The centre of the box around its collision hulls as it stands now, world frame.
     pub fn hull_centre(&self) -> [f32; 3] {
-        let (lo, hi) = self
-            .model
-            .hulls
-            .iter()
-            .flatten()
-            .map(|p| self.pose * Vec3::from_array(*p))
-            .fold(
-                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                |(lo, hi), p| (lo.min(p), hi.max(p)),
-            );
+        let (lo, hi) = hull_bounds(&self.model, self.pose);
         if lo.is_finite() && hi.is_finite() {
             ((lo + hi) * 0.5).to_array()
         } else {
@@ -524,10 +515,7 @@ impl World {
             return Ok(None);
         };
         let pose = upright(x, y, yaw);
-        let b = &mut self.physics.bodies[body];
-        b.set_position(pose, true);
-        b.set_linvel(Vec3::ZERO, true);
-        b.set_angvel(Vec3::ZERO, true);
+        self.set_still(body, pose);
         self.physics.wake_up_all(true);
         let settle = self.settle();
         let position = self.objects[id as usize].pose.translation.to_array();
@@ -606,19 +594,10 @@ impl World {
         rotation: Quat,
     ) -> Result<SettleReport, ActionError> {
         let body = self.body_on_table(id)?;
-        let lowest = self.objects[id as usize]
-            .model
-            .hulls
-            .iter()
-            .flatten()
-            .map(|p| (rotation * Vec3::from_array(*p)).z)
-            .fold(f32::INFINITY, f32::min);
+        let lowest = self.lowest(id, rotation);
         let lowest = if lowest.is_finite() { lowest } else { 0.0 };
         let pose = Pose::from_parts(Vec3::new(x, y, 0.003 - lowest), rotation);
-        let b = &mut self.physics.bodies[body];
-        b.set_position(pose, true);
-        b.set_linvel(Vec3::ZERO, true);
-        b.set_angvel(Vec3::ZERO, true);
+        self.set_still(body, pose);
         self.objects[id as usize].pose = pose;
         self.physics.wake_up_all(true);
         Ok(self.settle())
@@ -634,6 +613,24 @@ impl World {
         self.physics.bodies[body].set_position(pose, false);
         self.objects[id as usize].pose = pose;
         Ok(())
+    }
+
+    /// Put a body at `pose`, at rest.
+    pub(crate) fn set_still(&mut self, body: RigidBodyHandle, pose: Pose) {
+        let b = &mut self.physics.bodies[body];
+        b.set_position(pose, true);
+        b.set_linvel(Vec3::ZERO, true);
+        b.set_angvel(Vec3::ZERO, true);
+    }
+
+    /// The lowest z of object `id`'s hull points turned by `rotation` (model origin at 0).
+    pub(crate) fn lowest(&self, id: u32, rotation: Quat) -> f32 {
+        hull_bounds(
+            &self.objects[id as usize].model,
+            Pose::from_rotation(rotation),
+        )
+        .0
+        .z
     }
 
     /// Step physics until every object rests (or the time limit); objects that leave the
@@ -749,6 +746,20 @@ impl World {
             .filter_map(|o| o.body.map(|b| (o.id, self.footprint(b))))
             .collect()
     }
+}
+
+/// The box around `model`'s collision hull points placed at `pose`: its lowest and highest
+/// corners (infinite for a model without hull points).
+fn hull_bounds(model: &ObjectModel, pose: Pose) -> (Vec3, Vec3) {
+    model
+        .hulls
+        .iter()
+        .flatten()
+        .map(|p| pose * Vec3::from_array(*p))
+        .fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        )
 }
 
 /// The camera placement of [`World::default_camera`].
@@ -890,19 +901,7 @@ fn heap(models: &[Arc<ObjectModel>], table: &TableSpec, rng: &mut ChaCha8Rng) ->
             Quat::from_rotation_x(rng.random_range(-0.15..0.15f32))
         };
         let rot = yaw * tilt;
-        // Bounds of the rotated hull points.
-        let pts: Vec<Vec3> = m
-            .hulls
-            .iter()
-            .flatten()
-            .map(|p| rot * Vec3::from_array(*p))
-            .collect();
-        let lo = pts
-            .iter()
-            .fold(Vec3::splat(f32::INFINITY), |a, p| a.min(*p));
-        let hi = pts
-            .iter()
-            .fold(Vec3::splat(f32::NEG_INFINITY), |a, p| a.max(*p));
+        let (lo, hi) = hull_bounds(m, Pose::from_rotation(rot));
         let r = 0.5 * (hi.x - lo.x).max(hi.y - lo.y);
         let a = rng.random_range(0.0..std::f32::consts::TAU);
         let d = spread * rng.random::<f32>().sqrt();

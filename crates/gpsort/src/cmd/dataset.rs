@@ -65,12 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         variety: args
             .sensor_variety
             .then(gpsort_world::capture::SensorVariety::default),
-        resting: (args.resting > 0).then(|| RestingViews {
-            drops: args.resting,
-            upside_down: true,
-            yaw_step_deg: gpsort_compose::study::RESTING_YAW_STEP_DEG,
-            elevation_deg: args.elevations.iter().sum::<f32>() / args.elevations.len() as f32,
-        }),
+        resting: (args.resting > 0).then(|| RestingViews::among(args.resting, &args.elevations)),
         ..CaptureSpec::default()
     };
     let bar = super::progress((lib.len() * spec.views_per_object()) as u64, "capturing");
