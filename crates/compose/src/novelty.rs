@@ -21,6 +21,8 @@
 //! Codes are compared by brute force: with 250–300 dimensions a k-d tree visits nearly every
 //! leaf anyway, and one query against ~1500 training codes is ≈ 0.4 M multiply-adds.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
 
 /// The numbers of neighbours whose distances may be averaged; calibration keeps the one whose
@@ -53,6 +55,14 @@ impl ShapeWeight {
             .enumerate()
             .map(|(i, &v)| if i >= self.from { v * self.weight } else { v })
             .collect()
+    }
+}
+
+/// `code` as a model with shape weight `w` compares it: weighted, or as it is.
+fn weighted<'a>(w: &Option<ShapeWeight>, code: &'a [f32]) -> Cow<'a, [f32]> {
+    match w {
+        Some(w) => Cow::Owned(w.apply(code)),
+        None => Cow::Borrowed(code),
     }
 }
 
@@ -247,14 +257,8 @@ impl NoveltyModel {
                 got: code.len(),
             });
         }
-        let weighted;
-        let code = match &self.shape {
-            Some(w) => {
-                weighted = w.apply(code);
-                &weighted[..]
-            }
-            None => code,
-        };
+        let code = weighted(&self.shape, code);
+        let code = &code[..];
         let near = knn_score(&self.codes, self.dim, self.k, code, |_| false);
         Ok(match self.method {
             Method::Distance => near,
@@ -275,10 +279,7 @@ impl NoveltyModel {
             });
         }
         for c in codes {
-            match &self.shape {
-                Some(w) => self.codes.extend(w.apply(c)),
-                None => self.codes.extend_from_slice(c),
-            }
+            self.codes.extend_from_slice(&weighted(&self.shape, c));
         }
         Ok(())
     }
@@ -485,12 +486,9 @@ pub fn calibrate(
         _ => vec![None],
     };
     let weigh = |rows: &[Vec<f32>], w: &Option<ShapeWeight>| -> Vec<Vec<f32>> {
-        match w {
-            Some(w) => rows.iter().map(|c| w.apply(c)).collect(),
-            None => rows.to_vec(),
-        }
+        rows.iter().map(|c| weighted(w, c).into_owned()).collect()
     };
-    let mut best: Option<(Option<ShapeWeight>, Tried)> = None;
+    let mut best: Option<Kept> = None;
     let mut by_weight = Vec::new();
     let mut last_error = None;
     for w in &weights {
@@ -507,15 +505,24 @@ pub fn calibrate(
         }
         if best
             .as_ref()
-            .is_none_or(|(_, b)| tried.calibration.auroc > b.calibration.auroc)
+            .is_none_or(|b| tried.calibration.auroc > b.tried.calibration.auroc)
         {
-            best = Some((*w, tried));
+            best = Some(Kept {
+                shape: *w,
+                tried,
+                codes: wc,
+                distractors: wd,
+            });
         }
     }
-    let (shape, tried) = best.ok_or_else(|| last_error.expect("at least one weight was tried"))?;
+    let Kept {
+        shape,
+        tried,
+        codes: wc,
+        distractors: wd,
+    } = best.ok_or_else(|| last_error.expect("at least one weight was tried"))?;
     let mut calibration = tried.calibration;
     calibration.auroc_by_shape_weight = by_weight;
-    let (wc, wd) = (weigh(codes, &shape), weigh(distractors, &shape));
     Ok(NoveltyModel {
         method: tried.method,
         dim,
@@ -551,6 +558,14 @@ fn neighbour_counts(fold: &[usize], ks: &[usize]) -> Result<Vec<usize>, NoveltyE
         ));
     }
     Ok(ks)
+}
+
+/// The shape weight kept so far, its calibration, and the codes it weighted (the model's).
+struct Kept {
+    shape: Option<ShapeWeight>,
+    tried: Tried,
+    codes: Vec<Vec<f32>>,
+    distractors: Vec<Vec<f32>>,
 }
 
 /// The best method and number of neighbours for codes already weighted.
