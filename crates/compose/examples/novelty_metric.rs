@@ -22,6 +22,7 @@ use gpsort_compose::labelled;
 use gpsort_compose::novelty::{self, Method};
 use gpsort_compose::pipeline::Describer;
 use gpsort_compose::progress::Quiet;
+use gpsort_compose::study::code_rows;
 use gpsort_compose::study::{self, CALIBRATION_FOLDS, StudyConfig};
 use gpsort_compose::training;
 
@@ -30,12 +31,6 @@ use gpsort_compose::training;
 const K: usize = 5;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
-
-fn rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
-    (0..x.nrows())
-        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
-        .collect()
-}
 
 /// Per-dimension variance of the group means (between) and mean variance inside the groups
 /// (within), groups given by `group`.
@@ -132,13 +127,13 @@ fn main() -> Res<()> {
     let views = study::describe(&cfg, &set, &Quiet)?;
     let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
     let shape = views.descriptors.shape;
-    let xtr = rows(&training::codes(
+    let xtr = code_rows(&training::codes(
         &views.train,
         &codebook,
         cfg.encoder,
         shape,
     )?);
-    let xd = rows(&training::codes(
+    let xd = code_rows(&training::codes(
         &views.distractors,
         &codebook,
         cfg.encoder,
@@ -166,7 +161,7 @@ fn main() -> Res<()> {
         ));
     }
     if let Some(path) = &dump {
-        let xte = rows(&training::codes(
+        let xte = code_rows(&training::codes(
             &views.test,
             &codebook,
             cfg.encoder,

@@ -14,6 +14,7 @@ use std::sync::Arc;
 
 use gpsort_classify::{ClassMap, Classifier, GpOptions, Mat, SvmOptions};
 use gpsort_compose::bundle::Bundle;
+use gpsort_compose::study::code_rows;
 use gpsort_compose::teach::add_category;
 use gpsort_compose::training::{self, DescriptorSpec, ViewDescriptors};
 use gpsort_features::{Encoder, KMeansParams};
@@ -42,12 +43,6 @@ fn describe(
     training::describe_views(models, &capture, spec, seed, || {})
         .expect("capture")
         .0
-}
-
-fn rows(x: &Mat<f64>) -> Vec<Vec<f32>> {
-    (0..x.nrows())
-        .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
-        .collect()
 }
 
 /// Per instance: (is it of the taught category, views right, views).
@@ -177,7 +172,7 @@ fn main() {
         let teacher = instances(held, 11..12);
         for (ki, &k) in TEACH_VIEWS.iter().enumerate() {
             let shown = describe(&teacher, 360.0 / k as f32, &spec, seed ^ 0x7eac);
-            let codes = rows(&code(&shown));
+            let codes = code_rows(&code(&shown));
             let taught = add_category(&base, held.name(), &codes).expect("teach");
             let s = score(&taught, &test, &xt, held.name());
             taught_all[ki].extend(s.iter().filter(|e| e.0).copied());

@@ -251,6 +251,28 @@ fn check_codes(codes: &[Vec<f32>]) -> Result<usize, NoveltyError> {
 impl NoveltyModel {
     /// The raw score of `code`: mean distance to its `k` nearest training codes.
     pub fn score(&self, code: &[f32]) -> Result<f64, NoveltyError> {
+        self.score_without(code, |_| false, |_| false)
+    }
+
+    /// The novelty of `code` ([`NoveltyModel::novelty`]) as if the training codes `skip`
+    /// names and the distractor codes `skip_other` names (by row, in the order they were
+    /// calibrated) had never been stored: with a fold's rows skipped, how the model judges an
+    /// object of an instance it never saw, as the calibration's held-out folds do.
+    pub fn novelty_without(
+        &self,
+        code: &[f32],
+        skip: impl Fn(usize) -> bool,
+        skip_other: impl Fn(usize) -> bool,
+    ) -> Result<f64, NoveltyError> {
+        Ok(self.score_without(code, skip, skip_other)? / self.threshold)
+    }
+
+    fn score_without(
+        &self,
+        code: &[f32],
+        skip: impl Fn(usize) -> bool,
+        skip_other: impl Fn(usize) -> bool,
+    ) -> Result<f64, NoveltyError> {
         if code.len() != self.dim {
             return Err(NoveltyError::Length {
                 want: self.dim,
@@ -259,12 +281,12 @@ impl NoveltyModel {
         }
         let code = weighted(&self.shape, code);
         let code = &code[..];
-        let near = knn_score(&self.codes, self.dim, self.k, code, |_| false);
+        let near = knn_score(&self.codes, self.dim, self.k, code, skip);
         Ok(match self.method {
             Method::Distance => near,
             Method::Ratio => ratio(
                 near,
-                knn_score(&self.other, self.dim, self.k, code, |_| false),
+                knn_score(&self.other, self.dim, self.k, code, skip_other),
             ),
         })
     }
@@ -890,5 +912,36 @@ mod tests {
             Err(NoveltyError::Length { want: 3, got: 1 })
         );
         assert_eq!(m.len(), 2);
+    }
+
+    #[test]
+    fn held_out_novelty_skips_the_rows_it_is_told_to() {
+        // Training codes at 0, 1 and 10 (one value each), distractor codes at 4 and 20.
+        let m = NoveltyModel {
+            method: Method::Ratio,
+            dim: 1,
+            shape: None,
+            codes: vec![0.0, 1.0, 10.0],
+            other: vec![4.0, 20.0],
+            k: 1,
+            threshold: 2.0,
+            calibration: NoveltyCalibration::default(),
+        };
+        let q = [1.0f32];
+        // Nothing skipped: the score itself, over the threshold (0 / 3 on a training code).
+        let none = m.novelty_without(&q, |_| false, |_| false).unwrap();
+        assert_eq!(none, m.novelty(&q).unwrap());
+        assert_eq!(none, 0.0);
+        // The code it sits on skipped: nearest training code 0 (distance 1), nearest
+        // distractor 4 (distance 3) → ratio 1/3, novelty 1/6.
+        let held = m.novelty_without(&q, |i| i == 1, |_| false).unwrap();
+        assert!((held - 1.0 / 6.0).abs() < 1e-12, "{held}");
+        // Its nearest distractor skipped too: 1 / 19, over 2.
+        let both = m.novelty_without(&q, |i| i == 1, |j| j == 0).unwrap();
+        assert!((both - 1.0 / 38.0).abs() < 1e-12, "{both}");
+        assert!(matches!(
+            m.novelty_without(&[1.0, 2.0], |_| false, |_| false),
+            Err(NoveltyError::Length { want: 1, got: 2 })
+        ));
     }
 }

@@ -6,6 +6,7 @@
 //! Everything here is seeded by [`StudyConfig::seed`]; long stages report through a
 //! [`Progress`], and failures say which stage failed ([`StudyError`]).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -435,26 +436,44 @@ pub fn calibration_scenes(quick: bool) -> usize {
     if quick { 4 } else { 8 }
 }
 
-/// The objects of cluttered scenes built from `known` instances, segmented and described as
-/// the sorting loop sees them, each with the class and instance it mostly covers. Scene seeds
-/// are `seed · 10000 + 5000 + s`, apart from the sorting experiment's.
-pub fn clutter_views(
-    known: &[Arc<ObjectModel>],
+/// One segmented object of a simulated scene, as the sorting loop sees it, with the world
+/// object it mostly covers.
+#[derive(Clone, Debug)]
+pub struct SceneObject {
+    /// Its code.
+    pub code: Vec<f32>,
+    /// The category of the world object it mostly covers (a class name or
+    /// [`gpsort_world::distractors::OTHER`]).
+    pub category: String,
+    /// That object's instance id.
+    pub instance: String,
+    /// Its distance to the nearest other segment, metres, up to
+    /// [`gpsort_sort::clearance::CLEARANCE_CAP`].
+    pub clearance: f32,
+}
+
+/// The segmented, described objects of `scenes` scenes of `condition` built from `objects`,
+/// seeds `seed · 10000 + stream + s`. Segments too small to describe, or that cover no world
+/// object, are left out.
+pub fn scene_objects(
+    condition: &Condition,
+    objects: &[Arc<ObjectModel>],
     describer: &Describer,
     scenes: usize,
     seed: u64,
-) -> Result<Vec<SceneView>> {
+    stream: u64,
+) -> Result<Vec<SceneObject>> {
     let names = classes();
     let mut out = Vec::new();
     for s in 0..scenes as u64 {
-        let world = scene(&CONDITIONS[1], known, seed * 10_000 + 5_000 + s)?;
+        let world = scene(condition, objects, seed * 10_000 + stream + s)?;
         let camera = world.default_camera();
         let mut table = SimTable::new(world, camera, names.names.clone());
-        let cloud = table.observe().map_err(at("calibration scene"))?;
+        let cloud = table.observe().map_err(at("scene"))?;
         let params = gpsort_segment::Params::default();
-        let (_, objects) = describe_scene(&cloud, &params, describer, MIN_OBJECT_POINTS)
-            .map_err(at("calibration scene"))?;
-        for o in objects {
+        let (_, found) =
+            describe_scene(&cloud, &params, describer, MIN_OBJECT_POINTS).map_err(at("scene"))?;
+        for o in found {
             let Some(code) = o.code else { continue };
             let probe = Detection {
                 pixels: o.pixels,
@@ -466,17 +485,40 @@ pub fn clutter_views(
                 continue;
             };
             let model = &table.world().objects()[key as usize].model;
-            if let Some(truth) = names.index(&model.category) {
-                out.push(SceneView {
-                    code,
-                    truth,
-                    instance: model.instance.clone(),
-                    clearance: o.clearance,
-                });
-            }
+            out.push(SceneObject {
+                code,
+                category: model.category.clone(),
+                instance: model.instance.clone(),
+                clearance: o.clearance,
+            });
         }
     }
     Ok(out)
+}
+
+/// The objects of scenes of `condition` built from `known` instances ([`scene_objects`],
+/// seeds `seed · 10000 + 5000 + s`, apart from the sorting experiment's), each with its class.
+pub fn scene_views(
+    condition: &Condition,
+    known: &[Arc<ObjectModel>],
+    describer: &Describer,
+    scenes: usize,
+    seed: u64,
+) -> Result<Vec<SceneView>> {
+    let names = classes();
+    Ok(
+        scene_objects(condition, known, describer, scenes, seed, 5_000)?
+            .into_iter()
+            .filter_map(|o| {
+                Some(SceneView {
+                    truth: names.index(&o.category)?,
+                    code: o.code,
+                    instance: o.instance,
+                    clearance: o.clearance,
+                })
+            })
+            .collect(),
+    )
 }
 
 /// Calibrate both classifiers for the policies: instance-grouped cross-validation on the
@@ -616,10 +658,131 @@ pub struct NoveltyComparison {
     pub gp_variance: f64,
     /// One minus the GP's largest class probability.
     pub gp_confidence: f64,
+    /// The kept score on the objects of cluttered scenes (`None` without calibration scenes).
+    pub scenes: Option<SceneNovelty>,
+}
+
+/// "Unknown" among other objects: the calibrated novelty of the segmented objects of scenes,
+/// held out as the calibration holds views out ([`scene_novelty`]), counted apart for objects
+/// that stand clear of their neighbours and objects that touch one: a segment pressed against
+/// another is often a part of its object, or two objects, and its code may be like neither a
+/// whole object nor a distractor.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneNovelty {
+    /// Objects at least [`gpsort_sort::policy::CLEAR_GAP`] from every other segment.
+    pub clear: UnknownCounts,
+    /// Objects nearer another segment than that.
+    pub touching: UnknownCounts,
+    /// Area under the ROC curve of the score, distractors against in-class objects, all of
+    /// them.
+    pub auroc: f64,
+}
+
+/// How many in-class objects and distractors were scored, and how many of each called unknown.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct UnknownCounts {
+    /// In-class objects scored.
+    pub in_class: usize,
+    /// Of them, called unknown.
+    pub in_class_unknown: usize,
+    /// Distractors scored.
+    pub distractors: usize,
+    /// Of them, called unknown.
+    pub distractors_unknown: usize,
+}
+
+impl SceneNovelty {
+    /// The counts an object `clearance` metres from every other segment goes to.
+    fn side(&mut self, clearance: f32) -> &mut UnknownCounts {
+        if clearance >= gpsort_sort::policy::CLEAR_GAP {
+            &mut self.clear
+        } else {
+            &mut self.touching
+        }
+    }
+}
+
+/// The distractors among the segmented objects of `scenes` scenes of `condition` where the
+/// distractors of `set` lie among its known instances (seeds `seed · 10000 + 7000 + s`).
+pub fn distractors_in_scenes(
+    condition: &Condition,
+    set: &ObjectSet,
+    describer: &Describer,
+    scenes: usize,
+    seed: u64,
+) -> Result<Vec<SceneObject>> {
+    let names = classes();
+    let mixed: Vec<Arc<ObjectModel>> = set.known.iter().chain(&set.distractors).cloned().collect();
+    Ok(
+        scene_objects(condition, &mixed, describer, scenes, seed, 7_000)?
+            .into_iter()
+            .filter(|o| names.index(&o.category).is_none())
+            .collect(),
+    )
+}
+
+/// The calibrated novelty of scene objects, each held out as [`novelty::calibrate`] holds a
+/// view out: scored without the training and distractor codes of its fold — an in-class
+/// object's instance fold (`views`, whose codes in this order made `model`), a distractor's
+/// kind fold (`distractor_views`, likewise) —, counted apart for objects standing clear and
+/// objects touching another. Objects of an instance or kind `model` was not calibrated on
+/// are left out.
+pub fn scene_novelty(
+    model: &NoveltyModel,
+    views: &[ViewDescriptors],
+    distractor_views: &[ViewDescriptors],
+    in_class: &[SceneView],
+    distractors: &[SceneObject],
+) -> Result<SceneNovelty> {
+    let fold = calibrate::instance_folds(views, CALIBRATION_FOLDS);
+    let dfold = distractor_folds(distractor_views);
+    let instance_fold: HashMap<&str, usize> = views
+        .iter()
+        .zip(&fold)
+        .map(|(v, &f)| (v.instance.as_str(), f))
+        .collect();
+    let group_fold: HashMap<&str, usize> = distractor_views
+        .iter()
+        .zip(&dfold)
+        .map(|(v, &f)| (distractor_group(&v.instance), f))
+        .collect();
+    let held_out = |code: &[f32], f: usize| {
+        model
+            .novelty_without(
+                code,
+                |i| fold.get(i) == Some(&f),
+                |j| dfold.get(j) == Some(&f),
+            )
+            .map_err(at("scene novelty"))
+    };
+    let mut out = SceneNovelty::default();
+    let (mut in_scores, mut d_scores) = (Vec::new(), Vec::new());
+    for v in in_class {
+        let Some(&f) = instance_fold.get(v.instance.as_str()) else {
+            continue;
+        };
+        let n = held_out(&v.code, f)?;
+        let counts = out.side(v.clearance);
+        counts.in_class += 1;
+        counts.in_class_unknown += usize::from(n > 1.0);
+        in_scores.push(n);
+    }
+    for o in distractors {
+        let Some(&f) = group_fold.get(distractor_group(&o.instance)) else {
+            continue;
+        };
+        let n = held_out(&o.code, f)?;
+        let counts = out.side(o.clearance);
+        counts.distractors += 1;
+        counts.distractors_unknown += usize::from(n > 1.0);
+        d_scores.push(n);
+    }
+    out.auroc = novelty::auroc(&in_scores, &d_scores);
+    Ok(out)
 }
 
 /// The rows of a code matrix.
-fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
+pub fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
     (0..x.nrows())
         .map(|i| (0..x.ncols()).map(|j| x[(i, j)] as f32).collect())
         .collect()
@@ -635,8 +798,7 @@ fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
 /// instance.
 pub fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
     fn group(v: &ViewDescriptors) -> &str {
-        gpsort_world::distractors::Kind::of_instance(&v.instance)
-            .map_or(v.instance.as_str(), |k| k.name())
+        distractor_group(&v.instance)
     }
     let mut groups: Vec<&str> = Vec::new();
     for v in distractor_views {
@@ -648,6 +810,12 @@ pub fn distractor_folds(distractor_views: &[ViewDescriptors]) -> Vec<usize> {
         .iter()
         .map(|v| groups.iter().position(|g| *g == group(v)).unwrap_or(0) % CALIBRATION_FOLDS)
         .collect()
+}
+
+/// What a distractor instance is dealt to a fold with: its kind's name, or the instance id
+/// when it names no kind.
+fn distractor_group(instance: &str) -> &str {
+    gpsort_world::distractors::Kind::of_instance(instance).map_or(instance, |k| k.name())
 }
 
 /// The novelty model of training codes `x` (one row per view of `views`), its threshold from
@@ -721,6 +889,7 @@ fn calibrate_novelty(
         chosen: model.method,
         gp_variance: novelty::auroc(&in_var, &d_var),
         gp_confidence: novelty::auroc(&in_conf, &d_conf),
+        scenes: None,
     };
     Ok((model, comparison))
 }
@@ -731,7 +900,7 @@ const MIN_CLUTTER_VIEWS: usize = 30;
 /// Learn the codebook and both classifiers on the training views; evaluate on the test views.
 pub fn train(
     cfg: &StudyConfig,
-    known: &[Arc<ObjectModel>],
+    set: &ObjectSet,
     views: &Views,
     encoder: Encoder,
     k: usize,
@@ -765,7 +934,14 @@ pub fn train(
         encoder,
         novelty: None,
     };
-    let clutter = clutter_views(known, &describer, calibration_scenes(cfg.quick), cfg.seed)?;
+    let known = &set.known;
+    let clutter = scene_views(
+        &CONDITIONS[1],
+        known,
+        &describer,
+        calibration_scenes(cfg.quick),
+        cfg.seed,
+    )?;
     let (calibration, gp_cv) = calibrate_policies(
         &xtr,
         &ytr,
@@ -778,8 +954,19 @@ pub fn train(
     )?;
     let xd =
         training::codes(&views.distractors, &codebook, encoder, shape).map_err(at("encoding"))?;
-    let (novelty, novelty_methods) =
+    let (novelty, mut novelty_methods) =
         calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, shape, &gp_cv)?;
+    if !clutter.is_empty() {
+        let scenes = calibration_scenes(cfg.quick);
+        let distractors = distractors_in_scenes(&CONDITIONS[1], set, &describer, scenes, cfg.seed)?;
+        novelty_methods.scenes = Some(scene_novelty(
+            &novelty,
+            &views.train,
+            &views.distractors,
+            &clutter,
+            &distractors,
+        )?);
+    }
     let calibration_took = t.elapsed();
     let mut known_ids: Vec<String> = known.iter().map(|m| m.instance.clone()).collect();
     known_ids.sort();
@@ -1068,6 +1255,66 @@ mod tests {
         );
         let bad = policies(&["greedy".to_string()], None, 5).unwrap_err();
         assert!(matches!(bad, StudyError::Policy(_)), "{bad}");
+    }
+
+    #[test]
+    fn scene_objects_are_scored_without_their_fold_and_counted_by_clearance() {
+        // Instance folds: bottles b0..b3 → 0..3, mugs m0..m3 → 0..3. Every training code is
+        // 5 but b0's, which is 0.
+        let views: Vec<ViewDescriptors> = ["b0", "b1", "b2", "b3", "m0", "m1", "m2", "m3"]
+            .iter()
+            .map(|i| view(if i.starts_with('b') { "bottle" } else { "mug" }, i))
+            .collect();
+        let distractor_views = [view("other", "other/can/1"), view("other", "other/fruit/2")];
+        let model = NoveltyModel {
+            method: novelty::Method::Distance,
+            dim: 1,
+            shape: None,
+            codes: vec![0.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0],
+            other: Vec::new(),
+            k: 1,
+            threshold: 2.0,
+            calibration: Default::default(),
+        };
+        let seen = |code: f32, instance: &str, clearance: f32| SceneView {
+            code: vec![code],
+            truth: 0,
+            instance: instance.into(),
+            clearance,
+        };
+        let other = |code: f32, instance: &str, clearance: f32| SceneObject {
+            code: vec![code],
+            category: "other".into(),
+            instance: instance.into(),
+            clearance,
+        };
+        let in_class = [
+            // On b0's own code, but b0's fold is held out: 5 away, novelty 2.5.
+            seen(0.0, "b0", 0.05),
+            // m1 held out, the others of its class still at 5: novelty 0.
+            seen(5.0, "m1", 0.0),
+            // An instance the model never had: left out.
+            seen(0.0, "bowl/x", 0.05),
+        ];
+        let distractors = [
+            // A can (fold 0) on the training codes: novelty 0.
+            other(5.0, "other/can/9", 0.001),
+            // A fruit (fold 1) far from them: novelty 7.5.
+            other(20.0, "other/fruit/3", 0.05),
+            // A kind the calibration never had: left out.
+            other(20.0, "other/ball/4", 0.05),
+        ];
+        let sc = scene_novelty(&model, &views, &distractor_views, &in_class, &distractors).unwrap();
+        let counts = |i, iu, d, du| UnknownCounts {
+            in_class: i,
+            in_class_unknown: iu,
+            distractors: d,
+            distractors_unknown: du,
+        };
+        assert_eq!(sc.clear, counts(1, 1, 1, 1));
+        assert_eq!(sc.touching, counts(1, 0, 1, 0));
+        // In-class scores 2.5 and 0, distractors 0 and 7.5: 2.5 of 4 pairs ordered right.
+        assert!((sc.auroc - 0.625).abs() < 1e-12, "{}", sc.auroc);
     }
 
     #[test]

@@ -114,14 +114,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
         views.skipped,
         views.took
     );
-    let trained = study::train(
-        &cfg,
-        &set.known,
-        &views,
-        cfg.encoder,
-        cfg.codebook_k,
-        progress,
-    )?;
+    let trained = study::train(&cfg, &set, &views, cfg.encoder, cfg.codebook_k, progress)?;
     say!(
         progress,
         "recognition on unseen instances: GP {}, SVM {}",
@@ -146,6 +139,22 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
             trained.novelty_methods.chosen,
             n.k,
             shape_weight_words(n.shape)
+        );
+    }
+    if let Some(sc) = &trained.novelty_methods.scenes {
+        say!(
+            progress,
+            "novelty among other objects (simulated, cluttered scenes, held out): standing clear {}/{} in-class and {}/{} distractors unknown; \
+             touching another {}/{} and {}/{}; AUROC {:.3}",
+            sc.clear.in_class_unknown,
+            sc.clear.in_class,
+            sc.clear.distractors_unknown,
+            sc.clear.distractors,
+            sc.touching.in_class_unknown,
+            sc.touching.in_class,
+            sc.touching.distractors_unknown,
+            sc.touching.distractors,
+            sc.auroc
         );
     }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
@@ -685,7 +694,41 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
         share(c.distractors_unknown, c.distractors),
         c.distractors.to_string(),
     ]);
+    let scenes = trained.novelty_methods.scenes.as_ref();
+    if let Some(sc) = scenes {
+        for (counts, where_) in [
+            (&sc.clear, "standing clear of the others"),
+            (&sc.touching, "touching another"),
+        ] {
+            t.row(&[
+                format!("in-class objects of cluttered scenes, {where_}"),
+                share(counts.in_class_unknown, counts.in_class),
+                counts.in_class.to_string(),
+            ]);
+            t.row(&[
+                format!("distractors in cluttered scenes, {where_}"),
+                share(counts.distractors_unknown, counts.distractors),
+                counts.distractors.to_string(),
+            ]);
+        }
+    }
     report.table(t)?;
+    if let Some(sc) = scenes {
+        report.paragraph(&format!(
+            "Among other objects the same score has AUROC {:.3} over the scenes' objects (turntable \
+             views: {:.3}). An object is \"standing clear\" {:.1} cm or more from every other \
+             segment; a segment pressed against another is often part of its object, or two \
+             objects. The scenes' in-class objects are of training instances, each scored \
+             without the training codes of its instance's fold; the distractors lie among \
+             training instances in scenes of their own, each scored without those of its kind's \
+             fold. The live sorting loop, with a policy that may bin from a first look, moves an \
+             object it calls unknown while it touches another for a look standing clear before \
+             it bins it as unknown.",
+            sc.auroc,
+            c.auroc,
+            100.0 * gpsort_sort::policy::CLEAR_GAP
+        ));
+    }
     let mut t = Table::new(
         "novelty-methods",
         "Candidate novelty scores: area under the ROC curve, distractors against in-class views (simulated, held out)",

@@ -43,6 +43,7 @@ impl Detection {
             novelty: self.belief.novelty,
             described: self.belief.views > 0,
             latent_variance: self.belief.latent_var,
+            clearance: self.clearance,
             called: self.belief.called(),
             best,
             most_like: classes.get(best).cloned().unwrap_or_default(),
@@ -83,6 +84,11 @@ pub struct Summary {
     pub described: bool,
     /// The classifier's latent predictive variance, when it has one.
     pub latent_variance: Option<f64>,
+    /// Distance to the nearest other segmented object, metres, capped
+    /// ([`Detection::clearance`]). Under [`CLEAR_GAP`](crate::policy::CLEAR_GAP) the object
+    /// touches another, and its segment may be a part of it or two objects: its class and its
+    /// novelty are then weaker evidence than for an object standing clear.
+    pub clearance: f32,
     /// The index of the class it is called, `None` for unknown (not serialised, nor are the
     /// next two: `class` and the probabilities say them).
     #[serde(skip)]
@@ -180,7 +186,7 @@ mod tests {
         assert!(!s[2].described && !s[2].is_called());
         assert_eq!(s[2].label(), "unknown");
         // The JSON keeps classify's field order and leaves the derived fields out.
-        const SERIALISED: [&str; 9] = [
+        const SERIALISED: [&str; 10] = [
             "id",
             "points",
             "centroid",
@@ -190,6 +196,7 @@ mod tests {
             "novelty",
             "described",
             "latent_variance",
+            "clearance",
         ];
         const DERIVED: [&str; 3] = ["called", "best", "most_like"];
         let json = serde_json::to_string(&s[1]).unwrap();

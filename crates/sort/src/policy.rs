@@ -316,6 +316,19 @@ impl Policy {
             .find(|t| t.id == track)
             .expect("policies choose existing tracks");
         if self.bin_unknown && matches!(bin, Bin::Class(_)) && t.fused.is_unknown() {
+            // Among other objects "unknown" means little (a segment pressed against another is
+            // often a part of its object, or two objects; docs/classify.md, "Unknown in a
+            // heap"): an object only ever seen touching another gets a look standing clear
+            // before it goes to the unknown bin.
+            if !t.seen_clear(self.clear_gap) && self.can_move(t, may_move) {
+                return Decision::Move {
+                    track,
+                    reason: format!(
+                        "like none of the trained classes (novelty {:.2}) but touching another: another look",
+                        t.fused.novelty.unwrap_or(f64::NAN)
+                    ),
+                };
+            }
             bin = Bin::Unknown;
             reason = format!(
                 "{reason}, but like none of the trained classes (novelty {:.2})",
@@ -846,6 +859,30 @@ mod tests {
         p.bin_unknown = true;
         assert!(matches!(
             p.decide(std::slice::from_ref(&novel), true, &mut rng),
+            Decision::Bin {
+                bin: Bin::Unknown,
+                ..
+            }
+        ));
+        // Called unknown while touching another: moved for a look standing clear first, and
+        // binned as unknown when it may not move, or after a clear look agreed.
+        let mut pressed = in_heap(2, vec![0.97, 0.03], 0.0, 500);
+        pressed.fused = pressed.fused.clone().with_novelty(Some(1.4));
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&pressed), true, &mut rng),
+            Decision::Move { track: 2, .. }
+        ));
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&pressed), false, &mut rng),
+            Decision::Bin {
+                bin: Bin::Unknown,
+                ..
+            }
+        ));
+        pressed.poses.push(pressed.fused.clone());
+        pressed.pose_clearance.push(2.0 * CLEAR_GAP);
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&pressed), true, &mut rng),
             Decision::Bin {
                 bin: Bin::Unknown,
                 ..

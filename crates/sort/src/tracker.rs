@@ -283,6 +283,12 @@ impl Tracker {
 }
 
 impl Track {
+    /// Whether some view of this object was taken while it stood at least `gap` metres clear
+    /// of every other segment.
+    pub fn seen_clear(&self, gap: f32) -> bool {
+        self.pose_clearance.iter().any(|&c| c >= gap)
+    }
+
     /// The views of this object taken after the loop placed it (every pose but the first comes
     /// from a move) while it stood at least `gap` metres clear of every other segment, fused
     /// (`None`: no such view yet).

@@ -73,7 +73,7 @@ impl Run {
         name: &str,
         data: &Path,
     ) -> Res<Run> {
-        let trained = study::train(cfg, &set.known, views, encoder, k, &Quiet)?;
+        let trained = study::train(cfg, set, views, encoder, k, &Quiet)?;
         let real = save_and_recognise_real(&trained.bundle, name, data, cfg.seed)?;
         Ok(Run { trained, real })
     }
