@@ -50,7 +50,7 @@ pub struct ShapeWeight {
 
 impl ShapeWeight {
     /// `code` with its shape part weighted.
-    fn apply(&self, code: &[f32]) -> Vec<f32> {
+    pub fn apply(&self, code: &[f32]) -> Vec<f32> {
         code.iter()
             .enumerate()
             .map(|(i, &v)| if i >= self.from { v * self.weight } else { v })

@@ -660,7 +660,14 @@ pub struct NoveltyComparison {
     pub gp_confidence: f64,
     /// The kept score on the objects of cluttered scenes (`None` without calibration scenes).
     pub scenes: Option<SceneNovelty>,
+    /// The distance score plus λ × (1 − the GP's largest class probability), held out, for
+    /// each λ of [`CONFIDENCE_WEIGHTS`]: (λ, AUROC, distractors called unknown at the
+    /// calibration's false-unknown cap).
+    pub with_confidence: Vec<(f64, f64, usize)>,
 }
+
+/// Weights of the GP's doubt added to the distance score in [`NoveltyComparison::with_confidence`].
+pub const CONFIDENCE_WEIGHTS: &[f64] = &[0.0, 0.1, 0.25, 0.5, 1.0, 2.0];
 
 /// "Unknown" among other objects: the calibrated novelty of the segmented objects of scenes,
 /// held out as the calibration holds views out ([`scene_novelty`]), counted apart for objects
@@ -890,8 +897,56 @@ fn calibrate_novelty(
         gp_variance: novelty::auroc(&in_var, &d_var),
         gp_confidence: novelty::auroc(&in_conf, &d_conf),
         scenes: None,
+        with_confidence: with_confidence(&model, xtr, views, &dcodes, &dfold, &in_conf, &d_conf)?,
     };
     Ok((model, comparison))
+}
+
+/// [`NoveltyComparison::with_confidence`]: the model's held-out distance scores (its k and
+/// shape weight) plus λ × the GP's held-out doubt.
+fn with_confidence(
+    model: &NoveltyModel,
+    xtr: &gpsort_classify::Mat<f64>,
+    views: &[ViewDescriptors],
+    dcodes: &[Vec<f32>],
+    dfold: &[usize],
+    in_doubt: &[f64],
+    d_doubt: &[f64],
+) -> Result<Vec<(f64, f64, usize)>> {
+    let weigh = |c: &Vec<f32>| model.shape.map_or_else(|| c.clone(), |w| w.apply(c));
+    let codes: Vec<Vec<f32>> = code_rows(xtr).iter().map(weigh).collect();
+    let dcodes: Vec<Vec<f32>> = dcodes.iter().map(weigh).collect();
+    let fold = calibrate::instance_folds(views, CALIBRATION_FOLDS);
+    let held = novelty::held_out_scores(
+        novelty::Method::Distance,
+        &codes,
+        &fold,
+        &dcodes,
+        dfold,
+        model.k,
+    )
+    .map_err(at("novelty comparison"))?;
+    let mut out = Vec::new();
+    for &l in CONFIDENCE_WEIGHTS {
+        let h = novelty::HeldOut {
+            in_class: held
+                .in_class
+                .iter()
+                .zip(in_doubt)
+                .map(|(d, c)| d + l * c)
+                .collect(),
+            distractors: held
+                .distractors
+                .iter()
+                .zip(d_doubt)
+                .map(|(d, c)| d + l * c)
+                .collect(),
+        };
+        let caught = novelty::choose_threshold(&h, novelty::MAX_FALSE_UNKNOWN)
+            .map_or(0, |(_, c)| c.distractors_unknown);
+        out.push((l, novelty::auroc(&h.in_class, &h.distractors), caught));
+    }
+    Ok(out)
 }
 
 /// Fewer segmented objects than this and the policies are calibrated on turntable views.

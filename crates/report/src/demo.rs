@@ -748,6 +748,12 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
     ] {
         t.row(&[name.to_string(), format!("{v:.3}")]);
     }
+    for &(l, auroc, _) in m.with_confidence.iter().filter(|(l, _, _)| *l > 0.0) {
+        t.row(&[
+            format!("the distance + {l} × (1 − largest GP class probability)"),
+            format!("{auroc:.3}"),
+        ]);
+    }
     report.table(t)?;
     if !c.auroc_by_k.is_empty() {
         let mut t = Table::new(
