@@ -721,9 +721,8 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
              objects. The scenes' in-class objects are of training instances, each scored \
              without the training codes of its instance's fold; the distractors lie among \
              training instances in scenes of their own, each scored without those of its kind's \
-             fold. The live sorting loop, with a policy that may bin from a first look, moves an \
-             object it calls unknown while it touches another for a look standing clear before \
-             it bins it as unknown.",
+             fold. The live sorting loop judges an object by its views taken standing clear when it \
+             has any.",
             sc.auroc,
             c.auroc,
             100.0 * gpsort_sort::policy::CLEAR_GAP

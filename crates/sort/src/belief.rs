@@ -120,10 +120,15 @@ impl Belief {
             (Some(a), Some(b)) if a > 0.0 && b > 0.0 => Some(1.0 / (1.0 / a + 1.0 / b)),
             (a, b) => a.or(b),
         };
-        // One familiar view is evidence that the object is familiar: the fused novelty is the
-        // smaller of the two.
+        // Each view measures, with noise, how unlike the training views the object is: the
+        // fused novelty is their mean. The smaller of the two would let an object of no class
+        // pass as familiar as soon as one of several looks fell near a training code (with 80%
+        // of single views caught, three looks would catch half).
         let novelty = match (self.novelty, other.novelty) {
-            (Some(a), Some(b)) => Some(a.min(b)),
+            (Some(a), Some(b)) => {
+                let (wa, wb) = (self.views.max(1) as f64, other.views.max(1) as f64);
+                Some((a * wa + b * wb) / (wa + wb))
+            }
             (a, b) => a.or(b),
         };
         Belief {
@@ -183,6 +188,22 @@ mod tests {
                 .called_name(&names),
             UNKNOWN
         );
+    }
+
+    #[test]
+    fn fused_novelty_is_the_mean_over_views() {
+        let one = Belief::new(vec![0.6, 0.4], None).with_novelty(Some(1.6));
+        let two = Belief::new(vec![0.6, 0.4], None)
+            .with_novelty(Some(0.7))
+            .fuse(&Belief::new(vec![0.6, 0.4], None).with_novelty(Some(0.7)));
+        assert_eq!(two.novelty, Some(0.7));
+        // One view at 1.6 and two at 0.7: (1.6 + 2 × 0.7) / 3 = 1.0, whichever comes first.
+        let f = one.fuse(&two);
+        assert!((f.novelty.unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(f.novelty, two.fuse(&one).novelty);
+        // A view without a novelty figure leaves the other's.
+        let bare = Belief::new(vec![0.6, 0.4], None);
+        assert_eq!(bare.fuse(&one).novelty, Some(1.6));
     }
 
     #[test]

@@ -315,24 +315,15 @@ impl Policy {
             .iter()
             .find(|t| t.id == track)
             .expect("policies choose existing tracks");
-        if self.bin_unknown && matches!(bin, Bin::Class(_)) && t.fused.is_unknown() {
-            // Among other objects "unknown" means little (a segment pressed against another is
-            // often a part of its object, or two objects; docs/classify.md, "Unknown in a
-            // heap"): an object only ever seen touching another gets a look standing clear
-            // before it goes to the unknown bin.
-            if !t.seen_clear(self.clear_gap) && self.can_move(t, may_move) {
-                return Decision::Move {
-                    track,
-                    reason: format!(
-                        "like none of the trained classes (novelty {:.2}) but touching another: another look",
-                        t.fused.novelty.unwrap_or(f64::NAN)
-                    ),
-                };
-            }
+        // Judged by its views standing clear when it has any: in a heap a segment is often a
+        // part of its object or two objects, and its novelty says little (docs/classify.md,
+        // "Unknown in a heap").
+        let novelty = t.judged_novelty(self.clear_gap);
+        if self.bin_unknown && matches!(bin, Bin::Class(_)) && novelty.is_some_and(|n| n > 1.0) {
             bin = Bin::Unknown;
             reason = format!(
                 "{reason}, but like none of the trained classes (novelty {:.2})",
-                t.fused.novelty.unwrap_or(f64::NAN)
+                novelty.unwrap_or(f64::NAN)
             );
         }
         if t.refused.contains(&bin) {
@@ -847,8 +838,7 @@ mod tests {
                 ..
             }
         ));
-        let mut novel = track(1, vec![0.97, 0.03], 0);
-        novel.fused = novel.fused.clone().with_novelty(Some(1.4));
+        let novel = unlike(track(1, vec![0.97, 0.03], 0), 1.4);
         assert!(matches!(
             p.decide(std::slice::from_ref(&novel), true, &mut rng),
             Decision::Bin {
@@ -864,23 +854,8 @@ mod tests {
                 ..
             }
         ));
-        // Called unknown while touching another: moved for a look standing clear first, and
-        // binned as unknown when it may not move, or after a clear look agreed.
-        let mut pressed = in_heap(2, vec![0.97, 0.03], 0.0, 500);
-        pressed.fused = pressed.fused.clone().with_novelty(Some(1.4));
-        assert!(matches!(
-            p.decide(std::slice::from_ref(&pressed), true, &mut rng),
-            Decision::Move { track: 2, .. }
-        ));
-        assert!(matches!(
-            p.decide(std::slice::from_ref(&pressed), false, &mut rng),
-            Decision::Bin {
-                bin: Bin::Unknown,
-                ..
-            }
-        ));
-        pressed.poses.push(pressed.fused.clone());
-        pressed.pose_clearance.push(2.0 * CLEAR_GAP);
+        // Called unknown in a heap and never seen clear: the unknown bin.
+        let pressed = unlike(in_heap(2, vec![0.97, 0.03], 0.0, 500), 1.4);
         assert!(matches!(
             p.decide(std::slice::from_ref(&pressed), true, &mut rng),
             Decision::Bin {
@@ -888,5 +863,33 @@ mod tests {
                 ..
             }
         ));
+        // Judged by its clear look when it has one: familiar standing clear, its class bin,
+        // however unlike the training views it looked in the heap.
+        let mut moved = unlike(in_heap(3, vec![0.97, 0.03], 0.0, 500), 1.8);
+        let familiar = Belief::new(vec![0.97, 0.03], None).with_novelty(Some(0.6));
+        moved.poses.push(familiar.clone());
+        moved.pose_clearance.push(2.0 * CLEAR_GAP);
+        moved.fused = moved.poses[0].fuse(&familiar);
+        assert!(
+            moved.fused.is_unknown(),
+            "the heap look still weighs in the fused belief"
+        );
+        assert!(matches!(
+            p.decide(std::slice::from_ref(&moved), true, &mut rng),
+            Decision::Bin {
+                bin: Bin::Class(0),
+                ..
+            }
+        ));
+    }
+
+    /// `t` with every view `novelty` times the threshold unlike the training views.
+    fn unlike(mut t: Track, novelty: f64) -> Track {
+        for b in &mut t.poses {
+            *b = b.clone().with_novelty(Some(novelty));
+        }
+        t.fused = t.fused.clone().with_novelty(Some(novelty));
+        t.latest = t.latest.clone().with_novelty(Some(novelty));
+        t
     }
 }

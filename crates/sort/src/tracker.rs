@@ -283,10 +283,23 @@ impl Tracker {
 }
 
 impl Track {
-    /// Whether some view of this object was taken while it stood at least `gap` metres clear
-    /// of every other segment.
-    pub fn seen_clear(&self, gap: f32) -> bool {
-        self.pose_clearance.iter().any(|&c| c >= gap)
+    /// The novelty to judge the object by: of its views taken standing at least `gap` metres
+    /// clear of every other segment, fused, when it has any; else of all its views. Touching
+    /// another, a segment is often a part of its object or two objects, and its novelty is
+    /// nearly uninformative (docs/classify.md, "Unknown in a heap").
+    pub fn judged_novelty(&self, gap: f32) -> Option<f64> {
+        let clear: Vec<Belief> = self
+            .poses
+            .iter()
+            .zip(&self.pose_clearance)
+            .filter(|(_, c)| **c >= gap)
+            .map(|(b, _)| b.clone())
+            .collect();
+        if clear.is_empty() {
+            self.fused.novelty
+        } else {
+            fuse_all(&clear).novelty
+        }
     }
 
     /// The views of this object taken after the loop placed it (every pose but the first comes
