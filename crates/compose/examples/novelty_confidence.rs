@@ -13,27 +13,12 @@ mod common;
 
 use std::path::PathBuf;
 
-use gpsort_compose::progress::Quiet;
-use gpsort_compose::study::{self, StudyConfig};
-
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 fn main() -> Res<()> {
     let full = std::env::args().any(|a| a == "--full");
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
-    let cfg = StudyConfig::new(!full, 2016, Some(data.join("meshes")));
-    let set = study::object_set(&cfg)?;
-    common::print_study(&cfg, &set);
-    let views = study::describe(&cfg, &set, &Quiet)?;
-    let run = common::Run::train(
-        &cfg,
-        &set,
-        &views,
-        cfg.encoder,
-        cfg.codebook_k,
-        "gpsort-novelty-confidence",
-        &data,
-    )?;
+    let (_, _, run) = common::demo_run(full, "gpsort-novelty-confidence", &data)?;
     let m = &run.trained.novelty_methods;
     let distractors = run.novelty().calibration.distractors;
     println!(

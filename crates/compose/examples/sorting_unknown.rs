@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use gpsort_compose::progress::Quiet;
-use gpsort_compose::study::{self, CONDITIONS, StudyConfig};
+use gpsort_compose::study::{self, CONDITIONS};
 use gpsort_sort::experiment::PolicyRuns;
 use gpsort_world::{Hand, ObjectModel, distractors};
 
@@ -62,24 +62,12 @@ fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
     let full = args.iter().any(|a| a == "--full");
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
-    let cfg = StudyConfig::new(!full, 2016, Some(data.join("meshes")));
+    let (cfg, set, run) = common::demo_run(full, "gpsort-sorting-unknown", &data)?;
     let scenes: usize = args
         .iter()
         .skip_while(|a| *a != "--scenes")
         .nth(1)
         .map_or(Ok(if cfg.quick { 2 } else { 12 }), |n| n.parse())?;
-    let set = study::object_set(&cfg)?;
-    common::print_study(&cfg, &set);
-    let views = study::describe(&cfg, &set, &Quiet)?;
-    let run = common::Run::train(
-        &cfg,
-        &set,
-        &views,
-        cfg.encoder,
-        cfg.codebook_k,
-        "gpsort-sorting-unknown",
-        &data,
-    )?;
     let bundle = &run.trained.bundle;
     let fresh: Vec<Arc<ObjectModel>> =
         distractors::generate_all(2 * distractors::Kind::ALL.len(), TEST_DISTRACTOR_SEED)?

@@ -52,6 +52,20 @@ pub fn save_and_recognise_real(bundle: &Bundle, name: &str, data: &Path, seed: u
     ))
 }
 
+/// The demo's study (seed 2016, `--full` or quick, the repository's meshes), its object set
+/// named, described and trained with the study's own encoder and codebook size, saved as
+/// `name`: what an experiment that varies nothing before training starts from (the others
+/// build their own variants, hence the allowance).
+#[allow(dead_code)]
+pub fn demo_run(full: bool, name: &str, data: &Path) -> Res<(StudyConfig, ObjectSet, Run)> {
+    let cfg = StudyConfig::new(!full, 2016, Some(data.join("meshes")));
+    let set = study::object_set(&cfg)?;
+    print_study(&cfg, &set);
+    let views = study::describe(&cfg, &set, &Quiet)?;
+    let run = Run::train(&cfg, &set, &views, cfg.encoder, cfg.codebook_k, name, data)?;
+    Ok((cfg, set, run))
+}
+
 /// One trained variant of an experiment: the study's model, what it calibrated, and the line
 /// of [`save_and_recognise_real`].
 pub struct Run {
