@@ -306,7 +306,7 @@ impl Policy {
             track,
             mut bin,
             mut reason,
-            on,
+            mut on,
         } = decision
         else {
             return decision;
@@ -317,8 +317,11 @@ impl Policy {
             .expect("policies choose existing tracks");
         // Judged by its views standing clear when it has any: in a heap a segment is often a
         // part of its object or two objects, and its novelty says little (docs/classify.md,
-        // "Unknown in a heap").
+        // "Unknown in a heap"). The belief the instruction words carries that novelty.
         let novelty = t.judged_novelty(self.clear_gap);
+        if self.bin_unknown {
+            on = on.with_novelty(novelty);
+        }
         if self.bin_unknown && matches!(bin, Bin::Class(_)) && novelty.is_some_and(|n| n > 1.0) {
             bin = Bin::Unknown;
             reason = format!(
@@ -874,13 +877,17 @@ mod tests {
             moved.fused.is_unknown(),
             "the heap look still weighs in the fused belief"
         );
-        assert!(matches!(
-            p.decide(std::slice::from_ref(&moved), true, &mut rng),
-            Decision::Bin {
-                bin: Bin::Class(0),
-                ..
-            }
-        ));
+        let decided = p.decide(std::slice::from_ref(&moved), true, &mut rng);
+        let Decision::Bin {
+            bin: Bin::Class(0),
+            on,
+            ..
+        } = decided
+        else {
+            panic!("{decided:?}");
+        };
+        // The instruction's belief says the novelty it was judged by, not the heap's.
+        assert_eq!(on.novelty, Some(0.6));
     }
 
     /// `t` with every view `novelty` times the threshold unlike the training views.
