@@ -50,7 +50,7 @@ pub struct ShapeWeight {
 
 impl ShapeWeight {
     /// `code` with its shape part weighted.
-    pub fn apply(&self, code: &[f32]) -> Vec<f32> {
+    fn apply(&self, code: &[f32]) -> Vec<f32> {
         code.iter()
             .enumerate()
             .map(|(i, &v)| if i >= self.from { v * self.weight } else { v })
@@ -279,7 +279,7 @@ impl NoveltyModel {
                 got: code.len(),
             });
         }
-        let code = weighted(&self.shape, code);
+        let code = self.as_stored(code);
         let code = &code[..];
         let near = knn_score(&self.codes, self.dim, self.k, code, skip);
         Ok(match self.method {
@@ -301,9 +301,14 @@ impl NoveltyModel {
             });
         }
         for c in codes {
-            self.codes.extend_from_slice(&weighted(&self.shape, c));
+            self.codes.extend_from_slice(&self.as_stored(c));
         }
         Ok(())
+    }
+
+    /// `code` as the model stores and compares codes: its shape part weighted.
+    pub fn as_stored<'a>(&self, code: &'a [f32]) -> Cow<'a, [f32]> {
+        weighted(&self.shape, code)
     }
 
     /// The score as a multiple of the threshold: above 1 is unknown ([`gpsort_sort::Belief::novelty`]).

@@ -897,7 +897,7 @@ fn calibrate_novelty(
         gp_variance: novelty::auroc(&in_var, &d_var),
         gp_confidence: novelty::auroc(&in_conf, &d_conf),
         scenes: None,
-        with_confidence: with_confidence(&model, xtr, views, &dcodes, &dfold, &in_conf, &d_conf)?,
+        with_confidence: with_confidence(&model, views, &dcodes, &dfold, &in_conf, &d_conf)?,
     };
     Ok((model, comparison))
 }
@@ -906,16 +906,22 @@ fn calibrate_novelty(
 /// shape weight) plus λ × the GP's held-out doubt.
 fn with_confidence(
     model: &NoveltyModel,
-    xtr: &gpsort_classify::Mat<f64>,
     views: &[ViewDescriptors],
     dcodes: &[Vec<f32>],
     dfold: &[usize],
     in_doubt: &[f64],
     d_doubt: &[f64],
 ) -> Result<Vec<(f64, f64, usize)>> {
-    let weigh = |c: &Vec<f32>| model.shape.map_or_else(|| c.clone(), |w| w.apply(c));
-    let codes: Vec<Vec<f32>> = code_rows(xtr).iter().map(weigh).collect();
-    let dcodes: Vec<Vec<f32>> = dcodes.iter().map(weigh).collect();
+    // The model holds the training codes weighted, in the order of `views`.
+    let codes: Vec<Vec<f32>> = model
+        .codes
+        .chunks_exact(model.dim)
+        .map(<[f32]>::to_vec)
+        .collect();
+    let dcodes: Vec<Vec<f32>> = dcodes
+        .iter()
+        .map(|c| model.as_stored(c).into_owned())
+        .collect();
     let fold = calibrate::instance_folds(views, CALIBRATION_FOLDS);
     let held = novelty::held_out_scores(
         novelty::Method::Distance,
@@ -926,21 +932,14 @@ fn with_confidence(
         model.k,
     )
     .map_err(at("novelty comparison"))?;
+    let plus = |scores: &[f64], doubt: &[f64], l: f64| -> Vec<f64> {
+        scores.iter().zip(doubt).map(|(d, c)| d + l * c).collect()
+    };
     let mut out = Vec::new();
     for &l in CONFIDENCE_WEIGHTS {
         let h = novelty::HeldOut {
-            in_class: held
-                .in_class
-                .iter()
-                .zip(in_doubt)
-                .map(|(d, c)| d + l * c)
-                .collect(),
-            distractors: held
-                .distractors
-                .iter()
-                .zip(d_doubt)
-                .map(|(d, c)| d + l * c)
-                .collect(),
+            in_class: plus(&held.in_class, in_doubt, l),
+            distractors: plus(&held.distractors, d_doubt, l),
         };
         let caught = novelty::choose_threshold(&h, novelty::MAX_FALSE_UNKNOWN)
             .map_or(0, |(_, c)| c.distractors_unknown);

@@ -288,29 +288,25 @@ impl Track {
     /// another, a segment is often a part of its object or two objects, and its novelty is
     /// nearly uninformative (docs/classify.md, "Unknown in a heap").
     pub fn judged_novelty(&self, gap: f32) -> Option<f64> {
-        let clear: Vec<Belief> = self
-            .poses
-            .iter()
-            .zip(&self.pose_clearance)
-            .filter(|(_, c)| **c >= gap)
-            .map(|(b, _)| b.clone())
-            .collect();
-        if clear.is_empty() {
-            self.fused.novelty
-        } else {
-            fuse_all(&clear).novelty
-        }
+        self.clear_belief(gap, 0)
+            .map_or(self.fused.novelty, |b| b.novelty)
     }
 
     /// The views of this object taken after the loop placed it (every pose but the first comes
     /// from a move) while it stood at least `gap` metres clear of every other segment, fused
     /// (`None`: no such view yet).
     pub fn placed_clear_belief(&self, gap: f32) -> Option<Belief> {
+        self.clear_belief(gap, 1)
+    }
+
+    /// The poses after the first `skip` whose view stood at least `gap` clear, fused (`None`:
+    /// none).
+    fn clear_belief(&self, gap: f32, skip: usize) -> Option<Belief> {
         let clear: Vec<Belief> = self
             .poses
             .iter()
             .zip(&self.pose_clearance)
-            .skip(1)
+            .skip(skip)
             .filter(|(_, c)| **c >= gap)
             .map(|(b, _)| b.clone())
             .collect();
