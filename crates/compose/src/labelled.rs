@@ -7,7 +7,13 @@
 //!                           <view>-intrinsics.json             its intrinsics,
 //!                          [<view>-color.png]                  registered colour,
 //!                          [<view>-mask.png]                   the object's pixels (non-zero)
+//! [DIR/][<category>/][<instance>/]frame.json                   {"up": [x, y, z]}
 //! ```
+//!
+//! An object cloud has no table to stand on, so its up direction is estimated unless a
+//! `frame.json` says it: the up direction, in the clouds' own frame, of every object cloud in
+//! its directory and below (the nearest one counts), e.g. `{"up": [0, 0, 1]}` for captures in a
+//! z-up robot frame. Scenes find their table and ignore it.
 //!
 //! This module only walks the tree and says what each file is; reading a view into an object
 //! cloud is [`crate::views`]' job. It never stops at the first bad entry: a listing carries the
@@ -21,9 +27,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gpsort_cloud::Cloud;
 use gpsort_cloud::io::depth_png::CameraSpec;
 use gpsort_cloud::io::rgbd::FrameFiles;
+use gpsort_cloud::{Cloud, Point};
 use gpsort_features::shape::{self, Plane};
 
 use crate::pipeline::{DescribeError, Describer, ViewClassifier};
@@ -34,6 +40,9 @@ use gpsort_sort::Belief;
 /// The category name of objects of none of the classes ("should come out unknown").
 pub const OUT_OF_CLASS: &str = "other";
 
+/// The file that gives the object clouds' up direction (see the module documentation).
+pub const FRAME_FILE: &str = "frame.json";
+
 /// Suffixes of a scene view's files.
 const DEPTH: &str = "-depth.png";
 const INTRINSICS: &str = "-intrinsics.json";
@@ -41,10 +50,16 @@ const COLOR: &str = "-color.png";
 const MASK: &str = "-mask.png";
 
 /// Where a view's data is.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ViewSource {
     /// A segmented object cloud (PCD or PLY), no table in it.
-    Object(PathBuf),
+    Object {
+        /// The cloud file.
+        path: PathBuf,
+        /// Its up direction in its own frame, when a `frame.json` (or the command) says it;
+        /// else it is estimated.
+        up: Option<Point>,
+    },
     /// A depth image of a scene with its intrinsics, optional colour and object mask.
     Scene {
         /// The 16-bit depth PNG.
@@ -62,14 +77,14 @@ impl ViewSource {
     /// The file that names the view in messages (the cloud, or the depth image).
     pub fn path(&self) -> &Path {
         match self {
-            ViewSource::Object(p) => p,
+            ViewSource::Object { path, .. } => path,
             ViewSource::Scene { depth, .. } => depth,
         }
     }
 }
 
 /// One labelled view.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LabelledView {
     /// The category directory's name.
     pub category: String,
@@ -115,6 +130,16 @@ impl Listing {
         c
     }
 
+    /// Give every object cloud whose up direction no `frame.json` says this one (a command's
+    /// `--up`).
+    pub fn default_up(&mut self, up: Point) {
+        for v in &mut self.views {
+            if let ViewSource::Object { up: u @ None, .. } = &mut v.source {
+                *u = Some(up);
+            }
+        }
+    }
+
     /// Number of distinct instances.
     pub fn instances(&self) -> usize {
         let mut i: Vec<&str> = self.views.iter().map(|v| v.instance.as_str()).collect();
@@ -134,6 +159,9 @@ pub enum Error {
         /// What failed.
         source: std::io::Error,
     },
+    /// The root's `frame.json` cannot be used.
+    #[error("{0}")]
+    Frame(Problem),
     /// Nothing usable under the root.
     #[error("{path}: no labelled view (expected <category>/<instance>/<view>.pcd|.ply or <view>-depth.png + <view>-intrinsics.json){}", details(.problems))]
     Empty {
@@ -154,7 +182,40 @@ fn details(problems: &[Problem]) -> String {
 
 /// Files a user keeps beside data without meaning them as data.
 fn ignored(name: &str) -> bool {
-    name.starts_with('.') || name.to_ascii_lowercase().starts_with("readme")
+    name.starts_with('.') || name.to_ascii_lowercase().starts_with("readme") || name == FRAME_FILE
+}
+
+/// What a `frame.json` holds.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameFile {
+    up: Point,
+}
+
+/// The up direction `dir`'s `frame.json` gives, else `inherited`; a file that is not valid JSON
+/// of that shape, or whose `up` is no direction, is a problem.
+fn frame_up(dir: &Path, inherited: Option<Point>) -> Result<Option<Point>, Problem> {
+    let path = dir.join(FRAME_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(inherited),
+        Err(e) => {
+            return Err(Problem {
+                path,
+                why: e.to_string(),
+            });
+        }
+    };
+    let bad = |why: String| Problem {
+        path: path.clone(),
+        why: format!("{why} (expected {{\"up\": [x, y, z]}}, the object clouds' up direction)"),
+    };
+    let frame: FrameFile = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let len = frame.up.iter().map(|v| v * v).sum::<f32>().sqrt();
+    if !(len.is_finite() && len > 0.0) {
+        return Err(bad(format!("up {:?} is not a direction", frame.up)));
+    }
+    Ok(Some(frame.up))
 }
 
 /// Entries of a directory (names not valid UTF-8 become problems), sorted by name.
@@ -188,6 +249,7 @@ pub fn list(root: &Path) -> Result<Listing, Error> {
         });
     }
     let mut listing = Listing::default();
+    let root_up = frame_up(root, None).map_err(Error::Frame)?;
     let categories = entries(root, &mut listing.problems)?;
     for (category, cat_path) in categories {
         if !cat_path.is_dir() {
@@ -198,6 +260,13 @@ pub fn list(root: &Path) -> Result<Listing, Error> {
             continue;
         }
         let before = listing.views.len();
+        let cat_up = match frame_up(&cat_path, root_up) {
+            Ok(up) => up,
+            Err(p) => {
+                listing.problems.push(skipping(p, &category));
+                continue;
+            }
+        };
         for (instance, inst_path) in entries(&cat_path, &mut listing.problems)? {
             if !inst_path.is_dir() {
                 listing.problems.push(Problem {
@@ -209,7 +278,14 @@ pub fn list(root: &Path) -> Result<Listing, Error> {
                 continue;
             }
             let id = format!("{category}/{instance}");
-            let (views, problems) = instance_views(&inst_path, &category, &id)?;
+            let up = match frame_up(&inst_path, cat_up) {
+                Ok(up) => up,
+                Err(p) => {
+                    listing.problems.push(skipping(p, &id));
+                    continue;
+                }
+            };
+            let (views, problems) = instance_views(&inst_path, &category, &id, up)?;
             if views.is_empty() && problems.is_empty() {
                 listing.problems.push(Problem {
                     path: inst_path,
@@ -233,6 +309,14 @@ pub fn list(root: &Path) -> Result<Listing, Error> {
         });
     }
     Ok(listing)
+}
+
+/// A bad `frame.json`, whose directory's views are left out rather than read with a guessed up.
+fn skipping(p: Problem, what: &str) -> Problem {
+    Problem {
+        why: format!("{}; the views of {what} skipped", p.why),
+        ..p
+    }
 }
 
 /// The role of one file of an instance directory.
@@ -278,6 +362,7 @@ fn instance_views(
     dir: &Path,
     category: &str,
     instance: &str,
+    up: Option<Point>,
 ) -> Result<(Vec<LabelledView>, Vec<Problem>), Error> {
     let mut problems = Vec::new();
     let mut by_view: BTreeMap<String, Parts> = BTreeMap::new();
@@ -321,7 +406,10 @@ fn instance_views(
             .collect();
         match (p.cloud.as_slice(), p.depth, p.intrinsics.clone()) {
             ([cloud], None, None) if p.color.is_none() && p.mask.is_none() => {
-                views.push(view(ViewSource::Object(cloud.clone())));
+                views.push(view(ViewSource::Object {
+                    path: cloud.clone(),
+                    up,
+                }));
             }
             ([], Some(depth), Some(intrinsics)) => views.push(view(ViewSource::Scene {
                 depth,
@@ -365,9 +453,9 @@ fn instance_views(
 /// segmented object (the view of one object alone on a table).
 pub fn load(view: &LabelledView) -> Result<ObjectView, ViewError> {
     match &view.source {
-        ViewSource::Object(path) => {
+        ViewSource::Object { path, up } => {
             let cloud = gpsort_cloud::io::read(path)?;
-            ObjectView::from_object(&cloud, None, &path.display().to_string())
+            ObjectView::from_object(&cloud, *up, &path.display().to_string())
         }
         ViewSource::Scene {
             depth,
@@ -563,5 +651,76 @@ mod tests {
             e.contains("missing") && e.contains("not a directory"),
             "{e}"
         );
+    }
+
+    fn write(root: &Path, rel: &str, text: &str) {
+        let p = root.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, text).unwrap();
+    }
+
+    fn ups(l: &Listing) -> Vec<(&str, Option<Point>)> {
+        l.views
+            .iter()
+            .map(|v| match &v.source {
+                ViewSource::Object { up, .. } => (v.instance.as_str(), *up),
+                ViewSource::Scene { .. } => (v.instance.as_str(), None),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_nearest_frame_file_gives_the_up_and_a_default_fills_the_rest() {
+        let t = tempfile::tempdir().unwrap();
+        write(t.path(), "frame.json", r#"{"up": [0, 0, 1]}"#);
+        write(t.path(), "mug/gl/frame.json", r#"{"up": [0, 1, 0]}"#);
+        touch(t.path(), "mug/gl/v.pcd");
+        touch(t.path(), "mug/robot/v.pcd");
+        let l = list(t.path()).unwrap();
+        assert!(l.problems.is_empty(), "{:?}", l.problems);
+        assert_eq!(
+            ups(&l),
+            [
+                ("mug/gl", Some([0.0, 1.0, 0.0])),
+                ("mug/robot", Some([0.0, 0.0, 1.0]))
+            ]
+        );
+
+        // Without a frame.json at the root, a command's default fills only the unsaid ones.
+        std::fs::remove_file(t.path().join("frame.json")).unwrap();
+        let mut l = list(t.path()).unwrap();
+        assert_eq!(ups(&l)[1], ("mug/robot", None));
+        l.default_up([1.0, 0.0, 0.0]);
+        assert_eq!(
+            ups(&l),
+            [
+                ("mug/gl", Some([0.0, 1.0, 0.0])),
+                ("mug/robot", Some([1.0, 0.0, 0.0]))
+            ]
+        );
+    }
+
+    #[test]
+    fn a_bad_frame_file_skips_its_views_and_says_why() {
+        let t = tempfile::tempdir().unwrap();
+        write(t.path(), "mug/a/frame.json", r#"{"up": [0, 0]}"#);
+        write(t.path(), "mug/b/frame.json", r#"{"up": [0, 0, 0]}"#);
+        write(t.path(), "bowl/frame.json", r#"{"frame": "z-up"}"#);
+        for v in ["mug/a/v.pcd", "mug/b/v.pcd", "mug/c/v.pcd", "bowl/d/v.pcd"] {
+            touch(t.path(), v);
+        }
+        let l = list(t.path()).unwrap();
+        let ids: Vec<&str> = l.views.iter().map(|v| v.instance.as_str()).collect();
+        assert_eq!(ids, ["mug/c"]);
+        let said: Vec<String> = l.problems.iter().map(Problem::to_string).collect();
+        assert_eq!(said.len(), 3, "{said:?}");
+        assert!(said[0].contains("bowl/frame.json") && said[0].contains("bowl skipped"));
+        assert!(said[1].contains("mug/a/frame.json") && said[1].contains("mug/a skipped"));
+        assert!(said[2].contains("not a direction"), "{}", said[2]);
+
+        // At the root, nothing under it can be trusted: an error naming the file.
+        write(t.path(), "frame.json", "up");
+        let e = list(t.path()).unwrap_err().to_string();
+        assert!(e.contains("frame.json") && e.contains("expected"), "{e}");
     }
 }

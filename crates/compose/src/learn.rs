@@ -259,7 +259,10 @@ mod tests {
             category: category.into(),
             instance: format!("{category}/{instance}"),
             name: "view0".into(),
-            source: labelled::ViewSource::Object(format!("{category}/{instance}/view0.pcd").into()),
+            source: labelled::ViewSource::Object {
+                path: format!("{category}/{instance}/view0.pcd").into(),
+                up: None,
+            },
         }
     }
 

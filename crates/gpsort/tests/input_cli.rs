@@ -343,6 +343,95 @@ fn classify_one_segmented_object_with_and_without_up() {
     assert!(v[0]["centroid"][2].as_f64().unwrap() < 0.0);
 }
 
+/// The top probability and the novelty of a JSON object (`classify`'s or a view of `eval
+/// recognition`'s).
+fn probabilities(o: &Value) -> Vec<f64> {
+    ["probability", "novelty"]
+        .iter()
+        .map(|k| o[k].as_f64().unwrap_or_else(|| panic!("no {k} in {o}")))
+        .collect()
+}
+
+#[test]
+fn eval_takes_the_up_of_object_clouds_from_frame_json_or_the_flag() {
+    let model = common::model();
+    let t = tempfile::tempdir().unwrap();
+    let src = data("objects/juice_box/icub_box");
+    let cloud = src.join("view0.pcd");
+    assert!(
+        src.join("frame.json").is_file(),
+        "data/real keeps the iCub frames"
+    );
+    // One copy says its frame (z up, as the robot's root frame is); one does not.
+    for (dir, frame) in [("juice_box/said", true), ("juice_box/unsaid", false)] {
+        let d = t.path().join(dir);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::copy(&cloud, d.join("view0.pcd")).unwrap();
+        if frame {
+            std::fs::copy(src.join("frame.json"), d.join("frame.json")).unwrap();
+        }
+    }
+    let classify = json_ok(
+        gpsort()
+            .args(["classify", "--object", "--up", "0,0,1", "--json", "--model"])
+            .arg(model)
+            .arg(&cloud),
+    );
+    let given = probabilities(&classify[0]);
+    let eval = |up: Option<&str>| {
+        let mut c = gpsort();
+        c.args(["eval", "recognition", "--json", "--model"])
+            .arg(model)
+            .arg(t.path());
+        if let Some(up) = up {
+            c.args(["--up", up]);
+        }
+        let v = json_ok(&mut c);
+        let views = v["views"].as_array().unwrap().clone();
+        assert_eq!(views.len(), 2, "{v}");
+        views
+    };
+    let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    let estimated = eval(None);
+    assert_eq!(estimated[0]["instance"], "juice_box/said");
+    assert!(
+        close(&probabilities(&estimated[0]), &given),
+        "frame.json gives what classify --up gives: {} vs {given:?}",
+        estimated[0]
+    );
+    let flagged = eval(Some("0,0,1"));
+    assert!(
+        close(&probabilities(&flagged[1]), &given),
+        "--up gives the same to the cloud without frame.json: {}",
+        flagged[1]
+    );
+    // The estimate is another up than z for this robot-frame cloud, so it is another answer:
+    // the up given was used, not ignored.
+    assert!(
+        !close(&probabilities(&estimated[1]), &given),
+        "{}",
+        estimated[1]
+    );
+    // A frame.json that is not one is named, and its views skipped.
+    std::fs::write(
+        t.path().join("juice_box/said/frame.json"),
+        "{\"up\": \"z\"}",
+    )
+    .unwrap();
+    let (ok, out, err) = run(gpsort()
+        .args(["eval", "recognition", "--json", "--model"])
+        .arg(model)
+        .arg(t.path()));
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["views"].as_array().unwrap().len(), 1);
+    let skipped = v["skipped"].to_string();
+    assert!(
+        skipped.contains("said/frame.json") && skipped.contains("skipped"),
+        "{skipped}"
+    );
+}
+
 #[test]
 fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();

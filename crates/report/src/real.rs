@@ -57,8 +57,18 @@ pub fn section(
         objects = objects.display(),
         scenes = root.join("scenes").display(),
     ));
-    let gp = recognise(&objects, bundle, &bundle.gp, RESAMPLES, seed, progress)?;
-    let svm = recognise(&objects, bundle, &bundle.svm, RESAMPLES, seed, progress)?;
+    let gp = recognise(
+        &objects, None, bundle, &bundle.gp, RESAMPLES, seed, progress,
+    )?;
+    let svm = recognise(
+        &objects,
+        None,
+        bundle,
+        &bundle.svm,
+        RESAMPLES,
+        seed,
+        progress,
+    )?;
     comparison_table(report, &objects, sim, (&gp.card, &svm.card), seed)?;
     instance_table(report, bundle.classes(), &gp, &svm)?;
     object_pictures(report, &objects, bundle.classes(), &gp)?;

@@ -32,6 +32,7 @@ pub fn save_and_recognise_real(bundle: &Bundle, name: &str, data: &Path, seed: u
     study::save_bundle(bundle, &dir)?;
     let real = gpsort_compose::real::recognise(
         &data.join("real/objects"),
+        None,
         bundle,
         &bundle.gp,
         2000,

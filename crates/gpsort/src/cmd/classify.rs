@@ -43,7 +43,7 @@ pub struct Args {
     object: bool,
     /// With --object: the object's up direction in the input's frame (default: z for
     /// --frame z-up, else estimated from the object's surface normals; see docs/io.md).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_up, allow_hyphen_values = true, requires = "object")]
+    #[arg(long, value_name = "X,Y,Z", value_parser = super::input::parse_up, allow_hyphen_values = true, requires = "object")]
     up: Option<[f32; 3]>,
     /// A model directory written by `gpsort demo` (`OUT/model`).
     #[arg(long)]
@@ -66,20 +66,6 @@ pub struct Args {
     json: bool,
     #[command(flatten)]
     recording: RecordingArgs,
-}
-
-fn parse_up(s: &str) -> Result<[f32; 3], String> {
-    let v: Vec<f32> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f32>().map_err(|e| format!("`{t}`: {e}")))
-        .collect::<Result<_, _>>()?;
-    let up = <[f32; 3]>::try_from(v)
-        .map_err(|_| format!("expected three comma-separated numbers x,y,z, got `{s}`"))?;
-    let len = up.iter().map(|v| v * v).sum::<f32>().sqrt();
-    if !(len.is_finite() && len > 0.0) {
-        return Err(format!("`{s}` is not a direction"));
-    }
-    Ok(up)
 }
 
 /// One message of a recording, as a JSON line.

@@ -71,6 +71,10 @@ struct RecArgs {
     /// Bootstrap resamples.
     #[arg(long, default_value_t = gpsort_sort::stats::DEFAULT_RESAMPLES)]
     resamples: usize,
+    /// The up direction of the object clouds, in their own frame (0,0,1 for a z-up robot
+    /// frame), where no frame.json in their directories says it; default: estimated per cloud.
+    #[arg(long, value_name = "X,Y,Z", value_parser = super::input::parse_up, allow_hyphen_values = true)]
+    up: Option<[f32; 3]>,
 }
 
 #[derive(clap::Args)]
@@ -194,6 +198,7 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
     );
     let r = recognise(
         &a.dir,
+        a.up,
         &bundle,
         classifier,
         a.resamples,

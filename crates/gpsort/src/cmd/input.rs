@@ -178,3 +178,18 @@ pub fn hint(scene: &Scene, e: &gpsort_segment::Error) -> String {
         _ => String::new(),
     }
 }
+
+/// An up direction `x,y,z` (`--up`): three numbers, not all zero.
+pub fn parse_up(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f32>().map_err(|e| format!("`{t}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    let up = <[f32; 3]>::try_from(v)
+        .map_err(|_| format!("expected three comma-separated numbers x,y,z, got `{s}`"))?;
+    let len = up.iter().map(|v| v * v).sum::<f32>().sqrt();
+    if !(len.is_finite() && len > 0.0) {
+        return Err(format!("`{s}` is not a direction"));
+    }
+    Ok(up)
+}

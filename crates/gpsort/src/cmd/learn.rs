@@ -51,6 +51,10 @@ pub struct Args {
     /// More category names that hold objects of none of the classes (besides `other`).
     #[arg(long = "out-of-class", value_name = "CATEGORY")]
     out_of_class: Vec<String>,
+    /// The up direction of the object clouds, in their own frame (0,0,1 for a z-up robot
+    /// frame), where no frame.json in their directories says it; default: estimated per cloud.
+    #[arg(long, value_name = "X,Y,Z", value_parser = crate::cmd::input::parse_up, allow_hyphen_values = true)]
+    up: Option<[f32; 3]>,
     /// Seed of every random choice (codebook, classifiers, folds, simulated capture).
     #[arg(long, default_value_t = 2016)]
     seed: u64,
@@ -65,7 +69,10 @@ pub fn run(args: Args) -> Result<()> {
         crate::cmd::data::meshes(args.meshes.as_deref()),
     );
     eprintln!("gpsort learn: seed {}", args.seed);
-    let listing = labelled::list(&args.dir)?;
+    let mut listing = labelled::list(&args.dir)?;
+    if let Some(up) = args.up {
+        listing.default_up(up);
+    }
     for p in &listing.problems {
         tracing::warn!("{p}");
     }
