@@ -66,6 +66,7 @@ fn run(cloud: &Cloud) -> Result<(Segmentation, f64), Box<dyn std::error::Error>>
     if std::env::var_os("SEG_RAW").is_some() {
         params.merge_interiors = false;
         params.merge_occluded = false;
+        params.merge_across_holes = false;
         params.absorb_leftovers = false;
     }
     let mut best = f64::INFINITY;

@@ -5,7 +5,7 @@
 //! `gpsort_segment::eval::ObjectScore`.
 //!
 //!     cargo run --release -p gpsort-segment --example sim_clutter -- \
-//!         [--scenes 20] [--objects 14] [--first-seed 0] [--no-leftovers] [--verbose]
+//!         [--scenes 20] [--objects 14] [--first-seed 0] [--no-leftovers] [--no-holes] [--verbose]
 //!         [--dump DIR]
 //!
 //! `--dump DIR` writes each scene's cloud with gpsort's labels (`segN.pcd`) and with the
@@ -25,6 +25,7 @@ struct Options {
     objects: usize,
     first_seed: u64,
     leftovers: bool,
+    holes: bool,
     verbose: bool,
     dump: Option<std::path::PathBuf>,
 }
@@ -35,6 +36,7 @@ fn options() -> Result<Options, Box<dyn std::error::Error>> {
         objects: 14,
         first_seed: 0,
         leftovers: true,
+        holes: true,
         verbose: false,
         dump: None,
     };
@@ -46,6 +48,7 @@ fn options() -> Result<Options, Box<dyn std::error::Error>> {
             "--objects" => o.objects = value()?.parse()?,
             "--first-seed" => o.first_seed = value()?.parse()?,
             "--no-leftovers" => o.leftovers = false,
+            "--no-holes" => o.holes = false,
             "--verbose" => o.verbose = true,
             "--dump" => o.dump = Some(value()?.into()),
             other => return Err(format!("unknown argument {other}").into()),
@@ -92,6 +95,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let o = options()?;
     let params = Params {
         absorb_leftovers: o.leftovers,
+        merge_across_holes: o.holes,
         ..Params::default()
     };
     let mut scenes: Vec<SceneScore> = Vec::new();

@@ -11,7 +11,8 @@
 //! [`organized_euclidean_clusters`], and the convexity split ([`organized_convex_segments`],
 //! [`convex_segments`]) that separates stacked and touching objects, followed on organized
 //! clouds by giving open containers their insides back, joining the parts of occluded objects
-//! and handing left-over fragments to the segment next to them. [`segment_with_table`] does
+//! and of objects cut by a band of lost depth, and handing left-over fragments to the segment
+//! next to them. [`segment_with_table`] does
 //! the same with the table of a previous frame verified and refined instead of searched for
 //! (streams). [`eval`] scores labels against ground truth (overlap P/R/F after Hungarian
 //! matching, as on OSD, and per-object over-/under-segmentation); [`scenes`] scores a
@@ -23,6 +24,7 @@ mod convex;
 pub mod eval;
 mod fragment;
 mod geom;
+mod holes;
 mod hull;
 mod interior;
 mod leftovers;

@@ -296,6 +296,11 @@ fn cluster(
             } else {
                 c
             };
+            let c = if params.merge_across_holes {
+                crate::holes::merge_across_holes(cloud, c)
+            } else {
+                c
+            };
             timings.cluster = t.elapsed();
             c
         }

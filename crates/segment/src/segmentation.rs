@@ -75,6 +75,9 @@ pub struct Params {
     /// Convex method on organized clouds: join the two parts of an object cut by a nearer
     /// one (see `occlusion.rs`).
     pub merge_occluded: bool,
+    /// Convex method on organized clouds: join the two parts of an object cut by a band of
+    /// lost depth (see `holes.rs`).
+    pub merge_across_holes: bool,
     /// Convex method on organized clouds: give candidate points left out of every segment
     /// (fragments too small to stand alone) to a segment within a few pixels and 1–2 cm
     /// (see `leftovers.rs`).
@@ -104,6 +107,7 @@ impl Default for Params {
             base_recovery_deg: Some(45.0),
             merge_interiors: true,
             merge_occluded: true,
+            merge_across_holes: true,
             absorb_leftovers: true,
             parallel: true,
         }
@@ -119,6 +123,7 @@ impl Params {
             table_below_steps: 0,
             merge_interiors: false,
             merge_occluded: false,
+            merge_across_holes: false,
             absorb_leftovers: false,
             hull_margin: 0.0,
             ..Params::default()
