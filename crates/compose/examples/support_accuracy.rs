@@ -103,9 +103,12 @@ fn main() {
             });
         }
     }
-    println!("| object | points | error at roll 0°, 90°, 180°, 270° (degrees) | source |");
-    println!("|---|---|---|---|");
+    println!(
+        "| object | points | error at roll 0°, 90°, 180°, 270° (degrees) | source | upright camera, the image's up deciding ties |"
+    );
+    println!("|---|---|---|---|---|");
     let mut all = Vec::new();
+    let mut uprights = Vec::new();
     for c in &cases {
         let mut errs = Vec::new();
         let mut source = String::new();
@@ -121,8 +124,11 @@ fn main() {
         }
         all.extend(errs.iter().copied());
         let e: Vec<String> = errs.iter().map(|e| format!("{e:.1}")).collect();
+        let upright =
+            support::estimate_up_in_camera(&c.cloud).map_or(f64::NAN, |s| angle_deg(s.up, c.up));
+        uprights.push(upright);
         println!(
-            "| {} | {} | {} | {source} |",
+            "| {} | {} | {} | {source} | {upright:.1} |",
             c.name,
             c.cloud.valid_count(),
             e.join(", ")
@@ -137,6 +143,14 @@ fn main() {
         within(10.0),
         within(20.0),
         all[all.len() - 1]
+    );
+    uprights.sort_by(f64::total_cmp);
+    println!(
+        "upright camera, the image's up deciding ties: {} estimates, median {:.1}°, within 10°: {}, worst {:.1}°",
+        uprights.len(),
+        uprights[uprights.len() / 2],
+        uprights.iter().filter(|e| **e <= 10.0).count(),
+        uprights[uprights.len() - 1]
     );
 }
 

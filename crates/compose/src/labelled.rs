@@ -34,7 +34,7 @@ use gpsort_features::shape::{self, Plane};
 
 use crate::pipeline::{DescribeError, Describer, ViewClassifier};
 use crate::training::{DescriptorSpec, ViewDescriptors};
-use crate::views::{self, ObjectView, ViewError};
+use crate::views::{self, ObjectView, Up, ViewError};
 use gpsort_sort::Belief;
 
 /// The category name of objects of none of the classes ("should come out unknown").
@@ -455,7 +455,11 @@ pub fn load(view: &LabelledView) -> Result<ObjectView, ViewError> {
     match &view.source {
         ViewSource::Object { path, up } => {
             let cloud = gpsort_cloud::io::read(path)?;
-            ObjectView::from_object(&cloud, *up, &path.display().to_string())
+            let what = path.display().to_string();
+            match up {
+                Some(u) => ObjectView::from_object(&cloud, Up::Given(*u), &what),
+                None => object_in_its_frame(&cloud, &what),
+            }
         }
         ViewSource::Scene {
             depth,
@@ -477,6 +481,21 @@ pub fn load(view: &LabelledView) -> Result<ObjectView, ViewError> {
             };
             ObjectView::from_frame(&frame.cloud, &mask, &what)
         }
+    }
+}
+
+/// An object cloud whose up no one gave, read as `classify --object` reads one: a cloud in a
+/// camera frame (every point in front of a camera at the origin, looking along +z or, OpenGL,
+/// −z) is moved into gpsort's camera frame and its up estimated there, where the image's up
+/// decides between a box's faces; a cloud in another frame (a robot's) is estimated alone.
+fn object_in_its_frame(cloud: &Cloud, what: &str) -> Result<ObjectView, ViewError> {
+    use gpsort_cloud::frame::{self, Convention};
+    match frame::detect(cloud).convention {
+        Some(Convention::Camera) => ObjectView::from_object(cloud, Up::InCamera, what),
+        Some(c @ Convention::CameraGl) => {
+            ObjectView::from_object(&frame::to_camera(cloud, c).0, Up::InCamera, what)
+        }
+        _ => ObjectView::from_object(cloud, Up::Unknown, what),
     }
 }
 

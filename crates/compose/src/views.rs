@@ -189,12 +189,25 @@ fn check_not_scene(what: &str, points: &[Point]) -> Result<(), ViewError> {
     Ok(())
 }
 
+/// What is known of a segmented object cloud's up direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Up {
+    /// Given, in the cloud's frame.
+    Given(Point),
+    /// Unknown, but the cloud is in the frame of an upright camera (gpsort's camera frame):
+    /// estimated, with ties between a box's faces decided by the image's up
+    /// ([`support::estimate_up_in_camera`]).
+    InCamera,
+    /// Unknown, and so is the frame: estimated from the object alone, the sensor at the
+    /// cloud's viewpoint ([`support::estimate_up`]).
+    Unknown,
+}
+
 impl ObjectView {
     /// A view from a cloud of one segmented object (its valid points), `what` naming it in
-    /// errors. With `up` (in the cloud's frame) the table is the plane with that normal
-    /// through the object's lowest points; without, the up direction is estimated
-    /// ([`gpsort_features::support::estimate_up`], the sensor at the cloud's viewpoint).
-    pub fn from_object(cloud: &Cloud, up: Option<Point>, what: &str) -> Result<Self, ViewError> {
+    /// errors. The table is the plane across the up direction (given or estimated, as `up`
+    /// says) through the object's lowest points.
+    pub fn from_object(cloud: &Cloud, up: Up, what: &str) -> Result<Self, ViewError> {
         let object = cloud.valid_subset().cloud;
         let points: Vec<Point> = object.valid_points().map(|(_, p)| p).collect();
         if points.len() < MIN_OBJECT_POINTS {
@@ -204,12 +217,16 @@ impl ObjectView {
             });
         }
         check_not_scene(what, &points)?;
-        let support: Support = match up {
-            Some(u) => support::given_up(&object, u).ok_or(ViewError::BadUp(u))?,
-            None => support::estimate_up(&object, None).ok_or(ViewError::TooFewPoints {
+        let estimated = |s: Option<Support>| {
+            s.ok_or(ViewError::TooFewPoints {
                 what: what.into(),
                 found: 0,
-            })?,
+            })
+        };
+        let support: Support = match up {
+            Up::Given(u) => support::given_up(&object, u).ok_or(ViewError::BadUp(u))?,
+            Up::InCamera => estimated(support::estimate_up_in_camera(&object))?,
+            Up::Unknown => estimated(support::estimate_up(&object, None))?,
         };
         Ok(ObjectView {
             cloud: object,
@@ -330,18 +347,18 @@ mod tests {
     fn a_whole_scene_or_nothing_is_not_an_object() {
         let dir = data("objects/mug/blue_mug");
         let (frame, _) = load_frame_stem(&dir, "view0").unwrap().unwrap();
-        let e = ObjectView::from_object(&frame.cloud, None, "frame.png").unwrap_err();
+        let e = ObjectView::from_object(&frame.cloud, Up::Unknown, "frame.png").unwrap_err();
         assert!(matches!(e, ViewError::Scene { .. }), "{e}");
         assert!(e.to_string().contains("frame.png"));
         let empty = Cloud::from_points(vec![[f32::NAN; 3]; 10]);
-        let e = ObjectView::from_object(&empty, None, "empty.pcd").unwrap_err();
+        let e = ObjectView::from_object(&empty, Up::Unknown, "empty.pcd").unwrap_err();
         assert!(matches!(e, ViewError::TooFewPoints { found: 0, .. }), "{e}");
     }
 
     #[test]
     fn a_segmented_object_with_a_given_up_stands_on_its_lowest_points() {
         let cloud = gpsort_cloud::io::read(&data("objects/bottle/icub_bottle/view0.pcd")).unwrap();
-        let v = ObjectView::from_object(&cloud, Some([0.0, 0.0, 2.0]), "bottle").unwrap();
+        let v = ObjectView::from_object(&cloud, Up::Given([0.0, 0.0, 2.0]), "bottle").unwrap();
         assert_eq!(v.table.normal, [0.0, 0.0, 1.0]);
         assert_eq!(v.up_source, UpSource::Given);
         let below = v
@@ -351,7 +368,7 @@ mod tests {
             .count();
         // 1 % of the points at most lie below the support plane.
         assert!(below as f32 <= 0.011 * v.cloud.len() as f32, "{below}");
-        let e = ObjectView::from_object(&cloud, Some([0.0; 3]), "bottle").unwrap_err();
+        let e = ObjectView::from_object(&cloud, Up::Given([0.0; 3]), "bottle").unwrap_err();
         assert!(matches!(e, ViewError::BadUp(_)));
     }
 }

@@ -23,6 +23,14 @@
 //! point) than are sides or tops of the candidate: a box's faces are not (its side normals
 //! turn up to 45° away from such planes towards the edges), a bowl's sloped walls are neither
 //! sides nor tops.
+//!
+//! A box is the one shape the scores cannot decide: each of its three face directions makes
+//! the other faces sides and tops, so all three candidates score alike and the winner is any
+//! face. What decides it is where the camera's image points: a camera on a robot's head or a
+//! tripod is mounted upright, so the table's up points to the top of its image, while a side
+//! face the camera sees points towards the camera and down the image. When the caller knows
+//! the image's up direction ([`estimate_up_in_camera`], for a cloud in an upright camera's
+//! frame), candidates scoring within [`TIE`] of the best are decided by it.
 //! `docs/io.md` gives the method's measured error on real object views.
 
 use gpsort_cloud::{Cloud, Point};
@@ -35,6 +43,10 @@ use crate::shape::Plane;
 /// A normal within this many degrees of perpendicular to a candidate up is a side of it, one
 /// within this many degrees of parallel a top.
 pub const ALIGN_DEG: f32 = 20.0;
+/// Candidates whose side-and-top scores are this close to the best are a tie (a box's faces),
+/// decided by the image's up direction when it is known; chosen on simulated views
+/// (`cargo run --release -p gpsort-compose --example support_sim`).
+pub const TIE: f32 = 0.5;
 /// Neighbours of each point's normal.
 const NORMAL_K: usize = 12;
 /// The support plane passes through this quantile of the points' heights along up: the
@@ -240,15 +252,32 @@ pub const MAX_AMBIGUITY: f64 = 0.5;
 /// the camera was, in the cloud's frame (the cloud's viewpoint origin when `None`). `None`
 /// only for a cloud without valid points.
 pub fn estimate_up(cloud: &Cloud, sensor: Option<Point>) -> Option<Support> {
-    estimate_up_with(cloud, sensor, MAX_AMBIGUITY)
+    estimate_up_with(cloud, sensor, None, MAX_AMBIGUITY, TIE)
 }
 
-/// [`estimate_up`], using a round object's axis only when its ambiguity is at most
-/// `max_ambiguity` (0: never; 1: whenever it fits more normals).
+/// [`estimate_up`] for a cloud in the frame of an upright camera (gpsort's camera frame: the
+/// sensor at the origin looking along +z, image rows along +y, so the image's up is −y): ties
+/// between candidates (a box's faces) go to the one pointing most to the top of the image.
+pub fn estimate_up_in_camera(cloud: &Cloud) -> Option<Support> {
+    estimate_up_with(
+        cloud,
+        Some([0.0; 3]),
+        Some([0.0, -1.0, 0.0]),
+        MAX_AMBIGUITY,
+        TIE,
+    )
+}
+
+/// [`estimate_up`] with every choice given: `image_up`, the direction of the top of the
+/// camera's image in the cloud's frame, decides between candidates scoring within `tie` of the
+/// best (`None`: the best score wins alone); a round object's axis is used only when its
+/// ambiguity is at most `max_ambiguity` (0: never; 1: whenever it fits more normals).
 pub fn estimate_up_with(
     cloud: &Cloud,
     sensor: Option<Point>,
+    image_up: Option<Point>,
     max_ambiguity: f64,
+    tie: f32,
 ) -> Option<Support> {
     let c = mean(cloud.valid_points().map(|(_, p)| p))?.map(|v| v as f32);
     let sensor = sensor.unwrap_or(cloud.viewpoint().origin);
@@ -277,10 +306,26 @@ pub fn estimate_up_with(
         })
         .flatten()
         .and_then(|axes| {
-            axes.into_iter()
+            let scored: Vec<(f32, Point)> = axes
+                .into_iter()
                 .filter_map(unit)
                 .map(|a| (consistency(&normals, a), a))
-                .max_by(|x, y| x.0.total_cmp(&y.0))
+                .collect();
+            let best = scored.iter().map(|c| c.0).fold(f32::NEG_INFINITY, f32::max);
+            match image_up {
+                // Among the tied, the one whose sensor side points most up the image.
+                Some(iu) => scored
+                    .into_iter()
+                    .filter(|c| c.0 >= best - tie)
+                    .max_by(|x, y| {
+                        let lift = |a: Point| {
+                            let side = towards.map_or(1.0, |t| dot(a, t).signum());
+                            side * dot(a, iu)
+                        };
+                        lift(x.1).total_cmp(&lift(y.1))
+                    }),
+                None => scored.into_iter().max_by(|x, y| x.0.total_cmp(&y.0)),
+            }
         })
         .map(|(score, axis)| {
             // A round object's own axis, if more of its normals fit a surface of revolution
@@ -447,5 +492,82 @@ mod tests {
         let s = estimate_up(&Cloud::from_points(b), Some([0.2, 0.6, 0.0])).unwrap();
         assert!(angle_deg(s.up, [0.0, 1.0, 0.0]) < 8.0, "{:?}", s.up);
         assert!(s.consistency > 0.9, "{s:?}");
+    }
+
+    /// The faces a camera sees of a box `dims` (x, y, z extents, m) standing on the table z = 0
+    /// of a z-up world at the origin, points every 2.5 mm, in the frame of an upright camera
+    /// `distance` away at `elevation` above the table and `azimuth` round it, looking at the
+    /// box's centre; and the table's up in that frame.
+    fn box_in_camera(dims: Point, distance: f32, elevation: f32, azimuth: f32) -> (Cloud, Point) {
+        let centre = [0.0, 0.0, dims[2] / 2.0];
+        let (se, ce) = elevation.sin_cos();
+        let (sa, ca) = azimuth.sin_cos();
+        let cam = [
+            distance * ce * ca,
+            distance * ce * sa,
+            centre[2] + distance * se,
+        ];
+        let forward = unit([centre[0] - cam[0], centre[1] - cam[1], centre[2] - cam[2]]).unwrap();
+        let cross = |a: Point, b: Point| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let right = unit(cross(forward, [0.0, 0.0, 1.0])).unwrap();
+        let down = cross(forward, right);
+        let to_camera = |p: Point| {
+            let d = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
+            [dot(right, d), dot(down, d), dot(forward, d)]
+        };
+        let h = dims.map(|v| v / 2.0);
+        let mut pts = Vec::new();
+        // Five faces (the bottom stands on the table): axis k at side ±1.
+        for (k, side) in [(0, 1.0f32), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0)] {
+            let mut n = [0.0; 3];
+            n[k] = side;
+            let (u, v) = ((k + 1) % 3, (k + 2) % 3);
+            let steps =
+                |len: f32| (0..=(len / 0.0025).round() as usize).map(move |i| i as f32 * 0.0025);
+            for a in steps(dims[u]) {
+                for b in steps(dims[v]) {
+                    let mut p = [0.0; 3];
+                    p[k] = side * h[k];
+                    p[u] = -h[u] + a;
+                    p[v] = -h[v] + b;
+                    p[2] += h[2];
+                    let seen = [cam[0] - p[0], cam[1] - p[1], cam[2] - p[2]];
+                    if dot(n, seen) > 0.0 {
+                        pts.push(to_camera(p));
+                    }
+                }
+            }
+        }
+        let up = [right[2], down[2], forward[2]];
+        (Cloud::from_points(pts), up)
+    }
+
+    #[test]
+    fn an_upright_camera_decides_which_face_of_a_box_is_up() {
+        // A juice box standing, lying on its side and lying flat, seen from 30-60 degrees above
+        // and from several sides: the faces tie, the image's up decides.
+        let (mut worst, mut faces_tied) = (0.0f32, 0);
+        for dims in [[0.06, 0.04, 0.12], [0.12, 0.06, 0.04], [0.04, 0.12, 0.06]] {
+            for elevation in [30.0f32, 45.0, 60.0] {
+                for azimuth in [10.0f32, 55.0, 130.0, 200.0, 290.0] {
+                    let (cloud, truth) =
+                        box_in_camera(dims, 0.8, elevation.to_radians(), azimuth.to_radians());
+                    let s = estimate_up_in_camera(&cloud).unwrap();
+                    worst = worst.max(angle_deg(s.up, truth));
+                    let plain = estimate_up(&cloud, Some([0.0; 3])).unwrap();
+                    faces_tied += (angle_deg(plain.up, truth) > 45.0) as usize;
+                }
+            }
+        }
+        // (The faces' normals blur at the edges: a few degrees off, as in the test above.)
+        assert!(worst < 10.0, "worst error {worst} degrees");
+        // Without the image's up the scores alone pick a side face for some of these views.
+        assert!(faces_tied > 0);
     }
 }

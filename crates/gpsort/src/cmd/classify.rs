@@ -194,27 +194,28 @@ fn run_object(
     classes: &[String],
 ) -> Result<()> {
     use gpsort_cloud::frame::{Convention, Rigid};
-    use gpsort_compose::views::ObjectView;
+    use gpsort_compose::views::{ObjectView, Up};
     let path = &args.scene;
     let name = path.display().to_string();
     let (input, _) = args.input.read_input(path)?;
     // The up direction is in the input's frame when given (or z for a z-up frame); else the
     // object is moved into the camera frame, where the sensor is at the origin, and its up
     // estimated there.
+    let z_up = Up::Given([0.0, 0.0, 1.0]);
     let (cloud, up, to_camera) = match (args.up, args.input.frame) {
-        (Some(up), _) => (input, Some(up), Rigid::IDENTITY),
-        (None, super::input::FrameArg::ZUp) => (input, Some([0.0, 0.0, 1.0]), Rigid::IDENTITY),
+        (Some(up), _) => (input, Up::Given(up), Rigid::IDENTITY),
+        (None, super::input::FrameArg::ZUp) => (input, z_up, Rigid::IDENTITY),
         (None, _) => {
             let (convention, reason) = args
                 .input
                 .convention(path, &input)
                 .map_err(|e| anyhow!("{e}; or give the object's up direction with --up x,y,z"))?;
             if convention == Convention::ZUp {
-                (input, Some([0.0, 0.0, 1.0]), Rigid::IDENTITY)
+                (input, z_up, Rigid::IDENTITY)
             } else {
                 tracing::info!("{name}: {} ({reason})", convention.name());
                 let (cloud, m) = gpsort_cloud::frame::to_camera(&input, convention);
-                (cloud, None, m)
+                (cloud, Up::InCamera, m)
             }
         }
     };
