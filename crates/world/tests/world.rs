@@ -554,13 +554,23 @@ fn the_project_meshes_load_upright_in_metres_and_make_a_scene() {
         assert!((0.02..0.3).contains(&z), "{} is {z} m tall", m.instance);
         assert!(x < 0.3 && y < 0.3);
     }
-    // The Y-up pybullet mug stands 0.12 m tall once rotated (its file's y extent).
+    // Every mug stands with its handle to the side: lower than its footprint is long (the
+    // body's diameter and the handle). The pybullet mug stands 0.10 m tall (its file's z
+    // extent); turned Y-up, as the shared manifest says, it lay on its side, handle up.
+    for mug in lib.models.iter().filter(|m| m.category == "mug") {
+        let [x, y, z] = mug.mesh.extents();
+        assert!(
+            z < x.max(y),
+            "{} stands {z} m tall on {x} × {y} m",
+            mug.instance
+        );
+    }
     let mug = lib
         .models
         .iter()
         .find(|m| m.instance == "mug/mug_pybullet")
         .unwrap();
-    assert!((mug.height() - 0.1216).abs() < 1e-3, "{}", mug.height());
+    assert!((mug.height() - 0.1000).abs() < 1e-3, "{}", mug.height());
     assert!(
         lib.warnings
             .iter()
