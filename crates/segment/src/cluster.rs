@@ -76,6 +76,33 @@ impl DisjointSets {
     }
 }
 
+/// Each point's segment: its index in `clusters` (lists of point indices of a cloud of `len`
+/// points), `u32::MAX` for points in none.
+pub(crate) fn segment_of_point(len: usize, clusters: &[Vec<u32>]) -> Vec<u32> {
+    let mut seg_of = vec![u32::MAX; len];
+    for (s, c) in clusters.iter().enumerate() {
+        for &i in c {
+            seg_of[i as usize] = s as u32;
+        }
+    }
+    seg_of
+}
+
+/// The clusters joined as `sets` (over their indices) says: each sorted, ordered by
+/// decreasing size, ties by first point, as every stage hands clusters on.
+pub(crate) fn join(clusters: Vec<Vec<u32>>, sets: &mut DisjointSets) -> Vec<Vec<u32>> {
+    let mut merged: Vec<Vec<u32>> = vec![Vec::new(); clusters.len()];
+    for (s, c) in clusters.into_iter().enumerate() {
+        merged[sets.find(s as u32) as usize].extend(c);
+    }
+    merged.retain(|c| !c.is_empty());
+    for c in &mut merged {
+        c.sort_unstable();
+    }
+    merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
+    merged
+}
+
 /// Group the members of `sets` (only the elements where `member` is true) into clusters,
 /// keep those with a size in `[min, max]`, and order them by decreasing size, ties by
 /// smallest element. Each cluster lists its elements ascending.

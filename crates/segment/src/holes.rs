@@ -79,12 +79,7 @@ pub(crate) fn merge_across_holes(cloud: &Cloud, clusters: Vec<Vec<u32>>) -> Vec<
     }
     let (w, h) = (cloud.width(), cloud.height());
     let xyz = cloud.xyz_raw();
-    let mut seg_of = vec![u32::MAX; cloud.len()];
-    for (s, c) in clusters.iter().enumerate() {
-        for &i in c {
-            seg_of[i as usize] = s as u32;
-        }
-    }
+    let seg_of = crate::cluster::segment_of_point(cloud.len(), &clusters);
     let mut evidence: std::collections::BTreeMap<(u32, u32), Evidence> = Default::default();
     let pair = |a: u32, b: u32| (a.min(b), a.max(b));
     let rows = (0..h).map(|r| (r * w..(r + 1) * w).collect::<Vec<usize>>());
@@ -126,16 +121,7 @@ pub(crate) fn merge_across_holes(cloud: &Cloud, clusters: Vec<Vec<u32>>) -> Vec<
             sets.union(a, b);
         }
     }
-    let mut merged: Vec<Vec<u32>> = vec![Vec::new(); k];
-    for (s, c) in clusters.into_iter().enumerate() {
-        merged[sets.find(s as u32) as usize].extend(c);
-    }
-    merged.retain(|c| !c.is_empty());
-    for c in &mut merged {
-        c.sort_unstable();
-    }
-    merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
-    merged
+    crate::cluster::join(clusters, &mut sets)
 }
 
 /// How a line passes from segment `a` to segment `b`.

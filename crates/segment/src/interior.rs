@@ -217,12 +217,7 @@ fn merge_pass(
     if rule == Rule::Fragments && !fragment.iter().any(|&f| f) {
         return clusters;
     }
-    let mut seg_of = vec![u32::MAX; cloud.len()];
-    for (s, c) in clusters.iter().enumerate() {
-        for &i in c {
-            seg_of[i as usize] = s as u32;
-        }
-    }
+    let seg_of = crate::cluster::segment_of_point(cloud.len(), &clusters);
     // Top height and concavity of each segment.
     let top: Vec<f32> = clusters
         .iter()
@@ -345,17 +340,7 @@ fn merge_pass(
             sets.union(a as u32, b as u32);
         }
     }
-    let mut merged: Vec<Vec<u32>> = vec![Vec::new(); k];
-    for (s, c) in clusters.into_iter().enumerate() {
-        let r = sets.find(s as u32) as usize;
-        merged[r].extend(c);
-    }
-    merged.retain(|c| !c.is_empty());
-    for c in &mut merged {
-        c.sort_unstable();
-    }
-    merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
-    merged
+    crate::cluster::join(clusters, &mut sets)
 }
 
 #[cfg(test)]

@@ -28,12 +28,7 @@ pub(crate) fn absorb_leftovers(
     }
     let (w, h) = (cloud.width() as isize, cloud.height() as isize);
     let xyz = cloud.xyz_raw();
-    let mut seg_of = vec![u32::MAX; cloud.len()];
-    for (s, c) in clusters.iter().enumerate() {
-        for &i in c {
-            seg_of[i as usize] = s as u32;
-        }
-    }
+    let seg_of = crate::cluster::segment_of_point(cloud.len(), &clusters);
     let r = REACH_PX;
     let mut gained: Vec<(u32, u32)> = Vec::new();
     for row in crate::cluster::masked_rows(candidate, w as usize) {

@@ -40,12 +40,7 @@ pub(crate) fn merge_occluded(
     }
     let (w, h) = (cloud.width(), cloud.height());
     let xyz = cloud.xyz_raw();
-    let mut seg_of = vec![u32::MAX; cloud.len()];
-    for (s, c) in clusters.iter().enumerate() {
-        for &i in c {
-            seg_of[i as usize] = s as u32;
-        }
-    }
+    let seg_of = crate::cluster::segment_of_point(cloud.len(), &clusters);
     let class = |i: usize| {
         if seg_of[i] != u32::MAX {
             Pixel::Seg(seg_of[i])
@@ -127,15 +122,5 @@ pub(crate) fn merge_occluded(
             }
         }
     }
-    let mut merged: Vec<Vec<u32>> = vec![Vec::new(); k];
-    for (s, c) in clusters.into_iter().enumerate() {
-        let r = sets.find(s as u32) as usize;
-        merged[r].extend(c);
-    }
-    merged.retain(|c| !c.is_empty());
-    for c in &mut merged {
-        c.sort_unstable();
-    }
-    merged.sort_by_key(|c| (std::cmp::Reverse(c.len()), c[0]));
-    merged
+    crate::cluster::join(clusters, &mut sets)
 }
