@@ -18,6 +18,7 @@ pub mod classifier;
 pub mod labelled;
 pub mod learn;
 pub mod novelty;
+pub mod pieces;
 pub mod pipeline;
 pub mod progress;
 pub mod real;

@@ -433,6 +433,61 @@ fn eval_takes_the_up_of_object_clouds_from_frame_json_or_the_flag() {
 }
 
 #[test]
+fn eval_segmentation_with_a_model_counts_what_classify_calls_each_segment() {
+    let model = common::model();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd");
+    let v = json_ok(
+        gpsort()
+            .args(["eval", "segmentation", "--json", "--model"])
+            .arg(model)
+            .arg(&dir),
+    );
+    let c = &v["classified"];
+    let scenes = c["scenes"].as_array().unwrap();
+    // data/mosd/README.md: learn33 holds 5 objects, learn39 4.
+    let truth: Vec<(&str, u64)> = scenes
+        .iter()
+        .map(|s| {
+            (
+                s["scene"].as_str().unwrap(),
+                s["true_objects"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(truth, [("learn33.pcd", 5), ("learn39.pcd", 4)]);
+    for s in scenes {
+        let objects = json_ok(
+            gpsort()
+                .args(["classify", "--json", "--model"])
+                .arg(model)
+                .arg(dir.join(s["scene"].as_str().unwrap())),
+        );
+        let objects = objects.as_array().unwrap();
+        let sum = |called: &str| -> u64 {
+            ["whole", "pieces", "background"]
+                .iter()
+                .map(|kind| s[kind][called].as_u64().unwrap())
+                .sum()
+        };
+        // Every segment classify reports is counted once, as classify calls it.
+        let n = objects.len() as u64;
+        assert_eq!(sum("class") + sum("unknown") + sum("fragment"), n, "{s}");
+        let with_class = objects.iter().filter(|o| o["class"] != "unknown").count();
+        let fragments = objects.iter().filter(|o| o["described"] == false).count();
+        assert_eq!(sum("class"), with_class as u64, "{s}");
+        assert_eq!(sum("fragment"), fragments as u64, "{s}");
+        // At most one whole detection per true object.
+        let whole = ["class", "unknown", "fragment"]
+            .iter()
+            .map(|k| s["whole"][k].as_u64().unwrap())
+            .sum::<u64>();
+        assert!(whole <= s["true_objects"].as_u64().unwrap(), "{s}");
+    }
+    assert_eq!(c["total"]["scenes"], 2);
+    assert_eq!(c["total"]["true_objects"], 9);
+}
+
+#[test]
 fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let k = mug("intrinsics.json");

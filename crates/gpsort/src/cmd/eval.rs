@@ -5,10 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use gpsort_compose::bundle::Bundle;
+use gpsort_compose::pieces::{self, Pieces};
 use gpsort_compose::real::{Recognised, recognise};
 use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
 use gpsort_report::percent;
-use gpsort_segment::eval::MeanScore;
+use gpsort_segment::eval::{MeanScore, mosd_truth};
 use gpsort_segment::scenes::{self, Methods};
 use serde::Serialize;
 
@@ -93,8 +94,118 @@ struct SegArgs {
     /// Print per-scene and summary scores as JSON instead of the table.
     #[arg(long)]
     json: bool,
+    /// Also classify each scene's segments with this model (`gpsort demo` or `gpsort learn`)
+    /// and count, by the truth of their points, the whole objects, the pieces of objects and
+    /// the background segments given a class, called unknown or left undescribed (fragments).
+    #[arg(long, conflicts_with = "no_run")]
+    model: Option<PathBuf>,
+    /// With --model: which of its classifiers.
+    #[arg(long, value_enum, default_value_t = ClassifierArg::Gp, requires = "model")]
+    classifier: ClassifierArg,
     #[command(flatten)]
     params: SegmentParams,
+}
+
+/// One scene's segments, classified and counted by kind.
+#[derive(Serialize)]
+struct ScenePieces {
+    scene: String,
+    #[serde(flatten)]
+    counts: Pieces,
+}
+
+/// What `--model` adds to `eval segmentation`.
+#[derive(Serialize)]
+struct Classified {
+    model: PathBuf,
+    classifier: String,
+    scenes: Vec<ScenePieces>,
+    total: Pieces,
+    /// Pieces and background segments given a class, per scene.
+    with_a_class_per_scene: f64,
+}
+
+/// Segment and classify each scene as `gpsort classify` does (its camera convention read as
+/// `classify` reads it), and count its detections by kind ([`gpsort_compose::pieces`]).
+fn classify_pieces(
+    scenes: &[PathBuf],
+    model: &Path,
+    which: ClassifierArg,
+    params: &gpsort_segment::Params,
+) -> anyhow::Result<Classified> {
+    let bundle = Bundle::load(model)?;
+    let perception = gpsort_compose::pipeline::Pipeline::new(
+        params.clone(),
+        bundle.describer(),
+        bundle.classifier(which.into()),
+        gpsort_compose::study::MIN_OBJECT_POINTS,
+    );
+    let bar = super::progress(scenes.len() as u64, "scenes classified");
+    let mut out = Vec::new();
+    let mut total = Pieces::default();
+    for path in scenes {
+        let scene = gpsort_cloud::io::scene::SceneOptions::default().load(path)?;
+        let truth = scene
+            .camera
+            .labels()
+            .ok_or_else(|| anyhow::anyhow!("{}: no label field", path.display()))?;
+        let dets = match perception.detect(&scene.camera) {
+            Ok((_, dets)) => dets,
+            Err(e) => {
+                tracing::warn!("{}: {e}", path.display());
+                Vec::new()
+            }
+        };
+        let counts = pieces::count(truth, mosd_truth, &dets);
+        total.merge(&counts);
+        out.push(ScenePieces {
+            scene: path
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            counts,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(Classified {
+        model: model.to_owned(),
+        classifier: which.to_string(),
+        scenes: out,
+        with_a_class_per_scene: total.with_a_class_per_scene(),
+        total,
+    })
+}
+
+fn print_pieces(c: &Classified) {
+    let cell = |n: &pieces::Called| format!("{}/{}/{}", n.class, n.unknown, n.fragment);
+    println!(
+        "\nsegments classified by the {} of {} (class/unknown/fragment):",
+        c.classifier,
+        c.model.display()
+    );
+    println!(
+        "{:<24} {:>5} {:>14} {:>14} {:>14}",
+        "scene", "true", "whole", "pieces", "background"
+    );
+    for s in c
+        .scenes
+        .iter()
+        .map(|s| (s.scene.as_str(), &s.counts))
+        .chain([("all", &c.total)])
+    {
+        println!(
+            "{:<24} {:>5} {:>14} {:>14} {:>14}",
+            s.0,
+            s.1.true_objects,
+            cell(&s.1.whole),
+            cell(&s.1.pieces),
+            cell(&s.1.background)
+        );
+    }
+    println!(
+        "pieces of objects and background segments given a class: {:.2} per scene",
+        c.with_a_class_per_scene
+    );
 }
 
 fn parse_named(s: &str) -> Result<(String, PathBuf), String> {
@@ -131,6 +242,10 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let names = methods.names();
     let summary = scored.summary(&names);
+    let classified = match &a.model {
+        Some(m) => Some(classify_pieces(&scenes, m, a.classifier, &params)?),
+        None => None,
+    };
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -138,6 +253,8 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
             scenes: &'a [scenes::Row],
             summary: &'a BTreeMap<String, Vec<(String, MeanScore)>>,
             gpsort_ms_per_scene: Option<f64>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            classified: Option<&'a Classified>,
         }
         println!(
             "{}",
@@ -146,6 +263,7 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
                 scenes: &scored.rows,
                 summary: &summary,
                 gpsort_ms_per_scene: scored.mean_ms(),
+                classified: classified.as_ref(),
             })?
         );
         return Ok(());
@@ -153,6 +271,9 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
     print_table(&names, &summary);
     if let Some(ms) = scored.mean_ms() {
         println!("gpsort: {ms:.1} ms per scene (mean, including nothing but segmentation)");
+    }
+    if let Some(c) = &classified {
+        print_pieces(c);
     }
     Ok(())
 }
