@@ -495,7 +495,14 @@ fn object_in_its_frame(cloud: &Cloud, what: &str) -> Result<ObjectView, ViewErro
         Some(c @ Convention::CameraGl) => {
             ObjectView::from_object(&frame::to_camera(cloud, c).0, Up::InCamera, what)
         }
-        _ => ObjectView::from_object(cloud, Up::Unknown, what),
+        _ => {
+            // `classify --object` refuses such a cloud; a listing goes on, but says so.
+            tracing::warn!(
+                "{what}: not in a camera frame (a robot's or the world's?): its up is estimated \
+                 from the object alone; give it in a {FRAME_FILE} beside it or with --up"
+            );
+            ObjectView::from_object(cloud, Up::Unknown, what)
+        }
     }
 }
 
