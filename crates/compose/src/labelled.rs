@@ -130,14 +130,15 @@ impl Listing {
         c
     }
 
-    /// Give every object cloud whose up direction no `frame.json` says this one (a command's
-    /// `--up`).
-    pub fn default_up(&mut self, up: Point) {
+    /// The listing with every object cloud whose up direction no `frame.json` says given `up`
+    /// (a command's `--up`; `None` leaves them to be estimated).
+    pub fn with_default_up(mut self, up: Option<Point>) -> Listing {
         for v in &mut self.views {
             if let ViewSource::Object { up: u @ None, .. } = &mut v.source {
-                *u = Some(up);
+                *u = up;
             }
         }
+        self
     }
 
     /// Number of distinct instances.
@@ -714,9 +715,9 @@ mod tests {
 
         // Without a frame.json at the root, a command's default fills only the unsaid ones.
         std::fs::remove_file(t.path().join("frame.json")).unwrap();
-        let mut l = list(t.path()).unwrap();
+        let l = list(t.path()).unwrap();
         assert_eq!(ups(&l)[1], ("mug/robot", None));
-        l.default_up([1.0, 0.0, 0.0]);
+        let l = l.with_default_up(Some([1.0, 0.0, 0.0]));
         assert_eq!(
             ups(&l),
             [

@@ -52,11 +52,6 @@ impl Called {
         }
     }
 
-    /// All of them.
-    pub fn total(&self) -> usize {
-        self.class + self.unknown + self.fragment
-    }
-
     fn merge(&mut self, o: &Called) {
         self.class += o.class;
         self.unknown += o.unknown;

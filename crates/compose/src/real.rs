@@ -64,7 +64,7 @@ fn list(problems: &[Problem]) -> String {
 /// List, read, describe and classify every view under `dir` with `classifier` (one of
 /// `bundle`'s) and score the result: 95% intervals from `resamples` cluster-bootstrap draws
 /// seeded with `seed`. `up` is the up direction of the object clouds no `frame.json` gives one
-/// ([`labelled::Listing::default_up`]; None: estimated).
+/// ([`labelled::Listing::with_default_up`]; None: estimated).
 pub fn recognise(
     dir: &Path,
     up: Option<gpsort_cloud::Point>,
@@ -74,10 +74,7 @@ pub fn recognise(
     seed: u64,
     progress: &dyn Progress,
 ) -> Result<Recognised, RecogniseError> {
-    let mut listing = labelled::list(dir)?;
-    if let Some(up) = up {
-        listing.default_up(up);
-    }
+    let listing = labelled::list(dir)?.with_default_up(up);
     let mut problems = listing.problems.clone();
     let views: Vec<&LabelledView> = listing.views.iter().collect();
     let stage = progress.stage(views.len() as u64, "views");

@@ -698,6 +698,19 @@ pub struct UnknownCounts {
     pub distractors_unknown: usize,
 }
 
+impl UnknownCounts {
+    /// Count one object: a distractor or not, called unknown or not.
+    fn add(&mut self, distractor: bool, unknown: bool) {
+        let (scored, called) = if distractor {
+            (&mut self.distractors, &mut self.distractors_unknown)
+        } else {
+            (&mut self.in_class, &mut self.in_class_unknown)
+        };
+        *scored += 1;
+        *called += usize::from(unknown);
+    }
+}
+
 impl SceneNovelty {
     /// The counts an object `clearance` metres from every other segment goes to.
     fn side(&mut self, clearance: f32) -> &mut UnknownCounts {
@@ -762,29 +775,24 @@ pub fn scene_novelty(
             )
             .map_err(at("scene novelty"))
     };
+    // Each object with its fold, clearance and whether it is a distractor.
+    let seen = in_class.iter().filter_map(|v| {
+        let f = *instance_fold.get(v.instance.as_str())?;
+        Some((&v.code, f, v.clearance, false))
+    });
+    let others = distractors.iter().filter_map(|o| {
+        let f = *group_fold.get(distractor_group(&o.instance))?;
+        Some((&o.code, f, o.clearance, true))
+    });
     let mut out = SceneNovelty::default();
-    let (mut in_scores, mut d_scores) = (Vec::new(), Vec::new());
-    for v in in_class {
-        let Some(&f) = instance_fold.get(v.instance.as_str()) else {
-            continue;
-        };
-        let n = held_out(&v.code, f)?;
-        let counts = out.side(v.clearance);
-        counts.in_class += 1;
-        counts.in_class_unknown += usize::from(n > 1.0);
-        in_scores.push(n);
+    // Scores of in-class objects [0] and distractors [1].
+    let mut scores: [Vec<f64>; 2] = Default::default();
+    for (code, f, clearance, distractor) in seen.chain(others) {
+        let n = held_out(code, f)?;
+        out.side(clearance).add(distractor, n > 1.0);
+        scores[usize::from(distractor)].push(n);
     }
-    for o in distractors {
-        let Some(&f) = group_fold.get(distractor_group(&o.instance)) else {
-            continue;
-        };
-        let n = held_out(&o.code, f)?;
-        let counts = out.side(o.clearance);
-        counts.distractors += 1;
-        counts.distractors_unknown += usize::from(n > 1.0);
-        d_scores.push(n);
-    }
-    out.auroc = novelty::auroc(&in_scores, &d_scores);
+    out.auroc = novelty::auroc(&scores[0], &scores[1]);
     Ok(out)
 }
 

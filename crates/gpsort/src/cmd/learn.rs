@@ -69,10 +69,7 @@ pub fn run(args: Args) -> Result<()> {
         crate::cmd::data::meshes(args.meshes.as_deref()),
     );
     eprintln!("gpsort learn: seed {}", args.seed);
-    let mut listing = labelled::list(&args.dir)?;
-    if let Some(up) = args.up {
-        listing.default_up(up);
-    }
+    let listing = labelled::list(&args.dir)?.with_default_up(args.up);
     for p in &listing.problems {
         tracing::warn!("{p}");
     }
