@@ -488,6 +488,117 @@ fn eval_segmentation_with_a_model_counts_what_classify_calls_each_segment() {
 }
 
 #[test]
+fn eval_segmentation_judges_each_labelled_object_by_its_category() {
+    let model = common::model();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd");
+    let cats = root.join("categories.tsv");
+    let v = json_ok(
+        gpsort()
+            .args(["eval", "segmentation", "--json", "--model"])
+            .arg(model)
+            .arg("--categories")
+            .arg(&cats)
+            .arg(&root),
+    );
+    let c = &v["classified"];
+    // data/mosd/categories.tsv: learn33 holds a bowl, two mugs, a tin and a tub; learn39 two
+    // mugs, a tin and a tub.
+    let r = &c["recognition"];
+    assert_eq!(r["in_class"]["objects"], 5, "{r}");
+    assert_eq!(r["out_of_class"]["objects"], 4, "{r}");
+    let mut tallied = (0, 0, 0, 0);
+    for s in c["scenes"].as_array().unwrap() {
+        let calls = s["objects"].as_array().unwrap();
+        let ids: Vec<u64> = calls
+            .iter()
+            .map(|o| o["object"].as_u64().unwrap())
+            .collect();
+        let want: &[u64] = if s["scene"] == "learn33.pcd" {
+            &[2, 3, 4, 5, 6]
+        } else {
+            &[2, 3, 4, 5]
+        };
+        assert_eq!(ids, want, "{s}");
+        // What each whole object was called is what classify says of one of its segments.
+        let classified = json_ok(
+            gpsort()
+                .args(["classify", "--json", "--model"])
+                .arg(model)
+                .arg(root.join(s["scene"].as_str().unwrap())),
+        );
+        let mut said: Vec<String> = classified
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["class"].as_str().unwrap().to_string())
+            .collect();
+        for o in calls {
+            let called = o["called"].as_str().unwrap();
+            let category = o["category"].as_str().unwrap();
+            let in_class =
+                ["bottle", "milk_carton", "bowl", "mug", "juice_box"].contains(&category);
+            if !matches!(called, "missed" | "fragment") {
+                let k = said.iter().position(|c| c == called);
+                assert!(k.is_some(), "{called} is not among classify's {said:?}");
+                said.remove(k.unwrap());
+            }
+            let right = if in_class {
+                called == category
+            } else {
+                called == "unknown"
+            };
+            assert_eq!(o["right"], right, "{o}");
+            match (in_class, called) {
+                (true, c) if c == category => tallied.0 += 1,
+                (true, "unknown") => tallied.1 += 1,
+                (false, "unknown") => tallied.2 += 1,
+                (false, "missed" | "fragment") => {}
+                (false, _) => tallied.3 += 1,
+                _ => {}
+            }
+        }
+    }
+    let n = |k: &str, f: &str| r[k][f].as_u64().unwrap();
+    assert_eq!(
+        tallied,
+        (
+            n("in_class", "right"),
+            n("in_class", "unknown"),
+            n("out_of_class", "unknown"),
+            n("out_of_class", "wrong")
+        )
+    );
+
+    // A scene the file does not list is named in a warning; a faulty file is refused with its
+    // line.
+    let dir = tempfile::tempdir().unwrap();
+    let partial = dir.path().join("cats.tsv");
+    std::fs::write(&partial, "scene\tobject\tcategory\nlearn33.pcd\t2\tother\n").unwrap();
+    let (ok, _, err) = run(gpsort()
+        .args(["eval", "segmentation", "--model"])
+        .arg(model)
+        .arg("--categories")
+        .arg(&partial)
+        .arg(&root));
+    assert!(ok, "{err}");
+    assert!(err.contains("no categories for learn39.pcd"), "{err}");
+    assert!(
+        err.contains("4 objects of learn33.pcd have no category"),
+        "{err}"
+    );
+    std::fs::write(&partial, "scene\tobject\tcategory\nlearn33.pcd\tx\tother\n").unwrap();
+    let e = fails(
+        gpsort()
+            .args(["eval", "segmentation", "--model"])
+            .arg(model)
+            .arg("--categories")
+            .arg(&partial)
+            .arg(&root),
+    );
+    assert!(e.contains("cats.tsv, line 2: object id `x`"), "{e}");
+}
+
+#[test]
 fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let k = mug("intrinsics.json");

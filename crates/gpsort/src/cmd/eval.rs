@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use gpsort_compose::bundle::Bundle;
-use gpsort_compose::pieces::{self, Pieces};
+use gpsort_compose::pieces::{self, ObjectCall, Pieces, Recognition, TrueCategories};
 use gpsort_compose::real::{Recognised, recognise};
 use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
 use gpsort_report::percent;
@@ -102,6 +102,11 @@ struct SegArgs {
     /// With --model: which of its classifiers.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp, requires = "model")]
     classifier: ClassifierArg,
+    /// With --model: the category of each true object (TSV, header `scene object category`,
+    /// e.g. data/mosd/categories.tsv): judge each object's whole detection against it — an
+    /// object of a class should be called that class, any other category "unknown".
+    #[arg(long, value_name = "FILE.tsv", requires = "model")]
+    categories: Option<PathBuf>,
     #[command(flatten)]
     params: SegmentParams,
 }
@@ -112,6 +117,9 @@ struct ScenePieces {
     scene: String,
     #[serde(flatten)]
     counts: Pieces,
+    /// With categories: each labelled object's call.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    objects: Vec<ObjectCall>,
 }
 
 /// What `--model` adds to `eval segmentation`.
@@ -123,6 +131,9 @@ struct Classified {
     total: Pieces,
     /// Pieces and background segments given a class, per scene.
     with_a_class_per_scene: f64,
+    /// With categories: the labelled objects' calls, summed over the scenes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recognition: Option<Recognition>,
 }
 
 /// Segment and classify each scene as `gpsort classify` does (its camera convention read as
@@ -132,8 +143,13 @@ fn classify_pieces(
     model: &Path,
     which: ClassifierArg,
     params: &gpsort_segment::Params,
+    categories: Option<&Path>,
 ) -> anyhow::Result<Classified> {
     let bundle = Bundle::load(model)?;
+    let categories = categories
+        .map(|p| TrueCategories::read(p).map(|c| (p, c)))
+        .transpose()?;
+    let mut recognition = categories.as_ref().map(|_| Recognition::default());
     let perception = gpsort_compose::pipeline::Pipeline::new(
         params.clone(),
         bundle.describer(),
@@ -158,11 +174,21 @@ fn classify_pieces(
         };
         let counts = pieces::count(truth, mosd_truth, &dets);
         total.merge(&counts);
+        let scene = path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let mut objects = Vec::new();
+        if let (Some((file, cats)), Some(all)) = (&categories, recognition.as_mut()) {
+            let labelled = scene_categories(file, cats, &scene, truth);
+            let (r, calls) =
+                pieces::recognise(truth, mosd_truth, &dets, &labelled, bundle.classes());
+            all.merge(&r);
+            objects = calls;
+        }
         out.push(ScenePieces {
-            scene: path
-                .file_name()
-                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            scene,
             counts,
+            objects,
         });
         bar.inc(1);
     }
@@ -173,7 +199,54 @@ fn classify_pieces(
         scenes: out,
         with_a_class_per_scene: total.with_a_class_per_scene(),
         total,
+        recognition,
     })
+}
+
+/// The categories `file` gives the true objects of `scene`; warns of a scene it does not list,
+/// of ids the scene has no object of (left out) and of objects it gives no category.
+fn scene_categories(
+    file: &Path,
+    cats: &TrueCategories,
+    scene: &str,
+    truth: &[u32],
+) -> BTreeMap<u32, String> {
+    let mut present: Vec<u32> = truth
+        .iter()
+        .filter_map(|&l| match mosd_truth(l) {
+            gpsort_segment::eval::Truth::Object(g) => Some(g),
+            _ => None,
+        })
+        .collect();
+    present.sort_unstable();
+    present.dedup();
+    let Some(listed) = cats.of_scene(scene) else {
+        tracing::warn!(
+            "{}: no categories for {scene}; its {} objects are not judged",
+            file.display(),
+            present.len()
+        );
+        return BTreeMap::new();
+    };
+    let mut labelled = BTreeMap::new();
+    for (&g, c) in listed {
+        if present.binary_search(&g).is_ok() {
+            labelled.insert(g, c.clone());
+        } else {
+            tracing::warn!(
+                "{}: {scene} has no object {g}; its category is ignored",
+                file.display()
+            );
+        }
+    }
+    let unlabelled = present.len() - labelled.len();
+    if unlabelled > 0 {
+        tracing::warn!(
+            "{}: {unlabelled} objects of {scene} have no category and are not judged",
+            file.display()
+        );
+    }
+    labelled
 }
 
 fn print_pieces(c: &Classified) {
@@ -206,6 +279,58 @@ fn print_pieces(c: &Classified) {
         "pieces of objects and background segments given a class: {:.2} per scene",
         c.with_a_class_per_scene
     );
+    if let Some(r) = &c.recognition {
+        print_recognition_in_scenes(c, r);
+    }
+}
+
+/// The labelled objects' calls: the totals, then every object not called right.
+fn print_recognition_in_scenes(c: &Classified, r: &Recognition) {
+    let share = |n: usize, of: usize| format!("{:.1}%", 100.0 * n as f64 / of.max(1) as f64);
+    let (i, o) = (&r.in_class, &r.out_of_class);
+    println!(
+        "\nlabelled objects, judged by their whole detection (the same object may recur in several scenes):"
+    );
+    println!(
+        "  in-class      {:>4}: right {} ({}), unknown {} ({}), another class {}, not whole or a fragment {}",
+        i.objects,
+        i.right,
+        share(i.right, i.objects),
+        i.unknown,
+        share(i.unknown, i.objects),
+        i.wrong,
+        i.missed
+    );
+    println!(
+        "  out-of-class  {:>4}: unknown {} ({}), given a class {}, not whole or a fragment {}",
+        o.objects,
+        o.unknown,
+        share(o.unknown, o.objects),
+        o.wrong,
+        o.missed
+    );
+    let wrong: Vec<String> = c
+        .scenes
+        .iter()
+        .flat_map(|s| s.objects.iter().map(move |o| (s, o)))
+        .filter(|(_, o)| !o.right)
+        .map(|(s, o)| {
+            let p = o.probability.map_or(String::new(), |p| format!(" {p:.2}"));
+            let n = o
+                .novelty
+                .map_or(String::new(), |n| format!(", novelty {n:.2}"));
+            format!(
+                "  {} object {} ({}): {}{p}{n}",
+                s.scene, o.object, o.category, o.called
+            )
+        })
+        .collect();
+    if !wrong.is_empty() {
+        println!("not called right:");
+        for w in wrong {
+            println!("{w}");
+        }
+    }
 }
 
 fn parse_named(s: &str) -> Result<(String, PathBuf), String> {
@@ -243,7 +368,13 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
     let names = methods.names();
     let summary = scored.summary(&names);
     let classified = match &a.model {
-        Some(m) => Some(classify_pieces(&scenes, m, a.classifier, &params)?),
+        Some(m) => Some(classify_pieces(
+            &scenes,
+            m,
+            a.classifier,
+            &params,
+            a.categories.as_deref(),
+        )?),
         None => None,
     };
     if a.json {
