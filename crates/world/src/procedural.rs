@@ -436,15 +436,18 @@ fn mug<R: RngExt>(rng: &mut R) -> Parts {
 }
 
 fn juice_box<R: RngExt>(rng: &mut R) -> Parts {
-    // Drink cartons, and (two in five) the tall flat boxes groceries come in: cereal,
-    // crackers, sugar, tea.
-    let package = rng.random_bool(0.4);
+    // Drink cartons, and (half of the boxes) the flat boxes groceries come in, drawn with
+    // their proportions: sugar and crackers (9 × 17, 16 × 21 cm) through cereal and muesli up
+    // to family size (23 × 33 cm), as wide as 0.5–0.85 of their height and as deep as
+    // 0.25–0.5 of their width, 3.5–9 cm. Real tables hold many of the large ones: until 25
+    // Dec the range stopped at 20 × 26 cm, and most real cereal boxes of the mOSD scenes
+    // (23–31 cm long) were "unknown" by their size alone.
+    let package = rng.random_bool(0.5);
     let (w, d, h) = if package {
-        (
-            rng.random_range(0.09..0.2f32),
-            rng.random_range(0.035..0.07f32),
-            rng.random_range(0.12..0.26f32),
-        )
+        let h = rng.random_range(0.15..0.33f32);
+        let w = h * rng.random_range(0.5..0.85f32);
+        let d = (w * rng.random_range(0.25..0.5f32)).clamp(0.035, 0.09);
+        (w, d, h)
     } else {
         (
             rng.random_range(0.04..0.065f32),
@@ -580,7 +583,7 @@ mod tests {
                     Category::MilkCarton => ([0.06, 0.06, 0.17], [0.1, 0.1, 0.30]),
                     Category::Bowl => ([0.1, 0.1, 0.04], [0.21, 0.21, 0.09]),
                     Category::Mug => ([0.08, 0.06, 0.075], [0.15, 0.105, 0.12]),
-                    Category::JuiceBox => ([0.035, 0.025, 0.08], [0.2, 0.07, 0.26]),
+                    Category::JuiceBox => ([0.035, 0.025, 0.08], [0.281, 0.09, 0.33]),
                 };
                 for (k, v) in [x, y, z].into_iter().enumerate() {
                     assert!(
