@@ -150,9 +150,12 @@ fn sorting_runs_score_objects_by_instance_and_agree_with_the_episodes() {
         assert!(((o.picks + o.moves) as f64 - actions).abs() < 1e-9);
     }
     let s = summarise(r);
-    // Ten instances of a library of ten, in every scene: ten clusters, not thirty objects.
+    // Ten instances of a library of ten, in every scene: ten clusters, not up to thirty
+    // objects (one that rolls off the table while its scene settles is in no outcome).
     assert_eq!(s.instances, 10);
     assert_eq!(s.correct.n, 10);
-    assert_eq!(s.objects, 30);
+    let placed: usize = r.outcomes.iter().map(|o| o.objects).sum();
+    assert_eq!(s.objects, placed);
+    assert!((25..=30).contains(&placed), "{placed}");
     assert!(s.correct.lo <= s.correct.mean && s.correct.mean <= s.correct.hi);
 }

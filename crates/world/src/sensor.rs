@@ -947,13 +947,29 @@ mod tests {
             assert!(hits > 10_000, "the objects fill part of the image");
             for fast in [Traversal::Fast, Traversal::SimdBvh] {
                 let a = render_with(&items, &cam, &noise, 11, fast);
-                let bits = |f: &Frame| f.depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
-                assert!(bits(&a) == bits(&b), "{fast:?}: depth differs");
+                // A ray through the shared edge of two triangles of one face hits both; the
+                // two intersections can round to depths one ulp apart, and which triangle a
+                // traversal meets first is a tie (seen once, on a box's face, in 300 000
+                // pixels). Everywhere else the bits are equal.
+                let off: Vec<(f32, f32)> = a
+                    .depth
+                    .iter()
+                    .zip(&b.depth)
+                    .filter(|(x, y)| x.to_bits() != y.to_bits())
+                    .map(|(x, y)| (*x, *y))
+                    .collect();
+                assert!(
+                    off.len() <= hits / 10_000
+                        && off.iter().all(|(x, y)| (x - y).abs() <= 4.0 * f32::EPSILON * y.abs()),
+                    "{fast:?}: depth differs at {} pixels: {:?}",
+                    off.len(),
+                    &off[..off.len().min(5)]
+                );
                 assert_eq!(a.hit_label, b.hit_label, "{fast:?}");
                 // Two triangles of different surfaces (a bottle's cap and neck, say) can both hold a
                 // ray's hit at the same time of impact, exactly on their shared edge; which
-                // one a traversal reports first is a tie. Depth bits and labels above are
-                // equal everywhere, so a colour may differ only at such ties: a few pixels.
+                // one a traversal reports first is a tie. Depths and labels above agree, so a
+                // colour may differ only at such ties: a few pixels.
                 let ties = a.rgb.iter().zip(&b.rgb).filter(|(x, y)| x != y).count();
                 assert!(
                     ties <= hits / 10_000,

@@ -82,11 +82,15 @@ fn small_flat_objects_miss_more_often_and_near_the_documented_rate() {
 #[test]
 fn buried_objects_are_covered_and_miss_more() {
     let m = HandModel::default();
-    let w = heap(5);
-    let grasps: Vec<(u32, Grasp)> = w
-        .on_table()
-        .into_iter()
-        .map(|id| (id, w.grasp(id).unwrap()))
+    // Five heaps of 14: in some of them an object lies under others.
+    let grasps: Vec<(u32, Grasp)> = (5..10)
+        .flat_map(|seed| {
+            let w = heap(seed);
+            w.on_table()
+                .into_iter()
+                .map(|id| (id, w.grasp(id).unwrap()))
+                .collect::<Vec<_>>()
+        })
         .collect();
     let buried = grasps
         .iter()
@@ -94,7 +98,7 @@ fn buried_objects_are_covered_and_miss_more() {
         .unwrap();
     assert!(
         buried.1.cover > 0.2,
-        "someone in a heap of 14 is covered: {grasps:?}"
+        "someone in five heaps of 14 is covered: {grasps:?}"
     );
     let free = Grasp {
         cover: 0.0,

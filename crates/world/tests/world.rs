@@ -274,15 +274,16 @@ fn scenes_are_deterministic_labelled_like_mosd_and_apart_when_uncluttered() {
             assert!((c[k] - o.pose_camera.translation[k]).abs() < 1e-4);
         }
     }
-    // Each visible object's centroid is that of its labelled points, near its pose (objects
-    // are at most ~25 cm across) and in front of the camera.
+    // Each visible object's centroid is that of its labelled points, near its pose (the
+    // centre of its base: objects are at most 33 cm long, a family-size cereal box) and in
+    // front of the camera.
     let centroids = oa.object_centroids();
     for o in oa.truth.objects.iter().filter(|o| o.valid_points > 0) {
         let c = centroids[&o.id];
         let t = o.pose_camera.translation;
         let d = (0..3).map(|k| (c[k] - t[k]).powi(2)).sum::<f32>().sqrt();
         assert!(
-            d < 0.25 && c[2] > 0.0,
+            d < 0.3 && c[2] > 0.0,
             "object {} at {c:?}, pose {t:?}",
             o.id
         );
