@@ -960,7 +960,9 @@ mod tests {
                     .collect();
                 assert!(
                     off.len() <= hits / 10_000
-                        && off.iter().all(|(x, y)| (x - y).abs() <= 4.0 * f32::EPSILON * y.abs()),
+                        && off
+                            .iter()
+                            .all(|(x, y)| (x - y).abs() <= 4.0 * f32::EPSILON * y.abs()),
                     "{fast:?}: depth differs at {} pixels: {:?}",
                     off.len(),
                     &off[..off.len().min(5)]
