@@ -415,6 +415,15 @@ mod tests {
     use super::*;
     use gpsort_sort::Belief;
 
+    /// Label 0 is the table, any other an object of that id.
+    fn truth_of(l: u32) -> Truth {
+        if l == 0 {
+            Truth::Table
+        } else {
+            Truth::Object(l)
+        }
+    }
+
     /// A detection of these points, described (`unknown` or not) or a fragment.
     fn det(pixels: Vec<u32>, said: Option<bool>) -> Detection {
         let mut belief = Belief::uniform(2);
@@ -445,13 +454,6 @@ mod tests {
                 }
             })
             .collect();
-        let truth_of = |l: u32| {
-            if l == 0 {
-                Truth::Table
-            } else {
-                Truth::Object(l)
-            }
-        };
         let dets = vec![
             det((0..7).collect(), Some(false)),  // most of object 1: whole
             det(vec![7, 8, 9, 15], Some(false)), // the rest of it: a piece, with a class
@@ -500,13 +502,6 @@ mod tests {
                 _ => 0,
             })
             .collect();
-        let truth_of = |l: u32| {
-            if l == 0 {
-                Truth::Table
-            } else {
-                Truth::Object(l)
-            }
-        };
         let dets = vec![
             det((0..7).collect(), Some(false)), // object 1, called class 0 ("a") at 0.9
             det(vec![7, 8, 9], Some(false)),    // a piece of object 1: not judged
