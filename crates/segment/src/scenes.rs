@@ -12,7 +12,7 @@ use gpsort_cloud::io::{self, PcdEncoding};
 use serde::Serialize;
 
 use crate::eval::{EvalError, MeanScore, SceneScore, by_subset, mosd_subset, mosd_truth, score};
-use crate::{Params, segment};
+use crate::{Params, Segmentation, segment};
 
 /// The method name of gpsort's own segmentation in the scores.
 pub const GPSORT: &str = "gpsort";
@@ -171,13 +171,15 @@ impl Scored {
     }
 }
 
-/// Score `scenes` by `methods`, calling `step` after each scene. A scene gpsort cannot
-/// segment counts as labelled nothing (every point 0), with a warning: a failure is a score,
-/// not a reason to stop.
+/// Score `scenes` by `methods`, calling `step` after each scene with its path, the cloud read
+/// and gpsort's segmentation of it (`None` when gpsort did not run or could not segment it),
+/// so that a caller can go on from them without reading and segmenting the scene again. A
+/// scene gpsort cannot segment counts as labelled nothing (every point 0), with a warning: a
+/// failure is a score, not a reason to stop.
 pub fn score_scenes(
     scenes: &[PathBuf],
     methods: &Methods,
-    mut step: impl FnMut(),
+    mut step: impl FnMut(&Path, &Cloud, Option<&Segmentation>),
 ) -> Result<Scored, ScenesError> {
     if let Some(dir) = methods.save {
         std::fs::create_dir_all(dir).map_err(|source| ScenesError::Io {
@@ -209,21 +211,26 @@ pub fn score_scenes(
             });
             Ok(())
         };
+        let mut seg = None;
         if let Some(params) = methods.gpsort {
             let t = Instant::now();
-            let labels = match segment(&cloud, params) {
-                Ok(s) => s.labels,
-                Err(e) => {
-                    tracing::warn!("{name}: {e}");
-                    vec![0; cloud.len()]
+            seg = segment(&cloud, params)
+                .inspect_err(|e| tracing::warn!("{name}: {e}"))
+                .ok();
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let nothing;
+            let labels: &[u32] = match &seg {
+                Some(s) => &s.labels,
+                None => {
+                    nothing = vec![0; cloud.len()];
+                    &nothing
                 }
             };
-            let ms = t.elapsed().as_secs_f64() * 1e3;
             if let Some(dir) = methods.save {
-                let cloud = label_cloud(&cloud, &labels);
+                let cloud = label_cloud(&cloud, labels);
                 io::write_pcd(&dir.join(&name), &cloud, PcdEncoding::Binary)?;
             }
-            push(GPSORT, &labels, path)?;
+            push(GPSORT, labels, path)?;
             out.segment_ms.push(ms);
         }
         for (method, dir) in methods.predictions {
@@ -235,7 +242,7 @@ pub fn score_scenes(
             })?;
             push(method, labels, &pred_path)?;
         }
-        step();
+        step(path, &cloud, seg.as_ref());
     }
     Ok(out)
 }
@@ -301,9 +308,13 @@ mod tests {
             save: Some(&save),
             predictions: &predictions,
         };
-        let mut steps = 0;
-        let scored = score_scenes(std::slice::from_ref(&path), &methods, || steps += 1).unwrap();
-        assert_eq!(steps, 1);
+        let mut steps = Vec::new();
+        let scored = score_scenes(std::slice::from_ref(&path), &methods, |p, c, seg| {
+            steps.push((p.to_owned(), c.len(), seg.is_some()))
+        })
+        .unwrap();
+        // One step, with the scene's cloud and no segmentation (gpsort could not segment it).
+        assert_eq!(steps, [(path.clone(), 4, false)]);
         assert_eq!(methods.names(), ["gpsort", "perfect"]);
         assert_eq!(scored.rows.len(), 2);
         let perfect = &scored.rows[1];
@@ -330,7 +341,7 @@ mod tests {
             predictions: &predictions,
             ..Methods::default()
         };
-        let err = score_scenes(&[path], &only_pred, || {}).unwrap_err();
+        let err = score_scenes(&[path], &only_pred, |_, _, _| {}).unwrap_err();
         assert!(
             err.to_string().contains("pred/learn1.pcd") && err.to_string().contains("no `label`"),
             "{err}"

@@ -4,11 +4,15 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
+use gpsort_classify::SavedModel;
+use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::pieces::{self, ObjectCall, Pieces, Recognition, TrueCategories};
+use gpsort_compose::pipeline::Pipeline;
 use gpsort_compose::real::{Recognised, recognise};
 use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
 use gpsort_report::percent;
+use gpsort_segment::Segmentation;
 use gpsort_segment::eval::{MeanScore, mosd_truth};
 use gpsort_segment::scenes::{self, Methods};
 use serde::Serialize;
@@ -136,71 +140,89 @@ struct Classified {
     recognition: Option<Recognition>,
 }
 
-/// Segment and classify each scene as `gpsort classify` does (its camera convention read as
-/// `classify` reads it), and count its detections by kind ([`gpsort_compose::pieces`]).
-fn classify_pieces(
-    scenes: &[PathBuf],
-    model: &Path,
+/// Classifies each scene's segments with a model and counts its detections by kind
+/// ([`gpsort_compose::pieces`]), and with categories judges its labelled objects; fed the
+/// cloud and segmentation `eval segmentation` scored, so each scene is read and segmented once.
+struct SceneClassifier<'a> {
+    model: &'a Path,
     which: ClassifierArg,
-    params: &gpsort_segment::Params,
-    categories: Option<&Path>,
-) -> anyhow::Result<Classified> {
-    let bundle = Bundle::load(model)?;
-    let categories = categories
-        .map(|p| TrueCategories::read(p).map(|c| (p, c)))
-        .transpose()?;
-    let mut recognition = categories.as_ref().map(|_| Recognition::default());
-    let perception = gpsort_compose::pipeline::Pipeline::new(
-        params.clone(),
-        bundle.describer(),
-        bundle.classifier(which.into()),
-        gpsort_compose::study::MIN_OBJECT_POINTS,
-    );
-    let bar = super::progress(scenes.len() as u64, "scenes classified");
-    let mut out = Vec::new();
-    let mut total = Pieces::default();
-    for path in scenes {
-        let scene = gpsort_cloud::io::scene::SceneOptions::default().load(path)?;
-        let truth = scene
-            .camera
-            .labels()
-            .ok_or_else(|| anyhow::anyhow!("{}: no label field", path.display()))?;
-        let dets = match perception.detect(&scene.camera) {
-            Ok((_, dets)) => dets,
-            Err(e) => {
+    classes: Vec<String>,
+    perception: Pipeline<SavedModel>,
+    categories: Option<(&'a Path, TrueCategories)>,
+    recognition: Option<Recognition>,
+    scenes: Vec<ScenePieces>,
+    total: Pieces,
+}
+
+impl<'a> SceneClassifier<'a> {
+    fn new(
+        model: &'a Path,
+        which: ClassifierArg,
+        params: &gpsort_segment::Params,
+        categories: Option<&'a Path>,
+    ) -> anyhow::Result<Self> {
+        let bundle = Bundle::load(model)?;
+        let categories = categories
+            .map(|p| TrueCategories::read(p).map(|c| (p, c)))
+            .transpose()?;
+        Ok(SceneClassifier {
+            model,
+            which,
+            classes: bundle.classes().to_vec(),
+            recognition: categories.as_ref().map(|_| Recognition::default()),
+            categories,
+            perception: Pipeline::new(
+                params.clone(),
+                bundle.describer(),
+                bundle.into_classifier(which.into()),
+                gpsort_compose::study::MIN_OBJECT_POINTS,
+            ),
+            scenes: Vec::new(),
+            total: Pieces::default(),
+        })
+    }
+
+    /// Classify the segments of one scene (none if it could not be segmented) and count them.
+    fn add(&mut self, path: &Path, cloud: &Cloud, seg: Option<&Segmentation>) {
+        // The scene was read with its ground truth, so it has labels.
+        let Some(truth) = cloud.labels() else { return };
+        let dets = match seg.map(|seg| self.perception.classify_segmented(cloud, seg)) {
+            Some(Ok((dets, _))) => dets,
+            Some(Err(e)) => {
                 tracing::warn!("{}: {e}", path.display());
                 Vec::new()
             }
+            None => Vec::new(),
         };
         let counts = pieces::count(truth, mosd_truth, &dets);
-        total.merge(&counts);
+        self.total.merge(&counts);
         let scene = path
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let mut objects = Vec::new();
-        if let (Some((file, cats)), Some(all)) = (&categories, recognition.as_mut()) {
+        if let (Some((file, cats)), Some(all)) = (&self.categories, self.recognition.as_mut()) {
             let labelled = scene_categories(file, cats, &scene, truth);
-            let (r, calls) =
-                pieces::recognise(truth, mosd_truth, &dets, &labelled, bundle.classes());
+            let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, &labelled, &self.classes);
             all.merge(&r);
             objects = calls;
         }
-        out.push(ScenePieces {
+        self.scenes.push(ScenePieces {
             scene,
             counts,
             objects,
         });
-        bar.inc(1);
     }
-    bar.finish_and_clear();
-    Ok(Classified {
-        model: model.to_owned(),
-        classifier: which.to_string(),
-        scenes: out,
-        with_a_class_per_scene: total.with_a_class_per_scene(),
-        total,
-        recognition,
-    })
+
+    fn finish(self) -> Classified {
+        Classified {
+            model: self.model.to_owned(),
+            classifier: self.which.to_string(),
+            scenes: self.scenes,
+            with_a_class_per_scene: self.total.with_a_class_per_scene(),
+            total: self.total,
+            recognition: self.recognition,
+        }
+    }
 }
 
 /// The categories `file` gives the true objects of `scene`; warns of a scene it does not list,
@@ -362,14 +384,8 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
     if !a.no_run {
         eprintln!("gpsort eval: seed {}", params.ransac.seed);
     }
-    let bar = super::progress(scenes.len() as u64, "scenes");
-    let scored = scenes::score_scenes(&scenes, &methods, || bar.inc(1))?;
-    bar.finish_and_clear();
-    let names = methods.names();
-    let summary = scored.summary(&names);
-    let classified = match &a.model {
-        Some(m) => Some(classify_pieces(
-            &scenes,
+    let mut classifier = match &a.model {
+        Some(m) => Some(SceneClassifier::new(
             m,
             a.classifier,
             &params,
@@ -377,6 +393,17 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
         )?),
         None => None,
     };
+    let bar = super::progress(scenes.len() as u64, "scenes");
+    let scored = scenes::score_scenes(&scenes, &methods, |path, cloud, seg| {
+        if let Some(c) = classifier.as_mut() {
+            c.add(path, cloud, seg);
+        }
+        bar.inc(1);
+    })?;
+    bar.finish_and_clear();
+    let names = methods.names();
+    let summary = scored.summary(&names);
+    let classified = classifier.map(SceneClassifier::finish);
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
