@@ -599,6 +599,52 @@ fn eval_segmentation_judges_each_labelled_object_by_its_category() {
 }
 
 #[test]
+fn classify_prints_why_an_object_is_unknown_and_what_a_fragment_is() {
+    let model = common::model();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd/learn33.pcd");
+    let objects = json_ok(
+        gpsort()
+            .args(["classify", "--json", "--model"])
+            .arg(model)
+            .arg(&scene),
+    );
+    let (ok, text, err) = run(gpsort()
+        .args(["classify", "--model"])
+        .arg(model)
+        .arg(&scene));
+    assert!(ok, "{err}");
+    for o in objects.as_array().unwrap() {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("#{} ", o["id"])))
+            .unwrap_or_else(|| panic!("no line for object {}: {text}", o["id"]));
+        if o["described"] == false {
+            assert!(
+                line.contains("fragment: too small or thin to describe"),
+                "{line}"
+            );
+            continue;
+        }
+        let novelty = o["novelty"].as_f64().unwrap();
+        let shown = format!("novelty {novelty:.2}");
+        let shown3 = format!("novelty {novelty:.3}");
+        assert!(
+            line.contains(&shown) || line.contains(&shown3),
+            "{line} vs {novelty}"
+        );
+        if o["class"] == "unknown" {
+            assert!(
+                novelty > 1.0 && line.contains("unknown: novelty") && line.contains("most like"),
+                "{line}"
+            );
+        } else {
+            let class = o["class"].as_str().unwrap();
+            assert!(line.contains(&format!("{class} ")), "{line}");
+        }
+    }
+}
+
+#[test]
 fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let k = mug("intrinsics.json");

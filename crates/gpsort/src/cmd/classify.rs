@@ -88,14 +88,38 @@ fn print_table(title: &str, objects: &[Summary]) {
             .iter()
             .map(|(n, p)| format!("{n} {p:.2}"))
             .collect();
-        println!(
-            "  #{:<2} {:>6} pts  {:<12} {:.2}   ({})",
-            o.id,
-            o.points,
-            o.class,
-            o.probability,
-            probs.join(", ")
-        );
+        // A fragment's probabilities are the uniform prior: no evidence, not worth a column.
+        let probs = if o.described {
+            format!("   ({})", probs.join(", "))
+        } else {
+            String::new()
+        };
+        println!("  #{:<2} {:>6} pts  {}{probs}", o.id, o.points, called(o));
+    }
+}
+
+/// What an object was called, in words: the class and its probability, or why it is unknown
+/// (its novelty, and the class it is most like), or that it was too small to describe.
+fn called(o: &Summary) -> String {
+    // Near the threshold two decimals would print an unknown object's novelty as 1.00.
+    let novelty = o.novelty.map_or(String::new(), |n| {
+        if (n - 1.0).abs() < 0.005 {
+            format!("novelty {n:.3}")
+        } else {
+            format!("novelty {n:.2}")
+        }
+    });
+    if !o.described {
+        "fragment: too small or thin to describe".to_string()
+    } else if o.class == gpsort_sort::belief::UNKNOWN {
+        let most_like = o
+            .probabilities
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(String::new(), |(n, p)| format!("most like {n} {p:.2}"));
+        format!("unknown: {}", [novelty, most_like].join(", "))
+    } else {
+        format!("{:<12} {:.2}  {novelty}", o.class, o.probability)
     }
 }
 
