@@ -71,6 +71,7 @@ fn quick_report_loads_every_figure_and_table_in_chromium() {
         "tables without rows"
     );
     recognition_of_the_saved_model_matches_the_report(&out, &meshes);
+    real_clutter_agrees_with_eval_segmentation(&out);
     every_real_scene_is_read_as_classify_reads_it(&out);
 }
 
@@ -93,6 +94,61 @@ fn every_real_scene_is_read_as_classify_reads_it(demo: &Path) {
             .and_then(|n| n.trim().parse().ok())
             .unwrap_or_else(|| panic!("{scene}: no object count in {line:?}"));
         assert!(objects >= 1 && !line.contains("failed"), "{scene}: {line}");
+    }
+}
+
+/// The report's labelled real clutter (data/mosd) judges each object as `gpsort eval
+/// segmentation --categories` does with the demo's model: the same call, object by object.
+fn real_clutter_agrees_with_eval_segmentation(demo: &Path) {
+    let report = std::fs::read_to_string(demo.join("report.md")).unwrap();
+    let rows: Vec<Vec<String>> = report
+        .lines()
+        .filter(|l| l.starts_with("| learn"))
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .filter(|r: &Vec<String>| r.len() == 6)
+        .collect();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd");
+    let out = assert_cmd::Command::cargo_bin("gpsort")
+        .unwrap()
+        .args(["eval", "segmentation", "--json", "--model"])
+        .arg(demo.join("model"))
+        .arg("--categories")
+        .arg(data.join("categories.tsv"))
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut calls = Vec::new();
+    for s in v["classified"]["scenes"].as_array().unwrap() {
+        for o in s["objects"].as_array().unwrap() {
+            calls.push((
+                s["scene"].as_str().unwrap().to_string(),
+                o["object"].to_string(),
+                o["called"].as_str().unwrap().to_string(),
+                if o["right"] == true { "yes" } else { "no" },
+            ));
+        }
+    }
+    // data/mosd/categories.tsv labels 5 + 4 objects of its two scenes.
+    assert_eq!(rows.len(), 9, "{rows:?}");
+    assert_eq!(calls.len(), 9);
+    for (row, (scene, object, called, right)) in rows.iter().zip(&calls) {
+        assert_eq!(
+            (&row[0], &row[1], row[5].as_str()),
+            (scene, object, *right),
+            "{row:?}"
+        );
+        assert!(row[3].starts_with(called.as_str()), "{row:?} vs {called}");
     }
 }
 

@@ -38,6 +38,9 @@ pub struct DemoConfig {
     /// Real captures of the "Real data" section, laid out as the repository's `data/real`;
     /// `None` leaves the section saying there were none.
     pub real: Option<PathBuf>,
+    /// Real table tops with per-point object labels and a `categories.tsv`, laid out as the
+    /// repository's `data/mosd`; `None` leaves them out of the "Real data" section.
+    pub clutter: Option<PathBuf>,
     /// Scenes per condition in the sorting experiment (default 2 when quick, 12 otherwise).
     pub scenes: Option<usize>,
     /// Stop after training and saving the model (no experiments, no report).
@@ -332,6 +335,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
     real::section(
         &mut report,
         real.as_deref(),
+        config.clutter.as_deref(),
         &trained.bundle,
         (&trained.gp, &trained.svm),
         cfg.seed,

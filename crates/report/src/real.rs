@@ -1,18 +1,23 @@
 //! The demo's "Real data" section: the demo's model on the real object views of
 //! `<real>/objects` (labelled; scored as `gpsort eval recognition` scores them) and on the
-//! real scenes of `<real>/scenes` (no labels: shown, not scored), a picture of each, and the
-//! simulated numbers beside the real ones, each labelled with what it was measured on.
+//! real scenes of `<real>/scenes` (no labels: shown, not scored), the labelled real cluttered
+//! scenes of `data/mosd` (each object judged against its category), a picture of each, and
+//! the simulated numbers beside the real ones, each labelled with what it was measured on.
 //!
 //! It costs seconds: a few dozen views and two scenes, described and classified once per
 //! classifier.
 
 use std::path::{Path, PathBuf};
 
+use gpsort_cloud::Cloud;
 use gpsort_cloud::io::scene::SceneOptions;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled::{self, LabelledView, ViewSource};
+use gpsort_compose::pieces::{self, Recognition, TrueCategories};
 use gpsort_compose::recognition::Evaluation;
 use gpsort_compose::scorecard::{Scorecard, UNKNOWN, ViewOutcome};
+use gpsort_segment::Segmentation;
+use gpsort_segment::eval::mosd_truth;
 use gpsort_show::camera::{Camera, Intrinsics};
 use gpsort_show::report::{Report, Table};
 use gpsort_show::{ClassPalette, Label, ObjectView, OrganizedStyle, SplatStyle, View};
@@ -26,11 +31,13 @@ use gpsort_compose::study;
 /// Bootstrap resamples of the section's intervals.
 const RESAMPLES: usize = 2000;
 
-/// Add the section on the real data under `root` (the repository's `data/real` layout);
-/// without it the section says so and adds nothing else.
+/// Add the section on the real data under `root` (the repository's `data/real` layout) and the
+/// labelled real table tops of `clutter_dir` (the repository's `data/mosd`); without `root`
+/// the section says so and adds nothing else.
 pub fn section(
     report: &mut Report,
     root: Option<&Path>,
+    clutter_dir: Option<&Path>,
     bundle: &Bundle,
     sim: (&Evaluation, &Evaluation),
     seed: u64,
@@ -73,6 +80,9 @@ pub fn section(
     instance_table(report, bundle.classes(), &gp, &svm)?;
     object_pictures(report, &objects, bundle.classes(), &gp)?;
     scenes(report, bundle, &root.join("scenes"))?;
+    if let Some(dir) = clutter_dir {
+        clutter(report, bundle, dir)?;
+    }
     Ok(())
 }
 
@@ -308,17 +318,7 @@ fn picture(
 /// segment's class is shown, not scored.
 fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
     report.subsection("Real scenes (unlabelled)");
-    let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.extension()
-                    .is_some_and(|e| e.eq_ignore_ascii_case("pcd") || e.eq_ignore_ascii_case("ply"))
-            })
-            .collect(),
-        Err(_) => Vec::new(),
-    };
-    files.sort();
+    let files = scene_files(dir);
     if files.is_empty() {
         report.paragraph(&format!("No scenes in {}.", dir.display()));
         return Ok(());
@@ -366,28 +366,155 @@ fn scenes(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         let objects = crate::pictures::object_views(&dets, classes);
         let list: Vec<String> = objects.iter().map(|o| o.text.clone()).collect();
         t.row(&[name.clone(), dets.len().to_string(), list.join(", ")]);
-        if !cloud.is_organized() {
-            continue;
-        }
-        let img = gpsort_show::semantic_picture(
-            &cloud,
-            &seg.table_indices(),
-            &objects,
-            &palette,
-            View::Sensor(OrganizedStyle::default()),
-            13.0,
-        )?;
-        report.figure(
+        scene_figure(
+            report,
             &format!("real-scene-{k}"),
-            &img,
-            &format!("real scene {name} coloured by class"),
-            &format!(
-                "{}: the sensor's view, the table in grey and each segment coloured by the GP's \
-                 most probable class (lighter = less sure).",
-                path.display()
-            ),
+            path,
+            (&cloud, &seg, &objects),
+            &palette,
         )?;
     }
     report.table(t)?;
+    Ok(())
+}
+
+/// The point-cloud scenes (`.pcd`, `.ply`) of `dir`, sorted; none if it cannot be read.
+fn scene_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("pcd") || e.eq_ignore_ascii_case("ply"))
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    files.sort();
+    files
+}
+
+/// A figure of a segmented, classified scene seen from its sensor (organized clouds only).
+fn scene_figure(
+    report: &mut Report,
+    id: &str,
+    path: &Path,
+    (cloud, seg, objects): (&Cloud, &Segmentation, &[ObjectView]),
+    palette: &ClassPalette,
+) -> Result<()> {
+    if !cloud.is_organized() {
+        return Ok(());
+    }
+    let img = gpsort_show::semantic_picture(
+        cloud,
+        &seg.table_indices(),
+        objects,
+        palette,
+        View::Sensor(OrganizedStyle::default()),
+        13.0,
+    )?;
+    let name = path
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().to_string());
+    report.figure(
+        id,
+        &img,
+        &format!("real scene {name} coloured by class"),
+        &format!(
+            "{}: the sensor's view, the table in grey and each segment coloured by the GP's \
+             most probable class (lighter = less sure).",
+            path.display()
+        ),
+    )?;
+    Ok(())
+}
+
+/// Real table tops whose objects have categories (`<dir>/*.pcd` with mOSD labels and
+/// `<dir>/categories.tsv`): each labelled object judged by what the GP called its whole
+/// segment, as `gpsort eval segmentation --categories` judges it.
+fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
+    report.subsection("Real cluttered scenes, labelled");
+    let file = dir.join("categories.tsv");
+    let categories = match TrueCategories::read(&file) {
+        Ok(c) => c,
+        Err(e) => {
+            report.paragraph(&format!("No labelled scenes: {e}."));
+            return Ok(());
+        }
+    };
+    report.paragraph(&format!(
+        "Real Kinect table tops of the mOSD database ({dir}), whose objects the project \
+         labelled with a category ({file}; its README says how): segmented and classified by \
+         the GP as `gpsort classify` does, each object judged by the segment that holds most \
+         of it. An object of a class should be called it; any other (tins, tubs) unknown. \
+         `gpsort eval segmentation DIR --model MODEL --categories FILE` does the same for any \
+         labelled directory, such as all 23 mOSD learn scenes.",
+        dir = dir.display(),
+        file = file.display(),
+    ));
+    let classes = bundle.classes();
+    let palette = ClassPalette::new(classes);
+    let describer = bundle.describer();
+    let perception = study::pipeline(&describer, &bundle.gp);
+    let mut t = Table::new(
+        "real-clutter",
+        "Real cluttered scenes: each labelled object and what the GP called it",
+        &["scene", "object", "category", "called", "novelty", "right"],
+    );
+    let mut total = Recognition::default();
+    for (k, path) in scene_files(dir).iter().enumerate() {
+        let name = path
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().to_string());
+        let Some(listed) = categories.of_scene(&name) else {
+            continue;
+        };
+        let cloud = match gpsort_cloud::io::read(path) {
+            Ok(c) => c,
+            Err(e) => {
+                report.paragraph(&format!("{name} not read: {e}."));
+                continue;
+            }
+        };
+        let (Some(truth), Ok((Some(seg), dets))) = (cloud.labels(), perception.detect(&cloud))
+        else {
+            report.paragraph(&format!("{name}: no labels, or no table found."));
+            continue;
+        };
+        let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, listed, classes);
+        total.merge(&r);
+        for c in &calls {
+            // Unknown says why in the novelty column; a probability beside it would be the
+            // class it is most like, which this table does not name.
+            let called = match c.probability {
+                Some(p) if c.called != UNKNOWN => format!("{} {p:.2}", c.called),
+                _ => c.called.clone(),
+            };
+            t.row(&[
+                name.clone(),
+                c.object.to_string(),
+                c.category.clone(),
+                called,
+                c.novelty.map_or("—".into(), |n| format!("{n:.2}")),
+                if c.right { "yes" } else { "no" }.to_string(),
+            ]);
+        }
+        let objects = crate::pictures::object_views(&dets, classes);
+        scene_figure(
+            report,
+            &format!("real-clutter-{k}"),
+            path,
+            (&cloud, &seg, &objects),
+            &palette,
+        )?;
+    }
+    report.table(t)?;
+    let (i, o) = (&total.in_class, &total.out_of_class);
+    report.paragraph(&format!(
+        "In-class objects right: {} of {} ({} called unknown, {} another class, {} not held \
+         whole); out-of-class objects called unknown: {} of {}. Real, a handful of objects in \
+         two scenes: read them as examples, not as rates.",
+        i.right, i.objects, i.unknown, i.wrong, i.missed, o.unknown, o.objects
+    ));
     Ok(())
 }

@@ -26,6 +26,11 @@ pub struct Args {
     /// (default: `./data/real`, else the source tree's).
     #[arg(long)]
     real: Option<PathBuf>,
+    /// Real labelled table tops for the "Real data" section, laid out as the repository's
+    /// `data/mosd` (`*.pcd` with object labels and a `categories.tsv`; default: `./data/mosd`,
+    /// else the source tree's).
+    #[arg(long)]
+    clutter: Option<PathBuf>,
     /// Scenes per condition in the sorting experiment (default 2 with --quick, 12 without).
     #[arg(long)]
     scenes: Option<usize>,
@@ -39,6 +44,7 @@ pub fn run(args: Args) -> Result<()> {
     let config = DemoConfig {
         meshes: super::data::meshes(args.meshes.as_deref()),
         real: args.real.or_else(|| super::data::find("real")),
+        clutter: args.clutter.or_else(|| super::data::find("mosd")),
         out: args.out,
         quick: args.quick,
         seed: args.seed,
