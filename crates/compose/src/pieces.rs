@@ -151,10 +151,20 @@ impl TrueCategories {
         let mut lines = text
             .lines()
             .enumerate()
-            .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-            .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+            .map(|(i, l)| {
+                (
+                    i + 1,
+                    l.trim_start_matches('\u{feff}').trim_end_matches('\r'),
+                )
+            })
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         match lines.next() {
-            Some((_, head)) if head.split('\t').take(3).eq(["scene", "object", "category"]) => {}
+            Some((_, head))
+                if head
+                    .split('\t')
+                    .map(str::trim)
+                    .take(3)
+                    .eq(["scene", "object", "category"]) => {}
             Some((n, head)) => {
                 return Err(bad(
                     n,
@@ -190,6 +200,54 @@ impl TrueCategories {
     pub fn of_scene(&self, scene: &str) -> Option<&BTreeMap<u32, String>> {
         self.by_scene.get(scene)
     }
+
+    /// The categories of the true objects `truth` holds (decoded by `truth_of`) as this file
+    /// gives them for `scene`, with what does not match: ids the file lists that the scene has
+    /// no object of, and objects of the scene it gives no category. `None`: the file lists no
+    /// object of the scene.
+    pub fn labels_of(
+        &self,
+        scene: &str,
+        truth: &[u32],
+        truth_of: impl Fn(u32) -> Truth,
+    ) -> Option<SceneLabels> {
+        let listed = self.of_scene(scene)?;
+        let present = true_objects(truth, &truth_of);
+        let (categories, absent): (BTreeMap<u32, String>, BTreeMap<u32, String>) = listed
+            .iter()
+            .map(|(&g, c)| (g, c.clone()))
+            .partition(|(g, _)| present.binary_search(g).is_ok());
+        Some(SceneLabels {
+            unlabelled: present.len() - categories.len(),
+            categories,
+            absent: absent.into_keys().collect(),
+        })
+    }
+}
+
+/// One scene's categories, matched against its true objects ([`TrueCategories::labels_of`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SceneLabels {
+    /// The category of each true object the file names, by id.
+    pub categories: BTreeMap<u32, String>,
+    /// Ids the file lists that the scene has no object of (left out).
+    pub absent: Vec<u32>,
+    /// True objects the file gives no category (not judged).
+    pub unlabelled: usize,
+}
+
+/// The ids of the true objects `truth` holds, ascending.
+fn true_objects(truth: &[u32], truth_of: &impl Fn(u32) -> Truth) -> Vec<u32> {
+    let mut objects: Vec<u32> = truth
+        .iter()
+        .filter_map(|&l| match truth_of(l) {
+            Truth::Object(g) => Some(g),
+            _ => None,
+        })
+        .collect();
+    objects.sort_unstable();
+    objects.dedup();
+    objects
 }
 
 /// What became of the labelled true objects of one kind (of a class of the model, or of none).
@@ -203,7 +261,8 @@ pub struct Calls {
     pub wrong: usize,
     /// Whole and called unknown.
     pub unknown: usize,
-    /// Not held whole by any detection, or held by a fragment (not described).
+    /// Mostly in no detection of its own (merged into another's, or lost), or in a fragment
+    /// (not described).
     pub missed: usize,
 }
 
@@ -249,7 +308,8 @@ impl ObjectCall {
     }
 }
 
-/// Recognition of the labelled objects of one or more scenes.
+/// Recognition of the labelled objects of one or more scenes. Called right
+/// ([`ObjectCall::right`]) are `in_class.right` and `out_of_class.unknown`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Recognition {
     /// Objects whose category is a class of the model.
@@ -266,9 +326,11 @@ impl Recognition {
     }
 }
 
-/// Judge each labelled true object of a scene by its whole detection: `categories` by object
-/// id, `classes` the model's class names (a category among them is in-class). Returns the
-/// counts and one call per labelled object, in id order.
+/// Judge each labelled true object of a scene by its whole detection — of the detections
+/// mostly of it, the one holding most of it (so an object merged into a neighbour's segment
+/// is judged by the part of it segmented apart, if any) —: `categories` by object id,
+/// `classes` the model's class names (a category among them is in-class). Returns the counts
+/// and one call per labelled object, in id order.
 pub fn recognise(
     truth: &[u32],
     truth_of: impl Fn(u32) -> Truth,
@@ -292,8 +354,14 @@ pub fn recognise(
         };
         tally.objects += 1;
         let call = match whole_of.get(&object) {
-            None => ObjectCall::empty(object, category, "missed"),
-            Some(d) if d.belief.views == 0 => ObjectCall::empty(object, category, "fragment"),
+            None => {
+                tally.missed += 1;
+                ObjectCall::empty(object, category, "missed")
+            }
+            Some(d) if d.belief.views == 0 => {
+                tally.missed += 1;
+                ObjectCall::empty(object, category, "fragment")
+            }
             Some(d) => {
                 let b = &d.belief;
                 let called = b.called_name(classes);
@@ -317,9 +385,6 @@ pub fn recognise(
                 }
             }
         };
-        if call.probability.is_none() {
-            tally.missed += 1;
-        }
         calls.push(call);
     }
     (r, calls)
@@ -386,18 +451,9 @@ fn assign(
 
 /// One scene's counts.
 pub fn count(truth: &[u32], truth_of: impl Fn(u32) -> Truth, dets: &[Detection]) -> Pieces {
-    let mut objects: Vec<u32> = truth
-        .iter()
-        .filter_map(|&l| match truth_of(l) {
-            Truth::Object(g) => Some(g),
-            _ => None,
-        })
-        .collect();
-    objects.sort_unstable();
-    objects.dedup();
     let mut p = Pieces {
         scenes: 1,
-        true_objects: objects.len(),
+        true_objects: true_objects(truth, &truth_of).len(),
         ..Pieces::default()
     };
     for (d, kind) in dets.iter().zip(kinds(truth, &truth_of, dets)) {
@@ -586,6 +642,22 @@ mod tests {
             e.contains("line 3: object 2 of learn3.pcd is listed twice"),
             "{e}"
         );
+        // A byte-order mark and an indented comment are no fault.
+        let bom = "\u{feff}scene\tobject\tcategory\n  # cups\nlearn3.pcd\t2\tmug\n";
+        assert_eq!(
+            TrueCategories::parse(bom, path)
+                .unwrap()
+                .of_scene("learn3.pcd")
+                .unwrap()
+                .len(),
+            1
+        );
+        // Matched against a scene's truth: object 3 listed but absent, object 7 unlabelled.
+        let truth = [0, 2, 2, 7];
+        let l = c.labels_of("learn3.pcd", &truth, truth_of).unwrap();
+        assert_eq!(l.categories.keys().copied().collect::<Vec<_>>(), [2]);
+        assert_eq!((l.absent.as_slice(), l.unlabelled), (&[3][..], 1));
+        assert!(c.labels_of("learn9.pcd", &truth, truth_of).is_none());
         let e = TrueCategories::read(Path::new("/nonexistent/cats.tsv")).unwrap_err();
         assert!(e.to_string().starts_with("/nonexistent/cats.tsv: "), "{e}");
     }

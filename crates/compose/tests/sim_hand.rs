@@ -156,6 +156,6 @@ fn sorting_runs_score_objects_by_instance_and_agree_with_the_episodes() {
     assert_eq!(s.correct.n, 10);
     let placed: usize = r.outcomes.iter().map(|o| o.objects).sum();
     assert_eq!(s.objects, placed);
-    assert!((25..=30).contains(&placed), "{placed}");
+    assert!((28..=30).contains(&placed), "{placed}");
     assert!(s.correct.lo <= s.correct.mean && s.correct.mean <= s.correct.hi);
 }

@@ -626,10 +626,9 @@ fn classify_prints_why_an_object_is_unknown_and_what_a_fragment_is() {
             continue;
         }
         let novelty = o["novelty"].as_f64().unwrap();
-        let shown = format!("novelty {novelty:.2}");
-        let shown3 = format!("novelty {novelty:.3}");
+        let shown = [2, 3, 5].map(|d| format!("novelty {novelty:.d$}"));
         assert!(
-            line.contains(&shown) || line.contains(&shown3),
+            shown.iter().any(|s| line.contains(s)),
             "{line} vs {novelty}"
         );
         if o["class"] == "unknown" {

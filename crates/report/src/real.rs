@@ -1,10 +1,10 @@
 //! The demo's "Real data" section: the demo's model on the real object views of
 //! `<real>/objects` (labelled; scored as `gpsort eval recognition` scores them) and on the
-//! real scenes of `<real>/scenes` (no labels: shown, not scored), the labelled real cluttered
-//! scenes of `data/mosd` (each object judged against its category), a picture of each, and
+//! real scenes of `<real>/scenes` (no labels: shown, not scored), labelled real table tops such
+//! as `data/mosd` (each object judged against its category), a picture of each, and
 //! the simulated numbers beside the real ones, each labelled with what it was measured on.
 //!
-//! It costs seconds: a few dozen views and two scenes, described and classified once per
+//! It costs seconds: a few dozen views and a few scenes, described and classified once per
 //! classifier.
 
 use std::path::{Path, PathBuf};
@@ -46,9 +46,12 @@ pub fn section(
     report.section("Real data");
     let Some(objects) = root.map(|r| r.join("objects")).filter(|o| o.is_dir()) else {
         report.paragraph(
-            "No real data was found (data/real, here or in the source tree; `--real DIR` names \
-             it): no real data was classified.",
+            "No real object views were found (data/real, here or in the source tree; `--real \
+             DIR` names it): none was classified.",
         );
+        if let Some(dir) = clutter_dir {
+            clutter(report, bundle, dir)?;
+        }
         return Ok(());
     };
     let root = objects.parent().unwrap_or(&objects).to_path_buf();
@@ -442,13 +445,32 @@ fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
             return Ok(());
         }
     };
+    let files: Vec<PathBuf> = scene_files(dir)
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| categories.of_scene(&n.to_string_lossy()))
+                .is_some()
+        })
+        .collect();
+    if files.is_empty() {
+        report.paragraph(&format!(
+            "No scene of {} is listed in {}.",
+            dir.display(),
+            file.display()
+        ));
+        return Ok(());
+    }
     report.paragraph(&format!(
-        "Real Kinect table tops of the mOSD database ({dir}), whose objects the project \
-         labelled with a category ({file}; its README says how): segmented and classified by \
-         the GP as `gpsort classify` does, each object judged by the segment that holds most \
-         of it. An object of a class should be called it; any other (tins, tubs) unknown. \
-         `gpsort eval segmentation DIR --model MODEL --categories FILE` does the same for any \
-         labelled directory, such as all 23 mOSD learn scenes.",
+        "{n} real table tops with per-point object labels ({dir}; the repository's are Kinect \
+         scenes of the mOSD database), whose objects have a category ({file}; the \
+         repository's README says how they were labelled): segmented and classified by the GP \
+         as `gpsort classify` does a cloud in the camera frame, each object judged by the \
+         segment that is mostly of it and holds the most of it. An object of a class should \
+         be called it; any other (tins, tubs) unknown. `gpsort eval segmentation DIR --model \
+         MODEL --categories FILE` does the same for any labelled directory, such as all 23 \
+         mOSD learn scenes.",
+        n = files.len(),
         dir = dir.display(),
         file = file.display(),
     ));
@@ -462,26 +484,37 @@ fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         &["scene", "object", "category", "called", "novelty", "right"],
     );
     let mut total = Recognition::default();
-    for (k, path) in scene_files(dir).iter().enumerate() {
+    let mut skipped = Vec::new();
+    for (k, path) in files.iter().enumerate() {
         let name = path
             .file_name()
             .map_or(String::new(), |n| n.to_string_lossy().to_string());
-        let Some(listed) = categories.of_scene(&name) else {
-            continue;
-        };
         let cloud = match gpsort_cloud::io::read(path) {
             Ok(c) => c,
             Err(e) => {
-                report.paragraph(&format!("{name} not read: {e}."));
+                skipped.push(format!("{name}: {e}"));
                 continue;
             }
         };
-        let (Some(truth), Ok((Some(seg), dets))) = (cloud.labels(), perception.detect(&cloud))
-        else {
-            report.paragraph(&format!("{name}: no labels, or no table found."));
+        let Some(truth) = cloud.labels() else {
+            skipped.push(format!("{name}: no label field"));
             continue;
         };
-        let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, listed, classes);
+        let (seg, dets) = match perception.detect(&cloud) {
+            Ok((Some(seg), dets)) => (seg, dets),
+            Ok((None, _)) => {
+                skipped.push(format!("{name}: no valid point"));
+                continue;
+            }
+            Err(e) => {
+                skipped.push(format!("{name}: {e}"));
+                continue;
+            }
+        };
+        let Some(labels) = categories.labels_of(&name, truth, mosd_truth) else {
+            continue;
+        };
+        let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, &labels.categories, classes);
         total.merge(&r);
         for c in &calls {
             // Unknown says why in the novelty column; a probability beside it would be the
@@ -508,13 +541,26 @@ fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
             &palette,
         )?;
     }
+    if !skipped.is_empty() {
+        report.paragraph(&format!("Not judged: {}.", skipped.join("; ")));
+    }
+    if t.rows.is_empty() {
+        return Ok(());
+    }
     report.table(t)?;
     let (i, o) = (&total.in_class, &total.out_of_class);
     report.paragraph(&format!(
-        "In-class objects right: {} of {} ({} called unknown, {} another class, {} not held \
-         whole); out-of-class objects called unknown: {} of {}. Real, a handful of objects in \
-         two scenes: read them as examples, not as rates.",
-        i.right, i.objects, i.unknown, i.wrong, i.missed, o.unknown, o.objects
+        "In-class objects right: {} of {} ({} called unknown, {} another class, {} in no \
+         segment of their own or in a fragment); out-of-class objects called unknown: {} of \
+         {}. Real, but {} scenes: read them as examples, not as rates.",
+        i.right,
+        i.objects,
+        i.unknown,
+        i.wrong,
+        i.missed,
+        o.unknown,
+        o.objects,
+        files.len() - skipped.len()
     ));
     Ok(())
 }

@@ -439,9 +439,8 @@ fn juice_box<R: RngExt>(rng: &mut R) -> Parts {
     // Drink cartons, and (half of the boxes) the flat boxes groceries come in, drawn with
     // their proportions: sugar and crackers (9 × 17, 16 × 21 cm) through cereal and muesli up
     // to family size (23 × 33 cm), as wide as 0.5–0.85 of their height and as deep as
-    // 0.25–0.5 of their width, 3.5–9 cm. Real tables hold many of the large ones: until 25
-    // Dec the range stopped at 20 × 26 cm, and most real cereal boxes of the mOSD scenes
-    // (23–31 cm long) were "unknown" by their size alone.
+    // 0.25–0.5 of their width, 3.5–9 cm. Real tables hold many of the large ones (the mOSD
+    // scenes' cereal boxes are 23–31 cm long; docs/classify.md).
     let package = rng.random_bool(0.5);
     let (w, d, h) = if package {
         let h = rng.random_range(0.15..0.33f32);

@@ -103,7 +103,9 @@ fn print_table(title: &str, objects: &[Summary]) {
 fn called(o: &Summary) -> String {
     // Near the threshold two decimals would print an unknown object's novelty as 1.00.
     let novelty = o.novelty.map_or(String::new(), |n| {
-        if (n - 1.0).abs() < 0.005 {
+        if (n - 1.0).abs() < 0.0005 {
+            format!("novelty {n:.5}")
+        } else if (n - 1.0).abs() < 0.005 {
             format!("novelty {n:.3}")
         } else {
             format!("novelty {n:.2}")
@@ -117,7 +119,11 @@ fn called(o: &Summary) -> String {
             .iter()
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .map_or(String::new(), |(n, p)| format!("most like {n} {p:.2}"));
-        format!("unknown: {}", [novelty, most_like].join(", "))
+        let why: Vec<String> = [novelty, most_like]
+            .into_iter()
+            .filter(|w| !w.is_empty())
+            .collect();
+        format!("unknown: {}", why.join(", "))
     } else {
         format!("{:<12} {:.2}  {novelty}", o.class, o.probability)
     }

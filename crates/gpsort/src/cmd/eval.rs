@@ -233,42 +233,27 @@ fn scene_categories(
     scene: &str,
     truth: &[u32],
 ) -> BTreeMap<u32, String> {
-    let mut present: Vec<u32> = truth
-        .iter()
-        .filter_map(|&l| match mosd_truth(l) {
-            gpsort_segment::eval::Truth::Object(g) => Some(g),
-            _ => None,
-        })
-        .collect();
-    present.sort_unstable();
-    present.dedup();
-    let Some(listed) = cats.of_scene(scene) else {
+    let Some(labels) = cats.labels_of(scene, truth, mosd_truth) else {
         tracing::warn!(
-            "{}: no categories for {scene}; its {} objects are not judged",
-            file.display(),
-            present.len()
+            "{}: no categories for {scene}; its objects are not judged",
+            file.display()
         );
         return BTreeMap::new();
     };
-    let mut labelled = BTreeMap::new();
-    for (&g, c) in listed {
-        if present.binary_search(&g).is_ok() {
-            labelled.insert(g, c.clone());
-        } else {
-            tracing::warn!(
-                "{}: {scene} has no object {g}; its category is ignored",
-                file.display()
-            );
-        }
-    }
-    let unlabelled = present.len() - labelled.len();
-    if unlabelled > 0 {
+    for g in &labels.absent {
         tracing::warn!(
-            "{}: {unlabelled} objects of {scene} have no category and are not judged",
+            "{}: {scene} has no object {g}; its category is ignored",
             file.display()
         );
     }
-    labelled
+    if labels.unlabelled > 0 {
+        tracing::warn!(
+            "{}: {} objects of {scene} have no category and are not judged",
+            file.display(),
+            labels.unlabelled
+        );
+    }
+    labels.categories
 }
 
 fn print_pieces(c: &Classified) {
@@ -314,7 +299,7 @@ fn print_recognition_in_scenes(c: &Classified, r: &Recognition) {
         "\nlabelled objects, judged by their whole detection (the same object may recur in several scenes):"
     );
     println!(
-        "  in-class      {:>4}: right {} ({}), unknown {} ({}), another class {}, not whole or a fragment {}",
+        "  in-class      {:>4}: right {} ({}), unknown {} ({}), another class {}, merged, lost or a fragment {}",
         i.objects,
         i.right,
         share(i.right, i.objects),
@@ -324,7 +309,7 @@ fn print_recognition_in_scenes(c: &Classified, r: &Recognition) {
         i.missed
     );
     println!(
-        "  out-of-class  {:>4}: unknown {} ({}), given a class {}, not whole or a fragment {}",
+        "  out-of-class  {:>4}: unknown {} ({}), given a class {}, merged, lost or a fragment {}",
         o.objects,
         o.unknown,
         share(o.unknown, o.objects),
