@@ -196,6 +196,18 @@ impl TrueCategories {
         Ok(TrueCategories { by_scene })
     }
 
+    /// Every category the file names, once each, sorted.
+    pub fn categories(&self) -> Vec<&str> {
+        let mut all: Vec<&str> = self
+            .by_scene
+            .values()
+            .flat_map(|objects| objects.values().map(String::as_str))
+            .collect();
+        all.sort_unstable();
+        all.dedup();
+        all
+    }
+
     /// The categories of one scene's objects, by object id; `None` if the file lists none.
     pub fn of_scene(&self, scene: &str) -> Option<&BTreeMap<u32, String>> {
         self.by_scene.get(scene)
@@ -622,6 +634,7 @@ mod tests {
         assert_eq!(s3.get(&3).map(String::as_str), Some("other"));
         assert_eq!(c.of_scene("learn5.pcd").unwrap().len(), 1);
         assert!(c.of_scene("learn9.pcd").is_none());
+        assert_eq!(c.categories(), ["bowl", "mug", "other"]);
 
         let fault = |text: &str| TrueCategories::parse(text, path).unwrap_err().to_string();
         assert!(fault("").contains("no header"), "{}", fault(""));

@@ -586,6 +586,22 @@ fn eval_segmentation_judges_each_labelled_object_by_its_category() {
         err.contains("4 objects of learn33.pcd have no category"),
         "{err}"
     );
+    std::fs::write(
+        &partial,
+        "scene\tobject\tcategory\nlearn33.pcd\t5\tmugs\nlearn39.pcd\t2\tother\n",
+    )
+    .unwrap();
+    let (ok, _, err) = run(gpsort()
+        .args(["eval", "segmentation", "--model"])
+        .arg(model)
+        .arg("--categories")
+        .arg(&partial)
+        .arg(&root));
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("cats.tsv: mugs not a class of the model"),
+        "{err}"
+    );
     std::fs::write(&partial, "scene\tobject\tcategory\nlearn33.pcd\tx\tother\n").unwrap();
     let e = fails(
         gpsort()

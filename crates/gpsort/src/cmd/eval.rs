@@ -165,6 +165,22 @@ impl<'a> SceneClassifier<'a> {
         let categories = categories
             .map(|p| TrueCategories::read(p).map(|c| (p, c)))
             .transpose()?;
+        if let Some((file, cats)) = &categories {
+            // A misspelt class ("mugs") would silently count as an object of no class.
+            let other: Vec<&str> = cats
+                .categories()
+                .into_iter()
+                .filter(|c| *c != "other" && !bundle.classes().iter().any(|k| k == c))
+                .collect();
+            if !other.is_empty() {
+                tracing::warn!(
+                    "{}: {} not a class of the model ({}): those objects count as out-of-class",
+                    file.display(),
+                    other.join(", "),
+                    bundle.classes().join(", ")
+                );
+            }
+        }
         Ok(SceneClassifier {
             model,
             which,
