@@ -212,11 +212,17 @@ fn frame_up(dir: &Path, inherited: Option<Point>) -> Result<Option<Point>, Probl
         why: format!("{why} (expected {{\"up\": [x, y, z]}}, the object clouds' up direction)"),
     };
     let frame: FrameFile = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-    let len = frame.up.iter().map(|v| v * v).sum::<f32>().sqrt();
-    if !(len.is_finite() && len > 0.0) {
+    if !is_direction(frame.up) {
         return Err(bad(format!("up {:?} is not a direction", frame.up)));
     }
     Ok(Some(frame.up))
+}
+
+/// Whether `v` can be an up direction: finite and not zero (its length does not matter). The
+/// one check of a `frame.json`'s up and of an `--up X,Y,Z` argument.
+pub fn is_direction(v: Point) -> bool {
+    let len = v.iter().map(|c| c * c).sum::<f32>().sqrt();
+    len.is_finite() && len > 0.0
 }
 
 /// Entries of a directory (names not valid UTF-8 become problems), sorted by name.

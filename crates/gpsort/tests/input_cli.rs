@@ -573,44 +573,33 @@ fn eval_segmentation_judges_each_labelled_object_by_its_category() {
     // line.
     let dir = tempfile::tempdir().unwrap();
     let partial = dir.path().join("cats.tsv");
-    std::fs::write(&partial, "scene\tobject\tcategory\nlearn33.pcd\t2\tother\n").unwrap();
-    let (ok, _, err) = run(gpsort()
-        .args(["eval", "segmentation", "--model"])
-        .arg(model)
-        .arg("--categories")
-        .arg(&partial)
-        .arg(&root));
+    // `eval segmentation` of data/mosd with these categories.
+    let eval_with = |rows: &str| {
+        std::fs::write(&partial, format!("scene\tobject\tcategory\n{rows}")).unwrap();
+        let mut c = gpsort();
+        c.args(["eval", "segmentation", "--model"])
+            .arg(model)
+            .arg("--categories")
+            .arg(&partial)
+            .arg(&root);
+        c
+    };
+    let (ok, _, err) = run(&mut eval_with("learn33.pcd\t2\tother\n"));
     assert!(ok, "{err}");
     assert!(err.contains("no categories for learn39.pcd"), "{err}");
     assert!(
         err.contains("4 objects of learn33.pcd have no category"),
         "{err}"
     );
-    std::fs::write(
-        &partial,
-        "scene\tobject\tcategory\nlearn33.pcd\t5\tmugs\nlearn39.pcd\t2\tother\n",
-    )
-    .unwrap();
-    let (ok, _, err) = run(gpsort()
-        .args(["eval", "segmentation", "--model"])
-        .arg(model)
-        .arg("--categories")
-        .arg(&partial)
-        .arg(&root));
+    let (ok, _, err) = run(&mut eval_with(
+        "learn33.pcd\t5\tmugs\nlearn39.pcd\t2\tother\n",
+    ));
     assert!(ok, "{err}");
     assert!(
         err.contains("cats.tsv: mugs not a class of the model"),
         "{err}"
     );
-    std::fs::write(&partial, "scene\tobject\tcategory\nlearn33.pcd\tx\tother\n").unwrap();
-    let e = fails(
-        gpsort()
-            .args(["eval", "segmentation", "--model"])
-            .arg(model)
-            .arg("--categories")
-            .arg(&partial)
-            .arg(&root),
-    );
+    let e = fails(&mut eval_with("learn33.pcd\tx\tother\n"));
     assert!(e.contains("cats.tsv, line 2: object id `x`"), "{e}");
 }
 

@@ -7,6 +7,7 @@ use anyhow::bail;
 use gpsort_classify::SavedModel;
 use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
+use gpsort_compose::labelled::OUT_OF_CLASS;
 use gpsort_compose::pieces::{self, ObjectCall, Pieces, Recognition, TrueCategories};
 use gpsort_compose::pipeline::Pipeline;
 use gpsort_compose::real::{Recognised, recognise};
@@ -148,10 +149,17 @@ struct SceneClassifier<'a> {
     which: ClassifierArg,
     classes: Vec<String>,
     perception: Pipeline<SavedModel>,
-    categories: Option<(&'a Path, TrueCategories)>,
-    recognition: Option<Recognition>,
+    /// With categories: the labelled objects' judge.
+    judge: Option<Judge<'a>>,
     scenes: Vec<ScenePieces>,
     total: Pieces,
+}
+
+/// A categories file and the calls it has judged so far.
+struct Judge<'a> {
+    file: &'a Path,
+    categories: TrueCategories,
+    total: Recognition,
 }
 
 impl<'a> SceneClassifier<'a> {
@@ -162,15 +170,24 @@ impl<'a> SceneClassifier<'a> {
         categories: Option<&'a Path>,
     ) -> anyhow::Result<Self> {
         let bundle = Bundle::load(model)?;
-        let categories = categories
-            .map(|p| TrueCategories::read(p).map(|c| (p, c)))
+        let judge = categories
+            .map(|file| {
+                TrueCategories::read(file).map(|categories| Judge {
+                    file,
+                    categories,
+                    total: Recognition::default(),
+                })
+            })
             .transpose()?;
-        if let Some((file, cats)) = &categories {
+        if let Some(Judge {
+            file, categories, ..
+        }) = &judge
+        {
             // A misspelt class ("mugs") would silently count as an object of no class.
-            let other: Vec<&str> = cats
+            let other: Vec<&str> = categories
                 .categories()
                 .into_iter()
-                .filter(|c| *c != "other" && !bundle.classes().iter().any(|k| k == c))
+                .filter(|c| *c != OUT_OF_CLASS && !bundle.classes().iter().any(|k| k == c))
                 .collect();
             if !other.is_empty() {
                 tracing::warn!(
@@ -185,8 +202,7 @@ impl<'a> SceneClassifier<'a> {
             model,
             which,
             classes: bundle.classes().to_vec(),
-            recognition: categories.as_ref().map(|_| Recognition::default()),
-            categories,
+            judge,
             perception: Pipeline::new(
                 params.clone(),
                 bundle.describer(),
@@ -216,10 +232,10 @@ impl<'a> SceneClassifier<'a> {
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let mut objects = Vec::new();
-        if let (Some((file, cats)), Some(all)) = (&self.categories, self.recognition.as_mut()) {
-            let labelled = scene_categories(file, cats, &scene, truth);
+        if let Some(judge) = self.judge.as_mut() {
+            let labelled = scene_categories(judge.file, &judge.categories, &scene, truth);
             let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, &labelled, &self.classes);
-            all.merge(&r);
+            judge.total.merge(&r);
             objects = calls;
         }
         self.scenes.push(ScenePieces {
@@ -236,7 +252,7 @@ impl<'a> SceneClassifier<'a> {
             scenes: self.scenes,
             with_a_class_per_scene: self.total.with_a_class_per_scene(),
             total: self.total,
-            recognition: self.recognition,
+            recognition: self.judge.map(|j| j.total),
         }
     }
 }

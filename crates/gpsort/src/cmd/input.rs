@@ -187,8 +187,7 @@ pub fn parse_up(s: &str) -> Result<[f32; 3], String> {
         .collect::<Result<_, _>>()?;
     let up = <[f32; 3]>::try_from(v)
         .map_err(|_| format!("expected three comma-separated numbers x,y,z, got `{s}`"))?;
-    let len = up.iter().map(|v| v * v).sum::<f32>().sqrt();
-    if !(len.is_finite() && len > 0.0) {
+    if !gpsort_compose::labelled::is_direction(up) {
         return Err(format!("`{s}` is not a direction"));
     }
     Ok(up)
