@@ -471,6 +471,7 @@ mod tests {
                 ks: &[3],
                 shape: None,
                 max_false_unknown: 0.05,
+                queries: None,
             },
         )
         .unwrap();

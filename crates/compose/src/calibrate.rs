@@ -173,6 +173,12 @@ pub fn cross_validate(
 }
 
 impl CrossValidation {
+    /// The held-out predictions of the first `n` training views alone, scored together.
+    pub fn heldout_first(&self, n: usize) -> Result<Evaluation, BoxError> {
+        let n = n.min(self.heldout.views.len());
+        score(self.heldout.views[..n].to_vec())
+    }
+
     /// Classify views of training instances met elsewhere, each by the fold model that never
     /// saw its instance (views of instances outside every fold are skipped).
     pub fn classify_heldout(&self, views: &[SceneView]) -> Result<Evaluation, BoxError> {

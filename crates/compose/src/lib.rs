@@ -1,6 +1,6 @@
 //! The stages composed into what the commands run: a depth view segmented, described and
 //! classified (`pipeline`, with the `classifier` adapters and `novelty`'s "unknown"), the
-//! simulated table the loop acts on (`sim`) and a simulated robot's hands (`robot`), training sets captured in simulation (`training`),
+//! simulated table the loop acts on (`sim`) and a simulated robot's hands (`robot`), training sets captured in simulation (`training`, and `heap_views` cut from simulated heaps),
 //! recognition scores (`recognition`, `scorecard`; `real` scores a labelled directory of real
 //! views), the calibration of the policies (`calibrate`), model directories (`bundle`), real
 //! labelled views (`views`, `labelled`), a model learnt from a user's own captures (`learn`),
@@ -15,6 +15,7 @@ pub mod ablation;
 pub mod bundle;
 pub mod calibrate;
 pub mod classifier;
+pub mod heap_views;
 pub mod labelled;
 pub mod learn;
 pub mod novelty;

@@ -76,6 +76,9 @@ pub struct Search<'a> {
     pub shape: Option<(usize, &'a [f32])>,
     /// Largest share of held-out in-class views the threshold may call unknown.
     pub max_false_unknown: f64,
+    /// Which training codes are held out as in-class views when the threshold and its
+    /// search are chosen (`None`: every one); the others are neighbours only.
+    pub queries: Option<&'a [bool]>,
 }
 
 impl Search<'_> {
@@ -86,6 +89,7 @@ impl Search<'_> {
             ks: NEIGHBOUR_CANDIDATES,
             shape: shape_from.map(|f| (f, SHAPE_WEIGHT_CANDIDATES)),
             max_false_unknown: MAX_FALSE_UNKNOWN,
+            queries: None,
         }
     }
 }
@@ -504,6 +508,13 @@ pub fn calibrate(
     search: &Search,
 ) -> Result<NoveltyModel, NoveltyError> {
     let dim = check_codes(codes)?;
+    if search.queries.is_some_and(|q| q.len() != codes.len()) {
+        return Err(NoveltyError::Calibration(format!(
+            "{} query flags for {} codes",
+            search.queries.map_or(0, <[bool]>::len),
+            codes.len()
+        )));
+    }
     let ks = neighbour_counts(fold, search.ks)?;
     let weights: Vec<Option<ShapeWeight>> = match search.shape {
         Some((from, ws)) if from < dim && !ws.is_empty() => ws
@@ -620,7 +631,16 @@ fn calibrate_weighted(
     let mut last_error = None;
     for method in [Method::Distance, Method::Ratio] {
         for &k in ks {
-            match choose_threshold(&near.scores(method, k), search.max_false_unknown) {
+            let mut held = near.scores(method, k);
+            if let Some(q) = search.queries {
+                held.in_class = held
+                    .in_class
+                    .into_iter()
+                    .zip(q)
+                    .filter_map(|(s, &q)| q.then_some(s))
+                    .collect();
+            }
+            match choose_threshold(&held, search.max_false_unknown) {
                 Ok((threshold, calibration)) => tried.push(Tried {
                     method,
                     k,
@@ -673,6 +693,7 @@ mod tests {
             ks,
             shape: None,
             max_false_unknown: 0.05,
+            queries: None,
         }
     }
 
@@ -799,6 +820,59 @@ mod tests {
     /// in-class views score about their cluster's spread and distractors their distance, so the
     /// calibrated model calls the distractors (and new far codes) unknown and new cluster
     /// codes known, with a novelty of score / threshold.
+    /// Codes flagged as neighbours only do not move the threshold, yet a new code near them
+    /// is known; the in-class counts are of the queries alone; a flag per code is required.
+    #[test]
+    fn neighbour_only_codes_count_as_neighbours_not_as_held_out_views() {
+        // Two tight clusters of 40 held-out views, and 12 loose codes (views seen in a
+        // heap, say) at (3, 3), spread over 0.6, in the same instance folds.
+        let mut codes = Vec::new();
+        let mut fold = Vec::new();
+        for i in 0..40 {
+            let c = if i % 2 == 0 { 0.0 } else { 1.0 };
+            let wobble = 0.01 * (i as f32 % 7.0);
+            codes.push(vec![c + wobble, c - wobble, 0.0]);
+            fold.push((i / 2) % 4);
+        }
+        for i in 0..12 {
+            let t = i as f32 * 0.05;
+            codes.push(vec![3.0 + t, 3.0 - t, 0.0]);
+            fold.push(i % 4);
+        }
+        let queries: Vec<bool> = (0..codes.len()).map(|i| i < 40).collect();
+        let distractors: Vec<Vec<f32>> = (0..8)
+            .map(|i| vec![0.5, 0.5, 2.0 + 0.1 * i as f32])
+            .collect();
+        let dfold: Vec<usize> = (0..8).map(|i| i % 4).collect();
+        let all = calibrate(&codes, &fold, &distractors, &dfold, &plain(&[3])).unwrap();
+        let search = Search {
+            queries: Some(&queries),
+            ..plain(&[3])
+        };
+        let tight = calibrate(&codes, &fold, &distractors, &dfold, &search).unwrap();
+        assert_eq!(all.calibration.in_class, 52);
+        assert_eq!(tight.calibration.in_class, 40);
+        assert_eq!(tight.len(), 52);
+        // The loose codes held out push the threshold up; as neighbours only they do not.
+        assert!(
+            tight.threshold < all.threshold,
+            "{} {}",
+            tight.threshold,
+            all.threshold
+        );
+        assert_eq!(tight.calibration.distractors_unknown, 8);
+        // A new code among the loose ones is known: they are neighbours.
+        assert!(tight.novelty(&[3.2, 2.8, 0.0]).unwrap() < 1.0);
+        let short = Search {
+            queries: Some(&queries[..10]),
+            ..plain(&[3])
+        };
+        assert!(matches!(
+            calibrate(&codes, &fold, &distractors, &dfold, &short),
+            Err(NoveltyError::Calibration(m)) if m.contains("10 query flags for 52 codes")
+        ));
+    }
+
     #[test]
     fn calibrated_model_calls_far_codes_unknown() {
         let mut codes = Vec::new();

@@ -25,6 +25,7 @@ use gpsort_world::{Arrangement, Category, Hand, ObjectModel, SceneSpec, World, p
 
 use crate::bundle::{Bundle, Calibrations, StudySplit};
 use crate::calibrate::{self, PolicyCalibration, SceneView};
+use crate::heap_views;
 use crate::novelty::{self, NoveltyModel};
 use crate::pipeline::{Describer, Pipeline, ViewClassifier, describe_scene};
 use crate::progress::Progress;
@@ -98,6 +99,9 @@ pub struct StudyConfig {
     /// Resting poses (lying, upside down) of each training instance captured besides the
     /// upright turntable; `None`: upright only, the paper's capture.
     pub resting: Option<RestingViews>,
+    /// Cluttered scenes of the training instances whose whole segmented objects are added to
+    /// the training views ([`crate::heap_views`]); 0: the turntable's views only.
+    pub heap_scenes: usize,
 }
 
 impl StudyConfig {
@@ -131,6 +135,10 @@ impl StudyConfig {
             distractors: if quick { 12 } else { 30 },
             sensor_variety: true,
             resting,
+            // The whole objects of 48 heaps (about 340 views) besides the turntable's: chosen
+            // on the held-out accuracy on objects of other cluttered scenes (0.654 with none,
+            // 0.729 with 24, 0.748 with 48); docs/classify.md, "Views from heaps".
+            heap_scenes: if quick { 8 } else { 48 },
         }
     }
 
@@ -287,8 +295,10 @@ pub fn object_set(cfg: &StudyConfig) -> Result<ObjectSet> {
 }
 
 /// The views of a study, described.
+#[derive(Clone)]
 pub struct Views {
-    /// Training views (known instances).
+    /// Training views (known instances): the turntable's, then the heap views
+    /// ([`crate::heap_views`]; [`turntable_len`] says where they start).
     pub train: Vec<ViewDescriptors>,
     /// Test views (unseen instances).
     pub test: Vec<ViewDescriptors>,
@@ -313,7 +323,7 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
         + set.distractors.len() * dcapture.views_per_object();
     let bar = progress.stage(total as u64, "views");
     let start = Instant::now();
-    let (train, s1) =
+    let (mut train, s1) =
         training::describe_views(&set.known, &capture, &descriptors, cfg.seed, || bar.step())
             .map_err(at("capturing views"))?;
     let (test, s2) = training::describe_views(
@@ -333,6 +343,9 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
     )
     .map_err(at("capturing views"))?;
     drop(bar);
+    if cfg.heap_scenes > 0 {
+        train.extend(describe_heaps(cfg, set, &descriptors, progress)?.0);
+    }
     Ok(Views {
         train,
         test,
@@ -341,6 +354,27 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
         descriptors,
         took: start.elapsed(),
     })
+}
+
+/// The training views [`describe`] cuts from `cfg.heap_scenes` cluttered scenes of the known
+/// instances ([`crate::heap_views`]), seen by cameras drawn as the training capture's are.
+pub fn describe_heaps(
+    cfg: &StudyConfig,
+    set: &ObjectSet,
+    descriptors: &DescriptorSpec,
+    progress: &dyn Progress,
+) -> Result<(Vec<ViewDescriptors>, heap_views::HeapCount)> {
+    let bar = progress.stage(cfg.heap_scenes as u64, "heap scenes");
+    let out = heap_views::heap_views(
+        &CONDITIONS[1],
+        &set.known,
+        descriptors,
+        cfg.sensor_variety.then(SensorVariety::default).as_ref(),
+        (cfg.heap_scenes, cfg.seed, HEAP_STREAM),
+        || bar.step(),
+    )
+    .map_err(at("describing heap views"))?;
+    Ok(out)
 }
 
 /// The turntable views of `unknown` that [`describe`] takes as the test set (same capture,
@@ -394,6 +428,10 @@ pub fn describe_distractors(
     drop(bar);
     Ok(views)
 }
+
+/// The scene-seed stream of the training heaps ([`scene_objects`]' streams: 0 the sorting
+/// experiment's, 5000 the policies' calibration, 7000 the distractors' scenes).
+const HEAP_STREAM: u64 = 3_000;
 
 /// Mixed into the study seed for the test views' sensor noise.
 const TEST_NOISE: u64 = 0xFEED;
@@ -550,8 +588,13 @@ fn calibrate_policies(
         &|| bar.step(),
     )?;
     drop(bar);
+    let n_turntable = turntable_len(views)?;
     let settle = |cv: &calibrate::CrossValidation| -> Result<PolicyCalibration> {
-        let turntable = calibrate::calibrate(&cv.heldout, c, TAU_TARGET);
+        // The view model is of a look at an object standing alone: turntable views only.
+        let alone = cv
+            .heldout_first(n_turntable)
+            .map_err(at("calibration folds"))?;
+        let turntable = calibrate::calibrate(&alone, c, TAU_TARGET);
         let scenes = cv
             .classify_heldout(clutter)
             .map_err(at("calibration scenes"))?;
@@ -567,7 +610,7 @@ fn calibrate_policies(
         cal.source = format!(
             "τ: {} objects of cluttered training scenes; view model: {} turntable views",
             scenes.views.len(),
-            cv.heldout.views.len()
+            alone.views.len()
         );
         cal.view_model = turntable.view_model;
         cal.turntable_accuracy = Some(turntable.heldout_accuracy);
@@ -796,6 +839,23 @@ pub fn scene_novelty(
     Ok(out)
 }
 
+/// How many of the training `views` lead before the heap views ([`heap_views::FIRST_VIEW`]
+/// on, which [`describe`] appends): the turntable part, which "unknown" and the view model
+/// are calibrated on. A turntable view after a heap view is an error.
+pub fn turntable_len(views: &[ViewDescriptors]) -> Result<usize> {
+    let n = views
+        .iter()
+        .take_while(|v| v.view < heap_views::FIRST_VIEW)
+        .count();
+    match views[n..].iter().find(|v| v.view < heap_views::FIRST_VIEW) {
+        Some(v) => Err(at("training views")(format!(
+            "turntable view {} of {} follows a heap view",
+            v.view, v.instance
+        ))),
+        None => Ok(n),
+    }
+}
+
 /// The rows of a code matrix.
 pub fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
     (0..x.nrows())
@@ -870,18 +930,10 @@ fn calibrate_novelty(
     let dfold = distractor_folds(distractor_views);
     // The GP's own uncertainty on the same held-out views: in-class views from the
     // cross-validation, distractors from the fold model of their fold.
-    let in_var: Vec<f64> = gp_cv
-        .heldout
-        .views
-        .iter()
-        .map(|p| p.latent_var.unwrap_or(0.0))
-        .collect();
-    let in_conf: Vec<f64> = gp_cv
-        .heldout
-        .views
-        .iter()
-        .map(|p| 1.0 - p.predicted().1)
-        .collect();
+    // `views` lead the cross-validated views (the heap views, if any, follow).
+    let held = &gp_cv.heldout.views[..views.len()];
+    let in_var: Vec<f64> = held.iter().map(|p| p.latent_var.unwrap_or(0.0)).collect();
+    let in_conf: Vec<f64> = held.iter().map(|p| 1.0 - p.predicted().1).collect();
     let (mut d_var, mut d_conf) = (Vec::new(), Vec::new());
     for (code, &f) in dcodes.iter().zip(&dfold) {
         let b = gp_cv.models[f]
@@ -1016,14 +1068,20 @@ pub fn train(
     )?;
     let xd =
         training::codes(&views.distractors, &codebook, encoder, shape).map_err(at("encoding"))?;
+    // "Unknown" is calibrated on the turntable views alone: measured with the heap views
+    // held out or kept as neighbours, it caught fewer held-out distractors (docs/classify.md,
+    // "Views from heaps").
+    let n_turntable = turntable_len(&views.train)?;
+    let turntable = &views.train[..n_turntable];
+    let xnov = xtr.as_ref().subrows(0, n_turntable).to_owned();
     let (novelty, mut novelty_methods) =
-        calibrate_novelty(&xtr, &views.train, &xd, &views.distractors, shape, &gp_cv)?;
+        calibrate_novelty(&xnov, turntable, &xd, &views.distractors, shape, &gp_cv)?;
     if !clutter.is_empty() {
         let scenes = calibration_scenes(cfg.quick);
         let distractors = distractors_in_scenes(&CONDITIONS[1], set, &describer, scenes, cfg.seed)?;
         novelty_methods.scenes = Some(scene_novelty(
             &novelty,
-            &views.train,
+            turntable,
             &views.distractors,
             &clutter,
             &distractors,

@@ -112,7 +112,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
     say!(
         progress,
         "views: {} training, {} test ({} too thin to describe), described in {:.1?}",
-        views.train.len(),
+        training_views(&views, cfg.heap_scenes),
         views.test.len(),
         views.skipped,
         views.took
@@ -306,7 +306,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
             "views",
             &format!(
                 "{} training, {} test (20° turntable steps at elevations {:?}°; {})",
-                views.train.len(),
+                training_views(&views, cfg.heap_scenes),
                 views.test.len(),
                 cfg.elevations,
                 resting_summary(cfg.resting.as_ref())
@@ -638,6 +638,15 @@ fn recognition_section(
     }
     report.table(t)?;
     Ok(())
+}
+
+/// "1960 (1624 turntable, 336 from 48 heaps)": the training views by where they came from.
+fn training_views(views: &study::Views, heaps: usize) -> String {
+    let all = views.train.len();
+    match study::turntable_len(&views.train) {
+        Ok(n) if n < all => format!("{all} ({n} turntable, {} from {heaps} heaps)", all - n),
+        _ => all.to_string(),
+    }
 }
 
 /// What the training capture adds to the upright turntable, in words.

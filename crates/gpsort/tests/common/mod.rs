@@ -91,6 +91,7 @@ fn train() -> (tempfile::TempDir, PathBuf) {
                     ks: &[3],
                     shape: None,
                     max_false_unknown: 0.2,
+                    queries: None,
                 },
             )
             .unwrap(),
