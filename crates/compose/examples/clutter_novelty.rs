@@ -68,8 +68,10 @@ fn main() -> Res<()> {
         set.distractors.len(),
         condition.name
     );
-    let views = study::describe(&cfg, &set, &Quiet)?;
+    let mut views = study::describe(&cfg, &set, &Quiet)?;
     let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
+    // "Unknown" is calibrated on the views of objects alone (the heap views follow them).
+    views.train.truncate(study::turntable_len(&views.train)?);
     let shape = views.descriptors.shape;
     let xtr = training::codes(&views.train, &codebook, cfg.encoder, shape)?;
     let xd = training::codes(&views.distractors, &codebook, cfg.encoder, shape)?;

@@ -42,6 +42,8 @@ fn main() -> Res<()> {
     let mut cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
     let set = study::object_set(&cfg)?;
     common::print_study(&cfg, &set);
+    // The turntable views once; each run adds its own heaps.
+    cfg.heap_scenes = 0;
     let turntable = study::describe(&cfg, &set, &Quiet)?;
     for n in counts {
         cfg.heap_scenes = n;
@@ -60,7 +62,7 @@ fn main() -> Res<()> {
         let (nov, cal, real) = (run.novelty(), run.policies(), &run.real);
         let c = &nov.calibration;
         println!(
-            "heaps {n}: {} training views ({} of {} segments of {} scenes kept) | choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (training views), \
+            "heaps {n}: {} training views ({} of {} segments of {} scenes kept) | choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (turntable views), \
              novelty AUROC {:.3} (k {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {real}",
             views.train.len(),
             count.kept,

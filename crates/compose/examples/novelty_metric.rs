@@ -124,8 +124,10 @@ fn main() -> Res<()> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
     let cfg = StudyConfig::new(!full, 2016, Some(root.join("meshes")));
     let set = study::object_set(&cfg)?;
-    let views = study::describe(&cfg, &set, &Quiet)?;
+    let mut views = study::describe(&cfg, &set, &Quiet)?;
     let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
+    // "Unknown" is calibrated on the views of objects alone (the heap views follow them).
+    views.train.truncate(study::turntable_len(&views.train)?);
     let shape = views.descriptors.shape;
     let xtr = code_rows(&training::codes(
         &views.train,

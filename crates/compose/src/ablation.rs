@@ -147,7 +147,7 @@ pub fn variants(cfg: &StudyConfig) -> Vec<Variant> {
 }
 
 /// The training views the ablations use: every other view of each instance (every other
-/// turntable step, and every other view around a resting pose) when there are more than
+/// turntable step, every other view around a resting pose, every other heap view) when there are more than
 /// `max_views` views, all of them otherwise. Returns the subset and its description.
 pub fn training_subset(
     train: &[ViewDescriptors],

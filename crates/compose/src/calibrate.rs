@@ -175,8 +175,11 @@ pub fn cross_validate(
 impl CrossValidation {
     /// The held-out predictions of the first `n` training views alone, scored together.
     pub fn heldout_first(&self, n: usize) -> Result<Evaluation, BoxError> {
-        let n = n.min(self.heldout.views.len());
-        score(self.heldout.views[..n].to_vec())
+        let have = self.heldout.views.len();
+        let views = self.heldout.views.get(..n).ok_or_else(|| {
+            format!("the first {n} held-out views asked for, {have} cross-validated")
+        })?;
+        score(views.to_vec())
     }
 
     /// Classify views of training instances met elsewhere, each by the fold model that never
@@ -294,6 +297,7 @@ mod tests {
             rows: vec![],
             shape: [0.0; gpsort_features::shape::SHAPE_LEN],
             sensor: None,
+            heap: false,
         }
     }
 
@@ -314,6 +318,28 @@ mod tests {
             accuracy: wilson(0, 1, 0.95),
             views,
         }
+    }
+
+    #[test]
+    fn the_first_held_out_views_are_scored_alone_and_no_more_than_there_are() {
+        let cv = CrossValidation {
+            heldout: eval_of(vec![
+                (0, vec![0.9, 0.1]),
+                (1, vec![0.2, 0.8]),
+                (0, vec![0.3, 0.7]),
+            ]),
+            models: Vec::new(),
+            fold_of: BTreeMap::new(),
+        };
+        let first = cv.heldout_first(2).unwrap();
+        assert_eq!(first.views.len(), 2);
+        assert_eq!(first.metrics.accuracy, 1.0);
+        assert_eq!(cv.heldout_first(3).unwrap().views.len(), 3);
+        let err = cv.heldout_first(4).unwrap_err().to_string();
+        assert!(
+            err.contains("first 4 held-out views asked for, 3 cross-validated"),
+            "{err}"
+        );
     }
 
     #[test]

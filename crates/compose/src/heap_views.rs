@@ -14,14 +14,16 @@
 
 use std::sync::Arc;
 
-use gpsort_features::shape::{self, Plane};
+use gpsort_cloud::Cloud;
+use gpsort_features::shape::{self, Plane, SHAPE_LEN};
 use gpsort_sort::perception::BoxError;
 use gpsort_world::capture::SensorVariety;
-use gpsort_world::{Camera, ObjectModel, object_of_label};
+use gpsort_world::{Camera, NoiseModel, ObjectModel, World, object_of_label};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::pipeline::{DescribeError, Describer};
+use crate::sim::object_votes;
 use crate::study::{Condition, MIN_OBJECT_POINTS, scene};
 use crate::training::{DescriptorSpec, ViewDescriptors};
 
@@ -35,14 +37,14 @@ pub const MIN_COVER: f64 = 0.6;
 /// per instance.
 pub const FIRST_VIEW: usize = 10_000;
 
-/// The camera distances to the table centre heap scenes are seen from, metres (the mOSD
-/// recordings' camera is 0.92 m from it; `docs/world.md`).
+/// The camera distances to the table centre heap scenes are seen from, metres (the default
+/// camera, placed as in the mOSD recordings, is 0.59 m / sin 40° ≈ 0.92 m from it).
 const DISTANCE: [f32; 2] = [0.7, 1.4];
 
 /// The camera's nominal elevation over the table, degrees (jittered by the sensor variety).
 const ELEVATION_DEG: f32 = 40.0;
 
-/// Where the heap views came from, for the study's log.
+/// How many segments the heaps gave and kept, for the study's log.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct HeapCount {
     /// Scenes built.
@@ -53,75 +55,51 @@ pub struct HeapCount {
     pub kept: usize,
 }
 
-/// The views of the training instances `objects` in `scenes` scenes of `condition` (seeds
-/// `seed · 10000 + stream + s`), each seen by one camera drawn from `variety` (or the default
-/// Kinect from the default place), segmented with the default parameters and described with
-/// `spec`. `on_scene` is called after each scene.
+/// The views of the training instances `objects` in the scenes of `condition` seeded `seeds`
+/// (the study's [`crate::study::HEAP_STREAM`]), each seen by one camera ([`camera_of`]),
+/// segmented with the default parameters and its whole objects described with `spec`.
+/// `on_scene` is called after each scene.
 pub fn heap_views(
     condition: &Condition,
     objects: &[Arc<ObjectModel>],
     spec: &DescriptorSpec,
     variety: Option<&SensorVariety>,
-    (scenes, seed, stream): (usize, u64, u64),
+    seeds: &[u64],
     mut on_scene: impl FnMut(),
 ) -> Result<(Vec<ViewDescriptors>, HeapCount), BoxError> {
     let mut out: Vec<ViewDescriptors> = Vec::new();
     let mut count = HeapCount::default();
-    for s in 0..scenes as u64 {
-        let scene_seed = seed * 10_000 + stream + s;
-        let world = scene(condition, objects, scene_seed)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(scene_seed ^ 0x4ea9_5eed);
-        let (camera, noise, sensor) = match variety {
-            Some(v) => {
-                let v = SensorVariety {
-                    distance: DISTANCE,
-                    ..v.clone()
-                };
-                let draw = v.draw(&mut rng, ELEVATION_DEG);
-                let azimuth = rng.random_range(0.0..std::f32::consts::TAU);
-                let camera = Camera::orbit(
-                    draw.intrinsics,
-                    [0.0; 3],
-                    draw.distance,
-                    draw.elevation_deg.to_radians(),
-                    azimuth,
-                );
-                (camera, draw.noise, draw.sensor)
-            }
-            None => (world.default_camera(), world.spec().noise, None),
-        };
-        let obs = world.observe_with(&camera, &noise, scene_seed);
+    for &seed in seeds {
+        let world = scene(condition, objects, seed)?;
+        let (camera, noise, sensor) = camera_of(&world, variety, seed);
+        let obs = world.observe_with(&camera, &noise, seed);
         let labels = obs.cloud.labels().map(<[u32]>::to_vec).unwrap_or_default();
         let mut cloud = obs.cloud;
         cloud.clear_labels();
         count.scenes += 1;
         let seg = match gpsort_segment::segment(&cloud, &gpsort_segment::Params::default()) {
-            Ok(seg) => seg,
-            Err(gpsort_segment::Error::NoValidPoints { .. }) => {
-                on_scene();
-                continue;
-            }
-            Err(e) => return Err(format!("heap scene {scene_seed}: {e}").into()),
+            Ok(seg) => Some(seg),
+            Err(gpsort_segment::Error::NoValidPoints { .. }) => None,
+            Err(e) => return Err(format!("heap scene {seed}: {e}").into()),
         };
         let visible = visible_points(&labels, &cloud);
-        let table = Plane::new(seg.table.plane.normal, seg.table.plane.d);
-        for obj in seg.objects.iter().filter(|o| !o.fragment) {
-            if obj.indices.len() < MIN_OBJECT_POINTS {
-                continue;
-            }
+        let table = seg
+            .as_ref()
+            .map(|seg| Plane::new(seg.table.plane.normal, seg.table.plane.d));
+        let objs = seg.iter().flat_map(|seg| &seg.objects);
+        for obj in objs.filter(|o| !o.fragment && o.indices.len() >= MIN_OBJECT_POINTS) {
             count.segments += 1;
             let Some(id) = sole_object(&obj.indices, &labels, &visible) else {
                 continue;
             };
             let model = &world.objects()[id as usize].model;
             let view = cloud.select(obj.indices.clone()).cloud;
-            let rows = match Describer::rows_of(&view, spec) {
-                Ok(rows) => rows,
-                Err(DescribeError::NoDescriptors(_)) => continue,
-                Err(e) => return Err(format!("heap scene {scene_seed}: {e}").into()),
+            let table = table.as_ref().expect("objects come with their table");
+            let Some((rows, shape)) =
+                describe(&view, table, spec).map_err(|e| format!("heap scene {seed}: {e}"))?
+            else {
+                continue;
             };
-            let shape = shape::describe_cloud(&view, &table)
-                .map_err(|e| format!("heap scene {scene_seed}: {e}"))?;
             let number = FIRST_VIEW + out.iter().filter(|v| v.instance == model.instance).count();
             out.push(ViewDescriptors {
                 category: model.category.clone(),
@@ -131,6 +109,7 @@ pub fn heap_views(
                 rows,
                 shape,
                 sensor,
+                heap: true,
             });
             count.kept += 1;
         }
@@ -139,8 +118,55 @@ pub fn heap_views(
     Ok((out, count))
 }
 
+/// The camera a heap scene seeded `seed` is seen by: drawn from `variety` as the training
+/// capture draws its sensors (kind, noise, resolution, elevation jitter) but from any side of
+/// the table and at [`DISTANCE`] from its centre; without a variety, the scene's own sensor
+/// from the default place.
+fn camera_of(
+    world: &World,
+    variety: Option<&SensorVariety>,
+    seed: u64,
+) -> (Camera, NoiseModel, Option<&'static str>) {
+    let Some(v) = variety else {
+        return (world.default_camera(), world.spec().noise, None);
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x4ea9_5eed);
+    let v = SensorVariety {
+        distance: DISTANCE,
+        ..v.clone()
+    };
+    let draw = v.draw(&mut rng, ELEVATION_DEG);
+    let azimuth = rng.random_range(0.0..std::f32::consts::TAU);
+    let camera = Camera::orbit(
+        draw.intrinsics,
+        [0.0; 3],
+        draw.distance,
+        draw.elevation_deg.to_radians(),
+        azimuth,
+    );
+    (camera, draw.noise, draw.sensor)
+}
+
+/// A view's FPFH rows (flattened) and its shape above the table.
+type Described = (Vec<f32>, [f32; SHAPE_LEN]);
+
+/// A segment's descriptor rows and shape above `table`; `None` for a view too thin to give
+/// descriptors.
+fn describe(
+    view: &Cloud,
+    table: &Plane,
+    spec: &DescriptorSpec,
+) -> Result<Option<Described>, BoxError> {
+    let rows = match Describer::rows_of(view, spec) {
+        Ok(rows) => rows,
+        Err(DescribeError::NoDescriptors(_)) => return Ok(None),
+        Err(e) => return Err(e.into()),
+    };
+    Ok(Some((rows, shape::describe_cloud(view, table)?)))
+}
+
 /// Valid points per world object id in the frame (index = id).
-fn visible_points(labels: &[u32], cloud: &gpsort_cloud::Cloud) -> Vec<usize> {
+fn visible_points(labels: &[u32], cloud: &Cloud) -> Vec<usize> {
     let mut visible = Vec::new();
     for (i, &l) in labels.iter().enumerate() {
         let Some(id) = object_of_label(l) else {
@@ -161,19 +187,7 @@ fn visible_points(labels: &[u32], cloud: &gpsort_cloud::Cloud) -> Vec<usize> {
 /// The world object a segment is a whole view of: the one holding at least [`MIN_PURITY`] of
 /// its points, the segment holding at least [`MIN_COVER`] of the object's visible points.
 fn sole_object(indices: &[u32], labels: &[u32], visible: &[usize]) -> Option<u32> {
-    let mut votes: Vec<(u32, usize)> = Vec::new();
-    for &i in indices {
-        let Some(id) = labels.get(i as usize).and_then(|&l| object_of_label(l)) else {
-            continue;
-        };
-        match votes.iter_mut().find(|(k, _)| *k == id) {
-            Some((_, n)) => *n += 1,
-            None => votes.push((id, 1)),
-        }
-    }
-    let &(id, n) = votes
-        .iter()
-        .max_by_key(|(id, n)| (*n, std::cmp::Reverse(*id)))?;
+    let &(id, n) = object_votes(indices, labels).first()?;
     let seen = *visible.get(id as usize)?;
     let pure = n as f64 >= MIN_PURITY * indices.len() as f64;
     let whole = n as f64 >= MIN_COVER * seen as f64;
@@ -201,7 +215,7 @@ mod tests {
                 &set.known,
                 &spec,
                 Some(&variety),
-                (2, 7, 3_000),
+                &crate::study::stream_seeds(7, crate::study::HEAP_STREAM, 2),
                 || scenes += 1,
             )
             .unwrap();
@@ -228,7 +242,7 @@ mod tests {
                 "height {}",
                 v.shape[0]
             );
-            assert!(v.sensor.is_some());
+            assert!(v.sensor.is_some() && v.heap);
             assert!(v.view >= FIRST_VIEW);
             assert!(
                 numbers.insert((v.instance.clone(), v.view)),

@@ -553,6 +553,7 @@ pub fn describe(
         rows,
         shape,
         sensor: None,
+        heap: false,
     })
 }
 

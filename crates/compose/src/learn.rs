@@ -97,7 +97,8 @@ pub fn class_order(categories: impl IntoIterator<Item = String>) -> ClassMap {
     ClassMap { names }
 }
 
-/// The simulated turntable views of the categories of `classes` that the simulator has.
+/// The simulated training views of the categories of `classes` that the simulator has: the
+/// turntable and resting poses, then the views from heaps of them.
 pub struct SimulatedViews {
     /// Every view of their seen and unseen instances alike: all of them train here.
     pub views: Vec<ViewDescriptors>,
@@ -236,19 +237,22 @@ pub fn calibrate_by_instance(
     let c = classes.names.len();
     let (gp_cv, svm_cv) =
         study::cross_validate_at(x, y, views, folds, classes, (gp, svm), seed, &|| {})?;
-    let settle = |cv: &calibrate::CrossValidation| -> PolicyCalibration {
-        let mut cal = calibrate::calibrate(&cv.heldout, c, study::TAU_TARGET);
+    // The views of objects alone, as the demo's view model (the heap views, if any, follow).
+    let alone = study::turntable_len(views)?;
+    let settle = |cv: &calibrate::CrossValidation| -> Result<PolicyCalibration> {
+        let held = cv.heldout_first(alone).map_err(at("calibration"))?;
+        let mut cal = calibrate::calibrate(&held, c, study::TAU_TARGET);
         cal.placed_tau = Some(cal.tau);
         cal.source = format!(
             "{} held-out views of {} instances ({folds}-fold cross-validation by instance)",
-            cv.heldout.views.len(),
+            held.views.len(),
             instances.len()
         );
-        cal
+        Ok(cal)
     };
     Ok(Calibrations {
-        gp: settle(&gp_cv),
-        svm: settle(&svm_cv),
+        gp: settle(&gp_cv)?,
+        svm: settle(&svm_cv)?,
     })
 }
 
@@ -288,6 +292,7 @@ mod tests {
             rows: Vec::new(),
             shape: Default::default(),
             sensor: None,
+            heap: false,
         }];
         assert_eq!(undescribed_categories(&inside, &described), ["bowl"]);
     }

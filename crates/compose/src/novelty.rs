@@ -816,10 +816,6 @@ mod tests {
         assert_eq!(m2.calibration.auroc_by_k, m.calibration.auroc_by_k);
     }
 
-    /// Two tight clusters of in-class codes in four folds and distractors far away: held out,
-    /// in-class views score about their cluster's spread and distractors their distance, so the
-    /// calibrated model calls the distractors (and new far codes) unknown and new cluster
-    /// codes known, with a novelty of score / threshold.
     /// Codes flagged as neighbours only do not move the threshold, yet a new code near them
     /// is known; the in-class counts are of the queries alone; a flag per code is required.
     #[test]
@@ -873,6 +869,10 @@ mod tests {
         ));
     }
 
+    /// Two tight clusters of in-class codes in four folds and distractors far away: held out,
+    /// in-class views score about their cluster's spread and distractors their distance, so the
+    /// calibrated model calls the distractors (and new far codes) unknown and new cluster
+    /// codes known, with a novelty of score / threshold.
     #[test]
     fn calibrated_model_calls_far_codes_unknown() {
         let mut codes = Vec::new();

@@ -75,6 +75,23 @@ impl SimTable {
     }
 }
 
+/// How many of `pixels` each world object holds by the frame's truth `labels` (one per
+/// pixel), most first, ties to the lower id: what a segment is of.
+pub(crate) fn object_votes(pixels: &[u32], labels: &[u32]) -> Vec<(u32, usize)> {
+    let mut votes: Vec<(u32, usize)> = Vec::new();
+    for &i in pixels {
+        let Some(id) = labels.get(i as usize).and_then(|&l| object_of_label(l)) else {
+            continue;
+        };
+        match votes.iter_mut().find(|(k, _)| *k == id) {
+            Some((_, n)) => *n += 1,
+            None => votes.push((id, 1)),
+        }
+    }
+    votes.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    votes
+}
+
 impl Table for SimTable {
     fn observe(&mut self) -> Result<Cloud, BoxError> {
         let obs = self.world.observe(&self.camera);
@@ -88,25 +105,10 @@ impl Table for SimTable {
     }
 
     fn resolve(&self, detection: &Detection) -> Option<ObjectKey> {
-        let mut votes: Vec<(u32, usize)> = Vec::new();
-        for &i in &detection.pixels {
-            let Some(id) = self
-                .last_labels
-                .get(i as usize)
-                .and_then(|&l| object_of_label(l))
-            else {
-                continue;
-            };
-            match votes.iter_mut().find(|(k, _)| *k == id) {
-                Some((_, n)) => *n += 1,
-                None => votes.push((id, 1)),
-            }
-        }
         let on_table = self.world.on_table();
-        votes
+        object_votes(&detection.pixels, &self.last_labels)
             .into_iter()
-            .filter(|(id, _)| on_table.contains(id))
-            .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+            .find(|(id, _)| on_table.contains(id))
             .map(|(id, _)| id)
     }
 

@@ -343,7 +343,9 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
     )
     .map_err(at("capturing views"))?;
     drop(bar);
-    if cfg.heap_scenes > 0 {
+    // No heaps without objects to build them of (`learn --with-sim` of classes the simulator
+    // has none of).
+    if cfg.heap_scenes > 0 && !set.known.is_empty() {
         train.extend(describe_heaps(cfg, set, &descriptors, progress)?.0);
     }
     Ok(Views {
@@ -365,16 +367,23 @@ pub fn describe_heaps(
     progress: &dyn Progress,
 ) -> Result<(Vec<ViewDescriptors>, heap_views::HeapCount)> {
     let bar = progress.stage(cfg.heap_scenes as u64, "heap scenes");
-    let out = heap_views::heap_views(
+    let (views, count) = heap_views::heap_views(
         &CONDITIONS[1],
         &set.known,
         descriptors,
         cfg.sensor_variety.then(SensorVariety::default).as_ref(),
-        (cfg.heap_scenes, cfg.seed, HEAP_STREAM),
+        &stream_seeds(cfg.seed, HEAP_STREAM, cfg.heap_scenes),
         || bar.step(),
     )
     .map_err(at("describing heap views"))?;
-    Ok(out)
+    drop(bar);
+    tracing::info!(
+        "heap views: {} of {} segments of {} scenes kept",
+        count.kept,
+        count.segments,
+        count.scenes
+    );
+    Ok((views, count))
 }
 
 /// The turntable views of `unknown` that [`describe`] takes as the test set (same capture,
@@ -429,9 +438,24 @@ pub fn describe_distractors(
     Ok(views)
 }
 
-/// The scene-seed stream of the training heaps ([`scene_objects`]' streams: 0 the sorting
-/// experiment's, 5000 the policies' calibration, 7000 the distractors' scenes).
-const HEAP_STREAM: u64 = 3_000;
+/// The streams of scene seeds ([`stream_seeds`]): the sorting experiment's scenes from 0, the
+/// training heaps', the policies' calibration scenes' and the scenes of distractors among
+/// training instances apart from each other and from every other study seed's.
+pub const HEAP_STREAM: u64 = 3_000;
+/// See [`HEAP_STREAM`].
+pub const CALIBRATION_STREAM: u64 = 5_000;
+/// See [`HEAP_STREAM`].
+pub const DISTRACTOR_SCENE_STREAM: u64 = 7_000;
+/// The most sorting scenes a study runs: the training heaps' seeds follow.
+pub const MAX_SORTING_SCENES: usize = HEAP_STREAM as usize;
+
+/// Seeds of `scenes` scenes of stream `stream` of a study seeded `seed`: `seed · 10000 +
+/// stream + 0, 1, …`.
+pub fn stream_seeds(seed: u64, stream: u64, scenes: usize) -> Vec<u64> {
+    (0..scenes as u64)
+        .map(|s| seed * 10_000 + stream + s)
+        .collect()
+}
 
 /// Mixed into the study seed for the test views' sensor noise.
 const TEST_NOISE: u64 = 0xFEED;
@@ -491,7 +515,7 @@ pub struct SceneObject {
 }
 
 /// The segmented, described objects of `scenes` scenes of `condition` built from `objects`,
-/// seeds `seed · 10000 + stream + s`. Segments too small to describe, or that cover no world
+/// seeds [`stream_seeds`]`(seed, stream, scenes)`. Segments too small to describe, or that cover no world
 /// object, are left out.
 pub fn scene_objects(
     condition: &Condition,
@@ -503,8 +527,8 @@ pub fn scene_objects(
 ) -> Result<Vec<SceneObject>> {
     let names = classes();
     let mut out = Vec::new();
-    for s in 0..scenes as u64 {
-        let world = scene(condition, objects, seed * 10_000 + stream + s)?;
+    for scene_seed in stream_seeds(seed, stream, scenes) {
+        let world = scene(condition, objects, scene_seed)?;
         let camera = world.default_camera();
         let mut table = SimTable::new(world, camera, names.names.clone());
         let cloud = table.observe().map_err(at("scene"))?;
@@ -535,7 +559,7 @@ pub fn scene_objects(
 }
 
 /// The objects of scenes of `condition` built from `known` instances ([`scene_objects`],
-/// seeds `seed · 10000 + 5000 + s`, apart from the sorting experiment's), each with its class.
+/// the [`CALIBRATION_STREAM`]), each with its class.
 pub fn scene_views(
     condition: &Condition,
     known: &[Arc<ObjectModel>],
@@ -544,19 +568,24 @@ pub fn scene_views(
     seed: u64,
 ) -> Result<Vec<SceneView>> {
     let names = classes();
-    Ok(
-        scene_objects(condition, known, describer, scenes, seed, 5_000)?
-            .into_iter()
-            .filter_map(|o| {
-                Some(SceneView {
-                    truth: names.index(&o.category)?,
-                    code: o.code,
-                    instance: o.instance,
-                    clearance: o.clearance,
-                })
-            })
-            .collect(),
-    )
+    Ok(scene_objects(
+        condition,
+        known,
+        describer,
+        scenes,
+        seed,
+        CALIBRATION_STREAM,
+    )?
+    .into_iter()
+    .filter_map(|o| {
+        Some(SceneView {
+            truth: names.index(&o.category)?,
+            code: o.code,
+            instance: o.instance,
+            clearance: o.clearance,
+        })
+    })
+    .collect())
 }
 
 /// Calibrate both classifiers for the policies: instance-grouped cross-validation on the
@@ -776,12 +805,17 @@ pub fn distractors_in_scenes(
 ) -> Result<Vec<SceneObject>> {
     let names = classes();
     let mixed: Vec<Arc<ObjectModel>> = set.known.iter().chain(&set.distractors).cloned().collect();
-    Ok(
-        scene_objects(condition, &mixed, describer, scenes, seed, 7_000)?
-            .into_iter()
-            .filter(|o| names.index(&o.category).is_none())
-            .collect(),
-    )
+    Ok(scene_objects(
+        condition,
+        &mixed,
+        describer,
+        scenes,
+        seed,
+        DISTRACTOR_SCENE_STREAM,
+    )?
+    .into_iter()
+    .filter(|o| names.index(&o.category).is_none())
+    .collect())
 }
 
 /// The calibrated novelty of scene objects, each held out as [`novelty::calibrate`] holds a
@@ -839,15 +873,12 @@ pub fn scene_novelty(
     Ok(out)
 }
 
-/// How many of the training `views` lead before the heap views ([`heap_views::FIRST_VIEW`]
-/// on, which [`describe`] appends): the turntable part, which "unknown" and the view model
-/// are calibrated on. A turntable view after a heap view is an error.
+/// How many of the training `views` lead before the heap views (which [`describe`] appends):
+/// the views of objects alone, which "unknown" and the view model are calibrated on. A view
+/// of an object alone after a heap view is an error.
 pub fn turntable_len(views: &[ViewDescriptors]) -> Result<usize> {
-    let n = views
-        .iter()
-        .take_while(|v| v.view < heap_views::FIRST_VIEW)
-        .count();
-    match views[n..].iter().find(|v| v.view < heap_views::FIRST_VIEW) {
+    let n = views.iter().take_while(|v| !v.heap).count();
+    match views[n..].iter().find(|v| !v.heap) {
         Some(v) => Err(at("training views")(format!(
             "turntable view {} of {} follows a heap view",
             v.view, v.instance
@@ -931,7 +962,10 @@ fn calibrate_novelty(
     // The GP's own uncertainty on the same held-out views: in-class views from the
     // cross-validation, distractors from the fold model of their fold.
     // `views` lead the cross-validated views (the heap views, if any, follow).
-    let held = &gp_cv.heldout.views[..views.len()];
+    let held = gp_cv
+        .heldout_first(views.len())
+        .map_err(at("novelty comparison"))?
+        .views;
     let in_var: Vec<f64> = held.iter().map(|p| p.latent_var.unwrap_or(0.0)).collect();
     let in_conf: Vec<f64> = held.iter().map(|p| 1.0 - p.predicted().1).collect();
     let (mut d_var, mut d_conf) = (Vec::new(), Vec::new());
@@ -1197,10 +1231,11 @@ pub fn pipeline<C: ViewClassifier>(describer: &Describer, classifier: C) -> Pipe
 }
 
 /// The seeds of the sorting experiment's `scenes` scenes for a study seeded `seed`:
-/// `seed · 10 000 + 0, 1, …` (apart from every other stream of the study; the demo's Table I
-/// and `gpsort experiment sorting` run the same scenes).
+/// `seed · 10 000 + 0, 1, …` (apart from every other stream of the study up to
+/// [`MAX_SORTING_SCENES`]; the demo's Table I and `gpsort experiment sorting` run the same
+/// scenes).
 pub fn scene_seeds(seed: u64, scenes: usize) -> Vec<u64> {
-    (0..scenes as u64).map(|s| seed * 10_000 + s).collect()
+    stream_seeds(seed, 0, scenes)
 }
 
 /// Run `policies` with `classifier` on `scenes` seeded scenes of `condition`, built from
@@ -1306,6 +1341,22 @@ mod tests {
     }
 
     #[test]
+    fn the_views_of_objects_alone_lead_and_one_after_a_heap_view_is_an_error() {
+        let heap = |category: &str, instance: &str| ViewDescriptors {
+            heap: true,
+            ..view(category, instance)
+        };
+        let mut views = vec![view("mug", "m0"), view("mug", "m1"), heap("mug", "m0")];
+        assert_eq!(turntable_len(&views).unwrap(), 2);
+        assert_eq!(turntable_len(&views[..2]).unwrap(), 2);
+        assert_eq!(turntable_len(&views[2..]).unwrap(), 0);
+        assert_eq!(turntable_len(&[]).unwrap(), 0);
+        views.push(view("bowl", "b0"));
+        let err = turntable_len(&views).unwrap_err().to_string();
+        assert!(err.contains("view 0 of b0 follows a heap view"), "{err}");
+    }
+
+    #[test]
     fn ablation_variants_start_with_the_main_design_and_try_each_encoder_once() {
         let cfg = StudyConfig::new(true, 1, None);
         let v = crate::ablation::variants(&cfg);
@@ -1334,6 +1385,7 @@ mod tests {
             rows: Vec::new(),
             shape: Default::default(),
             sensor: None,
+            heap: false,
         }
     }
 

@@ -75,6 +75,8 @@ pub struct ViewDescriptors {
     pub shape: [f32; SHAPE_LEN],
     /// The kind of simulated sensor that took it (`None`: a real view, or one fixed sensor).
     pub sensor: Option<&'static str>,
+    /// Cut from a simulated heap ([`crate::heap_views`]) rather than taken of the object alone.
+    pub heap: bool,
 }
 
 /// Capture and describe every view of every model. `on_view` is called after each view (for
@@ -111,6 +113,7 @@ pub fn describe_views(
                         rows,
                         shape,
                         sensor: v.sensor,
+                        heap: false,
                     }),
                     Err(DescribeError::NoDescriptors(_)) => skipped += 1,
                     Err(e) => failure = Some(e),

@@ -683,8 +683,8 @@ fn novelty_section(report: &mut Report, trained: &study::Trained) -> Result<()> 
     .replace("{k}", &n.k.to_string());
     report.paragraph(&format!(
         "An object is reported as unknown when {how} exceeds a threshold. The threshold ({:.3}) was chosen on instance-grouped \
-         folds of the simulated training views and on simulated distractor objects (cans, fruit, \
-         bananas, tools, toys, balls), each scored with the distractors of its own kind held out \
+         folds of the simulated turntable training views (objects alone) and on simulated \
+         distractor objects (cans, tubes, fruit, bananas, tools, toys, balls), each scored with the distractors of its own kind held out \
          — an object a user calls unknown is of no simulated kind —, never on real frames: at \
          most {:.0}% of held-out in-class views may be called unknown. Every number in this \
          section is simulated.",

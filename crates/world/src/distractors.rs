@@ -1,5 +1,5 @@
 //! Procedural objects of none of the five classes, category [`OTHER`]: what a real table holds
-//! besides them (tins and cans, fruit, tools, toys, balls). They train nothing; they are the
+//! besides them (tins and cans, tubes, fruit, tools, toys, balls). They train nothing; they are the
 //! simulated out-of-class views on which the novelty threshold is chosen, so that "unknown"
 //! is calibrated without looking at real frames.
 //!
@@ -33,17 +33,21 @@ pub enum Kind {
     Toy,
     /// A ball.
     Ball,
+    /// A tube or tall tin: a plain cylinder of a bottle's height without a neck (crisps
+    /// tubes, tall tins, oat canisters), its lid flush or a little wider.
+    Tube,
 }
 
 impl Kind {
     /// Every kind, in the order [`generate_all`] deals them.
-    pub const ALL: [Kind; 6] = [
+    pub const ALL: [Kind; 7] = [
         Kind::Can,
         Kind::Fruit,
         Kind::Banana,
         Kind::Tool,
         Kind::Toy,
         Kind::Ball,
+        Kind::Tube,
     ];
 
     /// Short name, used in instance ids.
@@ -55,6 +59,7 @@ impl Kind {
             Kind::Tool => "tool",
             Kind::Toy => "toy",
             Kind::Ball => "ball",
+            Kind::Tube => "tube",
         }
     }
 
@@ -80,6 +85,7 @@ pub fn generate(kind: Kind, seed: u64) -> Result<ObjectModel, ModelError> {
         Kind::Tool => tool(&mut rng),
         Kind::Toy => toy(&mut rng),
         Kind::Ball => ball(&mut rng),
+        Kind::Tube => tube(&mut rng),
     };
     mesh.rest_on_origin();
     let palette = [
@@ -139,6 +145,29 @@ fn can<R: RngExt>(rng: &mut R) -> Mesh {
         (r - lip, h, 0),
         (0.0, h, 0),
     ];
+    revolve(&profile, AROUND)
+}
+
+fn tube<R: RngExt>(rng: &mut R) -> Mesh {
+    // Crisps tubes (r 3.7 cm, h 23–25 cm) to oat canisters (r 6 cm, h 18 cm): taller than
+    // any can above, as tall as the bottles, with no shoulder or neck.
+    let r = rng.random_range(0.032..0.06f32);
+    let h = rng.random_range(0.17..0.3f32);
+    // Half of them have a lid a little wider than the tube, 1–2 cm tall.
+    let (lid_r, lid_h) = if rng.random_bool(0.5) {
+        (
+            r + rng.random_range(0.001..0.004f32),
+            rng.random_range(0.01..0.02f32),
+        )
+    } else {
+        (r, 0.0)
+    };
+    let lip = 0.002;
+    let mut profile = vec![(0.0, 0.0, 0), (r - lip, 0.0, 0), (r, lip, 0)];
+    if lid_h > 0.0 {
+        profile.extend([(r, h - lid_h, 0), (lid_r, h - lid_h, 0)]);
+    }
+    profile.extend([(lid_r, h - lip, 0), (lid_r - lip, h, 0), (0.0, h, 0)]);
     revolve(&profile, AROUND)
 }
 
@@ -299,7 +328,10 @@ mod tests {
         assert_eq!(ids.len(), 12, "distinct instance ids");
         // Each instance names its kind, in the order the kinds are dealt.
         for (i, m) in all.iter().enumerate() {
-            assert_eq!(Kind::of_instance(&m.instance), Some(Kind::ALL[i % 6]));
+            assert_eq!(
+                Kind::of_instance(&m.instance),
+                Some(Kind::ALL[i % Kind::ALL.len()])
+            );
         }
         assert_eq!(Kind::of_instance("mug/ikea_mug"), None);
         assert_eq!(Kind::of_instance("other/spaceship/3"), None);

@@ -99,6 +99,12 @@ fn sorting(args: SortingArgs) -> Result<()> {
         .iter()
         .map(|h| h.parse::<Hand>())
         .collect::<Result<_, _>>()?;
+    anyhow::ensure!(
+        args.scenes <= study::MAX_SORTING_SCENES,
+        "--scenes {}: at most {} (the scene seeds after them build the model's training heaps)",
+        args.scenes,
+        study::MAX_SORTING_SCENES
+    );
     let (cfg, set) = args.demo.study_of(&bundle, &args.model)?;
     let seeds = study::scene_seeds(cfg.seed, args.scenes);
     eprintln!(

@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Also train on the simulated training capture of the same categories (the demo's:
-    /// upright turntable and resting poses).
+    /// upright turntable, resting poses and the objects of simulated heaps).
     #[arg(long)]
     with_sim: bool,
     /// The quick demo's smaller capture with --with-sim, and 12 rather than 30 simulated
