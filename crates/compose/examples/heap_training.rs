@@ -18,7 +18,6 @@ mod common;
 use std::sync::Arc;
 
 use gpsort_compose::calibrate::instance_folds;
-use gpsort_compose::heap_views::FIRST_VIEW;
 use gpsort_compose::novelty::{self, NoveltyModel};
 use gpsort_compose::pipeline::Describer;
 use gpsort_compose::progress::Quiet;
@@ -115,7 +114,7 @@ fn novelty_roles(
     let shape_from = shape.then(|| x.ncols() - gpsort_features::shape::SHAPE_LEN);
     let (rows, drows) = (study::code_rows(&x), study::code_rows(&xd));
     let dfold = study::distractor_folds(&views.distractors);
-    let turntable: Vec<bool> = views.train.iter().map(|v| v.view < FIRST_VIEW).collect();
+    let turntable: Vec<bool> = views.train.iter().map(|v| !v.heap).collect();
     let describer = Describer {
         spec: views.descriptors.clone(),
         codebook: trained.bundle.codebook.clone(),

@@ -78,25 +78,27 @@ pub fn heap_views(
         cloud.clear_labels();
         count.scenes += 1;
         let seg = match gpsort_segment::segment(&cloud, &gpsort_segment::Params::default()) {
-            Ok(seg) => Some(seg),
-            Err(gpsort_segment::Error::NoValidPoints { .. }) => None,
+            Ok(seg) => seg,
+            // A camera that sees no table top gives no views.
+            Err(gpsort_segment::Error::NoValidPoints { .. }) => {
+                on_scene();
+                continue;
+            }
             Err(e) => return Err(format!("heap scene {seed}: {e}").into()),
         };
         let visible = visible_points(&labels, &cloud);
-        let table = seg
-            .as_ref()
-            .map(|seg| Plane::new(seg.table.plane.normal, seg.table.plane.d));
-        let objs = seg.iter().flat_map(|seg| &seg.objects);
-        for obj in objs.filter(|o| !o.fragment && o.indices.len() >= MIN_OBJECT_POINTS) {
+        let table = Plane::new(seg.table.plane.normal, seg.table.plane.d);
+        let whole =
+            |o: &&gpsort_segment::Object| !o.fragment && o.indices.len() >= MIN_OBJECT_POINTS;
+        for obj in seg.objects.iter().filter(whole) {
             count.segments += 1;
             let Some(id) = sole_object(&obj.indices, &labels, &visible) else {
                 continue;
             };
             let model = &world.objects()[id as usize].model;
             let view = cloud.select(obj.indices.clone()).cloud;
-            let table = table.as_ref().expect("objects come with their table");
             let Some((rows, shape)) =
-                describe(&view, table, spec).map_err(|e| format!("heap scene {seed}: {e}"))?
+                describe(&view, &table, spec).map_err(|e| format!("heap scene {seed}: {e}"))?
             else {
                 continue;
             };

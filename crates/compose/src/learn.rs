@@ -235,10 +235,10 @@ pub fn calibrate_by_instance(
         ));
     }
     let c = classes.names.len();
-    let (gp_cv, svm_cv) =
-        study::cross_validate_at(x, y, views, folds, classes, (gp, svm), seed, &|| {})?;
     // The views of objects alone, as the demo's view model (the heap views, if any, follow).
     let alone = study::turntable_len(views)?;
+    let (gp_cv, svm_cv) =
+        study::cross_validate_at(x, y, views, folds, classes, (gp, svm), seed, &|| {})?;
     let settle = |cv: &calibrate::CrossValidation| -> Result<PolicyCalibration> {
         let held = cv.heldout_first(alone).map_err(at("calibration"))?;
         let mut cal = calibrate::calibrate(&held, c, study::TAU_TARGET);

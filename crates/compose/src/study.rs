@@ -344,8 +344,8 @@ pub fn describe(cfg: &StudyConfig, set: &ObjectSet, progress: &dyn Progress) -> 
     .map_err(at("capturing views"))?;
     drop(bar);
     // No heaps without objects to build them of (`learn --with-sim` of classes the simulator
-    // has none of).
-    if cfg.heap_scenes > 0 && !set.known.is_empty() {
+    // has none of: `describe_heaps` gives none).
+    if cfg.heap_scenes > 0 {
         train.extend(describe_heaps(cfg, set, &descriptors, progress)?.0);
     }
     Ok(Views {
@@ -366,6 +366,17 @@ pub fn describe_heaps(
     descriptors: &DescriptorSpec,
     progress: &dyn Progress,
 ) -> Result<(Vec<ViewDescriptors>, heap_views::HeapCount)> {
+    // The heaps' seeds must stay below the calibration scenes'.
+    let most = (CALIBRATION_STREAM - HEAP_STREAM) as usize;
+    if cfg.heap_scenes > most {
+        return Err(at("heap scenes")(format!(
+            "{} heaps asked for, at most {most}",
+            cfg.heap_scenes
+        )));
+    }
+    if set.known.is_empty() {
+        return Ok((Vec::new(), heap_views::HeapCount::default()));
+    }
     let bar = progress.stage(cfg.heap_scenes as u64, "heap scenes");
     let (views, count) = heap_views::heap_views(
         &CONDITIONS[1],
@@ -1354,6 +1365,28 @@ mod tests {
         views.push(view("bowl", "b0"));
         let err = turntable_len(&views).unwrap_err().to_string();
         assert!(err.contains("view 0 of b0 follows a heap view"), "{err}");
+    }
+
+    #[test]
+    fn heaps_stay_below_the_calibration_seeds_and_none_are_built_of_nothing() {
+        let mut cfg = StudyConfig::new(true, 1, None);
+        let empty = ObjectSet {
+            known: Vec::new(),
+            unknown: Vec::new(),
+            skipped: Vec::new(),
+            distractors: Vec::new(),
+        };
+        let (views, count) =
+            describe_heaps(&cfg, &empty, &cfg.descriptors(), &crate::progress::Quiet).unwrap();
+        assert!(views.is_empty());
+        assert_eq!(count.scenes, 0);
+        cfg.heap_scenes = (CALIBRATION_STREAM - HEAP_STREAM) as usize + 1;
+        let err = describe_heaps(&cfg, &empty, &cfg.descriptors(), &crate::progress::Quiet)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("2001 heaps asked for, at most 2000"), "{err}");
+        let last = stream_seeds(1, HEAP_STREAM, 2000).pop().unwrap();
+        assert!(last < stream_seeds(1, CALIBRATION_STREAM, 1)[0]);
     }
 
     #[test]
