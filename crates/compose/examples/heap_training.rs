@@ -167,7 +167,7 @@ fn novelty_roles(
         let real = common::save_and_recognise_real(&trained.bundle, &name, root, cfg.seed)?;
         println!(
             "  heap views {role}: k {}, threshold {:.3}; held out: {}/{} in-class and {}/{} distractor views unknown, AUROC {:.3}; \
-             scene objects clear {}/{} in-class, {}/{} distractors unknown; touching {}/{}, {}/{}; AUROC {:.3} | {real}",
+             scene objects {} | {real}",
             model.k,
             model.threshold,
             c.in_class_unknown,
@@ -175,15 +175,7 @@ fn novelty_roles(
             c.distractors_unknown,
             c.distractors,
             c.auroc,
-            sc.clear.in_class_unknown,
-            sc.clear.in_class,
-            sc.clear.distractors_unknown,
-            sc.clear.distractors,
-            sc.touching.in_class_unknown,
-            sc.touching.in_class,
-            sc.touching.distractors_unknown,
-            sc.touching.distractors,
-            sc.auroc,
+            sc.summary(),
         );
     }
     Ok(())

@@ -816,20 +816,25 @@ mod tests {
         assert_eq!(m2.calibration.auroc_by_k, m.calibration.auroc_by_k);
     }
 
+    /// 40 in-class codes in two tight clusters at (0, 0, 0) and (1, 1, 0), two instances per
+    /// fold pair, dealt to four folds.
+    fn two_clusters() -> (Vec<Vec<f32>>, Vec<usize>) {
+        (0..40)
+            .map(|i| {
+                let c = if i % 2 == 0 { 0.0 } else { 1.0 };
+                let wobble = 0.01 * (i as f32 % 7.0);
+                (vec![c + wobble, c - wobble, 0.0], (i / 2) % 4)
+            })
+            .unzip()
+    }
+
     /// Codes flagged as neighbours only do not move the threshold, yet a new code near them
     /// is known; the in-class counts are of the queries alone; a flag per code is required.
     #[test]
     fn neighbour_only_codes_count_as_neighbours_not_as_held_out_views() {
         // Two tight clusters of 40 held-out views, and 12 loose codes (views seen in a
         // heap, say) at (3, 3), spread over 0.6, in the same instance folds.
-        let mut codes = Vec::new();
-        let mut fold = Vec::new();
-        for i in 0..40 {
-            let c = if i % 2 == 0 { 0.0 } else { 1.0 };
-            let wobble = 0.01 * (i as f32 % 7.0);
-            codes.push(vec![c + wobble, c - wobble, 0.0]);
-            fold.push((i / 2) % 4);
-        }
+        let (mut codes, mut fold) = two_clusters();
         for i in 0..12 {
             let t = i as f32 * 0.05;
             codes.push(vec![3.0 + t, 3.0 - t, 0.0]);
@@ -875,14 +880,7 @@ mod tests {
     /// codes known, with a novelty of score / threshold.
     #[test]
     fn calibrated_model_calls_far_codes_unknown() {
-        let mut codes = Vec::new();
-        let mut fold = Vec::new();
-        for i in 0..40 {
-            let c = if i % 2 == 0 { 0.0 } else { 1.0 };
-            let wobble = 0.01 * (i as f32 % 7.0);
-            codes.push(vec![c + wobble, c - wobble, 0.0]);
-            fold.push((i / 2) % 4);
-        }
+        let (codes, fold) = two_clusters();
         let distractors: Vec<Vec<f32>> = (0..8)
             .map(|i| vec![0.5, 0.5, 2.0 + 0.1 * i as f32])
             .collect();

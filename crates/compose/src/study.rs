@@ -803,10 +803,29 @@ impl SceneNovelty {
             &mut self.touching
         }
     }
+
+    /// "standing clear 11/29 in-class and 11/18 distractors unknown; touching another 36/78
+    /// and 20/34; AUROC 0.570": the counts in one line.
+    pub fn summary(&self) -> String {
+        let (c, t) = (&self.clear, &self.touching);
+        format!(
+            "standing clear {}/{} in-class and {}/{} distractors unknown; touching another {}/{} \
+             and {}/{}; AUROC {:.3}",
+            c.in_class_unknown,
+            c.in_class,
+            c.distractors_unknown,
+            c.distractors,
+            t.in_class_unknown,
+            t.in_class,
+            t.distractors_unknown,
+            t.distractors,
+            self.auroc
+        )
+    }
 }
 
 /// The distractors among the segmented objects of `scenes` scenes of `condition` where the
-/// distractors of `set` lie among its known instances (seeds `seed · 10000 + 7000 + s`).
+/// distractors of `set` lie among its known instances (the [`DISTRACTOR_SCENE_STREAM`]).
 pub fn distractors_in_scenes(
     condition: &Condition,
     set: &ObjectSet,

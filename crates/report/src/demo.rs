@@ -147,17 +147,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<Outcome> {
     if let Some(sc) = &trained.novelty_methods.scenes {
         say!(
             progress,
-            "novelty among other objects (simulated, cluttered scenes, held out): standing clear {}/{} in-class and {}/{} distractors unknown; \
-             touching another {}/{} and {}/{}; AUROC {:.3}",
-            sc.clear.in_class_unknown,
-            sc.clear.in_class,
-            sc.clear.distractors_unknown,
-            sc.clear.distractors,
-            sc.touching.in_class_unknown,
-            sc.touching.in_class,
-            sc.touching.distractors_unknown,
-            sc.touching.distractors,
-            sc.auroc
+            "novelty among other objects (simulated, cluttered scenes, held out): {}",
+            sc.summary()
         );
     }
     let model_dir = study::save_bundle(&trained.bundle, &args.out)?;
