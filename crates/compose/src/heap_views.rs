@@ -18,7 +18,7 @@ use gpsort_cloud::Cloud;
 use gpsort_features::shape::{self, Plane, SHAPE_LEN};
 use gpsort_sort::perception::BoxError;
 use gpsort_world::capture::SensorVariety;
-use gpsort_world::{Camera, NoiseModel, ObjectModel, World, object_of_label};
+use gpsort_world::{Camera, NoiseModel, ObjectModel, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -74,6 +74,15 @@ pub fn heap_views(
         let (camera, noise, sensor) = camera_of(&world, variety, seed);
         let obs = world.observe_with(&camera, &noise, seed);
         let labels = obs.cloud.labels().map(<[u32]>::to_vec).unwrap_or_default();
+        // What the camera saw of each object, by world id (the truth's objects are in id order).
+        let visible: Vec<usize> = obs.truth.objects.iter().map(|o| o.valid_points).collect();
+        debug_assert!(
+            obs.truth
+                .objects
+                .iter()
+                .enumerate()
+                .all(|(i, o)| o.id as usize == i)
+        );
         let mut cloud = obs.cloud;
         cloud.clear_labels();
         count.scenes += 1;
@@ -86,7 +95,6 @@ pub fn heap_views(
             }
             Err(e) => return Err(format!("heap scene {seed}: {e}").into()),
         };
-        let visible = visible_points(&labels, &cloud);
         let table = Plane::new(seg.table.plane.normal, seg.table.plane.d);
         let whole =
             |o: &&gpsort_segment::Object| !o.fragment && o.indices.len() >= MIN_OBJECT_POINTS;
@@ -167,25 +175,6 @@ fn describe(
     Ok(Some((rows, shape::describe_cloud(view, table)?)))
 }
 
-/// Valid points per world object id in the frame (index = id).
-fn visible_points(labels: &[u32], cloud: &Cloud) -> Vec<usize> {
-    let mut visible = Vec::new();
-    for (i, &l) in labels.iter().enumerate() {
-        let Some(id) = object_of_label(l) else {
-            continue;
-        };
-        if !cloud.is_valid(i) {
-            continue;
-        }
-        let id = id as usize;
-        if visible.len() <= id {
-            visible.resize(id + 1, 0);
-        }
-        visible[id] += 1;
-    }
-    visible
-}
-
 /// The world object a segment is a whole view of: the one holding at least [`MIN_PURITY`] of
 /// its points, the segment holding at least [`MIN_COVER`] of the object's visible points.
 fn sole_object(indices: &[u32], labels: &[u32], visible: &[usize]) -> Option<u32> {
@@ -200,6 +189,7 @@ fn sole_object(indices: &[u32], labels: &[u32], visible: &[usize]) -> Option<u32
 mod tests {
     use super::*;
     use crate::study::{CONDITIONS, StudyConfig, classes, object_set};
+    use gpsort_world::object_of_label;
 
     /// Two heaps of the quick study's instances, seen by drawn sensors: every kept view is of
     /// a training instance of a class, big enough, described, numbered apart from the
@@ -260,6 +250,24 @@ mod tests {
                 (&b.instance, b.view, &b.rows, b.shape)
             );
         }
+    }
+
+    /// What a heap view's cover is measured against: the truth's valid points of each object,
+    /// in id order, are the valid pixels labelled with it.
+    #[test]
+    fn the_truth_counts_each_objects_valid_points_in_id_order() {
+        let set = object_set(&StudyConfig::new(true, 7, None)).unwrap();
+        let world = scene(&CONDITIONS[1], &set.known, 3).unwrap();
+        let obs = world.observe_with(&world.default_camera(), &world.spec().noise, 3);
+        let labels = obs.cloud.labels().unwrap();
+        for (i, o) in obs.truth.objects.iter().enumerate() {
+            assert_eq!(o.id as usize, i);
+            let counted = (0..labels.len())
+                .filter(|&p| obs.cloud.is_valid(p) && object_of_label(labels[p]) == Some(o.id))
+                .count();
+            assert_eq!(o.valid_points, counted, "object {i}");
+        }
+        assert!(obs.truth.objects.iter().any(|o| o.valid_points > 0));
     }
 
     /// The label the world gives object `id` (mOSD's numbering: objects from 2).

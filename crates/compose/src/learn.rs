@@ -208,9 +208,8 @@ pub fn novelty(
     let distractors = study::describe_distractors(cfg, spec, progress)?;
     let xd = training::codes(&distractors, codebook, cfg.encoder, spec.shape)
         .map_err(at("encoding the distractor views"))?;
-    let n = study::turntable_len(views)?;
-    let x = x.as_ref().subrows(0, n).to_owned();
-    study::novelty_model(&x, &views[..n], &xd, &distractors, spec.shape)
+    let (x, views) = study::turntable_part(x, views)?;
+    study::novelty_model(&x, views, &xd, &distractors, spec.shape)
 }
 
 /// τ and the view model of both classifiers from instance-grouped cross-validation at the

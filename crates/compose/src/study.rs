@@ -917,6 +917,16 @@ pub fn turntable_len(views: &[ViewDescriptors]) -> Result<usize> {
     }
 }
 
+/// The codes (one row per view of `views`) and the views of the objects alone, the heap
+/// views left out ([`turntable_len`]): what "unknown" is calibrated on.
+pub fn turntable_part<'a>(
+    x: &gpsort_classify::Mat<f64>,
+    views: &'a [ViewDescriptors],
+) -> Result<(gpsort_classify::Mat<f64>, &'a [ViewDescriptors])> {
+    let n = turntable_len(views)?;
+    Ok((x.as_ref().subrows(0, n).to_owned(), &views[..n]))
+}
+
 /// The rows of a code matrix.
 pub fn code_rows(x: &gpsort_classify::Mat<f64>) -> Vec<Vec<f32>> {
     (0..x.nrows())
@@ -1135,9 +1145,7 @@ pub fn train(
     // "Unknown" is calibrated on the turntable views alone: measured with the heap views
     // held out or kept as neighbours, it caught fewer held-out distractors (docs/classify.md,
     // "Views from heaps").
-    let n_turntable = turntable_len(&views.train)?;
-    let turntable = &views.train[..n_turntable];
-    let xnov = xtr.as_ref().subrows(0, n_turntable).to_owned();
+    let (xnov, turntable) = turntable_part(&xtr, &views.train)?;
     let (novelty, mut novelty_methods) =
         calibrate_novelty(&xnov, turntable, &xd, &views.distractors, shape, &gp_cv)?;
     if !clutter.is_empty() {
