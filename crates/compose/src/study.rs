@@ -77,6 +77,9 @@ pub struct StudyConfig {
     pub unknown_fraction: f32,
     /// Camera elevations of the capture, degrees.
     pub elevations: Vec<f32>,
+    /// Turntable step of the training instances' upright views, degrees (the unseen
+    /// instances' test views keep the paper's 20°).
+    pub yaw_step_deg: f32,
     /// Codebook size.
     pub codebook_k: usize,
     /// Descriptors sampled per training view for the codebook.
@@ -117,6 +120,7 @@ impl StudyConfig {
             meshes,
             unknown_fraction: 0.3,
             elevations,
+            yaw_step_deg: CaptureSpec::default().yaw_step_deg,
             codebook_k: 256,
             sample_per_view: if quick { 60 } else { 150 },
             // The histogram's square root: chosen on the training data's held-out figures
@@ -193,6 +197,7 @@ impl StudyConfig {
     pub fn capture(&self) -> CaptureSpec {
         CaptureSpec {
             resting: self.resting.clone(),
+            yaw_step_deg: self.yaw_step_deg,
             ..self.test_capture()
         }
     }

@@ -1,0 +1,159 @@
+//! Development measurement: do models of the same recipe trained with different seeds, averaged,
+//! call the real objects better than each alone? Each model describes and classifies every
+//! labelled object of the real mOSD scenes (the segment holding most of its points, segmented
+//! once) and every view of `data/real/objects`; the average of their class probabilities and
+//! of their novelty figures (multiples of each model's own threshold) makes the ensemble's call,
+//! by the rule of one model (above 1: unknown; else the most probable class). One line per
+//! model and one for the ensemble, counted as `gpsort eval segmentation --categories` and
+//! `gpsort eval recognition` count.
+//!
+//! ```text
+//! cargo run --release -p gpsort-compose --example ensemble_real -- SCENE_DIR CATEGORIES MODEL…
+//! ```
+
+use std::path::PathBuf;
+
+use gpsort_cloud::mosd::{MosdLabel, decode};
+use gpsort_compose::bundle::Bundle;
+use gpsort_compose::labelled;
+use gpsort_compose::pieces::TrueCategories;
+use gpsort_compose::pipeline::{Describer, ViewClassifier, describe_scene};
+use gpsort_compose::study::MIN_OBJECT_POINTS;
+
+type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+/// One model's call on one object: class probabilities and novelty.
+type Call = (Vec<f64>, f64);
+
+/// Tallies of calls against the truth.
+#[derive(Default)]
+struct Tally {
+    in_class: usize,
+    right: usize,
+    unknown: usize,
+    out: usize,
+    out_unknown: usize,
+}
+
+impl Tally {
+    fn add(&mut self, truth: &str, classes: &[String], (proba, novelty): &Call) {
+        let best = (0..proba.len()).max_by(|&a, &b| proba[a].total_cmp(&proba[b]));
+        let unknown = *novelty > 1.0;
+        if classes.iter().any(|c| c == truth) {
+            self.in_class += 1;
+            if unknown {
+                self.unknown += 1;
+            } else if best.is_some_and(|b| classes[b] == truth) {
+                self.right += 1;
+            }
+        } else {
+            self.out += 1;
+            self.out_unknown += usize::from(unknown);
+        }
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}",
+            self.right, self.in_class, self.unknown, self.out_unknown, self.out
+        )
+    }
+}
+
+fn call(describer: &Describer, bundle: &Bundle, code: &[f32]) -> Res<Call> {
+    let belief = bundle.gp.classify(code)?;
+    Ok((belief.proba, describer.novelty(code)?.unwrap_or(0.0)))
+}
+
+fn mean(calls: &[Call]) -> Call {
+    let n = calls.len() as f64;
+    let mut proba = vec![0.0; calls[0].0.len()];
+    for (p, _) in calls {
+        for (a, b) in proba.iter_mut().zip(p) {
+            *a += b / n;
+        }
+    }
+    (proba, calls.iter().map(|c| c.1).sum::<f64>() / n)
+}
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [dir, categories, models @ ..] = args.as_slice() else {
+        return Err("usage: ensemble_real SCENE_DIR CATEGORIES MODEL…".into());
+    };
+    let bundles: Vec<Bundle> = models
+        .iter()
+        .map(|m| Bundle::load(&PathBuf::from(m)))
+        .collect::<Result<_, _>>()?;
+    let describers: Vec<Describer> = bundles.iter().map(Bundle::describer).collect();
+    let classes = bundles[0].gp.classes.names.clone();
+    // Per object: (truth, one call per model).
+    let mut objects: Vec<(String, Vec<Call>)> = Vec::new();
+    let cats = TrueCategories::read(&PathBuf::from(categories))?;
+    let mut scenes: Vec<String> = std::fs::read_dir(dir)?
+        .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
+        .collect();
+    scenes.sort();
+    for scene in &scenes {
+        let Some(truths) = cats.of_scene(scene) else {
+            continue;
+        };
+        let mut cloud = gpsort_cloud::io::read(&PathBuf::from(dir).join(scene))?;
+        let truth = cloud.labels().map(<[u32]>::to_vec).ok_or("no labels")?;
+        cloud.clear_labels();
+        let described: Vec<_> = describers
+            .iter()
+            .map(|d| {
+                describe_scene(
+                    &cloud,
+                    &gpsort_segment::Params::default(),
+                    d,
+                    MIN_OBJECT_POINTS,
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        for (&object, category) in truths {
+            let mut calls = Vec::new();
+            for (m, (_, objs)) in described.iter().enumerate() {
+                let best = objs.iter().max_by_key(|o| {
+                    o.pixels
+                        .iter()
+                        .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
+                        .count()
+                });
+                if let Some(code) = best.and_then(|o| o.code.as_ref()) {
+                    calls.push(call(&describers[m], &bundles[m], code)?);
+                }
+            }
+            if calls.len() == bundles.len() {
+                objects.push((category.clone(), calls));
+            }
+        }
+    }
+    let listing = labelled::list(&PathBuf::from("data/real/objects"))?;
+    let mut views: Vec<(String, Vec<Call>)> = Vec::new();
+    for v in &listing.views {
+        let o = labelled::load(v)?;
+        let calls = describers
+            .iter()
+            .zip(&bundles)
+            .map(|(d, b)| call(d, b, &d.code_on(&o.cloud, Some(&o.table))?))
+            .collect::<Res<Vec<_>>>()?;
+        views.push((v.category.clone(), calls));
+    }
+    for (name, set) in [("mOSD", &objects), ("data/real", &views)] {
+        for (m, model) in models.iter().enumerate() {
+            let mut t = Tally::default();
+            for (truth, calls) in set {
+                t.add(truth, &classes, &calls[m]);
+            }
+            println!("{name} {model}: {}", t.line());
+        }
+        let mut t = Tally::default();
+        for (truth, calls) in set {
+            t.add(truth, &classes, &mean(calls));
+        }
+        println!("{name} ensemble of {}: {}", models.len(), t.line());
+    }
+    Ok(())
+}

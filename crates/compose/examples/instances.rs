@@ -1,0 +1,88 @@
+//! Development experiment (issue 17, shape variety per class): train the study's model with a
+//! number of procedural instances per category (the study's: 6 full, 4 quick) and compare what
+//! can be chosen on — the GP's held-out accuracy on the objects of the policies' cluttered
+//! calibration scenes and on the turntable views (instance folds), the novelty AUROC and
+//! detection with distractors held out by kind — and, for information only, the simulated
+//! unseen-instance accuracy and the real views of `data/real/objects`. Each model is saved
+//! (the line names where) for `gpsort eval segmentation … --categories`.
+//!
+//! More instances fill the space between the shapes a class can take (a juice box is a drink
+//! carton or a grocery box from sugar to family-size cereal), at the cost of more training
+//! views: the GP's fit grows as their cube. `COUNT/YAW_STEP` also sets the training
+//! turntable's step (degrees; the study's is 20°), so that more instances can be had for as
+//! many views.
+//!
+//! ```text
+//! cargo run --release -p gpsort-compose --example instances -- [--full] [--seed N] [COUNT[/YAW_STEP]…]
+//! ```
+
+use std::path::PathBuf;
+
+mod common;
+
+use gpsort_compose::progress::Quiet;
+use gpsort_compose::study::{self, StudyConfig};
+
+type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let full = args.iter().any(|a| a == "--full");
+    let seed: u64 = match args.iter().position(|a| a == "--seed") {
+        Some(i) => args.get(i + 1).ok_or("--seed needs a value")?.parse()?,
+        None => 2016,
+    };
+    let runs: Vec<(usize, Option<f32>)> = args
+        .iter()
+        .enumerate()
+        .filter(|(i, a)| !a.starts_with("--") && (*i == 0 || args[i - 1] != "--seed"))
+        .map(|(_, a)| -> Res<_> {
+            Ok(match a.split_once('/') {
+                Some((n, step)) => (n.parse()?, Some(step.parse()?)),
+                None => (a.parse()?, None),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    for (n, step) in runs {
+        let mut cfg = StudyConfig::new(!full, seed, Some(root.join("meshes")));
+        cfg.per_category = n;
+        if let Some(step) = step {
+            cfg.yaw_step_deg = step;
+        }
+        let name = format!("{n}-{}-{seed}", cfg.yaw_step_deg);
+        let set = study::object_set(&cfg)?;
+        common::print_study(&cfg, &set);
+        let start = std::time::Instant::now();
+        let views = study::describe(&cfg, &set, &Quiet)?;
+        let run = common::Run::train(
+            &cfg,
+            &set,
+            &views,
+            cfg.encoder,
+            cfg.codebook_k,
+            &format!("gpsort-instances-{name}"),
+            &root,
+        )?;
+        let (nov, cal, real) = (run.novelty(), run.policies(), &run.real);
+        let c = &nov.calibration;
+        println!(
+            "instances {n}, turntable step {}°: {} training views in {:.0} s | choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (turntable views), \
+             novelty AUROC {:.3} (k {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {real}",
+            cfg.yaw_step_deg,
+            views.train.len(),
+            start.elapsed().as_secs_f64(),
+            cal.gp.heldout_accuracy,
+            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
+            c.auroc,
+            nov.k,
+            c.distractors_unknown,
+            c.distractors,
+            c.in_class_unknown,
+            c.in_class,
+            run.trained.gp.accuracy.mean,
+            run.trained.svm.accuracy.mean,
+        );
+    }
+    Ok(())
+}
