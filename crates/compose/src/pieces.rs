@@ -298,7 +298,10 @@ pub struct ObjectCall {
     /// A class name, `unknown`, `fragment` (held whole by a detection too small or thin to
     /// describe) or `missed` (held whole by no detection).
     pub called: String,
-    /// The called class's probability (the largest, for unknown); none for a fragment or a miss.
+    /// The most probable class: what it was called, or for an object called unknown the class
+    /// it is most like; none for a fragment or a miss.
+    pub most_like: Option<String>,
+    /// That class's probability; none for a fragment or a miss.
     pub probability: Option<f64>,
     /// The detection's novelty (above 1: unknown), where the model has a novelty figure.
     pub novelty: Option<f64>,
@@ -313,6 +316,7 @@ impl ObjectCall {
             object,
             category: category.to_string(),
             called: called.to_string(),
+            most_like: None,
             probability: None,
             novelty: None,
             right: false,
@@ -387,11 +391,13 @@ pub fn recognise(
                     tally.wrong += 1;
                     false
                 };
+                let (best, probability) = b.best();
                 ObjectCall {
                     object,
                     category: category.clone(),
                     called: called.to_string(),
-                    probability: Some(b.best().1),
+                    most_like: classes.get(best).cloned(),
+                    probability: Some(probability),
                     novelty: b.novelty,
                     right,
                 }
@@ -617,7 +623,17 @@ mod tests {
         let (r2, calls) = recognise(&truth, truth_of, &dets, &categories, &classes);
         assert_eq!((r2.in_class.right, r2.in_class.unknown), (0, 1));
         assert_eq!(calls[0].called, "unknown");
+        // Called unknown, it still names the class it is most like, with that probability.
+        assert_eq!(
+            (calls[0].most_like.as_deref(), calls[0].probability),
+            (Some("a"), Some(0.9))
+        );
         assert_eq!(calls[1].called, "b");
+        assert_eq!(calls[1].most_like.as_deref(), Some("b"));
+        assert_eq!(
+            (calls[2].most_like.as_ref(), calls[3].probability),
+            (None, None)
+        );
         assert!(!calls[0].right && !calls[1].right);
         let mut all = r;
         all.merge(&r2);

@@ -517,10 +517,12 @@ fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         let (r, calls) = pieces::recognise(truth, mosd_truth, &dets, &labels.categories, classes);
         total.merge(&r);
         for c in &calls {
-            // Unknown says why in the novelty column; a probability beside it would be the
-            // class it is most like, which this table does not name.
-            let called = match c.probability {
-                Some(p) if c.called != UNKNOWN => format!("{} {p:.2}", c.called),
+            // Unknown says why in the novelty column, and what it is most like here.
+            let called = match (&c.most_like, c.probability) {
+                (Some(like), Some(p)) if c.called == UNKNOWN => {
+                    format!("{} (most like {like} {p:.2})", c.called)
+                }
+                (_, Some(p)) => format!("{} {p:.2}", c.called),
                 _ => c.called.clone(),
             };
             t.row(&[
