@@ -23,6 +23,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gpsort_segment::eval::Truth;
+use gpsort_sort::belief::UNKNOWN;
 use gpsort_sort::perception::Detection;
 use serde::Serialize;
 
@@ -310,6 +311,18 @@ pub struct ObjectCall {
 }
 
 impl ObjectCall {
+    /// What it was called, in the words `gpsort classify` uses: "mug 0.93", "unknown (most
+    /// like mug 0.61)", "fragment", "missed".
+    pub fn in_words(&self) -> String {
+        match (&self.most_like, self.probability) {
+            (Some(like), Some(p)) if self.called == UNKNOWN => {
+                format!("{} (most like {like} {p:.2})", self.called)
+            }
+            (_, Some(p)) => format!("{} {p:.2}", self.called),
+            _ => self.called.clone(),
+        }
+    }
+
     /// The call of an object no described detection holds whole.
     fn empty(object: u32, category: &str, called: &str) -> ObjectCall {
         ObjectCall {
@@ -630,6 +643,9 @@ mod tests {
         );
         assert_eq!(calls[1].called, "b");
         assert_eq!(calls[1].most_like.as_deref(), Some("b"));
+        assert_eq!(calls[0].in_words(), "unknown (most like a 0.90)");
+        assert_eq!(calls[1].in_words(), "b 0.80");
+        assert_eq!(calls[2].in_words(), "fragment");
         assert_eq!(
             (calls[2].most_like.as_ref(), calls[3].probability),
             (None, None)

@@ -518,13 +518,7 @@ fn clutter(report: &mut Report, bundle: &Bundle, dir: &Path) -> Result<()> {
         total.merge(&r);
         for c in &calls {
             // Unknown says why in the novelty column, and what it is most like here.
-            let called = match (&c.most_like, c.probability) {
-                (Some(like), Some(p)) if c.called == UNKNOWN => {
-                    format!("{} (most like {like} {p:.2})", c.called)
-                }
-                (_, Some(p)) => format!("{} {p:.2}", c.called),
-                _ => c.called.clone(),
-            };
+            let called = c.in_words();
             t.row(&[
                 name.clone(),
                 c.object.to_string(),

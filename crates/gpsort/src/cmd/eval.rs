@@ -11,7 +11,7 @@ use gpsort_compose::labelled::OUT_OF_CLASS;
 use gpsort_compose::pieces::{self, ObjectCall, Pieces, Recognition, TrueCategories};
 use gpsort_compose::pipeline::Pipeline;
 use gpsort_compose::real::{Recognised, recognise};
-use gpsort_compose::scorecard::{Scorecard, UNKNOWN, ViewOutcome};
+use gpsort_compose::scorecard::{Scorecard, ViewOutcome};
 use gpsort_report::percent;
 use gpsort_segment::Segmentation;
 use gpsort_segment::eval::{MeanScore, mosd_truth};
@@ -362,7 +362,7 @@ fn print_recognition_in_scenes(c: &Classified, r: &Recognition) {
                 s.scene,
                 o.object,
                 o.category,
-                call_in_words(o)
+                o.in_words()
             )
         })
         .collect();
@@ -371,18 +371,6 @@ fn print_recognition_in_scenes(c: &Classified, r: &Recognition) {
         for w in wrong {
             println!("{w}");
         }
-    }
-}
-
-/// What a labelled object was called, in the words `classify` uses: "mug 0.93", "unknown (most
-/// like mug 0.61)", "fragment", "missed".
-fn call_in_words(o: &ObjectCall) -> String {
-    match (&o.most_like, o.probability) {
-        (Some(like), Some(p)) if o.called == UNKNOWN => {
-            format!("{} (most like {like} {p:.2})", o.called)
-        }
-        (_, Some(p)) => format!("{} {p:.2}", o.called),
-        _ => o.called.clone(),
     }
 }
 
