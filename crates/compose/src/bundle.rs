@@ -242,6 +242,21 @@ impl Bundle {
         })
     }
 
+    /// The bundle with "unknown" moved: an object is unknown when its novelty is above
+    /// `factor` times the calibrated threshold ([`NoveltyModel::with_threshold_factor`]); a
+    /// bundle without a novelty model is returned as it is.
+    pub fn with_unknown_above(
+        mut self,
+        factor: f64,
+    ) -> Result<Bundle, crate::novelty::NoveltyError> {
+        if let Some(n) = &self.novelty {
+            self.novelty = Some(Arc::new(n.with_threshold_factor(factor)?));
+        } else if !(factor.is_finite() && factor > 0.0) {
+            return Err(crate::novelty::NoveltyError::BadFactor(factor));
+        }
+        Ok(self)
+    }
+
     /// The describer for this bundle's codebook and settings.
     pub fn describer(&self) -> Describer {
         Describer {

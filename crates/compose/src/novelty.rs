@@ -173,6 +173,9 @@ pub enum NoveltyError {
     /// The held-out scores cannot fix a threshold.
     #[error("cannot calibrate the novelty threshold: {0}")]
     Calibration(String),
+    /// A factor on the threshold that is not a positive number.
+    #[error("the threshold's factor must be a positive number, not {0}")]
+    BadFactor(f64),
 }
 
 /// Mean distance from `code` to its `k` nearest rows of `codes` (`dim` values each), skipping
@@ -318,6 +321,18 @@ impl NoveltyModel {
     /// The score as a multiple of the threshold: above 1 is unknown ([`gpsort_sort::Belief::novelty`]).
     pub fn novelty(&self, code: &[f32]) -> Result<f64, NoveltyError> {
         Ok(self.score(code)? / self.threshold)
+    }
+
+    /// The model with its threshold `factor` times the calibrated one: above 1 fewer objects
+    /// are unknown, below 1 more. Novelty figures are then multiples of the moved threshold.
+    pub fn with_threshold_factor(&self, factor: f64) -> Result<NoveltyModel, NoveltyError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(NoveltyError::BadFactor(factor));
+        }
+        Ok(NoveltyModel {
+            threshold: self.threshold * factor,
+            ..self.clone()
+        })
     }
 
     /// Training codes held.
@@ -1020,5 +1035,30 @@ mod tests {
             m.novelty_without(&[1.0, 2.0], |_| false, |_| false),
             Err(NoveltyError::Length { want: 1, got: 2 })
         ));
+    }
+
+    #[test]
+    fn a_threshold_factor_divides_every_novelty_and_must_be_positive() {
+        let m = NoveltyModel {
+            method: Method::Distance,
+            dim: 1,
+            shape: None,
+            codes: vec![0.0, 1.0],
+            other: Vec::new(),
+            k: 1,
+            threshold: 2.0,
+            calibration: NoveltyCalibration::default(),
+        };
+        // 3 is 2 from its nearest code: novelty 1 at the threshold 2, 0.5 at twice it.
+        assert_eq!(m.novelty(&[3.0]).unwrap(), 1.0);
+        let lenient = m.with_threshold_factor(2.0).unwrap();
+        assert_eq!(lenient.novelty(&[3.0]).unwrap(), 0.5);
+        assert_eq!((lenient.threshold, lenient.codes), (4.0, m.codes.clone()));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                m.with_threshold_factor(bad),
+                Err(NoveltyError::BadFactor(_))
+            ));
+        }
     }
 }

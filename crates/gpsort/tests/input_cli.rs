@@ -649,6 +649,59 @@ fn classify_prints_why_an_object_is_unknown_and_what_a_fragment_is() {
 }
 
 #[test]
+fn unknown_above_moves_the_threshold_every_novelty_figure_is_a_multiple_of() {
+    let model = common::model();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mosd/learn33.pcd");
+    let classify = |factor: &str| {
+        json_ok(
+            gpsort()
+                .args(["classify", "--json", "--unknown-above", factor, "--model"])
+                .arg(model)
+                .arg(&scene),
+        )
+    };
+    let described = |v: &Value| -> Vec<Value> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .filter(|o| o["described"] != false)
+            .cloned()
+            .collect()
+    };
+    let (base, lenient, strict) = (
+        described(&classify("1")),
+        described(&classify("1000")),
+        described(&classify("0.001")),
+    );
+    assert!(!base.is_empty());
+    for ((b, l), s) in base.iter().zip(&lenient).zip(&strict) {
+        let n = b["novelty"].as_f64().unwrap();
+        assert!(
+            (l["novelty"].as_f64().unwrap() - n / 1000.0).abs() < 1e-9,
+            "{l} vs {b}"
+        );
+        assert!((s["novelty"].as_f64().unwrap() - n * 1000.0).abs() < 1e-6 * n * 1000.0);
+        // Far above every novelty nothing is unknown; far below everything is.
+        assert_ne!(l["class"], "unknown", "{l}");
+        assert_eq!(s["class"], "unknown", "{s}");
+        // The class probabilities do not move with the threshold.
+        assert_eq!(l["probabilities"], b["probabilities"]);
+    }
+    for bad in ["0", "-1", "nan"] {
+        let e = fails(
+            gpsort()
+                .args(["classify", "--unknown-above", bad, "--model"])
+                .arg(model)
+                .arg(&scene),
+        );
+        assert!(
+            e.contains("--unknown-above") && e.contains("positive number"),
+            "{bad}: {e}"
+        );
+    }
+}
+
+#[test]
 fn bad_real_input_is_refused_naming_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let k = mug("intrinsics.json");

@@ -51,6 +51,8 @@ pub struct Args {
     /// Which classifier of the model to use.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
     classifier: ClassifierArg,
+    #[command(flatten)]
+    unknown: super::UnknownArg,
     /// Prefix of the outputs: PREFIX.pcd, PREFIX.ply, PREFIX.png and, for organized input,
     /// PREFIX.labels.png (16-bit, each pixel's object id, 0 for none). For a recording:
     /// PREFIX.000042.pcd/.ply/.png/.labels.png per message. Without --out nothing is written (the objects
@@ -131,7 +133,7 @@ fn called(o: &Summary) -> String {
 
 /// Run `gpsort classify`.
 pub fn run(args: Args) -> Result<()> {
-    let bundle = Bundle::load(&args.model)?;
+    let bundle = args.unknown.apply(Bundle::load(&args.model)?)?;
     let classes = bundle.classes().to_vec();
     let describer = bundle.describer();
     let model = bundle.classifier(args.classifier.into());

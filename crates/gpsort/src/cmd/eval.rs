@@ -68,6 +68,8 @@ struct RecArgs {
     /// Which classifier of the model to use.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
     classifier: ClassifierArg,
+    #[command(flatten)]
+    unknown: super::UnknownArg,
     /// Print the scores, every view and the skipped files as JSON.
     #[arg(long)]
     json: bool,
@@ -107,6 +109,8 @@ struct SegArgs {
     /// With --model: which of its classifiers.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp, requires = "model")]
     classifier: ClassifierArg,
+    #[command(flatten)]
+    unknown: super::UnknownArg,
     /// With --model: the category of each true object (TSV, header `scene object category`,
     /// e.g. data/mosd/categories.tsv): judge each object's whole detection against it — an
     /// object of a class should be called that class, any other category "unknown".
@@ -166,10 +170,11 @@ impl<'a> SceneClassifier<'a> {
     fn new(
         model: &'a Path,
         which: ClassifierArg,
+        unknown: super::UnknownArg,
         params: &gpsort_segment::Params,
         categories: Option<&'a Path>,
     ) -> anyhow::Result<Self> {
-        let bundle = Bundle::load(model)?;
+        let bundle = unknown.apply(Bundle::load(model)?)?;
         let judge = categories
             .map(|file| {
                 TrueCategories::read(file).map(|categories| Judge {
@@ -407,6 +412,7 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
         Some(m) => Some(SceneClassifier::new(
             m,
             a.classifier,
+            a.unknown,
             &params,
             a.categories.as_deref(),
         )?),
@@ -488,7 +494,7 @@ fn print_table(methods: &[String], summary: &BTreeMap<String, Vec<(String, MeanS
 }
 
 fn recognition(a: RecArgs) -> anyhow::Result<()> {
-    let bundle = Bundle::load(&a.model)?;
+    let bundle = a.unknown.apply(Bundle::load(&a.model)?)?;
     let classifier = bundle.classifier(a.classifier.into());
     eprintln!(
         "gpsort eval recognition: bootstrap seed {}, {} resamples",

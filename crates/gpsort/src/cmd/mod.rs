@@ -113,6 +113,35 @@ impl Drop for StageBar {
     }
 }
 
+/// How strict "unknown" is (`--unknown-above`), for the commands that classify with a model.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct UnknownArg {
+    /// Call an object unknown when its novelty is above this many times the model's threshold
+    /// (1: as calibrated on simulated distractors and held-out training views; 1.2 calls fewer
+    /// objects unknown, 0.8 more). Novelty figures in the output are then multiples of the
+    /// moved threshold.
+    #[arg(
+        long,
+        value_name = "FACTOR",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub unknown_above: f64,
+}
+
+impl UnknownArg {
+    /// `bundle` with its threshold moved.
+    pub fn apply(
+        &self,
+        bundle: gpsort_compose::bundle::Bundle,
+    ) -> anyhow::Result<gpsort_compose::bundle::Bundle> {
+        use anyhow::Context;
+        bundle
+            .with_unknown_above(self.unknown_above)
+            .context("--unknown-above")
+    }
+}
+
 /// Which of a model bundle's classifiers a command uses (`--classifier`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum ClassifierArg {

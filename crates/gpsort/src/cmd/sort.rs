@@ -80,6 +80,8 @@ pub struct Args {
     /// Classifier of the model to use.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
     pub classifier: ClassifierArg,
+    #[command(flatten)]
+    pub unknown: super::UnknownArg,
     /// (With --live, `--seed` seeds the policy's random choices.)
     #[command(flatten)]
     pub demo: DemoIdentity,
@@ -94,7 +96,7 @@ pub fn run(args: Args) -> Result<()> {
         return super::sort_live::run(args, &live);
     }
     let scene = args.scene.expect("clap requires --scene without --live");
-    let bundle = Bundle::load(&args.model)?;
+    let bundle = args.unknown.apply(Bundle::load(&args.model)?)?;
     let (_, set) = args.demo.study_of(&bundle, &args.model)?;
     let condition = CONDITIONS
         .iter()

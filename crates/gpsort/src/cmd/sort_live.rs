@@ -25,7 +25,7 @@ use gpsort_live::robot::{InputFrame, Ros2Robot};
 
 /// Run `gpsort sort --live`.
 pub fn run(args: Args, live: &str) -> Result<()> {
-    let bundle = Bundle::load(&args.model)?;
+    let bundle = args.unknown.apply(Bundle::load(&args.model)?)?;
     let classes = bundle.classes().to_vec();
     let goal = match &args.goal {
         Some(text) => Goal::parse(text, &classes).context("--goal")?,

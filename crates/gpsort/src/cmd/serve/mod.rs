@@ -126,6 +126,8 @@ pub struct ServeArgs {
     /// Which classifier of the bundle.
     #[arg(long, value_enum, default_value_t = ClassifierArg::Gp)]
     pub classifier: ClassifierArg,
+    #[command(flatten)]
+    pub unknown: crate::cmd::UnknownArg,
     /// Stop after this many seconds without a message (live mode; default: never).
     #[arg(long)]
     pub idle_timeout: Option<f64>,

@@ -49,8 +49,11 @@ impl Stages {
                         "--labeller model needs --model DIR (a bundle from `gpsort demo` or `gpsort train`), or use --labeller truth"
                     );
                 };
-                let bundle = gpsort_compose::bundle::Bundle::load(dir)
-                    .with_context(|| format!("loading the model bundle {}", dir.display()))?;
+                let bundle = args
+                    .unknown
+                    .apply(gpsort_compose::bundle::Bundle::load(dir).with_context(|| {
+                        format!("loading the model bundle {}", dir.display())
+                    })?)?;
                 let describer = bundle.describer();
                 let classifier = bundle.into_classifier(args.classifier.into());
                 let palette = ClassPalette::new(classifier.classes());
