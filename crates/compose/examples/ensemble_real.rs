@@ -1,11 +1,14 @@
 //! Development measurement: do models of the same recipe trained with different seeds, averaged,
 //! call the real objects better than each alone? Each model describes and classifies every
-//! labelled object of the real mOSD scenes (the segment holding most of its points, segmented
-//! once) and every view of `data/real/objects`; the average of their class probabilities and
-//! of their novelty figures (multiples of each model's own threshold) makes the ensemble's call,
-//! by the rule of one model (above 1: unknown; else the most probable class). One line per
-//! model and one for the ensemble, counted as `gpsort eval segmentation --categories` and
-//! `gpsort eval recognition` count.
+//! labelled object of the real mOSD scenes (the segment holding most of its points, each model
+//! segmenting with the default parameters) and every view of `data/real/objects`; the average
+//! of their class probabilities and of their novelty figures (multiples of each model's own
+//! threshold) makes the ensemble's call, by the rule of one model (above 1: unknown; else the
+//! most probable class). One line per model and one for the ensemble. The counts are simpler
+//! than `gpsort eval`'s: an object's segment is the one holding most of its points even when
+//! it holds a neighbour too (eval counts a merged object as missed), an object some model
+//! leaves undescribed is left out (the line says how many), and real views are counted one by
+//! one, not per instance.
 //!
 //! ```text
 //! cargo run --release -p gpsort-compose --example ensemble_real -- SCENE_DIR CATEGORIES MODEL…
@@ -81,12 +84,22 @@ fn main() -> Res<()> {
     let [dir, categories, models @ ..] = args.as_slice() else {
         return Err("usage: ensemble_real SCENE_DIR CATEGORIES MODEL…".into());
     };
+    if models.is_empty() {
+        return Err("usage: ensemble_real SCENE_DIR CATEGORIES MODEL… (at least one model)".into());
+    }
     let bundles: Vec<Bundle> = models
         .iter()
         .map(|m| Bundle::load(&PathBuf::from(m)))
         .collect::<Result<_, _>>()?;
     let describers: Vec<Describer> = bundles.iter().map(Bundle::describer).collect();
     let classes = bundles[0].gp.classes.names.clone();
+    if bundles.iter().any(|b| b.gp.classes.names != classes) {
+        return Err(
+            "the models' classes differ (names or order): their probabilities cannot be averaged"
+                .into(),
+        );
+    }
+    let mut left_out = 0usize;
     // Per object: (truth, one call per model).
     let mut objects: Vec<(String, Vec<Call>)> = Vec::new();
     let cats = TrueCategories::read(&PathBuf::from(categories))?;
@@ -115,25 +128,35 @@ fn main() -> Res<()> {
         for (&object, category) in truths {
             let mut calls = Vec::new();
             for (m, (_, objs)) in described.iter().enumerate() {
-                let best = objs.iter().max_by_key(|o| {
+                let share = |o: &&gpsort_compose::pipeline::DescribedObject| {
                     o.pixels
                         .iter()
                         .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
                         .count()
-                });
+                };
+                let best = objs.iter().filter(|o| share(o) > 0).max_by_key(share);
                 if let Some(code) = best.and_then(|o| o.code.as_ref()) {
                     calls.push(call(&describers[m], &bundles[m], code)?);
                 }
             }
             if calls.len() == bundles.len() {
                 objects.push((category.clone(), calls));
+            } else {
+                left_out += 1;
             }
         }
     }
-    let listing = labelled::list(&PathBuf::from("data/real/objects"))?;
+    let real = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/real/objects");
+    let listing = labelled::list(&real)?;
     let mut views: Vec<(String, Vec<Call>)> = Vec::new();
     for v in &listing.views {
-        let o = labelled::load(v)?;
+        let o = match labelled::load(v) {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("skipped a real view: {e}");
+                continue;
+            }
+        };
         let calls = describers
             .iter()
             .zip(&bundles)
@@ -141,6 +164,10 @@ fn main() -> Res<()> {
             .collect::<Res<Vec<_>>>()?;
         views.push((v.category.clone(), calls));
     }
+    println!(
+        "mOSD: {} labelled objects, {left_out} left out (undescribed by a model)",
+        objects.len()
+    );
     for (name, set) in [("mOSD", &objects), ("data/real", &views)] {
         for (m, model) in models.iter().enumerate() {
             let mut t = Tally::default();

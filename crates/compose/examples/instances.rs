@@ -28,21 +28,29 @@ type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let full = args.iter().any(|a| a == "--full");
-    let seed: u64 = match args.iter().position(|a| a == "--seed") {
-        Some(i) => args.get(i + 1).ok_or("--seed needs a value")?.parse()?,
-        None => 2016,
-    };
-    let runs: Vec<(usize, Option<f32>)> = args
-        .iter()
-        .enumerate()
-        .filter(|(i, a)| !a.starts_with("--") && (*i == 0 || args[i - 1] != "--seed"))
-        .map(|(_, a)| -> Res<_> {
-            Ok(match a.split_once('/') {
-                Some((n, step)) => (n.parse()?, Some(step.parse()?)),
-                None => (a.parse()?, None),
-            })
-        })
-        .collect::<Result<_, _>>()?;
+    let mut seed = 2016u64;
+    let mut runs: Vec<(usize, Option<f32>)> = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--full" => {}
+            "--seed" => seed = it.next().ok_or("--seed needs a value")?.parse()?,
+            flag if flag.starts_with("--") => return Err(format!("unknown flag {flag}").into()),
+            run => runs.push(match run.split_once('/') {
+                Some((n, step)) => {
+                    let step: f32 = step.parse()?;
+                    if !(step > 0.0 && step <= 360.0) {
+                        return Err(format!("{run}: the step must be in (0, 360] degrees").into());
+                    }
+                    (n.parse()?, Some(step))
+                }
+                None => (run.parse()?, None),
+            }),
+        }
+    }
+    if runs.is_empty() {
+        return Err("usage: instances [--full] [--seed N] COUNT[/YAW_STEP]…".into());
+    }
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
     for (n, step) in runs {
         let mut cfg = StudyConfig::new(!full, seed, Some(root.join("meshes")));
@@ -50,7 +58,8 @@ fn main() -> Res<()> {
         if let Some(step) = step {
             cfg.yaw_step_deg = step;
         }
-        let name = format!("{n}-{}-{seed}", cfg.yaw_step_deg);
+        let mode = if full { "full" } else { "quick" };
+        let name = format!("{n}-{}-{seed}-{mode}", cfg.yaw_step_deg);
         let set = study::object_set(&cfg)?;
         common::print_study(&cfg, &set);
         let start = std::time::Instant::now();

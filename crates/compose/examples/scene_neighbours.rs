@@ -32,7 +32,12 @@ fn main() -> Res<()> {
         return Err("the model's GP is not a GP".into());
     };
     let classes = bundle.gp.classes.names.clone();
+    if !bundle.descriptors.shape {
+        return Err("the model's codes have no shape part".into());
+    }
     let x = gp.train_x();
+    // The novelty model holds the turntable views, the GP's first rows (a category taught
+    // later adds codes to both, and would be counted here as turntable views).
     let turntable = novelty.len();
     let rows: Vec<Vec<f32>> = (0..x.nrows())
         .map(|i| {
@@ -64,12 +69,13 @@ fn main() -> Res<()> {
             MIN_OBJECT_POINTS,
         )?;
         for (&object, category) in objects {
-            let best = described.iter().max_by_key(|d| {
+            let share = |d: &&gpsort_compose::pipeline::DescribedObject| {
                 d.pixels
                     .iter()
                     .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
                     .count()
-            });
+            };
+            let best = described.iter().filter(|d| share(d) > 0).max_by_key(share);
             let Some(code) = best.and_then(|d| d.code.as_ref()) else {
                 println!("{scene} {object} ({category}): no described segment");
                 continue;

@@ -324,13 +324,15 @@ impl NoveltyModel {
     }
 
     /// The model with its threshold `factor` times the calibrated one: above 1 fewer objects
-    /// are unknown, below 1 more. Novelty figures are then multiples of the moved threshold.
+    /// are unknown, below 1 more. Novelty figures are then multiples of the moved threshold;
+    /// [`NoveltyModel::calibration`] still describes the calibrated one.
     pub fn with_threshold_factor(&self, factor: f64) -> Result<NoveltyModel, NoveltyError> {
-        if !(factor.is_finite() && factor > 0.0) {
+        let threshold = self.threshold * factor;
+        if !(factor.is_finite() && factor > 0.0 && threshold.is_normal()) {
             return Err(NoveltyError::BadFactor(factor));
         }
         Ok(NoveltyModel {
-            threshold: self.threshold * factor,
+            threshold,
             ..self.clone()
         })
     }
@@ -1054,7 +1056,7 @@ mod tests {
         let lenient = m.with_threshold_factor(2.0).unwrap();
         assert_eq!(lenient.novelty(&[3.0]).unwrap(), 0.5);
         assert_eq!((lenient.threshold, lenient.codes), (4.0, m.codes.clone()));
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e308, 1e-320] {
             assert!(matches!(
                 m.with_threshold_factor(bad),
                 Err(NoveltyError::BadFactor(_))

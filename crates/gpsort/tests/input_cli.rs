@@ -674,6 +674,7 @@ fn unknown_above_moves_the_threshold_every_novelty_figure_is_a_multiple_of() {
         described(&classify("0.001")),
     );
     assert!(!base.is_empty());
+    assert_eq!((lenient.len(), strict.len()), (base.len(), base.len()));
     for ((b, l), s) in base.iter().zip(&lenient).zip(&strict) {
         let n = b["novelty"].as_f64().unwrap();
         assert!(

@@ -136,6 +136,8 @@ struct ScenePieces {
 struct Classified {
     model: PathBuf,
     classifier: String,
+    /// `--unknown-above`: the factor on the model's novelty threshold.
+    unknown_above: f64,
     scenes: Vec<ScenePieces>,
     total: Pieces,
     /// Pieces and background segments given a class, per scene.
@@ -151,6 +153,7 @@ struct Classified {
 struct SceneClassifier<'a> {
     model: &'a Path,
     which: ClassifierArg,
+    unknown_above: f64,
     classes: Vec<String>,
     perception: Pipeline<SavedModel>,
     /// With categories: the labelled objects' judge.
@@ -206,6 +209,7 @@ impl<'a> SceneClassifier<'a> {
         Ok(SceneClassifier {
             model,
             which,
+            unknown_above: unknown.unknown_above,
             classes: bundle.classes().to_vec(),
             judge,
             perception: Pipeline::new(
@@ -254,6 +258,7 @@ impl<'a> SceneClassifier<'a> {
         Classified {
             model: self.model.to_owned(),
             classifier: self.which.to_string(),
+            unknown_above: self.unknown_above,
             scenes: self.scenes,
             with_a_class_per_scene: self.total.with_a_class_per_scene(),
             total: self.total,
@@ -416,7 +421,10 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
             &params,
             a.categories.as_deref(),
         )?),
-        None => None,
+        None => {
+            a.unknown.unused("without --model");
+            None
+        }
     };
     let bar = super::progress(scenes.len() as u64, "scenes");
     let scored = scenes::score_scenes(&scenes, &methods, |path, cloud, seg| {
@@ -517,6 +525,7 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
         struct Out<'a> {
             model: &'a Path,
             classifier: String,
+            unknown_above: f64,
             #[serde(flatten)]
             card: &'a Scorecard,
             views: &'a [ViewOutcome],
@@ -527,6 +536,7 @@ fn recognition(a: RecArgs) -> anyhow::Result<()> {
             serde_json::to_string_pretty(&Out {
                 model: &a.model,
                 classifier: a.classifier.to_string(),
+                unknown_above: a.unknown.unknown_above,
                 card: &r.card,
                 views: &r.views,
                 skipped: r.problems.iter().map(|p| p.to_string()).collect(),

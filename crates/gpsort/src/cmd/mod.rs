@@ -136,9 +136,21 @@ impl UnknownArg {
         bundle: gpsort_compose::bundle::Bundle,
     ) -> anyhow::Result<gpsort_compose::bundle::Bundle> {
         use anyhow::Context;
+        if bundle.novelty.is_none() && self.unknown_above != 1.0 {
+            tracing::warn!(
+                "--unknown-above has nothing to move: this model has no novelty threshold (it calls nothing unknown)"
+            );
+        }
         bundle
             .with_unknown_above(self.unknown_above)
             .context("--unknown-above")
+    }
+
+    /// Warn that the flag was given where no model classifies.
+    pub fn unused(&self, why: &str) {
+        if self.unknown_above != 1.0 {
+            tracing::warn!("--unknown-above is not used {why}");
+        }
     }
 }
 

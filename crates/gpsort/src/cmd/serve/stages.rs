@@ -42,7 +42,10 @@ pub(super) type Mid = Option<Segmentation>;
 impl Stages {
     pub(super) fn new(args: &ServeArgs) -> anyhow::Result<Stages> {
         Ok(match args.labeller {
-            LabellerArg::Truth => Stages::Truth,
+            LabellerArg::Truth => {
+                args.unknown.unused("with --labeller truth");
+                Stages::Truth
+            }
             LabellerArg::Model => {
                 let Some(dir) = &args.model else {
                     bail!(
