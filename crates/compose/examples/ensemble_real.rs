@@ -16,7 +16,8 @@
 
 use std::path::PathBuf;
 
-use gpsort_cloud::mosd::{MosdLabel, decode};
+mod common;
+
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled;
 use gpsort_compose::pieces::TrueCategories;
@@ -128,13 +129,7 @@ fn main() -> Res<()> {
         for (&object, category) in truths {
             let mut calls = Vec::new();
             for (m, (_, objs)) in described.iter().enumerate() {
-                let share = |o: &&gpsort_compose::pipeline::DescribedObject| {
-                    o.pixels
-                        .iter()
-                        .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
-                        .count()
-                };
-                let best = objs.iter().filter(|o| share(o) > 0).max_by_key(share);
+                let best = common::segment_holding(objs, &truth, object);
                 if let Some(code) = best.and_then(|o| o.code.as_ref()) {
                     calls.push(call(&describers[m], &bundles[m], code)?);
                 }

@@ -11,7 +11,8 @@
 
 use std::path::PathBuf;
 
-use gpsort_cloud::mosd::{MosdLabel, decode};
+mod common;
+
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::pieces::TrueCategories;
 use gpsort_compose::pipeline::describe_scene;
@@ -69,13 +70,7 @@ fn main() -> Res<()> {
             MIN_OBJECT_POINTS,
         )?;
         for (&object, category) in objects {
-            let share = |d: &&gpsort_compose::pipeline::DescribedObject| {
-                d.pixels
-                    .iter()
-                    .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
-                    .count()
-            };
-            let best = described.iter().filter(|d| share(d) > 0).max_by_key(share);
+            let best = common::segment_holding(&described, &truth, object);
             let Some(code) = best.and_then(|d| d.code.as_ref()) else {
                 println!("{scene} {object} ({category}): no described segment");
                 continue;

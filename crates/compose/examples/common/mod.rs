@@ -1,6 +1,10 @@
 //! What the development experiments share: the line naming the study they run, the study's
 //! model trained on their views, saved where it can be looked at, and the real views of
-//! `data/real/objects` recognised with it, in one line.
+//! `data/real/objects` recognised with it, in one line; the segment of a labelled real scene
+//! that holds a true object.
+
+// Each example compiles this module on its own and uses only part of it.
+#![allow(dead_code)]
 
 use std::path::Path;
 
@@ -11,6 +15,23 @@ use gpsort_compose::study::{self, ObjectSet, StudyConfig, Trained, Views};
 use gpsort_features::Encoder;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+/// Of the described segments of a scene whose per-point mOSD labels are `truth`, the one
+/// holding most of true object `object`'s points (`None`: no segment holds any).
+pub fn segment_holding<'a>(
+    described: &'a [gpsort_compose::pipeline::DescribedObject],
+    truth: &[u32],
+    object: u32,
+) -> Option<&'a gpsort_compose::pipeline::DescribedObject> {
+    use gpsort_cloud::mosd::{MosdLabel, decode};
+    let share = |d: &&gpsort_compose::pipeline::DescribedObject| {
+        d.pixels
+            .iter()
+            .filter(|&&i| decode(truth[i as usize]) == MosdLabel::Object(object))
+            .count()
+    };
+    described.iter().filter(|d| share(d) > 0).max_by_key(share)
+}
 
 /// The line an experiment opens with: mode, seed and the object set's sizes.
 pub fn print_study(cfg: &StudyConfig, set: &ObjectSet) {
@@ -56,8 +77,7 @@ pub fn save_and_recognise_real(bundle: &Bundle, name: &str, data: &Path, seed: u
 /// The demo's study (seed 2016, `--full` or quick, the repository's meshes), its object set
 /// named, described and trained with the study's own encoder and codebook size, saved as
 /// `name`: what an experiment that varies nothing before training starts from (the others
-/// build their own variants, hence the allowance).
-#[allow(dead_code)]
+/// build their own variants).
 pub fn demo_run(full: bool, name: &str, data: &Path) -> Res<(StudyConfig, ObjectSet, Run)> {
     let cfg = StudyConfig::new(!full, 2016, Some(data.join("meshes")));
     let set = study::object_set(&cfg)?;
