@@ -58,25 +58,13 @@ fn main() -> Res<()> {
             &format!("gpsort-heaps-{n}"),
             &root,
         )?;
-        let (nov, cal, real) = (run.novelty(), run.policies(), &run.real);
-        let c = &nov.calibration;
         println!(
-            "heaps {n}: {} training views ({} of {} segments of {} scenes kept) | choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (turntable views), \
-             novelty AUROC {:.3} (k {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {real}",
+            "heaps {n}: {} training views ({} of {} segments of {} scenes kept) | {}",
             views.train.len(),
             count.kept,
             count.segments,
             count.scenes,
-            cal.gp.heldout_accuracy,
-            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
-            c.auroc,
-            nov.k,
-            c.distractors_unknown,
-            c.distractors,
-            c.in_class_unknown,
-            c.in_class,
-            run.trained.gp.accuracy.mean,
-            run.trained.svm.accuracy.mean,
+            run.figures()
         );
         if n > 0 {
             novelty_roles(&cfg, &set, &views, run.trained, &root, n)?;

@@ -73,24 +73,12 @@ fn main() -> Res<()> {
             &format!("gpsort-instances-{name}"),
             &root,
         )?;
-        let (nov, cal, real) = (run.novelty(), run.policies(), &run.real);
-        let c = &nov.calibration;
         println!(
-            "instances {n}, turntable step {}°: {} training views in {:.0} s | choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (turntable views), \
-             novelty AUROC {:.3} (k {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {real}",
+            "instances {n}, turntable step {}°: {} training views in {:.0} s | {}",
             cfg.yaw_step_deg,
             views.train.len(),
             start.elapsed().as_secs_f64(),
-            cal.gp.heldout_accuracy,
-            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
-            c.auroc,
-            nov.k,
-            c.distractors_unknown,
-            c.distractors,
-            c.in_class_unknown,
-            c.in_class,
-            run.trained.gp.accuracy.mean,
-            run.trained.svm.accuracy.mean,
+            run.figures()
         );
     }
     Ok(())

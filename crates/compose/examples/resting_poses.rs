@@ -60,23 +60,10 @@ fn main() -> Res<()> {
             &format!("gpsort-resting-{label}"),
             &root,
         )?;
-        let (n, cal, real) = (run.novelty(), run.policies(), &run.real);
-        let c = &n.calibration;
         println!(
-            "drops {label}: {} training views | choose on: GP held-out accuracy {:.3} (objects of cluttered training scenes), {:.3} (turntable views), \
-             novelty AUROC {:.3} (k {}, shape weight {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {real}",
+            "drops {label}: {} training views | {}",
             views.train.len(),
-            cal.gp.heldout_accuracy,
-            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
-            c.auroc,
-            n.k,
-            n.shape.map_or(1.0, |w| w.weight),
-            c.distractors_unknown,
-            c.distractors,
-            c.in_class_unknown,
-            c.in_class,
-            run.trained.gp.accuracy.mean,
-            run.trained.svm.accuracy.mean,
+            run.figures()
         );
     }
     Ok(())

@@ -113,6 +113,32 @@ impl Run {
         Ok(Run { trained, real })
     }
 
+    /// The figures the experiments print for a variant: what may be chosen on (the GP's
+    /// held-out accuracy on the objects of the cluttered calibration scenes and on the
+    /// turntable views; the novelty's AUROC, neighbours, shape weight and detection, distractors
+    /// held out by kind), then for information the simulated unseen instances and the real
+    /// views' line.
+    pub fn figures(&self) -> String {
+        let (n, cal) = (self.novelty(), self.policies());
+        let c = &n.calibration;
+        format!(
+            "choose on: GP held-out accuracy {:.3} (objects of cluttered calibration scenes), {:.3} (turntable views), \
+             novelty AUROC {:.3} (k {}, shape weight {}), distractors unknown {}/{} at {}/{} in-class | info: sim unseen (upright) GP {:.3}, SVM {:.3}; {}",
+            cal.gp.heldout_accuracy,
+            cal.gp.turntable_accuracy.unwrap_or(f64::NAN),
+            c.auroc,
+            n.k,
+            n.shape.map_or(1.0, |w| w.weight),
+            c.distractors_unknown,
+            c.distractors,
+            c.in_class_unknown,
+            c.in_class,
+            self.trained.gp.accuracy.mean,
+            self.trained.svm.accuracy.mean,
+            self.real,
+        )
+    }
+
     /// The novelty model the study calibrated.
     pub fn novelty(&self) -> &NoveltyModel {
         self.trained
