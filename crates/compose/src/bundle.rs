@@ -243,16 +243,18 @@ impl Bundle {
     }
 
     /// The bundle with "unknown" moved: an object is unknown when its novelty is above
-    /// `factor` times the calibrated threshold ([`NoveltyModel::with_threshold_factor`]); a
-    /// bundle without a novelty model is returned as it is.
+    /// `factor` times the calibrated threshold ([`NoveltyModel::scale_threshold`]; the model is
+    /// moved in place, not copied, when the bundle holds it alone); a bundle without a novelty
+    /// model is returned as it is.
     pub fn with_unknown_above(
         mut self,
         factor: f64,
     ) -> Result<Bundle, crate::novelty::NoveltyError> {
-        if let Some(n) = &self.novelty {
-            self.novelty = Some(Arc::new(n.with_threshold_factor(factor)?));
-        } else if !(factor.is_finite() && factor > 0.0) {
-            return Err(crate::novelty::NoveltyError::BadFactor(factor));
+        match &mut self.novelty {
+            Some(n) => Arc::make_mut(n).scale_threshold(factor)?,
+            None => {
+                crate::novelty::check_factor(factor)?;
+            }
         }
         Ok(self)
     }

@@ -178,6 +178,15 @@ pub enum NoveltyError {
     BadFactor(f64),
 }
 
+/// `factor`, if it is a positive number: a factor on a novelty threshold.
+pub fn check_factor(factor: f64) -> Result<f64, NoveltyError> {
+    if factor.is_finite() && factor > 0.0 {
+        Ok(factor)
+    } else {
+        Err(NoveltyError::BadFactor(factor))
+    }
+}
+
 /// Mean distance from `code` to its `k` nearest rows of `codes` (`dim` values each), skipping
 /// rows for which `skip` says so.
 fn knn_score(
@@ -323,18 +332,17 @@ impl NoveltyModel {
         Ok(self.score(code)? / self.threshold)
     }
 
-    /// The model with its threshold `factor` times the calibrated one: above 1 fewer objects
-    /// are unknown, below 1 more. Novelty figures are then multiples of the moved threshold;
-    /// [`NoveltyModel::calibration`] still describes the calibrated one.
-    pub fn with_threshold_factor(&self, factor: f64) -> Result<NoveltyModel, NoveltyError> {
-        let threshold = self.threshold * factor;
-        if !(factor.is_finite() && factor > 0.0 && threshold.is_normal()) {
+    /// Move the threshold to `factor` times what it is: above 1 fewer objects are unknown,
+    /// below 1 more. Novelty figures are then multiples of the moved threshold;
+    /// [`NoveltyModel::calibration`] still describes the calibrated one. A factor that is not
+    /// positive ([`check_factor`]) or takes the threshold out of range leaves it as it is.
+    pub fn scale_threshold(&mut self, factor: f64) -> Result<(), NoveltyError> {
+        let threshold = check_factor(factor)? * self.threshold;
+        if !threshold.is_normal() {
             return Err(NoveltyError::BadFactor(factor));
         }
-        Ok(NoveltyModel {
-            threshold,
-            ..self.clone()
-        })
+        self.threshold = threshold;
+        Ok(())
     }
 
     /// Training codes held.
@@ -1053,14 +1061,17 @@ mod tests {
         };
         // 3 is 2 from its nearest code: novelty 1 at the threshold 2, 0.5 at twice it.
         assert_eq!(m.novelty(&[3.0]).unwrap(), 1.0);
-        let lenient = m.with_threshold_factor(2.0).unwrap();
+        let mut lenient = m.clone();
+        lenient.scale_threshold(2.0).unwrap();
         assert_eq!(lenient.novelty(&[3.0]).unwrap(), 0.5);
-        assert_eq!((lenient.threshold, lenient.codes), (4.0, m.codes.clone()));
+        assert_eq!((lenient.threshold, &lenient.codes), (4.0, &m.codes));
         for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e308, 1e-320] {
+            let mut refused = m.clone();
             assert!(matches!(
-                m.with_threshold_factor(bad),
+                refused.scale_threshold(bad),
                 Err(NoveltyError::BadFactor(_))
             ));
+            assert_eq!(refused.threshold, 2.0, "a refused factor moves nothing");
         }
     }
 }
