@@ -15,14 +15,14 @@
 use std::sync::Arc;
 
 use gpsort_cloud::Cloud;
-use gpsort_features::shape::{self, Plane, SHAPE_LEN};
+use gpsort_features::shape::Plane;
 use gpsort_sort::perception::BoxError;
 use gpsort_world::capture::SensorVariety;
 use gpsort_world::{Camera, NoiseModel, ObjectModel, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::pipeline::{DescribeError, Describer};
+use crate::pipeline::{DescribeError, Describer, RowsAndShape};
 use crate::sim::object_votes;
 use crate::study::{Condition, MIN_OBJECT_POINTS, scene};
 use crate::training::{DescriptorSpec, ViewDescriptors};
@@ -157,22 +157,18 @@ fn camera_of(
     (camera, draw.noise, draw.sensor)
 }
 
-/// A view's FPFH rows (flattened) and its shape above the table.
-type Described = (Vec<f32>, [f32; SHAPE_LEN]);
-
-/// A segment's descriptor rows and shape above `table`; `None` for a view too thin to give
-/// descriptors.
+/// A segment's descriptor rows and shape above `table` ([`Describer::rows_and_shape`]);
+/// `None` for a view too thin to give descriptors.
 fn describe(
     view: &Cloud,
     table: &Plane,
     spec: &DescriptorSpec,
-) -> Result<Option<Described>, BoxError> {
-    let rows = match Describer::rows_of(view, spec) {
-        Ok(rows) => rows,
-        Err(DescribeError::NoDescriptors(_)) => return Ok(None),
-        Err(e) => return Err(e.into()),
-    };
-    Ok(Some((rows, shape::describe_cloud(view, table)?)))
+) -> Result<Option<RowsAndShape>, DescribeError> {
+    match Describer::rows_and_shape(view, table, spec) {
+        Ok(described) => Ok(Some(described)),
+        Err(DescribeError::NoDescriptors(_)) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// The world object a segment is a whole view of: the one holding at least [`MIN_PURITY`] of

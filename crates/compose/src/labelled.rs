@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use gpsort_cloud::io::depth_png::CameraSpec;
 use gpsort_cloud::io::rgbd::FrameFiles;
 use gpsort_cloud::{Cloud, Point};
-use gpsort_features::shape::{self, Plane};
+use gpsort_features::shape::Plane;
 
 use crate::pipeline::{DescribeError, Describer, ViewClassifier};
 use crate::training::{DescriptorSpec, ViewDescriptors};
@@ -543,8 +543,7 @@ pub fn describe(
     table: &Plane,
     spec: &DescriptorSpec,
 ) -> Result<ViewDescriptors, DescribeError> {
-    let rows = Describer::rows_of(object, spec)?;
-    let shape = shape::describe_cloud(object, table)?;
+    let (rows, shape) = Describer::rows_and_shape(object, table, spec)?;
     Ok(ViewDescriptors {
         category: view.category.clone(),
         instance: view.instance.clone(),

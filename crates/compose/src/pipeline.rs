@@ -57,6 +57,9 @@ pub fn shape_block(values: &[f32; SHAPE_LEN]) -> [f32; SHAPE_LEN] {
     std::array::from_fn(|i| values[i] / SHAPE_SCALE[i])
 }
 
+/// A view's FPFH rows (flattened) and its shape above its table ([`Describer::rows_and_shape`]).
+pub type RowsAndShape = (Vec<f32>, [f32; SHAPE_LEN]);
+
 /// Why an object view has no code.
 #[derive(Debug, thiserror::Error)]
 pub enum DescribeError {
@@ -90,6 +93,17 @@ impl Describer {
             return Err(DescribeError::NoDescriptors(0));
         }
         Ok(d.valid_rows().flatten().copied().collect())
+    }
+
+    /// The valid FPFH rows of `object` ([`Describer::rows_of`]) and its shape above `table`:
+    /// what a training view keeps of an object, simulated, real or cut from a heap.
+    pub fn rows_and_shape(
+        object: &Cloud,
+        table: &TablePlane,
+        spec: &DescriptorSpec,
+    ) -> Result<RowsAndShape, DescribeError> {
+        let rows = Self::rows_of(object, spec)?;
+        Ok((rows, shape::describe_cloud(object, table)?))
     }
 
     /// How unlike the training views `code` is, as a multiple of the calibrated threshold

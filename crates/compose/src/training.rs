@@ -7,7 +7,7 @@ use std::sync::Arc;
 use gpsort_classify::{
     ClassMap, GpClassifier, GpOptions, Mat, Model, Par, SavedModel, Svm, SvmOptions,
 };
-use gpsort_features::shape::{self, Plane, SHAPE_LEN};
+use gpsort_features::shape::{Plane, SHAPE_LEN};
 use gpsort_features::{Codebook, Encoder, FpfhParams, KMeansParams};
 use gpsort_world::ObjectModel;
 use gpsort_world::capture::{CaptureSpec, capture};
@@ -102,9 +102,7 @@ pub fn describe_views(
                     return;
                 }
                 let table = Plane::new(v.table_plane.0, v.table_plane.1);
-                let described = Describer::rows_of(&v.cloud, spec)
-                    .and_then(|rows| Ok((rows, shape::describe_cloud(&v.cloud, &table)?)));
-                match described {
+                match Describer::rows_and_shape(&v.cloud, &table, spec) {
                     Ok((rows, shape)) => out.push(ViewDescriptors {
                         category: model.category.clone(),
                         instance: model.instance.clone(),
