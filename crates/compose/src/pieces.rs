@@ -314,12 +314,12 @@ impl ObjectCall {
     /// What it was called, in words, as the pictures label objects: "mug 0.93", "unknown (most
     /// like mug 0.61)", "fragment", "missed".
     pub fn in_words(&self) -> String {
+        let unknown = self.called == UNKNOWN;
         match (&self.most_like, self.probability) {
-            (Some(like), Some(p)) if self.called == UNKNOWN => {
+            (Some(like), Some(p)) if unknown => {
                 format!("{} (most like {like} {p:.2})", self.called)
             }
-            _ if self.called == UNKNOWN => self.called.clone(),
-            (_, Some(p)) => format!("{} {p:.2}", self.called),
+            (_, Some(p)) if !unknown => format!("{} {p:.2}", self.called),
             _ => self.called.clone(),
         }
     }
