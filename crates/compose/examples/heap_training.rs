@@ -49,15 +49,7 @@ fn main() -> Res<()> {
         let (heaps, count) = study::describe_heaps(&cfg, &set, &turntable.descriptors, &Quiet)?;
         let mut views = turntable.clone();
         views.train.extend(heaps);
-        let run = common::Run::train(
-            &cfg,
-            &set,
-            &views,
-            cfg.encoder,
-            cfg.codebook_k,
-            &format!("gpsort-heaps-{n}"),
-            &root,
-        )?;
+        let run = common::Run::of_study(&cfg, &set, &views, &format!("gpsort-heaps-{n}"), &root)?;
         println!(
             "heaps {n}: {} training views ({} of {} segments of {} scenes kept) | {}",
             views.train.len(),

@@ -64,12 +64,10 @@ fn main() -> Res<()> {
         common::print_study(&cfg, &set);
         let start = std::time::Instant::now();
         let views = study::describe(&cfg, &set, &Quiet)?;
-        let run = common::Run::train(
+        let run = common::Run::of_study(
             &cfg,
             &set,
             &views,
-            cfg.encoder,
-            cfg.codebook_k,
             &format!("gpsort-instances-{name}"),
             &root,
         )?;

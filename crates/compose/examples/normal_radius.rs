@@ -55,12 +55,10 @@ fn main() -> Res<()> {
     for r in radii {
         cfg.normal_radius = r;
         let views = study::describe(&cfg, &set, &Quiet)?;
-        let run = common::Run::train(
+        let run = common::Run::of_study(
             &cfg,
             &set,
             &views,
-            cfg.encoder,
-            cfg.codebook_k,
             &format!(
                 "gpsort-normal-radius-{}-fpfh-{}",
                 (r * 1000.0) as u32,

@@ -51,12 +51,10 @@ fn main() -> Res<()> {
         });
         let label = format!("{d}{}", if upside_down { "" } else { "side" });
         let views = study::describe(&cfg, &set, &Quiet)?;
-        let run = common::Run::train(
+        let run = common::Run::of_study(
             &cfg,
             &set,
             &views,
-            cfg.encoder,
-            cfg.codebook_k,
             &format!("gpsort-resting-{label}"),
             &root,
         )?;

@@ -83,7 +83,7 @@ pub fn demo_run(full: bool, name: &str, data: &Path) -> Res<(StudyConfig, Object
     let set = study::object_set(&cfg)?;
     print_study(&cfg, &set);
     let views = study::describe(&cfg, &set, &Quiet)?;
-    let run = Run::train(&cfg, &set, &views, cfg.encoder, cfg.codebook_k, name, data)?;
+    let run = Run::of_study(&cfg, &set, &views, name, data)?;
     Ok((cfg, set, run))
 }
 
@@ -111,6 +111,17 @@ impl Run {
         let trained = study::train(cfg, set, views, encoder, k, &Quiet)?;
         let real = save_and_recognise_real(&trained.bundle, name, data, cfg.seed)?;
         Ok(Run { trained, real })
+    }
+
+    /// [`Run::train`] with the study's own encoder and codebook size.
+    pub fn of_study(
+        cfg: &StudyConfig,
+        set: &ObjectSet,
+        views: &Views,
+        name: &str,
+        data: &Path,
+    ) -> Res<Run> {
+        Run::train(cfg, set, views, cfg.encoder, cfg.codebook_k, name, data)
     }
 
     /// The figures the experiments print for a variant: what may be chosen on (the GP's
