@@ -37,6 +37,9 @@ struct Tally {
     unknown: usize,
     out: usize,
     out_unknown: usize,
+    /// Novelty figures of the in-class and out-of-class objects, for the threshold-free AUROC.
+    novelty_in: Vec<f64>,
+    novelty_out: Vec<f64>,
 }
 
 impl Tally {
@@ -45,6 +48,7 @@ impl Tally {
         let unknown = *novelty > 1.0;
         if classes.iter().any(|c| c == truth) {
             self.in_class += 1;
+            self.novelty_in.push(*novelty);
             if unknown {
                 self.unknown += 1;
             } else if best.is_some_and(|b| classes[b] == truth) {
@@ -53,13 +57,35 @@ impl Tally {
         } else {
             self.out += 1;
             self.out_unknown += usize::from(unknown);
+            self.novelty_out.push(*novelty);
         }
+    }
+
+    /// The chance that an out-of-class object's novelty exceeds an in-class one's (ties half).
+    fn auroc(&self) -> f64 {
+        let pairs = (self.novelty_in.len() * self.novelty_out.len()) as f64;
+        let above: f64 = self
+            .novelty_out
+            .iter()
+            .flat_map(|o| self.novelty_in.iter().map(move |i| (o, i)))
+            .map(|(o, i)| match o.total_cmp(i) {
+                std::cmp::Ordering::Greater => 1.0,
+                std::cmp::Ordering::Equal => 0.5,
+                std::cmp::Ordering::Less => 0.0,
+            })
+            .sum();
+        above / pairs
     }
 
     fn line(&self) -> String {
         format!(
-            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}",
-            self.right, self.in_class, self.unknown, self.out_unknown, self.out
+            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}; novelty AUROC {:.3}",
+            self.right,
+            self.in_class,
+            self.unknown,
+            self.out_unknown,
+            self.out,
+            self.auroc()
         )
     }
 }

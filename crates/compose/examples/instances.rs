@@ -13,7 +13,7 @@
 //! many views.
 //!
 //! ```text
-//! cargo run --release -p gpsort-compose --example instances -- [--full] [--seed N] [COUNT[/YAW_STEP]…]
+//! cargo run --release -p gpsort-compose --example instances -- [--full] [--all] [--seed N] [COUNT[/YAW_STEP]…]
 //! ```
 
 use std::path::PathBuf;
@@ -28,12 +28,14 @@ type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let full = args.iter().any(|a| a == "--full");
+    // One unseen instance per category held out for the simulated test (not 30 %): the rest train.
+    let all = args.iter().any(|a| a == "--all");
     let mut seed = 2016u64;
     let mut runs: Vec<(usize, Option<f32>)> = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--full" => {}
+            "--full" | "--all" => {}
             "--seed" => seed = it.next().ok_or("--seed needs a value")?.parse()?,
             flag if flag.starts_with("--") => return Err(format!("unknown flag {flag}").into()),
             run => runs.push(match run.split_once('/') {
@@ -55,11 +57,15 @@ fn main() -> Res<()> {
     for (n, step) in runs {
         let mut cfg = StudyConfig::new(!full, seed, Some(root.join("meshes")));
         cfg.per_category = n;
+        if all {
+            cfg.unknown_fraction = 1e-6;
+        }
         if let Some(step) = step {
             cfg.yaw_step_deg = step;
         }
         let mode = if full { "full" } else { "quick" };
-        let name = format!("{n}-{}-{seed}-{mode}", cfg.yaw_step_deg);
+        let held = if all { "-all" } else { "" };
+        let name = format!("{n}-{}-{seed}-{mode}{held}", cfg.yaw_step_deg);
         let set = study::object_set(&cfg)?;
         common::print_study(&cfg, &set);
         let start = std::time::Instant::now();

@@ -20,6 +20,8 @@ use serde::Serialize;
 use gpsort_sort::Belief;
 use gpsort_sort::stats::{Interval, cluster_bootstrap};
 
+use crate::novelty_trade::{self, NoveltyTrade, ScoredView};
+
 /// The label of a view called unknown.
 pub const UNKNOWN: &str = "unknown";
 
@@ -154,6 +156,10 @@ pub struct Scorecard {
     pub out_of_class: Option<OutOfClassScore>,
     /// Per instance, in-class first, then by category and id.
     pub instances: Vec<InstanceScore>,
+    /// How far the novelty figure separates the out-of-class views from the in-class ones
+    /// and what moving its threshold would trade ([`novelty_trade`]; `None` without a
+    /// novelty figure or without views of both kinds).
+    pub novelty_trade: Option<NoveltyTrade>,
 }
 
 /// Per-instance tallies, in first-seen order.
@@ -284,7 +290,24 @@ pub fn score(
         per_class,
         out_of_class,
         instances,
+        novelty_trade: trade(views, resamples, level, stream(seed, "novelty trade", 0)),
     }
+}
+
+/// The novelty trade of `views`, when every view has a novelty figure.
+fn trade(views: &[ViewOutcome], resamples: usize, level: f64, seed: u64) -> Option<NoveltyTrade> {
+    let scored: Option<Vec<ScoredView>> = views
+        .iter()
+        .map(|v| {
+            Some(ScoredView {
+                instance: v.instance.clone(),
+                in_class: v.truth.is_some(),
+                novelty: v.novelty?,
+                top_right: v.top_right(),
+            })
+        })
+        .collect();
+    novelty_trade::trade(&scored?, resamples, level, seed)
 }
 
 #[cfg(test)]
@@ -411,6 +434,19 @@ mod tests {
         assert_eq!(s.instances[1].called, [("unknown".to_string(), 2)]);
         assert_eq!(s.instances[2].called, [("bowl".to_string(), 2)]);
         assert_eq!(s.instances[1].right, 0);
+        // At the threshold in use (factor 1) the trade's row is the card's own figures.
+        let t = s.novelty_trade.as_ref().unwrap();
+        assert_eq!((t.in_class_instances, t.out_of_class_instances), (1, 2));
+        let one = t.rows.iter().find(|r| r.factor == 1.0).unwrap();
+        assert!((one.in_class_right - s.in_class.accuracy.mean).abs() < 1e-12);
+        assert!((one.in_class_unknown - s.in_class.unknown_rate.mean).abs() < 1e-12);
+        assert!((one.out_of_class_unknown - o.called_unknown.mean).abs() < 1e-12);
+        // Without views of both kinds there is no trade.
+        assert!(
+            score(&v[..4], &classes(), 200, 0.95, 3)
+                .novelty_trade
+                .is_none()
+        );
     }
 
     #[test]

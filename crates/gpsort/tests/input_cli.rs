@@ -568,6 +568,39 @@ fn eval_segmentation_judges_each_labelled_object_by_its_category() {
             n("out_of_class", "wrong")
         )
     );
+    // The novelty AUROC over the described objects, each one sample: the share of
+    // (out-of-class, in-class) pairs where the out-of-class object is the more novel.
+    let (mut inn, mut out) = (Vec::new(), Vec::new());
+    for s in c["scenes"].as_array().unwrap() {
+        for o in s["objects"].as_array().unwrap() {
+            if let Some(nv) = o["novelty"].as_f64() {
+                let in_class = ["bottle", "milk_carton", "bowl", "mug", "juice_box"]
+                    .contains(&o["category"].as_str().unwrap());
+                if in_class { &mut inn } else { &mut out }.push(nv);
+            }
+        }
+    }
+    let pairs: f64 = out
+        .iter()
+        .flat_map(|o| inn.iter().map(move |i| (o, i)))
+        .map(|(o, i)| {
+            if o > i {
+                1.0
+            } else if o == i {
+                0.5
+            } else {
+                0.0
+            }
+        })
+        .sum();
+    let t = &c["novelty_trade"];
+    let auroc = t["auroc"]["mean"].as_f64().unwrap();
+    assert!(
+        (auroc - pairs / (inn.len() * out.len()) as f64).abs() < 1e-12,
+        "{t}"
+    );
+    assert_eq!(t["in_class_instances"], inn.len());
+    assert_eq!(t["out_of_class_instances"], out.len());
 
     // A scene the file does not list is named in a warning; a faulty file is refused with its
     // line.

@@ -148,6 +148,29 @@ fn leave_one_real_instance_out_learns_and_classifies_the_held_out_views() {
         let p = mug["probability"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&p) && p >= 1.0 / 5.0 - 1e-9, "{p}");
         assert!(r["skipped"].as_array().unwrap().is_empty(), "{out}");
+        // One instance of each kind: the novelty AUROC is whether the tin is the more novel,
+        // and the trade's row at the threshold in use repeats the card.
+        let trade = &r["novelty_trade"];
+        let (nt, nm) = (
+            tin["novelty"].as_f64().unwrap(),
+            mug["novelty"].as_f64().unwrap(),
+        );
+        let auroc = if nt > nm {
+            1.0
+        } else if nt < nm {
+            0.0
+        } else {
+            0.5
+        };
+        assert_eq!(trade["auroc"]["mean"].as_f64().unwrap(), auroc, "{trade}");
+        let one = trade["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|row| row["factor"] == 1.0)
+            .unwrap();
+        assert_eq!(one["out_of_class_unknown"].as_f64().unwrap(), unknown);
+        assert_eq!(one["in_class_right"], acc["mean"]);
     }
     // The table output names every held-out instance.
     let (ok, out, err) = run(gpsort()

@@ -107,6 +107,7 @@ fn comparison_table(
             "real: most probable class right, novelty ignored",
             "real: in-class called unknown",
             "real: out-of-class called unknown",
+            "real: novelty AUROC, out-of-class against in-class (any threshold)",
             "real: objects (in-class + out-of-class)",
         ],
     );
@@ -121,6 +122,9 @@ fn comparison_table(
             out.map_or("—".into(), |o| {
                 percent(&o.called_unknown).trim().to_string()
             }),
+            r.novelty_trade
+                .as_ref()
+                .map_or("—".into(), |t| t.auroc.to_string()),
             format!(
                 "{} + {}",
                 r.in_class.instances,
@@ -132,7 +136,10 @@ fn comparison_table(
     report.paragraph(&format!(
         "Simulated: the demo's test views (instances held out of training, each view taken \
          by a simulated sensor drawn for it: Kinect-, stereo- or ToF-like, 0.45–2 m away). \
-         Real: {}, one view per object. Bootstrap seed {seed}, {RESAMPLES} resamples.",
+         Real: {}, one view per object. The AUROC is the chance that an out-of-class \
+         object is more novel than an in-class one, instances weighing the same (the \
+         simulated held-out AUROC is in the novelty section). Bootstrap seed {seed}, \
+         {RESAMPLES} resamples.",
         objects.display()
     ));
     Ok(())

@@ -8,6 +8,7 @@ use gpsort_classify::SavedModel;
 use gpsort_cloud::Cloud;
 use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled::OUT_OF_CLASS;
+use gpsort_compose::novelty_trade::{self, NoveltyTrade, ScoredView};
 use gpsort_compose::pieces::{self, ObjectCall, Pieces, Recognition, TrueCategories};
 use gpsort_compose::pipeline::Pipeline;
 use gpsort_compose::real::{Recognised, recognise};
@@ -145,6 +146,11 @@ struct Classified {
     /// With categories: the labelled objects' calls, summed over the scenes.
     #[serde(skip_serializing_if = "Option::is_none")]
     recognition: Option<Recognition>,
+    /// With categories and a novelty figure: how far it separates the described out-of-class
+    /// objects from the in-class ones, and what moving its threshold would trade (each object
+    /// of each scene one sample).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    novelty_trade: Option<NoveltyTrade>,
 }
 
 /// Classifies each scene's segments with a model and counts its detections by kind
@@ -254,7 +260,29 @@ impl<'a> SceneClassifier<'a> {
         });
     }
 
-    fn finish(self) -> Classified {
+    /// The counts and calls so far; `seed` seeds the novelty trade's bootstrap.
+    fn finish(self, seed: u64) -> Classified {
+        let novelty_trade = self.judge.as_ref().and_then(|_| {
+            let scored: Vec<ScoredView> = self
+                .scenes
+                .iter()
+                .flat_map(|s| s.objects.iter().map(move |o| (s, o)))
+                .filter_map(|(s, o)| {
+                    Some(ScoredView {
+                        instance: format!("{} object {}", s.scene, o.object),
+                        in_class: self.classes.contains(&o.category),
+                        novelty: o.novelty?,
+                        top_right: o.most_like.as_ref() == Some(&o.category),
+                    })
+                })
+                .collect();
+            novelty_trade::trade(
+                &scored,
+                gpsort_sort::stats::DEFAULT_RESAMPLES,
+                gpsort_compose::real::LEVEL,
+                seed,
+            )
+        });
         Classified {
             model: self.model.to_owned(),
             classifier: self.which.to_string(),
@@ -263,6 +291,7 @@ impl<'a> SceneClassifier<'a> {
             with_a_class_per_scene: self.total.with_a_class_per_scene(),
             total: self.total,
             recognition: self.judge.map(|j| j.total),
+            novelty_trade,
         }
     }
 }
@@ -330,6 +359,12 @@ fn print_pieces(c: &Classified) {
     );
     if let Some(r) = &c.recognition {
         print_recognition_in_scenes(c, r);
+    }
+    if let Some(t) = &c.novelty_trade {
+        println!("\nthe described labelled objects, each one sample:");
+        for line in novelty_trade::lines(t) {
+            println!("  {line}");
+        }
     }
 }
 
@@ -411,7 +446,15 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
         predictions: &a.pred,
     };
     if !a.no_run {
-        eprintln!("gpsort eval: seed {}", params.ransac.seed);
+        eprintln!(
+            "gpsort eval: seed {} (segmentation{})",
+            params.ransac.seed,
+            if a.categories.is_some() {
+                "; the novelty AUROC's bootstrap"
+            } else {
+                ""
+            }
+        );
     }
     let mut classifier = match &a.model {
         Some(m) => Some(SceneClassifier::new(
@@ -436,7 +479,7 @@ fn segmentation(a: SegArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let names = methods.names();
     let summary = scored.summary(&names);
-    let classified = classifier.map(SceneClassifier::finish);
+    let classified = classifier.map(|c| c.finish(params.ransac.seed));
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -594,6 +637,12 @@ fn print_recognition(r: &Recognised) {
             i.views,
             called.join(", ")
         );
+    }
+    if let Some(t) = &c.novelty_trade {
+        println!();
+        for line in novelty_trade::lines(t) {
+            println!("{line}");
+        }
     }
     println!(
         "\nintervals: 95% percentile cluster bootstrap over instances, {} resamples, seed {}; {} files or views skipped",
