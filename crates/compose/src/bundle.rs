@@ -11,7 +11,9 @@
 //! ```
 //!
 //! Version 2 added `novelty.json` and the manifest's `split` (the simulated study that chose
-//! the training instances); version 1 bundles load with neither.
+//! the training instances); version 1 bundles load with neither. The split's `recipe` (how the
+//! training views were made: instances per class, turntable step, drops, heaps, distractors)
+//! is optional within version 2: bundles written before it load without it.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -86,7 +88,7 @@ struct Manifest {
 /// The simulated study a bundle's training instances came from: `experiment` and `sort`
 /// rebuild its split into seen and unseen instances from these, and refuse settings that
 /// would rebuild another (testing on instances the model was trained on).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudySplit {
     /// The study's seed.
     pub seed: u64,
@@ -96,6 +98,33 @@ pub struct StudySplit {
     pub meshes: Option<String>,
     /// The instance ids it trained on, sorted.
     pub known: Vec<String>,
+    /// How the training views were made beyond the split (`None` in bundles written before it
+    /// was recorded: the study's defaults of the time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recipe: Option<StudyRecipe>,
+}
+
+/// The settings of a study's training capture that do not change which instances train but do
+/// change the model: recorded so that a model says how it was made (a development example may
+/// change any of them; `gpsort demo` uses the study's defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StudyRecipe {
+    /// Procedural instances per category.
+    pub per_category: usize,
+    /// Share of each category's instances held out as unseen.
+    pub unknown_fraction: f32,
+    /// Camera elevations of the turntable capture, degrees.
+    pub elevations: Vec<f32>,
+    /// Turntable step of the upright training views, degrees.
+    pub yaw_step_deg: f32,
+    /// Resting-pose drops per instance (0: upright views only).
+    pub drops: usize,
+    /// Simulated heaps whose whole objects were added to the training views.
+    pub heap_scenes: usize,
+    /// Simulated distractor objects that calibrated "unknown".
+    pub distractors: usize,
+    /// Whether the sensor, distance, elevation and resolution were drawn per view.
+    pub sensor_variety: bool,
 }
 
 impl StudySplit {
@@ -506,6 +535,16 @@ mod tests {
                 quick: true,
                 meshes: Some("data/meshes".into()),
                 known: vec!["a".into(), "b".into()],
+                recipe: Some(StudyRecipe {
+                    per_category: 4,
+                    unknown_fraction: 0.3,
+                    elevations: vec![30.0],
+                    yaw_step_deg: 20.0,
+                    drops: 3,
+                    heap_scenes: 12,
+                    distractors: 10,
+                    sensor_variety: true,
+                }),
             }),
         }
     }
@@ -575,6 +614,24 @@ mod tests {
     }
 
     #[test]
+    fn a_split_written_before_the_recipe_was_recorded_loads_without_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let b = small_bundle();
+        b.save(dir.path()).unwrap();
+        let path = dir.path().join("bundle.json");
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(m["split"]["recipe"]["heap_scenes"], 12, "{m}");
+        m["split"].as_object_mut().unwrap().remove("recipe");
+        std::fs::write(&path, serde_json::to_string(&m).unwrap()).unwrap();
+        let old = Bundle::load(dir.path()).unwrap().split.unwrap();
+        assert!(old.recipe.is_none());
+        let mut want = b.split.unwrap();
+        want.recipe = None;
+        assert_eq!(old, want);
+    }
+
+    #[test]
     fn a_version_1_bundle_loads_without_novelty_or_split() {
         let dir = tempfile::tempdir().unwrap();
         small_bundle().save(dir.path()).unwrap();
@@ -630,6 +687,7 @@ mod tests {
             quick: false,
             meshes: Some("data/meshes".into()),
             known: vec!["proc/bowl/1".into(), "bowl/bowl_pr".into()],
+            recipe: None,
         };
         let known = ["bowl/bowl_pr".to_string(), "proc/bowl/1".to_string()];
         assert_eq!(

@@ -23,7 +23,7 @@ use gpsort_sort::{EpisodeConfig, Policy, PolicyKind};
 use gpsort_world::capture::{CaptureSpec, RestingViews, SensorVariety, Split, split_instances};
 use gpsort_world::{Arrangement, Category, Hand, ObjectModel, SceneSpec, World, procedural};
 
-use crate::bundle::{Bundle, Calibrations, StudySplit};
+use crate::bundle::{Bundle, Calibrations, StudyRecipe, StudySplit};
 use crate::calibrate::{self, PolicyCalibration, SceneView};
 use crate::heap_views;
 use crate::novelty::{self, NoveltyModel};
@@ -220,6 +220,20 @@ impl StudyConfig {
         CaptureSpec {
             yaw_step_deg: 60.0,
             ..self.capture()
+        }
+    }
+
+    /// What the bundle records of how its training views were made.
+    pub fn recipe(&self) -> StudyRecipe {
+        StudyRecipe {
+            per_category: self.per_category,
+            unknown_fraction: self.unknown_fraction,
+            elevations: self.elevations.clone(),
+            yaw_step_deg: self.yaw_step_deg,
+            drops: self.resting.as_ref().map_or(0, |r| r.drops),
+            heap_scenes: self.heap_scenes,
+            distractors: self.distractors,
+            sensor_variety: self.sensor_variety,
         }
     }
 
@@ -1182,6 +1196,7 @@ pub fn train(
             quick: cfg.quick,
             meshes: cfg.meshes_label(),
             known: known_ids,
+            recipe: Some(cfg.recipe()),
         }),
     };
     Ok(Trained {
