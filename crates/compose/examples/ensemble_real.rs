@@ -4,7 +4,8 @@
 //! segmenting with the default parameters) and every view of `data/real/objects`; the average
 //! of their class probabilities and of their novelty figures (multiples of each model's own
 //! threshold) makes the ensemble's call, by the rule of one model (above 1: unknown; else the
-//! most probable class). One line per model and one for the ensemble. The counts are simpler
+//! most probable class). One line per model and one for the ensemble, each with the novelty
+//! AUROC (out-of-class against in-class objects, any threshold). The counts are simpler
 //! than `gpsort eval`'s: an object's segment is the one holding most of its points even when
 //! it holds a neighbour too (eval counts a merged object as missed), an object some model
 //! leaves undescribed is left out (the line says how many), and real views are counted one by

@@ -10,7 +10,9 @@
 //! carton or a grocery box from sugar to family-size cereal), at the cost of more training
 //! views: the GP's fit grows as their cube. `COUNT/YAW_STEP` also sets the training
 //! turntable's step (degrees; the study's is 20°), so that more instances can be had for as
-//! many views.
+//! many views. `--all` holds one instance per class out as unseen instead of 30 %, so that
+//! nearly every instance (meshes included) trains, as a shipped model's would (its simulated
+//! unseen figure is then over five instances: too few to read).
 //!
 //! ```text
 //! cargo run --release -p gpsort-compose --example instances -- [--full] [--all] [--seed N] [COUNT[/YAW_STEP]…]
