@@ -154,6 +154,25 @@ pub struct NoveltyCalibration {
     /// The best AUROC (over methods and neighbours) for each shape weight tried.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub auroc_by_shape_weight: Vec<(f32, f64)>,
+    /// Where the threshold was moved to since, on a user's own labelled views (`gpsort
+    /// tune-unknown`); the figures above are those of the calibration before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tuned: Option<Tuning>,
+}
+
+/// A threshold moved on a user's own labelled in-class views (`gpsort tune-unknown`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tuning {
+    /// The labelled directory, as given.
+    pub dir: String,
+    /// The factor the threshold was multiplied by.
+    pub factor: f64,
+    /// The largest share of in-class views (mean over instances) left unknown that was asked.
+    pub max_unknown: f64,
+    /// In-class instances and views it was tuned on.
+    pub instances: usize,
+    /// Views.
+    pub views: usize,
 }
 
 /// Why a novelty model cannot be built or used.
@@ -516,6 +535,7 @@ pub fn choose_threshold(
             auroc_by_method: Vec::new(),
             auroc_by_k: Vec::new(),
             auroc_by_shape_weight: Vec::new(),
+            tuned: None,
         },
     ))
 }

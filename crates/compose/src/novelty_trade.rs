@@ -211,6 +211,31 @@ pub fn trade(
     })
 }
 
+/// The smallest factor of the threshold in use at which at most `max_unknown` of the in-class
+/// views are unknown (a view is unknown above the factor; the share is the mean over in-class
+/// instances of each one's share, as everywhere here). `None` without an in-class view or with
+/// a novelty that is not a number. The factor is one of the in-class views' novelties (the
+/// largest when `max_unknown` is 0: nothing unknown).
+pub fn factor_for(views: &[ScoredView], max_unknown: f64) -> Option<f64> {
+    if views.iter().any(|v| v.novelty.is_nan()) {
+        return None;
+    }
+    let (inn, _) = instances(views);
+    if inn.is_empty() {
+        return None;
+    }
+    let mut candidates: Vec<f64> = inn
+        .iter()
+        .flat_map(|g| g.views.iter().map(|v| v.novelty))
+        .collect();
+    candidates.sort_by(f64::total_cmp);
+    candidates.dedup();
+    // The share unknown falls as the factor rises: the first candidate within the budget.
+    candidates
+        .into_iter()
+        .find(|&f| instance_mean(&inn, |v| v.novelty > f) <= max_unknown)
+}
+
 /// The trade as text lines: the AUROC, then a row per factor.
 pub fn lines(t: &NoveltyTrade) -> Vec<String> {
     let mut out = vec![
@@ -313,6 +338,27 @@ mod tests {
         // (1 + 1 + 0.5 + 0) / 4.
         assert!((t.auroc.mean - 0.625).abs() < 1e-12);
         assert!(t.auroc.lo <= t.auroc.mean && t.auroc.mean <= t.auroc.hi);
+    }
+
+    #[test]
+    fn the_factor_for_a_budget_is_the_smallest_within_it() {
+        let views = [
+            view("a", true, 0.5, true),
+            view("a", true, 0.9, true),
+            view("b", true, 1.2, true),
+            view("c", true, 0.7, true),
+            // Out-of-class views do not count.
+            view("x", false, 0.1, false),
+        ];
+        // Shares unknown (means over a, b, c): above 0.5 → (1/2 + 1 + 1) / 3; above 0.7 →
+        // (1/2 + 1 + 0) / 3; above 0.9 → 1/3; above 1.2 → 0.
+        assert_eq!(factor_for(&views, 0.0), Some(1.2));
+        assert_eq!(factor_for(&views, 0.2), Some(1.2));
+        assert_eq!(factor_for(&views, 0.34), Some(0.9));
+        assert_eq!(factor_for(&views, 0.5), Some(0.7));
+        assert_eq!(factor_for(&views, 0.6), Some(0.7));
+        assert_eq!(factor_for(&views, 0.9), Some(0.5));
+        assert_eq!(factor_for(&views[4..], 0.1), None);
     }
 
     #[test]

@@ -1,11 +1,14 @@
-//! `gpsort learn` and `gpsort eval recognition` on the real labelled views of `data/real/objects`
-//! (copied into the repository, so these never skip): leave one real instance out, learn from
-//! the rest, classify the held-out views with the learnt model; and bad directory layouts,
+//! `gpsort learn`, `gpsort eval recognition` and `gpsort tune-unknown` on the real labelled
+//! views of `data/real/objects` (copied into the repository, so these never skip): leave one
+//! real instance out, learn from the rest, classify the held-out views with the learnt model;
+//! move a model's "unknown" threshold to a budget on those views; and bad directory layouts,
 //! whose errors must name the files.
 //!
 //! No recognition rate is asserted: a dozen real views say nothing about accuracy. What is
 //! asserted is that it runs end to end, that the model is one `eval recognition` loads, and
 //! that the report is consistent with itself.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 
@@ -254,4 +257,116 @@ fn learn_refuses_a_single_class_and_eval_an_empty_tree() {
         .arg(&empty));
     assert!(!ok);
     assert!(err.contains("no-model"), "names the missing model: {err}");
+}
+
+/// The in-class views' novelty figures and unknown calls of `eval recognition --json` with
+/// `model` on the real objects.
+fn in_class_novelty(model: &Path) -> (Vec<f64>, f64) {
+    let (ok, out, err) = run(gpsort()
+        .args(["eval", "recognition", "--json", "--model"])
+        .arg(model)
+        .arg(real_objects()));
+    assert!(ok, "{err}");
+    let r: Value = serde_json::from_str(&out).unwrap();
+    let novelty = r["views"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| !v["truth"].is_null())
+        .map(|v| v["novelty"].as_f64().unwrap())
+        .collect();
+    (
+        novelty,
+        r["in_class"]["unknown_rate"]["mean"].as_f64().unwrap(),
+    )
+}
+
+fn threshold(model: &Path) -> (f64, Value) {
+    let n: Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("novelty.json")).unwrap())
+            .unwrap();
+    (
+        n["threshold"].as_f64().unwrap(),
+        n["calibration"]["tuned"].clone(),
+    )
+}
+
+#[test]
+fn tune_unknown_moves_the_threshold_to_the_budget_on_the_users_views() {
+    let model = common::model();
+    let t = tempfile::tempdir().unwrap();
+    let (before, _) = in_class_novelty(model);
+    // One view per instance here, so a budget is a count of views: 0 leaves none unknown, and
+    // the smallest factor that does puts the most novel in-class view at the threshold.
+    let mut sorted = before.clone();
+    sorted.sort_by(f64::total_cmp);
+    for (budget, allowed) in [("0", 0usize), ("0.25", 3)] {
+        let tuned = t.path().join(format!("tuned-{budget}"));
+        let (ok, out, err) = run(gpsort()
+            .args(["tune-unknown", "--max-unknown", budget, "--model"])
+            .arg(model)
+            .arg("--out")
+            .arg(&tuned)
+            .arg(real_objects()));
+        assert!(ok, "{err}");
+        assert!(
+            out.contains("tuned on 12 views of 12 in-class instances"),
+            "{out}"
+        );
+        let (after, unknown) = in_class_novelty(&tuned);
+        let above = after.iter().filter(|&&n| n > 1.0).count();
+        assert!(above <= allowed, "{budget}: {above} unknown of {after:?}");
+        assert!(unknown <= budget.parse::<f64>().unwrap() + 1e-12);
+        // The smallest such factor: the view it was read off sits at the moved threshold.
+        let pivot = sorted[sorted.len() - 1 - allowed];
+        let (t0, _) = threshold(model);
+        let (t1, record) = threshold(&tuned);
+        let factor = record["factor"].as_f64().unwrap();
+        assert!(
+            (t1 / t0 - factor).abs() < 1e-9 * factor,
+            "{t0} {t1} {record}"
+        );
+        assert!((factor / pivot - 1.0).abs() < 1e-6, "{factor} vs {pivot}");
+        assert_eq!(record["views"], 12);
+        assert_eq!(
+            record["max_unknown"].as_f64().unwrap(),
+            budget.parse::<f64>().unwrap()
+        );
+        // Only the threshold moved: the scores keep their order, scaled by the factor.
+        for (b, a) in before.iter().zip(&after) {
+            assert!((b / factor - a).abs() < 1e-6 * b.max(1.0), "{b} {a}");
+        }
+    }
+    // Refused, naming what is wrong: the model's own directory, a budget out of range, a
+    // directory with no view of the model's classes.
+    let (ok, _, err) = run(gpsort()
+        .args(["tune-unknown", "--model"])
+        .arg(model)
+        .arg("--out")
+        .arg(model)
+        .arg(real_objects()));
+    assert!(
+        !ok && err.contains("write the tuned model elsewhere"),
+        "{err}"
+    );
+    let (ok, _, err) = run(gpsort()
+        .args(["tune-unknown", "--max-unknown", "1", "--model"])
+        .arg(model)
+        .arg("--out")
+        .arg(t.path().join("x"))
+        .arg(real_objects()));
+    assert!(!ok && err.contains("--max-unknown 1"), "{err}");
+    let others = t.path().join("others");
+    copy_tree(&real_objects().join("other"), &others.join("other"));
+    let (ok, _, err) = run(gpsort()
+        .args(["tune-unknown", "--model"])
+        .arg(model)
+        .arg("--out")
+        .arg(t.path().join("y"))
+        .arg(&others));
+    assert!(
+        !ok && err.contains("no view of the model's classes"),
+        "{err}"
+    );
+    assert!(!t.path().join("y").exists(), "nothing written");
 }

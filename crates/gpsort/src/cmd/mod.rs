@@ -25,6 +25,7 @@ pub mod sort;
 pub mod sort_live;
 pub mod teach;
 pub mod train;
+pub mod tune;
 
 use gpsort_compose::bundle::Which;
 use gpsort_compose::progress::{Progress, Stage};
