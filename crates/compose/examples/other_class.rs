@@ -4,28 +4,212 @@
 //! unseen-instance figures and, beside them for information, what it calls each real view of
 //! `data/real/objects`.
 //!
+//! With `--model MODEL` (a model of the same study: `--seed`, default 2016, full) the six-class GP
+//! is trained on that model's codes, and the real objects — the views of `data/real/objects`
+//! and, given `SCENE_DIR CATEGORIES`, every labelled object of those scenes (the segment holding
+//! most of it) — are also judged by the model's own rule (novelty above 1: unknown, else the
+//! five-class GP's class) and by the two together (unknown when either says so), with the
+//! simulated unseen instances' views called unknown by each rule beside them. `--heldout` first
+//! cross-validates the "other" class on the novelty calibration's folds (training instances by
+//! instance, distractors by kind): what may be chosen on.
+//!
 //! ```text
-//! cargo run --release -p gpsort-compose --example other_class
+//! cargo run --release -p gpsort-compose --example other_class -- [--quick] [--seed N] [--heldout] [--model MODEL [SCENE_DIR CATEGORIES]]
 //! ```
 
 use std::path::PathBuf;
 
-use gpsort_classify::ClassMap;
+mod common;
+
+use gpsort_classify::{ClassMap, SavedModel};
+use gpsort_compose::bundle::Bundle;
 use gpsort_compose::labelled;
-use gpsort_compose::pipeline::{Describer, ViewClassifier};
+use gpsort_compose::pieces::TrueCategories;
+use gpsort_compose::pipeline::{Describer, ViewClassifier, describe_scene};
 use gpsort_compose::progress::Quiet;
-use gpsort_compose::study::{self, StudyConfig};
+use gpsort_compose::study::{self, MIN_OBJECT_POINTS, StudyConfig};
 use gpsort_compose::training;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
+/// Counts of one rule's calls on a set of objects.
+#[derive(Default)]
+struct Tally {
+    in_class: usize,
+    right: usize,
+    unknown: usize,
+    out: usize,
+    out_unknown: usize,
+}
+
+impl Tally {
+    fn add(&mut self, in_class: bool, unknown: bool, right: bool) {
+        if in_class {
+            self.in_class += 1;
+            self.unknown += usize::from(unknown);
+            self.right += usize::from(!unknown && right);
+        } else {
+            self.out += 1;
+            self.out_unknown += usize::from(unknown);
+        }
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}",
+            self.right, self.in_class, self.unknown, self.out_unknown, self.out
+        )
+    }
+}
+
+/// The three rules' tallies: the model's own (novelty), the "other" class's, either.
+#[derive(Default)]
+struct Rules([Tally; 3]);
+
+const RULES: [&str; 3] = [
+    "novelty above 1 (the model's)",
+    "'other' most probable",
+    "either",
+];
+
+/// One object's calls: (novelty above 1, "other" most probable, the five-class GP right).
+type Calls = (bool, bool, bool);
+
+impl Rules {
+    fn add(&mut self, in_class: bool, (novel, other, right): Calls) {
+        for (t, unknown) in self.0.iter_mut().zip([novel, other, novel || other]) {
+            t.add(in_class, unknown, right);
+        }
+    }
+
+    fn print(&self, set: &str) {
+        for (rule, t) in RULES.iter().zip(&self.0) {
+            println!("{set}, {rule}: {}", t.line());
+        }
+    }
+}
+
+/// The calls on `code` of an object of `category`: the model's novelty, the six-class GP,
+/// the model's five-class GP.
+fn calls(
+    describer: &Describer,
+    five: &SavedModel,
+    six: &SavedModel,
+    names: &[String],
+    category: &str,
+    code: &[f32],
+) -> Res<Calls> {
+    let novel = describer.novelty(code)?.is_some_and(|n| n > 1.0);
+    let other = six.classify(code)?.best().0 == names.len() - 1;
+    let right = names[five.classify(code)?.best().0] == category;
+    Ok((novel, other, right))
+}
+
+/// The "other" class held out as "unknown" is calibrated: the novelty calibration's folds
+/// (training instances by instance, distractors by kind), a six-class GP per fold trained on
+/// the other folds' views (turntable and heap views, distractors), scoring the fold's
+/// turntable views and distractor views. Prints how many of each are called "other".
+fn heldout_other(
+    cfg: &StudyConfig,
+    views: &study::Views,
+    x: &gpsort_classify::Mat<f64>,
+    y: &[usize],
+    names: &ClassMap,
+) -> Res<()> {
+    let other = names.names.len() - 1;
+    let n_train = views.train.len();
+    let turntable = study::turntable_len(&views.train)?;
+    let folds = gpsort_compose::calibrate::instance_folds(&views.train, study::CALIBRATION_FOLDS);
+    let kinds = study::distractor_folds(&views.distractors);
+    let fold_of = |i: usize| {
+        if i < n_train {
+            folds[i]
+        } else {
+            kinds[i - n_train]
+        }
+    };
+    let (mut in_other, mut in_n, mut d_other, mut d_n) = (0, 0, 0, 0);
+    let mut by_kind: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    for f in 0..study::CALIBRATION_FOLDS {
+        let keep: Vec<usize> = (0..y.len()).filter(|&i| fold_of(i) != f).collect();
+        let xf = gpsort_classify::Mat::from_fn(keep.len(), x.ncols(), |r, c| x[(keep[r], c)]);
+        let yf: Vec<usize> = keep.iter().map(|&i| y[i]).collect();
+        let gp = training::fit_gp(&xf, &yf, names, &cfg.gp_options())?;
+        for i in (0..y.len()).filter(|&i| fold_of(i) == f && (i < turntable || i >= n_train)) {
+            let row: Vec<f32> = (0..x.ncols()).map(|j| x[(i, j)] as f32).collect();
+            let called_other = gp.classify(&row)?.best().0 == other;
+            if i < n_train {
+                in_n += 1;
+                in_other += usize::from(called_other);
+            } else {
+                d_n += 1;
+                d_other += usize::from(called_other);
+                let kind = gpsort_world::distractors::Kind::of_instance(
+                    &views.distractors[i - n_train].instance,
+                )
+                .map_or("?", |k| k.name());
+                let e = by_kind.entry(kind.to_string()).or_default();
+                e.0 += usize::from(called_other);
+                e.1 += 1;
+            }
+        }
+        println!("held-out fold {f}: {} training views", keep.len());
+    }
+    println!(
+        "held out (instances by instance, distractors by kind): in-class views called other \
+         {in_other}/{in_n}, distractor views called other {d_other}/{d_n}"
+    );
+    let kinds: Vec<String> = by_kind
+        .iter()
+        .map(|(k, (o, n))| format!("{k} {o}/{n}"))
+        .collect();
+    println!("  by kind: {}", kinds.join(", "));
+    Ok(())
+}
+
 fn main() -> Res<()> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data");
-    let quick = std::env::args().any(|a| a == "--quick");
-    let cfg = StudyConfig::new(quick, 2016, Some(root.join("meshes")));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let heldout = args.iter().any(|a| a == "--heldout");
+    let mut rest = args.iter().filter(|a| *a != "--quick" && *a != "--heldout");
+    let mut model = None;
+    let mut seed = 2016u64;
+    let mut scenes = Vec::new();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--model" => model = Some(rest.next().ok_or("--model needs a directory")?.clone()),
+            "--seed" => seed = rest.next().ok_or("--seed needs a value")?.parse()?,
+            other => scenes.push(other.to_string()),
+        }
+    }
+    if !(scenes.is_empty() || (scenes.len() == 2 && model.is_some())) {
+        return Err(
+            "usage: other_class [--quick] [--seed N] [--model MODEL [SCENE_DIR CATEGORIES]]".into(),
+        );
+    }
+    let cfg = StudyConfig::new(quick, seed, Some(root.join("meshes")));
+    if let Some(b) = &model {
+        let b = Bundle::load(&PathBuf::from(b))?;
+        if b.split
+            .as_ref()
+            .is_some_and(|s| s.seed != seed || s.quick != quick)
+        {
+            return Err("the model is of another study: give its --seed (and --quick)".into());
+        }
+    }
     let set = study::object_set(&cfg)?;
     let views = study::describe(&cfg, &set, &Quiet)?;
-    let codebook = cfg.learn_codebook(&views.train, cfg.codebook_k)?;
+    let bundle = model.map(|m| Bundle::load(&PathBuf::from(m))).transpose()?;
+    let describer = match &bundle {
+        Some(b) => b.describer(),
+        None => Describer {
+            spec: views.descriptors.clone(),
+            codebook: cfg.learn_codebook(&views.train, cfg.codebook_k)?,
+            encoder: cfg.encoder,
+            novelty: None,
+        },
+    };
     let mut names = study::classes().names;
     names.push("other".into());
     let names = ClassMap { names };
@@ -36,8 +220,11 @@ fn main() -> Res<()> {
         .chain(&views.distractors)
         .cloned()
         .collect();
-    let x = training::codes(&train, &codebook, cfg.encoder, cfg.shape)?;
+    let x = training::codes(&train, &describer.codebook, cfg.encoder, cfg.shape)?;
     let y = training::labels(&train, &names)?;
+    if heldout {
+        heldout_other(&cfg, &views, &x, &y, &names)?;
+    }
     let t = std::time::Instant::now();
     let gp = training::fit_gp(&x, &y, &names, &cfg.gp_options())?;
     println!(
@@ -46,21 +233,29 @@ fn main() -> Res<()> {
         views.distractors.len(),
         t.elapsed().as_secs_f64()
     );
-    let describer = Describer {
-        spec: views.descriptors.clone(),
-        codebook,
-        encoder: cfg.encoder,
-        novelty: None,
-    };
     // Simulated unseen instances of the five classes.
     let xte = training::codes(&views.test, &describer.codebook, cfg.encoder, cfg.shape)?;
     let yte = training::labels(&views.test, &names)?;
     let (mut right, mut called_other) = (0, 0);
+    let mut sim = Rules::default();
     for (i, &truth) in yte.iter().enumerate() {
         let row: Vec<f32> = (0..xte.ncols()).map(|j| xte[(i, j)] as f32).collect();
         let (best, _) = gp.classify(&row)?.best();
         right += usize::from(best == truth);
         called_other += usize::from(best == other);
+        if let Some(b) = &bundle {
+            sim.add(
+                true,
+                calls(
+                    &describer,
+                    &b.gp,
+                    &gp,
+                    &names.names,
+                    &names.names[truth],
+                    &row,
+                )?,
+            );
+        }
     }
     println!(
         "simulated unseen instances: {right}/{} right, {called_other} called other",
@@ -69,6 +264,7 @@ fn main() -> Res<()> {
     // The real views.
     let listing = labelled::list(&root.join("real/objects"))?;
     let (mut inc, mut inc_right, mut inc_other, mut out, mut out_other) = (0, 0, 0, 0, 0);
+    let mut real = Rules::default();
     for v in &listing.views {
         let o = labelled::load(v)?;
         let code = describer.code_on(&o.cloud, Some(&o.table))?;
@@ -86,10 +282,50 @@ fn main() -> Res<()> {
             inc_right += usize::from(names.names[best] == v.category);
             inc_other += usize::from(best == other);
         }
+        if let Some(m) = &bundle {
+            let c = calls(&describer, &m.gp, &gp, &names.names, &v.category, &code)?;
+            real.add(v.category != "other", c);
+        }
     }
     println!(
         "real: in-class right {inc_right}/{inc}, in-class called other {inc_other}/{inc}, \
          out-of-class called other {out_other}/{out}"
     );
+    let Some(model) = &bundle else {
+        return Ok(());
+    };
+    sim.print("simulated unseen instances (all in-class)");
+    real.print("data/real");
+    if let [dir, categories] = scenes.as_slice() {
+        let cats = TrueCategories::read(&PathBuf::from(categories))?;
+        let mut files: Vec<String> = std::fs::read_dir(dir)?
+            .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
+            .collect();
+        files.sort();
+        let mut mosd = Rules::default();
+        for scene in &files {
+            let Some(truths) = cats.of_scene(scene) else {
+                continue;
+            };
+            let mut cloud = gpsort_cloud::io::read(&PathBuf::from(dir).join(scene))?;
+            let truth = cloud.labels().map(<[u32]>::to_vec).ok_or("no labels")?;
+            cloud.clear_labels();
+            let (_, objs) = describe_scene(
+                &cloud,
+                &gpsort_segment::Params::default(),
+                &describer,
+                MIN_OBJECT_POINTS,
+            )?;
+            for (&object, category) in truths {
+                let held = common::segment_holding(&objs, &truth, object);
+                let Some(code) = held.and_then(|o| o.code.as_ref()) else {
+                    continue;
+                };
+                let c = calls(&describer, &model.gp, &gp, &names.names, category, code)?;
+                mosd.add(category != "other", c);
+            }
+        }
+        mosd.print("mOSD");
+    }
     Ok(())
 }
