@@ -115,6 +115,7 @@ fn heldout_other(
     x: &gpsort_classify::Mat<f64>,
     y: &[usize],
     names: &ClassMap,
+    model: Option<&Bundle>,
 ) -> Res<()> {
     let other = names.names.len() - 1;
     let n_train = views.train.len();
@@ -130,6 +131,9 @@ fn heldout_other(
     };
     let (mut in_other, mut in_n, mut d_other, mut d_n) = (0, 0, 0, 0);
     let mut by_kind: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    // Per turntable view and per distractor view: called "other" by the GP that never saw it.
+    let mut other_in = vec![false; turntable];
+    let mut other_d = vec![false; views.distractors.len()];
     for f in 0..study::CALIBRATION_FOLDS {
         let keep: Vec<usize> = (0..y.len()).filter(|&i| fold_of(i) != f).collect();
         let xf = gpsort_classify::Mat::from_fn(keep.len(), x.ncols(), |r, c| x[(keep[r], c)]);
@@ -141,7 +145,9 @@ fn heldout_other(
             if i < n_train {
                 in_n += 1;
                 in_other += usize::from(called_other);
+                other_in[i] = called_other;
             } else {
+                other_d[i - n_train] = called_other;
                 d_n += 1;
                 d_other += usize::from(called_other);
                 let kind = gpsort_world::distractors::Kind::of_instance(
@@ -164,6 +170,86 @@ fn heldout_other(
         .map(|(k, (o, n))| format!("{k} {o}/{n}"))
         .collect();
     println!("  by kind: {}", kinds.join(", "));
+    if let Some(nm) = model.and_then(|b| b.novelty.as_deref()) {
+        union_heldout(
+            nm,
+            x,
+            turntable,
+            n_train,
+            &folds,
+            &kinds_of(views),
+            &other_in,
+            &other_d,
+        )?;
+    }
+    Ok(())
+}
+
+fn kinds_of(views: &study::Views) -> Vec<usize> {
+    study::distractor_folds(&views.distractors)
+}
+
+/// The model's novelty figure held out on the same folds (its own method, neighbours and shape
+/// weight), alone at the calibration's in-class budget and joined with the held-out "other"
+/// calls: for the union, the novelty threshold is chosen again so that the union calls at most
+/// the same share of in-class views unknown, and the distractor views it catches are counted.
+#[allow(clippy::too_many_arguments)]
+fn union_heldout(
+    nm: &gpsort_compose::novelty::NoveltyModel,
+    x: &gpsort_classify::Mat<f64>,
+    turntable: usize,
+    n_train: usize,
+    folds: &[usize],
+    kinds: &[usize],
+    other_in: &[bool],
+    other_d: &[bool],
+) -> Res<()> {
+    use gpsort_compose::novelty::{MAX_FALSE_UNKNOWN, choose_threshold, held_out_scores};
+    let row = |i: usize| -> Vec<f32> {
+        let r: Vec<f32> = (0..x.ncols()).map(|j| x[(i, j)] as f32).collect();
+        nm.as_stored(&r).into_owned()
+    };
+    let codes: Vec<Vec<f32>> = (0..turntable).map(row).collect();
+    let dcodes: Vec<Vec<f32>> = (n_train..x.nrows()).map(row).collect();
+    let held = held_out_scores(nm.method, &codes, &folds[..turntable], &dcodes, kinds, nm.k)?;
+    let (t, cal) = choose_threshold(&held, MAX_FALSE_UNKNOWN)?;
+    println!(
+        "held out, novelty alone (threshold {t:.3}): in-class unknown {}/{}, distractors {}/{}",
+        cal.in_class_unknown, cal.in_class, cal.distractors_unknown, cal.distractors
+    );
+    // The union: the largest share of distractors caught at an in-class share within budget.
+    let mut candidates: Vec<f64> = held.in_class.clone();
+    candidates.push(f64::INFINITY);
+    candidates.sort_by(f64::total_cmp);
+    let count = |scores: &[f64], other: &[bool], t: f64| {
+        scores
+            .iter()
+            .zip(other)
+            .filter(|&(&s, &o)| o || s > t)
+            .count()
+    };
+    let n_in = held.in_class.len() as f64;
+    let best = candidates
+        .iter()
+        .map(|&t| {
+            (
+                t,
+                count(&held.in_class, other_in, t),
+                count(&held.distractors, other_d, t),
+            )
+        })
+        .filter(|&(_, i, _)| i as f64 <= MAX_FALSE_UNKNOWN * n_in)
+        .max_by_key(|&(_, _, d)| d);
+    match best {
+        Some((t, i, d)) => println!(
+            "held out, novelty or 'other' (novelty threshold {t:.3}): in-class unknown {i}/{}, distractors {d}/{}",
+            held.in_class.len(),
+            held.distractors.len()
+        ),
+        None => println!(
+            "held out, novelty or 'other': no threshold keeps the in-class views within the budget"
+        ),
+    }
     Ok(())
 }
 
@@ -223,7 +309,7 @@ fn main() -> Res<()> {
     let x = training::codes(&train, &describer.codebook, cfg.encoder, cfg.shape)?;
     let y = training::labels(&train, &names)?;
     if heldout {
-        heldout_other(&cfg, &views, &x, &y, &names)?;
+        heldout_other(&cfg, &views, &x, &y, &names, bundle.as_ref())?;
     }
     let t = std::time::Instant::now();
     let gp = training::fit_gp(&x, &y, &names, &cfg.gp_options())?;
