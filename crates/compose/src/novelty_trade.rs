@@ -24,7 +24,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use gpsort_sort::stats::Interval;
+use gpsort_sort::stats::{Interval, percentile_interval};
 
 /// The threshold factors a trade reports.
 pub const FACTORS: [f64; 8] = [0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.5, 2.0];
@@ -150,23 +150,14 @@ fn auroc_interval(
         };
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut draws: Vec<f64> = (0..resamples)
+    let draws: Vec<f64> = (0..resamples)
         .map(|_| {
             let rows: Vec<usize> = (0..ni).map(|_| rng.random_range(0..ni)).collect();
             let cols: Vec<usize> = (0..no).map(|_| rng.random_range(0..no)).collect();
             mean_over(&share, &rows, &cols)
         })
         .collect();
-    draws.sort_by(f64::total_cmp);
-    let alpha = (1.0 - level) / 2.0;
-    // Nearest rank, as `gpsort_sort::stats::cluster_bootstrap_ratio` takes its quantiles.
-    let at = |q: f64| draws[((q * resamples as f64).ceil() as usize).clamp(1, resamples) - 1];
-    Interval {
-        mean,
-        lo: at(alpha).min(mean),
-        hi: at(1.0 - alpha).max(mean),
-        n: ni + no,
-    }
+    percentile_interval(draws, mean, level, ni + no)
 }
 
 /// The mean over `groups` of each instance's share of views for which `count` holds.
@@ -209,6 +200,14 @@ pub fn trade(
         auroc: auroc_interval(&inn, &out, resamples, level, seed),
         rows,
     })
+}
+
+/// The mean over instances of each one's share of views more novel than `factor`, for the
+/// in-class views or for the out-of-class ones; `None` when there is no view of that kind.
+pub fn unknown_share(views: &[ScoredView], in_class: bool, factor: f64) -> Option<f64> {
+    let (inn, out) = instances(views);
+    let groups = if in_class { inn } else { out };
+    (!groups.is_empty()).then(|| instance_mean(&groups, |v| v.novelty > factor))
 }
 
 /// The smallest factor of the threshold in use at which at most `max_unknown` of the in-class
@@ -359,6 +358,9 @@ mod tests {
         assert_eq!(factor_for(&views, 0.6), Some(0.7));
         assert_eq!(factor_for(&views, 0.9), Some(0.5));
         assert_eq!(factor_for(&views[4..], 0.1), None);
+        assert_eq!(unknown_share(&views, true, 0.7), Some(0.5));
+        assert_eq!(unknown_share(&views, false, 0.05), Some(1.0));
+        assert_eq!(unknown_share(&views[..4], false, 1.0), None);
     }
 
     #[test]

@@ -78,6 +78,16 @@ impl ViewOutcome {
         Some(self.top) == self.truth
     }
 
+    /// The view as the novelty trade scores it; `None` without a novelty figure.
+    pub fn scored(&self) -> Option<ScoredView> {
+        Some(ScoredView {
+            instance: self.instance.clone(),
+            in_class: self.truth.is_some(),
+            novelty: self.novelty?,
+            top_right: self.top_right(),
+        })
+    }
+
     /// What the view was called: a class name or [`UNKNOWN`].
     pub fn called<'a>(&self, classes: &'a [String]) -> &'a str {
         if self.unknown {
@@ -296,17 +306,7 @@ pub fn score(
 
 /// The novelty trade of `views`, when every view has a novelty figure.
 fn trade(views: &[ViewOutcome], resamples: usize, level: f64, seed: u64) -> Option<NoveltyTrade> {
-    let scored: Option<Vec<ScoredView>> = views
-        .iter()
-        .map(|v| {
-            Some(ScoredView {
-                instance: v.instance.clone(),
-                in_class: v.truth.is_some(),
-                novelty: v.novelty?,
-                top_right: v.top_right(),
-            })
-        })
-        .collect();
+    let scored: Option<Vec<ScoredView>> = views.iter().map(ViewOutcome::scored).collect();
     novelty_trade::trade(&scored?, resamples, level, seed)
 }
 

@@ -151,7 +151,7 @@ pub fn cluster_bootstrap_ratio(
         };
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut means: Vec<f64> = (0..resamples)
+    let means: Vec<f64> = (0..resamples)
         .map(|_| {
             let (a, b) = (0..n).fold((0.0, 0.0), |(a, b), _| {
                 let i = rng.random_range(0..n);
@@ -161,10 +161,25 @@ pub fn cluster_bootstrap_ratio(
             if b > 0.0 { a / b } else { mean }
         })
         .collect();
-    means.sort_by(f64::total_cmp);
+    percentile_interval(means, mean, level, n)
+}
+
+/// The percentile interval at `level` of bootstrap `draws` around the estimate `mean` (from
+/// `n` samples): the order statistics bracketing the α and 1 − α quantiles (nearest rank),
+/// widened to hold the estimate. No draw gives the zero-width interval at the estimate.
+pub fn percentile_interval(mut draws: Vec<f64>, mean: f64, level: f64, n: usize) -> Interval {
+    let resamples = draws.len();
+    if resamples == 0 {
+        return Interval {
+            mean,
+            lo: mean,
+            hi: mean,
+            n,
+        };
+    }
+    draws.sort_by(f64::total_cmp);
     let alpha = (1.0 - level) / 2.0;
-    // The order statistics bracketing the α and 1 − α quantiles (nearest rank).
-    let at = |q: f64| means[((q * resamples as f64).ceil() as usize).clamp(1, resamples) - 1];
+    let at = |q: f64| draws[((q * resamples as f64).ceil() as usize).clamp(1, resamples) - 1];
     Interval {
         mean,
         lo: at(alpha).min(mean),

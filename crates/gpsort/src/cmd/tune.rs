@@ -52,39 +52,6 @@ fn same_dir(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// The views' scores for the trade (every outcome has a novelty: the model has one).
-fn scored(views: &[ViewOutcome]) -> Vec<ScoredView> {
-    views
-        .iter()
-        .filter_map(|v| {
-            Some(ScoredView {
-                instance: v.instance.clone(),
-                in_class: v.truth.is_some(),
-                novelty: v.novelty?,
-                top_right: v.top_right(),
-            })
-        })
-        .collect()
-}
-
-/// The mean over instances of each one's share of views above `factor`, for the in-class or
-/// the out-of-class views; `None` when there are none of that kind.
-fn unknown_share(views: &[ScoredView], in_class: bool, factor: f64) -> Option<f64> {
-    let mut by: Vec<(&str, usize, usize)> = Vec::new();
-    for v in views.iter().filter(|v| v.in_class == in_class) {
-        let above = usize::from(v.novelty > factor);
-        match by.iter_mut().find(|(i, _, _)| *i == v.instance) {
-            Some(e) => {
-                e.1 += above;
-                e.2 += 1;
-            }
-            None => by.push((&v.instance, above, 1)),
-        }
-    }
-    (!by.is_empty())
-        .then(|| by.iter().map(|&(_, a, n)| a as f64 / n as f64).sum::<f64>() / by.len() as f64)
-}
-
 /// Run `gpsort tune-unknown`.
 pub fn run(a: Args) -> Result<()> {
     if !(0.0..1.0).contains(&a.max_unknown) {
@@ -112,7 +79,7 @@ pub fn run(a: Args) -> Result<()> {
     for p in &r.problems {
         tracing::warn!("{p}");
     }
-    let views = scored(&r.views);
+    let views: Vec<ScoredView> = r.views.iter().filter_map(ViewOutcome::scored).collect();
     let in_class: Vec<&ScoredView> = views.iter().filter(|v| v.in_class).collect();
     if in_class.is_empty() {
         bail!(
@@ -156,10 +123,10 @@ pub fn run(a: Args) -> Result<()> {
     );
     println!(
         "  in-class unknown there: {} → {}; out-of-class unknown there: {} → {}",
-        pct(unknown_share(&views, true, 1.0)),
-        pct(unknown_share(&views, true, factor)),
-        pct(unknown_share(&views, false, 1.0)),
-        pct(unknown_share(&views, false, factor)),
+        pct(novelty_trade::unknown_share(&views, true, 1.0)),
+        pct(novelty_trade::unknown_share(&views, true, factor)),
+        pct(novelty_trade::unknown_share(&views, false, 1.0)),
+        pct(novelty_trade::unknown_share(&views, false, factor)),
     );
     println!(
         "  (on the views the threshold was chosen on: measure {} on other captures before quoting it)",
