@@ -165,7 +165,8 @@ pub struct NoveltyCalibration {
 pub struct Tuning {
     /// The labelled directory, as given.
     pub dir: String,
-    /// The factor the threshold was multiplied by.
+    /// The factor the calibrated threshold has been multiplied by (over every tuning since
+    /// the calibration; the last one's directory and budget are the ones recorded).
     pub factor: f64,
     /// The largest share of in-class views (mean over instances) left unknown that was asked.
     pub max_unknown: f64,

@@ -337,6 +337,24 @@ fn tune_unknown_moves_the_threshold_to_the_budget_on_the_users_views() {
             assert!((b / factor - a).abs() < 1e-6 * b.max(1.0), "{b} {a}");
         }
     }
+    // Tuning a tuned model again records the factor since the calibration, all tunings.
+    let once = t.path().join("tuned-0");
+    let twice = t.path().join("twice");
+    let (ok, _, err) = run(gpsort()
+        .args(["tune-unknown", "--max-unknown", "0.25", "--model"])
+        .arg(&once)
+        .arg("--out")
+        .arg(&twice)
+        .arg(real_objects()));
+    assert!(ok, "{err}");
+    let (t0, _) = threshold(model);
+    let (t2, record) = threshold(&twice);
+    let total = record["factor"].as_f64().unwrap();
+    assert!((t2 / t0 - total).abs() < 1e-9 * total, "{t0} {t2} {record}");
+    // And lands where one tuning to the second budget does (the factors compose).
+    let (_, direct) = threshold(&t.path().join("tuned-0.25"));
+    let direct = direct["factor"].as_f64().unwrap();
+    assert!((total / direct - 1.0).abs() < 1e-6, "{total} vs {direct}");
     // Refused, naming what is wrong: the model's own directory, a budget out of range, a
     // directory with no view of the model's classes.
     let (ok, _, err) = run(gpsort()

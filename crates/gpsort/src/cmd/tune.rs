@@ -102,11 +102,13 @@ pub fn run(a: Args) -> Result<()> {
     let mut instances: Vec<&str> = in_class.iter().map(|v| v.instance.as_str()).collect();
     instances.sort_unstable();
     instances.dedup();
+    // A model tuned before keeps one record: the factor since the calibration, all tunings.
+    let before = novelty.calibration.tuned.as_ref().map_or(1.0, |t| t.factor);
     let mut tuned = bundle.with_unknown_above(factor)?;
     if let Some(n) = tuned.novelty.as_mut() {
         std::sync::Arc::make_mut(n).calibration.tuned = Some(Tuning {
             dir: a.dir.display().to_string(),
-            factor,
+            factor: before * factor,
             max_unknown: a.max_unknown,
             instances: instances.len(),
             views: in_class.len(),
