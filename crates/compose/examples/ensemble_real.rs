@@ -30,65 +30,15 @@ type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 /// One model's call on one object: class probabilities and novelty.
 type Call = (Vec<f64>, f64);
 
-/// Tallies of calls against the truth.
-#[derive(Default)]
-struct Tally {
-    in_class: usize,
-    right: usize,
-    unknown: usize,
-    out: usize,
-    out_unknown: usize,
-    /// Novelty figures of the in-class and out-of-class objects, for the threshold-free AUROC.
-    novelty_in: Vec<f64>,
-    novelty_out: Vec<f64>,
-}
-
-impl Tally {
-    fn add(&mut self, truth: &str, classes: &[String], (proba, novelty): &Call) {
-        let best = (0..proba.len()).max_by(|&a, &b| proba[a].total_cmp(&proba[b]));
-        let unknown = *novelty > 1.0;
-        if classes.iter().any(|c| c == truth) {
-            self.in_class += 1;
-            self.novelty_in.push(*novelty);
-            if unknown {
-                self.unknown += 1;
-            } else if best.is_some_and(|b| classes[b] == truth) {
-                self.right += 1;
-            }
-        } else {
-            self.out += 1;
-            self.out_unknown += usize::from(unknown);
-            self.novelty_out.push(*novelty);
-        }
-    }
-
-    /// The chance that an out-of-class object's novelty exceeds an in-class one's (ties half).
-    fn auroc(&self) -> f64 {
-        let pairs = (self.novelty_in.len() * self.novelty_out.len()) as f64;
-        let above: f64 = self
-            .novelty_out
-            .iter()
-            .flat_map(|o| self.novelty_in.iter().map(move |i| (o, i)))
-            .map(|(o, i)| match o.total_cmp(i) {
-                std::cmp::Ordering::Greater => 1.0,
-                std::cmp::Ordering::Equal => 0.5,
-                std::cmp::Ordering::Less => 0.0,
-            })
-            .sum();
-        above / pairs
-    }
-
-    fn line(&self) -> String {
-        format!(
-            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}; novelty AUROC {:.3}",
-            self.right,
-            self.in_class,
-            self.unknown,
-            self.out_unknown,
-            self.out,
-            self.auroc()
-        )
-    }
+/// Count `call` of an object of category `truth` (the model's `classes`) in `tally`.
+fn tally(t: &mut common::Tally, truth: &str, classes: &[String], (proba, novelty): &Call) {
+    let best = (0..proba.len()).max_by(|&a, &b| proba[a].total_cmp(&proba[b]));
+    t.add(
+        classes.iter().any(|c| c == truth),
+        *novelty > 1.0,
+        best.is_some_and(|b| classes[b] == truth),
+        Some(*novelty),
+    );
 }
 
 fn call(describer: &Describer, bundle: &Bundle, code: &[f32]) -> Res<Call> {
@@ -131,43 +81,39 @@ fn main() -> Res<()> {
     // Per object: (truth, one call per model).
     let mut objects: Vec<(String, Vec<Call>)> = Vec::new();
     let cats = TrueCategories::read(&PathBuf::from(categories))?;
-    let mut scenes: Vec<String> = std::fs::read_dir(dir)?
-        .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
-        .collect();
-    scenes.sort();
-    for scene in &scenes {
-        let Some(truths) = cats.of_scene(scene) else {
-            continue;
-        };
-        let mut cloud = gpsort_cloud::io::read(&PathBuf::from(dir).join(scene))?;
-        let truth = cloud.labels().map(<[u32]>::to_vec).ok_or("no labels")?;
-        cloud.clear_labels();
-        let described: Vec<_> = describers
-            .iter()
-            .map(|d| {
-                describe_scene(
-                    &cloud,
-                    &gpsort_segment::Params::default(),
-                    d,
-                    MIN_OBJECT_POINTS,
-                )
-            })
-            .collect::<Result<_, _>>()?;
-        for (&object, category) in truths {
-            let mut calls = Vec::new();
-            for (m, (_, objs)) in described.iter().enumerate() {
-                let best = common::segment_holding(objs, &truth, object);
-                if let Some(code) = best.and_then(|o| o.code.as_ref()) {
-                    calls.push(call(&describers[m], &bundles[m], code)?);
+    common::for_each_labelled_scene(
+        dir,
+        &cats,
+        |_| true,
+        |scene| {
+            let described: Vec<_> = describers
+                .iter()
+                .map(|d| {
+                    describe_scene(
+                        &scene.cloud,
+                        &gpsort_segment::Params::default(),
+                        d,
+                        MIN_OBJECT_POINTS,
+                    )
+                })
+                .collect::<Result<_, _>>()?;
+            for (&object, category) in scene.objects {
+                let mut calls = Vec::new();
+                for (m, (_, objs)) in described.iter().enumerate() {
+                    let best = common::segment_holding(objs, &scene.truth, object);
+                    if let Some(code) = best.and_then(|o| o.code.as_ref()) {
+                        calls.push(call(&describers[m], &bundles[m], code)?);
+                    }
+                }
+                if calls.len() == bundles.len() {
+                    objects.push((category.clone(), calls));
+                } else {
+                    left_out += 1;
                 }
             }
-            if calls.len() == bundles.len() {
-                objects.push((category.clone(), calls));
-            } else {
-                left_out += 1;
-            }
-        }
-    }
+            Ok(())
+        },
+    )?;
     let real = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/real/objects");
     let listing = labelled::list(&real)?;
     let mut views: Vec<(String, Vec<Call>)> = Vec::new();
@@ -192,15 +138,15 @@ fn main() -> Res<()> {
     );
     for (name, set) in [("mOSD", &objects), ("data/real", &views)] {
         for (m, model) in models.iter().enumerate() {
-            let mut t = Tally::default();
+            let mut t = common::Tally::default();
             for (truth, calls) in set {
-                t.add(truth, &classes, &calls[m]);
+                tally(&mut t, truth, &classes, &calls[m]);
             }
             println!("{name} {model}: {}", t.line());
         }
-        let mut t = Tally::default();
+        let mut t = common::Tally::default();
         for (truth, calls) in set {
-            t.add(truth, &classes, &mean(calls));
+            tally(&mut t, truth, &classes, &mean(calls));
         }
         println!("{name} ensemble of {}: {}", models.len(), t.line());
     }

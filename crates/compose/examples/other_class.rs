@@ -32,39 +32,9 @@ use gpsort_compose::training;
 
 type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
-/// Counts of one rule's calls on a set of objects.
-#[derive(Default)]
-struct Tally {
-    in_class: usize,
-    right: usize,
-    unknown: usize,
-    out: usize,
-    out_unknown: usize,
-}
-
-impl Tally {
-    fn add(&mut self, in_class: bool, unknown: bool, right: bool) {
-        if in_class {
-            self.in_class += 1;
-            self.unknown += usize::from(unknown);
-            self.right += usize::from(!unknown && right);
-        } else {
-            self.out += 1;
-            self.out_unknown += usize::from(unknown);
-        }
-    }
-
-    fn line(&self) -> String {
-        format!(
-            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}",
-            self.right, self.in_class, self.unknown, self.out_unknown, self.out
-        )
-    }
-}
-
 /// The three rules' tallies: the model's own (novelty), the "other" class's, either.
 #[derive(Default)]
-struct Rules([Tally; 3]);
+struct Rules([common::Tally; 3]);
 
 const RULES: [&str; 3] = [
     "novelty above 1 (the model's)",
@@ -78,7 +48,7 @@ type Calls = (bool, bool, bool);
 impl Rules {
     fn add(&mut self, in_class: bool, (novel, other, right): Calls) {
         for (t, unknown) in self.0.iter_mut().zip([novel, other, novel || other]) {
-            t.add(in_class, unknown, right);
+            t.add(in_class, unknown, right, None);
         }
     }
 
@@ -384,33 +354,29 @@ fn main() -> Res<()> {
     real.print("data/real");
     if let [dir, categories] = scenes.as_slice() {
         let cats = TrueCategories::read(&PathBuf::from(categories))?;
-        let mut files: Vec<String> = std::fs::read_dir(dir)?
-            .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
-            .collect();
-        files.sort();
         let mut mosd = Rules::default();
-        for scene in &files {
-            let Some(truths) = cats.of_scene(scene) else {
-                continue;
-            };
-            let mut cloud = gpsort_cloud::io::read(&PathBuf::from(dir).join(scene))?;
-            let truth = cloud.labels().map(<[u32]>::to_vec).ok_or("no labels")?;
-            cloud.clear_labels();
-            let (_, objs) = describe_scene(
-                &cloud,
-                &gpsort_segment::Params::default(),
-                &describer,
-                MIN_OBJECT_POINTS,
-            )?;
-            for (&object, category) in truths {
-                let held = common::segment_holding(&objs, &truth, object);
-                let Some(code) = held.and_then(|o| o.code.as_ref()) else {
-                    continue;
-                };
-                let c = calls(&describer, &model.gp, &gp, &names.names, category, code)?;
-                mosd.add(category != "other", c);
-            }
-        }
+        common::for_each_labelled_scene(
+            dir,
+            &cats,
+            |_| true,
+            |scene| {
+                let (_, objs) = describe_scene(
+                    &scene.cloud,
+                    &gpsort_segment::Params::default(),
+                    &describer,
+                    MIN_OBJECT_POINTS,
+                )?;
+                for (&object, category) in scene.objects {
+                    let held = common::segment_holding(&objs, &scene.truth, object);
+                    let Some(code) = held.and_then(|o| o.code.as_ref()) else {
+                        continue;
+                    };
+                    let c = calls(&describer, &model.gp, &gp, &names.names, category, code)?;
+                    mosd.add(category != "other", c);
+                }
+                Ok(())
+            },
+        )?;
         mosd.print("mOSD");
     }
     Ok(())

@@ -48,29 +48,18 @@ fn main() -> Res<()> {
         .collect();
     let bow = x.ncols() - SHAPE_LEN;
     let cats = TrueCategories::read(&PathBuf::from(categories))?;
-    let mut scenes: Vec<String> = std::fs::read_dir(dir)?
-        .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
-        .collect();
-    scenes.sort_by_key(|s| (s.len(), s.clone()));
-    for scene in &scenes {
-        let Some(objects) = cats.of_scene(scene) else {
-            continue;
-        };
-        if !only.is_empty() && !only.iter().any(|s| s == scene) {
-            continue;
-        }
-        let path = PathBuf::from(dir).join(scene);
-        let mut cloud = gpsort_cloud::io::read(&path)?;
-        let truth = cloud.labels().map(<[u32]>::to_vec).ok_or("no labels")?;
-        cloud.clear_labels();
+    let wanted = |scene: &str| only.is_empty() || only.iter().any(|s| s == scene);
+    common::for_each_labelled_scene(dir, &cats, wanted, |labelled| {
+        let scene = labelled.name;
+        let truth = &labelled.truth;
         let (_, described) = describe_scene(
-            &cloud,
+            &labelled.cloud,
             &gpsort_segment::Params::default(),
             &describer,
             MIN_OBJECT_POINTS,
         )?;
-        for (&object, category) in objects {
-            let best = common::segment_holding(&described, &truth, object);
+        for (&object, category) in labelled.objects {
+            let best = common::segment_holding(&described, truth, object);
             let Some(code) = best.and_then(|d| d.code.as_ref()) else {
                 println!("{scene} {object} ({category}): no described segment");
                 continue;
@@ -109,6 +98,6 @@ fn main() -> Res<()> {
                 );
             }
         }
-    }
-    Ok(())
+        Ok(())
+    })
 }

@@ -141,14 +141,8 @@ fn auroc_interval(
     let all_in: Vec<usize> = (0..ni).collect();
     let all_out: Vec<usize> = (0..no).collect();
     let mean = mean_over(&share, &all_in, &all_out);
-    if resamples == 0 || ni * no == 1 {
-        return Interval {
-            mean,
-            lo: mean,
-            hi: mean,
-            n: ni + no,
-        };
-    }
+    // One pair of instances resamples to itself: no draws needed for its zero-width interval.
+    let resamples = if ni * no == 1 { 0 } else { resamples };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let draws: Vec<f64> = (0..resamples)
         .map(|_| {

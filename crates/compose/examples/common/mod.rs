@@ -1,7 +1,7 @@
 //! What the development experiments share: the line naming the study they run, the study's
 //! model trained on their views, saved where it can be looked at, and the real views of
-//! `data/real/objects` recognised with it, in one line; the segment of a labelled real scene
-//! that holds a true object.
+//! `data/real/objects` recognised with it, in one line; the labelled real scenes of a
+//! directory, the segment of one that holds a true object, and a tally of calls on them.
 
 // Each example compiles this module on its own and uses only part of it.
 #![allow(dead_code)]
@@ -31,6 +31,92 @@ pub fn segment_holding<'a>(
             .count()
     };
     described.iter().filter(|d| share(d) > 0).max_by_key(share)
+}
+
+/// One labelled real scene of a directory: its file name, its cloud (ground-truth labels
+/// cleared, as a camera gives it), the per-point mOSD truth and the categories file's category
+/// of each true object.
+pub struct LabelledScene<'a> {
+    pub name: &'a str,
+    pub cloud: gpsort_cloud::Cloud,
+    pub truth: Vec<u32>,
+    pub objects: &'a std::collections::BTreeMap<u32, String>,
+}
+
+/// Call `each` with every scene of `dir` that `categories` labels and `wanted` keeps (by file
+/// name, before it is read), in scene-number order (`learn3` before `learn12`).
+pub fn for_each_labelled_scene(
+    dir: &str,
+    categories: &gpsort_compose::pieces::TrueCategories,
+    wanted: impl Fn(&str) -> bool,
+    mut each: impl FnMut(LabelledScene<'_>) -> Res<()>,
+) -> Res<()> {
+    let mut scenes: Vec<String> = std::fs::read_dir(dir)?
+        .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
+        .collect();
+    scenes.sort_by_key(|s| (s.len(), s.clone()));
+    for name in &scenes {
+        let Some(objects) = categories.of_scene(name).filter(|_| wanted(name)) else {
+            continue;
+        };
+        let mut cloud = gpsort_cloud::io::read(&Path::new(dir).join(name))?;
+        let truth = cloud
+            .labels()
+            .map(<[u32]>::to_vec)
+            .ok_or_else(|| format!("{name}: no labels"))?;
+        cloud.clear_labels();
+        each(LabelledScene {
+            name,
+            cloud,
+            truth,
+            objects,
+        })?;
+    }
+    Ok(())
+}
+
+/// Calls on a set of real objects against their truth, and their novelty figures when the
+/// caller has them (then the line gives the novelty AUROC, each object one sample).
+#[derive(Default)]
+pub struct Tally {
+    in_class: usize,
+    right: usize,
+    unknown: usize,
+    out: usize,
+    out_unknown: usize,
+    scored: Vec<gpsort_compose::novelty_trade::ScoredView>,
+}
+
+impl Tally {
+    /// Count one object: of a class or not, called unknown, its most probable class right.
+    pub fn add(&mut self, in_class: bool, unknown: bool, right: bool, novelty: Option<f64>) {
+        if in_class {
+            self.in_class += 1;
+            self.unknown += usize::from(unknown);
+            self.right += usize::from(!unknown && right);
+        } else {
+            self.out += 1;
+            self.out_unknown += usize::from(unknown);
+        }
+        if let Some(novelty) = novelty {
+            self.scored.push(gpsort_compose::novelty_trade::ScoredView {
+                instance: format!("object {}", self.scored.len()),
+                in_class,
+                novelty,
+                top_right: in_class && right,
+            });
+        }
+    }
+
+    /// The counts in a line.
+    pub fn line(&self) -> String {
+        let auroc = gpsort_compose::novelty_trade::auroc(&self.scored)
+            .map_or(String::new(), |a| format!("; novelty AUROC {a:.3}"));
+        format!(
+            "in-class right {}/{}, unknown {}; out-of-class unknown {}/{}{auroc}",
+            self.right, self.in_class, self.unknown, self.out_unknown, self.out
+        )
+    }
 }
 
 /// The line an experiment opens with: mode, seed and the object set's sizes.
