@@ -1,6 +1,6 @@
-//! Every real scene in `../shared/data/scenes` reads, with the counts its summary table and its
-//! header imply. Skips (with a note) when the shared folder is absent; `pcd.rs` covers the copies
-//! in `data/io` that always ship.
+//! Real scenes read with the counts their summary table and their headers imply: the copies
+//! that ship in `data/` always, and every scene of `../shared/data/scenes` as well when that
+//! folder is beside the project (an extra; it is not part of the project).
 
 mod common;
 
@@ -8,13 +8,22 @@ use std::collections::HashMap;
 
 use gpsort_cloud::io::{self, Format, PcdEncoding};
 
+/// Where a scene the shared summary names (`mosd/learn/NAME`) is: its copy in `data/`, else
+/// the shared folder's when that is there, else nowhere.
+fn mosd_scene(name: &str) -> Option<std::path::PathBuf> {
+    let file = name.rsplit('/').next().unwrap();
+    let shipped = [common::repo_data("mosd").join(file), common::data(file)];
+    shipped
+        .into_iter()
+        .find(|p| p.is_file())
+        .or_else(|| common::shared_scenes().map(|root| root.join(name)))
+}
+
 #[test]
 fn mosd_learn_scenes_match_their_summary() {
-    let Some(root) = common::shared_scenes() else {
-        eprintln!("skipped: ../shared/data/scenes is not there");
-        return;
-    };
-    let summary = std::fs::read_to_string(root.join("mosd_learn_summary.tsv")).unwrap();
+    // The summary of the 23 learn scenes ships in data/mosd beside the copies of four of them.
+    let summary =
+        std::fs::read_to_string(common::repo_data("mosd").join("mosd_learn_summary.tsv")).unwrap();
     let mut lines = summary.lines();
     let head: Vec<&str> = lines.next().unwrap().split('\t').collect();
     let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
@@ -27,7 +36,10 @@ fn mosd_learn_scenes_match_their_summary() {
     let mut seen = 0;
     for row in lines {
         let row: Vec<&str> = row.split('\t').collect();
-        let (cloud, info) = io::read_with_info(&root.join(row[file])).unwrap();
+        let Some(path) = mosd_scene(row[file]) else {
+            continue;
+        };
+        let (cloud, info) = io::read_with_info(&path).unwrap();
         assert_eq!(
             info.format,
             Format::Pcd {
@@ -55,16 +67,33 @@ fn mosd_learn_scenes_match_their_summary() {
         assert_eq!(cloud.rgb_storage(), gpsort_cloud::RgbStorage::U32Rgba);
         seen += 1;
     }
-    assert_eq!(seen, 23);
+    // learn0 and learn24 (data/io), learn33 and learn39 (data/mosd) always; all 23 with the
+    // shared folder.
+    let expected = if common::shared_scenes().is_some() {
+        23
+    } else {
+        4
+    };
+    assert_eq!(seen, expected);
+}
+
+/// A PCL tutorial scene by its path under `pcl_tutorials/`: the copy in `data/` where one
+/// ships, else the shared folder's when that is there.
+fn tutorial_scene(name: &str) -> Option<std::path::PathBuf> {
+    let file = name.rsplit('/').next().unwrap();
+    let shipped = [
+        common::data(file),
+        common::repo_data("real/scenes").join(file),
+    ];
+    shipped
+        .into_iter()
+        .find(|p| p.is_file())
+        .or_else(|| common::shared_scenes().map(|root| root.join("pcl_tutorials").join(name)))
 }
 
 #[test]
 fn pcl_tutorial_scenes_read_with_their_header_counts() {
-    let Some(root) = common::shared_scenes() else {
-        eprintln!("skipped: ../shared/data/scenes is not there");
-        return;
-    };
-    // file -> (width, height, has colour)
+    // file -> (width, height, has colour); four of the six ship in data/ (io, real/scenes).
     let expect: HashMap<&str, (usize, usize, bool)> = [
         ("table_scene_mug_stereo_textured.pcd", (640, 480, true)),
         ("correspondence_grouping/milk.pcd", (12575, 1, true)),
@@ -78,9 +107,13 @@ fn pcl_tutorial_scenes_read_with_their_header_counts() {
     ]
     .into_iter()
     .collect();
+    let mut read = 0;
     for (name, (w, h, colour)) in expect {
-        let path = root.join("pcl_tutorials").join(name);
+        let Some(path) = tutorial_scene(name) else {
+            continue;
+        };
         let cloud = io::read(&path).unwrap();
+        read += 1;
         assert_eq!((cloud.width(), cloud.height()), (w, h), "{name}");
         assert_eq!(cloud.rgba().is_some(), colour, "{name}");
         // Every stored coordinate is either a finite valid point or an invalid NaN.
@@ -89,4 +122,10 @@ fn pcl_tutorial_scenes_read_with_their_header_counts() {
         }
         eprintln!("{name}: {} valid of {}", cloud.valid_count(), cloud.len());
     }
+    let expected = if common::shared_scenes().is_some() {
+        6
+    } else {
+        4
+    };
+    assert_eq!(read, expected);
 }

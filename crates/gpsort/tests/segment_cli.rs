@@ -8,19 +8,15 @@ use gpsort_cloud::Cloud;
 use gpsort_cloud::io::{self, PcdEncoding};
 use gpsort_segment::eval::{mosd_truth, score};
 
-fn learn0() -> Option<PathBuf> {
+fn learn0() -> PathBuf {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/io/learn0.pcd");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} is missing", p.display());
-        None
-    }
+    assert!(p.is_file(), "{} ships with the project", p.display());
+    p
 }
 
 #[test]
 fn segment_writes_labels_on_the_input_grid_and_reports_json() {
-    let Some(input) = learn0() else { return };
+    let input = learn0();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("labels.pcd");
     let assert = Command::cargo_bin("gpsort")
@@ -66,7 +62,7 @@ fn segment_writes_labels_on_the_input_grid_and_reports_json() {
 
 #[test]
 fn eval_prints_a_row_per_subset_and_the_mean() {
-    let Some(input) = learn0() else { return };
+    let input = learn0();
     let scenes = tempfile::tempdir().unwrap();
     std::fs::copy(&input, scenes.path().join("learn0.pcd")).unwrap();
     let saved = tempfile::tempdir().unwrap();

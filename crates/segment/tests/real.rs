@@ -14,11 +14,7 @@ fn repo() -> PathBuf {
 #[test]
 fn learn0_two_boxes_on_a_table() {
     let path = repo().join("data/io/learn0.pcd");
-    if !path.exists() {
-        eprintln!("skipping: {} is missing", path.display());
-        return;
-    }
-    let cloud = io::read(&path).unwrap();
+    let cloud = io::read(&path).expect("data/io/learn0.pcd ships with the project");
     let truth = cloud.labels().unwrap().to_vec();
     let seg = segment(&cloud, &Params::default()).unwrap();
     let s = score(&truth, &seg.labels, mosd_truth).unwrap();
@@ -48,16 +44,16 @@ fn learn0_two_boxes_on_a_table() {
 
 #[test]
 fn stacked_scenes_split_where_euclidean_clustering_merges() {
-    let dir = repo().join("../shared/data/scenes/mosd/learn");
-    let scenes: Vec<_> = ["learn17.pcd", "learn21.pcd", "learn24.pcd"]
-        .iter()
-        .map(|n| dir.join(n))
-        .filter(|p| Path::new(p).exists())
-        .collect();
-    if scenes.is_empty() {
-        eprintln!("skipping: no shared mOSD scenes at {}", dir.display());
-        return;
-    }
+    // learn24 ships in data/io; learn17 and learn21 are read too when the shared scenes are
+    // beside the project (an extra).
+    let shared = repo().join("../shared/data/scenes/mosd/learn");
+    let mut scenes = vec![repo().join("data/io/learn24.pcd")];
+    scenes.extend(
+        ["learn17.pcd", "learn21.pcd"]
+            .iter()
+            .map(|n| shared.join(n))
+            .filter(|p| Path::new(p).exists()),
+    );
     for p in scenes {
         let cloud = io::read(&p).unwrap();
         let truth = cloud.labels().unwrap().to_vec();

@@ -13,13 +13,9 @@ use gpsort_segment::{
     segment, segment_with_table,
 };
 
-fn learn0() -> Option<Cloud> {
+fn learn0() -> Cloud {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/io/learn0.pcd");
-    if !path.exists() {
-        eprintln!("skipping: {} is missing", path.display());
-        return None;
-    }
-    Some(io::read(&path).expect("learn0 reads"))
+    io::read(&path).expect("data/io/learn0.pcd ships with the project and reads")
 }
 
 /// The table with its plane turned by `deg` about the sensor's x axis and moved `shift`
@@ -44,7 +40,7 @@ fn object_points(s: &Segmentation) -> Vec<&[u32]> {
 
 #[test]
 fn a_known_table_gives_the_full_search_answer() {
-    let Some(cloud) = learn0() else { return };
+    let cloud = learn0();
     let p = Params::default();
     let full = segment(&cloud, &p).unwrap();
     assert_eq!(full.table_source, TableSource::Search);
@@ -66,7 +62,7 @@ fn a_known_table_gives_the_full_search_answer() {
 
 #[test]
 fn a_moved_table_is_refined_and_a_wrong_one_is_searched_for() {
-    let Some(cloud) = learn0() else { return };
+    let cloud = learn0();
     let truth = cloud.labels().unwrap().to_vec();
     let p = Params::default();
     let full = segment(&cloud, &p).unwrap();
@@ -98,7 +94,7 @@ fn a_moved_table_is_refined_and_a_wrong_one_is_searched_for() {
 
 #[test]
 fn one_thread_two_threads_or_none_give_the_same_labels() {
-    let Some(cloud) = learn0() else { return };
+    let cloud = learn0();
     let p = Params::default();
     let serial = Params {
         parallel: false,
@@ -119,7 +115,7 @@ fn one_thread_two_threads_or_none_give_the_same_labels() {
 
 #[test]
 fn grid_normals_from_box_sums_equal_the_per_pixel_windows() {
-    let Some(cloud) = learn0() else { return };
+    let cloud = learn0();
     let params = NormalParams::default();
     // Every valid pixel in the sensor's range: table, boxes, and the silhouettes between them.
     let mask: Vec<bool> = (0..cloud.len())

@@ -595,22 +595,48 @@ fn the_project_meshes_load_upright_in_metres_and_make_a_scene() {
     assert!(seen >= 5, "{seen} of 6 objects seen");
 }
 
+/// The names of the files `lib` skipped because they read as centimetres or millimetres.
+fn refused_as_wrong_units(lib: &Library) -> Vec<String> {
+    lib.skipped
+        .iter()
+        .filter(|s| matches!(s.error, ModelError::Mesh(MeshError::WrongUnits { .. })))
+        .map(|s| s.path.file_name().unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn a_library_without_a_manifest_skips_a_mesh_in_centimetres_and_keeps_the_rest() {
+    // One tetrahedron 10 cm across in metres and the same in centimetres, no meshes.tsv: the
+    // second is refused by its size, the first loads.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("mug")).unwrap();
+    let tetra = |s: &str| {
+        format!("v 0 0 0\nv {s} 0 0\nv 0 {s} 0\nv 0 0 {s}\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n")
+    };
+    std::fs::write(dir.path().join("mug/metres.obj"), tetra("0.1")).unwrap();
+    std::fs::write(dir.path().join("mug/centimetres.obj"), tetra("10")).unwrap();
+    let lib = load_library(dir.path()).unwrap();
+    assert_eq!(refused_as_wrong_units(&lib), ["centimetres.obj"]);
+    assert_eq!(lib.skipped.len(), 1, "{:?}", lib.skipped);
+    assert_eq!(lib.models.len(), 1);
+    assert_eq!(lib.models[0].category, "mug");
+}
+
 #[test]
 fn the_shared_meshes_in_centimetres_are_refused_by_name() {
-    // Optional: the shared data set is not part of the project.
+    // An extra on the shared data set when it is beside the project (it is not part of it);
+    // the behaviour itself is checked on files of its own by the test above, always.
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/meshes");
     if !dir.exists() {
-        eprintln!("skipping: {} is absent", dir.display());
+        eprintln!(
+            "not run: {} is absent (an extra; the test above always runs)",
+            dir.display()
+        );
         return;
     }
     let lib = load_library(&dir).unwrap();
     // The HOPE/LIBERO files are in centimetres and the directory has no manifest to say so.
-    let cm: Vec<String> = lib
-        .skipped
-        .iter()
-        .filter(|s| matches!(s.error, ModelError::Mesh(MeshError::WrongUnits { .. })))
-        .map(|s| s.path.file_name().unwrap().to_string_lossy().into_owned())
-        .collect();
+    let cm = refused_as_wrong_units(&lib);
     for f in [
         "bbq_sauce_libero.ply",
         "milk_hope_libero.ply",

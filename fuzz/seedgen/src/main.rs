@@ -30,8 +30,7 @@ fn main() {
     std::fs::create_dir_all(out.join("ply")).unwrap();
     let data = &root.join("data/io");
     let learn = io::read(&data.join("learn0.pcd")).unwrap();
-    let scenes = root.join("../shared/data/scenes/pcl_tutorials");
-    let mug = io::read(&scenes.join("table_scene_mug_stereo_textured.pcd")).unwrap();
+    let mug = io::read(&root.join("data/real/scenes/table_scene_mug_stereo_textured.pcd")).unwrap();
     let milk = io::read(&data.join("milk.pcd")).unwrap();
     let mincut = io::read(&data.join("min_cut_segmentation_tutorial.pcd")).unwrap();
     let bottle = io::read(&data.join("fuze_bottle_pr.ply")).unwrap();

@@ -12,6 +12,13 @@ pub fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// `data/<dir>` of the workspace.
+pub fn repo_data(dir: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(dir)
+}
+
 /// `../shared/data/scenes` beside the workspace, if it is there (it is optional).
 pub fn shared_scenes() -> Option<PathBuf> {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/scenes");
