@@ -26,23 +26,15 @@ print(json.dumps({"logq": g.log_marginal_likelihood_value_, "lml": lml, "grad": 
                   "proba": g.predict_proba(Xt)[:, 1].tolist()}))
 "#;
 
-fn sklearn_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import sklearn, numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 #[test]
 fn binary_laplace_agrees_with_scikit_learn() {
-    if !sklearn_available() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI needs python3 with scikit-learn for this check"
+    let Some(python) = gpsort_peers::python_with("sklearn, numpy") else {
+        gpsort_peers::missing(
+            "python3 with scikit-learn",
+            "pip install scikit-learn numpy",
         );
-        eprintln!("SKIPPED: python3 with scikit-learn is not importable");
         return;
-    }
+    };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2016);
     let (n, m, d) = (60, 15, 4);
     let lab: Vec<usize> = (0..n).map(|i| i % 2).collect();
@@ -60,7 +52,7 @@ fn binary_laplace_agrees_with_scikit_learn() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("in.json");
     std::fs::write(&path, input.to_string()).unwrap();
-    let out = Command::new("python3")
+    let out = Command::new(python)
         .arg("-c")
         .arg(SCRIPT)
         .arg(&path)

@@ -17,14 +17,9 @@ use gpsort_cloud::io::{self, PcdEncoding};
 const TOOL: &str = "pcl_convert_pcd_ascii_binary";
 
 fn tool_available() -> bool {
-    let found = std::env::var_os("PATH")
-        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join(TOOL).is_file()));
+    let found = gpsort_peers::on_path(TOOL).is_some();
     if !found {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "{TOOL} is not on PATH but CI is set: install Debian's pcl-tools"
-        );
-        eprintln!("skipped: {TOOL} is not on PATH (apt install pcl-tools)");
+        gpsort_peers::missing(&format!("{TOOL} on PATH"), "apt-get install pcl-tools");
     }
     found
 }

@@ -15,13 +15,6 @@ for s in json.load(open(sys.argv[1])):
     print(roc_auc_score(s["y"], s["score"], sample_weight=s["w"]))
 "#;
 
-fn sklearn_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import sklearn"])
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 /// A random labelled set: instances with 1–6 views, novelties on a coarse grid (ties).
 fn random_set(rng: &mut rand_chacha::ChaCha8Rng) -> Vec<ScoredView> {
     let mut views = Vec::new();
@@ -45,14 +38,10 @@ fn random_set(rng: &mut rand_chacha::ChaCha8Rng) -> Vec<ScoredView> {
 
 #[test]
 fn novelty_auroc_agrees_with_scikit_learn() {
-    if !sklearn_available() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI needs python3 with scikit-learn for this check"
-        );
-        eprintln!("SKIPPED: python3 with scikit-learn is not importable");
+    let Some(python) = gpsort_peers::python_with("sklearn") else {
+        gpsort_peers::missing("python3 with scikit-learn", "pip install scikit-learn");
         return;
-    }
+    };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2016);
     let sets: Vec<Vec<ScoredView>> = (0..20).map(|_| random_set(&mut rng)).collect();
     let input: Vec<serde_json::Value> = sets
@@ -70,7 +59,7 @@ fn novelty_auroc_agrees_with_scikit_learn() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sets.json");
     std::fs::write(&path, serde_json::to_string(&input).unwrap()).unwrap();
-    let out = Command::new("python3")
+    let out = Command::new(python)
         .arg("-c")
         .arg(SCRIPT)
         .arg(&path)

@@ -18,11 +18,7 @@ fn attr<'a>(dom: &'a str, name: &str) -> Option<&'a str> {
 #[test]
 fn quick_report_loads_every_figure_and_table_in_chromium() {
     let Some(browser) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have chromium (apt-get install chromium) for the report test"
-        );
-        eprintln!("skipped: no chromium on PATH");
+        gpsort_peers::missing("chromium", "apt-get install chromium");
         return;
     };
     let dir = tempfile::tempdir().unwrap();

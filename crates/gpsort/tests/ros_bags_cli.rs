@@ -404,19 +404,16 @@ fn serve_ros1_with_a_real_model_agrees_with_classify() {
 }
 
 fn have_cyclonedds() -> bool {
-    std::process::Command::new("python3")
-        .args(["-c", "import cyclonedds.domain"])
-        .output()
-        .is_ok_and(|o| o.status.success())
+    gpsort_peers::python_imports("python3", "cyclonedds.domain")
 }
 
 #[test]
 fn serve_ros2_with_a_real_model_agrees_with_classify() {
     if !have_cyclonedds() {
-        if std::env::var_os("CI").is_some() {
-            panic!("CI is set but the ROS 2 peer is missing: python3 -m pip install cyclonedds");
-        }
-        eprintln!("skipping: Cyclone DDS's Python binding not installed (pip install cyclonedds)");
+        gpsort_peers::missing(
+            "Cyclone DDS's Python binding (the ROS 2 peer)",
+            "python3 -m pip install cyclonedds",
+        );
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -204,9 +204,9 @@ fn follow(addr: &str, mut act: impl FnMut(&Value) -> &'static str) -> (Value, u6
 fn a_person_following_the_page_sorts_a_table_through_files_and_http_only() {
     let browser = chromium();
     if browser.is_none() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have chromium (apt-get install chromium) for the operator page test"
+        gpsort_peers::missing(
+            "chromium (the operator page's part)",
+            "apt-get install chromium",
         );
     }
     let dir = tempfile::tempdir().unwrap();
@@ -442,14 +442,13 @@ fn a_table_seen_over_ros1_is_sorted_by_a_person() {
 
 /// Whether `rosbags` (PyPI) can write the recording; under `CI` it must.
 fn have_rosbags() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import rosbags.rosbag2, numpy"])
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok || std::env::var_os("CI").is_none(),
-        "CI must have rosbags (python3 -m pip install rosbags numpy) for the recording test"
-    );
+    let ok = gpsort_peers::python_imports("python3", "rosbags.rosbag2, numpy");
+    if !ok {
+        gpsort_peers::missing(
+            "the Python package rosbags",
+            "python3 -m pip install rosbags numpy",
+        );
+    }
     ok
 }
 

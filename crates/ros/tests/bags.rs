@@ -228,32 +228,19 @@ fn truncated_recordings_yield_what_is_intact_then_one_clear_error() {
     }
 }
 
-/// An interpreter that can import `module`: the PATH python3 (pip) or Debian's.
-fn python_with(module: &str) -> Option<&'static str> {
-    ["python3", "/usr/bin/python3"].into_iter().find(|py| {
-        Command::new(py)
-            .args(["-c", &format!("import {module}")])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    })
-}
-
-/// In CI a missing tool is a failure, elsewhere a skip.
-fn require(what: &str) {
-    if std::env::var_os("CI").is_some() {
-        panic!("CI is set but {what} is not installed");
-    }
-    eprintln!("skipping: {what} not installed");
-}
+use gpsort_peers::{missing, python_imports, python_with};
 
 #[test]
 fn bags_written_now_by_rosbags_and_debian_rosbag_decode_the_same() {
     let Some(py) = python_with("rosbags, numpy") else {
-        return require("the Python package rosbags (pip install rosbags numpy)");
+        return missing("the Python package rosbags", "pip install rosbags numpy");
     };
-    let debian = python_with("rosbag, sensor_msgs.msg").is_some_and(|p| p == "/usr/bin/python3");
+    let debian = python_imports("/usr/bin/python3", "rosbag, sensor_msgs.msg");
     if !debian {
-        require("Debian's python3-rosbag and python3-sensor-msgs");
+        missing(
+            "Debian's python3-rosbag and python3-sensor-msgs",
+            "apt-get install python3-rosbag python3-sensor-msgs",
+        );
     }
     let dir = tempfile::tempdir().unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../bench/ros/make_bags.py");

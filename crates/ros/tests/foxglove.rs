@@ -79,17 +79,11 @@ fn python_mcap_reads_every_channel_and_message() {
         "{sizes:?}"
     );
 
-    let py = ["python3", "/usr/bin/python3"].into_iter().find(|py| {
-        Command::new(py)
-            .args(["-c", "import mcap.reader"])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    });
-    let Some(py) = py else {
-        if std::env::var_os("CI").is_some() {
-            panic!("CI is set but the Python package mcap is not installed (pip install mcap)");
-        }
-        eprintln!("skipping the independent read-back: pip install mcap");
+    let Some(py) = gpsort_peers::python_with("mcap.reader") else {
+        gpsort_peers::missing(
+            "the Python package mcap (the independent read-back)",
+            "pip install mcap",
+        );
         return;
     };
     let o = Command::new(py)

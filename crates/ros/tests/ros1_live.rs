@@ -28,19 +28,13 @@ impl Drop for Master {
     }
 }
 
+/// Debian's ROS 1: rospy and the messages for Debian's python3, and `rosmaster`.
 fn have_ros1() -> bool {
-    let rospy = Command::new("/usr/bin/python3")
-        .args([
-            "-c",
-            "import rospy, rosbag, sensor_msgs.msg, visualization_msgs.msg",
-        ])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    let master = Command::new("sh")
-        .args(["-c", "command -v rosmaster"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    rospy && master
+    let rospy = gpsort_peers::python_imports(
+        "/usr/bin/python3",
+        "rospy, rosbag, sensor_msgs.msg, visualization_msgs.msg",
+    );
+    rospy && gpsort_peers::on_path("rosmaster").is_some()
 }
 
 fn free_port() -> u16 {
@@ -54,12 +48,11 @@ fn free_port() -> u16 {
 #[test]
 fn node_talks_to_rospy_through_rosmaster_and_survives_garbage() {
     if !have_ros1() {
-        if std::env::var_os("CI").is_some() {
-            panic!(
-                "CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy python3-rosbag python3-sensor-msgs python3-visualization-msgs"
-            );
-        }
-        eprintln!("skipping: Debian's ROS 1 (rosmaster, rospy) not installed");
+        gpsort_peers::missing(
+            "Debian's ROS 1 (rosmaster, rospy)",
+            "apt-get install python3-rosmaster python3-rospy python3-rosbag python3-sensor-msgs \
+             python3-visualization-msgs",
+        );
         return;
     }
     let port = free_port();

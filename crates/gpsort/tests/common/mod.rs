@@ -115,14 +115,10 @@ fn train() -> (tempfile::TempDir, PathBuf) {
 
 /// Debian's Chromium (or another Chromium) on PATH, if there is one.
 pub fn chromium() -> Option<&'static str> {
-    ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|b| {
-            Command::new(b)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
+    gpsort_peers::first_that_runs(
+        &["chromium", "chromium-browser", "google-chrome"],
+        &["--version"],
+    )
 }
 
 /// The DOM of `url` after `budget_ms` of virtual time in headless `browser`, with a fresh
@@ -187,18 +183,16 @@ impl Drop for Killed {
 /// Whether Debian's ROS 1 (rosmaster, rospy and the message packages the peers import) is
 /// installed. Under `CI` its absence is a failure, not a skip.
 pub fn ros1() -> bool {
-    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
-    let here = ok(Command::new("/usr/bin/python3").args([
-        "-c",
-        "import rospy, sensor_msgs.msg, visualization_msgs.msg",
-    ])) && ok(Command::new("sh").args(["-c", "command -v rosmaster"]));
+    let here = gpsort_peers::python_imports(
+        "/usr/bin/python3",
+        "rospy, sensor_msgs.msg, visualization_msgs.msg",
+    ) && gpsort_peers::on_path("rosmaster").is_some();
     if !here {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but ROS 1 is missing: apt-get install python3-rosmaster python3-rospy \
-             python3-sensor-msgs python3-visualization-msgs"
+        gpsort_peers::missing(
+            "Debian's ROS 1 (rosmaster, rospy)",
+            "apt-get install python3-rosmaster python3-rospy python3-sensor-msgs \
+             python3-visualization-msgs",
         );
-        eprintln!("skipping: Debian's ROS 1 (rosmaster, rospy) not installed");
     }
     here
 }
