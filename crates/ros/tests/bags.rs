@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use gpsort_cloud::Cloud;
+use gpsort_peers::{missing, python_imports, python_with};
 use gpsort_ros::{BagError, DecodeError, Format, Recording, Selection};
 
 const TOPIC: &str = "/camera/depth_registered/points";
@@ -227,8 +228,6 @@ fn truncated_recordings_yield_what_is_intact_then_one_clear_error() {
         }
     }
 }
-
-use gpsort_peers::{missing, python_imports, python_with};
 
 #[test]
 fn bags_written_now_by_rosbags_and_debian_rosbag_decode_the_same() {
