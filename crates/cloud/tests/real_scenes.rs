@@ -21,7 +21,8 @@ fn mosd_scene(name: &str) -> Option<std::path::PathBuf> {
 
 #[test]
 fn mosd_learn_scenes_match_their_summary() {
-    // The summary of the 23 learn scenes ships in data/mosd beside the copies of four of them.
+    // The summary of the 23 learn scenes ships in data/mosd; four of them ship in data/ (io,
+    // mosd).
     let summary =
         std::fs::read_to_string(common::repo_data("mosd").join("mosd_learn_summary.tsv")).unwrap();
     let mut lines = summary.lines();

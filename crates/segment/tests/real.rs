@@ -1,5 +1,6 @@
-//! The pipeline on real Kinect scenes of the modified Object Segmentation Database: the copy in
-//! `data/io/learn0.pcd` (always), and the stacked scenes of `../shared` when it is there.
+//! The pipeline on real Kinect scenes of the modified Object Segmentation Database: the copies
+//! in `data/io` (`learn0.pcd`, `learn24.pcd`; always), and two more stacked scenes of
+//! `../shared` when it is there.
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,5 @@
 //! Writes fuzz/seeds: small windows of the real scenes (data/io and, for the stereo mug scene,
-//! ../shared/data/scenes) in every PCD and PLY encoding. Run: `cargo run --manifest-path
+//! data/real/scenes) in every PCD and PLY encoding. Run: `cargo run --manifest-path
 //! fuzz/seedgen/Cargo.toml`. Seeds stay small (under 8 kB) so the fuzzer runs fast on them.
 
 use gpsort_cloud::Cloud;
