@@ -7,7 +7,6 @@ use gpsort_classify::kernel::RbfKernel;
 use gpsort_classify::laplace::NewtonOptions;
 use gpsort_classify::{Mat, Par};
 use rand::{RngExt, SeedableRng};
-use std::process::Command;
 
 const SCRIPT: &str = r#"
 import json, sys
@@ -52,18 +51,8 @@ fn binary_laplace_agrees_with_scikit_learn() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("in.json");
     std::fs::write(&path, input.to_string()).unwrap();
-    let out = Command::new(python)
-        .arg("-c")
-        .arg(SCRIPT)
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sk: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = gpsort_peers::run_script(python, SCRIPT, &path);
+    let sk: serde_json::Value = serde_json::from_slice(&out).unwrap();
 
     let kern = RbfKernel::ard(alpha, &betas);
     let k = kern.gram(x.as_ref(), Par::Seq);

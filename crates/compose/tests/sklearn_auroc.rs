@@ -3,8 +3,6 @@
 //! time on random sets with ties. Without python3 + scikit-learn the test skips, except under
 //! CI (env `CI` set) where it fails.
 
-use std::process::Command;
-
 use gpsort_compose::novelty_trade::{ScoredView, auroc};
 use rand::{RngExt, SeedableRng};
 
@@ -59,18 +57,8 @@ fn novelty_auroc_agrees_with_scikit_learn() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sets.json");
     std::fs::write(&path, serde_json::to_string(&input).unwrap()).unwrap();
-    let out = Command::new(python)
-        .arg("-c")
-        .arg(SCRIPT)
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let theirs: Vec<f64> = String::from_utf8(out.stdout)
+    let out = gpsort_peers::run_script(python, SCRIPT, &path);
+    let theirs: Vec<f64> = String::from_utf8(out)
         .unwrap()
         .lines()
         .map(|l| l.trim().parse().unwrap())

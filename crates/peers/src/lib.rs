@@ -7,7 +7,7 @@
 //! A dev-dependency of the crates whose tests use a peer, never a normal dependency. It must
 //! not know about gpsort: only processes, paths and the environment.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// The interpreters tried, in order: the `python3` on `PATH` (where pip installs), then
@@ -40,6 +40,26 @@ pub fn python_with(modules: &str) -> Option<&'static str> {
 /// Debian's `/usr/bin/python3` with the apt-installed ROS 1 modules).
 pub fn python_imports(python: &str, modules: &str) -> bool {
     succeeds(Command::new(python).args(["-c", &format!("import {modules}")]))
+}
+
+/// What the Python program `script` prints when `python` runs it on `file` (its one argument,
+/// `sys.argv[1]`). A script that cannot start or exits with failure panics at the caller with
+/// its standard error: a peer that is here but fails is a test failure, never a skip.
+#[track_caller]
+pub fn run_script(python: &str, script: &str, file: &Path) -> Vec<u8> {
+    let out = Command::new(python)
+        .arg("-c")
+        .arg(script)
+        .arg(file)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap_or_else(|e| panic!("{python} could not start: {e}"));
+    assert!(
+        out.status.success(),
+        "{python} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
 }
 
 /// `tool` as found on `PATH` (a file of that name in one of its directories).
@@ -84,14 +104,23 @@ mod tests {
     }
 
     #[test]
-    fn python_finds_a_module_every_python_has_and_not_one_none_has() {
+    fn python_finds_a_module_every_python_has_not_one_none_has_and_runs_a_script() {
         // Under CI python3 is a peer itself (.ci/run installs scikit-learn with it).
-        if python_with("sys").is_none() {
+        let Some(py) = python_with("sys") else {
             missing("python3", "apt-get install python3");
             return;
-        }
+        };
         assert!(python_with("sys, json").is_some());
         assert!(python_with("gpsort_no_such_module").is_none());
         assert!(!python_imports("gpsort-no-such-python", "sys"));
+        let dir = std::env::temp_dir();
+        assert_eq!(
+            run_script(py, "import sys; print(sys.argv[1])", &dir),
+            format!("{}\n", dir.display()).into_bytes()
+        );
+        // A script that fails is a failure, not an empty answer.
+        let failed =
+            std::panic::catch_unwind(|| run_script(py, "import sys; sys.exit(3)", Path::new(".")));
+        assert!(failed.is_err());
     }
 }

@@ -3,7 +3,6 @@
 //! points are exactly the labelled ones.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use gpsort_ros::foxglove_out::{INPUT_TOPIC, OBJECTS_TOPIC, SCENE_TOPIC, TABLE_TOPIC};
 use gpsort_ros::{McapRecorder, Recording, SceneFrame, Selection, truth_labelling};
@@ -86,13 +85,8 @@ fn python_mcap_reads_every_channel_and_message() {
         );
         return;
     };
-    let o = Command::new(py)
-        .args(["-c", READER])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&gpsort_peers::run_script(py, READER, &out)).unwrap();
     let chans = v["channels"].as_object().unwrap();
     assert_eq!(chans.len(), 4, "{v}");
     for (topic, schema) in [
