@@ -8,15 +8,20 @@ use std::collections::HashMap;
 
 use gpsort_cloud::io::{self, Format, PcdEncoding};
 
-/// Where a scene the shared summary names (`mosd/learn/NAME`) is: its copy in `data/`, else
-/// the shared folder's when that is there, else nowhere.
-fn mosd_scene(name: &str) -> Option<std::path::PathBuf> {
-    let file = name.rsplit('/').next().unwrap();
-    let shipped = [common::repo_data("mosd").join(file), common::data(file)];
+/// A real scene by its path under `../shared/data/scenes` (`mosd/learn/learn0.pcd`,
+/// `pcl_tutorials/…`): its copy in `data/` (io, mosd, real/scenes) where one ships, else the
+/// shared folder's when that is there, else nowhere.
+fn shipped_or_shared(shared: &str) -> Option<std::path::PathBuf> {
+    let file = shared.rsplit('/').next().unwrap();
+    let shipped = [
+        common::data(file),
+        common::repo_data("mosd").join(file),
+        common::repo_data("real/scenes").join(file),
+    ];
     shipped
         .into_iter()
         .find(|p| p.is_file())
-        .or_else(|| common::shared_scenes().map(|root| root.join(name)))
+        .or_else(|| common::shared_scenes().map(|root| root.join(shared)))
 }
 
 #[test]
@@ -37,7 +42,7 @@ fn mosd_learn_scenes_match_their_summary() {
     let mut seen = 0;
     for row in lines {
         let row: Vec<&str> = row.split('\t').collect();
-        let Some(path) = mosd_scene(row[file]) else {
+        let Some(path) = shipped_or_shared(row[file]) else {
             continue;
         };
         let (cloud, info) = io::read_with_info(&path).unwrap();
@@ -78,20 +83,6 @@ fn mosd_learn_scenes_match_their_summary() {
     assert_eq!(seen, expected);
 }
 
-/// A PCL tutorial scene by its path under `pcl_tutorials/`: the copy in `data/` where one
-/// ships, else the shared folder's when that is there.
-fn tutorial_scene(name: &str) -> Option<std::path::PathBuf> {
-    let file = name.rsplit('/').next().unwrap();
-    let shipped = [
-        common::data(file),
-        common::repo_data("real/scenes").join(file),
-    ];
-    shipped
-        .into_iter()
-        .find(|p| p.is_file())
-        .or_else(|| common::shared_scenes().map(|root| root.join("pcl_tutorials").join(name)))
-}
-
 #[test]
 fn pcl_tutorial_scenes_read_with_their_header_counts() {
     // file -> (width, height, has colour); four of the six ship in data/ (io, real/scenes).
@@ -110,7 +101,7 @@ fn pcl_tutorial_scenes_read_with_their_header_counts() {
     .collect();
     let mut read = 0;
     for (name, (w, h, colour)) in expect {
-        let Some(path) = tutorial_scene(name) else {
+        let Some(path) = shipped_or_shared(&format!("pcl_tutorials/{name}")) else {
             continue;
         };
         let cloud = io::read(&path).unwrap();
